@@ -1,0 +1,41 @@
+# vfa - two commands matter: `make demo` (main job) and `make test` (tests). Both install .venv.
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+VFA    := $(VENV)/bin/vfa
+OUT    ?= out
+STAMP  := $(VENV)/.installed
+
+.PHONY: install demo test lint trim-grid tables codegen bench clean
+
+install: $(STAMP)
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -e '.[test]'
+	touch $(STAMP)
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
+
+test: $(STAMP) lint
+	$(PY) -m pytest
+
+trim-grid: $(STAMP)
+	$(VFA) trim-grid --out $(OUT)
+
+tables: trim-grid
+	$(VFA) tables --grid $(OUT)/trim_grid.json --out $(OUT)
+
+codegen: $(STAMP)
+	$(VFA) codegen --out build/codegen
+
+demo: $(STAMP)
+	$(VFA) demo --out $(OUT)
+
+bench: $(STAMP)
+	$(PY) -m vfa.sim.bench
+
+clean:
+	rm -rf build $(OUT) .pytest_cache .ruff_cache .hypothesis
