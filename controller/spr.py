@@ -1,0 +1,530 @@
+"""SPR/LTR observer design for relative degree one (Section 4.2.2, Steps 4.4-4.6).
+
+Building blocks (generic, matrices only - D2 reuses them for the equivalent
+relative-degree-one input paths of chapters 5-7):
+
+- :func:`mixing_matrix` - ``S`` by (4.16) ``(C Bbar)^T`` or by the svd rule of (4.38)/(4.39)
+  ``S = U V^T`` with ``U Sigma V^T = svd(Bbar^T C^T)`` (what the thesis used; default),
+- :func:`null_pair` - ``M, N`` of Corollary 3.2 (``Cbar M = 0``, ``N Bbar = 0``, ``N M = I``),
+- :func:`rinv_4_21` - ``R^-1`` (4.21), :func:`eps_bound` - (4.22)-(4.24),
+- :func:`kyp_P` - the closed form ``P = Cbar^T (Cbar Bbar)^-1 Cbar + N^T P_I N`` (4.34)/(C.24),
+- :func:`q_tilde` - (4.30), :func:`rho_star` - (4.29), :func:`psi_max` - (4.27).
+
+:func:`design_spr` runs the whole rd1 procedure on a :class:`~vfa.controller.plant.Plant`
+and returns a frozen :class:`RD1Design`.
+
+Conventions / free parameters (all settable; names match the CLI):
+
+- ``mu`` = :math:`\\mu^*` of (4.18) (default ``|mu_max| / 2``; must satisfy (4.18)),
+  used in (4.29);
+- ``shift`` = the shift of :math:`\\bar A = A + shift\\,I` used inside ``R^-1`` (4.21)
+  (default ``mu``, the thesis' (4.19)); the printed (4.48) needs ``shift = 0.2``,
+  although the text says :math:`\\bar A = A` and 0.2 violates (4.18);
+- ``pshift`` = the shift of :math:`\\bar A` inside ``H`` (4.23) and ``P_I`` (4.24)
+  (default ``shift`` when it satisfies (4.18), else 0: ``N Abar M`` must be Hurwitz);
+  the printed (4.50) uses 0;
+- ``QI`` = :math:`Q_I` (scalar times I; default: the scalar minimising the bound
+  (4.22), reported as ``qi_rule = "min-eps-bound"``);
+- ``eps`` (default ``1.1 * eps_bar`` of (4.22); if that does not certify, the smallest
+  ``eps`` (bisection) whose certificate verifies, reported as ``eps_rule``);
+- ``rho`` (default ``1.02 * rho*`` of (4.29) when uncertainty bounds are given, else 0).
+
+Examples
+--------
+>>> from vfa.controller.plants import thesis_plant_4_43
+>>> d = design_spr(thesis_plant_4_43(), Q=[1, 1, .01, .01, .01], R=10, eps=10,
+...                shift=0.2, pshift=0.0, QI=80, rho=5)
+>>> d.spr.certified
+True
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.linalg as sla
+from scipy.optimize import minimize_scalar
+
+from .assumptions import check_rd1_assumptions, numerical_rank
+from .certificates import SPRCertificate, check_spr
+from .errors import DesignError
+from .lqr import LQRDesign, design_lqr, weight_matrix
+from .plant import Plant, from_jsonable_float, to_jsonable
+from .squaring_up import SquaringUp, sign_normalize, square_up, squaring_up_from_dict
+
+__all__ = [
+    "mixing_matrix",
+    "null_pair",
+    "rinv_4_21",
+    "lyapunov_PI",
+    "h_4_23",
+    "eps_bound",
+    "qi_minimising_eps_bound",
+    "kyp_P",
+    "q_tilde",
+    "psi_max",
+    "rho_star",
+    "EpsBound",
+    "RD1Design",
+    "design_spr",
+]
+
+
+# --------------------------------------------------------------------------------------
+# building blocks
+# --------------------------------------------------------------------------------------
+def mixing_matrix(Bbar, C, variant: str = "svd") -> np.ndarray:
+    """Output mixing ``S`` (p x p) with ``S C Bbar`` symmetric positive definite.
+
+    ``variant="svd"`` (4.38)/(4.39) with ``R_v0 = I``: ``S = U V^T``, where
+    ``U Sigma V^T = svd(Bbar^T C^T)``; then ``S C Bbar = U Sigma U^T``.
+    ``variant="transpose"`` (4.16): ``S = (C Bbar)^T``; then ``S C Bbar = (C Bbar)^T C Bbar``.
+
+    Examples
+    --------
+    >>> mixing_matrix(np.eye(2), np.array([[0.0, 2.0], [1.0, 0.0]])).tolist()
+    [[0.0, 1.0], [1.0, 0.0]]
+    """
+    Bbar = np.asarray(Bbar, dtype=float)
+    C = np.asarray(C, dtype=float)
+    CB = C @ Bbar
+    if CB.shape[0] != CB.shape[1] or numerical_rank(CB) < CB.shape[0]:
+        raise DesignError(f"C Bbar must be square and invertible (shape {CB.shape}, rank "
+                          f"{numerical_rank(CB)})")
+    if variant == "svd":
+        U, _, Vt = np.linalg.svd(Bbar.T @ C.T)
+        return U @ Vt
+    if variant in ("transpose", "4.16"):
+        return CB.T.copy()
+    raise DesignError(f"mixing matrix variant must be 'svd' or 'transpose', got {variant!r}")
+
+
+def null_pair(Bbar, Cbar) -> tuple[np.ndarray, np.ndarray]:
+    """``M`` (orthonormal basis of null(Cbar), n x (n-p)) and
+    ``N = M^T [I - Bbar (Cbar Bbar)^-1 Cbar]`` ((n-p) x n), so ``Cbar M = 0``,
+    ``N Bbar = 0``, ``N M = I`` (Corollary 3.2, (3.10) with r = 1); ``N A M`` are the
+    zero dynamics of {A, Bbar, Cbar}."""
+    Bbar = np.asarray(Bbar, dtype=float)
+    Cbar = np.asarray(Cbar, dtype=float)
+    n = Bbar.shape[0]
+    M = sign_normalize(sla.null_space(Cbar))
+    N = M.T @ (np.eye(n) - Bbar @ np.linalg.solve(Cbar @ Bbar, Cbar))
+    return M, N
+
+
+def rinv_4_21(Abar, Bbar, Cbar, eps: float) -> np.ndarray:
+    """(4.21): ``R^-1 = (CB)^-1 ((C A B)^T + C A B) (CB)^-1 + eps I`` with bars.
+
+    Returns the matrix even when it is not positive definite (the caller checks)."""
+    CB = Cbar @ Bbar
+    CAB = Cbar @ Abar @ Bbar
+    CBi = np.linalg.inv(CB)
+    R = CBi @ (CAB.T + CAB) @ CBi
+    R = 0.5 * (R + R.T)
+    return R + eps * np.eye(R.shape[0])
+
+
+def lyapunov_PI(Abar, M, N, QI) -> np.ndarray:
+    """(4.24): ``P_I (N Abar M) + (N Abar M)^T P_I = -Q_I``.
+
+    Raises :class:`DesignError` when ``N Abar M`` is not Hurwitz (then ``P_I`` is not
+    positive definite - e.g. when the shift of Abar violates (4.18))."""
+    Z = N @ Abar @ M
+    k = Z.shape[0]
+    QIm = weight_matrix(QI, k, "QI")
+    ez = np.linalg.eigvals(Z)
+    if k and not np.all(ez.real < 0):
+        raise DesignError(
+            f"(4.24): zero dynamics N Abar M not Hurwitz (max Re = {max(ez.real):.4g}); "
+            "the shift of Abar must satisfy (4.18)"
+        )
+    P = sla.solve_continuous_lyapunov(Z.T, -QIm)
+    return 0.5 * (P + P.T)
+
+
+def h_4_23(Abar, Bbar, Cbar, M, N, PI) -> np.ndarray:
+    """(4.23): ``H = M^T Abar^T Cbar^T + P_I N Abar Bbar`` ((n-p) x p)."""
+    return M.T @ Abar.T @ Cbar.T + PI @ N @ Abar @ Bbar
+
+
+@dataclass(frozen=True)
+class EpsBound:
+    """The bound (4.22): ``eps_bar = max(eps1, eps2)``."""
+
+    eps1: float
+    eps2: float
+    QI: float
+
+    @property
+    def eps_bar(self) -> float:
+        """``max(eps1, eps2)``."""
+        return max(self.eps1, self.eps2)
+
+
+def eps_bound(Abar_R, Abar_P, Bbar, Cbar, M, N, QI) -> EpsBound:
+    """(4.22) with ``eps1`` from ``Abar_R`` (the Abar of (4.21)) and ``eps2`` from
+    ``H``, ``P_I`` built with ``Abar_P`` ((4.23)-(4.24)); ``QI`` scalar."""
+    CB = Cbar @ Bbar
+    CBi = np.linalg.inv(CB)
+    CAB = Cbar @ Abar_R @ Bbar
+    e1 = float(np.max(np.linalg.eigvals(-CBi @ (CAB.T + CAB) @ CBi).real))
+    PI = lyapunov_PI(Abar_P, M, N, QI)
+    H = h_4_23(Abar_P, Bbar, Cbar, M, N, PI)
+    k = M.shape[1]
+    QIm = weight_matrix(QI, k, "QI")
+    E2 = CBi.T @ H.T @ np.linalg.solve(QIm, H) @ CBi
+    e2 = float(np.max(np.linalg.eigvals(E2).real)) if k else 0.0
+    return EpsBound(e1, e2, float(np.mean(np.diag(QIm))) if k else float(np.asarray(QI).mean()))
+
+
+def qi_minimising_eps_bound(Abar_R, Abar_P, Bbar, Cbar, M, N) -> EpsBound:
+    """The scalar ``Q_I = q I`` that minimises ``eps_bar`` of (4.22) (1-D search in log q)."""
+    def f(lq: float) -> float:
+        return eps_bound(Abar_R, Abar_P, Bbar, Cbar, M, N, float(np.exp(lq))).eps_bar
+
+    grid = np.linspace(np.log(1e-6), np.log(1e8), 57)
+    vals = [f(g) for g in grid]
+    i = int(np.argmin(vals))
+    lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
+    res = minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": 1e-6})
+    q = float(np.exp(res.x)) if res.fun <= vals[i] else float(np.exp(grid[i]))
+    return eps_bound(Abar_R, Abar_P, Bbar, Cbar, M, N, q)
+
+
+def kyp_P(Bbar, Cbar, N, PI) -> np.ndarray:
+    """(4.34)/(C.24): ``P = Cbar^T (Cbar Bbar)^-1 Cbar + N^T P_I N`` (then ``P Bbar = Cbar^T``)."""
+    P = Cbar.T @ np.linalg.solve(Cbar @ Bbar, Cbar) + N.T @ PI @ N
+    return 0.5 * (P + P.T)
+
+
+def q_tilde(Bbar, Cbar, N, H, Rinv, eps: float, QI) -> np.ndarray:
+    """(4.30): ``-N^T H (CB)^-1 Cbar - Cbar^T (CB)^-1 H^T N + Cbar^T (R^-1 + eps I) Cbar
+    + N^T Q_I N``."""
+    CBi = np.linalg.inv(Cbar @ Bbar)
+    X = N.T @ H @ CBi @ Cbar
+    k = N.shape[0]
+    Qt = -X - X.T + Cbar.T @ (Rinv + eps * np.eye(Rinv.shape[0])) @ Cbar
+    Qt = Qt + N.T @ weight_matrix(QI, k, "QI") @ N
+    return 0.5 * (Qt + Qt.T)
+
+
+def psi_max(S1C, Lambda_max: float, Theta_max: float, l_phi: float = 1.0) -> float:
+    """(4.27): ``Psi_max = l_phi^2 / 4 * Lambda_max^2 * Theta_max^2 * ||S_1 C||``."""
+    return float(l_phi**2 / 4.0 * Lambda_max**2 * Theta_max**2 * np.linalg.norm(S1C, 2))
+
+
+def rho_star(Psi_max: float, S1, S, mu: float, Qt) -> float:
+    """(4.29): ``Psi_max^2 ||S_1||^2 / (2 mu^2 lambda_min(Q~) lambda_min(S^T S))``
+    (``inf`` when ``lambda_min(Q~) <= 0``)."""
+    lq = float(np.min(np.linalg.eigvalsh(Qt)))
+    ls = float(np.min(np.linalg.eigvalsh(S.T @ S)))
+    if lq <= 0 or mu <= 0:
+        return float("inf")
+    return float(Psi_max**2 * np.linalg.norm(S1, 2) ** 2 / (2 * mu**2 * lq * ls))
+
+
+# --------------------------------------------------------------------------------------
+# the record
+# --------------------------------------------------------------------------------------
+_ARRAYS = ("K", "S", "S1", "Cbar", "Rinv", "L", "L_rho", "P", "P_I", "H", "M", "N",
+           "Q_tilde")
+
+
+@dataclass(frozen=True, eq=False)
+class RD1Design:
+    """Relative-degree-one SPR/LTR design (Steps 4.3-4.6) with its certificates.
+
+    Array attributes (thesis notation): ``K`` (4.45), ``S`` (4.47), ``S1`` (4.49),
+    ``Cbar`` (4.17), ``Rinv`` (4.21), ``L`` (4.20)/(4.48), ``L_rho`` (4.28)/(4.51),
+    ``P`` (4.34)/(4.50), ``P_I`` (4.24), ``H`` (4.23), ``M``, ``N`` (Cor. 3.2),
+    ``Q_tilde`` (4.30); ``squaring`` holds ``B_s1`` / ``Bbar`` (4.15)/(4.46).
+
+    Certificates: ``spr`` (nominal, with ``L_rho``), ``spr_L`` (nominal, with ``L``),
+    ``spr_uncertain`` (``A + B Lambda* Theta*^T`` with ``L_rho`` when the plant carries
+    the true uncertainty, else None).
+    """
+
+    plant: Plant
+    lqr: LQRDesign
+    squaring: SquaringUp
+    K: np.ndarray
+    S: np.ndarray
+    S1: np.ndarray
+    Cbar: np.ndarray
+    Rinv: np.ndarray
+    L: np.ndarray
+    L_rho: np.ndarray
+    P: np.ndarray
+    P_I: np.ndarray
+    H: np.ndarray
+    M: np.ndarray
+    N: np.ndarray
+    Q_tilde: np.ndarray
+    params: dict = field(default_factory=dict)
+    bounds: dict = field(default_factory=dict)
+    spr: SPRCertificate | None = None
+    spr_L: SPRCertificate | None = None
+    spr_uncertain: SPRCertificate | None = None
+    margins: Any = None
+    notes: tuple[str, ...] = ()
+    kind: str = "rd1"
+
+    @property
+    def Bbar(self) -> np.ndarray:
+        """``[B, B_s1]`` (4.15)."""
+        return self.squaring.Bbar
+
+    @property
+    def Bbar1(self) -> np.ndarray:
+        """The squared-up input path of the KYP equality (= ``Bbar`` for rd1)."""
+        return self.squaring.Bbar
+
+    @property
+    def B_s1(self) -> np.ndarray:
+        """Pseudo-input path (4.46)."""
+        return self.squaring.B_s1
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict with keys ``kind, plant, K, S, S1, Rinv, L, L_rho, P, Bbar1,
+        B_s1, spr, spr_L, spr_uncertain, margins, classical_margins, params, bounds,
+        squaring, lqr, notes`` (+ ``Cbar, P_I, H, M, N, Q_tilde``)."""
+        out: dict[str, Any] = {"kind": self.kind, "plant": self.plant.to_dict()}
+        for k in _ARRAYS:
+            out[k] = getattr(self, k)
+        out["Bbar1"] = self.Bbar1
+        out["B_s1"] = self.B_s1
+        out["squaring"] = self.squaring.to_dict()
+        out["lqr"] = self.lqr.to_dict()
+        out["lqr"].pop("plant", None)
+        out["params"] = dict(self.params)
+        out["bounds"] = dict(self.bounds)
+        for k in ("spr", "spr_L", "spr_uncertain"):
+            c = getattr(self, k)
+            out[k] = None if c is None else c.to_dict()
+        if self.margins is not None:
+            out.update(self.margins.to_summary())
+        out["notes"] = list(self.notes)
+        return to_jsonable(out)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> RD1Design:
+        """Inverse of :meth:`to_dict`."""
+        from .margins import LoopMargins
+
+        plant = Plant.from_dict(d["plant"])
+        lq = dict(d["lqr"])
+        lq["plant"] = d["plant"]
+        arrays = {k: np.array(d[k], dtype=float) for k in _ARRAYS}
+        certs = {k: (None if d.get(k) is None else SPRCertificate.from_dict(d[k]))
+                 for k in ("spr", "spr_L", "spr_uncertain")}
+        return cls(
+            plant=plant, lqr=LQRDesign.from_dict(lq),
+            squaring=squaring_up_from_dict(d["squaring"], plant.B), **arrays,
+            params=dict(d.get("params", {})), bounds=dict(d.get("bounds", {})), **certs,
+            margins=LoopMargins.from_summary(d) if "margins" in d else None,
+            notes=tuple(d.get("notes", ())), kind=d.get("kind", "rd1"),
+        )
+
+
+# --------------------------------------------------------------------------------------
+# the procedure
+# --------------------------------------------------------------------------------------
+def _scalar(x: Any, name: str) -> float:
+    a = np.asarray(x, dtype=float)
+    if a.ndim == 0:
+        return float(a)
+    if a.ndim == 2 and np.allclose(a, a[0, 0] * np.eye(a.shape[0])):
+        return float(a[0, 0])
+    raise DesignError(f"{name} must be a scalar (times identity), got shape {a.shape}")
+
+
+def _nominal_L(A, Bbar, Cbar, S, M, N, n, eps, shift, pshift, QI):
+    AbarR = A + shift * np.eye(n)
+    AbarP = A + pshift * np.eye(n)
+    Rinv = rinv_4_21(AbarR, Bbar, Cbar, eps)
+    L = Bbar @ Rinv @ S                                            # (4.20)
+    PI = lyapunov_PI(AbarP, M, N, QI)                              # (4.24)
+    H = h_4_23(AbarP, Bbar, Cbar, M, N, PI)                        # (4.23)
+    P = kyp_P(Bbar, Cbar, N, PI)                                   # (4.34)
+    return Rinv, L, PI, H, P
+
+
+def design_spr(
+    plant: Plant,
+    Q: Any = 1.0,
+    R: Any = 1.0,
+    eps: float | None = None,
+    rho: float | None = None,
+    mu: float | None = None,
+    shift: float | None = None,
+    pshift: float | None = None,
+    QI: Any = None,
+    S_variant: str = "svd",
+    squaring: str = "II",
+    squaring_lqr: str | bool = "auto",
+    Lambda_max: float | None = None,
+    Theta_max: float | None = None,
+    l_phi: float = 1.0,
+    Psi_max: float | None = None,
+    rho_factor: float = 1.02,
+    eps_factor: float = 1.1,
+    check_assumptions: bool = True,
+    margins: bool = True,
+    **_ignored: Any,
+) -> RD1Design:
+    """Relative-degree-one SPR/LTR design (Steps 4.1, 4.3-4.6) for any plant of (4.5).
+
+    Parameters
+    ----------
+    plant : Plant
+        Augmented plant (4.5) with ``p >= m`` and ``rank(CB) = m``.
+    Q, R : scalar or array
+        LQR weights of Step 4.3.
+    eps : float, optional
+        :math:`\\epsilon` of (4.21); default from the bound (4.22) (see module doc).
+    rho : float, optional
+        :math:`\\rho` of (4.28); default ``rho_factor * rho*`` (4.29) when ``Psi_max`` or
+        ``Lambda_max``/``Theta_max`` are given, else 0.
+    mu, shift, pshift, QI
+        See the module docstring.
+    S_variant : {"svd", "transpose"}
+        (4.38)-svd rule (thesis, default) or (4.16).
+    squaring : {"II", "I"}
+        Squaring-up case (Lemma 4.2 uses II); ``squaring_lqr`` as in
+        :func:`~vfa.controller.squaring_up.square_up_case2` (``"auto"`` skips (C.20)
+        when A~22* is Hurwitz).
+    Lambda_max, Theta_max, l_phi, Psi_max
+        Uncertainty bounds of Assumptions 4.5-4.6 for (4.27); ``Psi_max`` overrides.
+    check_assumptions : bool
+        Run Step 4.1 first (raises :class:`~vfa.controller.errors.AssumptionError`).
+    margins : bool
+        Compute the baseline input-loop margins (with ``L_rho``).
+    """
+    notes: list[str] = []
+    if check_assumptions:
+        check_rd1_assumptions(plant)
+    A, B, C = plant.A, plant.B, plant.C
+    n, m, p = plant.n, plant.m, plant.p
+    lq = design_lqr(plant, Q=Q, R=R, margins=margins)                 # Step 4.3
+    if p > m:                                                         # Step 4.4
+        sq = square_up(A, B, C, case=squaring, lqr=squaring_lqr)
+    else:
+        from .assumptions import transmission_zeros
+
+        z = transmission_zeros(A, B, C)
+        sq = SquaringUp("none", B, np.zeros((n, 0)), B.copy(), np.zeros((p, 0)), z, z, False,
+                        np.zeros(0))
+    Bbar = sq.Bbar
+    if sq.case == "I":
+        raise DesignError("rd1 SPR design needs Case II squaring-up (pseudo-inputs of relative "
+                          "degree one, Lemma 4.2); Case I adds feedthrough")
+    S = mixing_matrix(Bbar, C, S_variant)                             # (4.16)/(4.38)
+    S1 = S[:m]
+    Cbar = S @ C                                                      # (4.17)
+    mu_max = sq.mu_max
+    if mu is None:
+        mu = 0.5 * abs(mu_max) if np.isfinite(mu_max) else 1.0
+    mu = float(mu)
+    if np.isfinite(mu_max) and not (0 < mu < abs(mu_max)):
+        raise DesignError(f"(4.18) violated: need 0 < mu* < |mu_max| = {abs(mu_max):.4g}, "
+                          f"got mu* = {mu:.4g}")
+    shift = mu if shift is None else float(shift)
+    if np.isfinite(mu_max) and not (0 <= shift < abs(mu_max)):
+        notes.append(f"shift = {shift:g} of Abar in (4.21) violates (4.18) "
+                     f"(|mu_max| = {abs(mu_max):.4g}); used as given")
+    if pshift is None:
+        pshift = shift if (not np.isfinite(mu_max) or 0 <= shift < abs(mu_max)) else 0.0
+    pshift = float(pshift)
+    M, N = null_pair(Bbar, Cbar)
+    AbarR = A + shift * np.eye(n)
+    AbarP = A + pshift * np.eye(n)
+    if QI is None:
+        eb = qi_minimising_eps_bound(AbarR, AbarP, Bbar, Cbar, M, N)
+        QI = eb.QI
+        qi_rule = "min-eps-bound"
+    else:
+        QI = _scalar(QI, "QI")
+        eb = eps_bound(AbarR, AbarP, Bbar, Cbar, M, N, QI)
+        qi_rule = "given"
+    eps_rule = "given"
+    if eps is None:
+        eps = eps_factor * eb.eps_bar if eb.eps_bar > 0 else 1.0
+        eps_rule = f"{eps_factor:g} x bound (4.22)"
+    eps = float(eps)
+
+    def attempt(e: float):
+        Rinv, L, PI, H, P = _nominal_L(A, Bbar, Cbar, S, M, N, n, e, shift, pshift, QI)
+        cert = check_spr(A, L, C, Bbar, S, P)
+        return Rinv, L, PI, H, P, cert
+
+    Rinv, L, PI, H, P, cert_L = attempt(eps)
+    if not cert_L.certified and eps_rule != "given":
+        lo, hi = eps, eps
+        for _ in range(60):
+            hi *= 2.0
+            if attempt(hi)[-1].certified:
+                break
+        else:
+            raise DesignError("no eps up to 2^60 x bound certifies the SPR design: "
+                              + cert_L.reason)
+        for _ in range(50):
+            mid = 0.5 * (lo + hi)
+            if attempt(mid)[-1].certified:
+                hi = mid
+            else:
+                lo = mid
+            if hi - lo <= 1e-6 * hi:
+                break
+        eps = hi
+        eps_rule = "smallest eps whose certificate verifies (bound (4.22) did not certify)"
+        Rinv, L, PI, H, P, cert_L = attempt(eps)
+    if eps <= eb.eps_bar:
+        notes.append(f"eps = {eps:g} does not satisfy the bound (4.22) eps > {eb.eps_bar:.4g}; "
+                     f"certificate {'verifies' if cert_L.certified else 'FAILS'}")
+    if np.min(np.linalg.eigvalsh(Rinv)) <= 0:
+        notes.append("R^-1 (4.21) is not positive definite")
+    Qt = q_tilde(Bbar, Cbar, N, H, Rinv, eps, QI)                     # (4.30)
+    # Step 4.6
+    if Psi_max is None and Lambda_max is not None and Theta_max is not None:
+        Psi_max = psi_max(S1 @ C, Lambda_max, Theta_max, l_phi)
+    rs = rho_star(Psi_max, S1, S, mu, Qt) if Psi_max is not None else None
+    if rho is None:
+        rho = 0.0 if rs is None else rho_factor * rs
+        rho_rule = "no uncertainty bound given: rho = 0" if rs is None else \
+            f"{rho_factor:g} x rho* (4.29)"
+        if rs is not None and not np.isfinite(rs):
+            raise DesignError("(4.29): rho* is infinite (lambda_min(Q~) <= 0); give rho")
+    else:
+        rho_rule = "given"
+    rho = float(rho)
+    if rs is not None and rho <= rs:
+        notes.append(f"rho = {rho:g} does not satisfy (4.29) rho > rho* = {rs:.4g}")
+    L_rho = L + rho * Bbar @ S                                        # (4.28)
+    cert = check_spr(A, L_rho, C, Bbar, S, P)
+    cert_unc = None
+    if plant.Theta is not None:
+        cert_unc = check_spr(A, L_rho, C, Bbar, S, P, B=B, Theta=plant.Theta,
+                             Lambda=plant.lambda_star())
+    mg = None
+    if margins:
+        from .margins import input_loop_margins, observer_loop
+
+        mg = input_loop_margins(observer_loop(A, B, C, lq.K, L_rho))
+    lqt = float(np.min(np.linalg.eigvalsh(Qt)))
+    params = {"Q": lq.Q, "R": lq.R, "eps": eps, "eps_rule": eps_rule, "rho": rho,
+              "rho_rule": rho_rule, "mu": mu, "shift": shift, "pshift": pshift, "QI": QI,
+              "qi_rule": qi_rule, "S_variant": S_variant, "squaring": sq.case,
+              "Lambda_max": Lambda_max, "Theta_max": Theta_max, "l_phi": l_phi}
+    bounds = {"eps1": eb.eps1, "eps2": eb.eps2, "eps_bar": eb.eps_bar, "mu_max": mu_max,
+              "Psi_max": Psi_max, "rho_star": rs, "lambda_min_Q_tilde": lqt,
+              "lambda_min_P": float(np.min(np.linalg.eigvalsh(P))),
+              "CbarBbar_eigs": np.linalg.eigvalsh(0.5 * (Cbar @ Bbar + (Cbar @ Bbar).T))}
+    return RD1Design(
+        plant=plant, lqr=lq, squaring=sq, K=lq.K, S=S, S1=S1, Cbar=Cbar, Rinv=Rinv, L=L,
+        L_rho=L_rho, P=P, P_I=PI, H=H, M=M, N=N, Q_tilde=Qt, params=params,
+        bounds={k: (from_jsonable_float(v) if isinstance(v, float) else v)
+                for k, v in bounds.items()},
+        spr=cert, spr_L=cert_L, spr_uncertain=cert_unc, margins=mg, notes=tuple(notes),
+    )
