@@ -5,6 +5,9 @@ PY     := $(VENV)/bin/python
 VFA    := $(VENV)/bin/vfa
 OUT    ?= out
 STAMP  := $(VENV)/.installed
+# small matrices: single-threaded BLAS is faster (see sim/cli.py)
+export OPENBLAS_NUM_THREADS ?= 1
+export OMP_NUM_THREADS ?= 1
 
 .PHONY: install demo test lint trim-grid tables codegen bench clean
 

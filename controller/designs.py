@@ -3,7 +3,8 @@
 Keyword parameters follow the CLI names: ``Q, R`` (diagonal arrays or scalar),
 ``eps, rho, mu, shift, QI`` (rd1), ``v, Qv0, Rv0`` (obltr). Every design accepts
 (and ignores) the parameters of the others, so a CLI can pass one parameter set.
-D2 registers ``rd2``, ``rd3``, ``rd`` with :func:`register`.
+The higher relative-degree designs ``rd2``, ``rd3`` and ``rd`` (any ``r``, with ``r=N``)
+are registered here as well; :func:`register` adds user designs.
 
 Every record has ``to_dict()`` (JSON-ready) and ``from_dict`` (see :data:`RECORDS`,
 :func:`design_from_dict`).
@@ -20,17 +21,21 @@ Examples
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any
 
 from .errors import DesignError
+from .filters import high_order_tuner, rd_filters
 from .lqr import LQRDesign, design_lqr
 from .obltr import OBLTRDesign, design_obltr
-from .plant import Plant
+from .plant import Plant, to_jsonable
+from .rd2 import design_rd2
+from .rd3 import design_rd3
+from .rd_general import RdDesign, design_rd, f_operator
 from .spr import RD1Design, design_spr
 
 __all__ = ["DESIGNS", "RECORDS", "register", "design_lqr", "design_rd1", "design_obltr",
-           "design_from_dict"]
+           "design_rd_any", "design_from_dict", "RD_PARAMS", "IGNORED_PARAMS"]
 
 
 def design_rd1(plant: Plant, **params: Any) -> RD1Design:
@@ -63,3 +68,72 @@ def design_from_dict(d: dict[str, Any]) -> Any:
     if kind not in RECORDS:
         raise DesignError(f"unknown design kind {kind!r} (known: {sorted(RECORDS)})")
     return RECORDS[kind].from_dict(d)
+
+
+#: Parameters understood by the rd2/rd3/rd designs.
+RD_PARAMS = frozenset({"a", "Q", "R", "eps", "shift", "QI", "eps_margin", "Lambda_max",
+                       "Psi_max", "gamma", "squaring_lqr", "Q22", "R22", "mu_xi", "mu_nu",
+                       "margins"})
+#: Parameters of other designs (rd1/obltr) that rd2/rd3/rd accept and ignore (D1's rule).
+IGNORED_PARAMS = frozenset({"rho", "mu", "pshift", "v", "Qv0", "Rv0", "Theta_max", "l_phi",
+                            "S_variant", "squaring", "rho_factor", "eps_factor"})
+
+
+def _split(params: Mapping[str, Any], r: int) -> dict[str, Any]:
+    unknown = set(params) - RD_PARAMS - IGNORED_PARAMS - {"r"}
+    if unknown:
+        raise DesignError(f"unknown parameter(s) for rd{r}: {', '.join(sorted(unknown))}")
+    out = {k: v for k, v in params.items() if k in RD_PARAMS}
+    if r != 3:
+        for k in ("gamma", "mu_xi", "mu_nu"):
+            out.pop(k, None)
+    if r < 2:
+        for k in ("a", "gamma", "eps_margin", "Q22", "R22"):
+            out.pop(k, None)
+    return out
+
+
+def _rd2(plant: Plant, **params: Any) -> RdDesign:
+    return design_rd2(plant, **_split(params, 2))
+
+
+def _rd3(plant: Plant, **params: Any) -> RdDesign:
+    return design_rd3(plant, **_split(params, 3))
+
+
+def design_rd_any(plant: Plant, r: Any = None, **params: Any) -> Any:
+    """Design for relative degree ``r`` (dispatch in the module docstring).
+
+    Examples
+    --------
+    >>> from vfa.controller.vfa_plant import corrected_6_89
+    >>> design_rd_any(corrected_6_89(), r=3).name
+    'rd3'
+    """
+    if r is None:
+        raise DesignError("design 'rd' needs the relative degree: --param r=N")
+    r = int(float(r))
+    if r == 1:
+        return DESIGNS["rd1"](plant, **params)
+    if r == 2:
+        return _rd2(plant, **params)
+    if r == 3:
+        return _rd3(plant, **params)
+    kw = _split(params, r)
+    for k in ("Lambda_max", "Psi_max"):
+        kw.pop(k, None)
+    d = design_rd(plant, r, **kw)
+    return d.with_extras(
+        filters={k: f.to_dict() for k, f in rd_filters(d.coeffs).items()},
+        tuner=to_jsonable(high_order_tuner(d.coeffs, plant.m)),
+        F=to_jsonable({f"F_{r}^{i}": list(f_operator(plant.A, plant.B, d.coeffs, i))
+                       for i in range(2, r + 1)}),
+    )
+
+
+register("rd2", _rd2, RdDesign)
+register("rd3", _rd3, RdDesign)
+register("rd", design_rd_any)
+# records of general r have kind "rd4", "rd5", ...: rebuilt by RdDesign as well
+for _r in range(4, 10):
+    register(f"rd{_r}", lambda plant, _r=_r, **kw: design_rd_any(plant, r=_r, **kw), RdDesign)

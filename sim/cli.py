@@ -17,12 +17,18 @@ import importlib
 import os
 import sys
 
+# The designs and simulations work on matrices of size ~10: multithreaded BLAS only adds
+# synchronisation cost (measured: `vfa tables` 7 s single-threaded vs 28 s with 2 threads).
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
 #: Modules that contribute sub-commands, in data-path order.
 COMMAND_MODULES = (
     "vfa.model.cli",
     "vfa.controller.cli",
     "vfa.codegen.cli",
     "vfa.sim.commands",
+    "vfa.sim.campaign.cli",
 )
 
 #: Exceptions that are user-facing failures (bad input, infeasible trim, violated assumption).

@@ -1,0 +1,190 @@
+"""Gain tables: rd1, rd2, rd3 designs at every point of the trim grid (``vfa tables``).
+
+Output ``DIR/tables.json``::
+
+    {"meta": {"config": {...}, "code_version": {...}, "grid_content_hash": ...,
+              "content_hash": "sha256:..."},
+     "points": [{"eta0_deg", "etadot0_deg_s", "designs": {"rd1": OUT, "rd2": OUT,
+                 "rd3": OUT}}, ...]}
+
+Each ``OUT`` is the design record's ``to_dict()`` (same as ``vfa design ... --out``).
+The plant of each point is :func:`~vfa.controller.vfa_plant.plant_from_trim_point` with
+no actuator (rd1), first-order ``tau = 1 s`` (rd2), second-order ``1 rad/s, zeta 0.7``
+(rd3). ``content_hash`` is the sha256 of the canonical JSON of ``points``.
+
+Examples
+--------
+>>> import vfa.controller.designs
+>>> from vfa.controller.designs import DESIGNS
+>>> {"rd2", "rd3", "rd"} <= set(DESIGNS)
+True
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from collections.abc import Callable, Mapping, Sequence
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .designs import DESIGNS
+from .errors import DesignError
+from .plant import to_jsonable
+from .vfa_plant import ACTUATORS, plant_from_trim_point
+
+__all__ = ["design_point", "build_tables",
+           "write_tables", "canonical_json", "content_hash", "code_version", "TABLE_DESIGNS"]
+
+#: Designs tabulated per grid point.
+TABLE_DESIGNS = ("rd1", "rd2", "rd3")
+
+
+# --------------------------------------------------------------------------------------
+# provenance
+# --------------------------------------------------------------------------------------
+def canonical_json(obj: Any) -> str:
+    """Sorted keys, no whitespace (the hash input)."""
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+def content_hash(obj: Any) -> str:
+    """``sha256:<hex>`` of :func:`canonical_json`.
+
+    Examples
+    --------
+    >>> content_hash({"b": 1, "a": 2}) == content_hash({"a": 2, "b": 1})
+    True
+    """
+    return "sha256:" + hashlib.sha256(canonical_json(obj).encode()).hexdigest()
+
+
+def code_version() -> dict[str, str]:
+    """``vfa`` package version and ``git describe`` when available."""
+    try:
+        version = metadata.version("vfa")
+    except metadata.PackageNotFoundError:  # pragma: no cover
+        version = "unknown"
+    out = {"package": "vfa.controller", "version": version}
+    try:
+        res = subprocess.run(["git", "describe", "--always", "--dirty", "--tags"],
+                             cwd=Path(__file__).resolve().parent, capture_output=True,
+                             text=True, timeout=5)
+        if res.returncode == 0 and res.stdout.strip():
+            out["git"] = res.stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return out
+
+
+# --------------------------------------------------------------------------------------
+# tables
+# --------------------------------------------------------------------------------------
+def design_point(point: Mapping[str, Any], designs: Sequence[str] = TABLE_DESIGNS,
+                 params: Mapping[str, Mapping[str, Any]] | None = None,
+                 actuator: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """All designs of one grid point: ``{"rd1": record, ...}`` (records, not dicts).
+
+    Raises (naming the assumption) when a plant violates its design's assumptions or a
+    design is not certified.
+    """
+    params = params or {}
+    act = {"tau": 1.0, "omega_n": 1.0, "zeta": 0.7, **(actuator or {})}
+    out: dict[str, Any] = {}
+    for name in designs:
+        r = int(name[2:]) if name.startswith("rd") and name[2:].isdigit() else None
+        if r is None:
+            raise DesignError(f"table design {name!r} must be rdN")
+        kind = ACTUATORS.get(r)
+        if kind is None:
+            raise DesignError(f"no VFA actuator model for relative degree {r}")
+        kw = {"tau": act["tau"]} if kind == "first" else (
+            {"omega_n": act["omega_n"], "zeta": act["zeta"]} if kind == "second" else {})
+        plant = plant_from_trim_point(dict(point), kind, **kw)
+        rec = DESIGNS[name](plant, **dict(params.get(name, {})))
+        spr = getattr(rec, "spr", None)
+        if spr is None or not spr.certified:
+            raise DesignError(
+                f"{name} at eta0={point.get('eta0_deg')} deg, etadot0="
+                f"{point.get('etadot0_deg_s')} deg/s is not certified: "
+                f"{getattr(spr, 'reason', 'no certificate')}")
+        out[name] = rec
+    return out
+
+
+def build_tables(grid: Mapping[str, Any], designs: Sequence[str] = TABLE_DESIGNS,
+                 params: Mapping[str, Mapping[str, Any]] | None = None,
+                 actuator: Mapping[str, Any] | None = None,
+                 progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """The tables document (module docstring) for a loaded ``trim_grid.json`` dict."""
+    points = grid.get("points") if isinstance(grid, Mapping) else None
+    if not isinstance(points, list) or not points:
+        raise DesignError("trim grid has no 'points' list")
+    rows = []
+    for i, pt in enumerate(points):
+        recs = design_point(pt, designs, params, actuator)
+        rows.append({"eta0_deg": float(pt["eta0_deg"]),
+                     "etadot0_deg_s": float(pt["etadot0_deg_s"]),
+                     "designs": {k: v.to_dict() for k, v in recs.items()}})
+        if progress is not None:
+            eps = ", ".join(
+                f"{k} eps={getattr(v, 'eps', None) or getattr(v, 'params', {}).get('eps'):.4g}"
+                for k, v in recs.items())
+            progress(f"[tables] {i + 1}/{len(points)} eta0={pt['eta0_deg']:g} deg "
+                     f"etadot0={pt['etadot0_deg_s']:g} deg/s: certified ({eps})")
+    rows = to_jsonable(rows)
+    meta = {
+        "config": {"designs": list(designs), "params": to_jsonable(params or {}),
+                   "actuators": {"rd1": "none", "rd2": "first order",
+                                 "rd3": "second order"},
+                   "actuator_params": {"tau": 1.0, "omega_n": 1.0, "zeta": 0.7,
+                                       **(actuator or {})},
+                   "inputs": {"u_e": "d_ao", "u_a": "d_ec"},
+                   "outputs": ["q", "w_eta", "w_Az"]},
+        "grid_content_hash": (grid.get("meta") or {}).get("content_hash"),
+        "code_version": code_version(),
+        "n_points": len(rows),
+        "content_hash": content_hash(rows),
+    }
+    return {"meta": meta, "points": rows}
+
+
+def write_json_atomic(path: str | os.PathLike, doc: Any) -> Path:
+    """Write JSON to ``path`` via a temp file + rename (never a partial file)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as fh:
+            json.dump(doc, fh, indent=1, allow_nan=False)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def write_tables(grid_path: str | os.PathLike, out_dir: str | os.PathLike,
+                 designs: Sequence[str] = TABLE_DESIGNS, verbose: bool = True) -> Path:
+    """Load the grid, build the tables, write ``out_dir/tables.json`` atomically."""
+    with open(grid_path) as fh:
+        grid = json.load(fh)
+    if not isinstance(grid, dict):
+        raise DesignError(f"{grid_path}: not a trim grid file")
+    doc = build_tables(grid, designs,
+                       progress=(lambda s: print(s, file=sys.stderr)) if verbose else None)
+    doc["meta"]["config"]["grid"] = str(grid_path)
+    return write_json_atomic(Path(out_dir) / "tables.json", doc)
+
+
+def _unused() -> None:  # keep numpy imported for doctest namespaces
+    np.zeros(0)

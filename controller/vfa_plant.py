@@ -1,0 +1,349 @@
+"""The design plant of one trim point of the 3-wing VFA, as built in (5.31) / (6.89).
+
+Starting from the h-less linearization ``A6`` (6x6), ``B6`` of a trim point (states
+``V, alpha, theta, q, eta, etadot``), this module builds the augmented design plant
+of Section 5.4 / 6.4:
+
+* inputs ``u_e`` (outer aileron command, ``d_ao``) and ``u_a`` (centre elevator command,
+  ``d_ec``) - the thesis' (2.12) column "delta_e" is ``d_ao``, "delta_a" is ``d_ec``;
+* tracked outputs :math:`z = [\\eta, A_z]` with the thesis' *linear* vertical
+  acceleration :math:`A_z = V_0 (A_{\\alpha\\alpha}\\,\\delta\\alpha + B_{\\alpha,:}\\,\\delta u)`
+  (e.g. ``30 * -4.104 = -123.12`` in (5.31));
+* integral errors :math:`w_\\eta = \\int (\\eta - \\eta_{cmd})`,
+  :math:`w_{A_z} = \\int (A_z - A_{z,cmd})` (Step 5.2 / 6.2, form (4.4));
+* measured :math:`y = [q, w_\\eta, w_{A_z}]`;
+* actuators: none (relative degree one, chapter 4), first order
+  :math:`\\dot\\delta = -\\delta/\\tau + u/\\tau` (5.2)-(5.3), ``tau = 1 s`` (relative degree
+  two), or second order :math:`\\ddot\\delta = -\\omega_n^2 \\delta - 2\\zeta\\omega_n
+  \\dot\\delta + \\omega_n^2 u` (6.45)-(6.46), ``omega_n = 1 rad/s``, ``zeta = 0.7``
+  (relative degree three).
+
+Corrections to the printed (5.31) / (6.89) (see ``controller/NOTES.md``):
+
+1. the ``w_eta`` row integrates ``eta`` (printed: ``q``, which makes ``theta - w_eta`` an
+   uncontrollable mode at 0 and the squaring-up impossible);
+2. ``Bz = [0; -I_2]`` on the two integral-error rows (printed with one row too few);
+3. (6.89) rows 7-10: ``d/dt delta = delta_dot``, ``d/dt delta_dot = -omega_n^2 delta -
+   2 zeta omega_n delta_dot + omega_n^2 u``, and the plant is driven by ``delta`` (printed:
+   the deltas integrate themselves and the plant coupling sits in the rate columns,
+   which gives relative degree two, not three).
+
+Examples
+--------
+>>> P = vfa_design_plant(*thesis_2_12(), V0=30.0, actuator="first")
+>>> P.state_names[-4:]
+('d_ao', 'd_ec', 'w_eta', 'w_Az')
+>>> float(P.A[P.state_names.index("w_Az"), P.state_names.index("alpha")])
+-123.12
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+import numpy as np
+
+from .errors import PlantError
+from .plant import Plant, as_matrix, augment_integral_error
+
+__all__ = [
+    "PLANT_STATES",
+    "TRIM_INPUTS",
+    "DESIGN_INPUTS",
+    "ACTUATORS",
+    "thesis_2_12",
+    "linear_az",
+    "vfa_design_plant",
+    "plant_from_trim_point",
+    "corrected_5_31",
+    "corrected_6_89",
+    "PRINTED_5_31_A",
+    "PRINTED_6_89_A",
+]
+
+Actuator = Literal["none", "first", "second"]
+
+#: States of the h-less linearization (rows/cols of ``A6``).
+PLANT_STATES = ("V", "alpha", "theta", "q", "eta", "etadot")
+#: Inputs of the model layer's linearization (columns of ``B6`` in ``trim_grid.json``).
+TRIM_INPUTS = ("T", "d_ac", "d_ao", "d_ec", "d_eo")
+#: Design inputs: (command name, surface it drives).
+DESIGN_INPUTS = (("u_e", "d_ao"), ("u_a", "d_ec"))
+#: Actuator model per relative degree.
+ACTUATORS = {1: "none", 2: "first", 3: "second"}
+
+# (2.12) as printed: states V, alpha, theta, q, eta, etadot; inputs (delta_e, delta_a)
+# = (d_ao, d_ec). The V row of B is shifted by one column in the thesis (it holds the
+# d_ac, d_ao entries); we keep it as printed since (5.31)/(6.89) print the same numbers.
+_A_2_12 = [
+    [-0.279, 3.476, -32.2, -0.015, 0.514, 0.525],
+    [-0.070, -4.104, 0.0, 1.013, 0.193, 0.100],
+    [0.0, 0.0, 0.0, 1.0, 0.0, 0.0],
+    [0.0, -54.04, 0.0, 0.255, 1.845, 21.41],
+    [0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+    [0.002, 0.044, 0.0, 0.819, -0.075, -6.518],
+]
+_B_2_12 = [
+    [-2.57, -6.47],
+    [-0.795, -0.079],
+    [0.0, 0.0],
+    [5.991, -6.363],
+    [0.0, 0.0],
+    [0.195, -0.034],
+]
+
+#: (5.31) A exactly as printed (10 x 10; w_eta row integrates q: thesis typo).
+PRINTED_5_31_A = (
+    (-0.279, 3.476, -32.2, -0.015, 0.514, 0.525, -2.57, -6.47, 0, 0),
+    (-0.070, -4.104, 0, 1.013, 0.193, 0.100, -0.795, -0.079, 0, 0),
+    (0, 0, 0, 1, 0, 0, 0, 0, 0, 0),
+    (0, -54.04, 0, 0.255, 1.845, 21.41, 5.991, -6.363, 0, 0),
+    (0, 0, 0, 0, 0, 1, 0, 0, 0, 0),
+    (0.002, 0.044, 0, 0.819, -0.075, -6.518, 0.195, -0.034, 0, 0),
+    (0, 0, 0, 0, 0, 0, -1, 0, 0, 0),
+    (0, 0, 0, 0, 0, 0, 0, -1, 0, 0),
+    (0, 0, 0, 1, 0, 0, 0, 0, 0, 0),
+    (0, -123.12, 0, 0, 0, 0, -23.84, -2.376, 0, 0),
+)
+
+#: (6.89) A exactly as printed (12 x 12; rows 7-10 and the plant columns are inconsistent).
+PRINTED_6_89_A = (
+    (-0.279, 3.476, -32.2, -0.015, 0.514, 0.525, 0, 0, -2.57, -6.47, 0, 0),
+    (-0.070, -4.104, 0, 1.013, 0.193, 0.100, 0, 0, -0.795, -0.079, 0, 0),
+    (0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0),
+    (0, -54.04, 0, 0.255, 1.845, 21.41, 0, 0, 5.991, -6.363, 0, 0),
+    (0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0),
+    (0.002, 0.044, 0, 0.819, -0.075, -6.518, 0, 0, 0.195, -0.034, 0, 0),
+    (0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0),
+    (0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0),
+    (0, 0, 0, 0, 0, 0, -1, 0, -1.4, 0, 0, 0),
+    (0, 0, 0, 0, 0, 0, 0, -1, 0, -1.4, 0, 0),
+    (0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0),
+    (0, -123.12, 0, 0, 0, 0, 0, 0, -23.84, -2.376, 0, 0),
+)
+
+
+def thesis_2_12() -> tuple[np.ndarray, np.ndarray]:
+    """The printed linearization (2.12) at eta0 = 10 deg: ``(A6, B6)`` with B6 columns
+    ``(d_ao, d_ec)``.
+
+    Examples
+    --------
+    >>> A6, B6 = thesis_2_12()
+    >>> A6.shape, B6.shape
+    ((6, 6), (6, 2))
+    """
+    return np.array(_A_2_12), np.array(_B_2_12)
+
+
+def linear_az(A6: Any, B6: Any, V0: float) -> tuple[np.ndarray, np.ndarray]:
+    """The thesis' linear vertical acceleration ``A_z = Cz_Az x_p + Dz_Az u``.
+
+    :math:`A_z = V_0 (A_{\\alpha\\alpha}\\,\\delta\\alpha + B_{\\alpha,:}\\,\\delta u)`
+    (only the alpha-alpha element of ``A``; the last row of (4.43) / (5.31)).
+
+    Parameters
+    ----------
+    A6, B6 : array_like
+        h-less linearization (``PLANT_STATES`` order) and its input matrix.
+    V0 : float
+        Trim airspeed (ft/s).
+
+    Returns
+    -------
+    Cz_Az : ndarray, shape (1, 6)
+    Dz_Az : ndarray, shape (1, B6.shape[1])
+
+    Examples
+    --------
+    >>> c, d = linear_az(*thesis_2_12(), V0=30.0)
+    >>> round(float(c[0, 1]), 3), [round(float(v), 3) for v in d[0]]
+    (-123.12, [-23.85, -2.37])
+    """
+    A6 = as_matrix(A6, "A6", (6, 6))
+    B6 = as_matrix(B6, "B6", (6, None))
+    ia = PLANT_STATES.index("alpha")
+    cz = np.zeros((1, 6))
+    cz[0, ia] = V0 * A6[ia, ia]
+    dz = V0 * B6[ia : ia + 1, :]
+    return cz, dz
+
+
+def vfa_design_plant(
+    A6: Any,
+    B6: Any,
+    V0: float,
+    actuator: Actuator = "none",
+    tau: float = 1.0,
+    omega_n: float = 1.0,
+    zeta: float = 0.7,
+    name: str = "",
+    az: tuple[Any, Any] | None = None,
+) -> Plant:
+    """Augmented design plant (4.43)-form / (5.31) / (6.89), corrected (module docstring).
+
+    Parameters
+    ----------
+    A6 : array_like, shape (6, 6)
+        h-less linearization, states ``PLANT_STATES``.
+    B6 : array_like, shape (6, 2)
+        Input columns ``(d_ao, d_ec)``.
+    V0 : float
+        Trim airspeed, scales the linear ``A_z``.
+    actuator : {"none", "first", "second"}
+        Actuator model: relative degree 1, 2 or 3 plant.
+    tau : float
+        First-order actuator time constant (s), (5.2) with ``c = 1/tau``.
+    omega_n, zeta : float
+        Second-order actuator natural frequency (rad/s) and damping (6.45).
+    name : str
+        Label.
+    az : (Cz_Az, Dz_Az), optional
+        The linear ``A_z`` row (1 x 6, 1 x 2); default :func:`linear_az`.
+
+    Returns
+    -------
+    Plant
+        ``B`` is the control input path (``B``, ``B_2`` or ``B_3``), ``B1`` the
+        relative-degree-one uncertainty path ``[B_p; 0; D_z]`` of (5.3)/(6.46),
+        ``Bz``, ``Cz``, ``Dz`` as in (4.4).
+
+    Examples
+    --------
+    >>> P = vfa_design_plant(*thesis_2_12(), V0=30.0, actuator="second")
+    >>> P.n, P.m, P.p
+    (12, 2, 3)
+    """
+    A6 = as_matrix(A6, "A6", (6, 6))
+    B6 = as_matrix(B6, "B6", (6, 2))
+    if actuator not in ("none", "first", "second"):
+        raise PlantError(f"unknown actuator model {actuator!r} (none, first, second)")
+    if tau <= 0 or omega_n <= 0 or zeta <= 0:
+        raise PlantError("actuator parameters tau, omega_n, zeta must be positive")
+    m = 2
+    iq, ie = PLANT_STATES.index("q"), PLANT_STATES.index("eta")
+    cz_az, dz_az = linear_az(A6, B6, V0) if az is None else (
+        as_matrix(az[0], "Cz_Az", (1, 6)), as_matrix(az[1], "Dz_Az", (1, 2)))
+    Cz_p = np.vstack([np.eye(6)[ie : ie + 1], cz_az])  # z = [eta, A_z]
+    Dz_p = np.vstack([np.zeros((1, m)), dz_az])
+    Cp = np.eye(6)[iq : iq + 1]
+    surf = tuple(s for _, s in DESIGN_INPUTS)
+    I2, Z2 = np.eye(m), np.zeros((m, m))
+    if actuator == "none":
+        Ap, Bp, Cpz, Dpz = A6, B6, Cz_p, Dz_p
+        names = PLANT_STATES
+        B1_p = B6
+    elif actuator == "first":
+        c = 1.0 / tau
+        Ap = np.block([[A6, B6], [np.zeros((m, 6)), -c * I2]])
+        Bp = np.vstack([np.zeros((6, m)), c * I2])
+        Cpz = np.hstack([Cz_p, Dz_p])
+        Dpz = np.zeros((2, m))
+        names = PLANT_STATES + surf
+        B1_p = np.vstack([B6, Z2])
+    else:
+        w2, d2 = omega_n**2, 2.0 * zeta * omega_n
+        Ap = np.block(
+            [
+                [A6, B6, np.zeros((6, m))],
+                [np.zeros((m, 6)), Z2, I2],
+                [np.zeros((m, 6)), -w2 * I2, -d2 * I2],
+            ]
+        )
+        Bp = np.vstack([np.zeros((6 + m, m)), w2 * I2])
+        Cpz = np.hstack([Cz_p, Dz_p, np.zeros((2, m))])
+        Dpz = np.zeros((2, m))
+        names = PLANT_STATES + surf + tuple(f"{s}_dot" for s in surf)
+        B1_p = np.vstack([B6, Z2, Z2])
+    Cp_full = np.hstack([Cp, np.zeros((1, Ap.shape[0] - 6))])
+    base = augment_integral_error(Ap, Bp, Cp_full, Cpz, Dpz)
+    B1 = np.vstack([B1_p, Dz_p])
+    return Plant(
+        A=base.A,
+        B=base.B,
+        C=base.C,
+        B1=B1,
+        Bz=base.Bz,
+        Cz=base.Cz,
+        Dz=Dz_p if actuator == "none" else np.zeros((2, m)),
+        state_names=names + ("w_eta", "w_Az"),
+        input_names=tuple(u for u, _ in DESIGN_INPUTS),
+        output_names=("q", "w_eta", "w_Az"),
+        name=name or f"3-wing VFA design plant, actuator={actuator}",
+    )
+
+
+def plant_from_trim_point(
+    point: dict[str, Any], actuator: Actuator = "none", **kwargs: Any
+) -> Plant:
+    """Design plant of one entry of ``trim_grid.json`` (``vfa trim-grid``).
+
+    Uses the point's h-less ``"A6"``, ``"B6"`` (columns ``TRIM_INPUTS``; the design inputs
+    are ``d_ao``, ``d_ec``), ``V0 = x0[0]`` and the model layer's linear A_z row
+    (``"Az_C6"``, ``"Az_D"``) when present, else :func:`linear_az` (the same rule).
+
+    Parameters
+    ----------
+    point : dict
+        One trim point: keys ``"A6"``, ``"B6"``, ``"x0"``, ``"eta0_deg"``,
+        ``"etadot0_deg_s"``.
+    actuator : {"none", "first", "second"}
+    **kwargs
+        Passed to :func:`vfa_design_plant` (``tau``, ``omega_n``, ``zeta``).
+
+    Examples
+    --------
+    >>> A6, B6 = thesis_2_12()
+    >>> B5 = np.zeros((6, 5)); B5[:, 2:4] = B6
+    >>> pt = {"A6": A6, "B6": B5, "x0": [30.0, 0, 0, 0, 0, 0, 0], "eta0_deg": 10.0,
+    ...       "etadot0_deg_s": 0.0}
+    >>> plant_from_trim_point(pt, "first").n
+    10
+    """
+    for key in ("A6", "B6", "x0"):
+        if key not in point:
+            raise PlantError(f"trim point lacks key {key!r}")
+    B6 = as_matrix(point["B6"], "B6", (6, None))
+    if B6.shape[1] == len(TRIM_INPUTS):
+        cols = [TRIM_INPUTS.index(s) for _, s in DESIGN_INPUTS]
+        B6 = B6[:, cols]
+    elif B6.shape[1] != 2:
+        raise PlantError(f"trim point B6 has {B6.shape[1]} columns, expected 5 or 2")
+    V0 = float(np.asarray(point["x0"], dtype=float).ravel()[0])
+    az = None
+    if "Az_C6" in point and "Az_D" in point:   # the model layer's linear A_z row
+        dz = as_matrix(point["Az_D"], "Az_D", (1, None))
+        if dz.shape[1] == len(TRIM_INPUTS):
+            dz = dz[:, [TRIM_INPUTS.index(s) for _, s in DESIGN_INPUTS]]
+        az = (as_matrix(point["Az_C6"], "Az_C6", (1, 6)), dz)
+    label = (
+        f"3-wing VFA eta0={point.get('eta0_deg')} deg, "
+        f"etadot0={point.get('etadot0_deg_s')} deg/s, actuator={actuator}"
+    )
+    return vfa_design_plant(point["A6"], B6, V0, actuator=actuator, name=label, az=az, **kwargs)
+
+
+def corrected_5_31() -> Plant:
+    """(5.31) corrected: (2.12) with first-order actuators, tau = 1 s.
+
+    Examples
+    --------
+    >>> P = corrected_5_31()
+    >>> float(P.A[P.state_names.index("w_eta"), P.state_names.index("eta")])
+    1.0
+    """
+    return vfa_design_plant(*thesis_2_12(), V0=30.0, actuator="first", tau=1.0,
+                            name="(5.31) corrected: w_eta integrates eta, Bz 2 rows")
+
+
+def corrected_6_89() -> Plant:
+    """(6.89) corrected: (2.12) with second-order actuators, 1 rad/s, zeta = 0.7.
+
+    Examples
+    --------
+    >>> P = corrected_6_89()
+    >>> float(P.A[P.state_names.index("d_ao_dot"), P.state_names.index("d_ao_dot")])
+    -1.4
+    """
+    return vfa_design_plant(*thesis_2_12(), V0=30.0, actuator="second", omega_n=1.0,
+                            zeta=0.7, name="(6.89) corrected: consistent actuator rows")
