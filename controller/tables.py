@@ -33,8 +33,6 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from .designs import DESIGNS
 from .errors import DesignError
 from .plant import to_jsonable
@@ -185,6 +183,3 @@ def write_tables(grid_path: str | os.PathLike, out_dir: str | os.PathLike,
     doc["meta"]["config"]["grid"] = str(grid_path)
     return write_json_atomic(Path(out_dir) / "tables.json", doc)
 
-
-def _unused() -> None:  # keep numpy imported for doctest namespaces
-    np.zeros(0)

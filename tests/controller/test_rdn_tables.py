@@ -46,6 +46,20 @@ def test_every_table_design_is_certified(tables):
     assert tables["meta"]["content_hash"] == content_hash(tables["points"])
 
 
+def test_all_75_default_grid_designs_are_certified(tmp_path):
+    """Issue acceptance: 25 default grid points x rd1/rd2/rd3, every certificate verified."""
+    model = pytest.importorskip("vfa.model")
+    from vfa.model.grid import write_trim_grid
+
+    m = model.build_model("thesis")
+    path = write_trim_grid(tmp_path / "trim_grid.json", m, model.trim_grid(m))
+    tab = build_tables(json.loads(path.read_text()))
+    flags = [(pt["eta0_deg"], pt["etadot0_deg_s"], name, d["spr"]["certified"])
+             for pt in tab["points"] for name, d in pt["designs"].items()]
+    assert len(flags) == 75
+    assert all(ok for *_, ok in flags), [f for f in flags if not f[-1]]
+
+
 def test_schedule_interpolates_and_clamps(tables):
     tab = GainTable.from_dict(tables)
     sch = tab.schedule("rd3")
