@@ -1,0 +1,94 @@
+"""Content-hash cache of generated/compiled artefacts in the build directory.
+
+A build is identified by the sha256 of its *inputs*: the gain tables (file content), the
+scenario structure that is compiled in (plant kind, model variant, actuator order, limits,
+outputs), the controller kind and options, the source code that produces the C (the
+``vfa.codegen`` and ``vfa.model`` modules), the CasADi version and the compiler flags.
+A build directory holds ``manifest.json`` with that key; :func:`is_current` compares it,
+:func:`atomic_build` builds into a temporary sibling directory and renames it into place
+only on success (a failed build never leaves a half-written result).
+
+Examples
+--------
+>>> key = build_key({"kind": "rd3"})
+>>> len(key)
+64
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from collections.abc import Callable
+from contextlib import suppress
+from pathlib import Path
+
+import casadi as ca
+
+from . import toolchain
+
+#: Packages whose source text determines the generated C.
+SOURCE_PACKAGES: tuple[str, ...] = ("vfa.codegen", "vfa.model")
+
+
+def source_hash() -> str:
+    """sha256 over the ``*.py`` sources of :data:`SOURCE_PACKAGES` (sorted by name)."""
+    import importlib
+
+    digest = {}
+    for pkg in SOURCE_PACKAGES:
+        base = Path(importlib.import_module(pkg).__file__).resolve().parent
+        for f in sorted(base.glob("*.py")):
+            digest[f"{pkg}/{f.name}"] = f.read_text()
+    if not digest:
+        raise RuntimeError("codegen cache: no source files found to hash")
+    return toolchain.content_hash(digest)
+
+
+def build_key(inputs: dict) -> str:
+    """The cache key of a build: hash of ``inputs`` + code + CasADi version + flags."""
+    return toolchain.content_hash({
+        "inputs": inputs, "code": source_hash(), "casadi": ca.__version__,
+        "cflags": list(toolchain.CFLAGS),
+    })
+
+
+def read_manifest(directory: Path) -> dict | None:
+    """The manifest of a build directory, or None if absent/unreadable."""
+    try:
+        return json.loads((Path(directory) / "manifest.json").read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def is_current(directory: Path, key: str, required: tuple[str, ...] = ()) -> bool:
+    """Whether ``directory`` holds a complete build with cache key ``key``."""
+    man = read_manifest(directory)
+    if not man or man.get("key") != key:
+        return False
+    return all((Path(directory) / r).exists() for r in required)
+
+
+def atomic_build(directory: Path, key: str, build: Callable[[Path], dict]) -> dict:
+    """Run ``build(tmpdir) -> manifest`` and move ``tmpdir`` to ``directory`` on success."""
+    directory = Path(directory)
+    directory.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{directory.name}.", dir=directory.parent))
+    try:
+        manifest = dict(build(tmp))
+        manifest["key"] = key
+        (tmp / "manifest.json").write_text(json.dumps(manifest, indent=1, sort_keys=True))
+        old = None
+        if directory.exists():
+            old = directory.with_name(f".{directory.name}.old.{os.getpid()}")
+            directory.rename(old)
+        tmp.rename(directory)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+        return manifest
+    except BaseException:
+        with suppress(OSError):
+            shutil.rmtree(tmp)
+        raise
