@@ -46,13 +46,15 @@ from .tables import code_version, content_hash, write_json_atomic, write_tables
 __all__ = ["METHODS", "PARAM_NAMES", "parse_params", "run_design", "register"]
 
 METHODS = ("lqr", "rd1", "obltr", "rd2", "rd3", "rd")
-#: name -> kind: "vector" (scalar or comma list), "scalar", "int".
+#: name -> kind: "vector" (scalar or comma list), "scalar", "int", "string";
+#: ``output_scaling`` takes ``rows`` or a comma list of output weights.
 PARAM_NAMES = {
     "Q": "vector", "R": "vector", "eps": "scalar", "rho": "scalar", "mu": "scalar",
     "shift": "scalar", "QI": "scalar", "a": "vector", "Lambda_max": "scalar",
     "Psi_max": "scalar", "v": "scalar", "Qv0": "vector", "Rv0": "vector", "r": "int",
     "gamma": "scalar", "eps_margin": "scalar", "mu_xi": "scalar", "mu_nu": "scalar",
-    "margins": "int",
+    "margins": "int", "eps_factor": "scalar", "eps_rule": "string", "S_variant": "string",
+    "output_scaling": "string_or_vector", "pshift": "scalar",
 }
 
 
@@ -75,8 +77,18 @@ def parse_params(items: list[str] | None) -> dict[str, Any]:
         if name not in PARAM_NAMES:
             raise DesignError(f"unknown parameter {name!r} (known: {', '.join(PARAM_NAMES)})")
         kind = PARAM_NAMES[name]
+        if kind == "string_or_vector":
+            try:
+                [float(v) for v in val.split(",")]
+                kind = "vector"
+            except ValueError:
+                kind = "string"
         try:
-            if kind == "int":
+            if kind == "string":
+                if not val.strip():
+                    raise ValueError(val)
+                out[name] = val.strip()
+            elif kind == "int":
                 f = float(val)
                 if f != int(f):
                     raise ValueError(val)

@@ -12,8 +12,8 @@ Every record has ``to_dict()`` (JSON-ready) and ``from_dict`` (see :data:`RECORD
 Examples
 --------
 >>> from vfa.controller.plants import thesis_plant_4_43
->>> sorted(DESIGNS)[:3]
-['lqr', 'obltr', 'rd1']
+>>> {"lqr", "obltr", "rd1", "rd2", "rd3"} <= set(DESIGNS)
+True
 >>> rec = DESIGNS["lqr"](thesis_plant_4_43(), Q=[1, 1, .01, .01, .01], R=10)
 >>> design_from_dict(rec.to_dict()).K.shape
 (1, 5)
@@ -73,7 +73,7 @@ def design_from_dict(d: dict[str, Any]) -> Any:
 #: Parameters understood by the rd2/rd3/rd designs.
 RD_PARAMS = frozenset({"a", "Q", "R", "eps", "shift", "QI", "eps_margin", "Lambda_max",
                        "Psi_max", "gamma", "squaring_lqr", "Q22", "R22", "mu_xi", "mu_nu",
-                       "margins"})
+                       "margins", "eps_rule", "output_scaling"})
 #: Parameters of other designs (rd1/obltr) that rd2/rd3/rd accept and ignore (D1's rule).
 IGNORED_PARAMS = frozenset({"rho", "mu", "pshift", "v", "Qv0", "Rv0", "Theta_max", "l_phi",
                             "S_variant", "squaring", "rho_factor", "eps_factor"})

@@ -19,7 +19,7 @@ is what (4.53) prints; (4.38) as printed, ``W R_v0^-1/2 = [W_1, W_2]``, would gi
 Certificate: the closed form has none (only ``P_v -> P_0`` as ``v -> 0``, (4.40));
 :func:`kyp_certificate_search` looks for ``P = Cw^T (Cw Bbar)^-1 Cw + N^T W_p N`` with
 ``W_p > 0`` making the Lyapunov inequality hold (the feasibility part of (4.54); no SDP
-solver is used). :func:`min_trace_P0` solves (4.54) itself (SLSQP) and reproduces (4.55).
+solver is used). :func:`min_trace_P0` solves (4.54) itself (log-barrier) and reproduces (4.55).
 
 Examples
 --------
@@ -151,14 +151,18 @@ def kyp_certificate_search(A, L, C, Bbar, S, *, B=None, Theta=None, Lambda=None,
     return P, cert_of(P)
 
 
-def min_trace_P0(A, L, C, Bbar, S, *, margin: float = 1e-9,
+def min_trace_P0(A, L, C, Bbar, S, *,
                  starts: tuple[float, ...] = (1.0,)):
     """(4.54): ``min Tr(W_p^T W_p)`` s.t. ``W_p > 0``, ``(A - LC)^T P + P (A - LC) < 0``,
     ``P = Cw^T (Cw Bbar)^-1 Cw + N^T W_p N`` with ``Cw = S C``.
 
-    Solved without an SDP parser (the thesis used Yalmip): SLSQP on the entries of the
-    symmetric ``W_p`` with the constraint ``lambda_max(Lyap) <= -margin`` from several
-    starting points. The minimiser lies on the boundary of the feasible set (the
+    Solved without an SDP parser (the thesis used Yalmip). The problem is convex with a
+    strictly convex objective, so its minimiser is unique: SLSQP on the entries of the
+    symmetric ``W_p`` (constraint ``lambda_max(Lyap) <= -margin``, from several starting
+    points) finds a strictly feasible point, then a log-barrier path (damped Newton on
+    ``Tr(W_p^2) - mu (log det(-Lyap) + log det W_p)``, ``mu -> 1e-12``) converges to the
+    minimiser independently of round-off (SLSQP alone stalls on the non-smooth
+    ``lambda_max`` constraint). The minimiser lies on the boundary of the feasible set (the
     Lyapunov expression is only semidefinite there), so the returned ``lyap_max_eig`` is
     ~0 and the point does not by itself give a strict certificate.
 
@@ -178,27 +182,71 @@ def min_trace_P0(A, L, C, Bbar, S, *, margin: float = 1e-9,
     P0 = 0.5 * (P0 + P0.T)
     Acl = A - L @ C
     iu = np.triu_indices(k)
+    basis = []
+    for i, j in zip(*iu, strict=True):
+        E = np.zeros((k, k))
+        E[i, j] = E[j, i] = 1.0
+        basis.append(E)
+    dlyap = [Acl.T @ N.T @ E @ N + N.T @ E @ N @ Acl for E in basis]
+    lyap0 = Acl.T @ P0 + P0 @ Acl
 
     def W_of(x):
-        W = np.zeros((k, k))
-        W[iu] = x
-        return W + W.T - np.diag(np.diag(W))
+        return sum(xi * E for xi, E in zip(x, basis, strict=True))
+
+    def lyap(x):
+        return lyap0 + sum(xi * D for xi, D in zip(x, dlyap, strict=True))
 
     def lmax(x):
-        Pm = P0 + N.T @ W_of(x) @ N
-        return float(np.max(np.linalg.eigvalsh(Acl.T @ Pm + Pm @ Acl)))
+        return float(np.max(np.linalg.eigvalsh(lyap(x))))
 
-    cons = [{"type": "ineq", "fun": lambda x: -lmax(x) - margin},
+    # 1) a strictly feasible point (SLSQP with a margin)
+    scale = max(1.0, float(np.linalg.norm(lyap0, 2)))
+    cons = [{"type": "ineq", "fun": lambda x: -lmax(x) - 1e-3 * scale},
             {"type": "ineq", "fun": lambda x: float(np.min(np.linalg.eigvalsh(W_of(x))))}]
     best = None
     for s0 in starts:
         r = _minimize(lambda x: float(np.sum(W_of(x) ** 2)), (s0 * np.eye(k))[iu],
                       constraints=cons, method="SLSQP", options={"maxiter": 500, "ftol": 1e-12})
-        viol = max(lmax(r.x), 0.0)
-        key = (viol > 1e-6 * max(1.0, abs(r.fun)), r.fun)
+        feasible = lmax(r.x) < 0 and np.min(np.linalg.eigvalsh(W_of(r.x))) > 0
+        key = (not feasible, r.fun)
         if best is None or key < best[0]:
             best = (key, r.x)
-    x = best[1]
+    x = np.array(best[1], dtype=float)
+    if lmax(x) >= 0 or np.min(np.linalg.eigvalsh(W_of(x))) <= 0:
+        return P0 + N.T @ W_of(x) @ N, lmax(x), float(np.sum(W_of(x) ** 2))
+
+    # 2) log-barrier path following (damped Newton, exact gradient and Hessian)
+    def phi(x, mu):
+        M, W = -lyap(x), W_of(x)
+        lm, lw = np.linalg.eigvalsh(M), np.linalg.eigvalsh(W)
+        if lm.min() <= 0 or lw.min() <= 0:
+            return np.inf
+        return float(np.sum(W**2) - mu * (np.sum(np.log(lm)) + np.sum(np.log(lw))))
+
+    def grad_hess(x, mu):
+        Mi, Wi, W = np.linalg.inv(-lyap(x)), np.linalg.inv(W_of(x)), W_of(x)
+        dM = [-D for D in dlyap]
+        g = np.array([2 * np.sum(W * E) - mu * (np.trace(Mi @ Dm) + np.trace(Wi @ E))
+                      for E, Dm in zip(basis, dM, strict=True)])
+        nb = len(basis)
+        H = np.empty((nb, nb))
+        for a in range(nb):
+            for b in range(nb):
+                H[a, b] = (2 * np.sum(basis[a] * basis[b])
+                           + mu * (np.trace(Mi @ dM[a] @ Mi @ dM[b])
+                                   + np.trace(Wi @ basis[a] @ Wi @ basis[b])))
+        return g, H
+
+    for mu in np.geomspace(1e-2 * max(1.0, float(np.sum(W_of(x) ** 2))), 1e-12, 21):
+        for _ in range(50):
+            g, H = grad_hess(x, mu)
+            dx = -np.linalg.solve(H, g)
+            if -g @ dx < 1e-16:
+                break
+            t, f0 = 1.0, phi(x, mu)
+            while phi(x + t * dx, mu) > f0 + 0.25 * t * (g @ dx) and t > 1e-12:
+                t *= 0.5
+            x = x + t * dx
     W = W_of(x)
     return P0 + N.T @ W @ N, lmax(x), float(np.sum(W**2))
 

@@ -102,6 +102,8 @@ __all__ = [
     "f_operator",
     "check_rd_assumptions",
     "square_up_rd",
+    "output_weights",
+    "mixing_weighted",
     "spr_pair",
     "KypPieces",
     "kyp_pieces",
@@ -336,9 +338,65 @@ def square_up_rd(A: Any, Br: Any, C: Any, coeffs: Sequence[float], r: int,
 # --------------------------------------------------------------------------------------
 # SPR pair and certificate
 # --------------------------------------------------------------------------------------
-def spr_pair(A: Any, Bbar1: Any, C: Any, eps: float, shift: float = 0.0
-             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(S, R^-1, L)`` of (5.13)-(5.15) / (6.53)-(6.55) for the input path ``Bbar1``.
+def output_weights(C: Any, Bbar1: Any, rule: Any = None) -> np.ndarray:
+    """Output normalisation ``d`` (``p`` positive numbers) of the SPR design.
+
+    The design is carried out for the scaled output :math:`y_s = D y`, ``D = diag(d)``
+    (a choice of output units; the thesis' units are ft/s^2 for ``A_z``, which makes
+    :math:`C\\bar B^1` badly scaled). In the original units this gives
+    :math:`S = (D C \\bar B^1)^T D = (C\\bar B^1)^T D^2` (so :math:`S C \\bar B^1 =
+    (D C\\bar B^1)^T (D C \\bar B^1)` is symmetric positive definite, as (5.13) requires),
+    while :math:`\\bar C = S C`, ``R^-1``, ``L`` and the certificate keep their form.
+
+    Parameters
+    ----------
+    rule : None, "none", "rows" or sequence of p positive numbers
+        ``None``/``"none"``: ``d = 1`` (the thesis' S); ``"rows"``: row equilibration
+        ``d_i = 1 / ||row_i(C Bbar^1)||`` (each output has unit gain from the
+        relative-degree-one input path); a sequence: ``d`` itself.
+
+    Examples
+    --------
+    >>> output_weights(np.eye(2), np.diag([2.0, 0.5]), "rows").tolist()
+    [0.5, 2.0]
+    """
+    C = np.asarray(C, dtype=float)
+    p = C.shape[0]
+    if rule is None or (isinstance(rule, str) and rule.lower() in ("none", "")):
+        return np.ones(p)
+    if isinstance(rule, str):
+        if rule.lower() != "rows":
+            raise DesignError(f"output_scaling must be 'none', 'rows' or {p} positive numbers, "
+                              f"got {rule!r}")
+        nr = np.linalg.norm(C @ np.asarray(Bbar1, dtype=float), axis=1)
+        if not np.all(nr > 0):
+            raise DesignError("output_scaling='rows': a row of C Bbar^1 is zero")
+        return 1.0 / nr
+    d = np.atleast_1d(np.asarray(rule, dtype=float)).ravel()
+    if d.size != p or not np.all(np.isfinite(d)) or not np.all(d > 0):
+        raise DesignError(f"output_scaling: need {p} positive numbers, got {d.tolist()}")
+    return d
+
+
+def mixing_weighted(Bbar1: Any, C: Any, d: Any = None, variant: str = "transpose"
+                    ) -> np.ndarray:
+    """``S`` for output weights ``d`` (:func:`output_weights`): ``S_s D`` with ``S_s`` the
+    mixing matrix (``"transpose"`` (5.13)/(4.16) or ``"svd"`` (4.38)) of ``{Bbar1, D C}``.
+
+    Examples
+    --------
+    >>> mixing_weighted(np.eye(2), np.eye(2), [1.0, 2.0]).tolist()   # (C B)^T D^2
+    [[1.0, 0.0], [0.0, 4.0]]
+    """
+    C = np.asarray(C, dtype=float)
+    dv = np.ones(C.shape[0]) if d is None else np.asarray(d, dtype=float).ravel()
+    return mixing_matrix(np.asarray(Bbar1, dtype=float), dv[:, None] * C, variant) * dv[None, :]
+
+
+def spr_pair(A: Any, Bbar1: Any, C: Any, eps: float, shift: float = 0.0, d: Any = None,
+             variant: str = "transpose") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(S, R^-1, L)`` of (5.13)-(5.15) / (6.53)-(6.55) for the input path ``Bbar1``
+    (``d``: output weights, :func:`mixing_weighted`; default the thesis' ``S``).
 
     Examples
     --------
@@ -350,7 +408,7 @@ def spr_pair(A: Any, Bbar1: Any, C: Any, eps: float, shift: float = 0.0
     A = np.asarray(A, dtype=float)
     Bbar1 = np.asarray(Bbar1, dtype=float)
     C = np.asarray(C, dtype=float)
-    S = mixing_matrix(Bbar1, C, "transpose")
+    S = mixing_weighted(Bbar1, C, d, variant)
     Cbar = S @ C
     Rinv = rinv_4_21(A + shift * np.eye(A.shape[0]), Bbar1, Cbar, eps)
     return S, Rinv, Bbar1 @ Rinv @ S
@@ -382,11 +440,13 @@ class KypPieces:
         return float(max(ev))
 
 
-def kyp_pieces(A: Any, Bbar1: Any, C: Any, shift: float = 0.0) -> KypPieces:
-    """Compute :class:`KypPieces` (module docstring)."""
+def kyp_pieces(A: Any, Bbar1: Any, C: Any, shift: float = 0.0, d: Any = None,
+               variant: str = "transpose", S: Any = None) -> KypPieces:
+    """Compute :class:`KypPieces` (module docstring) for ``S`` = :func:`mixing_weighted`
+    (``d``, ``variant``) or the given ``S``."""
     A = np.asarray(A, dtype=float)
     Bbar1 = np.asarray(Bbar1, dtype=float)
-    S = mixing_matrix(Bbar1, np.asarray(C, dtype=float), "transpose")
+    S = mixing_weighted(Bbar1, C, d, variant) if S is None else np.asarray(S, dtype=float)
     Cbar = S @ np.asarray(C, dtype=float)
     M, N = null_pair(Bbar1, Cbar)
     CB = Cbar @ Bbar1
@@ -547,19 +607,24 @@ def choose_eps(
     certify: Callable[[float], SPRCertificate],
     eps_margin: float = 1.1,
     W: np.ndarray | None = None,
+    rule: str = "bound",
 ) -> tuple[float, str, float]:
     """The thesis' rule for ``eps``; returns ``(eps, eps_rule, eps_min_certified)``.
 
-    ``eps`` given: used as is (``"given"``). Else the bound (``"bound"``, ``eps =
-    eps_margin * bound``) when finite, ``<= EPS_USABLE_MAX`` and certified by ``certify``;
-    else, with ``e_min`` the smallest certifiable eps (``"certificate-search"``),
+    ``eps`` given: used as is (``"given"``). Else (``rule="bound"``, the thesis' rule) the
+    bound (``"bound"``, ``eps = eps_margin * bound``) when finite, ``<= EPS_USABLE_MAX``
+    and certified by ``certify``; else (or with ``rule="min_certified"``), with ``e_min``
+    the smallest certifiable eps (``"certificate-search"``),
     ``eps = max(e_min, 0) + (eps_margin - 1) max(|e_min|, 1)`` (``= eps_margin * e_min``
     for ``e_min >= 1``; positive as (5.14) requires).
     """
+    if rule not in ("bound", "min_certified"):
+        raise DesignError(f"eps_rule must be 'bound' or 'min_certified', got {rule!r}")
     e_min = min_certifiable_eps(pc, W)
     if eps is not None:
         return float(eps), "given", e_min
-    if bound is not None and math.isfinite(bound) and 0 < bound <= EPS_USABLE_MAX:
+    usable = bound is not None and math.isfinite(bound) and 0 < bound <= EPS_USABLE_MAX
+    if rule == "bound" and usable:
         e = eps_margin * bound
         if certify(e).certified:
             return e, "bound", e_min
@@ -727,6 +792,8 @@ def design_rd(
     shift: float = 0.0,
     QI: Any = None,
     eps_margin: float = 1.1,
+    eps_rule: str = "bound",
+    output_scaling: Any = None,
     squaring_lqr: str | bool = "auto",
     Q22: Any = 1.0,
     R22: Any = 1.0,
@@ -756,6 +823,13 @@ def design_rd(
         Use the closed-form ``P`` (4.34) with this ``Q_I`` (default: bounded-real ``P``).
     eps_margin : float
         Safety factor over the bound / the smallest certifiable eps.
+    eps_rule : {"bound", "min_certified"}
+        ``"bound"`` (default, the thesis): the bound (5.16)/(6.56) when usable, else the
+        certificate search; ``"min_certified"``: always ``eps_margin`` x the smallest
+        certifiable eps (:func:`choose_eps`).
+    output_scaling : None, "rows" or sequence
+        Output weights ``d`` (:func:`output_weights`): ``S = (C Bbar^1)^T D^2``; default
+        ``None`` = the thesis' ``S = (C Bbar^1)^T``. Recorded as ``extras["output_weights"]``.
     squaring_lqr, Q22, R22
         Options of the Case II squaring-up (C.20).
     eps_bound_fn : callable, optional
@@ -792,11 +866,12 @@ def design_rd(
     Bbar1 = np.hstack([paths[0], B_s1])
     zeros = transmission_zeros(A, np.hstack([Br, B_s1]), C)
     K, _ = lqr_gain(A, Br, weight_matrix(Q, n, "Q"), weight_matrix(R, m, "R"))
-    pc = kyp_pieces(A, Bbar1, C, shift)
+    dvec = output_weights(C, Bbar1, output_scaling)
+    pc = kyp_pieces(A, Bbar1, C, shift, d=dvec)
     Wfix = None if QI is None else lyapunov_PI(A, pc.M, pc.N, QI)
 
     def build(e: float):
-        S, Rinv, L = spr_pair(A, Bbar1, C, e, shift)
+        S, Rinv, L = spr_pair(A, Bbar1, C, e, shift, d=dvec)
         Acl = A - L @ C
         nA = max(np.linalg.norm(Acl, 2), 1e-300)
 
@@ -813,7 +888,8 @@ def design_rd(
         bound_info = eps_bound_fn(A=A, Br=Br, C=C, coeffs=coeffs, Bbar1=Bbar1, B_s1=B_s1,
                                   pieces=pc)
         bound = float(bound_info.get("eps_bar", math.inf))
-    eps_used, rule, e_min = choose_eps(pc, eps, bound, lambda e: build(e)[-1], eps_margin, Wfix)
+    eps_used, rule, e_min = choose_eps(pc, eps, bound, lambda e: build(e)[-1], eps_margin, Wfix,
+                                       rule=eps_rule)
     S, Rinv, L, P, W, method, cert = build(eps_used)
     if not cert.certified and rule == "certificate-search":
         # a certificate exists, but at large eps rounding in (A - LC)^T P + P (A - LC) can
@@ -828,8 +904,12 @@ def design_rd(
     params = {"a": coeffs, "Q": weight_matrix(Q, n, "Q").diagonal(),
               "R": weight_matrix(R, m, "R").diagonal(), "eps": eps, "shift": shift,
               "QI": QI, "eps_margin": eps_margin, "squaring_lqr": squaring_lqr,
-              "margins": bool(margins)}
+              "margins": bool(margins), "eps_rule": eps_rule,
+              "output_scaling": output_scaling if output_scaling is None or isinstance(
+                  output_scaling, str) else np.asarray(output_scaling, dtype=float)}
     extras: dict[str, Any] = {"eps_bound_detail": bound_info} if bound_info else {}
+    if output_scaling is not None:
+        extras["output_weights"] = dvec
     if margins:
         from .margins import input_loop_margins, observer_loop
 

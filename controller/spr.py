@@ -370,6 +370,8 @@ def design_spr(
     Psi_max: float | None = None,
     rho_factor: float = 1.02,
     eps_factor: float = 1.1,
+    eps_rule: str = "bound",
+    output_scaling: Any = None,
     check_assumptions: bool = True,
     margins: bool = True,
     **_ignored: Any,
@@ -397,6 +399,16 @@ def design_spr(
         when A~22* is Hurwitz).
     Lambda_max, Theta_max, l_phi, Psi_max
         Uncertainty bounds of Assumptions 4.5-4.6 for (4.27); ``Psi_max`` overrides.
+    eps_rule : {"bound", "min_certified"}
+        Only when ``eps`` is not given. ``"bound"`` (default, the thesis' Step 4.5):
+        ``eps_factor`` x the bound (4.22) with the closed-form ``P`` (4.34) (bisection on
+        that ``P`` if it does not verify). ``"min_certified"``: ``eps_factor`` x the
+        smallest ``eps`` for which *some* SPR certificate exists (exact bounded-real test of
+        :func:`vfa.controller.rd_general.min_certifiable_eps`), ``P`` the bounded-real
+        certificate (``P_I`` is then its ``N^T P_I N`` block, ``params["p_rule"]`` says so).
+    output_scaling : None, "rows" or sequence
+        Output weights ``d`` (:func:`vfa.controller.rd_general.output_weights`): ``S`` is
+        the ``S_variant`` rule applied to ``{Bbar, D C}``, times ``D`` (default: none).
     check_assumptions : bool
         Run Step 4.1 first (raises :class:`~vfa.controller.errors.AssumptionError`).
     margins : bool
@@ -420,7 +432,12 @@ def design_spr(
     if sq.case == "I":
         raise DesignError("rd1 SPR design needs Case II squaring-up (pseudo-inputs of relative "
                           "degree one, Lemma 4.2); Case I adds feedthrough")
-    S = mixing_matrix(Bbar, C, S_variant)                             # (4.16)/(4.38)
+    from .rd_general import output_weights
+
+    if eps_rule not in ("bound", "min_certified"):
+        raise DesignError(f"eps_rule must be 'bound' or 'min_certified', got {eps_rule!r}")
+    dvec = output_weights(C, Bbar, output_scaling)
+    S = mixing_matrix(Bbar, dvec[:, None] * C, S_variant) * dvec[None, :]   # (4.16)/(4.38)
     S1 = S[:m]
     Cbar = S @ C                                                      # (4.17)
     mu_max = sq.mu_max
@@ -448,19 +465,51 @@ def design_spr(
         QI = _scalar(QI, "QI")
         eb = eps_bound(AbarR, AbarP, Bbar, Cbar, M, N, QI)
         qi_rule = "given"
-    eps_rule = "given"
-    if eps is None:
+    eps_how = "given"
+    general = eps is None and eps_rule == "min_certified"
+    e_min = None
+    p_rule = f"closed form (4.34), Q_I = {QI:g} I ({qi_rule})"
+    if general:
+        from .rd_general import certificate_P, choose_eps, kyp_pieces
+
+        pc = kyp_pieces(A, Bbar, C, shift, S=S)
+        eps, _, e_min = choose_eps(pc, None, None, lambda e: None, eps_factor,
+                                   rule="min_certified")
+        eps_how = (f"min_certified: {eps_factor:g} x smallest certifiable eps "
+                   f"({e_min:.6g}, bounded-real test)")
+        p_rule = "bounded-real certificate (all P with P Bbar = Cbar^T)"
+    elif eps is None:
         eps = eps_factor * eb.eps_bar if eb.eps_bar > 0 else 1.0
-        eps_rule = f"{eps_factor:g} x bound (4.22)"
+        eps_how = f"{eps_factor:g} x bound (4.22)"
     eps = float(eps)
 
     def attempt(e: float):
-        Rinv, L, PI, H, P = _nominal_L(A, Bbar, Cbar, S, M, N, n, e, shift, pshift, QI)
-        cert = check_spr(A, L, C, Bbar, S, P)
-        return Rinv, L, PI, H, P, cert
+        if not general:
+            Rinv, L, PI, H, P = _nominal_L(A, Bbar, Cbar, S, M, N, n, e, shift, pshift, QI)
+            return Rinv, L, PI, H, P, check_spr(A, L, C, Bbar, S, P)
+        Rinv = rinv_4_21(AbarR, Bbar, Cbar, e)
+        L = Bbar @ Rinv @ S                                        # (4.20)
+        nA = max(np.linalg.norm(A - L @ C, 2), 1e-300)
+
+        def score(P_: np.ndarray) -> float | None:
+            c = check_spr(A, L, C, Bbar, S, P_)
+            return -c.lyap_max_eig / (np.linalg.norm(P_, 2) * nA) if c.certified else None
+
+        P, PI, _ = certificate_P(pc, e, score=score)
+        H = h_4_23(AbarP, Bbar, Cbar, M, N, PI)                    # (4.23) with this P_I
+        return Rinv, L, PI, H, P, check_spr(A, L, C, Bbar, S, P)
 
     Rinv, L, PI, H, P, cert_L = attempt(eps)
-    if not cert_L.certified and eps_rule != "given":
+    if general and not cert_L.certified:
+        # a certificate exists at this eps; move into the feasible set until it verifies
+        for f in (1.5, 2.0, 4.0, 10.0):
+            trial = attempt(eps * f)
+            if trial[-1].certified:
+                eps *= f
+                Rinv, L, PI, H, P, cert_L = trial
+                eps_how += f" (x{f:g} for numerical verification)"
+                break
+    if not cert_L.certified and eps_how != "given" and not general:
         lo, hi = eps, eps
         for _ in range(60):
             hi *= 2.0
@@ -478,14 +527,19 @@ def design_spr(
             if hi - lo <= 1e-6 * hi:
                 break
         eps = hi
-        eps_rule = "smallest eps whose certificate verifies (bound (4.22) did not certify)"
+        eps_how = "smallest eps whose certificate verifies (bound (4.22) did not certify)"
         Rinv, L, PI, H, P, cert_L = attempt(eps)
     if eps <= eb.eps_bar:
         notes.append(f"eps = {eps:g} does not satisfy the bound (4.22) eps > {eb.eps_bar:.4g}; "
                      f"certificate {'verifies' if cert_L.certified else 'FAILS'}")
     if np.min(np.linalg.eigvalsh(Rinv)) <= 0:
         notes.append("R^-1 (4.21) is not positive definite")
-    Qt = q_tilde(Bbar, Cbar, N, H, Rinv, eps, QI)                     # (4.30)
+    if general:   # Q_I of (4.24) that this P_I solves (for (4.30) only)
+        Zp = N @ AbarP @ M
+        QI_used: Any = -(PI @ Zp + Zp.T @ PI)
+    else:
+        QI_used = QI
+    Qt = q_tilde(Bbar, Cbar, N, H, Rinv, eps, QI_used)                # (4.30)
     # Step 4.6
     if Psi_max is None and Lambda_max is not None and Theta_max is not None:
         Psi_max = psi_max(S1 @ C, Lambda_max, Theta_max, l_phi)
@@ -513,10 +567,14 @@ def design_spr(
 
         mg = input_loop_margins(observer_loop(A, B, C, lq.K, L_rho))
     lqt = float(np.min(np.linalg.eigvalsh(Qt)))
-    params = {"Q": lq.Q, "R": lq.R, "eps": eps, "eps_rule": eps_rule, "rho": rho,
+    params = {"Q": lq.Q, "R": lq.R, "eps": eps, "eps_rule": eps_how, "rho": rho,
               "rho_rule": rho_rule, "mu": mu, "shift": shift, "pshift": pshift, "QI": QI,
               "qi_rule": qi_rule, "S_variant": S_variant, "squaring": sq.case,
-              "Lambda_max": Lambda_max, "Theta_max": Theta_max, "l_phi": l_phi}
+              "Lambda_max": Lambda_max, "Theta_max": Theta_max, "l_phi": l_phi,
+              "eps_rule_option": eps_rule, "eps_min_certified": e_min, "p_rule": p_rule,
+              "output_scaling": output_scaling if output_scaling is None or isinstance(
+                  output_scaling, str) else np.asarray(output_scaling, dtype=float),
+              "output_weights": dvec}
     bounds = {"eps1": eb.eps1, "eps2": eb.eps2, "eps_bar": eb.eps_bar, "mu_max": mu_max,
               "Psi_max": Psi_max, "rho_star": rs, "lambda_min_Q_tilde": lqt,
               "lambda_min_P": float(np.min(np.linalg.eigvalsh(P))),

@@ -8,6 +8,9 @@ Output ``DIR/tables.json``::
                  "rd3": OUT}}, ...]}
 
 Each ``OUT`` is the design record's ``to_dict()`` (same as ``vfa design ... --out``).
+The designs use the simulation-ready table parameters :data:`TABLE_PARAMS` with the LQR
+weights of :func:`bryson_weights` (explicit ``params`` override them per design); the
+reasons and the numbers are in ``controller/NOTES.md``, "Table designs for simulation".
 The plant of each point is :func:`~vfa.controller.vfa_plant.plant_from_trim_point` with
 no actuator (rd1), first-order ``tau = 1 s`` (rd2), second-order ``1 rad/s, zeta 0.7``
 (rd3). ``content_hash`` is the sha256 of the canonical JSON of ``points``.
@@ -38,11 +41,55 @@ from .errors import DesignError
 from .plant import to_jsonable
 from .vfa_plant import ACTUATORS, plant_from_trim_point
 
-__all__ = ["design_point", "build_tables",
-           "write_tables", "canonical_json", "content_hash", "code_version", "TABLE_DESIGNS"]
+__all__ = ["design_point", "build_tables", "write_tables", "canonical_json", "content_hash",
+           "code_version", "TABLE_DESIGNS", "TABLE_PARAMS", "BRYSON_MAX", "bryson_weights",
+           "table_params"]
 
 #: Designs tabulated per grid point.
 TABLE_DESIGNS = ("rd1", "rd2", "rd3")
+
+#: Bryson's rule for the LQR gain K of the tables (the thesis gives no Q, R for
+#: chapters 5-6): ``Q_ii = 1 / x_i,max^2``, ``R = 1 / u_max^2``. Largest acceptable values:
+#: integral errors w_eta 0.2 rad s (11.5 deg s), w_Az 5 ft/s; every other state 30 (its
+#: units); inputs 0.1 rad (5.7 deg). Chosen for tracking speed (eta step t90 ~ 66 s, A_z
+#: ~ 5 s at eta0 = 10 deg) against margins. See NOTES.md, "Table designs for simulation".
+BRYSON_MAX = {"w_eta": 0.2, "w_Az": 5.0, "other": 30.0, "u": 0.1}
+
+#: Per-design table parameters (``Q`` is filled per plant by :func:`bryson_weights`).
+#: rd1: the text's S = (C Bbar)^T (4.16) with row-normalised outputs and the smallest
+#: certifiable eps (x 1.1) instead of the (4.22) bound; rd2/rd3: the thesis' filters
+#: (a_1^1 = 0.2; (s + 1)^2), row-normalised outputs, eps = 2 (rd2) / 1.1 (rd3) x the
+#: smallest certifiable eps.
+TABLE_PARAMS: dict[str, dict[str, Any]] = {
+    "rd1": {"S_variant": "transpose", "output_scaling": "rows", "eps_rule": "min_certified",
+            "eps_factor": 1.1},
+    "rd2": {"a": 0.2, "output_scaling": "rows", "eps_rule": "min_certified",
+            "eps_margin": 2.0, "margins": True},
+    "rd3": {"a": 1.0, "output_scaling": "rows", "eps_rule": "min_certified",
+            "eps_margin": 1.1, "margins": True},
+}
+
+
+def bryson_weights(state_names: Sequence[str], m: int,
+                   maxima: Mapping[str, float] = BRYSON_MAX) -> tuple[list[float], float]:
+    """``(diag Q, R)`` by Bryson's rule from :data:`BRYSON_MAX` (by state name).
+
+    Examples
+    --------
+    >>> Q, R = bryson_weights(("q", "w_eta", "w_Az"), 2)
+    >>> [round(x, 6) for x in Q], round(R, 6)
+    ([0.001111, 25.0, 0.04], 100.0)
+    """
+    Q = [1.0 / float(maxima.get(s, maxima["other"])) ** 2 for s in state_names]
+    return Q, 1.0 / float(maxima["u"]) ** 2
+
+
+def table_params(name: str, plant: Any,
+                 override: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """Effective parameters of table design ``name`` on ``plant``: :data:`TABLE_PARAMS`,
+    Bryson ``Q``, ``R`` (:func:`bryson_weights`), then ``override`` (wins)."""
+    Q, R = bryson_weights(plant.state_names, plant.m)
+    return {"Q": Q, "R": R, **TABLE_PARAMS.get(name, {}), **dict(override or {})}
 
 
 # --------------------------------------------------------------------------------------
@@ -106,7 +153,7 @@ def design_point(point: Mapping[str, Any], designs: Sequence[str] = TABLE_DESIGN
         kw = {"tau": act["tau"]} if kind == "first" else (
             {"omega_n": act["omega_n"], "zeta": act["zeta"]} if kind == "second" else {})
         plant = plant_from_trim_point(dict(point), kind, **kw)
-        rec = DESIGNS[name](plant, **dict(params.get(name, {})))
+        rec = DESIGNS[name](plant, **table_params(name, plant, params.get(name)))
         spr = getattr(rec, "spr", None)
         if spr is None or not spr.certified:
             raise DesignError(
@@ -140,6 +187,9 @@ def build_tables(grid: Mapping[str, Any], designs: Sequence[str] = TABLE_DESIGNS
     rows = to_jsonable(rows)
     meta = {
         "config": {"designs": list(designs), "params": to_jsonable(params or {}),
+                   "table_params": to_jsonable({k: TABLE_PARAMS.get(k, {}) for k in designs}),
+                   "lqr_weights": {"rule": "Bryson: Q_ii = 1/x_max^2, R = 1/u_max^2 I",
+                                   "maxima": dict(BRYSON_MAX)},
                    "actuators": {"rd1": "none", "rd2": "first order",
                                  "rd3": "second order"},
                    "actuator_params": {"tau": 1.0, "omega_n": 1.0, "zeta": 0.7,

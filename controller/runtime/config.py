@@ -1,0 +1,136 @@
+"""Frozen configurations of the adaptive laws (adaptation gains, projection, sigma, tuner).
+
+Thesis-based defaults (where the thesis prints a value):
+
+- adaptation gains ``Gamma = 0.01 I``: the only value printed, Section 4.3.2 / (4.56)
+  (Vulture); the 3-wing gains of Figs. 4-5, 5-1, 6-1 are not printed;
+- projection (4.56): tolerance ``eps = 1e-3`` (printed); bounds are *not* printed usably
+  (``vartheta = 1e-3 I`` cannot be a norm bound, see :mod:`.projection`), so projection is
+  off unless bounds are given (``projection={"Theta": 40.0, ...}``: component -> column-norm
+  bound), or taken from the design's a-priori bounds by the factory;
+- sigma-modification (6.92): ``sigma = 0`` by default, the thesis' value is 0.001;
+- high-order tuner (6.83)-(6.84): ``mu_xi = mu_nu = 0`` (``g = 1``) by default; ``None`` takes
+  them from the design record (D2 evaluates (6.84): about 4e6 and 1e6 for the corrected (6.89)
+  design, which makes the tuner time scale ``1/(mu |xi|^2)`` far too stiff for fixed-step
+  integration - the thesis does not print the values it used);
+- ``lambda_sign``: ``sign(Lambda*)`` of Assumptions 4.5 / 6.7 (known), default all +1.
+
+Initial parameters default to the "nominal" values: estimates of ``Lambda*^{-1}`` start at
+``I``, everything else at 0, so the adaptive controllers start as their baseline.
+
+Examples
+--------
+>>> RD1Config().gamma_theta
+0.01
+>>> RD3Config(sigma=1e-3).sigma
+0.001
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+__all__ = ["RD1Config", "RD2Config", "RD3Config", "THESIS_GAMMA", "THESIS_PROJ_EPS",
+           "THESIS_SIGMA"]
+
+#: (4.56): Gamma_theta = Gamma_lambda = 0.01 I.
+THESIS_GAMMA = 0.01
+#: (4.56): projection tolerance epsilon = 1e-3.
+THESIS_PROJ_EPS = 1e-3
+#: (6.92): sigma = 0.001.
+THESIS_SIGMA = 1e-3
+
+
+def _frozen_map(x: Mapping[str, float] | None) -> Mapping[str, float]:
+    return MappingProxyType(dict(x or {}))
+
+
+@dataclass(frozen=True)
+class _Common:
+    adapt: bool = True
+    projection: Mapping[str, float] = field(default_factory=dict)
+    proj_eps: float = THESIS_PROJ_EPS
+    sigma: float = 0.0
+    lambda_sign: tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "projection", _frozen_map(self.projection))
+        for k, v in self.projection.items():
+            if not v > 0:
+                raise ValueError(f"projection bound for {k} must be > 0, got {v}")
+        if not self.proj_eps > 0:
+            raise ValueError(f"projection tolerance must be > 0, got {self.proj_eps}")
+        if self.sigma < 0:
+            raise ValueError(f"sigma-modification needs sigma >= 0, got {self.sigma}")
+        if self.lambda_sign is not None:
+            s = tuple(float(v) for v in self.lambda_sign)
+            if any(v not in (-1.0, 1.0) for v in s):
+                raise ValueError("lambda_sign entries must be +1 or -1 (sign(Lambda*))")
+            object.__setattr__(self, "lambda_sign", s)
+
+
+@dataclass(frozen=True)
+class RD1Config(_Common):
+    """rd1 law (4.9), (4.11), (4.56).
+
+    Attributes
+    ----------
+    gamma_theta, gamma_lambda : float
+        :math:`\\Gamma_\\theta = \\gamma_\\theta I`, :math:`\\Gamma_\\lambda = \\gamma_\\lambda I`.
+    regressor : {"x_p", "x"}
+        :math:`\\Phi(x_{mp}) = x_{mp}` (first ``n_p`` observer states, (4.9)) or the whole
+        ``x_m`` (the form of (4.44), whose Theta* has a zero in the V_z column).
+    """
+
+    gamma_theta: float = THESIS_GAMMA
+    gamma_lambda: float = THESIS_GAMMA
+    regressor: str = "x_p"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.regressor not in ("x_p", "x"):
+            raise ValueError(f"rd1 regressor must be 'x_p' or 'x', got {self.regressor!r}")
+        if self.gamma_theta < 0 or self.gamma_lambda < 0:
+            raise ValueError("adaptation gains must be >= 0")
+
+
+@dataclass(frozen=True)
+class RD2Config(_Common):
+    """rd2 law (5.7)-(5.11), (5.25): :math:`\\Gamma_{\\psi_\\lambda}, \\Gamma_{\\psi_m}`."""
+
+    gamma_omega: float = THESIS_GAMMA
+    gamma_psi: float = THESIS_GAMMA
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.gamma_omega < 0 or self.gamma_psi < 0:
+            raise ValueError("adaptation gains must be >= 0")
+
+
+@dataclass(frozen=True)
+class RD3Config(_Common):
+    """rd3 law (6.50)-(6.66), tuners (6.80)-(6.86), sigma-modification (6.92).
+
+    Attributes
+    ----------
+    gamma_omega, gamma_phi : float
+        :math:`\\Gamma = \\gamma I` of (6.86) for :math:`\\Omega'` and :math:`\\Phi'`.
+    mu_xi, mu_nu : float or None
+        Tuner normalisations (6.83)/(6.84); default 0; None = from the design record.
+    """
+
+    gamma_omega: float = THESIS_GAMMA
+    gamma_phi: float = THESIS_GAMMA
+    mu_xi: float | None = 0.0
+    mu_nu: float | None = 0.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.gamma_omega < 0 or self.gamma_phi < 0:
+            raise ValueError("adaptation gains must be >= 0")
+        for k in ("mu_xi", "mu_nu"):
+            v = getattr(self, k)
+            if v is not None and v < 0:
+                raise ValueError(f"tuner {k} must be >= 0, got {v}")

@@ -1,0 +1,241 @@
+"""rd3 law (6.50)-(6.66) with high-order tuners (6.80)-(6.86): closed-loop trajectories
+against the SPR error model of Lemma 6.9 ((6.78), (E.54)) built independently from the true
+uncertainty via Lemma 6.7 and Proposition 6.3."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from vfa.controller.plant import Plant
+from vfa.controller.rd_general import design_rd
+from vfa.controller.runtime import make_controller
+from vfa.controller.runtime.linear_loop import LinearPlant, simulate
+
+
+def small_rd3_plant(wn: float = 2.0, zeta: float = 0.7) -> Plant:
+    """(6.46) with x = [alpha, q, w_u, w_u_dot, w_z]: airframe + 2nd-order actuator."""
+    n = 5
+    A = np.zeros((n, n))
+    A[:2, :2] = [[-1.0, 1.0], [-4.0, -0.5]]
+    A[:2, 2] = [-0.1, 3.0]
+    A[2, 3] = 1.0
+    A[3, 2:4] = [-wn**2, -2 * zeta * wn]
+    A[4, :3] = [-10.0, 0.0, -1.0]
+    B = np.zeros((n, 1))
+    B[3, 0] = wn**2
+    B1 = np.array([[-0.1], [3.0], [0.0], [0.0], [-1.0]])
+    C = np.zeros((2, n))
+    C[0, 1] = C[1, 4] = 1.0
+    Bz = np.zeros((n, 1))
+    Bz[4, 0] = -1.0
+    return Plant(A=A, B=B, C=C, B1=B1, Bz=Bz, Cz=A[4:].copy(), Dz=np.zeros((1, 1)),
+                 state_names=("alpha", "q", "w_u", "w_u_dot", "w_Az"), input_names=("u",),
+                 output_names=("q", "w_Az"))
+
+
+def mimo_rd3_plant() -> Plant:
+    """(6.46) with m = 2 inputs, p = 3 outputs (q, two integral errors), x_p of 2 states."""
+    wn, zeta = np.array([2.0, 3.0]), np.array([0.7, 0.5])
+    n = 8
+    A = np.zeros((n, n))
+    A[:2, :2] = [[-1.0, 1.0], [-4.0, -0.5]]
+    Bp = np.array([[-0.1, 0.2], [3.0, -1.5]])
+    Dz = np.array([[-1.0, 0.3], [0.0, 0.0]])
+    A[:2, 2:4] = Bp
+    A[2:4, 4:6] = np.eye(2)
+    A[4:6, 2:4] = -np.diag(wn**2)
+    A[4:6, 4:6] = -np.diag(2 * zeta * wn)
+    A[6:, :2] = [[-10.0, 0.0], [1.0, 0.5]]
+    A[6:, 2:4] = Dz
+    B = np.zeros((n, 2))
+    B[4:6] = np.diag(wn**2)
+    B1 = np.vstack([Bp, np.zeros((4, 2)), Dz])
+    C = np.zeros((3, n))
+    C[0, 1] = C[1, 6] = C[2, 7] = 1.0
+    Bz = np.vstack([np.zeros((6, 2)), -np.eye(2)])
+    return Plant(A=A, B=B, C=C, B1=B1, Bz=Bz, Cz=A[6:].copy(), Dz=np.zeros((2, 2)))
+
+
+_DESIGNS: dict = {}
+
+
+def rd3_design(coeffs=(1.0, 2.0, 1.0), mimo=False):
+    key = (coeffs, mimo)
+    if key not in _DESIGNS:
+        _DESIGNS[key] = design_rd(mimo_rd3_plant() if mimo else small_rd3_plant(), 3, a=coeffs)
+    return _DESIGNS[key]
+
+
+@pytest.fixture(scope="module")
+def design():
+    return rd3_design()
+
+
+def true_parameters(d, Psi1T, Psi3T, Lam):
+    """Omega*, Phi*, L*, B_3^{1*} (Lemma 6.7 (6.71), Proposition 6.3 (6.72)/(E.42))."""
+    P = d.plant
+    A, B3 = P.A, P.B
+    a2, a1, a0 = d.coeffs
+    n, m, p = P.n, P.m, P.p
+    n_p = n - 2 * m - P.Bz.shape[1]
+    As = A + P.B1 @ Psi1T + B3 @ Psi3T                            # (6.68)
+    B1s = As @ As @ B3 * a2 + As @ B3 * a1 + B3 * a0               # (6.69)
+    B2s = As @ B3 * a2 + B3 * a1
+    B3s = B3 * a2
+    B1n, B2n = d.B_paths[0], d.B_paths[1]
+    assert np.allclose(B1n, A @ A @ B3 * a2 + A @ B3 * a1 + B3 * a0)
+    # (6.72): A* - A = B1* Lam Psi1b^T + B2* Lam Psi2b^T + B3* Lam Psi3b^T
+    Bs = np.hstack([B1s, B2s, B3s])
+    X, *_ = np.linalg.lstsq(Bs, As - A, rcond=None)
+    res72 = np.linalg.norm(Bs @ X - (As - A))
+    Li = np.linalg.inv(Lam)
+    Pb1T, Pb2T, Pb3T = Li @ X[:m], Li @ X[m:2 * m], Li @ X[2 * m:]
+    # (6.71): B2* - B2 = B3* psi1^T ; B1* - B1 = B2* psi1^T + B3* psi2^T
+    psi1T = np.linalg.lstsq(B3s, B2s - B2n, rcond=None)[0]
+    psi2T = np.linalg.lstsq(B3s, (B1s - B1n) - B2s @ psi1T, rcond=None)[0]
+    res71 = (np.linalg.norm(B3s @ psi1T - (B2s - B2n))
+             + np.linalg.norm(B2s @ psi1T + B3s @ psi2T - (B1s - B1n)))
+    Omega = np.vstack([Li.T, Pb1T[:, :n_p].T, Pb2T.T, Pb3T.T])
+    Phi = np.vstack([psi1T.T, psi2T.T, Lam.T])
+    L_star = d.L + np.hstack([B1s - B1n, np.zeros((n, p - m))]) @ d.Rinv @ d.S
+    return dict(A_star=As, B1s=B1s, Omega=Omega, Phi=Phi, L_star=L_star, res72=res72,
+                res71=res71, psi1_support=np.abs(Pb1T[:, n_p:]).max())
+
+
+def cmd(t):
+    return np.array([0.5 * (1.0 - np.cos(0.9 * t)) + 0.4 * np.sin(0.37 * t) ** 2])
+
+
+def cmd2(t):
+    return np.array([0.5 * (1.0 - np.cos(0.9 * t)), 0.4 * np.sin(0.37 * t) ** 2])
+
+
+@pytest.mark.parametrize("coeffs, mu, mimo", [((1.0, 2.0, 1.0), 0.0, False),
+                                              ((0.5, 1.5, 1.0), 0.5, False),
+                                              ((1.0, 2.0, 1.0), 0.3, True)])
+def test_rd3_error_model_identity(coeffs, mu, mimo):
+    """e_y(t) of the closed loop equals C e'' of (6.78) driven by the logged tuner outputs
+    Omega(t), Phi(t) and regressors xi(t), v(t); plant with Psi1*, Psi3*, Lambda* != I
+    (MIMO case: non-symmetric Lambda* and psi_3^{1*}, to catch transposition slips)."""
+    d = rd3_design(coeffs, mimo)
+    P = d.plant
+    if mimo:
+        Psi1T = np.zeros((2, 8))
+        Psi1T[:, :2] = [[0.5, -0.4], [0.2, 0.3]]
+        Psi3T = np.zeros((2, 8))
+        Psi3T[:, 2:6] = [[0.3, -0.2, 0.1, 0.05], [-0.1, 0.25, 0.0, -0.1]]
+        Lam = np.array([[0.8, 0.2], [-0.1, 0.6]])
+        command = cmd2
+    else:
+        Psi1T = np.array([[0.5, -0.4, 0.0, 0.0, 0.0]])
+        Psi3T = np.array([[0.0, 0.0, 0.3, -0.2, 0.0]])
+        Lam = np.array([[0.7]])
+        command = cmd
+    tp = true_parameters(d, Psi1T, Psi3T, Lam)
+    assert tp["res72"] < 1e-10 and tp["res71"] < 1e-10   # Assumptions 6.4 / 6.5 hold
+    assert tp["psi1_support"] < 1e-10                     # Psi1b* has the (6.65) structure
+    c = make_controller("rd3", d, gamma_omega=2.0, gamma_phi=2.0, mu_xi=mu, mu_nu=mu)
+    plant = LinearPlant.from_augmented(tp["A_star"], P.B @ Lam, P.C, P.Bz.shape[1])
+    A_L = tp["A_star"] - tp["L_star"] @ P.C
+
+    def analysis(t, x, xc, y, u, e):
+        sig = c.signals(t, xc, y, command(t), 0.0)
+        w = Lam @ (sig["Omega"] - tp["Omega"]).T @ sig["xi"] + (sig["Phi"] - tp["Phi"]).T @ sig["v"]
+        return A_L @ e + tp["B1s"] @ w
+
+    out = simulate(c, plant, command, 4.0, 4e-3, extra_rhs=analysis, extra0=np.zeros(P.n))
+    ey = np.array([c.signals(t, xc, y, command(t), 0.0)["e_y"]
+                   for t, xc, y in zip(out["t"], out["xc"], out["y"], strict=True)])
+    ey_model = out["extra"] @ P.C.T
+    scale = np.abs(ey_model).max()
+    assert scale > 1e-3                                   # parameter errors excite e_y
+    assert np.abs(ey - ey_model).max() < 1e-5 * scale
+    # adaptation really happened
+    moved = np.abs(c.adaptive_parameters(out["xc"][-1]) - c.adaptive_parameters(out["xc"][0]))
+    assert moved.max() > 1e-3
+
+
+def test_rd3_adaptation_off_equals_baseline(design):
+    """With adaptation off (nominal initial parameters) u and x_m equal the baseline's."""
+    d = design
+    P = d.plant
+    Lam = np.array([[0.8]])
+    plant = LinearPlant.from_augmented(P.A + P.B @ np.array([[0.0, 0.0, 0.2, 0.1, 0.0]]),
+                                       P.B @ Lam, P.C, 1)
+    step = lambda t: np.array([1.0 if t > 0.5 else 0.0])  # noqa: E731
+    a = simulate(make_controller("rd3", d, adapt=False), plant, step, 3.0, 5e-3)
+    b = simulate(make_controller("baseline", d), plant, step, 3.0, 5e-3)
+    ca = make_controller("rd3", d)
+    xm = a["xc"][:, ca.layout["x_m"]]
+    xb = b["xc"][:, 1:]
+    assert np.abs(xm - xb).max() < 1e-9 * np.abs(xb).max()
+    assert np.abs(a["u"] - b["u"]).max() < 1e-9 * np.abs(b["u"]).max()
+
+
+def test_rd3_structure_check_rejects_wrong_plant(design):
+    """Psi_1 support (6.65) needs B_3, A B_3, B_z to vanish on x_p: a plant whose input acts
+    on x_p directly is rejected."""
+    from dataclasses import replace
+
+    from vfa.controller.runtime.gains import law_matrices_from_record
+
+    M = law_matrices_from_record(design)
+    B = M.B.copy()
+    B[0, 0] = 1.0
+    with pytest.raises(ValueError, match="Assumption 6.5"):
+        make_controller("rd3", replace(M, B=B))
+
+
+def test_rd3_lyapunov_with_tuners_decreases():
+    """Theorem 6.2 (Psi* = 0, Lambda* = 0.6): with mu >= the bound derived for this
+    implementation (per-entry tuners, one scalar g per tuner),
+    V = e^T P e + tr(Om~'^T G^-1 Om~' |L*|) + tr(Ph~'^T G^-1 Ph~') + d_O sum z^T P_h z
+    + d_P sum z^T P_h z  (E.60) is non-increasing (e = state of the SPR error model (6.78))."""
+    import scipy.linalg as sla
+    from vfa.controller.runtime.tuner import HighOrderTuner
+
+    d = rd3_design()
+    P = d.plant
+    m = P.m
+    Lam = np.array([[0.6]])
+    A_L = P.A - d.L @ P.C
+    assert np.allclose(d.P @ d.B_paths[0], P.C.T @ d.S_m.T, atol=1e-10)      # (E.59)
+    lam_Q = np.linalg.eigvalsh(-(A_L.T @ d.P + d.P @ A_L)).min()
+    assert lam_Q > 0
+    tun = HighOrderTuner(*d.coeffs)
+    P_h = sla.solve_continuous_lyapunov(tun.A_h.T, -np.eye(2))
+    k = np.linalg.norm(P_h @ np.linalg.solve(tun.A_h, tun.b_h))
+    SC2 = np.linalg.norm(d.S_m @ P.C, 2) ** 2
+    gam, lmax = 0.1, 0.6
+    c0 = make_controller("rd3", d)
+    q_O, q_P = c0.n_xi, c0.n_v
+    d_O, d_P = lmax / (gam * k), 1.0 / (gam * k)
+    mu_O = 8 * q_O * lmax * gam * k * SC2 / lam_Q
+    mu_P = 8 * q_P * gam * k * SC2 / lam_Q
+    c = make_controller("rd3", d, gamma_omega=gam, gamma_phi=gam, mu_xi=mu_O, mu_nu=mu_P)
+    Om_star = np.vstack([np.linalg.inv(Lam).T, np.zeros((q_O - m, m))])
+    Ph_star = np.vstack([np.zeros((2 * m, m)), Lam.T])
+    plant = LinearPlant.from_augmented(P.A, P.B @ Lam, P.C, 1)
+    small = lambda t: 0.2 * cmd(t)  # noqa: E731
+
+    def analysis(t, x, xc, y, u, e):
+        sig = c.signals(t, xc, y, small(t), 0.0)
+        w = Lam @ (sig["Omega"] - Om_star).T @ sig["xi"] + (sig["Phi"] - Ph_star).T @ sig["v"]
+        return A_L @ e + d.B_paths[0] @ w
+
+    out = simulate(c, plant, small, 2.0, 1e-3, extra_rhs=analysis, extra0=np.zeros(P.n))
+    V = []
+    for k_, xc in enumerate(out["xc"][::4]):
+        s = c.unpack(xc)
+        e = out["extra"][4 * k_]
+        Ot, Pt = s["Omega_p"] - Om_star, s["Phi_p"] - Ph_star
+        zO = (s["X1_Omega"] - s["Omega_p"], s["X2_Omega"])
+        zP = (s["X1_Phi"] - s["Phi_p"], s["X2_Phi"])
+        quad = lambda z: float(np.sum(P_h[0, 0] * z[0] ** 2 + 2 * P_h[0, 1] * z[0] * z[1]  # noqa: E731
+                                      + P_h[1, 1] * z[1] ** 2))
+        V.append(e @ d.P @ e + np.trace(Ot.T @ Ot @ np.abs(Lam)) / gam
+                 + np.trace(Pt.T @ Pt) / gam + d_O * quad(zO) + d_P * quad(zP))
+    V = np.array(V)
+    assert np.isfinite(V).all()
+    assert V[-1] < (1 - 1e-7) * V[0]          # adaptation moved (observed: 1.1e-6 V0)
+    assert np.diff(V).max() <= 1e-9 * V[0]    # never increased
