@@ -10,7 +10,7 @@ from __future__ import annotations
 import importlib
 
 BENCH_MODULES = ("vfa.model.bench", "vfa.controller.bench", "vfa.codegen.bench",
-                 "vfa.sim.benchmarks")
+                 "vfa.sim.benchmarks", "vfa.sim.campaign.bench")
 
 
 def main() -> None:

@@ -1,0 +1,67 @@
+"""``vfa campaign SPEC --out DIR``: run or resume a Monte Carlo campaign.
+
+Examples
+--------
+>>> import argparse
+>>> p = argparse.ArgumentParser(); sub = p.add_subparsers()
+>>> register(sub)
+>>> a = p.parse_args(["campaign", "campaigns/actuators.toml", "--out", "o", "--runs", "4"])
+>>> a.runs, a.workers, a.scheduler
+(4, None, None)
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+__all__ = ["main", "register"]
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``campaign`` sub-command."""
+    p = subparsers.add_parser(
+        "campaign",
+        help="Monte Carlo robustness campaign on dask.distributed",
+        description=(
+            "Run (or resume) a Monte Carlo campaign: every controller of the spec simulates "
+            "every sampled run. Results: DIR/runs.parquet, DIR/runs.csv, DIR/summary.json, "
+            "plots; DIR/journal.jsonl makes an interrupted campaign resumable (rerun the "
+            "same command)."
+        ),
+    )
+    p.add_argument("spec", help="campaign spec TOML (e.g. campaigns/actuators.toml)")
+    p.add_argument("--out", required=True, help="results directory")
+    p.add_argument("--workers", type=int, default=None,
+                   help="worker processes of the embedded LocalCluster (default: one per core)")
+    p.add_argument("--scheduler", default=None,
+                   help="address of an existing Dask scheduler (tcp://host:8786) instead")
+    p.add_argument("--runs", type=int, default=None, help="number of samples (overrides spec)")
+    p.add_argument("--t-final", type=float, default=None, dest="t_final",
+                   help="simulated time per run [s] (overrides spec)")
+    p.add_argument("--backend", choices=("compiled", "python"), default=None,
+                   help="simulation backend (overrides spec; default compiled)")
+    p.add_argument("--timeout", type=float, default=None,
+                   help="per-run wall-clock limit [s] (overrides spec)")
+    p.add_argument("--no-plots", action="store_true", help="skip the plots")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--runner", default=None, help=argparse.SUPPRESS)  # tests: module:function
+    p.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run the campaign described by ``args`` and print where the results are."""
+    from .execute import DEFAULT_RUNNER, run_campaign
+    from .spec import load_spec
+
+    spec = load_spec(args.spec).with_overrides(runs=args.runs, t_final=args.t_final,
+                                               backend=args.backend, timeout=args.timeout)
+    out = run_campaign(spec, args.out, workers=args.workers, scheduler=args.scheduler,
+                       progress=not args.quiet, runner=args.runner or DEFAULT_RUNNER,
+                       write_plots=not args.no_plots)
+    if out.interrupted:
+        return 130
+    print(f"campaign {spec.name}: {out.n_total} runs ({out.n_new} new, {out.n_skipped} "
+          f"skipped) in {out.wall_time:.1f} s, backend {out.backend}; wrote "
+          f"{', '.join(out.files)} in {out.out_dir}", file=sys.stdout)
+    return 0

@@ -1,0 +1,253 @@
+"""Campaign summary (``summary.json``): success rates, settled errors, worst runs, regions.
+
+Per controller: number of runs, status counts, successes, success rate with its Wilson 95%
+interval (:func:`~.stats.wilson_interval`), percentiles of ``settled_error_rel`` (settled
+error / command step, max over channels), of each channel's ``settled_error.<ch>`` and
+``tracking_rms.<ch>`` over the runs that finished (status ok); the ten worst runs with their
+parameters (failures first - error, timeout, worker_died, diverged, then unsuccessful -
+then by settled error, largest first). Paired outcomes count, for each pair of controllers,
+the samples on which one succeeds and the other fails (all controllers see the same samples).
+For each spec region (``[regions.*]``) the success rate inside the box is compared with the
+thesis' reported outcome: ``agrees`` is true when the Wilson interval lies on the thesis'
+side of 1/2, false when it lies on the other side, and ``null`` (undecided) otherwise.
+
+``meta`` holds the spec, the code version and ``content_hash`` = sha256 of the canonical JSON
+of the summary without ``meta.content_hash``.
+
+Examples
+--------
+>>> from vfa.sim.campaign.spec import parse_spec
+>>> spec = parse_spec({"campaign": {"scenario": "x", "controllers": ["rd1"], "runs": 2,
+...                    "seed": 0}})
+>>> rows = [{"run": i, "controller": "rd1", "status": "ok", "success": i == 0,
+...          "settled_error_rel": 0.04 * (i + 1), "noise.seed": 1} for i in range(2)]
+>>> s = summarize(spec, rows, runner="m:f")
+>>> s["controllers"]["rd1"]["success_rate"], s["controllers"]["rd1"]["n_success"]
+(0.5, 1)
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+from .results import BASE_COLUMNS, code_version, finite, spec_meta
+from .spec import CampaignSpec, sha256_of
+from .stats import percentiles, wilson_interval
+
+__all__ = ["markdown", "severity_key", "summarize", "worst_rows", "write_summary"]
+
+_STATUS_RANK = {"error": 0, "timeout": 1, "worker_died": 2, "diverged": 3, "ok": 4}
+
+
+def severity_key(row: dict) -> tuple:
+    """Sort key: most severe first (failed status, then unsuccessful, then larger error)."""
+    se = row.get("settled_error_rel", row.get("settled_error"))
+    se_key = -math.inf if se is None else (-se if finite(se) else -math.inf)
+    return (_STATUS_RANK.get(row["status"], 0), bool(row.get("success")), se_key, row["run"])
+
+
+def _param_columns(spec: CampaignSpec, row: dict) -> dict:
+    out = {}
+    for n in [*spec.parameter_names, "noise.seed"]:
+        for col in (f"param.{n}", n):  # a parameter that collides with a metric is param.*
+            if col in row:
+                out[n] = row[col]
+                break
+    return out
+
+
+def worst_rows(spec: CampaignSpec, rows: list[dict], k: int = 10) -> list[dict]:
+    """The ``k`` most severe rows as compact dicts with their parameters."""
+    out = []
+    for r in sorted(rows, key=severity_key)[:k]:
+        out.append({
+            "run": r["run"], "controller": r["controller"], "status": r["status"],
+            "success": r.get("success"), "message": r.get("message", ""),
+            "settled_error_rel": r.get("settled_error_rel"),
+            "settled_error": {k.split(".", 1)[1]: v for k, v in r.items()
+                              if k.startswith("settled_error.")} or r.get("settled_error"),
+            "parameters": _param_columns(spec, r),
+        })
+    return out
+
+
+def _rate(rows: list[dict]) -> dict:
+    n = len(rows)
+    k = sum(1 for r in rows if r.get("success"))
+    lo, hi = wilson_interval(k, n)
+    return {"n": n, "n_success": k, "success_rate": (k / n) if n else None,
+            "wilson95": [lo, hi]}
+
+
+def summarize(spec: CampaignSpec, rows: list[dict], *, runner: str,
+              backend_note: str = "") -> dict:
+    """Build the summary dict (see the module docstring)."""
+    per: dict[str, Any] = {}
+    by_ctrl = {c: [r for r in rows if r["controller"] == c] for c in spec.controllers}
+    for c, rs in by_ctrl.items():
+        statuses: dict[str, int] = {}
+        for r in rs:
+            statuses[r["status"]] = statuses.get(r["status"], 0) + 1
+        finished = [r for r in rs if r["status"] in ("ok", "diverged")]
+        d = _rate(rs)
+        d["status_counts"] = dict(sorted(statuses.items()))
+        ok_rows = [r for r in finished if r["status"] == "ok"]
+        d["settled_error_rel"] = percentiles([r.get("settled_error_rel") for r in ok_rows])
+        for col in sorted({k for r in rs for k in r}):
+            if col == "settled_error" or col.startswith(("settled_error.", "tracking_rms")):
+                d[col] = percentiles([r.get(col) for r in ok_rows])
+        wt = [r.get("run_wall_time") for r in rs if finite(r.get("run_wall_time"))]
+        d["run_wall_time"] = percentiles(wt, qs=(50, 95))
+        d["worst_runs"] = worst_rows(spec, rs, 10)
+        per[c] = d
+    success = {(r["run"], r["controller"]): bool(r.get("success")) for r in rows}
+    samples = sorted({r["run"] for r in rows})
+    paired = {}
+    ctrls = list(spec.controllers)
+    for i, a in enumerate(ctrls):
+        for b in ctrls[i + 1:]:
+            both = [s for s in samples if (s, a) in success and (s, b) in success]
+            paired[f"{a}|{b}"] = {
+                "n": len(both),
+                f"only_{a}": sum(success[(s, a)] and not success[(s, b)] for s in both),
+                f"only_{b}": sum(success[(s, b)] and not success[(s, a)] for s in both),
+                "both": sum(success[(s, a)] and success[(s, b)] for s in both),
+                "neither": sum(not success[(s, a)] and not success[(s, b)] for s in both),
+            }
+    regions = {}
+    for reg in spec.regions:
+        inside = [r for r in rows if reg.contains(_param_columns(spec, r))]
+        rd: dict[str, Any] = {"bounds": {n: [lo, hi] for n, lo, hi in reg.bounds},
+                              "note": reg.note, "controllers": {}}
+        thesis = dict(reg.thesis)
+        for c in spec.controllers:
+            cr = _rate([r for r in inside if r["controller"] == c])
+            exp = thesis.get(c)
+            if exp is None or cr["n"] == 0:
+                agrees = None
+            else:
+                lo, hi = cr["wilson95"]
+                above, below = lo > 0.5, hi < 0.5
+                agrees = (True if above else False if below else None) if exp else \
+                    (True if below else False if above else None)
+            cr["thesis"] = exp
+            cr["agrees"] = agrees
+            rd["controllers"][c] = cr
+        regions[reg.name] = rd
+    worst_all = worst_rows(spec, rows, 10)
+    summary = {
+        "campaign": spec.name,
+        "description": spec.description,
+        "runs": spec.runs,
+        "controllers": per,
+        "paired": paired,
+        "regions": regions,
+        "worst_runs": worst_all,
+        "columns": sorted({k for r in rows for k in r if k not in BASE_COLUMNS}),
+        "meta": {
+            "spec": spec_meta(spec, runner),
+            "backend": spec.backend,
+            "backend_note": backend_note,
+            "code_version": code_version(),
+            "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+            "command": "vfa campaign",
+        },
+    }
+    summary = _clean(summary)
+    payload = json.loads(json.dumps(summary, default=str))
+    summary["meta"]["content_hash"] = sha256_of(payload)
+    return summary
+
+
+def _clean(x: Any) -> Any:
+    """Non-finite floats -> None (strict JSON), recursively."""
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_clean(v) for v in x]
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def write_summary(summary: dict, out_dir: Path) -> Path:
+    """Write ``summary.json`` atomically."""
+    path = Path(out_dir) / "summary.json"
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(summary, indent=2, sort_keys=False, default=str,
+                              allow_nan=False) + "\n")
+    os.replace(tmp, path)
+    return path
+
+
+def _pct(x: float | None) -> str:
+    return "-" if x is None else f"{100 * x:.1f}%"
+
+
+def markdown(summary: dict) -> str:
+    """A short human-readable report (``report.md``): rates, regions vs thesis, worst runs.
+
+    Examples
+    --------
+    >>> md = markdown({"campaign": "c", "description": "", "runs": 1, "controllers": {
+    ...     "rd1": {"n": 1, "n_success": 1, "success_rate": 1.0, "wilson95": [0.2, 1.0],
+    ...             "status_counts": {"ok": 1}, "settled_error_rel": {"p50": 0.01,
+    ...             "p95": 0.02}}}, "regions": {}, "worst_runs": [], "meta": {"backend":
+    ...     "python", "backend_note": "", "content_hash": "ab"}})
+    >>> "| rd1 | 1 | 1 | 100.0% | 20.0% - 100.0% |" in md
+    True
+    """
+    lines = [f"# Campaign {summary['campaign']}", ""]
+    if summary.get("description"):
+        lines += [summary["description"], ""]
+    meta = summary.get("meta", {})
+    lines += [f"{summary['runs']} samples per controller, backend {meta.get('backend')}"
+              + (f" ({meta['backend_note']})" if meta.get("backend_note") else "") + ".", ""]
+    lines += ["| controller | runs | successes | rate | Wilson 95% | statuses | "
+              "settled err/step p50 | p95 |", "|---|---|---|---|---|---|---|---|"]
+    for c, d in summary["controllers"].items():
+        se = d.get("settled_error_rel", {})
+        st = ", ".join(f"{k} {v}" for k, v in d.get("status_counts", {}).items())
+        p50, p95 = se.get("p50"), se.get("p95")
+        lines.append(
+            f"| {c} | {d['n']} | {d['n_success']} | {_pct(d['success_rate'])} | "
+            f"{_pct(d['wilson95'][0])} - {_pct(d['wilson95'][1])} | {st} | "
+            f"{'-' if p50 is None else f'{p50:.3g}'} | {'-' if p95 is None else f'{p95:.3g}'} |"
+        )
+    if summary.get("regions"):
+        lines += ["", "## Thesis cases (regions)", "",
+                  "| region | controller | runs | rate | Wilson 95% | thesis | agrees |",
+                  "|---|---|---|---|---|---|---|"]
+        for name, r in summary["regions"].items():
+            for c, d in r["controllers"].items():
+                th = {True: "tracks", False: "fails", None: "-"}[d.get("thesis")]
+                ag = {True: "yes", False: "**NO**", None: "undecided"}[d.get("agrees")]
+                lines.append(f"| {name} | {c} | {d['n']} | {_pct(d['success_rate'])} | "
+                             f"{_pct(d['wilson95'][0])} - {_pct(d['wilson95'][1])} | {th} | "
+                             f"{ag} |")
+            if r.get("note"):
+                lines.append(f"| | {r['note']} | | | | | |")
+    if summary.get("worst_runs"):
+        lines += ["", "## Worst runs", "", "| run | controller | status | message | "
+                  "parameters |", "|---|---|---|---|---|"]
+        for w in summary["worst_runs"]:
+            ps = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}"
+                           for k, v in w["parameters"].items())
+            lines.append(f"| {w['run']} | {w['controller']} | {w['status']} | "
+                         f"{str(w.get('message', ''))[:80]} | {ps} |")
+    lines += ["", f"content hash (summary.json): `{meta.get('content_hash', '')}`", ""]
+    return "\n".join(lines)
+
+
+def write_markdown(summary: dict, out_dir: Path) -> Path:
+    """Write ``report.md`` atomically."""
+    path = Path(out_dir) / "report.md"
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(markdown(summary))
+    os.replace(tmp, path)
+    return path

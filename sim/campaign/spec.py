@@ -1,0 +1,473 @@
+"""Campaign spec: what to vary, over which controllers, how many runs, with which seed.
+
+A campaign spec is a TOML file::
+
+    [campaign]
+    name = "actuators"
+    scenario = "fig6_1_nominal"        # base scenario (name under sim/scenarios/ or a path)
+    controllers = ["baseline", "rd1", "rd3"]
+    runs = 1000                        # samples; every controller simulates every sample
+    seed = 2016                        # campaign seed
+    backend = "compiled"               # or "python"
+    timeout = 120.0                    # per-run wall-clock limit [s]
+    t_final = 600.0                    # optional; same as parameters.t_final = 600.0
+    noise_seeds = "per-run"            # or "fixed" (keep the scenario's noise seed)
+
+    [parameters.actuator]              # dotted names: actuator.omega_n, actuator.zeta
+    omega_n = { dist = "log-uniform", low = 0.3, high = 3.0 }
+    zeta    = { dist = "uniform", low = 0.3, high = 2.5 }
+
+    [parameters]
+    theta_scale = { dist = "normal", mean = 1.0, std = 0.1, low = 0.5 }
+    eta0 = 10.0                        # a bare value is a fixed override
+
+Distributions: ``uniform``, ``normal`` (optionally truncated), ``log-uniform``, ``choice``
+(any values, e.g. command sequences) and ``grid`` (see :mod:`.distributions`). Parameter
+names are resolved against the base scenario by :mod:`.overrides`.
+
+Run ``i``'s parameters (and its noise seed) derive from ``(seed, i)`` only, via
+``numpy.random.SeedSequence(seed, spawn_key=(i, crc32(name)))``: results do not depend on
+worker count or order, and sample ``i`` is the same for every controller (paired design).
+
+A ``[test_faults]`` table (test-only; never in production specs) injects faults into
+chosen runs: ``raise = [runs]``, ``exit_once = [runs]`` (the worker process dies on the first
+attempt), ``exit_always = [runs]``, ``hang = [runs]``.
+
+Examples
+--------
+>>> spec = parse_spec({"campaign": {"scenario": "s", "controllers": ["rd1"], "runs": 4,
+...                    "seed": 1}, "parameters": {"actuator": {"tau": {
+...                    "dist": "uniform", "low": 0.5, "high": 5.0}}}})
+>>> p = spec.parameters_of(2)
+>>> 0.5 <= p["actuator.tau"] <= 5.0
+True
+>>> p == spec.parameters_of(2)
+True
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from .distributions import Distribution, Fixed, Grid, parse_distribution, run_rng, run_seed
+from .errors import CampaignSpecError
+
+__all__ = [
+    "CONTROLLERS",
+    "CampaignSpec",
+    "Faults",
+    "Region",
+    "canonical_json",
+    "load_spec",
+    "parse_spec",
+    "resolve_spec_path",
+    "sha256_of",
+]
+
+#: Controllers a campaign can compare (the ``vfa sim --controller`` choices).
+CONTROLLERS = ("baseline", "rd1", "rd2", "rd3")
+BACKENDS = ("compiled", "python")
+_CAMPAIGN_KEYS = {"name", "scenario", "controllers", "runs", "seed", "backend", "timeout",
+                  "t_final", "noise_seeds", "description"}
+_FAULT_KEYS = {"raise", "exit_once", "exit_always", "hang"}
+
+
+def canonical_json(obj: Any) -> str:
+    """Canonical JSON (sorted keys, no whitespace) used for content hashes.
+
+    Examples
+    --------
+    >>> canonical_json({"b": 1, "a": [1.5]})
+    '{"a":[1.5],"b":1}'
+    """
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), default=str,
+                      allow_nan=True)
+
+
+def sha256_of(obj: Any) -> str:
+    """SHA-256 hex digest of :func:`canonical_json` of ``obj``.
+
+    Examples
+    --------
+    >>> len(sha256_of({"a": 1}))
+    64
+    """
+    return hashlib.sha256(canonical_json(obj).encode()).hexdigest()
+
+
+@dataclass(frozen=True)
+class Faults:
+    """Test-only fault injection: which runs raise, kill their worker or hang."""
+
+    raise_runs: frozenset[int] = frozenset()
+    exit_once: frozenset[int] = frozenset()
+    exit_always: frozenset[int] = frozenset()
+    hang: frozenset[int] = frozenset()
+
+    @property
+    def any(self) -> bool:
+        """Whether any fault is configured."""
+        return bool(self.raise_runs or self.exit_once or self.exit_always or self.hang)
+
+    def describe(self) -> dict:
+        """JSON-able form (for meta / spec hash)."""
+        return {k: sorted(v) for k, v in (("raise", self.raise_runs),
+                                          ("exit_once", self.exit_once),
+                                          ("exit_always", self.exit_always),
+                                          ("hang", self.hang)) if v}
+
+
+@dataclass(frozen=True)
+class Region:
+    """A named box of parameter space with the thesis' expected outcome per controller.
+
+    ``[regions.bumpy]`` with ``bounds = { "actuator.omega_n" = [1.5, 3.0], ... }`` and
+    ``thesis = { baseline = false, rd3 = true }``; the report gives each controller's success
+    rate inside the box and whether it agrees with the thesis.
+    """
+
+    name: str
+    bounds: tuple[tuple[str, float, float], ...]
+    thesis: tuple[tuple[str, bool], ...] = ()
+    note: str = ""
+
+    def contains(self, params: dict[str, Any]) -> bool:
+        """Whether a run's parameters fall inside the box (all bounds inclusive)."""
+        for n, lo, hi in self.bounds:
+            v = params.get(n)
+            if not isinstance(v, int | float) or not lo <= v <= hi:
+                return False
+        return True
+
+    def describe(self) -> dict:
+        """JSON-able form."""
+        return {"bounds": {n: [lo, hi] for n, lo, hi in self.bounds},
+                "thesis": dict(self.thesis), "note": self.note}
+
+
+@dataclass(frozen=True)
+class CampaignSpec:
+    """A validated campaign spec (see the module docstring for the TOML format).
+
+    Attributes
+    ----------
+    name, scenario : str
+        Campaign name; base scenario name or path.
+    controllers : tuple of str
+        Controllers compared on every sample (subset of :data:`CONTROLLERS`).
+    runs : int
+        Number of samples (run indices ``0 .. runs-1``).
+    seed : int
+        Campaign seed.
+    backend : {"compiled", "python"}
+    timeout : float
+        Per-run wall-clock limit [s].
+    parameters : tuple of (name, Distribution)
+        In declaration order.
+    noise_seeds : {"per-run", "fixed"}
+    faults : Faults
+        Test-only fault injection.
+    source : str
+        Where the spec came from (path or ``"<dict>"``).
+    """
+
+    name: str
+    scenario: str
+    controllers: tuple[str, ...]
+    runs: int
+    seed: int
+    backend: str = "compiled"
+    timeout: float = 300.0
+    parameters: tuple[tuple[str, Distribution], ...] = ()
+    noise_seeds: str = "per-run"
+    faults: Faults = field(default_factory=Faults)
+    source: str = "<dict>"
+    description: str = ""
+    regions: tuple[Region, ...] = ()
+
+    # -- derived -------------------------------------------------------------------------
+    @property
+    def parameter_names(self) -> tuple[str, ...]:
+        """Names of all parameters, declaration order."""
+        return tuple(n for n, _ in self.parameters)
+
+    @property
+    def grid(self) -> tuple[tuple[str, Grid], ...]:
+        """The grid parameters (declaration order)."""
+        return tuple((n, d) for n, d in self.parameters if isinstance(d, Grid))
+
+    @property
+    def grid_size(self) -> int:
+        """Number of grid points (1 without grid parameters)."""
+        return math.prod(d.size for _, d in self.grid)
+
+    def distribution(self, name: str) -> Distribution:
+        """The distribution of parameter ``name``."""
+        for n, d in self.parameters:
+            if n == name:
+                return d
+        raise KeyError(name)
+
+    def parameters_of(self, run: int) -> dict[str, Any]:
+        """The parameters of run ``run`` (deterministic in ``(seed, run)``).
+
+        Grid parameters take grid point ``run mod grid_size`` (last grid parameter varies
+        fastest); random ones are drawn from :func:`~.distributions.run_rng`. With
+        ``noise_seeds = "per-run"`` the result also carries ``noise.seed``.
+        """
+        if not 0 <= run:
+            raise ValueError(f"run index must be >= 0 (got {run})")
+        out: dict[str, Any] = {}
+        grid = self.grid
+        if grid:
+            combos = itertools.product(*(d.points for _, d in grid))
+            point = next(itertools.islice(combos, run % self.grid_size, None))
+            gvals = dict(zip((n for n, _ in grid), point, strict=True))
+        else:
+            gvals = {}
+        for n, d in self.parameters:
+            out[n] = gvals[n] if n in gvals else d.sample(run_rng(self.seed, run, n))
+        if self.noise_seeds == "per-run" and "noise.seed" not in out:
+            out["noise.seed"] = run_seed(self.seed, run)
+        return out
+
+    def to_dict(self) -> dict:
+        """JSON-able description (for meta and the identity hash)."""
+        return {
+            "name": self.name,
+            "scenario": self.scenario,
+            "controllers": list(self.controllers),
+            "runs": self.runs,
+            "seed": self.seed,
+            "backend": self.backend,
+            "timeout": self.timeout,
+            "noise_seeds": self.noise_seeds,
+            "parameters": {n: d.describe() for n, d in self.parameters},
+            "faults": self.faults.describe(),
+            "source": self.source,
+            "regions": {r.name: r.describe() for r in self.regions},
+        }
+
+    def identity(self) -> str:
+        """Hash of everything that determines a run's result given its index.
+
+        Excludes ``runs`` (more runs extend a campaign), ``timeout``, ``backend`` is
+        included (the two backends need not agree bit for bit), ``source`` excluded.
+        A results directory belongs to one identity; resuming checks it.
+        """
+        d = self.to_dict()
+        for k in ("runs", "timeout", "source", "faults", "regions"):
+            d.pop(k)
+        return sha256_of(d)
+
+    def with_overrides(self, *, runs: int | None = None, t_final: float | None = None,
+                       backend: str | None = None, timeout: float | None = None
+                       ) -> CampaignSpec:
+        """Return a copy with CLI overrides (``--runs``, ``--t-final``, ``--backend``)."""
+        spec = self
+        if runs is not None:
+            if runs < 1:
+                raise CampaignSpecError(f"--runs must be >= 1 (got {runs})")
+            spec = replace(spec, runs=int(runs))
+        if t_final is not None:
+            if not (t_final > 0 and math.isfinite(t_final)):
+                raise CampaignSpecError(f"--t-final must be > 0 (got {t_final})")
+            params = [(n, d) for n, d in spec.parameters if n != "t_final"]
+            params.append(("t_final", Fixed(float(t_final))))
+            spec = replace(spec, parameters=tuple(params))
+        if backend is not None:
+            if backend not in BACKENDS:
+                raise CampaignSpecError(f"backend must be one of {BACKENDS} (got {backend!r})")
+            spec = replace(spec, backend=backend)
+        if timeout is not None:
+            if not timeout > 0:
+                raise CampaignSpecError(f"timeout must be > 0 (got {timeout})")
+            spec = replace(spec, timeout=float(timeout))
+        return spec
+
+
+def _flatten_parameters(tree: dict, prefix: str, out: list) -> None:
+    for key, value in tree.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict) and "dist" not in value:
+            if not value:
+                raise CampaignSpecError(f"parameters.{name}: empty table")
+            _flatten_parameters(value, name + ".", out)
+        else:
+            out.append((name, parse_distribution(value, f"parameters.{name}")))
+
+
+def _int_list(v: Any, where: str) -> frozenset[int]:
+    if not isinstance(v, list) or any(isinstance(x, bool) or not isinstance(x, int) for x in v):
+        raise CampaignSpecError(f"{where} must be a list of run indices")
+    return frozenset(v)
+
+
+def parse_spec(data: dict, source: str = "<dict>") -> CampaignSpec:
+    """Validate a parsed TOML document and return the :class:`CampaignSpec`.
+
+    Raises
+    ------
+    CampaignSpecError
+        With a message naming the offending key.
+    """
+    where = source
+    if not isinstance(data, dict):
+        raise CampaignSpecError(f"{where}: spec must be a table")
+    extra = sorted(set(data) - {"campaign", "parameters", "test_faults", "regions"})
+    if extra:
+        raise CampaignSpecError(
+            f"{where}: unknown top-level table(s) {extra}; allowed: campaign, parameters, "
+            "regions, test_faults"
+        )
+    camp = data.get("campaign")
+    if not isinstance(camp, dict):
+        raise CampaignSpecError(f"{where}: missing [campaign] table")
+    bad = sorted(set(camp) - _CAMPAIGN_KEYS)
+    if bad:
+        raise CampaignSpecError(
+            f"{where}: [campaign] unknown key(s) {bad}; allowed: {sorted(_CAMPAIGN_KEYS)}"
+        )
+    scenario = camp.get("scenario")
+    if not isinstance(scenario, str) or not scenario:
+        raise CampaignSpecError(f"{where}: campaign.scenario must name the base scenario")
+    ctrls = camp.get("controllers")
+    if isinstance(ctrls, str):
+        ctrls = [ctrls]
+    if not isinstance(ctrls, list) or not ctrls:
+        raise CampaignSpecError(f"{where}: campaign.controllers must be a non-empty list")
+    for c in ctrls:
+        if c not in CONTROLLERS:
+            raise CampaignSpecError(
+                f"{where}: campaign.controllers: unknown controller {c!r}; use {CONTROLLERS}"
+            )
+    if len(set(ctrls)) != len(ctrls):
+        raise CampaignSpecError(f"{where}: campaign.controllers has duplicates")
+    runs = camp.get("runs")
+    if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
+        raise CampaignSpecError(f"{where}: campaign.runs must be an integer >= 1 (got {runs!r})")
+    seed = camp.get("seed")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise CampaignSpecError(
+            f"{where}: campaign.seed must be a non-negative integer (got {seed!r})"
+        )
+    backend = camp.get("backend", "compiled")
+    if backend not in BACKENDS:
+        raise CampaignSpecError(f"{where}: campaign.backend must be one of {BACKENDS}")
+    timeout = camp.get("timeout", 300.0)
+    if isinstance(timeout, bool) or not isinstance(timeout, int | float) or not timeout > 0:
+        raise CampaignSpecError(f"{where}: campaign.timeout must be a number > 0 [s]")
+    noise = camp.get("noise_seeds", "per-run")
+    if noise not in ("per-run", "fixed"):
+        raise CampaignSpecError(f"{where}: campaign.noise_seeds must be 'per-run' or 'fixed'")
+
+    params: list[tuple[str, Distribution]] = []
+    ptab = data.get("parameters", {})
+    if not isinstance(ptab, dict):
+        raise CampaignSpecError(f"{where}: [parameters] must be a table")
+    _flatten_parameters(ptab, "", params)
+    if "t_final" in camp:
+        if any(n == "t_final" for n, _ in params):
+            raise CampaignSpecError(
+                f"{where}: t_final given both in [campaign] and [parameters]"
+            )
+        params.append(("t_final", parse_distribution(camp["t_final"], "campaign.t_final")))
+    for n, d in params:
+        if n == "t_final" and isinstance(d, Fixed):
+            v = d.value
+            if isinstance(v, bool) or not isinstance(v, int | float) or not v > 0:
+                raise CampaignSpecError(f"{where}: t_final must be a number > 0 (got {v!r})")
+
+    ft = data.get("test_faults", {})
+    if not isinstance(ft, dict):
+        raise CampaignSpecError(f"{where}: [test_faults] must be a table")
+    bad = sorted(set(ft) - _FAULT_KEYS)
+    if bad:
+        raise CampaignSpecError(f"{where}: [test_faults] unknown key(s) {bad}")
+    faults = Faults(
+        raise_runs=_int_list(ft.get("raise", []), "test_faults.raise"),
+        exit_once=_int_list(ft.get("exit_once", []), "test_faults.exit_once"),
+        exit_always=_int_list(ft.get("exit_always", []), "test_faults.exit_always"),
+        hang=_int_list(ft.get("hang", []), "test_faults.hang"),
+    )
+    regions = _parse_regions(data.get("regions", {}), [n for n, _ in params], list(ctrls),
+                             where)
+    name = camp.get("name", Path(source).stem if source != "<dict>" else "campaign")
+    return CampaignSpec(
+        name=str(name), scenario=scenario, controllers=tuple(ctrls), runs=runs, seed=seed,
+        backend=backend, timeout=float(timeout), parameters=tuple(params),
+        noise_seeds=noise, faults=faults, source=source,
+        description=str(camp.get("description", "")), regions=regions,
+    )
+
+
+def _parse_regions(tab: Any, names: list[str], ctrls: list[str], where: str
+                   ) -> tuple[Region, ...]:
+    if not isinstance(tab, dict):
+        raise CampaignSpecError(f"{where}: [regions] must be a table of named regions")
+    out = []
+    for rname, r in tab.items():
+        w = f"{where}: regions.{rname}"
+        if not isinstance(r, dict) or set(r) - {"bounds", "thesis", "note"}:
+            raise CampaignSpecError(f"{w}: allowed keys are bounds, thesis, note")
+        b = r.get("bounds")
+        if not isinstance(b, dict) or not b:
+            raise CampaignSpecError(f"{w}: bounds must map parameter names to [low, high]")
+        bounds = []
+        for n, lim in b.items():
+            if n not in names:
+                raise CampaignSpecError(f"{w}: bounds name an unknown parameter {n!r}")
+            if (not isinstance(lim, list) or len(lim) != 2
+                    or not all(isinstance(x, int | float) and not isinstance(x, bool)
+                               for x in lim) or not lim[0] <= lim[1]):
+                raise CampaignSpecError(f"{w}: bounds.{n} must be [low, high] with low <= high")
+            bounds.append((n, float(lim[0]), float(lim[1])))
+        th = r.get("thesis", {})
+        if not isinstance(th, dict) or any(not isinstance(v, bool) for v in th.values()):
+            raise CampaignSpecError(f"{w}: thesis must map controllers to true/false")
+        for c in th:
+            if c not in CONTROLLERS:
+                raise CampaignSpecError(f"{w}: thesis names an unknown controller {c!r}")
+        out.append(Region(str(rname), tuple(bounds), tuple((str(k), v) for k, v in th.items()),
+                          str(r.get("note", ""))))
+    return tuple(out)
+
+
+def resolve_spec_path(path: str | Path) -> Path:
+    """Find a spec file: as given, else relative to the package's ``sim/`` folder.
+
+    So ``campaigns/actuators.toml`` (the issue's spelling) and ``actuators`` both find
+    ``sim/campaigns/actuators.toml``.
+
+    Examples
+    --------
+    >>> resolve_spec_path("campaigns/actuators.toml").name
+    'actuators.toml'
+    """
+    p = Path(path)
+    if p.is_file():
+        return p
+    sim_dir = Path(__file__).resolve().parent.parent
+    for cand in (sim_dir / p, sim_dir / "campaigns" / p, sim_dir / "campaigns" / f"{p}.toml"):
+        if cand.is_file():
+            return cand
+    raise CampaignSpecError(
+        f"campaign spec {str(path)!r} not found (looked as given and under {sim_dir})"
+    )
+
+
+def load_spec(path: str | Path) -> CampaignSpec:
+    """Read and validate a campaign spec TOML (see :func:`resolve_spec_path`)."""
+    p = resolve_spec_path(path)
+    try:
+        data = tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise CampaignSpecError(f"{p}: invalid TOML: {exc}") from exc
+    return parse_spec(data, source=str(p))
