@@ -98,7 +98,7 @@ def observer_loop(A, B, C, K, L) -> LoopGain:
     return LoopGain(Acl, Bcl, Ccl, np.zeros((m, m)))
 
 
-def default_omega(loop: LoopGain, n: int = 2000) -> np.ndarray:
+def default_omega(loop: LoopGain, n: int = 600) -> np.ndarray:
     """Log grid covering the loop's poles: ``[1e-4, 1e4]`` widened to ``|pole| x/ 100``."""
     p = np.abs(loop.poles())
     p = p[p > 0]
@@ -149,7 +149,7 @@ def _min_over_omega(f, omega: np.ndarray, grid=None) -> tuple[float, float]:
     best_w, best = float(omega[i]), float(vals[i])
     if hi > lo:
         res = minimize_scalar(lambda lw: f(float(np.exp(lw))), bounds=(lo, hi), method="bounded",
-                              options={"xatol": 1e-10})
+                              options={"xatol": 1e-8})
         if res.fun < best:
             best_w, best = float(np.exp(res.x)), float(res.fun)
     return best, best_w
