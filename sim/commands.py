@@ -1,0 +1,134 @@
+"""``vfa sim`` and ``vfa demo``: the simulator's sub-commands (registered by ``sim/cli.py``).
+
+``vfa sim SCENARIO --controller baseline|rd1|rd2|rd3 [--backend python|compiled]
+[--t-final T] [--seed N] [--dt DT] [--tables PATH] [--plot] [--snapshot] --out DIR``
+writes ``DIR/metrics.json`` and ``DIR/trajectory.npz`` (and PNG figures with ``--plot``).
+
+``vfa demo --out DIR``: trim grid -> gain tables -> Fig. 6-1b (baseline vs rd3) with plots.
+
+Examples
+--------
+>>> import argparse
+>>> p = argparse.ArgumentParser(); sub = p.add_subparsers(dest="command")
+>>> register(sub)
+>>> p.parse_args(["sim", "fig4-5a", "--controller", "rd1", "--out", "o"]).controller
+'rd1'
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+from .controllers import CONTROLLER_KINDS
+
+__all__ = ["register", "run_sim", "run_demo"]
+
+
+def register(subparsers: Any) -> None:
+    """Add ``sim`` and ``demo`` to the ``vfa`` dispatcher."""
+    p = subparsers.add_parser(
+        "sim", help="simulate a scenario in closed loop",
+        description="Closed-loop simulation of a scenario (name of a shipped scenario or path "
+                    "to a TOML file) with one controller; writes metrics.json and "
+                    "trajectory.npz.")
+    p.add_argument("scenario", help="scenario name (e.g. fig6-1b) or path to a .toml file")
+    p.add_argument("--controller", required=True, choices=CONTROLLER_KINDS)
+    p.add_argument("--backend", default="python", choices=("python", "compiled"))
+    p.add_argument("--t-final", type=float, default=None, help="override t_final (s)")
+    p.add_argument("--seed", type=int, default=None, help="override the noise seed")
+    p.add_argument("--dt", default=None,
+                   help="override the RK4 step (s), or 'auto' (0.8 x the RK4 stability limit "
+                        "of the closed loop at t = 0)")
+    p.add_argument("--tables", default=None, help="gain-schedule tables.json (vfa tables)")
+    p.add_argument("--sigma", type=float, default=None, help="sigma-modification (6.92)")
+    p.add_argument("--gamma", type=float, default=None,
+                   help="adaptation gain (every Gamma = gamma I); default: the scenario's")
+    p.add_argument("--plot", action="store_true", help="write PNG figures")
+    p.add_argument("--snapshot", action="store_true",
+                   help="add snapshot return-difference margins (t = 0, end) to metrics.json")
+    p.add_argument("--no-dt-check", action="store_true",
+                   help="run even when dt exceeds the RK4 limit of the closed loop at t = 0")
+    p.add_argument("--out", required=True, help="output directory")
+    p.set_defaults(func=run_sim)
+
+    d = subparsers.add_parser(
+        "demo", help="trim grid -> tables -> Fig. 6-1b (baseline vs rd3) with plots")
+    d.add_argument("--out", required=True, help="output directory")
+    d.add_argument("--t-final", type=float, default=None,
+                   help="simulated time (s); default 600 (the thesis' case, ~20 min)")
+    d.add_argument("--quick", action="store_true", help="coarse trim grid (3 points)")
+    d.set_defaults(func=run_demo)
+
+
+def _check_backend(backend: str) -> None:
+    if backend == "compiled":
+        raise RuntimeError(
+            "--backend compiled is not available yet: the generated-C controller/plant "
+            "(vfa.codegen) is a later issue; use --backend python")
+
+
+def run_sim(args: argparse.Namespace) -> int:
+    """Implementation of ``vfa sim``."""
+    from .controllers import build_controller
+    from .metrics import compute_metrics
+    from .output import write_run
+    from .plant import build_plant
+    from .scenario import load_scenario
+    from .simulate import simulate
+    from .stepsize import auto_dt, closed_loop_step_limit
+
+    _check_backend(args.backend)
+    sc = load_scenario(args.scenario)
+    changes = {k: v for k, v in (("t_final", args.t_final), ("seed", args.seed))
+               if v is not None}
+    if args.dt is not None and args.dt != "auto":
+        try:
+            dt = float(args.dt)
+        except ValueError:
+            raise ValueError(f"--dt must be a number or 'auto', got {args.dt!r}") from None
+        changes["dt"] = dt
+        changes["log_dt"] = max(1, round(sc.log_dt / dt)) * dt
+    if changes:
+        sc = sc.replace(**changes)
+    opts = {k: v for k, v in (("sigma", args.sigma), ("gamma", args.gamma)) if v is not None}
+    plant = build_plant(sc)
+    ctrl = build_controller(sc, args.controller, tables=args.tables, **opts)
+    limit = closed_loop_step_limit(sc, ctrl, plant)
+    if args.dt == "auto":
+        sc = sc.replace(dt=auto_dt(limit, sc.log_dt))
+        limit = {**limit, "dt": sc.dt, "dt_over_limit": sc.dt / limit["rk4_dt_max"]}
+    if limit["dt_over_limit"] > 1.0 and not args.no_dt_check:
+        raise RuntimeError(
+            f"dt = {sc.dt:g} s exceeds the RK4 stability limit {limit['rk4_dt_max']:.3g} s of "
+            f"the stiffest closed-loop mode (|lambda| = {limit['max_abs_eig']:.4g} 1/s at "
+            f"t = 0); pass --dt {0.8 * limit['rk4_dt_max']:.2g} (or --no-dt-check)")
+    res = simulate(sc, ctrl, plant=plant)
+    metrics = compute_metrics(res)
+    metrics["step_limit"] = limit
+    if args.snapshot:
+        from .snapshot import snapshots_of_run
+
+        metrics["snapshot"] = [s.summary() for s in snapshots_of_run(res, ctrl)]
+    out = Path(args.out)
+    extra = {"backend": args.backend, "tables": args.tables, "controller_options": opts}
+    paths = write_run(res, metrics, out, extra_meta=extra)
+    if args.plot:
+        from .plots import plot_run
+
+        plot_run([res], out)
+    summary = {k: metrics[k] for k in ("scenario", "controller", "diverged", "success",
+                                       "settled_error")}
+    print(json.dumps(summary))
+    print(f"wrote {paths['metrics']} and {paths['trajectory']}")
+    return 0
+
+
+def run_demo(args: argparse.Namespace) -> int:
+    """Implementation of ``vfa demo`` (see :mod:`vfa.sim.demo`)."""
+    from .demo import demo
+
+    demo(Path(args.out), t_final=args.t_final, quick=args.quick)
+    return 0

@@ -1,0 +1,131 @@
+"""Run metrics (``metrics.json``): divergence, settled tracking errors, success, effort.
+
+* ``step_size`` per tracked channel: the smallest non-zero command step
+  (``eta_deg`` in deg, ``az`` in ft/s^2).
+* ``settled_error`` per channel: over the command segments (intervals between consecutive
+  command changes of *any* channel, and the last one up to the end of the run), the
+  largest mean ``|z - z_cmd|`` over the last 10 s of the segment (whole segment when
+  shorter), against the shaped command, in the units above.
+* ``success``: not diverged and every settled error <= 5 % of the channel's step size.
+* ``tracking_rms`` per channel over the whole run, ``max_surface_rate_deg_s`` per actuator,
+  ``max_abs_parameter``, ``wall_time_s`` and ``wall_per_sim_second``.
+
+A run that diverged reports ``settled_error = null`` (no settled segments).
+
+Examples
+--------
+>>> import numpy as np
+>>> t = np.linspace(0, 40, 401); zc = np.where(t >= 20, 1.0, 0.0)[:, None]
+>>> seg = settled_errors(t, zc, zc + 0.01, np.array([20.0]), 40.0)
+>>> [round(float(v), 6) for v in seg]
+[0.01]
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from .simulate import SimResult
+
+__all__ = ["compute_metrics", "settled_errors", "SUCCESS_FRACTION", "SETTLE_WINDOW"]
+
+SUCCESS_FRACTION = 0.05
+SETTLE_WINDOW = 10.0
+_CHANNEL_Z = {"eta_deg": "eta", "az": "Az"}
+
+
+def _to_report_units(channel: str, v: np.ndarray) -> np.ndarray:
+    return np.degrees(v) if channel == "eta_deg" else np.asarray(v)
+
+
+def settled_errors(t: np.ndarray, z_cmd: np.ndarray, z: np.ndarray, change_times: np.ndarray,
+                   t_end: float, window: float = SETTLE_WINDOW) -> np.ndarray:
+    """Per channel: max over segments of mean ``|z - z_cmd|`` on the segment's last window.
+
+    Parameters
+    ----------
+    t : ndarray (N,)
+    z_cmd, z : ndarray (N, d)
+    change_times : ndarray
+        Command change times (segment boundaries).
+    t_end : float
+        End of the last segment.
+    """
+    bounds = [0.0] + [float(c) for c in change_times if 0.0 < c < t_end] + [t_end]
+    err = np.abs(z - z_cmd)
+    worst = np.zeros(z.shape[1])
+    for a, b in zip(bounds[:-1], bounds[1:], strict=True):
+        lo = max(a, b - window)
+        sel = (t >= lo - 1e-9) & (t < b - 1e-9) if b < t_end else (t >= lo - 1e-9)
+        if not np.any(sel):
+            continue
+        worst = np.maximum(worst, err[sel].mean(axis=0))
+    return worst
+
+
+def compute_metrics(res: SimResult) -> dict[str, Any]:
+    """All metrics of a run as a JSON-ready dict (see the module docstring)."""
+    sc = res.scenario
+    channels = sc.tracked
+    steps: dict[str, float | None] = {}
+    for ch in channels:
+        spec = sc.commands.channel(ch)
+        vals = [spec.initial] + [v for _, v in spec.steps]
+        jumps = [abs(b - a) for a, b in zip(vals[:-1], vals[1:], strict=True) if b != a]
+        steps[ch] = min(jumps) if jumps else None
+    change = np.unique(np.concatenate(
+        [np.array([tk for tk, _ in sc.commands.channel(ch).steps], dtype=float)
+         for ch in channels])) if channels else np.zeros(0)
+    out: dict[str, Any] = {
+        "scenario": sc.name,
+        "controller": res.controller_name,
+        "diverged": bool(res.diverged),
+        "diverged_reason": res.reason or None,
+        "diverged_time": res.t_diverged,
+        "t_end": res.t_end,
+        "t_final": sc.t_final,
+        "step_size": steps,
+    }
+    z = {ch: _to_report_units(ch, res.z[:, i]) for i, ch in enumerate(channels)}
+    zc = {ch: _to_report_units(ch, res.z_cmd[:, i]) for i, ch in enumerate(channels)}
+    if res.diverged:
+        out["settled_error"] = None
+        out["success"] = False
+    else:
+        Z = np.column_stack([z[ch] for ch in channels])
+        ZC = np.column_stack([zc[ch] for ch in channels])
+        se = settled_errors(res.t, ZC, Z, change, res.t_end)
+        out["settled_error"] = {ch: float(v) for ch, v in zip(channels, se, strict=True)}
+        ok = True
+        for ch, v in zip(channels, se, strict=True):
+            ref = steps[ch]
+            if ref is None or not math.isfinite(v) or v > SUCCESS_FRACTION * ref:
+                ok = False
+        out["success"] = ok
+    out["success_criterion"] = (f"not diverged and settled_error <= {SUCCESS_FRACTION:g} * "
+                                f"step_size per channel (mean |z - z_cmd| over the last "
+                                f"{SETTLE_WINDOW:g} s of each command segment)")
+    out["tracking_rms"] = {
+        ch: float(np.sqrt(np.mean((z[ch] - zc[ch]) ** 2))) if res.t.size else None
+        for ch in channels
+    }
+    rate = np.degrees(np.abs(res.delta_rate)) if res.delta_rate.size else np.zeros((0, 0))
+    out["max_surface_rate_deg_s"] = {
+        name: float(rate[:, i].max()) if rate.shape[0] else None
+        for i, name in enumerate(res.plant.u_names)
+    }
+    out["max_surface_deflection_deg"] = {
+        name: float(np.degrees(np.abs(res.delta[:, i])).max()) if res.delta.shape[0] else None
+        for i, name in enumerate(res.plant.u_names)
+    }
+    out["max_abs_parameter"] = (float(np.abs(res.params).max())
+                                if res.params.size else None)
+    out["wall_time_s"] = float(res.wall_time)
+    out["wall_per_sim_second"] = float(res.wall_time / max(res.t_end, 1e-12))
+    out["dt"] = res.dt
+    out["n_steps"] = int(res.n_steps)
+    out["seed"] = int(res.seed)
+    return out

@@ -1,0 +1,512 @@
+"""Simulation scenarios: TOML data files loaded into frozen, validated records.
+
+A scenario fixes everything a closed-loop run needs except the controller: the plant
+(nonlinear 3-wing VFA or the linear uncertain plant (4.44)), the true uncertainty
+:math:`\\Lambda^*, \\Theta_p^*` injected as in (2.10)/(5.1), the true actuators, the commands,
+noise, sinusoidal disturbances, gusts, the time grid and the seed. The thesis cases live in
+``sim/scenarios/*.toml`` (package data); users write their own with the same schema and pass
+a path. Every schema violation raises :class:`ScenarioError` (a ``ValueError``) naming the key.
+
+Schema (all angles in the files are in degrees, as the thesis plots them)::
+
+    name = "fig5-1b"                    # required
+    description = "..."                 # optional free text
+    figure = "5-1b"                     # optional thesis figure
+    t_final = 600.0                     # s, required
+    dt = 0.005                          # s, RK4 step (optional, default DEFAULT_DT)
+    log_dt = 0.05                       # s, logging interval (multiple of dt)
+    seed = 1
+    [plant]   kind = "nonlinear" | "linear-4.44"; variant = "thesis"; eta0_deg = 10.0
+              az_output = "linear" | "nonlinear"   (nonlinear plant only)
+              surfaces = ["d_ao", "d_ec"]          (model inputs driven by u_e, u_a)
+              alpha0_deg = 8.4426                  (linear plant: trim offsets for the envelope)
+    [uncertainty] Lambda = [[..]]  Theta = [[..]]   (rows = inputs, cols = Theta_states)
+              Theta_states = ["V", "alpha", "theta", "q", "eta", "etadot"]
+    [actuators] order = 1 | 2; tau = 1.0 | omega_n = 1.0, zeta = 0.7 (rad/s, -)
+              max_deflection_deg, max_rate_deg_s   (optional saturation)
+    [commands] shaping_tau = 1.0                    (first-order command prefilter, s; 0 = raw)
+      [commands.eta_deg] initial = 10.0; steps = [[t, value], ...]   (absolute dihedral)
+      [commands.az]      initial = 0.0;  steps = [[t, value], ...]   (ft/s^2)
+    [noise] input_std = 0.0; output_std = 0.0; unit = "deg" | "rad"
+    [sine] amplitude = 0.2; frequency_rad_s = 2.0; inputs = true; outputs = true; unit = "deg"
+    [[gusts]] channel = "w_g"; start = 100.0; duration = 10.0; amplitude = 1.0  (1-cos, ft/s)
+    [controller] sigma = 0.001, ... (options passed to the controller factory)
+    [sweep]   frequencies_rad_s = [...]; sigma = [0.0, 0.001]  (Fig. 6-7 sweep)
+    [thesis]  outcome = { baseline = false, rd1 = true }       (what the thesis reports)
+
+Examples
+--------
+>>> sc = load_scenario("fig5-1b")
+>>> sc.plant.kind, sc.actuators.order, sc.actuators.tau
+('nonlinear', 1, 2.0)
+>>> sc.tracked
+('eta_deg', 'az')
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    "ScenarioError",
+    "PlantSpec",
+    "UncertaintySpec",
+    "ActuatorSpec",
+    "CommandChannel",
+    "CommandSpec",
+    "NoiseSpec",
+    "SineSpec",
+    "GustSpec",
+    "Scenario",
+    "load_scenario",
+    "scenario_names",
+    "parse_scenario",
+    "DEFAULT_DT",
+    "PLANT_KINDS",
+]
+
+#: Default RK4 step (s). The stiffest closed-loop modes measured on the linearizations of the
+#: rd1..rd3 designs are reported in ``sim/README.md``; RK4 is stable for |lambda dt| < 2.78.
+DEFAULT_DT = 0.005
+PLANT_KINDS = ("nonlinear", "linear-4.44")
+#: Tracked outputs (commands) of each plant kind.
+TRACKED = {"nonlinear": ("eta_deg", "az"), "linear-4.44": ("az",)}
+THETA_STATES_DEFAULT = ("V", "alpha", "theta", "q", "eta", "etadot")
+THETA_STATES_LINEAR = ("alpha", "q", "eta", "etadot")
+
+
+class ScenarioError(ValueError):
+    """A scenario file is missing, unreadable or violates the schema (message names the key)."""
+
+
+@dataclass(frozen=True)
+class PlantSpec:
+    """Which plant the simulator runs.
+
+    Attributes
+    ----------
+    kind : {"nonlinear", "linear-4.44"}
+    variant : str
+        Model variant of ``vfa.model.build_model`` (nonlinear plant).
+    eta0_deg, etadot0_deg_s : float
+        Reference trim (initial condition; the controller sees deviations from it).
+    az_output : {"linear", "nonlinear"}
+        Tracked ``A_z``: the thesis' linear row at the reference trim or the model's
+        nonlinear normal acceleration minus its trim value.
+    surfaces : tuple of str
+        Model inputs driven by the controller channels ``(u_e, u_a)``.
+    alpha0_deg : float
+        Linear plant only: trim angle of attack added for the envelope check.
+    """
+
+    kind: str = "nonlinear"
+    variant: str = "thesis"
+    eta0_deg: float = 10.0
+    etadot0_deg_s: float = 0.0
+    az_output: str = "linear"
+    surfaces: tuple[str, ...] = ("d_ao", "d_ec")
+    alpha0_deg: float = 8.4426
+
+
+@dataclass(frozen=True)
+class UncertaintySpec:
+    """True effectiveness and state-dependent uncertainty (2.10)/(5.1).
+
+    The surfaces are driven by ``Lambda (delta + Theta (x_p - x_p0))``; ``Theta`` has one
+    row per input and one column per name in ``states`` (the printed :math:`\\Theta_p^{*}`
+    after (5.31) is this 2 x 6 matrix).
+    """
+
+    Lambda: tuple[tuple[float, ...], ...] | None = None
+    Theta: tuple[tuple[float, ...], ...] | None = None
+    states: tuple[str, ...] = THETA_STATES_DEFAULT
+
+
+@dataclass(frozen=True)
+class ActuatorSpec:
+    """True actuator dynamics (first order ``tau``, or second order ``omega_n, zeta``)."""
+
+    order: int = 1
+    tau: float = 1.0
+    omega_n: float = 1.0
+    zeta: float = 0.7
+    max_deflection_deg: float | None = None
+    max_rate_deg_s: float | None = None
+
+
+@dataclass(frozen=True)
+class CommandChannel:
+    """Piecewise-constant command: ``initial`` then ``value`` from each step time on."""
+
+    initial: float = 0.0
+    steps: tuple[tuple[float, float], ...] = ()
+
+
+@dataclass(frozen=True)
+class CommandSpec:
+    """Commands of the tracked channels and their shaping filter."""
+
+    channels: tuple[tuple[str, CommandChannel], ...] = ()
+    shaping_tau: float = 0.0
+
+    def channel(self, name: str) -> CommandChannel:
+        """The command of channel ``name`` (KeyError when absent)."""
+        for key, ch in self.channels:
+            if key == name:
+                return ch
+        raise KeyError(name)
+
+
+@dataclass(frozen=True)
+class NoiseSpec:
+    """Zero-mean white noise, sampled once per fixed step from the seeded Generator."""
+
+    input_std: float = 0.0
+    output_std: float = 0.0
+    unit: str = "deg"
+
+
+@dataclass(frozen=True)
+class SineSpec:
+    """Sinusoidal disturbance/noise ``amplitude sin(omega t)`` on inputs and/or outputs."""
+
+    amplitude: float = 0.0
+    frequency_rad_s: float = 1.0
+    inputs: bool = True
+    outputs: bool = True
+    unit: str = "deg"
+
+
+@dataclass(frozen=True)
+class GustSpec:
+    """A 1-cosine gust on a model disturbance channel (ft/s)."""
+
+    channel: str = "w_g"
+    start: float = 0.0
+    duration: float = 1.0
+    amplitude: float = 0.0
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One closed-loop simulation case (see the module docstring for the schema)."""
+
+    name: str
+    t_final: float
+    plant: PlantSpec
+    commands: CommandSpec
+    description: str = ""
+    figure: str = ""
+    dt: float = DEFAULT_DT
+    log_dt: float = 0.05
+    seed: int = 1
+    uncertainty: UncertaintySpec = field(default_factory=UncertaintySpec)
+    actuators: ActuatorSpec = field(default_factory=ActuatorSpec)
+    noise: NoiseSpec = field(default_factory=NoiseSpec)
+    sine: SineSpec = field(default_factory=SineSpec)
+    gusts: tuple[GustSpec, ...] = ()
+    controller: tuple[tuple[str, Any], ...] = ()
+    sweep: tuple[tuple[str, Any], ...] = ()
+    thesis: tuple[tuple[str, Any], ...] = ()
+    source: str = ""
+
+    @property
+    def tracked(self) -> tuple[str, ...]:
+        """Names of the tracked channels (``eta_deg``, ``az``)."""
+        return TRACKED[self.plant.kind]
+
+    @property
+    def controller_options(self) -> dict[str, Any]:
+        """Options for the controller factory as a dict."""
+        return dict(self.controller)
+
+    @property
+    def thesis_outcome(self) -> dict[str, bool]:
+        """Per controller kind: does the thesis report success?"""
+        return dict(dict(self.thesis).get("outcome", ()))
+
+    def replace(self, **changes: Any) -> Scenario:
+        """Copy with fields changed (e.g. ``t_final``, ``seed``, ``dt``), re-validated."""
+        return _validated(dataclasses.replace(self, **changes))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain nested dict (for ``meta``), tuples as lists."""
+        return _plain(dataclasses.asdict(self))
+
+
+def _plain(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {k: _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+# ---------------------------------------------------------------------------------- parsing
+def _take(d: dict[str, Any], section: str, allowed: dict[str, type | tuple[type, ...]]) -> dict:
+    if not isinstance(d, dict):
+        raise ScenarioError(f"[{section}] must be a table, got {type(d).__name__}")
+    unknown = sorted(set(d) - set(allowed))
+    if unknown:
+        raise ScenarioError(
+            f"[{section}] has unknown key(s) {unknown}; allowed: {sorted(allowed)}"
+        )
+    out = {}
+    for key, val in d.items():
+        want = allowed[key]
+        ok = isinstance(val, want) and not (isinstance(val, bool) and bool not in _tuple(want))
+        if not ok:
+            raise ScenarioError(
+                f"[{section}].{key} must be {_typename(want)}, got {type(val).__name__} {val!r}"
+            )
+        out[key] = float(val) if (want == (int, float) and not isinstance(val, bool)) else val
+    return out
+
+
+def _tuple(t: type | tuple[type, ...]) -> tuple[type, ...]:
+    return t if isinstance(t, tuple) else (t,)
+
+
+def _typename(t: type | tuple[type, ...]) -> str:
+    return " or ".join(x.__name__ for x in _tuple(t))
+
+
+NUM = (int, float)
+
+
+def _matrix(val: Any, key: str) -> tuple[tuple[float, ...], ...]:
+    if isinstance(val, NUM) and not isinstance(val, bool):
+        return ((float(val),),)
+    if not isinstance(val, list) or not val:
+        raise ScenarioError(f"{key} must be a non-empty list of rows (list of lists of numbers)")
+    rows = [r if isinstance(r, list) else [r] for r in val]
+    width = len(rows[0])
+    for r in rows:
+        if len(r) != width or not all(isinstance(v, NUM) and not isinstance(v, bool) for v in r):
+            raise ScenarioError(f"{key} must be a rectangular matrix of numbers, got {val!r}")
+    return tuple(tuple(float(v) for v in r) for r in rows)
+
+
+def parse_scenario(data: dict[str, Any], source: str = "<dict>") -> Scenario:
+    """Build a validated :class:`Scenario` from a parsed TOML dict.
+
+    Examples
+    --------
+    >>> sc = parse_scenario({"name": "x", "t_final": 5.0,
+    ...     "plant": {"kind": "linear-4.44"}, "commands": {"az": {"steps": [[1.0, 1.0]]}}})
+    >>> sc.commands.channel("az").steps
+    ((1.0, 1.0),)
+    """
+    top = _take(
+        data,
+        "top level",
+        {
+            "name": str, "description": str, "figure": str, "t_final": NUM, "dt": NUM,
+            "log_dt": NUM, "seed": int, "plant": dict, "uncertainty": dict, "actuators": dict,
+            "commands": dict, "noise": dict, "sine": dict, "gusts": list, "controller": dict,
+            "sweep": dict, "thesis": dict,
+        },
+    )
+    for req in ("name", "t_final", "plant", "commands"):
+        if req not in top:
+            raise ScenarioError(f"scenario {source}: required key {req!r} is missing")
+    plant_d = _take(
+        top["plant"], "plant",
+        {"kind": str, "variant": str, "eta0_deg": NUM, "etadot0_deg_s": NUM, "az_output": str,
+         "surfaces": list, "alpha0_deg": NUM},
+    )
+    if "surfaces" in plant_d:
+        plant_d["surfaces"] = tuple(str(s) for s in plant_d["surfaces"])
+    plant = PlantSpec(**plant_d)
+    unc_d = _take(top.get("uncertainty", {}), "uncertainty",
+                  {"Lambda": (list, int, float), "Theta": list, "Theta_states": list})
+    default_states = THETA_STATES_LINEAR if plant.kind == "linear-4.44" else THETA_STATES_DEFAULT
+    unc = UncertaintySpec(
+        Lambda=_matrix(unc_d["Lambda"], "[uncertainty].Lambda") if "Lambda" in unc_d else None,
+        Theta=_matrix(unc_d["Theta"], "[uncertainty].Theta") if "Theta" in unc_d else None,
+        states=tuple(str(s) for s in unc_d.get("Theta_states", default_states)),
+    )
+    act = ActuatorSpec(**_take(
+        top.get("actuators", {}), "actuators",
+        {"order": int, "tau": NUM, "omega_n": NUM, "zeta": NUM, "max_deflection_deg": NUM,
+         "max_rate_deg_s": NUM},
+    ))
+    cmd_d = dict(top["commands"])
+    shaping = cmd_d.pop("shaping_tau", 0.0)
+    if not isinstance(shaping, NUM) or isinstance(shaping, bool):
+        raise ScenarioError("[commands].shaping_tau must be a number (s)")
+    channels = []
+    for key, val in cmd_d.items():
+        if key not in ("eta_deg", "az"):
+            raise ScenarioError(
+                f"[commands] has unknown channel {key!r}; allowed: 'eta_deg', 'az', 'shaping_tau'"
+            )
+        ch = _take(val, f"commands.{key}", {"initial": NUM, "steps": list})
+        steps = []
+        for s in ch.get("steps", []):
+            if (not isinstance(s, list) or len(s) != 2
+                    or not all(isinstance(v, NUM) and not isinstance(v, bool) for v in s)):
+                raise ScenarioError(
+                    f"[commands.{key}].steps entries must be [time, value], got {s!r}")
+            steps.append((float(s[0]), float(s[1])))
+        channels.append((key, CommandChannel(initial=float(ch.get("initial", 0.0)),
+                                             steps=tuple(steps))))
+    commands = CommandSpec(channels=tuple(channels), shaping_tau=float(shaping))
+    noise = NoiseSpec(**_take(top.get("noise", {}), "noise",
+                              {"input_std": NUM, "output_std": NUM, "unit": str}))
+    sine = SineSpec(**_take(top.get("sine", {}), "sine",
+                            {"amplitude": NUM, "frequency_rad_s": NUM, "inputs": bool,
+                             "outputs": bool, "unit": str}))
+    gusts = tuple(
+        GustSpec(**_take(g, f"gusts[{i}]", {"channel": str, "start": NUM, "duration": NUM,
+                                            "amplitude": NUM}))
+        for i, g in enumerate(top.get("gusts", []))
+    )
+    sc = Scenario(
+        name=top["name"], t_final=float(top["t_final"]), plant=plant, commands=commands,
+        description=top.get("description", ""), figure=top.get("figure", ""),
+        dt=float(top.get("dt", DEFAULT_DT)), log_dt=float(top.get("log_dt", 0.05)),
+        seed=int(top.get("seed", 1)), uncertainty=unc, actuators=act, noise=noise, sine=sine,
+        gusts=gusts, controller=_frozen_items(top.get("controller", {})),
+        sweep=_frozen_items(top.get("sweep", {})), thesis=_frozen_items(top.get("thesis", {})),
+        source=source,
+    )
+    return _validated(sc)
+
+
+def _frozen_items(d: dict[str, Any]) -> tuple[tuple[str, Any], ...]:
+    def freeze(v: Any) -> Any:
+        if isinstance(v, dict):
+            return tuple((k, freeze(x)) for k, x in v.items())
+        if isinstance(v, list):
+            return tuple(freeze(x) for x in v)
+        return v
+
+    return tuple((k, freeze(v)) for k, v in d.items())
+
+
+def _validated(sc: Scenario) -> Scenario:
+    """Check cross-field conditions; raise ScenarioError naming the violated condition."""
+    where = f"scenario {sc.name!r}"
+    if sc.plant.kind not in PLANT_KINDS:
+        raise ScenarioError(f"{where}: [plant].kind must be one of {PLANT_KINDS}, got "
+                            f"{sc.plant.kind!r}")
+    if sc.plant.az_output not in ("linear", "nonlinear"):
+        raise ScenarioError(f"{where}: [plant].az_output must be 'linear' or 'nonlinear'")
+    if sc.plant.kind == "linear-4.44" and sc.plant.az_output != "linear":
+        raise ScenarioError(f"{where}: the linear plant (4.44) has only the linear A_z output")
+    if len(sc.plant.surfaces) != (2 if sc.plant.kind == "nonlinear" else 1) and \
+            sc.plant.kind == "nonlinear":
+        raise ScenarioError(f"{where}: [plant].surfaces must name 2 model inputs (u_e, u_a)")
+    if not (sc.t_final > 0 and math.isfinite(sc.t_final)):
+        raise ScenarioError(f"{where}: t_final must be positive and finite, got {sc.t_final}")
+    if not (0 < sc.dt <= 0.1):
+        raise ScenarioError(f"{where}: dt must be in (0, 0.1] s, got {sc.dt}")
+    ratio = sc.log_dt / sc.dt
+    if sc.log_dt < sc.dt or abs(ratio - round(ratio)) > 1e-9:
+        raise ScenarioError(f"{where}: log_dt = {sc.log_dt} must be a positive multiple of "
+                            f"dt = {sc.dt}")
+    if sc.seed < 0:
+        raise ScenarioError(f"{where}: seed must be >= 0")
+    a = sc.actuators
+    if a.order not in (1, 2):
+        raise ScenarioError(f"{where}: [actuators].order must be 1 or 2, got {a.order}")
+    if a.order == 1 and not a.tau > 0:
+        raise ScenarioError(f"{where}: [actuators].tau must be > 0")
+    if a.order == 2 and not (a.omega_n > 0 and a.zeta > 0):
+        raise ScenarioError(f"{where}: [actuators].omega_n and zeta must be > 0")
+    for lim in ("max_deflection_deg", "max_rate_deg_s"):
+        v = getattr(a, lim)
+        if v is not None and not v > 0:
+            raise ScenarioError(f"{where}: [actuators].{lim} must be > 0")
+    m = 2 if sc.plant.kind == "nonlinear" else 1
+    u = sc.uncertainty
+    if u.Lambda is not None:
+        shape = (len(u.Lambda), len(u.Lambda[0]))
+        if shape == (1, 1) and m > 1:
+            pass  # scalar Lambda = lambda I
+        elif shape != (m, m):
+            raise ScenarioError(f"{where}: [uncertainty].Lambda must be {m} x {m}, got {shape}")
+    if u.Theta is not None:
+        shape = (len(u.Theta), len(u.Theta[0]))
+        if shape != (m, len(u.states)):
+            raise ScenarioError(
+                f"{where}: [uncertainty].Theta must be {m} x {len(u.states)} (inputs x "
+                f"Theta_states {list(u.states)}), got {shape}"
+            )
+    names = [k for k, _ in sc.commands.channels]
+    for ch in sc.tracked:
+        if ch not in names:
+            raise ScenarioError(f"{where}: [commands.{ch}] is required for plant "
+                                f"{sc.plant.kind!r}")
+    for ch in names:
+        if ch not in sc.tracked:
+            raise ScenarioError(f"{where}: channel {ch!r} is not tracked by plant "
+                                f"{sc.plant.kind!r} (tracked: {list(sc.tracked)})")
+    for key, ch in sc.commands.channels:
+        times = [t for t, _ in ch.steps]
+        if times != sorted(times) or any(t < 0 for t in times):
+            raise ScenarioError(f"{where}: [commands.{key}].steps times must be >= 0 and sorted")
+    if sc.commands.shaping_tau < 0:
+        raise ScenarioError(f"{where}: [commands].shaping_tau must be >= 0")
+    for sec in (sc.noise, sc.sine):
+        if sec.unit not in ("deg", "rad"):
+            raise ScenarioError(f"{where}: noise/sine unit must be 'deg' or 'rad'")
+    if sc.noise.input_std < 0 or sc.noise.output_std < 0:
+        raise ScenarioError(f"{where}: [noise] standard deviations must be >= 0")
+    for g in sc.gusts:
+        if g.channel not in ("u_g", "w_g") or g.duration <= 0:
+            raise ScenarioError(f"{where}: gust channel must be 'u_g' or 'w_g' with duration > 0")
+        if sc.plant.kind != "nonlinear":
+            raise ScenarioError(f"{where}: gusts need the nonlinear plant")
+    return sc
+
+
+# ---------------------------------------------------------------------------------- loading
+def scenario_names() -> list[str]:
+    """Names of the scenarios shipped as package data (``sim/scenarios/*.toml``).
+
+    Examples
+    --------
+    >>> "fig6-1b" in scenario_names()
+    True
+    """
+    root = resources.files("vfa.sim") / "scenarios"
+    return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml"))
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Load a scenario by shipped name (``"fig6-1b"``) or by path to a TOML file.
+
+    Raises
+    ------
+    ScenarioError
+        Unknown name, unreadable file, TOML syntax error or schema violation.
+    """
+    text_path = str(name_or_path)
+    path = Path(text_path)
+    if path.suffix == ".toml" or path.exists() or "/" in text_path:
+        if not path.is_file():
+            raise ScenarioError(f"scenario file {text_path!r} does not exist")
+        raw, source = path.read_bytes(), str(path)
+    else:
+        res = resources.files("vfa.sim") / "scenarios" / f"{text_path}.toml"
+        if not res.is_file():
+            raise ScenarioError(
+                f"unknown scenario {text_path!r}; shipped: {', '.join(scenario_names())} "
+                "(or pass a path to a .toml file)"
+            )
+        raw, source = res.read_bytes(), f"vfa.sim/scenarios/{text_path}.toml"
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"scenario {source}: invalid TOML: {exc}") from None
+    return parse_scenario(data, source)

@@ -1,0 +1,54 @@
+"""``vfa sim`` command line: outputs, failures without partial files, compiled backend."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from vfa.sim.cli import main
+
+
+def test_compiled_backend_fails_clearly(tmp_path, capsys):
+    rc = main(["sim", "fig4-5a", "--controller", "rd1", "--backend", "compiled",
+               "--out", str(tmp_path / "o")])
+    assert rc == 2
+    assert "--backend compiled is not available" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_unknown_scenario_and_bad_dt(tmp_path, capsys):
+    assert main(["sim", "nope", "--controller", "rd1", "--out", str(tmp_path / "o")]) == 2
+    assert "unknown scenario" in capsys.readouterr().err
+    assert main(["sim", "fig4-5a", "--controller", "rd1", "--dt", "fast",
+                 "--out", str(tmp_path / "o")]) == 2
+    assert "--dt must be a number" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_dt_above_rk4_limit_is_refused(tmp_path, capsys):
+    rc = main(["sim", "fig4-5a", "--controller", "baseline", "--dt", "0.02", "--t-final", "1",
+               "--out", str(tmp_path / "o")])
+    assert rc == 2
+    assert "exceeds the RK4 stability limit" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_sim_writes_metrics_and_trajectory(tmp_path):
+    out = tmp_path / "run"
+    rc = main(["sim", "fig4-5c", "--controller", "rd1", "--t-final", "3", "--plot",
+               "--out", str(out)])
+    assert rc == 0
+    m = json.loads((out / "metrics.json").read_text())
+    for key in ("diverged", "step_size", "settled_error", "success", "tracking_rms",
+                "max_surface_rate_deg_s", "max_abs_parameter", "wall_time_s", "meta"):
+        assert key in m
+    assert m["step_size"] == {"az": 1.0}
+    assert m["meta"]["seed"] == 1 and m["meta"]["content_hash"].startswith("sha256:")
+    assert m["meta"]["scenario"]["name"] == "fig4-5c"
+    tr = np.load(out / "trajectory.npz")
+    for key in ("t", "x", "u", "z", "z_cmd", "y", "params"):
+        assert key in tr.files
+    assert tr["t"][-1] == pytest.approx(3.0)
+    assert tr["params"].shape[1] > 0
+    assert (out / "fig4-5c_tracking.png").stat().st_size > 1000

@@ -1,0 +1,99 @@
+"""Thesis outcomes that a CI-sized run decides (full 600 s runs: sim/RESULTS.md).
+
+* fig4-5a: the baseline SPR/LTR controller tracks the nominal plant (full 210 s run).
+* fig4-5b: the baseline is unstable on (4.44) (snapshot closed loop at t = 0 has a RHP
+  eigenvalue) and the run diverges; rd1 tracks (full run), and its end-of-run snapshot
+  margins are closer to the nominal ones than at t = 0 (Fig. 4-6b's statement).
+* fig5-1b, fig6-1b: the baseline fails. A shortened run decides it: the run diverges, or a command
+  segment that is complete within the run keeps a settled error above 5 % of the step
+  (the settled error of a run is the maximum over its segments, so later segments cannot
+  undo it).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from vfa.sim.controllers import build_controller
+from vfa.sim.metrics import compute_metrics
+from vfa.sim.plant import build_plant
+from vfa.sim.scenario import load_scenario
+from vfa.sim.simulate import simulate
+from vfa.sim.snapshot import snapshot_loop, snapshots_of_run
+
+
+def _unstable_at_t0(name: str, kind: str) -> float:
+    sc = load_scenario(name)
+    p = build_plant(sc)
+    c = build_controller(sc, kind)
+    snap = snapshot_loop(p, c, c.initial_state(), "t=0")
+    return float(np.max(snap.closed_loop_eigs.real))
+
+
+def test_fig4_5a_baseline_succeeds():
+    sc = load_scenario("fig4-5a")
+    m = compute_metrics(simulate(sc, build_controller(sc, "baseline")))
+    assert m["success"], m
+
+
+def test_fig4_5b_baseline_fails():
+    assert _unstable_at_t0("fig4-5b", "baseline") > 0.05
+    sc = load_scenario("fig4-5b").replace(t_final=130.0)
+    m = compute_metrics(simulate(sc, build_controller(sc, "baseline")))
+    assert m["diverged"] and not m["success"]
+
+
+@pytest.fixture(scope="module")
+def fig4_5b_rd1():
+    sc = load_scenario("fig4-5b")
+    c = build_controller(sc, "rd1")
+    return simulate(sc, c), c
+
+
+def test_fig4_5b_rd1_succeeds(fig4_5b_rd1):
+    res, _ = fig4_5b_rd1
+    m = compute_metrics(res)
+    assert m["success"], m["settled_error"]
+
+
+def test_fig4_5b_rd1_snapshot_margins_recover(fig4_5b_rd1):
+    res, c = fig4_5b_rd1
+    nom, t0, end = snapshots_of_run(res, c)
+    assert not t0.summary()["stable"]  # the uncertainty destabilizes the frozen t = 0 loop
+    assert end.summary()["stable"]
+
+    def r(s):
+        return min(s.margins.r_S, s.margins.r_T)
+
+    assert abs(r(end) - r(nom)) < abs(r(t0) - r(nom))
+
+
+def _failure_decided(res) -> bool:
+    """Diverged, or a complete command segment has a settled error > 5 % of its step."""
+    from vfa.sim.metrics import SUCCESS_FRACTION, settled_errors
+
+    m = compute_metrics(res)
+    if m["diverged"]:
+        return True
+    sc = res.scenario
+    change = sorted({tk for ch in sc.tracked for tk, _ in sc.commands.channel(ch).steps})
+    last = max([c for c in change if c <= res.t_end] or [0.0])
+    keep = res.t < last
+    Z = res.z[keep].copy()
+    ZC = res.z_cmd[keep].copy()
+    for i, ch in enumerate(sc.tracked):
+        if ch == "eta_deg":
+            Z[:, i], ZC[:, i] = np.degrees(Z[:, i]), np.degrees(ZC[:, i])
+    se = settled_errors(res.t[keep], ZC, Z, np.array(change), last)
+    steps = [m["step_size"][ch] for ch in sc.tracked]
+    return any(v > SUCCESS_FRACTION * st for v, st in zip(se, steps, strict=True))
+
+
+def test_fig5_1b_baseline_fails():
+    sc = load_scenario("fig5-1b").replace(t_final=100.0)
+    assert _failure_decided(simulate(sc, build_controller(sc, "baseline")))
+
+
+def test_fig6_1b_baseline_fails():
+    sc = load_scenario("fig6-1b").replace(t_final=100.0)
+    assert _failure_decided(simulate(sc, build_controller(sc, "baseline")))

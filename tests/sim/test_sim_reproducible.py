@@ -1,0 +1,26 @@
+"""Acceptance: a seeded noisy run of fig4-5c (rd1) is bit-for-bit reproducible; another
+seed differs."""
+
+from __future__ import annotations
+
+import numpy as np
+from vfa.sim.controllers import build_controller, build_design
+from vfa.sim.output import trajectory_arrays, trajectory_hash
+from vfa.sim.plant import build_plant
+from vfa.sim.scenario import load_scenario
+from vfa.sim.simulate import simulate
+
+
+def test_fig4_5c_seeded_noise_bit_reproducible():
+    sc = load_scenario("fig4-5c").replace(t_final=4.0)
+    p = build_plant(sc)
+    d = build_design(sc, "rd1")
+    runs = [simulate(sc, build_controller(sc, "rd1", design=d), plant=p) for _ in range(2)]
+    other = simulate(sc, build_controller(sc, "rd1", design=d), plant=p, seed=7)
+    a, b = (trajectory_arrays(r) for r in runs)
+    for key in ("x", "u", "y", "z", "params"):
+        assert np.array_equal(a[key], b[key]), key
+    assert trajectory_hash(a) == trajectory_hash(b)
+    assert not np.array_equal(a["y"], trajectory_arrays(other)["y"])
+    assert trajectory_hash(a) != trajectory_hash(trajectory_arrays(other))
+    assert np.std(a["y"][:, 0] - a["x"][:, p.index("q")]) > 0  # the noise is really there

@@ -1,0 +1,61 @@
+"""Snapshot loops: the assembled loop reproduces the closed loop; parameter detection."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from vfa.sim.plant import build_plant
+from vfa.sim.scenario import load_scenario
+from vfa.sim.snapshot import frozen_components, plant_linearization, snapshot_loop
+from vfa.sim.sweep import mmstd
+
+
+def test_snapshot_closed_loop_matches_direct_assembly(lqg_factory):
+    sc = load_scenario("fig4-5b")
+    p = build_plant(sc)
+    c = lqg_factory(build_plant(load_scenario("fig4-5a")))  # designed on the nominal plant
+    snap = snapshot_loop(p, c, c.initial_state(), "t=0")
+    A, B, C, _ = plant_linearization(p)
+    n, nz = A.shape[0], c.nz
+    Kx, Kw = c.K[:, : c.n], c.K[:, c.n:]
+    Acl = np.block([
+        [A, -B @ Kw, -B @ Kx],
+        [C[c.zi], np.zeros((nz, nz)), np.zeros((nz, c.n))],
+        [c.L @ C, -c.B @ Kw, c.A - c.B @ Kx - c.L @ c.C],
+    ])
+    want = np.sort_complex(np.linalg.eigvals(Acl))
+    got = np.sort_complex(snap.closed_loop_eigs)
+    assert got == pytest.approx(want, rel=1e-5, abs=1e-6)
+    assert n == 5
+
+
+def test_frozen_components_detects_parameters():
+    class C:
+        layout = {"w_z": slice(0, 1), "x_m": slice(1, 3), "Theta": slice(3, 5)}
+
+        def adaptive_parameters(self, xc):
+            return xc[3:5]
+
+    assert frozen_components(C(), np.zeros(5)) == ["Theta"]
+
+
+def test_mmstd_of_sine_and_constant():
+    t = np.arange(0.0, 200.0, 0.01)
+    assert mmstd(t, np.full(t.size, 3.0), 10.0) == pytest.approx(0.0, abs=1e-9)
+    amp = 0.4
+    x = amp * np.sin(2 * np.pi * t / 5.0)  # 2 periods per 10 s window
+    assert mmstd(t, x, 10.0) == pytest.approx(amp / np.sqrt(2), rel=1e-3)
+
+
+def test_sweep_runs_and_sees_the_disturbance():
+    from vfa.sim.controllers import build_controller, build_design
+    from vfa.sim.sweep import run_sweep
+
+    sc = load_scenario("fig6-6").replace(t_final=12.0)
+    design = build_design(sc, "baseline")
+    pts = run_sweep(sc, lambda sigma: build_controller(sc, "baseline", design=design),
+                    frequencies=[0.5, 3.0], sigmas=[0.0], window=5.0)
+    assert [p.frequency_rad_s for p in pts] == [0.5, 3.0]
+    for p in pts:
+        assert not p.diverged
+        assert p.mmstd_eta_deg > 0 and p.mmstd_delta_a_deg > 0
