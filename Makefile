@@ -9,7 +9,7 @@ STAMP  := $(VENV)/.installed
 export OPENBLAS_NUM_THREADS ?= 1
 export OMP_NUM_THREADS ?= 1
 
-.PHONY: install demo test lint trim-grid tables codegen bench clean
+.PHONY: install demo test lint trim-grid tables codegen bench reproduce clean
 
 install: $(STAMP)
 
@@ -31,14 +31,18 @@ trim-grid: $(STAMP)
 tables: trim-grid
 	$(VFA) tables --grid $(OUT)/trim_grid.json --out $(OUT)
 
-codegen: $(STAMP)
-	$(VFA) codegen --out build/codegen
+codegen: tables
+	$(VFA) codegen --out build/codegen --tables $(OUT)/tables.json
 
 demo: $(STAMP)
 	$(VFA) demo --out $(OUT)
 
 bench: $(STAMP)
 	$(PY) -m vfa.sim.bench
+
+# full-length thesis scenarios (slow: 30-60 min), regenerates sim/RESULTS.md
+reproduce: $(STAMP)
+	$(PY) -m vfa.sim.reproduce --out $(OUT)/reproduce
 
 clean:
 	rm -rf build $(OUT) .pytest_cache .ruff_cache .hypothesis

@@ -51,23 +51,22 @@ def register(subparsers: Any) -> None:
                    help="add snapshot return-difference margins (t = 0, end) to metrics.json")
     p.add_argument("--no-dt-check", action="store_true",
                    help="run even when dt exceeds the RK4 limit of the closed loop at t = 0")
+    p.add_argument("--build-dir", default="build/codegen",
+                   help="cache of the generated libraries (--backend compiled)")
     p.add_argument("--out", required=True, help="output directory")
     p.set_defaults(func=run_sim)
 
     d = subparsers.add_parser(
-        "demo", help="trim grid -> tables -> Fig. 6-1b (baseline vs rd3) with plots")
+        "demo", help="trim grid -> tables -> codegen -> compiled Fig. 6-1b (baseline vs rd3) "
+        "-> plots")
     d.add_argument("--out", required=True, help="output directory")
     d.add_argument("--t-final", type=float, default=None,
-                   help="simulated time (s); default 600 (the thesis' case, ~20 min)")
+                   help="simulated time (s); default 600 (the thesis' case)")
+    d.add_argument("--backend", default="compiled", choices=("python", "compiled"),
+                   help="closed-loop backend (default: generated C)")
+    d.add_argument("--build-dir", default="build/codegen", help="codegen cache")
     d.add_argument("--quick", action="store_true", help="coarse trim grid (3 points)")
     d.set_defaults(func=run_demo)
-
-
-def _check_backend(backend: str) -> None:
-    if backend == "compiled":
-        raise RuntimeError(
-            "--backend compiled is not available yet: the generated-C controller/plant "
-            "(vfa.codegen) is a later issue; use --backend python")
 
 
 def run_sim(args: argparse.Namespace) -> int:
@@ -80,7 +79,6 @@ def run_sim(args: argparse.Namespace) -> int:
     from .simulate import simulate
     from .stepsize import auto_dt, closed_loop_step_limit
 
-    _check_backend(args.backend)
     sc = load_scenario(args.scenario)
     changes = {k: v for k, v in (("t_final", args.t_final), ("seed", args.seed))
                if v is not None}
@@ -105,7 +103,12 @@ def run_sim(args: argparse.Namespace) -> int:
             f"dt = {sc.dt:g} s exceeds the RK4 stability limit {limit['rk4_dt_max']:.3g} s of "
             f"the stiffest closed-loop mode (|lambda| = {limit['max_abs_eig']:.4g} 1/s at "
             f"t = 0); pass --dt {0.8 * limit['rk4_dt_max']:.2g} (or --no-dt-check)")
-    res = simulate(sc, ctrl, plant=plant)
+    if args.backend == "compiled":
+        from vfa.codegen import run_compiled
+
+        res = run_compiled(sc, ctrl, plant=plant, build_dir=args.build_dir)
+    else:
+        res = simulate(sc, ctrl, plant=plant)
     metrics = compute_metrics(res)
     metrics["step_limit"] = limit
     if args.snapshot:
@@ -130,5 +133,6 @@ def run_demo(args: argparse.Namespace) -> int:
     """Implementation of ``vfa demo`` (see :mod:`vfa.sim.demo`)."""
     from .demo import demo
 
-    demo(Path(args.out), t_final=args.t_final, quick=args.quick)
+    demo(Path(args.out), t_final=args.t_final, quick=args.quick, backend=args.backend,
+         build_dir=args.build_dir)
     return 0
