@@ -9,12 +9,20 @@ import pytest
 from vfa.sim.cli import main
 
 
-def test_compiled_backend_fails_clearly(tmp_path, capsys):
-    rc = main(["sim", "fig4-5a", "--controller", "rd1", "--backend", "compiled",
-               "--out", str(tmp_path / "o")])
-    assert rc == 2
-    assert "--backend compiled is not available" in capsys.readouterr().err
-    assert not (tmp_path / "o").exists()
+def test_compiled_backend_matches_python_backend(tmp_path):
+    """`vfa sim --backend compiled` writes the same trajectory as the python backend."""
+    import numpy as np
+
+    for backend in ("python", "compiled"):
+        assert main(["sim", "fig4-5a", "--controller", "rd1", "--backend", backend,
+                     "--t-final", "30", "--out", str(tmp_path / backend)]) == 0
+    tp = np.load(tmp_path / "python" / "trajectory.npz")
+    tc = np.load(tmp_path / "compiled" / "trajectory.npz")
+    for name in ("t", "x", "u", "z", "z_cmd", "y", "params"):
+        a, b = tp[name], tc[name]
+        assert a.shape == b.shape, name
+        if a.size:
+            assert np.abs(a - b).max() <= 1e-9 * max(np.abs(a).max(), 1e-300), name
 
 
 def test_unknown_scenario_and_bad_dt(tmp_path, capsys):
