@@ -119,17 +119,33 @@ class RD3Config(_Common):
         :math:`\\Gamma = \\gamma I` of (6.86) for :math:`\\Omega'` and :math:`\\Phi'`.
     mu_xi, mu_nu : float or None
         Tuner normalisations (6.83)/(6.84); default 0; None = from the design record.
+    known_wz_zero : bool
+        Hold the rows of :math:`\\Psi_2, \\Psi_3` that multiply the integral errors ``w_z``
+        of :math:`\\bar x_m^{[1]}, \\bar x_m^{[2]}` at their initial value (0 by default), the
+        true value: :math:`A^* - A` has zero ``w_z`` columns ((4.4) structure), so the
+        column-wise decomposition (6.72) gives :math:`\\bar\\Psi_2^*, \\bar\\Psi_3^*` zero
+        there (the same use of known structure as :math:`\\Psi_1` on its support (6.65)).
+        Default False (the thesis' full parametrisation). On the VFA the ``w_z`` entries are
+        > 99 % of :math:`|\\bar\\xi|^2` (``closed_loop_debug.md``), and with ``mu = 0`` the
+        adaptive loop is unstable once :math:`\\gamma|\\bar\\xi|^2` exceeds a few hundred.
+    ey0_leak : float
+        Leak ``lambda >= 0`` of the integrated output error,
+        :math:`\\dot e_{y^0} = L_p e_y - \\lambda e_{y^0}` (rd3.py choice 10); 0 = (6.62).
     """
 
     gamma_omega: float = THESIS_GAMMA
     gamma_phi: float = THESIS_GAMMA
     mu_xi: float | None = 0.0
     mu_nu: float | None = 0.0
+    known_wz_zero: bool = False
+    ey0_leak: float = 0.0
 
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.gamma_omega < 0 or self.gamma_phi < 0:
             raise ValueError("adaptation gains must be >= 0")
+        if self.ey0_leak < 0:
+            raise ValueError(f"e_y0 leak must be >= 0, got {self.ey0_leak}")
         for k in ("mu_xi", "mu_nu"):
             v = getattr(self, k)
             if v is not None and v < 0:

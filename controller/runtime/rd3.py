@@ -93,6 +93,19 @@ error-model test):
    rows of :math:`e_{y^0}` that :math:`\\Psi_1^T` sees are integrated.
 8. :math:`\\bar x_m^{[1]}, \\bar x_m^{[2]}` share one filter of ``2n`` states;
    :math:`\\bar e^{[1]}, \\bar e^{[2]}` one of ``2m``.
+9. *Known zeros (option* ``known_wz_zero`` *, default off).* The true
+   :math:`\\bar\\Psi_2^*, \\bar\\Psi_3^*` vanish on the integral errors ``w_z`` (the ``w_z``
+   columns of :math:`A^* - A` are zero); with the option the corresponding rows of
+   :math:`\\Omega'` are not adapted. Without it :math:`|\\bar\\xi|^2` is dominated by the
+   (large, slowly growing) integral-error estimates, and with ``mu = 0`` (tuner without
+   normalisation, no Theorem 6.2 guarantee) the loop gain :math:`\\gamma|\\bar\\xi|^2`
+   destabilises the adaptive loop even when the plant equals the model.
+10. *Leak on* :math:`e_{y^0}` *(option* ``ey0_leak`` *= lambda, default 0 = (6.62)).*
+    :math:`\\dot e_{y^0} = L_p e_y - \\lambda e_{y^0}`; :math:`\\omega`, the rates of
+    :math:`x_{mp} - e_{y^0}` in :math:`U_{\\Psi_1}` use this derivative, so the error model
+    (6.78) stays exact. With a persistent :math:`e_y` (nonlinear plant, unmatched
+    uncertainty) the pure integral :math:`e_{y^0}` drifts without bound (VFA: ~0.3 ft/s per s on
+    the V row) and multiplies :math:`\\dot\\Psi_1, \\ddot\\Psi_1` in ``u``.
 
 Examples
 --------
@@ -154,6 +167,8 @@ class RD3Controller(ControllerBase):
             raise ValueError("Assumption 6.5 / (6.65) structure violated: B_3, A B_3 and B_z must"
                              " vanish on the x_p rows (the support of Psi_1)")
         self.n_xi = m + n_p + 2 * n
+        # rows of Omega (Psi2, Psi3 blocks) on the integral errors w_z (last d states of x_m)
+        self._wz_rows = np.r_[m + n_p + n - d: m + n_p + n, m + n_p + 2 * n - d: self.n_xi]
         self.n_v = 3 * m
         layout = StateLayout((
             ("w_z", (d,)), ("x_m", (n,)),
@@ -230,7 +245,8 @@ class RD3Controller(ControllerBase):
         Om, dOm = X1O, g_xi * X2O
         bO, bdO = self.omega_blocks(Om), self.omega_blocks(dOm)
         # omega = s[Psi1^T e_y0] (6.62)
-        omega = bdO["Psi1"].T @ e_y0 + bO["Psi1"].T @ (Lp @ e_y)
+        de_y0 = Lp @ e_y - cfg.ey0_leak * e_y0                       # choice 10
+        omega = bdO["Psi1"].T @ e_y0 + bO["Psi1"].T @ de_y0
         # filtered error signals (6.61), (6.62)
         ce, ce12, cw, cw12 = s["chi_e"], s["chi_e12"], s["chi_w"], s["chi_w12"]
         e1 = (flt.out1(ce), flt.out1_d1(ce, e_sy))
@@ -267,8 +283,8 @@ class RD3Controller(ControllerBase):
         # control (6.63)
         blk = lambda k: (bO[k], bdO[k], bddO[k])  # noqa: E731
         dx_mp = d_x_m[:n_p]
-        r0, r1 = x_mp - e_y0, dx_mp - Lp @ e_y                          # x_mp - e_y0 and rate
-        r2 = A[:n_p] @ d_x_m                                            # choice 3
+        r0, r1 = x_mp - e_y0, dx_mp - de_y0                             # x_mp - e_y0 and rate
+        r2 = A[:n_p] @ d_x_m + cfg.ey0_leak * de_y0                     # choices 3, 10
         P1, dP1, ddP1 = blk("Psi1")
         U_psi1 = (a2 * (ddP1.T @ r0 + 2.0 * dP1.T @ r1 + P1.T @ r2) + a1 * (dP1.T @ r0 + P1.T @ r1)
                   + a0 * (P1.T @ x_mp))
@@ -277,13 +293,15 @@ class RD3Controller(ControllerBase):
         # adaptive laws (6.86) (+ projection / sigma-modification (6.92))
         vS = M.S_m @ e_y
         d_OmP = parameter_rate("Omega", OmP, -np.outer(xi, vS) @ self._sgn, cfg.gamma_omega, cfg)
+        if cfg.known_wz_zero:                                          # choice 9
+            d_OmP[self._wz_rows] = 0.0
         d_PhP = parameter_rate("Phi", s["Phi_p"], -np.outer(v, vS), cfg.gamma_phi, cfg)
         dX1O, dX2O = tO.rhs(X1O, X2O, OmP, g_xi)
         dX1P, dX2P = tP.rhs(s["X1_Phi"], s["X2_Phi"], s["Phi_p"], g_v)
         xc_dot = self.pack({
             "w_z": z - z_cmd, "x_m": d_x_m,
             "chi_u": flt.rhs(cu, u_bl), "chi_x": flt.rhs(cx, x_m), "chi_e": flt.rhs(ce, e_sy),
-            "chi_e12": flt.rhs(ce12, s1_d), "e_y0": Lp @ e_y, "chi_w": flt.rhs(cw, omega),
+            "chi_e12": flt.rhs(ce12, s1_d), "e_y0": de_y0, "chi_w": flt.rhs(cw, omega),
             "chi_w12": flt.rhs(cw12, s2_d),
             "Omega_p": d_OmP, "X1_Omega": dX1O, "X2_Omega": dX2O,
             "Phi_p": d_PhP, "X1_Phi": dX1P, "X2_Phi": dX2P,

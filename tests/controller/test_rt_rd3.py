@@ -239,3 +239,118 @@ def test_rd3_lyapunov_with_tuners_decreases():
     assert np.isfinite(V).all()
     assert V[-1] < (1 - 1e-7) * V[0]          # adaptation moved (observed: 1.1e-6 V0)
     assert np.diff(V).max() <= 1e-9 * V[0]    # never increased
+
+
+# --- option known_wz_zero (rd3.py choice 9) and the high-gain instability it removes --------
+# * The true Psi_2*, Psi_3* of (6.72) vanish on the integral errors w_z, so freezing those rows
+#   at 0 keeps the error model (6.78) exact.
+# * Plant = model, mu = 0: the frozen-time loop around a state with large integral-error
+#   estimates (as in the VFA runs, /work/notes/closed_loop_debug.md) is unstable at a high
+#   adaptation gain with the full regressor and stable with the rows frozen.
+
+from vfa.controller.runtime.linear_loop import closed_loop_jacobian  # noqa: E402
+
+
+def _mimo_truth():
+    d = rd3_design((1.0, 2.0, 1.0), True)
+    Psi1T = np.zeros((2, 8))
+    Psi1T[:, :2] = [[0.5, -0.4], [0.2, 0.3]]
+    Psi3T = np.zeros((2, 8))
+    Psi3T[:, 2:6] = [[0.3, -0.2, 0.1, 0.05], [-0.1, 0.25, 0.0, -0.1]]
+    Lam = np.array([[0.8, 0.2], [-0.1, 0.6]])
+    return d, Psi1T, Psi3T, Lam, true_parameters(d, Psi1T, Psi3T, Lam)
+
+
+def test_rd3_true_psi23_vanish_on_integral_errors():
+    d, _, _, _, tp = _mimo_truth()
+    c = make_controller("rd3", d, known_wz_zero=True)
+    rows = c._wz_rows
+    assert rows.size == 2 * d.plant.Bz.shape[1]
+    assert np.abs(tp["Omega"]).max() > 0.05                      # nontrivial truth
+    assert np.abs(tp["Omega"][rows]).max() < 1e-10               # ... but zero on w_z
+
+
+@pytest.mark.parametrize("leak", [0.0, 0.5])
+def test_rd3_known_wz_zero_keeps_rows_and_error_model(leak):
+    """Options known_wz_zero (choice 9) and ey0_leak (choice 10): the closed-loop e_y still
+    equals C e'' of (6.78) with the independently computed true parameters."""
+    d, _, _, Lam, tp = _mimo_truth()
+    P = d.plant
+    c = make_controller("rd3", d, gamma_omega=2.0, gamma_phi=2.0, mu_xi=0.3, mu_nu=0.3,
+                        known_wz_zero=True, ey0_leak=leak)
+    plant = LinearPlant.from_augmented(tp["A_star"], P.B @ Lam, P.C, P.Bz.shape[1])
+    A_L = tp["A_star"] - tp["L_star"] @ P.C
+
+    def analysis(t, x, xc, y, u, e):
+        sig = c.signals(t, xc, y, cmd2(t), 0.0)
+        w = Lam @ (sig["Omega"] - tp["Omega"]).T @ sig["xi"] + (sig["Phi"] - tp["Phi"]).T @ sig["v"]
+        return A_L @ e + tp["B1s"] @ w
+
+    out = simulate(c, plant, cmd2, 4.0, 4e-3, extra_rhs=analysis, extra0=np.zeros(P.n))
+    ey = np.array([c.signals(t, xc, y, cmd2(t), 0.0)["e_y"]
+                   for t, xc, y in zip(out["t"], out["xc"], out["y"], strict=True)])
+    ey_model = out["extra"] @ P.C.T
+    scale = np.abs(ey_model).max()
+    assert scale > 1e-3
+    assert np.abs(ey - ey_model).max() < 1e-5 * scale
+    parts = [c.unpack(xc) for xc in out["xc"]]
+    frozen = np.array([[p[k][c._wz_rows] for k in ("Omega_p", "X1_Omega", "X2_Omega")]
+                       for p in parts])
+    assert np.abs(frozen).max() == 0.0
+    moved = np.abs(c.adaptive_parameters(out["xc"][-1]) - c.adaptive_parameters(out["xc"][0]))
+    assert moved.max() > 1e-3
+    if leak:
+        ey0 = np.array([c.unpack(xc)["e_y0"] for xc in out["xc"]])
+        ey0_int = np.array([c.unpack(xc)["e_y0"] for xc in
+                            simulate(make_controller("rd3", d, gamma_omega=2.0, gamma_phi=2.0,
+                                                     mu_xi=0.3, mu_nu=0.3, known_wz_zero=True),
+                                     plant, cmd2, 4.0, 4e-3)["xc"]])
+        assert np.abs(ey0 - ey0_int).max() > 1e-3 * np.abs(ey0_int).max()   # leak acts
+
+
+def _vfa_rd3_equilibrium(gamma, known_wz_zero, z_cmd):
+    """rd3 on the corrected (6.89) VFA plant with the table parameters, plant = model, at the
+    steady state of the nominal loop for a constant command (e_y = 0, filters and tuners at
+    rest, parameters nominal): ``(controller, plant, x_p, xc)``."""
+    import vfa.controller.tables  # noqa: F401  (registers rd3)
+    from vfa.controller.designs import DESIGNS
+    from vfa.controller.tables import table_params
+    from vfa.controller.vfa_plant import corrected_6_89
+
+    if "vfa" not in _DESIGNS:
+        P = corrected_6_89()
+        _DESIGNS["vfa"] = DESIGNS["rd3"](P, **table_params("rd3", P))
+    d = _DESIGNS["vfa"]
+    P = d.plant
+    n, k, a0 = P.n, P.Bz.shape[1], d.coeffs[2]
+    c = make_controller("rd3", d, gamma_omega=gamma, gamma_phi=gamma,
+                        known_wz_zero=known_wz_zero)
+    x = -np.linalg.solve(P.A - P.B @ d.K, P.Bz @ z_cmd)          # (A - BK) x + Bz z_cmd = 0
+    s = c.unpack(c.initial_state())
+    s["x_m"], s["w_z"] = x, x[n - k:]
+    s["chi_x"] = np.vstack([x / a0, np.zeros(n)])                  # pi(s) chi = x_m at rest
+    u_bl = -d.K @ x
+    s["chi_u"] = np.vstack([u_bl / a0, np.zeros_like(u_bl)])
+    return c, LinearPlant.from_augmented(P.A, P.B, P.C, k), x[: n - k], c.pack(s)
+
+
+def test_rd3_high_gain_instability_removed_by_known_wz_zero():
+    """Equilibrium of the nominal loop (eta +1 deg, A_z +0.5 ft/s^2 held; e_y = 0): its
+    linearization with adaptation on (mu = 0) is unstable with the full regressor - |xi|^2 is
+    ~360, > 99 % from the integral-error entries (w_Az ~ -8 ft/s) - and stable when the
+    Psi_2/Psi_3 rows on w_z are held at their true value 0 (measured: +0.79 vs 0 at gamma = 10;
+    the full law is unstable already at gamma = 1, +0.017)."""
+    z_cmd = np.array([np.radians(1.0), 0.5])
+    worst = {}
+    for flag in (False, True):
+        c, plant, x_p, xc = _vfa_rd3_equilibrium(10.0, flag, z_cmd)
+        y = plant.measure(x_p, None)
+        sig = c.signals(0.0, xc, y, z_cmd, 0.0)
+        assert np.abs(sig["e_y"]).max() < 1e-12                     # really at rest
+        assert np.abs(sig["xc_dot"]).max() < 1e-9
+        xi_r = np.delete(sig["xi"], c._wz_rows)
+        assert xi_r @ xi_r < 0.01 * (sig["xi"] @ sig["xi"])
+        J = closed_loop_jacobian(c, plant, z_cmd=z_cmd, x0=x_p, xc0=xc)
+        worst[flag] = np.linalg.eigvals(J).real.max()
+    assert worst[False] > 0.1
+    assert worst[True] < 1e-6
