@@ -48,7 +48,7 @@ import scipy.linalg as sla
 from .errors import DesignError
 from .filters import rd_filters
 from .plant import Plant
-from .rd_general import RdDesign, design_rd
+from .rd_general import RdDesign, design_rd, eps_bound_terms, spectral_norm
 
 __all__ = ["bound_5_16", "design_rd2", "DEFAULTS_RD2"]
 
@@ -56,8 +56,6 @@ __all__ = ["bound_5_16", "design_rd2", "DEFAULTS_RD2"]
 DEFAULTS_RD2 = {"a": 0.2, "Lambda_max": 2.0, "Psi_max": 30.0}
 
 
-def _norm(X: np.ndarray) -> float:
-    return float(np.linalg.norm(X, 2)) if X.size else 0.0
 
 
 def bound_5_16(*, A: Any, Br: Any, C: Any, coeffs: Any, Bbar1: Any, B_s1: Any, pieces: Any,
@@ -75,16 +73,10 @@ def bound_5_16(*, A: Any, Br: Any, C: Any, coeffs: Any, Bbar1: Any, B_s1: Any, p
     B1 = np.asarray(Bbar1, dtype=float)
     a11, a10 = float(coeffs[0]), float(coeffs[1])
     a = a11 / a10
-    pc = pieces
     n = A.shape[0]
-    Cbar, M, N = pc.Cbar, pc.M, pc.N
-    CB = Cbar @ B1
-    CBi = np.linalg.inv(CB)
-    Y = Cbar @ A @ B1
-    eps1 = float(np.max(np.linalg.eigvalsh(-CBi @ (Y + Y.T) @ CBi)))
-    Z = N @ A @ M
-    PI = sla.solve_continuous_lyapunov(Z.T, -np.eye(Z.shape[0])) if Z.size else np.zeros((0, 0))
-    nPI = _norm(PI)
+    Cbar, M, N = pieces.Cbar, pieces.M, pieces.N
+    CB, CBi, Y, eps1, PI = eps_bound_terms(A, B1, pieces)
+    nPI = spectral_norm(PI)
     Bb2 = np.hstack([Br, np.asarray(B_s1, dtype=float)])
     frakB = np.hstack([Bb2, A @ Bb2])
     frakC = np.vstack([C, C @ A])
@@ -93,16 +85,16 @@ def bound_5_16(*, A: Any, Br: Any, C: Any, coeffs: Any, Bbar1: Any, B_s1: Any, p
         if frakC.shape[0] != frakB.shape[1] or frakC.shape[0] > n:
             raise np.linalg.LinAlgError("frak C frak B not square")
         CfBf = frakC @ frakB
-        R_max = _norm(np.linalg.solve(CfBf, frakC @ A @ Bb2))
+        R_max = spectral_norm(np.linalg.solve(CfBf, frakC @ A @ Bb2))
         frakM = sla.null_space(frakC)
-        Psibar = Psi_max * _norm(np.hstack([frakB, frakM]))
+        Psibar = Psi_max * spectral_norm(np.hstack([frakB, frakM]))
     except np.linalg.LinAlgError:
         out.update(R_max=math.inf, Psi_bar_max=math.inf, H_max=math.inf, eps2=math.inf,
                    eps_bar=math.inf, eps_bar_printed_psi=math.inf)
         return out
-    NAB = _norm(N @ A @ B1)
-    CAM = _norm(Cbar @ A @ M)
-    CAB = _norm(Y)
+    NAB = spectral_norm(N @ A @ B1)
+    CAM = spectral_norm(Cbar @ A @ M)
+    CAB = spectral_norm(Y)
     CBi2 = CBi @ CBi
 
     def eps2_for(psi_h: float) -> tuple[float, float]:

@@ -54,7 +54,7 @@ import scipy.linalg as sla
 from .errors import DesignError
 from .filters import high_order_tuner, rd_filters
 from .plant import Plant, to_jsonable
-from .rd_general import RdDesign, design_rd, f_operator
+from .rd_general import RdDesign, design_rd, eps_bound_terms, f_operator, spectral_norm
 
 __all__ = ["bound_6_56", "tuner_gains", "design_rd3", "DEFAULTS_RD3"]
 
@@ -62,8 +62,6 @@ __all__ = ["bound_6_56", "tuner_gains", "design_rd3", "DEFAULTS_RD3"]
 DEFAULTS_RD3 = {"a": 1.0, "Lambda_max": 2.0, "Psi_max": 30.0, "gamma": 1.0}
 
 
-def _norm(X: np.ndarray) -> float:
-    return float(np.linalg.norm(X, 2)) if X.size else 0.0
 
 
 def bound_6_56(*, A: Any, Br: Any, C: Any, coeffs: Any, Bbar1: Any, B_s1: Any, pieces: Any,
@@ -77,16 +75,10 @@ def bound_6_56(*, A: Any, Br: Any, C: Any, coeffs: Any, Bbar1: Any, B_s1: Any, p
     C = np.asarray(C, dtype=float)
     B1 = np.asarray(Bbar1, dtype=float)
     a22, a21 = float(coeffs[0]), float(coeffs[1])
-    pc = pieces
     n = A.shape[0]
-    Cbar, M, N = pc.Cbar, pc.M, pc.N
-    CB = Cbar @ B1
-    CBi = np.linalg.inv(CB)
-    Y = Cbar @ A @ B1
-    eps1 = float(np.max(np.linalg.eigvalsh(-CBi @ (Y + Y.T) @ CBi)))
-    Z = N @ A @ M
-    PI = sla.solve_continuous_lyapunov(Z.T, -np.eye(Z.shape[0])) if Z.size else np.zeros((0, 0))
-    nPI = _norm(PI)
+    Cbar, M, N = pieces.Cbar, pieces.M, pieces.N
+    CB, CBi, Y, eps1, PI = eps_bound_terms(A, B1, pieces)
+    nPI = spectral_norm(PI)
     Bb3 = np.hstack([Br, np.asarray(B_s1, dtype=float)])
     frakB = np.hstack([Bb3, A @ Bb3, A @ A @ Bb3])
     frakC = np.vstack([C, C @ A, C @ A @ A])
@@ -94,16 +86,16 @@ def bound_6_56(*, A: Any, Br: Any, C: Any, coeffs: Any, Bbar1: Any, B_s1: Any, p
     try:
         if frakC.shape[0] != frakB.shape[1] or frakC.shape[0] > n:
             raise np.linalg.LinAlgError("frak C frak B not square")
-        R_max = _norm(np.linalg.solve(frakC @ frakB, frakC @ A @ A @ Bb3))
-        Psibar = Psi_max * _norm(np.hstack([frakB, sla.null_space(frakC)]))
+        R_max = spectral_norm(np.linalg.solve(frakC @ frakB, frakC @ A @ A @ Bb3))
+        Psibar = Psi_max * spectral_norm(np.hstack([frakB, sla.null_space(frakC)]))
     except np.linalg.LinAlgError:
         out.update(R_max=math.inf, Psi_bar_max=math.inf, H_max=math.inf, eps2=math.inf,
                    eps_bar=math.inf)
         return out
-    nCB = _norm(CB)
+    nCB = spectral_norm(CB)
     H = ((1.0 + 2.0 * Psibar * nPI) * nPI
-         * (_norm(N @ A @ B1) + a22 * Psibar**2 * R_max + a21 * Psibar * R_max)
-         + _norm(Cbar @ A @ M) + nCB * Psibar)
+         * (spectral_norm(N @ A @ B1) + a22 * Psibar**2 * R_max + a21 * Psibar * R_max)
+         + spectral_norm(Cbar @ A @ M) + nCB * Psibar)
     e2 = float(np.max(np.linalg.eigvalsh(CBi @ CBi * (2.0 * nCB**2 * (Psibar + R_max) + H**2))))
     out.update(R_max=R_max, Psi_bar_max=Psibar, H_max=H, eps2=e2, eps_bar=max(eps1, e2))
     return out
@@ -123,8 +115,8 @@ def tuner_gains(tuner: dict[str, np.ndarray], S: np.ndarray, C: np.ndarray, n: i
     """
     A_H, B_H, C_H = tuner["A_H"], tuner["B_H"], tuner["C_H"]
     P_H = sla.solve_continuous_lyapunov(A_H.T, -np.eye(A_H.shape[0]))
-    k = _norm(P_H @ np.linalg.solve(A_H, B_H))
-    nC, nSC = _norm(C_H), _norm(S @ C)
+    k = spectral_norm(P_H @ np.linalg.solve(A_H, B_H))
+    nC, nSC = spectral_norm(C_H), spectral_norm(S @ C)
     d_xi = nC * Lambda_max / (gamma * k)
     d_nu = nC / (gamma * k)
     if not lambda_Q > 0:
@@ -133,7 +125,7 @@ def tuner_gains(tuner: dict[str, np.ndarray], S: np.ndarray, C: np.ndarray, n: i
         mu_xi = 4.0 * (m + 3 * n) * nSC**2 * nC**2 / (n * lambda_Q * d_xi)
         mu_nu = 4.0 * 3 * m * nSC**2 * nC**2 / (n * lambda_Q * d_nu)
     return {"delta_xi": d_xi, "mu_xi": mu_xi, "delta_nu": d_nu, "mu_nu": mu_nu,
-            "lambda_Q": lambda_Q, "P_H_norm": _norm(P_H)}
+            "lambda_Q": lambda_Q, "P_H_norm": spectral_norm(P_H)}
 
 
 def design_rd3(plant: Plant, *, a: Any = None, Lambda_max: float = 2.0, Psi_max: float = 30.0,

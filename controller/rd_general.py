@@ -414,6 +414,27 @@ def spr_pair(A: Any, Bbar1: Any, C: Any, eps: float, shift: float = 0.0, d: Any 
     return S, Rinv, Bbar1 @ Rinv @ S
 
 
+
+def spectral_norm(X: np.ndarray) -> float:
+    """``||X||_2`` (0 for an empty matrix)."""
+    return float(np.linalg.norm(X, 2)) if X.size else 0.0
+
+
+def eps_bound_terms(A: np.ndarray, Bbar1: np.ndarray, pieces: Any):
+    """Terms shared by the epsilon bounds (5.16) and (6.56).
+
+    Returns ``(CB, CB^-1, Y, eps1, P_I)`` with ``CB = Cbar Bbar^1``, ``Y = Cbar A Bbar^1``,
+    ``eps1 = lambda_max(-CB^-1 (Y + Y^T) CB^-1)`` and ``P_I`` solving
+    ``P_I (N A M) + (N A M)^T P_I = -I`` (``pieces`` carries ``Cbar, M, N``).
+    """
+    CB = pieces.Cbar @ Bbar1
+    CBi = np.linalg.inv(CB)
+    Y = pieces.Cbar @ A @ Bbar1
+    eps1 = float(np.max(np.linalg.eigvalsh(-CBi @ (Y + Y.T) @ CBi)))
+    Z = pieces.N @ A @ pieces.M
+    PI = sla.solve_continuous_lyapunov(Z.T, -np.eye(Z.shape[0])) if Z.size else np.zeros((0, 0))
+    return CB, CBi, Y, eps1, PI
+
 @dataclass(frozen=True, eq=False)
 class KypPieces:
     """eps-independent pieces of the Lyapunov matrix in ``[M, Bbar1]`` coordinates."""
