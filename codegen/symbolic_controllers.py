@@ -423,7 +423,7 @@ def rd3(gains: GainTables, n_p: int, cfg, names: dict, mu_xi: float, mu_nu: floa
     """Relative-degree-three adaptive controller (6.50)-(6.66), tuners (6.80)-(6.86), (6.92).
 
     Same law and the same documented readings of the thesis as the NumPy reference
-    (``vfa.controller.runtime.rd3``, choices 1-8 of its docstring): zero-adding filters
+    (``vfa.controller.runtime.rd3``, choices 1-10 of its docstring): zero-adding filters
     ``pi(s) chi = w`` with ``pi(s) = a2 s^2 + a1 s + a0`` realised by second-order states
     ``[chi; chi_dot]``, every ``pi(s)[P^T w]`` expanded by the product rule with the tuner
     outputs and their exact derivatives, ``e_sy = [I_m 0] R^-1 S e_y``, ``Psi_1`` stored on
@@ -514,8 +514,9 @@ def rd3(gains: GainTables, n_p: int, cfg, names: dict, mu_xi: float, mu_nu: floa
     g_xi = gain(mu_xi, xi)
     X1O, X2O, OmP = S.part("X1_Omega"), S.part("X2_Omega"), S.part("Omega_p")
     Om, dOm = X1O, g_xi * X2O
+    de_y0 = ca.mtimes(Lp, e_y) - cfg.ey0_leak * e_y0                     # (6.62), choice 10
     omega = (ca.mtimes(blk(dOm, om_rows, "Psi1").T, e_y0)
-             + ca.mtimes(blk(Om, om_rows, "Psi1").T, ca.mtimes(Lp, e_y)))  # (6.62)
+             + ca.mtimes(blk(Om, om_rows, "Psi1").T, de_y0))                # (6.62)
     e1 = (out1(ce), e_sy - a0 * ce[0])
     e2 = (out2(ce), out2_d1(ce), a2 * chi_dd(ce, e_sy))
     e12_01 = (out2(ce12), out2_d1(ce12))
@@ -548,8 +549,8 @@ def rd3(gains: GainTables, n_p: int, cfg, names: dict, mu_xi: float, mu_nu: floa
         return tuple(blk(P, om_rows, key) for P in (Om, dOm, ddOm))
 
     r0 = x_mp - e_y0
-    r1 = d_x_m[:n_p] - ca.mtimes(Lp, e_y)
-    r2 = ca.mtimes(A[:n_p, :], d_x_m)
+    r1 = d_x_m[:n_p] - de_y0
+    r2 = ca.mtimes(A[:n_p, :], d_x_m) + cfg.ey0_leak * de_y0              # choices 3, 10
     P1, dP1, ddP1 = ob("Psi1")
     U_psi1 = (a2 * (ca.mtimes(ddP1.T, r0) + 2.0 * ca.mtimes(dP1.T, r1) + ca.mtimes(P1.T, r2))
               + a1 * (ca.mtimes(dP1.T, r0) + ca.mtimes(P1.T, r1)) + a0 * ca.mtimes(P1.T, x_mp))
@@ -559,11 +560,15 @@ def rd3(gains: GainTables, n_p: int, cfg, names: dict, mu_xi: float, mu_nu: floa
     sgn = _sign_matrix(cfg, m)
     d_OmP = parameter_rate("Omega", OmP, -ca.mtimes(ca.mtimes(xi, vS.T), sgn),
                            cfg.gamma_omega, cfg)                            # (6.86)
+    if cfg.known_wz_zero:  # choice 9: the Psi2/Psi3 rows on w_z (last d states of x_m) held
+        keep = np.ones((n_xi, m))
+        keep[np.r_[m + n_p + n - d: m + n_p + n, m + n_p + 2 * n - d: n_xi]] = 0.0
+        d_OmP = d_OmP * ca.DM(keep)
     d_PhP = parameter_rate("Phi", PhP, -ca.mtimes(v, vS.T), cfg.gamma_phi, cfg)
     rates = {
         "w_z": S.y[n_yp:] - S.zc, "x_m": d_x_m,
         "chi_u": f_rhs(cu, u_bl), "chi_x": f_rhs(cx, x_m), "chi_e": f_rhs(ce, e_sy),
-        "chi_e12": f_rhs(ce12, s1_d), "e_y0": ca.mtimes(Lp, e_y), "chi_w": f_rhs(cw, omega),
+        "chi_e12": f_rhs(ce12, s1_d), "e_y0": de_y0, "chi_w": f_rhs(cw, omega),
         "chi_w12": f_rhs(cw12, s2_d),
         "Omega_p": d_OmP, "X1_Omega": g_xi * X2O, "X2_Omega": g_xi * inner(X1O, X2O, OmP),
         "Phi_p": d_PhP, "X1_Phi": g_v * X2P, "X2_Phi": g_v * inner(X1P, X2P, PhP),

@@ -19,6 +19,8 @@ OPTIONS = {
     "rd1": {"sigma": 0.01, "projection": {"Theta": 0.5, "Lambda": 2.0}, "gamma_theta": 0.3},
     "rd2": {"sigma": 0.02, "projection": {"Omega": 1.5}, "gamma_psi": 0.2},
     "rd3": {"sigma": 0.001, "mu_xi": 0.1, "mu_nu": 0.2, "projection": {"Phi": 2.0}},
+    # the opt-in remedies of the rd3 instability (runtime choices 9, 10)
+    "rd3+fixes": {"mu_xi": 0.1, "known_wz_zero": True, "ey0_leak": 0.1},
 }
 
 
@@ -37,15 +39,16 @@ def _rel(a, b) -> float:
     return float(np.abs(a - b).max() / max(np.abs(a).max(), 1e-300))
 
 
-@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("case", list(OPTIONS))
 @pytest.mark.parametrize("gains", ["fixed", "scheduled"])
-def test_cg_controller_rhs_matches_reference(fig6, kind, gains):
+def test_cg_controller_rhs_matches_reference(fig6, case, gains):
     from vfa.controller.runtime import make_controller
 
     sc, _ = fig6
+    kind = case.split("+")[0]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        ctrl = make_controller(kind, _schedules(sc, kind)[gains], **OPTIONS[kind])
+        ctrl = make_controller(kind, _schedules(sc, kind)[gains], **OPTIONS[case])
     sym = from_runtime(ctrl)
     assert sym.n_xc == ctrl.n_xc
     assert np.array_equal(sym.xc0, ctrl.initial_state())
