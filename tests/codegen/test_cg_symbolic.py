@@ -13,7 +13,6 @@ from vfa.codegen.interp import hat_weights, interpolate_table
 from vfa.codegen.symbolic_controllers import from_runtime
 from vfa.codegen.symbolic_plant import plant_model, plant_parameters
 
-KINDS = ("baseline", "rd1", "rd2", "rd3")
 OPTIONS = {
     "baseline": {},
     "rd1": {"sigma": 0.01, "projection": {"Theta": 0.5, "Lambda": 2.0}, "gamma_theta": 0.3},
