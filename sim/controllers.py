@@ -39,6 +39,11 @@ _ACT = {"rd1": "none", "rd2": "first", "rd3": "second"}
 #: The scenario/CLI option ``gamma`` sets every adaptation gain of the law to ``gamma I``.
 GAMMA_FIELDS = {"rd1": ("gamma_theta", "gamma_lambda"), "rd2": ("gamma_omega", "gamma_psi"),
                 "rd3": ("gamma_omega", "gamma_phi")}
+#: rd3 on the nonlinear VFA (sim/DEBUG_rd3.md): the Psi_2/Psi_3 rows on the integral errors
+#: held at their true value 0 and a 0.1 1/s leak on e_y0 (runtime choices 9, 10); scenario
+#: key ``gamma_rd3`` (default: the common ``gamma``) because rd3's adaptive loop gain is
+#: gamma |xi|^2 behind the tuner lag (unstable at an equilibrium for gamma = 1000).
+RD3_SIM_OPTIONS = {"known_wz_zero": True, "ey0_leak": 0.1}
 
 
 def design_kind_for(kind: str, actuator_order: int, plant_kind: str) -> tuple[str, str]:
@@ -129,6 +134,12 @@ def build_controller(sc: Scenario, kind: str, *, tables: str | Path | None = Non
     if design is None:
         design = build_design(sc, kind, tables=tables, model=model)
     options = {**sc.controller_options, **opts}
+    gamma_rd3 = options.pop("gamma_rd3", None)
+    if kind == "rd3":
+        for k, v in RD3_SIM_OPTIONS.items():
+            options.setdefault(k, v)
+        if gamma_rd3 is not None and "gamma" not in opts:  # an explicit --gamma wins
+            options["gamma"] = float(gamma_rd3)
     if not options.get("sigma"):
         options.pop("sigma", None)
     if kind == "baseline":
