@@ -46,13 +46,14 @@ def test_cg_fig6_1b_60s_matches_python_backend(fig6, controllers, libraries, bui
     if not rp.diverged:
         compare(rp, rc, 1e-9)  # the whole record, same outcome
     else:
-        # The design does not stabilise this loop: its motion is rounding noise amplified
-        # by exp(lambda t) (any two implementations part, NumPy/BLAS vs C summation order),
-        # so only the outcome is compared; agreement on diverging records is tested in
-        # test_cg_divergence_is_detected_like_python on a loop driven by real signals.
+        # The design does not stabilise this loop: near the end its motion is rounding
+        # noise amplified by exp(lambda t) (any two implementations part there, NumPy/BLAS
+        # vs C summation order), so the record is compared up to 5 s before the divergence.
         assert rc.diverged, rp.reason
         assert rp.reason.split("=")[0] == rc.reason.split("=")[0], (rp.reason, rc.reason)
-        assert abs(rc.t_diverged - rp.t_diverged) <= max(0.1 * rp.t_diverged, 0.05)
+        # same step of divergence, and the whole record up to 5 s before it to 1e-9
+        assert abs(rc.t_diverged - rp.t_diverged) <= sc.dt + 1e-12
+        compare(rp, rc, 1e-9, rows=int(np.sum(rp.t <= rp.t_diverged - 5.0)))
         print(f"{kind}: unstable loop in both backends ({rp.reason} at {rp.t_diverged} s)")
 
 
