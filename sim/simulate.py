@@ -5,7 +5,8 @@ Per RK4 stage ``(t, s = [x; xc])``:
 1. ``y, env, surf = g(x, d(t))`` (noise-free measurements, envelope, effective surfaces);
 2. ``y_meas = y + w_out[k] + sine_out(t)``, ``sched = eta_ref + y_meas[eta]``;
 3. ``u = controller.output(t, xc, y_meas, z_cmd(t), sched)``;
-4. ``xdot = f(x, u + w_in[k] + sine_in(t), d(t))``, ``xc_dot = controller.derivative(...)``.
+4. ``xdot = f(x, u + w_in[k] + sine_in(t), d(t))``, ``xc_dot = controller.derivative(...)``
+   (both from one ``controller.evaluate(...)`` call when the controller has it).
 
 The noise samples ``w_in[k], w_out[k]`` are held over step ``k`` (drawn up front from the
 seed). After every step the state is checked against the envelope: non-finite values,
@@ -202,6 +203,9 @@ def simulate(
     d_buf = np.zeros(p.n_d)
     iy_eta, eta_ref, z_index = p.eta_y_index, p.eta_ref, list(p.z_index)
     ctrl_out, ctrl_der = controller.output, controller.derivative
+    # one pass per stage when the controller offers it (rd2/rd3 evaluate the whole law for
+    # either output: calling output + derivative would do that work twice)
+    ctrl_eval = getattr(controller, "evaluate", None)
 
     # per-stage scratch shared with the logger
     stage: dict[str, Any] = {}
@@ -216,14 +220,19 @@ def simulate(
             si, so = dist.sine(t)
             ym = ym + so
         sched = eta_ref + (ym[iy_eta] if iy_eta is not None else env[3] - eta_ref)
-        u = np.asarray(ctrl_out(t, xc, ym, zc, sched), dtype=float)
+        if ctrl_eval is not None:
+            u, xc_dot = ctrl_eval(t, xc, ym, zc, sched)
+            u = np.asarray(u, dtype=float)
+        else:
+            u = np.asarray(ctrl_out(t, xc, ym, zc, sched), dtype=float)
+            xc_dot = ctrl_der(t, xc, ym, zc, sched) if nxc else None
         ua = u + w_in[k]
         if has_sine:
             ua = ua + si
         xdot, rate = f_fast(x, ua, d_buf)
         out[:nx] = xdot
         if nxc:
-            out[nx:] = ctrl_der(t, xc, ym, zc, sched)
+            out[nx:] = xc_dot
         stage["y"], stage["u"], stage["env"], stage["surf"], stage["rate"] = \
             ym, u, env, surf, rate
         stage["ytrue"] = y
