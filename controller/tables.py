@@ -25,16 +25,15 @@ True
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
-import subprocess
 import sys
-import tempfile
 from collections.abc import Callable, Mapping, Sequence
-from importlib import metadata
 from pathlib import Path
 from typing import Any
+
+from vfa.model.provenance import canonical_json, content_hash, write_json_atomic
+from vfa.model.provenance import code_version as _code_version
 
 from .designs import DESIGNS
 from .errors import DesignError
@@ -95,38 +94,9 @@ def table_params(name: str, plant: Any,
 # --------------------------------------------------------------------------------------
 # provenance
 # --------------------------------------------------------------------------------------
-def canonical_json(obj: Any) -> str:
-    """Sorted keys, no whitespace (the hash input)."""
-    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
-
-
-def content_hash(obj: Any) -> str:
-    """``sha256:<hex>`` of :func:`canonical_json`.
-
-    Examples
-    --------
-    >>> content_hash({"b": 1, "a": 2}) == content_hash({"a": 2, "b": 1})
-    True
-    """
-    return "sha256:" + hashlib.sha256(canonical_json(obj).encode()).hexdigest()
-
-
 def code_version() -> dict[str, str]:
-    """``vfa`` package version and ``git describe`` when available."""
-    try:
-        version = metadata.version("vfa")
-    except metadata.PackageNotFoundError:  # pragma: no cover
-        version = "unknown"
-    out = {"package": "vfa.controller", "version": version}
-    try:
-        res = subprocess.run(["git", "describe", "--always", "--dirty", "--tags"],
-                             cwd=Path(__file__).resolve().parent, capture_output=True,
-                             text=True, timeout=5)
-        if res.returncode == 0 and res.stdout.strip():
-            out["git"] = res.stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        pass
-    return out
+    """``vfa`` package version and ``git describe`` (the model layer's provenance rule)."""
+    return _code_version("vfa.controller")
 
 
 # --------------------------------------------------------------------------------------
@@ -202,23 +172,6 @@ def build_tables(grid: Mapping[str, Any], designs: Sequence[str] = TABLE_DESIGNS
         "content_hash": content_hash(rows),
     }
     return {"meta": meta, "points": rows}
-
-
-def write_json_atomic(path: str | os.PathLike, doc: Any) -> Path:
-    """Write JSON to ``path`` via a temp file + rename (never a partial file)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(doc, fh, indent=1, allow_nan=False)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
 
 
 def write_tables(grid_path: str | os.PathLike, out_dir: str | os.PathLike,

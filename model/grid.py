@@ -30,7 +30,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -46,7 +45,7 @@ from .dynamics import (
     VFAModel,
 )
 from .linearize import STATE_NAMES6, Linearization, linearize
-from .provenance import code_version, content_hash
+from .provenance import code_version, content_hash, write_json_atomic
 from .trim import (
     DEFAULT_HOLD,
     DEFAULT_WEIGHTS,
@@ -202,18 +201,7 @@ def write_trim_grid(path: str | os.PathLike, m: VFAModel, grid: Sequence[GridEnt
     points = [point_record(tp, lin) for tp, lin in grid]
     meta = grid_meta(m, grid, V0=V0, h0=h0, hold=hold, quasi_hold=quasi_hold, bounds=bounds)
     meta["content_hash"] = content_hash(points)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".trim_grid.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump({"meta": meta, "points": points}, fh, indent=1, allow_nan=False)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+    return write_json_atomic(path, {"meta": meta, "points": points})
 
 
 @dataclass(frozen=True, eq=False)
