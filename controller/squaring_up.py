@@ -194,6 +194,20 @@ def _check_detectable(Ac: np.ndarray, Ec: np.ndarray, case: str) -> None:
         )
 
 
+def _squarable(A, B, C) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Float arrays ``A, B, C, CB`` of a plant that can be squared up (p > m, Assumption
+    4.4: rank(CB) = m); raises otherwise."""
+    A, B, C = (np.asarray(X, dtype=float) for X in (A, B, C))
+    m, p = B.shape[1], C.shape[0]
+    if p <= m:
+        raise DesignError(f"squaring-up needs p > m (got p = {p}, m = {m}); plant already square")
+    CB = C @ B
+    rk = numerical_rank(CB)
+    if rk < m:
+        raise AssumptionError("4.4", f"rank(CB) = {rk} < m = {m}", rk)
+    return A, B, C, CB
+
+
 def square_up_case2(A, B, C, *, lqr: str | bool = "auto", Q22: Any = 1.0, R22: Any = 1.0,
                     margin: float = 0.0) -> SquaringUp:
     """Case II squaring-up, (C.16)-(C.20): pseudo-inputs of relative degree one.
@@ -215,18 +229,11 @@ def square_up_case2(A, B, C, *, lqr: str | bool = "auto", Q22: Any = 1.0, R22: A
     -------
     SquaringUp
     """
-    A = np.asarray(A, dtype=float)
-    B = np.asarray(B, dtype=float)
-    C = np.asarray(C, dtype=float)
+    A, B, C, CB = _squarable(A, B, C)
     n, m = B.shape
     p = C.shape[0]
-    if p <= m:
-        raise DesignError(f"squaring-up needs p > m (got p = {p}, m = {m}); plant already square")
     if n <= p:
         raise DesignError(f"squaring-up Case II needs n > p (got n = {n}, p = {p})")
-    rk = numerical_rank(C @ B)
-    if rk < m:
-        raise AssumptionError("4.4", f"rank(CB) = {rk} < m = {m}", rk)
     T, Tinv = output_coordinates(C)
     At = T @ A @ Tinv
     Bt = T @ B
@@ -270,17 +277,9 @@ def square_up_case1(A, B, C, *, D22: Any = None, B12: Any = None, lqr: str | boo
     lqr, Q22, R22, margin
         As in :func:`square_up_case2`, for (C.13).
     """
-    A = np.asarray(A, dtype=float)
-    B = np.asarray(B, dtype=float)
-    C = np.asarray(C, dtype=float)
+    A, B, C, CB = _squarable(A, B, C)
     n, m = B.shape
     p = C.shape[0]
-    if p <= m:
-        raise DesignError(f"squaring-up needs p > m (got p = {p}, m = {m}); plant already square")
-    CB = C @ B
-    rk = numerical_rank(CB)
-    if rk < m:
-        raise AssumptionError("4.4", f"rank(CB) = {rk} < m = {m}", rk)
     # put m independent rows of CB first (pivoted QR on (CB)^T)
     _, _, piv = sla.qr(CB.T, pivoting=True)
     perm = np.concatenate([np.sort(piv[:m]), np.sort(piv[m:])])
