@@ -41,7 +41,8 @@ from .plant import to_jsonable
 from .vfa_plant import ACTUATORS, plant_from_trim_point
 
 __all__ = ["design_point", "build_tables", "write_tables", "canonical_json", "content_hash",
-           "code_version", "TABLE_DESIGNS", "TABLE_PARAMS", "BRYSON_MAX", "bryson_weights",
+           "code_version", "TABLE_DESIGNS", "TABLE_PARAMS", "BRYSON_MAX", "BRYSON_MAX_RD2",
+           "bryson_weights",
            "table_params"]
 
 #: Designs tabulated per grid point.
@@ -54,6 +55,15 @@ TABLE_DESIGNS = ("rd1", "rd2", "rd3")
 #: ~ 5 s at eta0 = 10 deg) against margins. See NOTES.md, "Table designs for simulation".
 BRYSON_MAX = {"w_eta": 0.2, "w_Az": 5.0, "other": 30.0, "u": 0.1}
 
+#: Bryson maxima of the rd2 tables (and so of the chapter-5 baseline): among the grid
+#: w_eta in {.01 .. .2}, w_Az in {.2 .. 5}, other in {3, 10, 30}, u in {.03, .1, .3}, the
+#: set with the shortest 5 % settling of the nominal observer-based loop at eta0 = 10 deg
+#: (eta step 19 s, A_z step 12 s; :data:`BRYSON_MAX`: 74 s / 77 s) whose return-difference
+#: margins stay >= 6 dB / 30 deg at all 25 grid points (worst: [-8.9, 7.0] dB, 32.2 deg).
+#: The speed limit is the non-minimum-phase transmission zero of u -> (eta, A_z):
+#: +0.413 1/s on the model's 10 deg linearization (+0.131 on the printed (2.12)). rd1 and rd3 keep :data:`BRYSON_MAX` (NOTES.md, "Faster K for rd2").
+BRYSON_MAX_RD2 = {"w_eta": 0.01, "w_Az": 0.5, "other": 30.0, "u": 0.1}
+
 #: Per-design table parameters (``Q`` is filled per plant by :func:`bryson_weights`).
 #: rd1: the text's S = (C Bbar)^T (4.16) with row-normalised outputs and the smallest
 #: certifiable eps (x 1.1) instead of the (4.22) bound; rd2/rd3: the thesis' filters
@@ -63,7 +73,7 @@ TABLE_PARAMS: dict[str, dict[str, Any]] = {
     "rd1": {"S_variant": "transpose", "output_scaling": "rows", "eps_rule": "min_certified",
             "eps_factor": 1.1},
     "rd2": {"a": 0.2, "output_scaling": "rows", "eps_rule": "min_certified",
-            "eps_margin": 2.0, "margins": True},
+            "eps_margin": 2.0, "margins": True, "bryson_max": BRYSON_MAX_RD2},
     "rd3": {"a": 1.0, "output_scaling": "rows", "eps_rule": "min_certified",
             "eps_margin": 1.1, "margins": True},
 }
@@ -87,8 +97,9 @@ def table_params(name: str, plant: Any,
                  override: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Effective parameters of table design ``name`` on ``plant``: :data:`TABLE_PARAMS`,
     Bryson ``Q``, ``R`` (:func:`bryson_weights`), then ``override`` (wins)."""
-    Q, R = bryson_weights(plant.state_names, plant.m)
-    return {"Q": Q, "R": R, **TABLE_PARAMS.get(name, {}), **dict(override or {})}
+    base = dict(TABLE_PARAMS.get(name, {}))
+    Q, R = bryson_weights(plant.state_names, plant.m, base.pop("bryson_max", BRYSON_MAX))
+    return {"Q": Q, "R": R, **base, **dict(override or {})}
 
 
 # --------------------------------------------------------------------------------------
@@ -159,7 +170,8 @@ def build_tables(grid: Mapping[str, Any], designs: Sequence[str] = TABLE_DESIGNS
         "config": {"designs": list(designs), "params": to_jsonable(params or {}),
                    "table_params": to_jsonable({k: TABLE_PARAMS.get(k, {}) for k in designs}),
                    "lqr_weights": {"rule": "Bryson: Q_ii = 1/x_max^2, R = 1/u_max^2 I",
-                                   "maxima": dict(BRYSON_MAX)},
+                                   "maxima": {k: dict(TABLE_PARAMS.get(k, {}).get(
+                                       "bryson_max", BRYSON_MAX)) for k in designs}},
                    "actuators": {"rd1": "none", "rd2": "first order",
                                  "rd3": "second order"},
                    "actuator_params": {"tau": 1.0, "omega_n": 1.0, "zeta": 0.7,

@@ -43,6 +43,8 @@ GAMMA_FIELDS = {"rd1": ("gamma_theta", "gamma_lambda"), "rd2": ("gamma_omega", "
 #: held at their true value 0 and a 0.1 1/s leak on e_y0 (runtime choices 9, 10); scenario
 #: key ``gamma_rd3`` (default: the common ``gamma``) because rd3's adaptive loop gain is
 #: gamma |xi|^2 behind the tuner lag (unstable at an equilibrium for gamma = 1000).
+#: Every law has such a key (``gamma_rd1``, ``gamma_rd2``, ``gamma_rd3``): the law's own
+#: gain, else the scenario's common ``gamma``.
 RD3_SIM_OPTIONS = {"known_wz_zero": True, "ey0_leak": 0.1}
 
 
@@ -134,12 +136,12 @@ def build_controller(sc: Scenario, kind: str, *, tables: str | Path | None = Non
     if design is None:
         design = build_design(sc, kind, tables=tables, model=model)
     options = {**sc.controller_options, **opts}
-    gamma_rd3 = options.pop("gamma_rd3", None)
+    own_gamma = {k: options.pop(f"gamma_{k}", None) for k in GAMMA_FIELDS}
     if kind == "rd3":
         for k, v in RD3_SIM_OPTIONS.items():
             options.setdefault(k, v)
-        if gamma_rd3 is not None and "gamma" not in opts:  # an explicit --gamma wins
-            options["gamma"] = float(gamma_rd3)
+    if own_gamma.get(kind) is not None and "gamma" not in opts:  # an explicit --gamma wins
+        options["gamma"] = float(own_gamma[kind])
     if not options.get("sigma"):
         options.pop("sigma", None)
     if kind == "baseline":

@@ -6,8 +6,9 @@ Documented in controller/NOTES.md, "Table designs for simulation":
   simulator with dt = 0.005 s is stable for ``|lambda dt| < 2.78``, i.e. 556 rad/s);
 - the nominal baseline closed loop (linear design plant + observer-based ``u = -K x_m``)
   is stable, with return-difference input margins above ``GM_FLOOR_DB`` / ``PM_FLOOR_DEG``;
-- on the thesis' own linearization (2.12) ((5.31)/(6.89) corrected) the rd2/rd3 table
-  designs have the thesis' lower GM (Figs. 5-3, 6-5) and somewhat smaller PM / upper GM.
+- on the thesis' own linearization (2.12) ((5.31)/(6.89) corrected) the rd3 table design
+  and the rd2 "margin-first" design have the thesis' lower GM (Figs. 5-3, 6-5) and
+  somewhat smaller PM / upper GM; the rd2 table K trades margin for speed (floors kept).
 """
 
 import json
@@ -17,7 +18,13 @@ import pytest
 from vfa.controller.designs import DESIGNS
 from vfa.controller.margins import observer_loop, return_difference_margins
 from vfa.controller.rd_general import certificate_exists, kyp_pieces, output_weights
-from vfa.controller.tables import TABLE_PARAMS, build_tables, table_params
+from vfa.controller.tables import (
+    BRYSON_MAX,
+    TABLE_PARAMS,
+    build_tables,
+    bryson_weights,
+    table_params,
+)
 from vfa.controller.vfa_plant import corrected_5_31, corrected_6_89, thesis_2_12, vfa_design_plant
 
 #: Documented bound on the fastest observer pole (rad/s).
@@ -126,24 +133,93 @@ def test_output_weights_give_weighted_transpose_S(tables):
         assert np.linalg.cond(DCB) < min(2.5, np.linalg.cond(CB)), where
 
 
-@pytest.mark.parametrize("name, thesis_gm_lo, thesis_gm_hi, thesis_pm",
-                         [("rd2", -15.7, 27.1, 57.1), ("rd3", -14.8, 13.2, 47.9)])
-def test_margins_vs_thesis_on_the_printed_linearization(name, thesis_gm_lo, thesis_gm_hi,
-                                                        thesis_pm):
-    """(5.31)/(6.89) corrected, table parameters, against Figs. 5-3 / 6-5.
+#: The "margin-first" Bryson set of controller/NOTES.md (reproduces Figs. 5-3 / 6-5 margins).
+MARGIN_FIRST = {"w_eta": 1.0, "w_Az": 31.6, "other": 10.0, "u": 0.1}
 
-    The lower GM matches the thesis within 3 dB; PM and upper GM are lower than the
-    thesis' (by up to 13 deg / 15 dB) because the table K is tuned for tracking speed
-    (NOTES.md: the "margin-first" Bryson set reaches the thesis' upper GM / PM but tracks
-    eta steps in ~140 s)."""
+
+@pytest.mark.parametrize("name, bryson, thesis_gm_lo, thesis_gm_hi, thesis_pm",
+                         [("rd2", MARGIN_FIRST, -15.7, 27.1, 57.1),
+                          ("rd3", None, -14.8, 13.2, 47.9)])
+def test_margins_vs_thesis_on_the_printed_linearization(name, bryson, thesis_gm_lo,
+                                                        thesis_gm_hi, thesis_pm):
+    """(5.31)/(6.89) corrected against Figs. 5-3 / 6-5.
+
+    rd3 with its table parameters: the lower GM matches the thesis within 3 dB; PM and
+    upper GM are lower (by up to 15 deg / 15 dB) because the table K is tuned for tracking
+    speed. rd2's table K is faster still (``BRYSON_MAX_RD2``, next test), so the thesis'
+    rd2 margins are checked with the "margin-first" set ([-26.5, 20.8] dB, 54.1 deg
+    against [-15.7, 27.1] dB, 57.1 deg printed)."""
     P = corrected_5_31() if name == "rd2" else corrected_6_89()
-    d = DESIGNS[name](P, **table_params(name, P))
+    override = None
+    if bryson is not None:
+        Q, R = bryson_weights(P.state_names, P.m, bryson)
+        override = {"Q": Q, "R": R}
+    d = DESIGNS[name](P, **table_params(name, P, override))
     assert d.spr.certified
     mg = return_difference_margins(observer_loop(P.A, P.B, P.C, d.K, d.L))
-    assert mg.gm_db[0] == pytest.approx(thesis_gm_lo, abs=3.0)
+    if bryson is None:
+        assert mg.gm_db[0] == pytest.approx(thesis_gm_lo, abs=3.0)
+    else:  # margin-first: lower GM wider than printed
+        assert mg.gm_db[0] <= thesis_gm_lo
     assert thesis_pm - 15.0 <= mg.pm_deg <= thesis_pm
     assert 9.0 <= mg.gm_db[1] <= thesis_gm_hi
     assert np.max(np.abs(np.linalg.eigvals(P.A - d.L @ P.C).real)) <= OBSERVER_POLE_MAX
+
+
+def _settling_5pct(P, K, L, t_end=200.0):
+    """5 % settling times (eta 1 deg step, A_z 0.5 ft/s^2 step; both outputs within 5 % of
+    the step of their own channel) of the nominal observer-based loop u = -K x_m."""
+    import control as ct
+
+    Acl = np.block([[P.A, -P.B @ K], [L @ P.C, P.A - P.B @ K - L @ P.C]])
+    sys = ct.ss(Acl, np.vstack([P.Bz, P.Bz]), np.hstack([P.Cz, 0 * P.Cz]), 0)
+    t = np.linspace(0.0, t_end, 2001)
+    steps, tol = [np.radians(1.0), 0.5], [np.radians(0.05), 0.025]
+    out = []
+    for j in range(2):
+        u = np.zeros((2, t.size))
+        u[j] = steps[j]
+        y = ct.forced_response(sys, t, u).outputs
+        late = [t[np.nonzero(np.abs(y[i] - (steps[j] if i == j else 0.0)) > tol[i])[0]]
+                for i in range(2)]
+        out.append(max((float(v[-1]) if v.size else 0.0) for v in late))
+    return out
+
+
+def test_rd2_table_K_is_faster_than_the_default_and_keeps_the_margin_floor(tmp_path):
+    """``BRYSON_MAX_RD2`` (the rd2 / chapter-5 baseline K): on the reference trim the
+    observer loop settles eta and A_z steps >= 3x faster than with ``BRYSON_MAX``, both
+    within the shortest (30 s) command segment of the Fig. 5-1 scenarios (measured 19 s /
+    12 s against 74 s / 77 s), and its margins keep
+    the floors (the full-grid check is ``test_baseline_closed_loop_stable_with_margins``)."""
+    model = pytest.importorskip("vfa.model")
+    from vfa.controller.vfa_plant import plant_from_trim_point
+    from vfa.model.grid import write_trim_grid
+
+    m = model.build_model("thesis")
+    g = model.trim_grid(m, eta0_deg=[10.0], etadot0_deg_s=[0.0])
+    path = write_trim_grid(tmp_path / "trim_grid.json", m, g)
+    P = plant_from_trim_point(json.loads(path.read_text())["points"][0], "first")
+    d = DESIGNS["rd2"](P, **table_params("rd2", P))
+    Q, R = bryson_weights(P.state_names, P.m, BRYSON_MAX)
+    d0 = DESIGNS["rd2"](P, **table_params("rd2", P, {"Q": Q, "R": R}))
+    fast, slow = _settling_5pct(P, d.K, d.L), _settling_5pct(P, d0.K, d0.L)
+    assert max(fast) <= 30.0, fast
+    assert min(slow) >= 3.0 * max(fast), (fast, slow)
+    mg = return_difference_margins(observer_loop(P.A, P.B, P.C, d.K, d.L))
+    assert mg.gm_db[0] <= -GM_FLOOR_DB and mg.gm_db[1] >= GM_FLOOR_DB, mg.gm_db
+    assert mg.pm_deg >= PM_FLOOR_DEG, mg.pm_deg
+    # the speed limit: the non-minimum-phase transmission zero of u -> (eta, A_z), on the
+    # model's linearization and on the printed (2.12)
+    import control as ct
+
+    for plant, where in ((P, 0.413), (vfa_design_plant(*thesis_2_12(), V0=30.0,
+                                                      actuator="first"), 0.131)):
+        n = plant.n - 2
+        zs = ct.zeros(ct.ss(plant.A[:n, :n], plant.B[:n], plant.Cz[:, :n], np.zeros((2, 2))))
+        rhp = zs[zs.real > 0]
+        assert rhp.size == 1 and abs(rhp[0].imag) < 1e-9
+        assert rhp[0].real == pytest.approx(where, abs=0.002)
 
 
 def test_thesis_defaults_are_not_simulation_ready():
