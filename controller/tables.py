@@ -61,7 +61,8 @@ BRYSON_MAX = {"w_eta": 0.2, "w_Az": 5.0, "other": 30.0, "u": 0.1}
 #: (eta step 19 s, A_z step 12 s; :data:`BRYSON_MAX`: 74 s / 77 s) whose return-difference
 #: margins stay >= 6 dB / 30 deg at all 25 grid points (worst: [-8.9, 7.0] dB, 32.2 deg).
 #: The speed limit is the non-minimum-phase transmission zero of u -> (eta, A_z):
-#: +0.413 1/s on the model's 10 deg linearization (+0.131 on the printed (2.12)). rd1 and rd3 keep :data:`BRYSON_MAX` (NOTES.md, "Faster K for rd2").
+#: +0.413 1/s on the model's 10 deg linearization (+0.131 on the printed (2.12)).
+#: rd1 and rd3 keep :data:`BRYSON_MAX` (sim/NOTES.md section 7).
 BRYSON_MAX_RD2 = {"w_eta": 0.01, "w_Az": 0.5, "other": 30.0, "u": 0.1}
 
 #: Per-design table parameters (``Q`` is filled per plant by :func:`bryson_weights`).

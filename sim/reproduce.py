@@ -147,8 +147,9 @@ def to_markdown(rows: list[dict[str, Any]]) -> str:
         "diverged and every settled error (mean |z - z_cmd| over the last 10 s of each "
         "command segment) <= 5 % of the smallest command step (eta 1 deg, A_z 0.5 or 1 "
         "ft/s^2). Adaptation gains: every Gamma = gamma I, gamma per scenario "
-        "(`[controller] gamma`, `gamma_rd2`, `gamma_rd3`; column gamma; sensitivity in sim/NOTES.md); "
-        "nonlinear cases on the compiled backend; designs as built by `vfa.controller.tables.design_point` at the "
+        "(`[controller] gamma`, `gamma_rd2`, `gamma_rd3`; column gamma; sensitivity in "
+        "sim/NOTES.md); nonlinear cases on the compiled backend; designs as built by "
+        "`vfa.controller.tables.design_point` at the "
         "reference trim eta0 = 10 deg (fixed gains, no schedule) unless `--tables` is given. "
         "Discussion of the disagreements: sim/NOTES.md.",
         "",

@@ -21,8 +21,8 @@ from vfa.controller.rd_general import certificate_exists, kyp_pieces, output_wei
 from vfa.controller.tables import (
     BRYSON_MAX,
     TABLE_PARAMS,
-    build_tables,
     bryson_weights,
+    build_tables,
     table_params,
 )
 from vfa.controller.vfa_plant import corrected_5_31, corrected_6_89, thesis_2_12, vfa_design_plant

@@ -136,7 +136,7 @@ def test_cli_errors_write_nothing_and_interrupt_resumes(tmp_path):
 
     spec = tmp_path / "syn.toml"
     spec.write_text('[campaign]\nscenario = "none"\ncontrollers = ["rd1", "rd3"]\nruns = 400\n'
-                    'seed = 1\nbackend = "python"\nt_final = 20.0\n'
+                    'seed = 1\nbackend = "python"\nt_final = 100.0\n'
                     '[parameters.actuator]\ntau = { dist = "uniform", low = 0.5, high = 5 }\n')
     out = tmp_path / "o2"
     cmd = [sys.executable, "-m", "vfa.sim.cli", "campaign", str(spec), "--out", str(out),

@@ -4,10 +4,13 @@
 * fig4-5b: the baseline is unstable on (4.44) (snapshot closed loop at t = 0 has a RHP
   eigenvalue) and the run diverges; rd1 tracks (full run), and its end-of-run snapshot
   margins are closer to the nominal ones than at t = 0 (Fig. 4-6b's statement).
-* fig5-1b, fig6-1b: the baseline fails. A shortened run decides it: the run diverges, or a command
+* fig6-1b: the baseline fails. A shortened run decides it: the run diverges, or a command
   segment that is complete within the run keeps a settled error above 5 % of the step
   (the settled error of a run is the maximum over its segments, so later segments cannot
   undo it).
+* Chapter 5 (full 600 s runs on the compiled backend, ~1 s each after one build): on
+  fig5-1a/b/c rd2 succeeds; on fig5-1b the chapter-5 baseline fails (it tracks the first
+  100 s and leaves the envelope at 327 s) - the thesis' statements for these cases.
 """
 
 from __future__ import annotations
@@ -89,9 +92,35 @@ def _failure_decided(res) -> bool:
     return any(v > SUCCESS_FRACTION * st for v, st in zip(se, steps, strict=True))
 
 
-def test_fig5_1b_baseline_fails():
-    sc = load_scenario("fig5-1b").replace(t_final=100.0)
-    assert _failure_decided(simulate(sc, build_controller(sc, "baseline")))
+@pytest.fixture(scope="module")
+def compiled_run(tmp_path_factory):
+    pytest.importorskip("vfa.codegen")
+    from vfa.codegen import run_compiled
+    from vfa.codegen.toolchain import find_compiler
+
+    try:
+        find_compiler()
+    except Exception as exc:  # pragma: no cover - machines without gcc
+        pytest.skip(f"no C compiler: {exc}")
+    build = tmp_path_factory.mktemp("cg")
+
+    def run(name: str, kind: str):
+        sc = load_scenario(name)
+        return compute_metrics(run_compiled(sc, build_controller(sc, kind), build_dir=build))
+
+    return run
+
+
+def test_fig5_1b_baseline_fails(compiled_run):
+    m = compiled_run("fig5-1b", "baseline")
+    assert not m["success"] and m["diverged"]
+
+
+@pytest.mark.parametrize("name", ["fig5-1a", "fig5-1b", "fig5-1c"])
+def test_fig5_1_rd2_succeeds(compiled_run, name):
+    m = compiled_run(name, "rd2")
+    assert m["success"], m["settled_error"]
+    assert m["settled_error"]["eta_deg"] <= 0.05 and m["settled_error"]["az"] <= 0.025
 
 
 def test_fig6_1b_baseline_fails():
