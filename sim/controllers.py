@@ -44,8 +44,11 @@ GAMMA_FIELDS = {"rd1": ("gamma_theta", "gamma_lambda"), "rd2": ("gamma_omega", "
 #: key ``gamma_rd3`` (default: the common ``gamma``) because rd3's adaptive loop gain is
 #: gamma |xi|^2 behind the tuner lag (unstable at an equilibrium for gamma = 1000).
 #: Every law has such a key (``gamma_rd1``, ``gamma_rd2``, ``gamma_rd3``): the law's own
-#: gain, else the scenario's common ``gamma``.
-RD3_SIM_OPTIONS = {"known_wz_zero": True, "ey0_leak": 0.1}
+#: gain, else the scenario's common ``gamma``. The tuner time scale g = 1 + mu |xi|^2
+#: (6.83) with mu = 0.1 (the thesis' mu of (6.84) is ~4e5 gamma, too stiff for RK4; with
+#: mu = 0 fig6-1b leaves the envelope at 69.5 s, with 0.1 all three Fig. 6-1 cases stay
+#: bounded for 600 s, with 1 fig6-1c leaves it at 65.8 s: sim/NOTES.md section 9).
+RD3_SIM_OPTIONS = {"known_wz_zero": True, "ey0_leak": 0.1, "mu_xi": 0.1, "mu_nu": 0.1}
 
 
 def design_kind_for(kind: str, actuator_order: int, plant_kind: str) -> tuple[str, str]:
