@@ -151,14 +151,15 @@ def run_compiled(scenario, controller: Any, *, plant=None, t_final: float | None
     out = loop.run(x0, p, r, noise, h, n_steps, every)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     res = to_sim_result(sc, controller, sim_plant, pm, lib, out, h, every, cmd, wall,
-                        SimResult, envelope_violation)
+                        SimResult, envelope_violation, x0=x0)
     res.extra["cpu_time"] = cpu
     return res
 
 
 def to_sim_result(sc, controller, sim_plant, pm, lib, out, h, every, cmd, wall, SimResult,
-                  envelope_violation):
-    """Unpack the C log into the simulator's result record."""
+                  envelope_violation, x0):
+    """Unpack the C log (and the initial / final joint states) into the simulator's
+    result record."""
     log, n_logged, k_end, why = out["log"], out["n_logged"], out["k_end"], out["why"]
     rows = log[:n_logged]
     lay = _log_layout(lib)
@@ -188,6 +189,9 @@ def to_sim_result(sc, controller, sim_plant, pm, lib, out, h, every, cmd, wall, 
         surf=sig["surf"].copy(), diverged=diverged, reason=reason,
         t_diverged=float(k_end * h) if diverged else None, wall_time=wall,
         n_steps=int(k_end), dt=h, seed=sc.seed,
+        xc0=np.asarray(x0, dtype=float).ravel()[n_x:].copy(),
+        x_final=np.asarray(out["x_final"][:n_x], dtype=float).copy(),
+        xc_final=np.asarray(out["x_final"][n_x:], dtype=float).copy(),
         extra={"backend": "compiled", "library": str(lib.shared),
                "build_key": lib.manifest["key"], "sched": sig["sched"][:, 0].copy()},
     )

@@ -6,8 +6,9 @@ true plant linearized at the reference trim (true actuators and true uncertainty
 :math:`\\Lambda^*, \\Theta^*`, h dropped as in (2.12)) in feedback with the controller whose
 adaptive-parameter components of ``xc`` are held constant (their derivative set to zero).
 
-* **Which components are parameters**: the controller's ``parameter_components`` (or
-  ``adaptive_components``) attribute when it has one, else those that
+* **Which components are parameters**: the controller's ``adaptive_components`` (rd3: the
+  first-order parameters and both tuner states) or else ``parameter_components``
+  attribute when every name is a state component, else those that
   ``controller.adaptive_parameters(xc)`` depends on (found by perturbing each component).
 * **Controller linearization**: with the parameters frozen, the controller is linear in the
   remaining states and in ``y``; its matrices ``(A_k, B_k, C_k, D_k)`` are obtained by
@@ -103,7 +104,12 @@ def frozen_components(controller: Any, xc: np.ndarray) -> list[str]:
     for attr in ("adaptive_components", "parameter_components"):
         names = getattr(controller, attr, None)
         if names is not None:
-            return [n for n in names if n in controller.layout]
+            missing = [n for n in names if n not in controller.layout]
+            if not missing:
+                return list(names)
+            if attr == "adaptive_components":
+                raise ValueError(f"{type(controller).__name__}.adaptive_components lists "
+                                 f"{missing}, not in its state layout {list(controller.layout)}")
     base = np.asarray(controller.adaptive_parameters(xc), dtype=float).ravel()
     out = []
     for name, sl in controller.layout.items():

@@ -149,6 +149,9 @@ class RD3Controller(ControllerBase):
     name = "rd3"
     feedthrough = True
     parameter_components = ("Omega", "Phi")
+    #: State components of the adaptation (first-order parameters and tuner states): what a
+    #: frozen-parameter snapshot holds constant (``vfa.sim.snapshot``).
+    adaptive_components = ("Omega_p", "X1_Omega", "X2_Omega", "Phi_p", "X1_Phi", "X2_Phi")
 
     def __init__(self, gains, config: RD3Config | None = None, names=None,
                  Omega0: np.ndarray | None = None, Phi0: np.ndarray | None = None):

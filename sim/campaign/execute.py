@@ -31,7 +31,9 @@ from __future__ import annotations
 import hashlib
 import logging
 import os
+import signal
 import sys
+import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -208,6 +210,7 @@ def _execute_jobs(jobs: list[Job], workers: int | None, scheduler: str | None, p
     from distributed import as_completed
 
     interrupted = False
+    stop = _SigintFlag()
     with _client(workers, scheduler) as client, Journal(journal_path) as journal:
         if scheduler and prep.ship:
             client.register_plugin(ShipFiles(prep.ship))
@@ -233,14 +236,41 @@ def _execute_jobs(jobs: list[Job], workers: int | None, scheduler: str | None, p
                 arrivals.append(time.perf_counter())
                 if bar is not None:
                     bar.update(rec["status"])
-                if stop_after is not None and len(new_records) >= stop_after:
+                if stop.is_set() or (stop_after is not None
+                                     and len(new_records) >= stop_after):
                     interrupted = True
                     break
         except KeyboardInterrupt:
             interrupted = True
+        finally:
+            stop.restore()
         if interrupted:
             client.cancel(list(futures))
     return interrupted
+
+
+class _SigintFlag:
+    """Ctrl-C as a flag checked after every arriving record (a KeyboardInterrupt raised in
+    the middle of Dask's client code can be swallowed there); a second Ctrl-C raises."""
+
+    def __init__(self) -> None:
+        self._event = threading.Event()
+        self._old = None
+        if threading.current_thread() is threading.main_thread():
+            self._old = signal.signal(signal.SIGINT, self._handle)
+
+    def _handle(self, signum, frame) -> None:
+        if self._event.is_set():
+            raise KeyboardInterrupt
+        self._event.set()
+
+    def is_set(self) -> bool:
+        return self._event.is_set()
+
+    def restore(self) -> None:
+        if self._old is not None:
+            signal.signal(signal.SIGINT, self._old)
+            self._old = None
 
 
 def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, workers: int | None = None,

@@ -22,6 +22,11 @@ def compare(rp, rc, tol: float, rows: int | None = None) -> None:
         assert rp.n_steps == rc.n_steps
         assert rp.t.shape == rc.t.shape
         rows = rp.t.size
+        for name in ("xc0", "x_final", "xc_final"):  # end states (snapshots use them)
+            a, b = getattr(rp, name), getattr(rc, name)
+            assert a.shape == b.shape and a.size, name
+            err = np.abs(a - b).max() / max(np.abs(a).max(), 1e-300)
+            assert err <= tol, f"{name}: relative difference {err:.3g} > {tol}"
     for name in ARRAYS:
         a, b = getattr(rp, name)[:rows], getattr(rc, name)[:rows]
         assert a.shape == b.shape, name

@@ -59,3 +59,33 @@ def test_sweep_runs_and_sees_the_disturbance():
     for p in pts:
         assert not p.diverged
         assert p.mmstd_eta_deg > 0 and p.mmstd_delta_a_deg > 0
+
+
+def test_rd3_snapshot_freezes_the_whole_adaptation_and_reduces_to_the_baseline():
+    """rd3: the snapshot holds Omega', Phi' and both tuner states (its parameter outputs
+    alone are not state components); the nominal snapshot at the initial parameters is the
+    design's observer-based baseline loop, so its margins equal the design's."""
+    from vfa.controller.margins import observer_loop, return_difference_margins
+    from vfa.sim.controllers import build_controller, build_design
+    from vfa.sim.snapshot import snapshot_margins
+
+    sc = load_scenario("fig6-1b")
+    c = build_controller(sc, "rd3")
+    xc0 = np.asarray(c.initial_state(), dtype=float)
+    frozen = frozen_components(c, xc0)
+    assert set(frozen) == {"Omega_p", "X1_Omega", "X2_Omega", "Phi_p", "X1_Phi", "X2_Phi"}
+    nominal = snapshot_margins(sc, c, {})[0]
+    assert nominal.label == "nominal" and np.max(nominal.closed_loop_eigs.real) < 0
+    d = build_design(sc, "rd3")
+    ref = return_difference_margins(observer_loop(d.plant.A, d.plant.B, d.plant.C, d.K, d.L))
+    np.testing.assert_allclose(nominal.margins.gm_db, ref.gm_db, atol=1e-3)
+    assert nominal.margins.pm_deg == pytest.approx(ref.pm_deg, abs=1e-3)
+
+
+def test_listed_adaptive_components_must_exist():
+    class Bad:
+        adaptive_components = ("nope",)
+        layout = {"x": slice(0, 1)}
+
+    with pytest.raises(ValueError, match="adaptive_components"):
+        frozen_components(Bad(), np.zeros(1))
