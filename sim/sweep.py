@@ -71,7 +71,8 @@ class SweepPoint:
 
 def run_sweep(sc: Scenario, controller_factory: Any, *, frequencies=None, sigmas=None,
               t_final: float | None = None, window: float | None = None,
-              plant: Any = None) -> list[SweepPoint]:
+              plant: Any = None, backend: str = "python",
+              build_dir: Any = None) -> list[SweepPoint]:
     """Run the scenario once per (frequency, sigma).
 
     Parameters
@@ -80,22 +81,39 @@ def run_sweep(sc: Scenario, controller_factory: Any, *, frequencies=None, sigmas
         Usually ``fig6-6`` (its ``[sweep]`` table gives the defaults).
     controller_factory : callable
         ``controller_factory(sigma) -> Controller``.
+    backend : {"python", "compiled"}
+        ``"compiled"`` runs each point through the generated C loop
+        (``vfa.codegen.run_compiled``, equal to the Python reference to 1e-9): the full
+        26-run Fig. 6-7 sweep then takes about a minute instead of hours.
+    build_dir : path, optional
+        Cache of the generated libraries (compiled backend).
     """
     from .metrics import compute_metrics
     from .plant import build_plant
     from .simulate import simulate
+
+    if backend not in ("python", "compiled"):
+        raise ValueError(f"backend must be 'python' or 'compiled', got {backend!r}")
 
     opts = dict(sc.sweep)
     freqs = list(frequencies if frequencies is not None else opts.get("frequencies_rad_s", ()))
     sigs = list(sigmas if sigmas is not None else opts.get("sigma", (0.0,)))
     win = float(window if window is not None else opts.get("window_s", 10.0))
     p = plant if plant is not None else build_plant(sc)
+    if backend == "compiled":
+        from vfa.codegen import run_compiled
+
+        def run_one(run_sc, ctrl):
+            return run_compiled(run_sc, ctrl, plant=p, t_final=t_final, build_dir=build_dir)
+    else:
+        def run_one(run_sc, ctrl):
+            return simulate(run_sc, ctrl, plant=p, t_final=t_final)
     out = []
     for sigma in sigs:
         ctrl = controller_factory(float(sigma))
         for w in freqs:
             run_sc = sc.replace(sine=dataclasses.replace(sc.sine, frequency_rad_s=float(w)))
-            res = simulate(run_sc, ctrl, plant=p, t_final=t_final)
+            res = run_one(run_sc, ctrl)
             met = compute_metrics(res)
             eta = np.degrees(res.z[:, list(p.z_names).index("eta")]) + sc.plant.eta0_deg
             da = np.degrees(res.delta[:, 1])

@@ -61,6 +61,25 @@ def test_sweep_runs_and_sees_the_disturbance():
         assert p.mmstd_eta_deg > 0 and p.mmstd_delta_a_deg > 0
 
 
+def test_sweep_compiled_backend_equals_python(tmp_path):
+    pytest.importorskip("vfa.codegen")
+    from vfa.sim.controllers import build_controller, build_design
+    from vfa.sim.sweep import run_sweep
+
+    sc = load_scenario("fig6-6").replace(t_final=12.0)
+    design = build_design(sc, "baseline")
+    kw = dict(frequencies=[0.5, 3.0], sigmas=[0.0], window=5.0)
+    py = run_sweep(sc, lambda s: build_controller(sc, "baseline", design=design), **kw)
+    cc = run_sweep(sc, lambda s: build_controller(sc, "baseline", design=design), **kw,
+                   backend="compiled", build_dir=tmp_path)
+    for a, b in zip(py, cc, strict=True):
+        assert a.diverged == b.diverged
+        assert b.mmstd_eta_deg == pytest.approx(a.mmstd_eta_deg, rel=1e-9)
+        assert b.mmstd_delta_a_deg == pytest.approx(a.mmstd_delta_a_deg, rel=1e-9)
+    with pytest.raises(ValueError, match="backend"):
+        run_sweep(sc, lambda s: None, backend="fortran")
+
+
 def test_rd3_snapshot_freezes_the_whole_adaptation_and_reduces_to_the_baseline():
     """rd3: the snapshot holds Omega', Phi' and both tuner states (its parameter outputs
     alone are not state components); the nominal snapshot at the initial parameters is the
