@@ -40,7 +40,7 @@ True
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -516,8 +516,22 @@ def design_spr(
             if attempt(hi)[-1].certified:
                 break
         else:
-            raise DesignError("no eps up to 2^60 x bound certifies the SPR design: "
-                              + cert_L.reason)
+            if eps_rule != "bound":
+                raise DesignError("no eps up to 2^60 x bound certifies the SPR design: "
+                                  + cert_L.reason)
+            # The closed-form P (4.34) never verifies here: lambda_max of its Lyapunov
+            # expression stays O(1e-6) while the expression's norm grows with eps. Use the
+            # exact bounded-real certificate instead (eps_rule="min_certified") and say so.
+            d = design_spr(plant, Q=Q, R=R, eps=None, rho=rho, mu=mu, shift=shift,
+                           pshift=pshift, QI=QI, S_variant=S_variant, squaring=squaring,
+                           squaring_lqr=squaring_lqr, Lambda_max=Lambda_max,
+                           Theta_max=Theta_max, l_phi=l_phi, Psi_max=Psi_max,
+                           rho_factor=rho_factor, eps_factor=eps_factor,
+                           eps_rule="min_certified", output_scaling=output_scaling,
+                           check_assumptions=False, margins=margins)
+            why = ("eps_rule 'bound': the closed-form P (4.34) verifies for no eps up to "
+                   f"2^60 x the bound ({cert_L.reason}); fell back to 'min_certified'")
+            return replace(d, notes=(why, *d.notes))
         for _ in range(50):
             mid = 0.5 * (lo + hi)
             if attempt(mid)[-1].certified:

@@ -2,7 +2,13 @@
 
 from hypothesis import HealthCheck, settings
 
+# "ci" (default): derandomized, so `make test` / CI are reproducible; run
+# `pytest --hypothesis-profile=explore` to search fresh random plants (more examples).
 settings.register_profile(
-    "ci", max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow]
+    "ci", max_examples=30, deadline=None, derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+settings.register_profile(
+    "explore", max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow]
 )
 settings.load_profile("ci")

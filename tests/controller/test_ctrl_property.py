@@ -8,7 +8,7 @@ observer gain that breaks the Lyapunov inequality must be detected.
 """
 
 import numpy as np
-from hypothesis import assume, given
+from hypothesis import assume, example, given
 from hypothesis import strategies as st
 from vfa.controller.analysis import spr_frequency_check
 from vfa.controller.assumptions import check_rd1_assumptions
@@ -47,7 +47,32 @@ def test_squared_up_zeros_stable(plant):
     assert np.linalg.matrix_rank(plant.C @ sq.Bbar) == plant.p
 
 
+#: A plant hypothesis found (CI, session 2) on which the closed-form P (4.34) verifies for
+#: no eps (lambda_max of its Lyapunov expression stays ~ -4e-6 while the expression's norm
+#: grows with eps); the design now falls back to the bounded-real certificate.
+_MARGINAL_4_34 = Plant(
+    A=np.array([[0.00269, -0.47841, 0.86463, -0.29477, -1.01223, -1.24611],
+                [0.23295, 0.79269, 0.39921, 0.03466, 0.67760, 1.41809],
+                [-0.49040, -0.10947, -0.72582, -0.97023, 0.47425, 0.90569],
+                [-1.66156, 0.93607, -0.29289, -1.19503, -0.07487, 1.00679],
+                [-0.04737, -0.15357, 0.04636, -3.38652, 1.26839, -0.48343],
+                [0.14282, 1.37334, 0.49315, 0.33749, -1.47339, 0.62992]]),
+    B=np.array([[1.43080, 1.89103], [-0.05707, 0.83334], [0.28653, -1.18477],
+                [0.95966, 0.76115], [0.01730, 0.23200], [-1.54383, 0.55931]]),
+    C=np.array([[0.89115, -0.55941, 0.49344, -1.61409, -0.35755, -0.28106],
+                [-1.32314, 1.48989, -1.14875, -1.30540, -0.94430, 0.53246],
+                [0.87561, -1.19216, -1.01583, -0.22197, 0.16733, 2.28973]]))
+
+
+def test_closed_form_failure_falls_back_to_the_bounded_real_certificate():
+    d = design_rd1(_MARGINAL_4_34, margins=False)
+    assert d.spr.certified and d.spr_L.certified
+    assert d.params["eps_rule"].startswith("min_certified")
+    assert "fell back to 'min_certified'" in d.notes[0]
+
+
 @given(rd1_plants(square_ok=True))
+@example(_MARGINAL_4_34)
 def test_default_design_certifies_and_perturbation_detected(plant):
     d = design_rd1(plant, margins=False)
     A, C = plant.A, plant.C
