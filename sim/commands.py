@@ -6,6 +6,9 @@ writes ``DIR/metrics.json`` and ``DIR/trajectory.npz`` (and PNG figures with ``-
 
 ``vfa demo --out DIR``: trim grid -> gain tables -> Fig. 6-1b (baseline vs rd3) with plots.
 
+``vfa sweep [SCENARIO] [--controller rd3] [--backend compiled] --out DIR``: the Fig. 6-7
+sinusoidal-disturbance sweep (``vfa.sim.sweep``): ``DIR/sweep.json`` and ``DIR/mmstd.png``.
+
 Examples
 --------
 >>> import argparse
@@ -24,7 +27,7 @@ from typing import Any
 
 from .controllers import CONTROLLER_KINDS
 
-__all__ = ["register", "run_sim", "run_demo"]
+__all__ = ["register", "run_sim", "run_demo", "run_sweep_cmd"]
 
 
 def register(subparsers: Any) -> None:
@@ -67,6 +70,22 @@ def register(subparsers: Any) -> None:
     d.add_argument("--build-dir", default="build/codegen", help="codegen cache")
     d.add_argument("--quick", action="store_true", help="coarse trim grid (3 points)")
     d.set_defaults(func=run_demo)
+
+    w = subparsers.add_parser(
+        "sweep", help="Fig. 6-7: MMSTD of eta and delta_a against the disturbance frequency",
+        description="Run the scenario once per (sine frequency, sigma) of its [sweep] table "
+                    "(default fig6-6: 13 frequencies x sigma 0 / 0.001); writes sweep.json "
+                    "and mmstd.png.")
+    w.add_argument("scenario", nargs="?", default="fig6-6",
+                   help="scenario with a [sweep] table (default fig6-6)")
+    w.add_argument("--controller", default="rd3", choices=CONTROLLER_KINDS)
+    w.add_argument("--backend", default="compiled", choices=("python", "compiled"))
+    w.add_argument("--t-final", type=float, default=None, help="override t_final (s)")
+    w.add_argument("--frequencies", default=None, help="comma-separated rad/s (override)")
+    w.add_argument("--sigmas", default=None, help="comma-separated sigma values (override)")
+    w.add_argument("--build-dir", default="build/codegen", help="codegen cache")
+    w.add_argument("--out", required=True, help="output directory")
+    w.set_defaults(func=run_sweep_cmd)
 
 
 def run_sim(args: argparse.Namespace) -> int:
@@ -135,4 +154,61 @@ def run_demo(args: argparse.Namespace) -> int:
 
     demo(Path(args.out), t_final=args.t_final, quick=args.quick, backend=args.backend,
          build_dir=args.build_dir)
+    return 0
+
+
+def _floats(text: str | None, what: str) -> list[float] | None:
+    if text is None:
+        return None
+    try:
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise ValueError(f"--{what} must be comma-separated numbers, got {text!r}") from None
+
+
+def run_sweep_cmd(args: argparse.Namespace) -> int:
+    """Implementation of ``vfa sweep``."""
+    import dataclasses
+    import sys
+    import time
+
+    import numpy as np
+    from vfa.model.provenance import code_version, content_hash, write_json_atomic
+
+    from .controllers import build_controller, build_design
+    from .plots import plot_sweep
+    from .scenario import load_scenario
+    from .sweep import run_sweep
+
+    sc = load_scenario(args.scenario)
+    if args.t_final is not None:
+        sc = sc.replace(t_final=args.t_final)
+    if not sc.sweep and args.frequencies is None:
+        raise ValueError(f"scenario {sc.name!r} has no [sweep] table; pass --frequencies")
+    freqs = _floats(args.frequencies, "frequencies")
+    sigmas = _floats(args.sigmas, "sigmas")
+    design = build_design(sc, args.controller)
+    table = dict(sc.sweep)
+    n = len(freqs or table.get("frequencies_rad_s", ())) * len(sigmas or table.get("sigma", (0.0,)))
+    print(f"[sweep] {sc.name}, {args.controller}, {n} runs of {sc.t_final:g} s "
+          f"({args.backend} backend)", file=sys.stderr)
+    t0 = time.perf_counter()
+    pts = run_sweep(sc, lambda s: build_controller(sc, args.controller, design=design,
+                                                   **({"sigma": s} if s else {})),
+                    frequencies=freqs, sigmas=sigmas, backend=args.backend,
+                    build_dir=args.build_dir)
+    wall = time.perf_counter() - t0
+    rows = [{k: (None if isinstance(v, float) and not np.isfinite(v) else v)
+             for k, v in dataclasses.asdict(p).items()} for p in pts]
+    config = {"scenario": sc.to_dict(), "controller": args.controller,
+              "backend": args.backend, "frequencies": freqs, "sigmas": sigmas}
+    doc = {"meta": {"config": config, "code_version": dict(code_version("vfa.sim")),
+                    "content_hash": content_hash(rows)},
+           "points": rows, "wall_time_s": wall}
+    out = Path(args.out)
+    write_json_atomic(out / "sweep.json", doc)
+    plot_sweep(pts, out / "mmstd.png", title=f"{sc.name}: {args.controller}, MMSTD (Fig. 6-7)")
+    left = sum(p.diverged for p in pts)
+    print(f"wrote {out / 'sweep.json'} and {out / 'mmstd.png'} ({len(pts)} runs in "
+          f"{wall:.1f} s; {left} left the envelope)")
     return 0

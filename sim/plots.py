@@ -104,6 +104,33 @@ def plot_parameters(res: SimResult, path: Path, title: str = "") -> Path | None:
     return path
 
 
+def plot_sweep(points: Sequence, path: Path, title: str = "") -> Path:
+    """Fig. 6-7: MMSTD of eta and delta_a against the disturbance frequency, one line per
+    sigma (:class:`vfa.sim.sweep.SweepPoint`); runs that left the envelope are marked x."""
+    fig, axes = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    for sigma in sorted({p.sigma for p in points}):
+        pts = sorted((p for p in points if p.sigma == sigma), key=lambda p: p.frequency_rad_s)
+        w = np.array([p.frequency_rad_s for p in pts])
+        for ax, key in zip(axes, ("mmstd_eta_deg", "mmstd_delta_a_deg"), strict=True):
+            v = np.array([getattr(p, key) for p in pts])
+            line, = ax.plot(w, v, "o-", lw=1.0, ms=4, label=f"sigma = {sigma:g}")
+            bad = np.array([p.diverged for p in pts])
+            if bad.any():
+                ax.plot(w[bad], v[bad], "x", color=line.get_color(), ms=9,
+                        label=f"sigma = {sigma:g}: left the envelope")
+    axes[0].set_ylabel("MMSTD eta (deg)")
+    axes[1].set_ylabel("MMSTD delta_a (deg)")
+    axes[1].set_xlabel("disturbance frequency (rad/s)")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.suptitle(title or "sinusoidal disturbance sweep (Fig. 6-7)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def plot_run(runs: Sequence[SimResult], out_dir: Path, prefix: str = "") -> list[Path]:
     """Tracking, surfaces and (per adaptive run) parameter figures into ``out_dir``."""
     out_dir = Path(out_dir)

@@ -60,3 +60,24 @@ def test_sim_writes_metrics_and_trajectory(tmp_path):
     assert tr["t"][-1] == pytest.approx(3.0)
     assert tr["params"].shape[1] > 0
     assert (out / "fig4-5c_tracking.png").stat().st_size > 1000
+
+
+def test_sweep_command_writes_points_plot_and_provenance(tmp_path, capsys):
+    import json
+
+    from vfa.model.provenance import content_hash
+
+    out = tmp_path / "sw"
+    rc = main(["sweep", "fig6-6", "--controller", "baseline", "--backend", "python",
+               "--t-final", "12", "--frequencies", "0.5,3", "--sigmas", "0",
+               "--out", str(out)])
+    assert rc == 0
+    doc = json.loads((out / "sweep.json").read_text())
+    assert [p["frequency_rad_s"] for p in doc["points"]] == [0.5, 3.0]
+    assert all(p["mmstd_eta_deg"] > 0 and not p["diverged"] for p in doc["points"])
+    assert doc["meta"]["content_hash"] == content_hash(doc["points"])
+    assert doc["meta"]["config"]["controller"] == "baseline"
+    assert (out / "mmstd.png").stat().st_size > 0
+    assert main(["sweep", "fig4-5a", "--controller", "baseline", "--out",
+                 str(tmp_path / "x")]) == 2
+    assert "no [sweep] table" in capsys.readouterr().err
