@@ -34,15 +34,6 @@ DEFAULT_BUILD_DIR = Path("build") / "codegen"
 _LOOPS: dict[tuple[str, str], CompiledClosedLoop] = {}
 
 
-def _scenario_with(scenario, t_final, dt, seed, log_dt):
-    changes = {k: v for k, v in (("t_final", t_final), ("dt", dt), ("seed", seed),
-                                 ("log_dt", log_dt)) if v is not None}
-    if "dt" in changes and "log_dt" not in changes:
-        k = max(1, round(scenario.log_dt / changes["dt"]))
-        changes["log_dt"] = k * changes["dt"]
-    return scenario.replace(**changes) if changes else scenario
-
-
 def envelope_values() -> list[float]:
     """The simulator's envelope limits in the order of ``ENVELOPE_LIMITS``."""
     from vfa.sim.plant import ENVELOPE
@@ -119,9 +110,9 @@ def run_compiled(scenario, controller: Any, *, plant=None, t_final: float | None
     """
     from vfa.model import build_model
     from vfa.sim.plant import build_plant, reference_trim
-    from vfa.sim.simulate import SimResult, envelope_violation
+    from vfa.sim.simulate import SimResult, apply_overrides, envelope_violation
 
-    sc = _scenario_with(scenario, t_final, dt, seed, log_dt)
+    sc = apply_overrides(scenario, t_final, dt, seed, log_dt)
     pm = plant_model(sc)
     lib = prepare_library(sc, controller, build_dir)
     sim_plant = plant if plant is not None else build_plant(sc)

@@ -35,6 +35,8 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
+from vfa.controller.runtime.base import parameter_rate as _parameter_rate
+from vfa.controller.runtime.base import sign_matrix
 
 from . import toolchain
 from .interp import hat_weights, interpolate_table
@@ -250,23 +252,10 @@ def projection_columns(theta: ca.SX, Y: ca.SX, bound: float, eps: float,
 
 
 def parameter_rate(name: str, theta: ca.SX, direction: ca.SX, gamma: float, cfg) -> ca.SX:
-    """Rate of an adapted matrix: ``gamma direction``, with sigma-modification (6.92)
-    ``- sigma theta`` and the projection (4.56) when a bound is configured for ``name``;
-    frozen (zero) when adaptation is off or ``gamma = 0``."""
-    if not cfg.adapt or gamma == 0.0:
-        return ca.SX.zeros(*theta.shape)
-    Y = direction
-    if cfg.sigma:
-        Y = Y - (cfg.sigma / gamma) * theta
-    bound = cfg.projection.get(name)
-    if bound is None:
-        return gamma * Y
-    return projection_columns(theta, Y, float(bound), float(cfg.proj_eps), float(gamma))
-
-
-def _sign_matrix(cfg, m: int) -> np.ndarray:
-    s = cfg.lambda_sign
-    return np.eye(m) if s is None else np.diag(np.asarray(s, dtype=float))
+    """The run-time rule (``vfa.controller.runtime.base.parameter_rate``: adaptation off,
+    sigma-modification (6.92), projection (4.56)) on CasADi expressions."""
+    return _parameter_rate(name, theta, direction, gamma, cfg,
+                           zeros=lambda t: ca.SX.zeros(*t.shape), project=projection_columns)
 
 
 def config_options(cfg) -> dict:
@@ -339,7 +328,7 @@ def rd1(gains: GainTables, n_p: int, cfg, names: dict, Theta0=None,
     dx = (ca.mtimes(M["A"], x_m) + ca.mtimes(M["B"], u_bl) + ca.mtimes(M["Bz"], S.zc)
           + ca.mtimes(M["L"], e_y))
     v = ca.mtimes(M["S"][:m, :], e_y)
-    sgn = _sign_matrix(cfg, m)
+    sgn = sign_matrix(cfg, m)
     dir_th = ca.mtimes(ca.mtimes(phi, v.T), sgn)
     dir_lam = -ca.mtimes(ca.mtimes(u_bl, v.T), sgn)
     rates = {"w_z": S.y[n_yp:] - S.zc, "x_m": dx,
@@ -557,7 +546,7 @@ def rd3(gains: GainTables, n_p: int, cfg, names: dict, mu_xi: float, mu_nu: floa
     u = pi_prod(*ob("Lambda"), *ub) - pi_prod(*ob("Psi2"), *xb1) - pi_prod(*ob("Psi3"), *xb2) \
         - U_psi1                                                            # (6.63)
     vS = ca.mtimes(M["S"][:m, :], e_y)
-    sgn = _sign_matrix(cfg, m)
+    sgn = sign_matrix(cfg, m)
     d_OmP = parameter_rate("Omega", OmP, -ca.mtimes(ca.mtimes(xi, vS.T), sgn),
                            cfg.gamma_omega, cfg)                            # (6.86)
     if cfg.known_wz_zero:  # choice 9: the Psi2/Psi3 rows on w_z (last d states of x_m) held

@@ -122,8 +122,31 @@ def _names(x: Any, count: int, what: str) -> tuple[str, ...] | None:
     return names
 
 
+class StateSpaceDims:
+    """``n``, ``m``, ``p`` of a record with state-space matrices ``A``, ``B``, ``C``."""
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+
+    @property
+    def n(self) -> int:
+        """Number of states."""
+        return self.A.shape[0]
+
+    @property
+    def m(self) -> int:
+        """Number of control inputs (columns of ``B``)."""
+        return self.B.shape[1]
+
+    @property
+    def p(self) -> int:
+        """Number of measured outputs (rows of ``C``)."""
+        return self.C.shape[0]
+
+
 @dataclass(frozen=True, eq=False)
-class Plant:
+class Plant(StateSpaceDims):
     """Linear plant of the class (2.2) in the augmented form (4.5).
 
     Parameters
@@ -206,22 +229,6 @@ class Plant:
         set_(self, "state_names", _names(self.state_names, n, "state_names"))
         set_(self, "input_names", _names(self.input_names, m, "input_names"))
         set_(self, "output_names", _names(self.output_names, C.shape[0], "output_names"))
-
-    # --- dimensions -------------------------------------------------------------------
-    @property
-    def n(self) -> int:
-        """Number of states."""
-        return self.A.shape[0]
-
-    @property
-    def m(self) -> int:
-        """Number of control inputs (columns of ``B``)."""
-        return self.B.shape[1]
-
-    @property
-    def p(self) -> int:
-        """Number of measured outputs (rows of ``C``)."""
-        return self.C.shape[0]
 
     @property
     def has_uncertainty(self) -> bool:

@@ -178,18 +178,17 @@ def run_sweep_cmd(args: argparse.Namespace) -> int:
     from .controllers import build_controller, build_design
     from .plots import plot_sweep
     from .scenario import load_scenario
-    from .sweep import run_sweep
+    from .sweep import run_sweep, sweep_grid
 
     sc = load_scenario(args.scenario)
     if args.t_final is not None:
         sc = sc.replace(t_final=args.t_final)
     if not sc.sweep and args.frequencies is None:
         raise ValueError(f"scenario {sc.name!r} has no [sweep] table; pass --frequencies")
-    freqs = _floats(args.frequencies, "frequencies")
-    sigmas = _floats(args.sigmas, "sigmas")
+    freqs, sigmas, _ = sweep_grid(sc, _floats(args.frequencies, "frequencies"),
+                                  _floats(args.sigmas, "sigmas"))
     design = build_design(sc, args.controller)
-    table = dict(sc.sweep)
-    n = len(freqs or table.get("frequencies_rad_s", ())) * len(sigmas or table.get("sigma", (0.0,)))
+    n = len(freqs) * len(sigmas)
     print(f"[sweep] {sc.name}, {args.controller}, {n} runs of {sc.t_final:g} s "
           f"({args.backend} backend)", file=sys.stderr)
     t0 = time.perf_counter()

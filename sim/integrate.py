@@ -36,23 +36,28 @@ class RK4:
         self.k1, self.k2, self.k3, self.k4 = (np.zeros(n) for _ in range(4))
         self.tmp = np.zeros(n)
 
-    def step(self, F: Callable[[float, np.ndarray, np.ndarray], None], t: float,
-             s: np.ndarray, dt: float, k1_done: bool = False) -> None:
-        """Advance ``s`` by one step ``dt`` from ``t`` (``k1_done``: ``self.k1`` already
-        holds ``F(t, s)``)."""
+    def step(self, F: Callable[..., None], t: float, s: np.ndarray, dt: float,
+             k1_done: bool = False, start: tuple = (), half: tuple = (),
+             end: tuple = ()) -> None:
+        """Advance ``s`` by one step ``dt`` from ``t``.
+
+        ``k1_done``: ``self.k1`` already holds ``F(t, s)``. ``start``, ``half``, ``end``
+        are extra arguments of ``F`` at ``t``, ``t + dt/2`` (stages 2, 3) and ``t + dt``
+        (the simulator passes its step index and the commands of each stage).
+        """
         k1, k2, k3, k4, tmp = self.k1, self.k2, self.k3, self.k4, self.tmp
         h2 = 0.5 * dt
         if not k1_done:
-            F(t, s, k1)
+            F(t, s, k1, *start)
         np.multiply(k1, h2, out=tmp)
         tmp += s
-        F(t + h2, tmp, k2)
+        F(t + h2, tmp, k2, *half)
         np.multiply(k2, h2, out=tmp)
         tmp += s
-        F(t + h2, tmp, k3)
+        F(t + h2, tmp, k3, *half)
         np.multiply(k3, dt, out=tmp)
         tmp += s
-        F(t + dt, tmp, k4)
+        F(t + dt, tmp, k4, *end)
         k2 += k3
         k2 *= 2.0
         k2 += k1

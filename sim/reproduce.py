@@ -35,13 +35,12 @@ CASES = (
 )
 
 
-def _gamma_of(sc: Any, kind: str) -> float | None:
-    """The adaptation gain ``gamma`` (every Gamma = gamma I) controller ``kind`` runs with."""
-    if kind == "baseline":
-        return None
-    opts = sc.controller_options
-    g = opts.get(f"gamma_{kind}", opts.get("gamma"))
-    return None if g is None else float(g)
+def _gamma_of(ctrl: Any) -> float | None:
+    """The adaptation gain the built controller runs with (its first Gamma = gamma I)."""
+    from .controllers import GAMMA_FIELDS
+
+    fields = GAMMA_FIELDS.get(str(getattr(ctrl, "name", "")).split("+")[0])
+    return None if fields is None else float(getattr(ctrl.config, fields[0]))
 
 
 def _fmt_se(se: dict | None) -> str:
@@ -111,7 +110,7 @@ def reproduce(out: Path | None = None, t_final: float | None = None,
                 else:
                     res = simulate(run_sc, ctrl, plant=plant)
                     row["backend"] = "python"
-                row["gamma"] = _gamma_of(sc, kind)
+                row["gamma"] = _gamma_of(ctrl)
                 met = compute_metrics(res)
                 if "note" in row and not res.diverged:
                     met["success"] = None

@@ -44,7 +44,7 @@ from .plant import ENVELOPE, SimPlant, build_plant
 from .reference import CommandSignal
 from .scenario import Scenario
 
-__all__ = ["SimResult", "simulate", "envelope_violation"]
+__all__ = ["SimResult", "apply_overrides", "simulate", "envelope_violation"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -148,6 +148,19 @@ def _check_controller(ctrl: Any, plant: SimPlant) -> None:
             )
 
 
+def apply_overrides(scenario: Scenario, t_final: float | None = None,
+                    dt: float | None = None, seed: int | None = None,
+                    log_dt: float | None = None) -> Scenario:
+    """``scenario`` with the given run settings replaced; a new ``dt`` without ``log_dt``
+    keeps the logging interval a whole number of steps (both backends use this rule)."""
+    changes = {k: v for k, v in (("t_final", t_final), ("dt", dt), ("seed", seed),
+                                 ("log_dt", log_dt)) if v is not None}
+    if "dt" in changes and "log_dt" not in changes:
+        k = max(1, round(scenario.log_dt / changes["dt"]))
+        changes["log_dt"] = k * changes["dt"]
+    return scenario.replace(**changes) if changes else scenario
+
+
 def simulate(
     scenario: Scenario,
     controller: Any,
@@ -174,12 +187,7 @@ def simulate(
     -------
     SimResult
     """
-    changes = {k: v for k, v in (("t_final", t_final), ("dt", dt), ("seed", seed),
-                                 ("log_dt", log_dt)) if v is not None}
-    if "dt" in changes and "log_dt" not in changes:
-        k = max(1, round(scenario.log_dt / changes["dt"]))
-        changes["log_dt"] = k * changes["dt"]
-    sc = scenario.replace(**changes) if changes else scenario
+    sc = apply_overrides(scenario, t_final, dt, seed, log_dt)
     p = plant if plant is not None else build_plant(sc)
     _check_controller(controller, p)
     dist: Disturbances = disturbances_from_spec(
@@ -281,7 +289,7 @@ def simulate(
             break
         zh = cmd_half[k]
         zn = cmd_full[k + 1]
-        _rk4_step(rk, F, t, s, h, k, zc, zh, zn)
+        rk.step(F, t, s, h, True, half=(k, zh), end=(k, zn))
         k += 1
     wall = time.perf_counter() - t0
     logs = {key: val[:i_log] for key, val in L.items()}
@@ -292,23 +300,3 @@ def simulate(
         xc0=xc0, x_final=s[:nx].copy(), xc_final=s[nx:].copy(), **logs,
     )
 
-
-def _rk4_step(rk: RK4, F, t: float, s: np.ndarray, h: float, k: int, zc, zh, zn) -> None:
-    """RK4 step with ``k1`` already in ``rk.k1`` and the exogenous commands per stage."""
-    k1, k2, k3, k4, tmp = rk.k1, rk.k2, rk.k3, rk.k4, rk.tmp
-    h2 = 0.5 * h
-    np.multiply(k1, h2, out=tmp)
-    tmp += s
-    F(t + h2, tmp, k2, k, zh)
-    np.multiply(k2, h2, out=tmp)
-    tmp += s
-    F(t + h2, tmp, k3, k, zh)
-    np.multiply(k3, h, out=tmp)
-    tmp += s
-    F(t + h, tmp, k4, k, zn)
-    k2 += k3
-    k2 *= 2.0
-    k2 += k1
-    k2 += k4
-    k2 *= h / 6.0
-    s += k2

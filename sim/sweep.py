@@ -27,7 +27,7 @@ import numpy as np
 
 from .scenario import Scenario
 
-__all__ = ["mmstd", "SweepPoint", "run_sweep"]
+__all__ = ["mmstd", "SweepPoint", "sweep_grid", "run_sweep"]
 
 
 def mmstd(t: np.ndarray, x: np.ndarray, window: float) -> float:
@@ -69,6 +69,16 @@ class SweepPoint:
     settled_error: dict | None
 
 
+def sweep_grid(sc: Scenario, frequencies=None, sigmas=None, window=None):
+    """``(frequencies, sigmas, window)``: the arguments, else the scenario's ``[sweep]``
+    table (``frequencies_rad_s``, ``sigma`` (default ``[0]``), ``window_s`` (default 10))."""
+    opts = dict(sc.sweep)
+    freqs = list(frequencies if frequencies is not None else opts.get("frequencies_rad_s", ()))
+    sigs = list(sigmas if sigmas is not None else opts.get("sigma", (0.0,)))
+    win = float(window if window is not None else opts.get("window_s", 10.0))
+    return freqs, sigs, win
+
+
 def run_sweep(sc: Scenario, controller_factory: Any, *, frequencies=None, sigmas=None,
               t_final: float | None = None, window: float | None = None,
               plant: Any = None, backend: str = "python",
@@ -95,10 +105,7 @@ def run_sweep(sc: Scenario, controller_factory: Any, *, frequencies=None, sigmas
     if backend not in ("python", "compiled"):
         raise ValueError(f"backend must be 'python' or 'compiled', got {backend!r}")
 
-    opts = dict(sc.sweep)
-    freqs = list(frequencies if frequencies is not None else opts.get("frequencies_rad_s", ()))
-    sigs = list(sigmas if sigmas is not None else opts.get("sigma", (0.0,)))
-    win = float(window if window is not None else opts.get("window_s", 10.0))
+    freqs, sigs, win = sweep_grid(sc, frequencies, sigmas, window)
     p = plant if plant is not None else build_plant(sc)
     if backend == "compiled":
         from vfa.codegen import run_compiled

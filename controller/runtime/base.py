@@ -197,13 +197,14 @@ class ControllerBase:
 
 
 def parameter_rate(name: str, theta: np.ndarray, direction: np.ndarray, gamma: float,
-                   cfg) -> np.ndarray:
+                   cfg, *, zeros=np.zeros_like, project=None) -> np.ndarray:
     """Rate of a matrix parameter ``theta`` whose unmodified law is ``gamma * direction``.
 
     Applies, in this order, sigma-modification (6.92) (``direction - (sigma/gamma) theta``,
     i.e. ``theta_dot = gamma direction - sigma theta``) and, when ``cfg.projection`` has a
     bound for ``name``, the column-wise projection (4.56); ``cfg.adapt = False`` or
-    ``gamma = 0`` freezes the parameter.
+    ``gamma = 0`` freezes the parameter. ``zeros`` and ``project`` supply the array
+    primitives (NumPy by default; ``vfa.codegen`` passes its CasADi ones).
 
     Examples
     --------
@@ -212,17 +213,18 @@ def parameter_rate(name: str, theta: np.ndarray, direction: np.ndarray, gamma: f
     ...                RD1Config(sigma=1.0)).tolist()
     [[1.0]]
     """
-    from .projection import proj_columns
+    if project is None:
+        from .projection import proj_columns as project
 
     if not cfg.adapt or gamma == 0.0:
-        return np.zeros_like(theta)
+        return zeros(theta)
     Y = direction
     if cfg.sigma:
         Y = Y - (cfg.sigma / gamma) * theta
     bound = cfg.projection.get(name)
     if bound is None:
         return gamma * Y
-    return proj_columns(theta, Y, bound, cfg.proj_eps, gamma)
+    return project(theta, Y, float(bound), float(cfg.proj_eps), float(gamma))
 
 
 def sign_matrix(cfg, m: int) -> np.ndarray:

@@ -42,6 +42,8 @@ from typing import Any
 
 import numpy as np
 
+from ..plant import StateSpaceDims
+
 __all__ = ["LawMatrices", "ScheduledMatrices", "FixedMatrices", "law_matrices_from_record"]
 
 _ARRAYS = ("A", "B", "C", "Bz", "K", "L", "S", "Rinv")
@@ -56,7 +58,7 @@ def _arr(x: Any, name: str) -> np.ndarray:
 
 
 @dataclass(frozen=True, eq=False)
-class LawMatrices:
+class LawMatrices(StateSpaceDims):
     """Matrices of one design point (see the module docstring).
 
     Examples
@@ -126,22 +128,7 @@ class LawMatrices:
                     raise ValueError(f"{k} has {len(v)} entries, expected {cnt}")
                 set_(self, k, v)
 
-    # -- dimensions -----------------------------------------------------------------------
-    @property
-    def n(self) -> int:
-        """Number of design-plant states."""
-        return self.A.shape[0]
-
-    @property
-    def m(self) -> int:
-        """Number of control inputs."""
-        return self.B.shape[1]
-
-    @property
-    def p(self) -> int:
-        """Number of (augmented) measurements ``y = [y_p; w_z]``."""
-        return self.C.shape[0]
-
+    # -- dimensions (n, m, p: StateSpaceDims; p counts y = [y_p; w_z]) ----------------------
     @property
     def S_m(self) -> np.ndarray | None:
         """First ``m`` rows of ``S`` (``S_1`` (4.11), ``S_2`` (5.25), ``S_3`` (6.86))."""
