@@ -58,7 +58,9 @@ def test_cg_fig6_1b_60s_matches_python_backend(fig6, controllers, libraries, bui
         assert rp.reason.split("=")[0] == rc.reason.split("=")[0], (rp.reason, rc.reason)
         # same step of divergence, and the whole record up to 5 s before it to 1e-9
         assert abs(rc.t_diverged - rp.t_diverged) <= sc.dt + 1e-12
-        compare(rp, rc, 1e-9, rows=int(np.sum(rp.t <= rp.t_diverged - 5.0)))
+        rows = int(np.sum(rp.t <= rp.t_diverged - 5.0))
+        assert rows > 20, rows
+        compare(rp, rc, 1e-9, rows=rows)
         print(f"{kind}: unstable loop in both backends ({rp.reason} at {rp.t_diverged} s)")
 
 

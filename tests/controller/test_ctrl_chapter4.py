@@ -112,7 +112,7 @@ def test_margins_section_4_3_1(rd1):
     lo, hi = mg.gm_db
     assert abs(lo - (-44)) < 1.0 and abs(hi - 42) < 1.0
     assert abs(mg.pm_deg - 59) < 1.0
-    assert mg.classical.pm_deg == pytest.approx(100.8, abs=1.0)
+    assert mg.classical.pm_deg == pytest.approx(100.8, abs=0.05)
     assert mg.classical.gm_db == (-np.inf, np.inf)
 
 

@@ -6,7 +6,7 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 from vfa.controller.assumptions import input_relative_degree
 from vfa.controller.certificates import check_spr
-from vfa.controller.errors import AssumptionError, DesignError
+from vfa.controller.errors import AssumptionError
 from vfa.controller.plant import Plant
 from vfa.controller.rd_general import certificate_exists, design_rd, kyp_pieces
 
@@ -49,7 +49,7 @@ def test_default_design_certifies_and_perturbation_is_detected(seed, r):
     assert input_relative_degree(P.A, P.B, P.C) == (r,) * P.m
     try:
         d = design_rd(P, r)
-    except (AssumptionError, DesignError):
+    except AssumptionError:
         assume(False)  # e.g. a nearly uncontrollable random draw
         return
     assert d.spr.certified, d.spr.reason

@@ -36,7 +36,7 @@ PM_FLOOR_DEG = 30.0
 
 @pytest.fixture(scope="module")
 def tables(tmp_path_factory):
-    model = pytest.importorskip("vfa.model")
+    import vfa.model as model
     from vfa.model.grid import write_trim_grid
 
     m = model.build_model("thesis")
@@ -163,6 +163,9 @@ def test_margins_vs_thesis_on_the_printed_linearization(name, bryson, thesis_gm_
         assert mg.gm_db[0] <= thesis_gm_lo
     assert thesis_pm - 15.0 <= mg.pm_deg <= thesis_pm
     assert 9.0 <= mg.gm_db[1] <= thesis_gm_hi
+    # and our own numbers, pinned (the windows above are the thesis comparison)
+    ours = {"rd2": (-26.49, 20.84, 54.08), "rd3": (-13.44, 10.03, 40.05)}[name]
+    np.testing.assert_allclose([*mg.gm_db, mg.pm_deg], ours, atol=0.05)
     assert np.max(np.abs(np.linalg.eigvals(P.A - d.L @ P.C).real)) <= OBSERVER_POLE_MAX
 
 
@@ -192,7 +195,7 @@ def test_rd2_table_K_is_faster_than_the_default_and_keeps_the_margin_floor(tmp_p
     within the shortest (30 s) command segment of the Fig. 5-1 scenarios (measured 19 s /
     12 s against 74 s / 77 s), and its margins keep
     the floors (the full-grid check is ``test_baseline_closed_loop_stable_with_margins``)."""
-    model = pytest.importorskip("vfa.model")
+    import vfa.model as model
     from vfa.controller.vfa_plant import plant_from_trim_point
     from vfa.model.grid import write_trim_grid
 

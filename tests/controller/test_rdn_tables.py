@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 @pytest.fixture(scope="module")
 def small_grid(tmp_path_factory):
-    model = pytest.importorskip("vfa.model")
+    import vfa.model as model
     from vfa.model.grid import write_trim_grid
 
     m = model.build_model("thesis")
@@ -48,7 +48,7 @@ def test_every_table_design_is_certified(tables):
 
 def test_all_75_default_grid_designs_are_certified(tmp_path):
     """Issue acceptance: 25 default grid points x rd1/rd2/rd3, every certificate verified."""
-    model = pytest.importorskip("vfa.model")
+    import vfa.model as model
     from vfa.model.grid import write_trim_grid
 
     m = model.build_model("thesis")

@@ -53,9 +53,8 @@ def test_jacobians_at_trim_match_finite_differences():
     for v, m in MODELS.items():
         tp = TRIMS[v]
         _check_all(m, tp.x0, tp.u0, np.zeros(2))
-        lin = linearize(m, tp)
-        A, _, _ = (np.array(a) for a in m.jac(tp.x0, tp.u0, np.zeros(2)))
-        np.testing.assert_array_equal(lin.A, A)
+        lin = linearize(m, tp)  # what the rest of the project uses, against differences
+        _check(np.asarray(lin.A), _fd(m.f, (tp.x0, tp.u0, np.zeros(2)), 0, X_SCALE), X_SCALE)
 
 
 @given(

@@ -41,7 +41,7 @@ def lin10():
 def _close(ours, ref):
     if abs(ref) >= 0.05:
         return abs(ours - ref) <= 0.01 * abs(ref)
-    return abs(ours - ref) <= 0.005
+    return abs(ours - ref) <= 0.001
 
 
 def test_density_at_40000_ft():
@@ -62,13 +62,17 @@ def test_density_1976_table(H_m, rho_si):
 
 
 def test_trim_values_at_10_deg(lin10):
+    """The solved trim variables against the spec; alpha and d_ac are *held* at the
+    spec's values (inputs of the trim, checked only as "holds respected")."""
     tp, _ = lin10
     T, d_ac, d_ao, d_ec, d_eo = tp.u0
+    assert tp.residual <= 1e-9
     assert T == pytest.approx(118.352, abs=1e-3)
-    assert math.degrees(d_ac) == pytest.approx(16.923, abs=1e-9)
     assert math.degrees(d_ao) == pytest.approx(28.562, abs=1e-3)
     assert math.degrees(d_ec) == pytest.approx(3.984, abs=1e-3)
     assert math.degrees(d_eo) == pytest.approx(-19.006, abs=1e-3)
+    # holds respected
+    assert math.degrees(d_ac) == pytest.approx(16.923, abs=1e-9)
     assert math.degrees(tp.x0[1]) == pytest.approx(8.4426, abs=1e-9)
 
 

@@ -162,23 +162,8 @@ def test_cli_errors_write_nothing_and_interrupt_resumes(tmp_path):
     assert (out / "runs.csv").read_text().count("\n") == 801
 
 
-def _real_controllers_available() -> str:
-    try:
-        from vfa.sim.campaign.adapter import run
-        from vfa.sim.campaign.overrides import apply_overrides  # noqa: F401
-        from vfa.sim.scenario import load_scenario  # noqa: F401
-
-        run("fig4-5a", {"t_final": 0.05}, "rd1", "python", {})
-    except Exception as exc:  # noqa: BLE001
-        return f"{type(exc).__name__}: {exc}"
-    return ""
-
-
 def test_campaign_real_simulator_python_backend(tmp_path):
     """A tiny campaign through the vfa simulator (python backend, 3 s runs)."""
-    why = _real_controllers_available()
-    if why:
-        pytest.skip(f"vfa simulator/controllers not available yet: {why}")
     spec = parse_spec({
         "campaign": {"scenario": "fig4-5b", "controllers": ["baseline", "rd1"], "runs": 3,
                      "seed": 1, "backend": "python", "t_final": 3.0, "timeout": 120.0},

@@ -94,13 +94,12 @@ def _failure_decided(res) -> bool:
 
 @pytest.fixture(scope="module")
 def compiled_run(tmp_path_factory):
-    pytest.importorskip("vfa.codegen")
     from vfa.codegen import run_compiled
-    from vfa.codegen.toolchain import find_compiler
+    from vfa.codegen.toolchain import ToolchainError, find_compiler
 
     try:
         find_compiler()
-    except Exception as exc:  # pragma: no cover - machines without gcc
+    except ToolchainError as exc:  # pragma: no cover - machines without gcc
         pytest.skip(f"no C compiler: {exc}")
     build = tmp_path_factory.mktemp("cg")
 

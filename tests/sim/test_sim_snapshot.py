@@ -62,7 +62,6 @@ def test_sweep_runs_and_sees_the_disturbance():
 
 
 def test_sweep_compiled_backend_equals_python(tmp_path):
-    pytest.importorskip("vfa.codegen")
     from vfa.sim.controllers import build_controller, build_design
     from vfa.sim.sweep import run_sweep
 
