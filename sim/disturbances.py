@@ -59,11 +59,6 @@ class Disturbances:
     n_d: int = 0
 
     @property
-    def has_noise(self) -> bool:
-        """Any non-zero white noise."""
-        return bool(np.any(self.input_std) or np.any(self.output_std))
-
-    @property
     def has_sine(self) -> bool:
         """Any non-zero sinusoid."""
         return bool(np.any(self.sine_input) or np.any(self.sine_output))

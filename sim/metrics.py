@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from .reference import CommandSignal
 from .simulate import SimResult
 
 __all__ = ["compute_metrics", "settled_errors", "SUCCESS_FRACTION", "SETTLE_WINDOW"]
@@ -76,9 +77,7 @@ def compute_metrics(res: SimResult) -> dict[str, Any]:
         vals = [spec.initial] + [v for _, v in spec.steps]
         jumps = [abs(b - a) for a, b in zip(vals[:-1], vals[1:], strict=True) if b != a]
         steps[ch] = min(jumps) if jumps else None
-    change = np.unique(np.concatenate(
-        [np.array([tk for tk, _ in sc.commands.channel(ch).steps], dtype=float)
-         for ch in channels])) if channels else np.zeros(0)
+    change = CommandSignal.from_spec(sc.commands, channels, sc.plant.eta0_deg).change_times()
     out: dict[str, Any] = {
         "scenario": sc.name,
         "controller": res.controller_name,
