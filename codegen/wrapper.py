@@ -47,6 +47,14 @@ def _ptr(a: np.ndarray):
     return a.ctypes.data_as(_DBL_P)
 
 
+def _rows(sparsity_fn, i: int) -> int:
+    """Rows of argument ``i`` from a CasADi ``*_sparsity_in/out`` function (entry 0 of
+    its compressed column storage)."""
+    sparsity_fn.restype = C.POINTER(C.c_longlong)
+    sparsity_fn.argtypes = [C.c_longlong]
+    return int(sparsity_fn(i)[0])
+
+
 def _check(rc: int, what: str) -> None:
     if rc != 0:
         raise CompiledError(f"{what}: {_MESSAGES.get(rc, f'status {rc}')}")
@@ -84,16 +92,9 @@ class CompiledController:
         self._rhs.argtypes = [_DBL_P] * 6 + [C.c_void_p]
         self._step = g("ctrl_step")
         self._step.argtypes = [_DBL_P] * 4 + [C.c_double, _DBL_P, C.c_void_p]
-        sizes = {}
-        cg_rhs = g("rhs_sparsity_in")
-        cg_rhs.restype = C.POINTER(C.c_longlong)
-        cg_rhs.argtypes = [C.c_longlong]
-        cg_out = g("rhs_sparsity_out")
-        cg_out.restype = C.POINTER(C.c_longlong)
-        cg_out.argtypes = [C.c_longlong]
-        for i, key in enumerate(("xc", "y", "zcmd", "sched")):
-            sizes[key] = int(cg_rhs(i)[0])
-        sizes["u"] = int(cg_out(1)[0])
+        sizes = {key: _rows(g("rhs_sparsity_in"), i)
+                 for i, key in enumerate(("xc", "y", "zcmd", "sched"))}
+        sizes["u"] = _rows(g("rhs_sparsity_out"), 1)
         self.sizes = sizes
         nwork = int(g("work_size")())
         self._work = np.zeros((nwork + 7) // 8 + 1, dtype=np.float64)
@@ -158,13 +159,8 @@ class CompiledClosedLoop:
         self._cap.restype = C.c_long
         self._cap.argtypes = [C.c_long, C.c_long]
         sp_in = g("rhs_sparsity_in")
-        sp_in.restype = C.POINTER(C.c_longlong)
-        sp_in.argtypes = [C.c_longlong]
-        sp_log = g("log_sparsity_out")
-        sp_log.restype = C.POINTER(C.c_longlong)
-        sp_log.argtypes = [C.c_longlong]
-        self.nx, self.nr, self.nn, self.np = (int(sp_in(i)[0]) for i in range(4))
-        self.nlog = int(sp_log(0)[0])
+        self.nx, self.nr, self.nn, self.np = (_rows(sp_in, i) for i in range(4))
+        self.nlog = _rows(g("log_sparsity_out"), 0)
         nwork = int(g("work_size")())
         self._work = np.zeros((nwork + 7) // 8 + 1, dtype=np.float64)
         self._n_logged, self._k_end, self._why = C.c_long(0), C.c_long(0), C.c_int(0)
