@@ -110,6 +110,24 @@ def cmd2(t):
     return np.array([0.5 * (1.0 - np.cos(0.9 * t)), 0.4 * np.sin(0.37 * t) ** 2])
 
 
+def _closed_loop_vs_error_model(c, P, tp, Lam, command):
+    """Closed loop on the true plant with, alongside, the error model (6.78)
+    ``e' = A_L e + B1s w`` driven by the parameter errors; returns the run, the
+    controller's ``e_y`` and ``C e`` of the model."""
+    plant = LinearPlant.from_augmented(tp["A_star"], P.B @ Lam, P.C, P.Bz.shape[1])
+    A_L = tp["A_star"] - tp["L_star"] @ P.C
+
+    def analysis(t, x, xc, y, u, e):
+        sig = c.signals(t, xc, y, command(t), 0.0)
+        w = Lam @ (sig["Omega"] - tp["Omega"]).T @ sig["xi"] + (sig["Phi"] - tp["Phi"]).T @ sig["v"]
+        return A_L @ e + tp["B1s"] @ w
+
+    out = simulate(c, plant, command, 4.0, 4e-3, extra_rhs=analysis, extra0=np.zeros(P.n))
+    ey = np.array([c.signals(t, xc, y, command(t), 0.0)["e_y"]
+                   for t, xc, y in zip(out["t"], out["xc"], out["y"], strict=True)])
+    return out, ey, out["extra"] @ P.C.T
+
+
 @pytest.mark.parametrize("coeffs, mu, mimo", [((1.0, 2.0, 1.0), 0.0, False),
                                               ((0.5, 1.5, 1.0), 0.5, False),
                                               ((1.0, 2.0, 1.0), 0.3, True)])
@@ -135,18 +153,7 @@ def test_rd3_error_model_identity(coeffs, mu, mimo):
     assert tp["res72"] < 1e-10 and tp["res71"] < 1e-10   # Assumptions 6.4 / 6.5 hold
     assert tp["psi1_support"] < 1e-10                     # Psi1b* has the (6.65) structure
     c = make_controller("rd3", d, gamma_omega=2.0, gamma_phi=2.0, mu_xi=mu, mu_nu=mu)
-    plant = LinearPlant.from_augmented(tp["A_star"], P.B @ Lam, P.C, P.Bz.shape[1])
-    A_L = tp["A_star"] - tp["L_star"] @ P.C
-
-    def analysis(t, x, xc, y, u, e):
-        sig = c.signals(t, xc, y, command(t), 0.0)
-        w = Lam @ (sig["Omega"] - tp["Omega"]).T @ sig["xi"] + (sig["Phi"] - tp["Phi"]).T @ sig["v"]
-        return A_L @ e + tp["B1s"] @ w
-
-    out = simulate(c, plant, command, 4.0, 4e-3, extra_rhs=analysis, extra0=np.zeros(P.n))
-    ey = np.array([c.signals(t, xc, y, command(t), 0.0)["e_y"]
-                   for t, xc, y in zip(out["t"], out["xc"], out["y"], strict=True)])
-    ey_model = out["extra"] @ P.C.T
+    out, ey, ey_model = _closed_loop_vs_error_model(c, P, tp, Lam, command)
     scale = np.abs(ey_model).max()
     assert scale > 1e-3                                   # parameter errors excite e_y
     assert np.abs(ey - ey_model).max() < 1e-5 * scale
@@ -278,18 +285,7 @@ def test_rd3_known_wz_zero_keeps_rows_and_error_model(leak):
     P = d.plant
     c = make_controller("rd3", d, gamma_omega=2.0, gamma_phi=2.0, mu_xi=0.3, mu_nu=0.3,
                         known_wz_zero=True, ey0_leak=leak)
-    plant = LinearPlant.from_augmented(tp["A_star"], P.B @ Lam, P.C, P.Bz.shape[1])
-    A_L = tp["A_star"] - tp["L_star"] @ P.C
-
-    def analysis(t, x, xc, y, u, e):
-        sig = c.signals(t, xc, y, cmd2(t), 0.0)
-        w = Lam @ (sig["Omega"] - tp["Omega"]).T @ sig["xi"] + (sig["Phi"] - tp["Phi"]).T @ sig["v"]
-        return A_L @ e + tp["B1s"] @ w
-
-    out = simulate(c, plant, cmd2, 4.0, 4e-3, extra_rhs=analysis, extra0=np.zeros(P.n))
-    ey = np.array([c.signals(t, xc, y, cmd2(t), 0.0)["e_y"]
-                   for t, xc, y in zip(out["t"], out["xc"], out["y"], strict=True)])
-    ey_model = out["extra"] @ P.C.T
+    out, ey, ey_model = _closed_loop_vs_error_model(c, P, tp, Lam, cmd2)
     scale = np.abs(ey_model).max()
     assert scale > 1e-3
     assert np.abs(ey - ey_model).max() < 1e-5 * scale
@@ -304,7 +300,9 @@ def test_rd3_known_wz_zero_keeps_rows_and_error_model(leak):
         ey0_int = np.array([c.unpack(xc)["e_y0"] for xc in
                             simulate(make_controller("rd3", d, gamma_omega=2.0, gamma_phi=2.0,
                                                      mu_xi=0.3, mu_nu=0.3, known_wz_zero=True),
-                                     plant, cmd2, 4.0, 4e-3)["xc"]])
+                                     LinearPlant.from_augmented(tp["A_star"], P.B @ Lam, P.C,
+                                                                P.Bz.shape[1]),
+                                     cmd2, 4.0, 4e-3)["xc"]])
         assert np.abs(ey0 - ey0_int).max() > 1e-3 * np.abs(ey0_int).max()   # leak acts
 
 
