@@ -36,15 +36,15 @@ from .parameters import VFAParameters
 from .variants import Conventions
 
 
-def wind_to_body(a, b) -> list[list[Any]]:
-    """Rotation ``H(a, b)`` from wind to body axes (Gibson eq. 13)."""
-    sa, caa, sb, cb = ca.sin(a), ca.cos(a), ca.sin(b), ca.cos(b)
+def wind_to_body(sa, caa, sb, cb) -> list[list[Any]]:
+    """Rotation ``H(a, b)`` from wind to body axes (Gibson eq. 13), from ``sin a``,
+    ``cos a``, ``sin b``, ``cos b``."""
     return [[caa * cb, -caa * sb, -sa], [sb, cb, 0.0], [sa * cb, -sa * sb, caa]]
 
 
-def roll(phi) -> list[list[Any]]:
-    """Rotation ``R(phi) = [[1,0,0],[0,cos,sin],[0,-sin,cos]]`` about the x axis."""
-    s, c = ca.sin(phi), ca.cos(phi)
+def roll(s, c) -> list[list[Any]]:
+    """Rotation ``R(phi) = [[1,0,0],[0,c,s],[0,-s,c]]`` about the x axis, from
+    ``s = sin phi``, ``c = cos phi``."""
     return [[1.0, 0.0, 0.0], [0.0, c, s], [0.0, -s, c]]
 
 
@@ -115,10 +115,11 @@ def aero_loads(kin, eta, rho, d_a, d_e, p: VFAParameters, conv: Conventions,
     qb_vehicle = 0.5 * rho * kin.V_air**2
     P, Pt = [], []
     Pl3 = None
+    s_eta, c_eta = ca.sin(eta), ca.cos(eta)
     M_wing = 0.0
     for i, roll_sign in enumerate((1.0, 0.0, -1.0)):
         qb_i = 0.5 * rho * kin.V[i] ** 2
-        a_i, b_i = kin.alpha[i], kin.beta[i]
+        a_i = kin.alpha[i]
         CLw = p.CL_alpha * a_i + p.CL_delta * d_a[i]
         CLt = p.CL_alpha * (a_i + d_e[i])
         Lw = qb_i * p.S_w * CLw
@@ -126,21 +127,21 @@ def aero_loads(kin, eta, rho, d_a, d_e, p: VFAParameters, conv: Conventions,
         qb_drag = qb_i if conv.local_qbar_drag else qb_vehicle
         Dw = qb_drag * p.S_w * (p.CD_0 + p.k_D * CLw**2)
         Dt = qb_i * p.S_t * (p.CD_0 + p.k_D * CLt**2) if conv.tail_drag else 0.0
-        H = wind_to_body(a_i, b_i)
+        H = wind_to_body(kin.sin_alpha[i], kin.cos_alpha[i], kin.sin_beta[i], kin.cos_beta[i])
         pl = matvec(H, (-Dw - Dt, 0.0, -Lw - Lt))
         ptl = matvec(H, (-Dt, 0.0, -Lt))
         if roll_sign == 0.0:
             P.append(pl)
             Pt.append(ptl)
         else:
-            R = roll(roll_sign * eta)
+            R = roll(roll_sign * s_eta, c_eta)
             P.append(matvec(R, pl))
             Pt.append(matvec(R, ptl))
         if i == 2:
             Pl3 = pl
         M_wing = M_wing + qb_i * p.c * p.S_w * (p.CM_0 + p.CM_delta * d_a[i] + p.CM_alpha * a_i)
     total = tuple(P[0][k] + P[1][k] + P[2][k] for k in range(3))
-    wind = matTvec(wind_to_body(alpha, 0.0), total)
+    wind = matTvec(wind_to_body(ca.sin(alpha), ca.cos(alpha), 0.0, 1.0), total)
     return AeroLoads(
         P=tuple(P), Pt=tuple(Pt), Pl3=Pl3, M_wing=M_wing, D=-wind[0], L=-wind[2]
     )

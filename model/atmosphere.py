@@ -60,14 +60,24 @@ def _layer_bases() -> tuple[tuple[float, float], ...]:
 LAYER_T_P = _layer_bases()
 
 
-def _layer_pressure_temperature(H, i: int):
-    """Pressure and temperature in layer ``i`` at geopotential altitude ``H`` (m)."""
-    Hb, L = LAYER_BASES_M[i], LAPSE_RATES[i]
-    Tb, pb = LAYER_T_P[i]
-    if L == 0.0:
-        return pb * ca.exp(-G0 * M0 * (H - Hb) / (R_STAR * Tb)), Tb + 0.0 * H
-    T = Tb + L * (H - Hb)
-    return pb * (Tb / T) ** (G0 * M0 / (R_STAR * L)), T
+def _layer_constants() -> tuple[tuple[float, float, float, float, float, float], ...]:
+    """Per layer ``(H_b, T_b, p_b, L, a, c)`` of the one-formula form used by :func:`density`.
+
+    In layer ``i`` the hydrostatic equation gives
+    ``p = p_b exp(a (H - H_b) + c log(T / T_b))`` with ``T = T_b + L (H - H_b)``:
+    isothermal layers have ``a = -g0 M0 / (R* T_b)``, ``c = 0`` (so ``T = T_b`` and the log
+    term is exactly 0), gradient layers ``a = 0``, ``c = -g0 M0 / (R* L)``, i.e.
+    ``p = p_b (T_b / T)^(g0 M0 / (R* L))``.
+    """
+    k = G0 * M0 / R_STAR
+    out = []
+    for Hb, L, (Tb, pb) in zip(LAYER_BASES_M, LAPSE_RATES, LAYER_T_P, strict=True):
+        a, c = (-k / Tb, 0.0) if L == 0.0 else (0.0, -k / L)
+        out.append((Hb, Tb, pb, L, a, c))
+    return tuple(out)
+
+
+LAYER_CONSTANTS = _layer_constants()
 
 
 def density(h_ft, R_E_ft: float = DEFAULT_R_E_FT):
@@ -93,15 +103,16 @@ def density(h_ft, R_E_ft: float = DEFAULT_R_E_FT):
     R_E = R_E_ft * FT
     h = h_ft * FT
     H = R_E * h / (R_E + h)
-    n = len(LAYER_BASES_M)
-    # each layer's formula sees H clamped to its own range, so the branches that
-    # if_else does not select never produce NaN (e.g. a negative troposphere temperature)
-    p, T = _layer_pressure_temperature(ca.fmax(H, LAYER_BASES_M[n - 1]), n - 1)
-    for i in range(n - 2, -1, -1):
-        upper = LAYER_BASES_M[i + 1]
-        H_i = ca.fmin(H, upper) if i == 0 else ca.fmin(ca.fmax(H, LAYER_BASES_M[i]), upper)
-        p_i, T_i = _layer_pressure_temperature(H_i, i)
-        p = ca.if_else(H < upper, p_i, p)
-        T = ca.if_else(H < upper, T_i, T)
+    # select the active layer's constants (comparisons and selections only), then evaluate
+    # that one layer: one log and one exp per call instead of one pow/exp per layer.
+    # Below the first base the troposphere extrapolates, above the last the top layer does.
+    Hb, Tb, pb, L, a, c = LAYER_CONSTANTS[0]
+    for Hb_i, Tb_i, pb_i, L_i, a_i, c_i in LAYER_CONSTANTS[1:]:
+        above = H >= Hb_i
+        Hb, Tb, pb = (ca.if_else(above, v_i, v) for v_i, v in ((Hb_i, Hb), (Tb_i, Tb), (pb_i, pb)))
+        L, a, c = (ca.if_else(above, v_i, v) for v_i, v in ((L_i, L), (a_i, a), (c_i, c)))
+    dH = H - Hb
+    T = Tb + L * dH
+    p = pb * ca.exp(a * dH + c * ca.log(T / Tb))
     rho_si = p * M0 / (R_STAR * T)
     return rho_si * KG_M3_TO_SLUG_FT3
