@@ -53,12 +53,13 @@ def test_cg_fig6_1b_60s_matches_python_backend(fig6, controllers, libraries, bui
     else:
         # The design does not stabilise this loop: near the end its motion is rounding
         # noise amplified by exp(lambda t) (any two implementations part there, NumPy/BLAS
-        # vs C summation order), so the record is compared up to 5 s before the divergence.
+        # vs C summation order; rd2 grows ~19 1/s over its last 0.1 s), so the record is
+        # compared up to 1 s before the divergence (codegen/README.md, findings).
         assert rc.diverged, rp.reason
         assert rp.reason.split("=")[0] == rc.reason.split("=")[0], (rp.reason, rc.reason)
-        # same step of divergence, and the whole record up to 5 s before it to 1e-9
+        # same step of divergence, and the whole record up to 1 s before it to 1e-9
         assert abs(rc.t_diverged - rp.t_diverged) <= sc.dt + 1e-12
-        rows = int(np.sum(rp.t <= rp.t_diverged - 5.0))
+        rows = int(np.sum(rp.t <= rp.t_diverged - 1.0))
         assert rows > 20, rows
         compare(rp, rc, 1e-9, rows=rows)
         print(f"{kind}: unstable loop in both backends ({rp.reason} at {rp.t_diverged} s)")

@@ -41,7 +41,8 @@ def test_injected_uncertainty_removes_short_period_damping_on_printed_5_31():
     At[:6, 6:8] = S @ Lam
     At[:6, :6] = A8[:6, :6] + S @ Lam @ ThT
     nom, unc_ = _short_period(A8), _short_period(At)
-    assert nom.real == pytest.approx(-1.683, abs=0.01) and nom.imag == pytest.approx(5.797, abs=0.01)
+    assert nom.real == pytest.approx(-1.683, abs=0.01)
+    assert nom.imag == pytest.approx(5.797, abs=0.01)
     assert _damping(nom) > 0.25
     assert -0.2 < unc_.real < 0.0 and 6.5 < unc_.imag < 7.0
     assert _damping(unc_) < 0.02
