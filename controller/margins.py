@@ -98,13 +98,45 @@ def observer_loop(A, B, C, K, L) -> LoopGain:
     return LoopGain(Acl, Bcl, Ccl, np.zeros((m, m)))
 
 
-def default_omega(loop: LoopGain, n: int = 600) -> np.ndarray:
-    """Log grid covering the loop's poles: ``[1e-4, 1e4]`` widened to ``|pole| x/ 100``."""
-    p = np.abs(loop.poles())
-    p = p[p > 0]
-    lo = min(1e-4, p.min() / 100) if p.size else 1e-4
-    hi = max(1e4, p.max() * 100) if p.size else 1e4
-    return np.logspace(np.log10(lo), np.log10(hi), n)
+def default_omega(loop: LoopGain, n: int = 600, per_mode: int = 41) -> np.ndarray:
+    """Frequency grid for the margin searches.
+
+    A log grid over ``[1e-4, 1e4]`` widened to the loop's pole magnitudes ``x/ 100``, plus
+    ``per_mode`` points at ``Im p + |Re p| [-5, 5]`` around every lightly damped pole
+    (``|Re p| < |p| / 2``) of the loop and of its closed loop ``A - B (I + D)^-1 C``: near
+    such a pole ``sigma_min(I + L)`` dips over a band of width ``~|Re p|``, which a log grid
+    steps over (a 0.015-damped short period at 6.8 rad/s, sim/NOTES.md section 11).
+    Numerically zero poles (integrators, ``|p| < 1e-8 max|p|``) do not widen the range:
+    they would start the grid at ~1e-17 rad/s and thin it to ~27 points per decade.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A = np.array([[0.0, 1.0], [-49.0, -0.14]])  # zeta = 0.01 at 7 rad/s
+    >>> w = default_omega(LoopGain(A, np.array([[0.0], [1.0]]), np.array([[1.0, 0.0]]),
+    ...                            np.zeros((1, 1))))
+    >>> int(np.sum(np.abs(w - 7.0) < 0.1)) >= 20
+    True
+    """
+    m = loop.B.shape[1]
+    ol = np.linalg.eigvals(loop.A) if loop.A.size else np.zeros(0, complex)
+    try:
+        cl = np.linalg.eigvals(loop.A - loop.B @ np.linalg.solve(np.eye(m) + loop.D, loop.C)) \
+            if loop.A.size else np.zeros(0, complex)
+    except np.linalg.LinAlgError:
+        cl = np.zeros(0, complex)
+    p = np.concatenate([ol, cl])
+    mag = np.abs(p)
+    sig = mag[mag > 1e-8 * max(1.0, float(mag.max()))] if mag.size else mag
+    lo = min(1e-4, sig.min() / 100) if sig.size else 1e-4
+    hi = max(1e4, sig.max() * 100) if sig.size else 1e4
+    parts = [np.logspace(np.log10(lo), np.log10(hi), n)]
+    light = p[(p.imag > 0) & (np.abs(p.real) < 0.5 * mag)]
+    for lam in np.unique(np.round(light, 12)):
+        width = max(abs(lam.real), 1e-9 * abs(lam))
+        parts.append(lam.imag + width * np.linspace(-5.0, 5.0, per_mode))
+    w = np.unique(np.concatenate(parts))
+    return w[(w >= lo) & (w <= hi)]
 
 
 def _smin_S(loop: LoopGain, w: float) -> float:

@@ -131,3 +131,27 @@ def test_classical_margins_agree_with_python_control():
             assert ours.gm_db[1] == pytest.approx(20 * np.log10(min(g)), abs=1e-5)
             n_gm += 1
     assert n_pm >= 6 and n_gm >= 2
+
+
+def _integrator_plus_light_resonance(zeta: float = 0.005, w0: float = 6.8) -> LoopGain:
+    """``L = 0.1 / (s + 1e-15) + g w0^2 / (s^2 + 2 zeta w0 s + w0^2)``, ``g = 4.8 zeta``: the
+    Nyquist circle of the resonance passes near -1 over a band ~zeta w0 wide."""
+    g = 4.8 * zeta
+    A = np.array([[-1e-15, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -w0**2, -2 * zeta * w0]])
+    B = np.array([[1.0], [0.0], [1.0]])
+    C = np.array([[0.1, g * w0**2, 0.0]])
+    return LoopGain(A, B, C, np.zeros((1, 1)))
+
+
+def test_default_grid_finds_a_narrow_dip_next_to_a_near_zero_pole():
+    # a pole at -1e-15 used to start the grid at 1e-17 rad/s (28 points per decade) and the
+    # 0.03 rad/s wide dip at 6.8 rad/s was stepped over (sim/NOTES.md section 11)
+    lg = _integrator_plus_light_resonance()
+    mg = return_difference_margins(lg)
+    w = np.unique(np.concatenate([np.logspace(-4, 4, 100001), np.linspace(6.0, 7.6, 400001)]))
+    s = 1j * w
+    L = 0.1 / (s + 1e-15) + 4.8 * 0.005 * 6.8**2 / (s**2 + 2 * 0.005 * 6.8 * s + 6.8**2)
+    rS, rT = np.min(np.abs(1 + L)), np.min(np.abs(1 + 1 / L))
+    assert rS < 0.5  # the dip is real and deep
+    assert mg.r_S == pytest.approx(rS, abs=1e-6)
+    assert mg.r_T == pytest.approx(rT, abs=1e-6)
