@@ -352,3 +352,59 @@ def test_rd3_high_gain_instability_removed_by_known_wz_zero():
         worst[flag] = np.linalg.eigvals(J).real.max()
     assert worst[False] > 0.1
     assert worst[True] < 1e-6
+
+
+def _frozen_loop_margins(c, plant: LinearPlant, sched: float):
+    """Return-difference margins of the loop broken at the plant input, controller frozen at
+    its initial state (the snapshot construction of ``vfa.sim.snapshot``)."""
+    from vfa.controller.margins import LoopGain, return_difference_margins
+    from vfa.sim.snapshot import controller_linearization, frozen_components
+
+    xc = np.asarray(c.initial_state())
+    Ak, Bk, Ck, Dk, _ = controller_linearization(c, xc, plant.Cy.shape[0], 2, sched,
+                                                 frozen_components(c, xc))
+    n, nk, m = plant.A.shape[0], Ak.shape[0], plant.B.shape[1]
+    A = np.block([[plant.A, np.zeros((n, nk))], [Bk @ plant.Cy, Ak]])
+    B = np.vstack([plant.B, np.zeros((nk, m))])
+    C = -np.hstack([Dk @ plant.Cy, Ck])
+    return return_difference_margins(LoopGain(A, B, C, np.zeros((m, m))))
+
+
+def test_rd3_vfa_ideal_parameters_follow_the_crm_but_leave_no_margin():
+    """The rd3 VFA design (10 deg) on its own plant with fig6-1b's injected Lambda*, Theta_p*
+    (nominal actuator): matched exactly in the coordinates w_u = Lambda* delta (6.46), so the
+    ideal parameters of (6.71)/(6.72) exist - with them the plant follows the CRM to
+    round-off, and their frozen loop has almost no margin (sim/NOTES.md section 13: why the
+    fig6-1b end-of-run snapshot cannot come back to nominal)."""
+    from vfa.sim.controllers import build_design
+    from vfa.sim.scenario import load_scenario
+
+    sc = load_scenario("fig6-1b")
+    d = build_design(sc, "rd3")
+    P = d.plant
+    Lam = np.asarray(sc.uncertainty.Lambda, float)
+    ThT = np.asarray(sc.uncertainty.Theta, float)
+    Psi1T = np.zeros((P.m, P.n))
+    Psi1T[:, :ThT.shape[1]] = Lam @ ThT  # surfaces Lambda* (delta + Theta_p*^T x_p)
+    tp = true_parameters(d, Psi1T, np.zeros((P.m, P.n)), Lam)
+    assert tp["res71"] < 1e-9 and tp["res72"] < 1e-9 and tp["psi1_support"] < 1e-9
+    plant = LinearPlant.from_augmented(tp["A_star"], P.B @ Lam, P.C, P.Bz.shape[1])
+    sched = np.radians(sc.plant.eta0_deg)
+
+    def command(t):
+        return np.array([0.02 * (1.0 - np.cos(0.5 * t)), 0.5 * np.sin(0.3 * t) ** 2])
+
+    ideal = make_controller("rd3", d, adapt=False, Omega0=tp["Omega"], Phi0=tp["Phi"])
+    out = simulate(ideal, plant, command, 10.0, 5e-3, sched=sched)
+    ey = np.array([ideal.signals(t, xc, y, command(t), sched)["e_y"]
+                   for t, xc, y in zip(out["t"], out["xc"], out["y"], strict=True)])
+    assert np.abs(out["y"]).max() > 0.01  # the loop moves
+    assert np.abs(ey).max() < 1e-10
+    start = make_controller("rd3", d, adapt=False)  # Omega(0), Phi(0): the baseline
+    assert np.abs(simulate(start, plant, command, 10.0, 5e-3, sched=sched)["y"]
+                  - out["y"]).max() > 1e-3  # ... which does not follow the CRM
+    m0 = _frozen_loop_margins(make_controller("rd3", d, adapt=False, ey0_leak=0.1), plant, sched)
+    ms = _frozen_loop_margins(make_controller("rd3", d, adapt=False, ey0_leak=0.1,
+                                              Omega0=tp["Omega"], Phi0=tp["Phi"]), plant, sched)
+    assert m0.pm_deg > 30.0  # measured 39.5 deg
+    assert ms.pm_deg < 5.0 and -1.0 < ms.gm_db[0] and ms.gm_db[1] < 1.0  # measured 1.3 deg
