@@ -40,7 +40,8 @@ from .plant import SimPlant, build_plant
 from .scenario import ActuatorSpec, Scenario, UncertaintySpec
 
 __all__ = ["Snapshot", "plant_linearization", "frozen_components", "controller_linearization",
-           "snapshot_loop", "snapshot_margins", "nominal_scenario", "snapshots_of_run"]
+           "frozen_loop", "snapshot_loop", "snapshot_margins", "nominal_scenario",
+           "snapshots_of_run"]
 
 #: Nominal (design) actuators per plant kind / actuator order.
 NOMINAL_ACTUATORS = {
@@ -161,21 +162,31 @@ def controller_linearization(controller: Any, xc: np.ndarray, p: int, d: int, sc
     return Ak, Bk, Ck, Dk, free
 
 
-def snapshot_loop(plant: SimPlant, controller: Any, xc: np.ndarray, label: str) -> Snapshot:
-    """Snapshot of ``controller`` at state ``xc`` on ``plant`` (module docstring)."""
-    from vfa.controller.margins import LoopGain, return_difference_margins
+def frozen_loop(Ap: np.ndarray, Bp: np.ndarray, Cp: np.ndarray, controller: Any,
+                xc: np.ndarray, d: int, sched: float):
+    """Loop gain broken at the plant input of the linear plant ``(Ap, Bp, Cp)`` (measurements
+    ``y = Cp x``, ``d`` tracked outputs) in feedback with ``controller`` frozen at ``xc``
+    (module docstring); ``A - B C`` of the result is the closed loop."""
+    from vfa.controller.margins import LoopGain
 
-    Ap, Bp, Cp, Dp = plant_linearization(plant)
-    p, d = Cp.shape[0], len(plant.z_names)
+    p = Cp.shape[0]
     frozen = frozen_components(controller, xc)
-    Ak, Bk, Ck, Dk, _ = controller_linearization(controller, xc, p, d, plant.eta_ref, frozen)
+    Ak, Bk, Ck, Dk, _ = controller_linearization(controller, xc, p, d, sched, frozen)
     n, nk = Ap.shape[0], Ak.shape[0]
     A = np.block([[Ap, np.zeros((n, nk))], [Bk @ Cp, Ak]])
     B = np.vstack([Bp, np.zeros((nk, Bp.shape[1]))])
     C = -np.hstack([Dk @ Cp, Ck])
-    loop = LoopGain(A, B, C, np.zeros((C.shape[0], B.shape[1])))
-    Acl = A - B @ C  # v = -w closes the loop: u = v
-    eigs = np.linalg.eigvals(Acl)
+    return LoopGain(A, B, C, np.zeros((C.shape[0], B.shape[1])))
+
+
+def snapshot_loop(plant: SimPlant, controller: Any, xc: np.ndarray, label: str) -> Snapshot:
+    """Snapshot of ``controller`` at state ``xc`` on ``plant`` (module docstring)."""
+    from vfa.controller.margins import return_difference_margins
+
+    Ap, Bp, Cp, _ = plant_linearization(plant)
+    loop = frozen_loop(Ap, Bp, Cp, controller, np.asarray(xc, dtype=float),
+                       len(plant.z_names), plant.eta_ref)
+    eigs = np.linalg.eigvals(loop.A - loop.B @ loop.C)  # v = -w closes the loop: u = v
     margins = return_difference_margins(loop)
     return Snapshot(label=label, loop=loop, closed_loop_eigs=eigs, margins=margins)
 

@@ -94,7 +94,7 @@ def run_sweep(sc: Scenario, controller_factory: Any, *, frequencies=None, sigmas
     backend : {"python", "compiled"}
         ``"compiled"`` runs each point through the generated C loop
         (``vfa.codegen.run_compiled``, equal to the Python reference to 1e-9): the full
-        26-run Fig. 6-7 sweep then takes about a minute instead of hours.
+        26-run Fig. 6-7 sweep then takes 11-18 s instead of hours.
     build_dir : path, optional
         Cache of the generated libraries (compiled backend).
     """

@@ -355,19 +355,13 @@ def test_rd3_high_gain_instability_removed_by_known_wz_zero():
 
 
 def _frozen_loop_margins(c, plant: LinearPlant, sched: float):
-    """Return-difference margins of the loop broken at the plant input, controller frozen at
-    its initial state (the snapshot construction of ``vfa.sim.snapshot``)."""
-    from vfa.controller.margins import LoopGain, return_difference_margins
-    from vfa.sim.snapshot import controller_linearization, frozen_components
+    """Return-difference margins of the snapshot loop (``vfa.sim.snapshot.frozen_loop``)
+    with the controller frozen at its initial state."""
+    from vfa.controller.margins import return_difference_margins
+    from vfa.sim.snapshot import frozen_loop
 
-    xc = np.asarray(c.initial_state())
-    Ak, Bk, Ck, Dk, _ = controller_linearization(c, xc, plant.Cy.shape[0], 2, sched,
-                                                 frozen_components(c, xc))
-    n, nk, m = plant.A.shape[0], Ak.shape[0], plant.B.shape[1]
-    A = np.block([[plant.A, np.zeros((n, nk))], [Bk @ plant.Cy, Ak]])
-    B = np.vstack([plant.B, np.zeros((nk, m))])
-    C = -np.hstack([Dk @ plant.Cy, Ck])
-    return return_difference_margins(LoopGain(A, B, C, np.zeros((m, m))))
+    return return_difference_margins(frozen_loop(plant.A, plant.B, plant.Cy, c,
+                                                 np.asarray(c.initial_state()), 2, sched))
 
 
 def test_rd3_vfa_ideal_parameters_follow_the_crm_but_leave_no_margin():
