@@ -93,10 +93,25 @@ def build_controller_library(ctrl: SymbolicController, pm, out: str | Path,
     """Generate, compile and check the controller + closed-loop library (cached)."""
     key = cache.build_key(build_inputs(ctrl, pm))
     directory = Path(out) / f"{ctrl.kind}-{key[:12]}"
-    if not force and cache.is_current(directory, key, ("lib",)):
+    with cache.build_lock(directory):  # one builder per key (threads and processes)
+        if not force:
+            current = _current(directory, ctrl.kind, key)
+            if current is not None:
+                return current
+        return _build(ctrl, pm, Path(out), directory, key)
+
+
+def _current(directory: Path, kind: str, key: str) -> BuiltLibrary | None:
+    """The finished build of ``key`` in ``directory``, if there is one."""
+    if cache.is_current(directory, key, ("lib",)):
         man = cache.read_manifest(directory)
         if (directory / "lib" / man["shared"]).exists():
-            return BuiltLibrary(directory=directory, kind=ctrl.kind, manifest=man)
+            return BuiltLibrary(directory=directory, kind=kind, manifest=man)
+    return None
+
+
+def _build(ctrl: SymbolicController, pm, out: Path, directory: Path, key: str) -> BuiltLibrary:
+    """Generate and compile into ``directory`` (caller holds the build lock)."""
 
     def build(tmp: Path) -> dict:
         src = tmp / "src"
@@ -131,7 +146,7 @@ def build_controller_library(ctrl: SymbolicController, pm, out: str | Path,
         }
 
     man = cache.atomic_build(directory, key, build)
-    prune(Path(out), ctrl.kind, keep=directory)
+    prune(out, ctrl.kind, keep=directory)
     return BuiltLibrary(directory=directory, kind=ctrl.kind, manifest=man)
 
 

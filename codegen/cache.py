@@ -17,12 +17,14 @@ Examples
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import shutil
 import tempfile
-from collections.abc import Callable
-from contextlib import suppress
+import threading
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager, suppress
 from pathlib import Path
 
 import casadi as ca
@@ -69,6 +71,27 @@ def is_current(directory: Path, key: str, required: tuple[str, ...] = ()) -> boo
     if not man or man.get("key") != key:
         return False
     return all((Path(directory) / r).exists() for r in required)
+
+
+_THREAD_LOCKS: dict[str, threading.Lock] = {}
+_THREAD_LOCKS_GUARD = threading.Lock()
+
+
+@contextmanager
+def build_lock(directory: Path) -> Iterator[None]:
+    """Exclusive right to build ``directory``: a per-path thread lock plus an ``flock`` on
+    ``.<name>.lock`` next to it (other processes, e.g. Dask workers), released on exit."""
+    directory = Path(directory)
+    directory.parent.mkdir(parents=True, exist_ok=True)
+    path = directory.with_name(f".{directory.name}.lock")
+    with _THREAD_LOCKS_GUARD:
+        tlock = _THREAD_LOCKS.setdefault(str(path.resolve()), threading.Lock())
+    with tlock, open(path, "a") as fh:
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
 
 
 def atomic_build(directory: Path, key: str, build: Callable[[Path], dict]) -> dict:

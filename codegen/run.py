@@ -17,6 +17,7 @@ Examples
 
 from __future__ import annotations
 
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -31,7 +32,20 @@ from .wrapper import CompiledClosedLoop
 #: Default build directory of the cached libraries.
 DEFAULT_BUILD_DIR = Path("build") / "codegen"
 
-_LOOPS: dict[tuple[str, str], CompiledClosedLoop] = {}
+#: One CompiledClosedLoop (work struct + log buffer) per library, per thread: concurrent
+#: runs (threads of a Dask worker, a thread pool) never share scratch memory.
+_LOOPS = threading.local()
+
+
+def _loop_for(lib: BuiltLibrary) -> CompiledClosedLoop:
+    """This thread's closed-loop instance of ``lib`` (created on first use)."""
+    cache = getattr(_LOOPS, "by_library", None)
+    if cache is None:
+        cache = _LOOPS.by_library = {}
+    key = (str(lib.shared), lib.closed_loop_prefix)
+    if key not in cache:
+        cache[key] = CompiledClosedLoop(lib.shared, lib.closed_loop_prefix)
+    return cache[key]
 
 
 def envelope_values() -> list[float]:
@@ -134,10 +148,7 @@ def run_compiled(scenario, controller: Any, *, plant=None, t_final: float | None
     if x0 is None:
         x0 = np.concatenate([np.asarray(sim_plant.x0, dtype=float), xc0])
 
-    key = (str(lib.shared), lib.closed_loop_prefix)
-    loop = _LOOPS.get(key)
-    if loop is None:
-        loop = _LOOPS[key] = CompiledClosedLoop(lib.shared, lib.closed_loop_prefix)
+    loop = _loop_for(lib)
     c0, t0 = time.process_time(), time.perf_counter()
     out = loop.run(x0, p, r, noise, h, n_steps, every)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0

@@ -18,6 +18,7 @@ Examples
 from __future__ import annotations
 
 import ctypes as C
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +28,7 @@ from .c_templates import ERROR_CODES
 _DBL_P = C.POINTER(C.c_double)
 _MESSAGES = {v: k for k, v in ERROR_CODES.items()}
 _LIBS: dict[str, C.CDLL] = {}
+_LIBS_LOCK = threading.Lock()
 
 
 class CompiledError(RuntimeError):
@@ -36,11 +38,13 @@ class CompiledError(RuntimeError):
 def load_library(path: str | Path) -> C.CDLL:
     """Load (once per process) a generated shared library."""
     key = str(Path(path).resolve())
-    if key not in _LIBS:
-        if not Path(key).is_file():
-            raise CompiledError(f"compiled library {key} does not exist; run 'vfa codegen' first")
-        _LIBS[key] = C.CDLL(key)
-    return _LIBS[key]
+    with _LIBS_LOCK:
+        if key not in _LIBS:
+            if not Path(key).is_file():
+                raise CompiledError(f"compiled library {key} does not exist; run 'vfa codegen'"
+                                    " first")
+            _LIBS[key] = C.CDLL(key)
+        return _LIBS[key]
 
 
 def _ptr(a: np.ndarray):
@@ -60,11 +64,60 @@ def _check(rc: int, what: str) -> None:
         raise CompiledError(f"{what}: {_MESSAGES.get(rc, f'status {rc}')}")
 
 
-def _f64(a, n: int, what: str) -> np.ndarray:
-    arr = np.ascontiguousarray(a, dtype=np.float64).ravel()
+def _real_f64(a, n: int, what: str) -> np.ndarray:
+    """``a`` as a C-contiguous float64 vector of ``n`` entries (copied only when ``a`` is a
+    Python sequence or scalar); refuses what would silently change meaning in C.
+
+    Raises
+    ------
+    TypeError
+        Complex, boolean, object or non-numeric data, or an ndarray of another dtype.
+    ValueError
+        Wrong number of entries, or an ndarray that is not C-contiguous.
+    """
+    if isinstance(a, np.ndarray):
+        if a.dtype != np.float64:
+            kind = "complex" if np.iscomplexobj(a) else str(a.dtype)
+            raise TypeError(f"{what} must be a float64 array, got dtype {kind}"
+                            + (" (the imaginary part would be lost)" if kind == "complex"
+                               else "; convert it with np.asarray(..., dtype=float)"))
+        if not a.flags.c_contiguous:
+            raise ValueError(f"{what} must be C-contiguous (strides {a.strides}); pass "
+                             f"np.ascontiguousarray({what})")
+        arr = a.reshape(-1)
+    else:
+        try:
+            raw = np.asarray(a)
+        except (TypeError, ValueError) as exc:
+            raise TypeError(f"{what} must be real numbers: {exc}") from None
+        if raw.dtype.kind not in "iuf":
+            kind = "complex" if raw.dtype.kind == "c" else str(raw.dtype)
+            raise TypeError(f"{what} must be real numbers, got {kind} values")
+        arr = np.ascontiguousarray(raw, dtype=np.float64).reshape(-1)
     if arr.size != n:
         raise ValueError(f"{what} must have {n} entries, got {arr.size}")
     return arr
+
+
+def _out_buffer(a, n: int, what: str) -> np.ndarray:
+    """Check that ``a`` is a writable, C-contiguous float64 ndarray of exactly ``n``
+    entries (memory the C code will write into)."""
+    if not isinstance(a, np.ndarray):
+        raise TypeError(f"{what} must be a numpy float64 array, got {type(a).__name__}")
+    arr = _real_f64(a, n, what)
+    if not arr.flags.writeable:
+        raise ValueError(f"{what} is read-only")
+    return arr
+
+
+def _count(v, what: str, lo: int) -> int:
+    """An integer argument ``>= lo`` (refuses floats with a fraction, bools, overflow)."""
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+        raise TypeError(f"{what} must be an integer, got {type(v).__name__} {v!r}")
+    v = int(v)
+    if not lo <= v < 2**62:
+        raise ValueError(f"{what} must be in [{lo}, 2^62), got {v}")
+    return v
 
 
 class CompiledController:
@@ -84,6 +137,8 @@ class CompiledController:
         lib = load_library(library)
         self.prefix = prefix
         self.h = float(h)
+        if not (np.isfinite(self.h) and self.h > 0):
+            raise ValueError(f"step h must be finite and > 0, got {h}")
         g = lambda name: getattr(lib, f"{prefix}_{name}")  # noqa: E731
         g("work_size").restype = C.c_ulong
         self._init = g("init")
@@ -96,47 +151,79 @@ class CompiledController:
                  for i, key in enumerate(("xc", "y", "zcmd", "sched"))}
         sizes["u"] = _rows(g("rhs_sparsity_out"), 1)
         self.sizes = sizes
-        nwork = int(g("work_size")())
-        self._work = np.zeros((nwork + 7) // 8 + 1, dtype=np.float64)
-        self.xc = np.zeros(sizes["xc"])
-        self.u = np.zeros(sizes["u"])
-        self.xc_dot = np.zeros(sizes["xc"])
+        self._nwork = (int(g("work_size")()) + 7) // 8 + 1
+        self._work = np.zeros(self._nwork, dtype=np.float64)
+        self._xc = np.zeros(sizes["xc"])
+        self._u = np.zeros(sizes["u"])
+        self._xc_dot = np.zeros(sizes["xc"])
         self._y = np.zeros(sizes["y"])
         self._z = np.zeros(sizes["zcmd"])
         self._s = np.zeros(sizes["sched"])
         self.reset()
 
+    @property
+    def xc(self) -> np.ndarray:
+        """The controller state (this instance's buffer; may be modified in place).
+
+        Assigning copies the values into the buffer after checking them (length ``n_xc``,
+        real float64 data, contiguous): the C code only ever sees this instance's memory.
+        """
+        return self._xc
+
+    @xc.setter
+    def xc(self, value) -> None:
+        vals = _real_f64(value, self._xc.size, "xc")
+        if vals is not self._xc:
+            self._xc[:] = vals
+
+    @property
+    def u(self) -> np.ndarray:
+        """Control of the last :meth:`step` / :meth:`rhs` call (read-only view)."""
+        v = self._u.view()
+        v.flags.writeable = False
+        return v
+
+    def _buffers(self) -> None:
+        """Re-check the buffers handed to C (sizes fixed at construction)."""
+        _out_buffer(self._xc, self.sizes["xc"], "xc")
+        _out_buffer(self._u, self.sizes["u"], "u")
+        _out_buffer(self._xc_dot, self.sizes["xc"], "xc_dot")
+        _out_buffer(self._work, self._nwork, "work")
+
     def reset(self, xc0: np.ndarray | None = None) -> None:
         """Set the controller state to its initial value (or to ``xc0``)."""
         if xc0 is None:
-            _check(self._init(_ptr(self.xc)), f"{self.prefix}_init")
+            self._buffers()
+            _check(self._init(_ptr(self._xc)), f"{self.prefix}_init")
         else:
-            self.xc[:] = _f64(xc0, self.xc.size, "xc0")
+            self.xc = xc0
 
     def _load(self, y, z_cmd, sched) -> None:
-        self._y[:] = _f64(y, self._y.size, "y")
-        self._z[:] = _f64(z_cmd, self._z.size, "z_cmd")
-        self._s[:] = _f64(sched, self._s.size, "sched")
+        self._y[:] = _real_f64(y, self._y.size, "y")
+        self._z[:] = _real_f64(z_cmd, self._z.size, "z_cmd")
+        self._s[:] = _real_f64(sched, self._s.size, "sched")
+        self._buffers()
 
     def step(self, y, z_cmd, sched) -> np.ndarray:
         """Return ``u`` at the current state and advance ``xc`` by one RK4 step.
 
-        The returned array is an internal buffer, overwritten by the next call.
+        The returned array is a read-only view of an internal buffer, overwritten by the
+        next call.
         """
         self._load(y, z_cmd, sched)
-        rc = self._step(_ptr(self.xc), _ptr(self._y), _ptr(self._z), _ptr(self._s),
-                        self.h, _ptr(self.u), self._work.ctypes.data)
+        rc = self._step(_ptr(self._xc), _ptr(self._y), _ptr(self._z), _ptr(self._s),
+                        self.h, _ptr(self._u), self._work.ctypes.data)
         _check(rc, f"{self.prefix}_ctrl_step")
         return self.u
 
     def rhs(self, xc, y, z_cmd, sched) -> tuple[np.ndarray, np.ndarray]:
         """Continuous right-hand side ``(xc_dot, u)`` at an arbitrary state (copies)."""
         self._load(y, z_cmd, sched)
-        xc_arr = _f64(xc, self.xc.size, "xc")
+        xc_arr = _real_f64(xc, self._xc.size, "xc")
         rc = self._rhs(_ptr(xc_arr), _ptr(self._y), _ptr(self._z), _ptr(self._s),
-                       _ptr(self.xc_dot), _ptr(self.u), self._work.ctypes.data)
+                       _ptr(self._xc_dot), _ptr(self._u), self._work.ctypes.data)
         _check(rc, f"{self.prefix}_ctrl_rhs")
-        return self.xc_dot.copy(), self.u.copy()
+        return self._xc_dot.copy(), self._u.copy()
 
 
 class CompiledClosedLoop:
@@ -161,8 +248,8 @@ class CompiledClosedLoop:
         sp_in = g("rhs_sparsity_in")
         self.nx, self.nr, self.nn, self.np = (_rows(sp_in, i) for i in range(4))
         self.nlog = _rows(g("log_sparsity_out"), 0)
-        nwork = int(g("work_size")())
-        self._work = np.zeros((nwork + 7) // 8 + 1, dtype=np.float64)
+        self._nwork = (int(g("work_size")()) + 7) // 8 + 1
+        self._work = np.zeros(self._nwork, dtype=np.float64)
         self._n_logged, self._k_end, self._why = C.c_long(0), C.c_long(0), C.c_int(0)
         self._log = np.zeros((0, self.nlog))
         self.x_final = np.zeros(self.nx)
@@ -189,15 +276,20 @@ class CompiledClosedLoop:
             ``k_end`` (last step reached), ``why`` (0 completed, 1 envelope, 2 non-finite),
             ``x_final``.
         """
-        x0 = _f64(x0, self.nx, "x0")
-        p = _f64(p, self.np, "p")
-        r = _f64(r, (2 * n_steps + 1) * self.nr, "r (stage samples)")
-        noise = _f64(noise, (n_steps + 1) * self.nn, "noise") if self.nn else np.zeros(1)
+        n_steps, decim = _count(n_steps, "n_steps", 0), _count(decim, "decim", 1)
+        h = float(h)  # a non-finite or non-positive h is refused by the C driver
+        x0 = _real_f64(x0, self.nx, "x0")
+        p = _real_f64(p, self.np, "p")
+        r = _real_f64(r, (2 * n_steps + 1) * self.nr, "r (stage samples)")
+        noise = _real_f64(noise, (n_steps + 1) * self.nn, "noise") if self.nn else np.zeros(1)
         cap = self.log_capacity(n_steps, decim)
         if self._log.shape[0] < cap:
             self._log = np.zeros((cap, self.nlog))
-        rc = self._run(_ptr(x0), _ptr(p), _ptr(r), _ptr(noise), float(h), int(n_steps),
-                       int(decim), _ptr(self.x_final), _ptr(self._log),
+        log = _out_buffer(self._log[:cap], cap * self.nlog, "log")
+        _out_buffer(self.x_final, self.nx, "x_final")
+        _out_buffer(self._work, self._nwork, "work")
+        rc = self._run(_ptr(x0), _ptr(p), _ptr(r), _ptr(noise), h, n_steps,
+                       decim, _ptr(self.x_final), _ptr(log),
                        C.byref(self._n_logged), C.byref(self._k_end), C.byref(self._why),
                        self._work.ctypes.data)
         _check(rc, f"{self.prefix}_run")

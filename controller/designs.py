@@ -24,6 +24,8 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from typing import Any
 
+from vfa.model.provenance import ProvenanceError, read_json, verify_content_hash
+
 from .errors import DesignError
 from .filters import high_order_tuner, rd_filters
 from .lqr import LQRDesign, design_lqr
@@ -35,7 +37,7 @@ from .rd_general import RdDesign, design_rd, f_operator
 from .spr import RD1Design, design_spr
 
 __all__ = ["DESIGNS", "RECORDS", "register", "design_lqr", "design_rd1", "design_obltr",
-           "design_rd_any", "design_from_dict", "RD_PARAMS", "IGNORED_PARAMS"]
+           "design_rd_any", "design_from_dict", "load_design", "RD_PARAMS", "IGNORED_PARAMS"]
 
 
 def design_rd1(plant: Plant, **params: Any) -> RD1Design:
@@ -60,6 +62,34 @@ def register(name: str, func: Callable[..., Any], record: type | None = None) ->
     DESIGNS[name] = func
     if record is not None:
         RECORDS[name] = record
+
+
+def load_design(path: Any) -> Any:
+    """Read a design record file (``vfa design ... --out OUT.json``): content hash verified
+    (:class:`~vfa.model.provenance.ProvenanceError` if the file was edited), then rebuilt
+    with :func:`design_from_dict`.
+
+    Examples
+    --------
+    >>> import json, tempfile, os
+    >>> from vfa.controller.plants import thesis_plant_4_43
+    >>> from vfa.controller.cli import run_design
+    >>> doc = run_design("lqr", thesis_plant_4_43(), {"Q": [1, 1, .01, .01, .01], "R": 10})
+    >>> path = os.path.join(tempfile.mkdtemp(), "D.json")
+    >>> _ = open(path, "w").write(json.dumps(doc))
+    >>> load_design(path).K.shape
+    (1, 5)
+    """
+    doc = read_json(path, "design record")
+    if not isinstance(doc, dict) or "kind" not in doc:
+        raise ProvenanceError(f"{path}: not a design record of `vfa design` (no 'kind')")
+    body = {k: v for k, v in doc.items() if k != "meta"}
+    verify_content_hash(doc.get("meta"), body, path, "design record")
+    try:
+        return design_from_dict(body)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ProvenanceError(f"{path}: malformed {doc.get('kind')} design record ({exc})") \
+            from None
 
 
 def design_from_dict(d: dict[str, Any]) -> Any:

@@ -22,7 +22,6 @@ Examples
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from collections.abc import Mapping, Sequence
@@ -31,6 +30,7 @@ from types import MappingProxyType
 from typing import Any
 
 import numpy as np
+from vfa.model.provenance import ProvenanceError, read_json, verify_content_hash
 
 from .errors import DesignError
 
@@ -170,7 +170,20 @@ class Schedule:
 
 
 def load_tables(path: str | os.PathLike) -> GainTable:
-    """Load ``tables.json`` (``vfa tables``) into a :class:`GainTable`."""
-    with open(path) as fh:
-        doc = json.load(fh)
-    return GainTable.from_dict(doc)
+    """Load ``tables.json`` (``vfa tables``) into a :class:`GainTable`, its content hash
+    verified.
+
+    Raises
+    ------
+    ProvenanceError
+        (a ``ValueError``) unreadable, not a tables file, or edited after it was written.
+    """
+    doc = read_json(path, "gain tables")
+    if not isinstance(doc, dict) or "points" not in doc or "meta" not in doc:
+        raise ProvenanceError(f"{path}: not a tables.json of `vfa tables` (needs 'meta' and "
+                              "'points')")
+    verify_content_hash(doc["meta"], doc["points"], path, "gain tables")
+    try:
+        return GainTable.from_dict(doc)
+    except DesignError as exc:
+        raise ProvenanceError(f"{path}: {exc}") from None

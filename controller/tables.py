@@ -25,13 +25,13 @@ True
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from vfa.model.grid import read_trim_grid_document
 from vfa.model.provenance import canonical_json, content_hash, write_json_atomic
 from vfa.model.provenance import code_version as _code_version
 
@@ -189,11 +189,9 @@ def build_tables(grid: Mapping[str, Any], designs: Sequence[str] = TABLE_DESIGNS
 
 def write_tables(grid_path: str | os.PathLike, out_dir: str | os.PathLike,
                  designs: Sequence[str] = TABLE_DESIGNS, verbose: bool = True) -> Path:
-    """Load the grid, build the tables, write ``out_dir/tables.json`` atomically."""
-    with open(grid_path) as fh:
-        grid = json.load(fh)
-    if not isinstance(grid, dict):
-        raise DesignError(f"{grid_path}: not a trim grid file")
+    """Load the grid (content hash verified), build the tables, write
+    ``out_dir/tables.json`` atomically (its ``grid_content_hash`` is the verified one)."""
+    grid = read_trim_grid_document(grid_path)
     doc = build_tables(grid, designs,
                        progress=(lambda s: print(s, file=sys.stderr)) if verbose else None)
     doc["meta"]["config"]["grid"] = str(grid_path)

@@ -27,7 +27,6 @@ Examples
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from collections.abc import Callable, Mapping, Sequence
@@ -45,7 +44,14 @@ from .dynamics import (
     VFAModel,
 )
 from .linearize import STATE_NAMES6, Linearization, linearize
-from .provenance import code_version, content_hash, write_json_atomic
+from .provenance import (
+    ProvenanceError,
+    code_version,
+    content_hash,
+    read_json,
+    verify_content_hash,
+    write_json_atomic,
+)
 from .trim import (
     DEFAULT_HOLD,
     DEFAULT_WEIGHTS,
@@ -250,14 +256,27 @@ class TrimGridFile:
         raise KeyError(f"no grid point at eta0={eta0_deg} deg, etadot0={etadot0_deg_s} deg/s")
 
 
-def load_trim_grid(path: str | os.PathLike, verify: bool = True) -> TrimGridFile:
-    """Load ``trim_grid.json``; with ``verify`` check the content hash (ValueError if bad)."""
-    with open(path) as fh:
-        doc = json.load(fh)
+def read_trim_grid_document(path: str | os.PathLike, verify: bool = True) -> dict:
+    """The parsed ``trim_grid.json`` (``meta`` + ``points`` dicts), its content hash
+    verified (:class:`~vfa.model.provenance.ProvenanceError` if the file was edited)."""
+    doc = read_json(path, "trim grid")
     if not isinstance(doc, dict) or "meta" not in doc or "points" not in doc:
-        raise ValueError(f"{path}: not a trim grid file (needs 'meta' and 'points')")
-    if verify and doc["meta"].get("content_hash") != content_hash(doc["points"]):
-        raise ValueError(f"{path}: content hash mismatch (file modified or corrupt)")
+        raise ProvenanceError(f"{path}: not a trim grid file (needs 'meta' and 'points')")
+    if verify:
+        verify_content_hash(doc["meta"], doc["points"], path, "trim grid")
+    return doc
+
+
+def load_trim_grid(path: str | os.PathLike, verify: bool = True) -> TrimGridFile:
+    """Load ``trim_grid.json``; with ``verify`` check the content hash.
+
+    Raises
+    ------
+    ProvenanceError
+        (a ``ValueError``) unreadable file, not a trim grid, or a content hash that does
+        not match its points (the file was edited).
+    """
+    doc = read_trim_grid_document(path, verify)
     recs = []
     for p in doc["points"]:
         arr = {k: np.array(p[k], dtype=float) for k in (

@@ -49,6 +49,56 @@ def code_version(package: str = "vfa.model") -> dict[str, str]:
     return out
 
 
+class ProvenanceError(ValueError):
+    """A file carrying a content hash does not verify (edited, truncated or not ours)."""
+
+
+def read_json(path: str | os.PathLike, what: str):
+    """Parse the JSON file ``path`` (a ``what`` file); unreadable or invalid JSON raises
+    :class:`ProvenanceError` naming the file."""
+    try:
+        with open(path, encoding="utf-8") as fh:
+            return json.load(fh)
+    except FileNotFoundError:
+        raise ProvenanceError(f"{what} {path} does not exist") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ProvenanceError(f"{path}: not a readable {what} ({exc})") from None
+
+
+def verify_content_hash(meta, body, path: str | os.PathLike, what: str) -> str:
+    """Check ``meta["content_hash"] == content_hash(body)`` and return the hash.
+
+    ``body`` is the hashed part of the document (the ``points`` of a trim grid or gain
+    tables, a design record without its ``meta``).
+
+    Raises
+    ------
+    ProvenanceError
+        No hash recorded, or the recomputed hash differs (the file was edited after it was
+        written, or is corrupt).
+
+    Examples
+    --------
+    >>> body = {"K": [[1.0]]}
+    >>> verify_content_hash({"content_hash": content_hash(body)}, body, "D.json", "design")[:7]
+    'sha256:'
+    """
+    recorded = meta.get("content_hash") if isinstance(meta, dict) else None
+    if not recorded:
+        raise ProvenanceError(f"{path}: {what} has no meta.content_hash; only files written by"
+                              " vfa can be used (their hash is verified on loading)")
+    try:
+        actual = content_hash(body)
+    except (TypeError, ValueError) as exc:
+        raise ProvenanceError(f"{path}: {what} content cannot be hashed ({exc})") from None
+    if actual != recorded:
+        raise ProvenanceError(
+            f"{path}: {what} content hash mismatch: the file records {recorded[:19]}... but "
+            f"its content hashes to {actual[:19]}... (edited after it was written, or "
+            "corrupt); regenerate it")
+    return actual
+
+
 def write_json_atomic(path: str | os.PathLike, doc) -> Path:
     """Write ``doc`` as JSON to ``path`` via a temp file + rename (never a partial file)."""
     path = Path(path)

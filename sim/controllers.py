@@ -102,18 +102,14 @@ def build_design(sc: Scenario, kind: str, *, tables: str | Path | None = None,
 def schedule_from_tables(path: str | Path, dname: str) -> list[tuple[float, Any]]:
     """``[(eta0 [rad], design record), ...]`` of design ``dname`` at the ``etadot0 = 0``
     points of a ``tables.json`` (``vfa tables``): the schedule in the measured dihedral."""
-    import json
-
     from vfa.controller.designs import design_from_dict
+    from vfa.controller.schedule import load_tables
 
     p = Path(path)
     if not p.is_file():
         raise ValueError(f"--tables {str(p)!r} does not exist (run `vfa tables` first)")
-    try:
-        doc = json.loads(p.read_text())
-        points = doc["points"]
-    except (json.JSONDecodeError, KeyError, TypeError) as exc:
-        raise ValueError(f"{p}: not a tables.json of `vfa tables` ({exc})") from None
+    points = [{"eta0_deg": pt.eta0_deg, "etadot0_deg_s": pt.etadot0_deg_s,
+               "designs": dict(pt.designs)} for pt in load_tables(p).points]
     pairs = []
     for pt in points:
         if abs(float(pt.get("etadot0_deg_s", 0.0))) > 1e-12:

@@ -36,9 +36,43 @@ def compare(rp, rc, tol: float, rows: int | None = None) -> None:
             assert err <= tol, f"{name}: relative difference {err:.3g} > {tol} ({rows} rows)"
 
 
+#: Relative size of the loop's own round-off sensitivity (response to a 1-ulp change of the
+#: initial state) up to which a 1e-9 agreement of two implementations is meaningful.
+SENSITIVITY_LIMIT = 1e-11
+
+
+def roundoff_horizon(sc, ctrl, plant, build_dir, t_end: float) -> float:
+    """Last logged time before which the loop amplifies a 1-ulp change of its initial state
+    to less than :data:`SENSITIVITY_LIMIT` relative (in every logged array): where two
+    correct implementations are still expected to agree to 1e-9 on this CPU, whatever its
+    BLAS kernels do with the rounding. Measured with two compiled runs."""
+    x0 = np.concatenate([plant.x0, ctrl.initial_state()])
+    x1 = x0.copy()
+    x1[0] = np.nextafter(x1[0], np.inf)
+    a = run_compiled(sc, ctrl, plant=plant, t_final=t_end, build_dir=build_dir)
+    b = run_compiled(sc, ctrl, plant=plant, t_final=t_end, build_dir=build_dir, x0=x1)
+    n = min(a.t.size, b.t.size)
+    worst = np.zeros(n)
+    for name in ARRAYS:
+        u, v = getattr(a, name)[:n], getattr(b, name)[:n]
+        if u.size:
+            scale = max(np.abs(u).max(), 1e-300)
+            worst = np.maximum(worst, np.abs(u - v).reshape(n, -1).max(axis=1) / scale)
+    over = np.flatnonzero(np.maximum.accumulate(worst) > SENSITIVITY_LIMIT)
+    return float(a.t[over[0] - 1]) if over.size else float(a.t[n - 1])
+
+
 @pytest.mark.parametrize("kind", KINDS)
 def test_cg_fig6_1b_60s_matches_python_backend(fig6, controllers, libraries, build_dir, kind):
-    """Acceptance: fig6-1b, t_final = 60 s, every controller, 1e-9 relative per array."""
+    """fig6-1b, t_final = 60 s, every controller, 1e-9 relative per array.
+
+    The rule (issue 11): a loop that stays in the envelope in both backends is compared over
+    the whole record. A loop that leaves it in either backend must leave it in both, at
+    times within one log interval, and is compared up to 1 s before the earlier divergence
+    - and no further than the loop's own round-off horizon (:func:`roundoff_horizon`): on a
+    loop that is blowing up, the motion is amplified rounding noise and where the difference
+    between NumPy (CPU-dependent BLAS kernels) and C lands depends on the CPU (rd1 reached
+    1.2e-9 at 1 s before its divergence on one AMD EPYC, 2.4e-10 on another machine)."""
     from vfa.sim.simulate import simulate
 
     sc, plant = fig6
@@ -48,21 +82,28 @@ def test_cg_fig6_1b_60s_matches_python_backend(fig6, controllers, libraries, bui
         rp = simulate(sc, ctrl, plant=plant, t_final=60.0)
     rc = run_compiled(sc, ctrl, plant=plant, t_final=60.0, build_dir=build_dir)
     assert rc.extra["library"] == str(libraries[kind].shared)
-    if not rp.diverged:
+    if not (rp.diverged or rc.diverged):
         compare(rp, rc, 1e-9)  # the whole record, same outcome
-    else:
-        # The design does not stabilise this loop: near the end its motion is rounding
-        # noise amplified by exp(lambda t) (any two implementations part there, NumPy/BLAS
-        # vs C summation order; rd2 grows ~19 1/s over its last 0.1 s), so the record is
-        # compared up to 1 s before the divergence (codegen/README.md, findings).
-        assert rc.diverged, rp.reason
-        assert rp.reason.split("=")[0] == rc.reason.split("=")[0], (rp.reason, rc.reason)
-        # same step of divergence, and the whole record up to 1 s before it to 1e-9
-        assert abs(rc.t_diverged - rp.t_diverged) <= sc.dt + 1e-12
-        rows = int(np.sum(rp.t <= rp.t_diverged - 1.0))
-        assert rows > 20, rows
-        compare(rp, rc, 1e-9, rows=rows)
-        print(f"{kind}: unstable loop in both backends ({rp.reason} at {rp.t_diverged} s)")
+        return
+    t_cut = compare_diverging(sc, ctrl, plant, build_dir, rp, rc, 60.0)
+    print(f"{kind}: unstable loop in both backends ({rp.reason} at {rp.t_diverged} s), "
+          f"compared to 1e-9 up to {t_cut:.2f} s")
+
+
+def compare_diverging(sc, ctrl, plant, build_dir, rp, rc, t_end: float) -> float:
+    """The rule for a loop that leaves the envelope (see the fig6-1b test): both backends
+    leave it, for the same reason, within one log interval; the records agree to 1e-9 up to
+    1 s before the earlier divergence and the loop's round-off horizon. Returns the time
+    compared up to."""
+    assert rp.diverged and rc.diverged, (rp.reason, rc.reason)
+    assert rp.reason.split("=")[0] == rc.reason.split("=")[0], (rp.reason, rc.reason)
+    assert abs(rc.t_diverged - rp.t_diverged) <= sc.log_dt + 1e-12
+    t_cut = min(rp.t_diverged, rc.t_diverged) - 1.0
+    t_cut = min(t_cut, roundoff_horizon(sc, ctrl, plant, build_dir, t_end))
+    rows = int(np.sum(rp.t <= t_cut))
+    assert rows > 20, rows
+    compare(rp, rc, 1e-9, rows=rows)
+    return t_cut
 
 
 def test_cg_noise_sine_gust_scenario_matches_python(build_dir):
@@ -87,8 +128,9 @@ def test_cg_noise_sine_gust_scenario_matches_python(build_dir):
 
 def test_cg_divergence_is_detected_like_python(fig6, build_dir):
     """A noisy loop that goes unstable (an LQR/LTR servo on the eta0 = 10 deg linearization,
-    too aggressive for the uncertain plant) stops with the same reason at the same time in
-    both backends, and the records agree to 1e-9 up to 5 s before the blow-up."""
+    too aggressive for the uncertain plant) stops with the same reason within one log
+    interval in both backends, and the records agree to 1e-9 as the rule for diverging loops
+    allows (:func:`compare_diverging`)."""
     from vfa.controller.lqr import lqr_gain, ltr_observer
     from vfa.controller.runtime import make_controller
     from vfa.controller.runtime.gains import LawMatrices
@@ -110,12 +152,8 @@ def test_cg_divergence_is_detected_like_python(fig6, build_dir):
         warnings.simplefilter("ignore")
         rp = simulate(sc, ctrl, plant=plant, t_final=40.0)
     rc = run_compiled(sc, ctrl, plant=plant, t_final=40.0, build_dir=build_dir)
-    assert rp.diverged and rc.diverged
-    assert rp.reason.split("=")[0] == rc.reason.split("=")[0]
-    assert abs(rc.t_diverged - rp.t_diverged) <= 0.5
-    rows = int(np.sum(rp.t <= rp.t_diverged - 5.0))
-    assert rows > 20
-    compare(rp, rc, 1e-9, rows=rows)
+    t_cut = compare_diverging(sc, ctrl, plant, build_dir, rp, rc, 40.0)
+    print(f"LQG servo: {rp.reason} at {rp.t_diverged} s, compared up to {t_cut:.2f} s")
 
 
 def _stable_law(sc, kind):

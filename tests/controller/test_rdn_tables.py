@@ -98,10 +98,12 @@ def test_cli_tables(tmp_path, small_grid):
     bad = tmp_path / "bad.json"
     doc = json.loads(small_grid.read_text())
     doc["points"][0]["B6"] = np.zeros((6, 5)).tolist()       # no control authority
+    doc["meta"]["content_hash"] = content_hash(doc["points"])  # a consistent file
     bad.write_text(json.dumps(doc))
     res = _vfa("tables", "--grid", str(bad), "--out", str(tmp_path / "b"), cwd=tmp_path)
     assert res.returncode == 2 and len(res.stderr.strip().splitlines()) <= 2
     assert "error:" in res.stderr.strip().splitlines()[-1]
+    assert "content hash" not in res.stderr  # refused by the design, not by the loader
     assert not (tmp_path / "b" / "tables.json").exists()
 
 
