@@ -137,35 +137,20 @@ def check_spr(
     Bbar1 = np.asarray(Bbar1, dtype=float).reshape(n, -1)
     S = np.atleast_2d(np.asarray(S, dtype=float))
     P = np.asarray(P, dtype=float)
-    Ae = A.copy()
     uncertain = Theta is not None
-    if uncertain:
-        if B is None:
-            raise CertificateError("check_spr: the uncertain check needs the input path B")
-        Bm = np.asarray(B, dtype=float).reshape(n, -1)
-        lam = np.eye(Bm.shape[1]) if Lambda is None else np.atleast_2d(np.asarray(Lambda, float))
-        Ae = Ae + Bm @ lam @ np.asarray(Theta, dtype=float).reshape(n, -1).T
-    Acl = Ae - L @ C + shift * np.eye(n)
+    Acl = _effective_A(A, B, Theta, Lambda) - L @ C + shift * np.eye(n)
     pn = max(np.linalg.norm(P, 2), 1e-300)
     sym = float(np.linalg.norm(P - P.T, 2) / pn)
     Ps = 0.5 * (P + P.T)
     pmin = float(np.min(np.linalg.eigvalsh(Ps)))
-    Ly = Acl.T @ Ps + Ps @ Acl
+    Ly = Acl.T @ Ps + Ps @ Acl                                     # (4.13)
     Ly = 0.5 * (Ly + Ly.T)
     lmax = float(np.max(np.linalg.eigvalsh(Ly)))
-    lhs, rhs = Ps @ Bbar1, C.T @ S.T
+    lhs, rhs = Ps @ Bbar1, C.T @ S.T                               # (4.14)
     den = max(np.linalg.norm(rhs), np.linalg.norm(lhs), 1e-300)
     kyp = float(np.linalg.norm(lhs - rhs) / den)
     omax = float(np.max(np.linalg.eigvals(Acl).real))
-    reasons = []
-    if not sym <= 1e-9:
-        reasons.append(f"P not symmetric (rel. asym. {sym:.2e})")
-    if not pmin > 0:
-        reasons.append(f"P not positive definite (lambda_min(P) = {pmin:.4g})")
-    if not lmax < -LYAP_RTOL * max(np.linalg.norm(Ly, 2), 1e-300):
-        reasons.append(f"(A - LC)^T P + P (A - LC) not negative definite (lambda_max = {lmax:.4g})")
-    if not kyp <= kyp_rtol:
-        reasons.append(f"P Bbar^1 != C^T S^T (rel. residual {kyp:.2e})")
+    reasons = _failures(sym, pmin, lmax, float(np.linalg.norm(Ly, 2)), kyp, kyp_rtol)
     cert = SPRCertificate(
         certified=not reasons, lyap_max_eig=lmax, kyp_residual=kyp, p_min_eig=pmin,
         p_sym_residual=sym, observer_max_re=omax, uncertain=uncertain, reason="; ".join(reasons),
@@ -173,3 +158,39 @@ def check_spr(
     if require and not cert.certified:
         raise CertificateError("SPR certificate failed: " + cert.reason)
     return cert
+
+
+def _effective_A(A: np.ndarray, B: Any, Theta: Any, Lambda: Any) -> np.ndarray:
+    """``A_e`` of (4.13): ``A`` itself, or ``A + B Lambda* Theta*^T`` (Corollary 4.1) when
+    ``Theta`` is given (``Lambda`` default ``I``).
+
+    Examples
+    --------
+    >>> _effective_A(np.zeros((2, 2)), np.eye(2)[:, :1], np.ones((2, 1)), None).tolist()
+    [[1.0, 1.0], [0.0, 0.0]]
+    """
+    n = A.shape[0]
+    Ae = A.copy()
+    if Theta is not None:
+        if B is None:
+            raise CertificateError("check_spr: the uncertain check needs the input path B")
+        Bm = np.asarray(B, dtype=float).reshape(n, -1)
+        lam = np.eye(Bm.shape[1]) if Lambda is None else np.atleast_2d(np.asarray(Lambda, float))
+        Ae = Ae + Bm @ lam @ np.asarray(Theta, dtype=float).reshape(n, -1).T
+    return Ae
+
+
+def _failures(sym: float, pmin: float, lmax: float, ly_norm: float, kyp: float,
+              kyp_rtol: float) -> list[str]:
+    """The certificate conditions that fail: ``P = P^T`` (rel. 1e-9), ``P > 0``, (4.13)
+    ``lambda_max(Lyap) < -LYAP_RTOL ||Lyap||``, (4.14) residual ``<= kyp_rtol``."""
+    reasons = []
+    if not sym <= 1e-9:
+        reasons.append(f"P not symmetric (rel. asym. {sym:.2e})")
+    if not pmin > 0:
+        reasons.append(f"P not positive definite (lambda_min(P) = {pmin:.4g})")
+    if not lmax < -LYAP_RTOL * max(ly_norm, 1e-300):
+        reasons.append(f"(A - LC)^T P + P (A - LC) not negative definite (lambda_max = {lmax:.4g})")
+    if not kyp <= kyp_rtol:
+        reasons.append(f"P Bbar^1 != C^T S^T (rel. residual {kyp:.2e})")
+    return reasons

@@ -9,8 +9,12 @@
     (filter coefficients: one number ``a`` for ``(a s + 1)^(r-1)`` or the ``r``
     coefficients highest power first), ``Lambda_max, Psi_max, v, Qv0, Rv0, r`` and
     ``gamma, eps_margin, mu_xi, mu_nu`` (rd3), ``margins`` (0/1: add the baseline
-    input-loop margins to rd2/rd3/rd records). OUT.json is the design record's
-    ``to_dict()`` plus ``meta`` (config, code version, content hash of the record).
+    input-loop margins to rd2/rd3/rd records), ``Theta_max, l_phi, rho_factor, pshift,
+    S_variant, eps_factor`` (rd1), ``eps_rule, output_scaling``. A parameter that METHOD
+    does not use is refused (``vfa design: error: design rd2 does not use parameter 'rho'
+    (it is an rd1 parameter); rd2 accepts: ...``, exit 2): nothing is silently ignored.
+    OUT.json is the design record's ``to_dict()`` plus ``meta`` (config, code version,
+    content hash of the record).
 
 ``vfa tables --grid GRID.json --out DIR``
     rd1, rd2, rd3 at every grid point -> ``DIR/tables.json`` (:mod:`~vfa.controller.tables`),
@@ -54,7 +58,8 @@ PARAM_NAMES = {
     "Psi_max": "scalar", "v": "scalar", "Qv0": "vector", "Rv0": "vector", "r": "int",
     "gamma": "scalar", "eps_margin": "scalar", "mu_xi": "scalar", "mu_nu": "scalar",
     "margins": "int", "eps_factor": "scalar", "eps_rule": "string", "S_variant": "string",
-    "output_scaling": "string_or_vector", "pshift": "scalar",
+    "output_scaling": "string_or_vector", "pshift": "scalar", "Theta_max": "scalar",
+    "l_phi": "scalar", "rho_factor": "scalar",
 }
 
 
@@ -116,7 +121,10 @@ def load_plant(path: str | Path) -> Plant:
 
 
 def run_design(method: str, plant: Plant, params: dict[str, Any]) -> dict[str, Any]:
-    """Run a registered design and return its OUT.json document (with ``meta``)."""
+    """Run a registered design and return its OUT.json document (with ``meta``).
+
+    Raises :class:`DesignError` for an unknown method and for a parameter the method does
+    not use (the design names it and lists what it accepts)."""
     from .designs import DESIGNS  # registry incl. rd2/rd3/rd (registered by .tables)
 
     if method not in DESIGNS:

@@ -1,10 +1,15 @@
 """Registry of offline designs: ``DESIGNS[name](plant, **params) -> frozen record``.
 
 Keyword parameters follow the CLI names: ``Q, R`` (diagonal arrays or scalar),
-``eps, rho, mu, shift, QI`` (rd1), ``v, Qv0, Rv0`` (obltr). Every design accepts
-(and ignores) the parameters of the others, so a CLI can pass one parameter set.
-The higher relative-degree designs ``rd2``, ``rd3`` and ``rd`` (any ``r``, with ``r=N``)
-are registered here as well; :func:`register` adds user designs.
+``eps, rho, mu, shift, QI`` (rd1), ``v, Qv0, Rv0`` (obltr), ``a, eps_margin, ...``
+(rd2, rd3, rd). **No option is silently ignored**: every registered design refuses a
+parameter it does not use with a :class:`~vfa.controller.errors.DesignError` that names
+the parameter, the design, the design(s) that do use it (or the closest accepted name),
+and the parameters the design accepts (:data:`DESIGN_PARAMS`, derived from the design
+functions' signatures) - in the style of python-control refusing unknown keywords.
+The higher relative-degree designs ``rd2``, ``rd3`` and ``rd`` (any ``r``, with ``r=N``;
+``rd4`` ... ``rd9`` fix ``r``) are registered here as well; :func:`register` adds user
+designs.
 
 Every record has ``to_dict()`` (JSON-ready) and ``from_dict`` (see :data:`RECORDS`,
 :func:`design_from_dict`).
@@ -17,11 +22,19 @@ True
 >>> rec = DESIGNS["lqr"](thesis_plant_4_43(), Q=[1, 1, .01, .01, .01], R=10)
 >>> design_from_dict(rec.to_dict()).K.shape
 (1, 5)
+>>> try:
+...     DESIGNS["lqr"](thesis_plant_4_43(), rho=5)
+... except DesignError as exc:
+...     print(exc)
+design lqr does not use parameter 'rho' (it is an rd1 parameter); lqr accepts: Q, R, margins
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+import difflib
+import inspect
+import re
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 from vfa.model.provenance import ProvenanceError, read_json, verify_content_hash
@@ -33,17 +46,40 @@ from .obltr import OBLTRDesign, design_obltr
 from .plant import Plant, to_jsonable
 from .rd2 import design_rd2
 from .rd3 import design_rd3
-from .rd_general import RdDesign, design_rd, f_operator
+from .rd_general import RD_PARAMS, RdDesign, design_rd, f_operator
 from .spr import RD1Design, design_spr
 
-__all__ = ["DESIGNS", "RECORDS", "register", "design_lqr", "design_rd1", "design_obltr",
-           "design_rd_any", "design_from_dict", "load_design", "RD_PARAMS", "IGNORED_PARAMS"]
+__all__ = ["DESIGNS", "RECORDS", "DESIGN_PARAMS", "register", "design_lqr", "design_rd1",
+           "design_obltr", "design_rd_any", "design_from_dict", "load_design",
+           "signature_params", "accepted_params", "unused_parameters_error", "reject_unused"]
 
 
 def design_rd1(plant: Plant, **params: Any) -> RD1Design:
     """Relative-degree-one SPR/LTR design (Steps 4.1-4.6); see
     :func:`vfa.controller.spr.design_spr` for the parameters."""
     return design_spr(plant, **params)
+
+
+def signature_params(func: Callable[..., Any], exclude: Iterable[str] = ()) -> tuple[str, ...]:
+    """The keyword parameters of a design function, in signature order (``plant``, ``*args``,
+    ``**kwargs`` and ``exclude`` left out).
+
+    Examples
+    --------
+    >>> signature_params(design_lqr)
+    ('Q', 'R', 'margins')
+    """
+    skip = {"plant", *exclude}
+    kinds = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
+    return tuple(p.name for p in inspect.signature(func).parameters.values()
+                 if p.kind in kinds and p.name not in skip)
+
+
+def _merge(*groups: Iterable[str]) -> tuple[str, ...]:
+    out: list[str] = []
+    for g in groups:
+        out.extend(k for k in g if k not in out)
+    return tuple(out)
 
 
 #: name -> design function ``f(plant, **params) -> record``.
@@ -53,15 +89,125 @@ DESIGNS: dict[str, Callable[..., Any]] = {
     "obltr": design_obltr,
 }
 
+#: name -> the parameters the design accepts (every other keyword is refused); ``None``
+#: for a user design registered without a parameter list whose signature takes ``**kw``.
+#: ``rd`` lists only ``r``: with ``r=N`` it accepts ``r`` and the parameters of ``rdN``
+#: (:func:`accepted_params`).
+DESIGN_PARAMS: dict[str, tuple[str, ...] | None] = {
+    "lqr": signature_params(design_lqr),
+    "rd1": signature_params(design_spr),
+    "obltr": signature_params(design_obltr),
+}
+
 #: record ``kind`` -> record class (with ``from_dict``).
 RECORDS: dict[str, type] = {"lqr": LQRDesign, "rd1": RD1Design, "obltr": OBLTRDesign}
 
 
-def register(name: str, func: Callable[..., Any], record: type | None = None) -> None:
-    """Add a design (and its record class, keyed by the record's ``kind``)."""
+def register(name: str, func: Callable[..., Any], record: type | None = None,
+             params: Sequence[str] | None = None) -> None:
+    """Add a design (and its record class, keyed by the record's ``kind``).
+
+    ``params``: the parameters the design accepts (default: the keyword parameters of
+    ``func``'s signature, unknown if it only takes ``**kwargs``); used by the error messages
+    of :func:`unused_parameters_error`. The design itself must refuse the others
+    (:func:`reject_unused`).
+    """
     DESIGNS[name] = func
+    if params is None:
+        has_var_kw = any(p.kind is inspect.Parameter.VAR_KEYWORD
+                         for p in inspect.signature(func).parameters.values())
+        own = signature_params(func)
+        DESIGN_PARAMS[name] = own if own or not has_var_kw else None
+    else:
+        DESIGN_PARAMS[name] = tuple(params)
     if record is not None:
         RECORDS[name] = record
+
+
+def accepted_params(name: str, r: int | None = None) -> tuple[str, ...]:
+    """Parameters design ``name`` accepts (``name="rd"``: ``r`` and those of ``rd{r}``;
+    relative degrees without a registered ``rdN``: those of
+    :func:`~vfa.controller.rd_general.design_rd`).
+
+    Examples
+    --------
+    >>> accepted_params("rd", r=4)[:4]
+    ('r', 'a', 'Q', 'R')
+    """
+    if name == "rd":
+        if r is None:
+            return ("r",)
+        return _merge(("r",), DESIGN_PARAMS.get(f"rd{int(r)}") or RD_PARAMS)
+    return DESIGN_PARAMS.get(name) or ()
+
+
+def _rd_index(name: str) -> int | None:
+    mt = re.fullmatch(r"rd(\d+)", name)
+    return int(mt.group(1)) if mt else None
+
+
+def _join_designs(names: Sequence[str]) -> str:
+    """``rd2, rd3, rd4-rd9`` (runs of three or more consecutive ``rdN``, N >= 4, collapsed)."""
+    out: list[str] = []
+    run: list[str] = []
+
+    def flush() -> None:
+        out.extend([f"{run[0]}-{run[-1]}"] if len(run) >= 3 else run)
+        run.clear()
+
+    for n in names:
+        k = _rd_index(n)
+        if k is not None and k >= 4 and run and _rd_index(run[-1]) == k - 1:
+            run.append(n)
+            continue
+        flush()
+        (run if k is not None and k >= 4 else out).append(n)
+    flush()
+    return ", ".join(out)
+
+
+def _owners(param: str, design: str) -> list[str]:
+    return [n for n, ps in DESIGN_PARAMS.items() if n != design and ps and param in ps]
+
+
+def _why(param: str, design: str, accepted: Sequence[str]) -> str:
+    owners = _owners(param, design)
+    if len(owners) == 1:
+        art = "an" if owners[0][:1].lower() in "aefhilmnorsx" else "a"
+        return f"it is {art} {owners[0]} parameter"
+    if owners:
+        return f"it is a parameter of {_join_designs(owners)}"
+    lower = {a.lower(): a for a in accepted}
+    close = difflib.get_close_matches(param.lower(), list(lower), n=1)
+    return "no design has it" + (f"; did you mean {lower[close[0]]!r}?" if close else "")
+
+
+def unused_parameters_error(design: str, unknown: Iterable[str],
+                            accepted: Sequence[str] | None = None) -> DesignError:
+    """The :class:`DesignError` for parameters ``unknown`` that design ``design`` does not
+    use: names each parameter, who uses it (or the closest accepted name), and what
+    ``design`` accepts (default :data:`DESIGN_PARAMS` ``[design]``).
+
+    Examples
+    --------
+    >>> print(unused_parameters_error("rd1", ["rhoo"], ("Q", "R", "rho")))
+    design rd1 does not use parameter 'rhoo' (no design has it; did you mean 'rho'?); \
+rd1 accepts: Q, R, rho
+    """
+    acc = tuple(accepted_params(design) if accepted is None else accepted)
+    items = [f"{k!r} ({_why(k, design, acc)})" for k in sorted(unknown)]
+    noun = "parameter" if len(items) == 1 else "parameters"
+    return DesignError(f"design {design} does not use {noun} {', '.join(items)}; "
+                       f"{design} accepts: {', '.join(acc)}")
+
+
+def reject_unused(design: str, unknown: Iterable[str],
+                  accepted: Sequence[str] | None = None) -> None:
+    """Raise :func:`unused_parameters_error` when ``unknown`` is not empty (the check every
+    design function runs first, before any computation)."""
+    unknown = list(unknown)
+    if unknown:
+        raise unused_parameters_error(design, unknown, accepted)
 
 
 def load_design(path: Any) -> Any:
@@ -100,39 +246,14 @@ def design_from_dict(d: dict[str, Any]) -> Any:
     return RECORDS[kind].from_dict(d)
 
 
-#: Parameters understood by the rd2/rd3/rd designs.
-RD_PARAMS = frozenset({"a", "Q", "R", "eps", "shift", "QI", "eps_margin", "Lambda_max",
-                       "Psi_max", "gamma", "squaring_lqr", "Q22", "R22", "mu_xi", "mu_nu",
-                       "margins", "eps_rule", "output_scaling"})
-#: Parameters of other designs (rd1/obltr) that rd2/rd3/rd accept and ignore (D1's rule).
-IGNORED_PARAMS = frozenset({"rho", "mu", "pshift", "v", "Qv0", "Rv0", "Theta_max", "l_phi",
-                            "S_variant", "squaring", "rho_factor", "eps_factor"})
-
-
-def _split(params: Mapping[str, Any], r: int) -> dict[str, Any]:
-    unknown = set(params) - RD_PARAMS - IGNORED_PARAMS - {"r"}
-    if unknown:
-        raise DesignError(f"unknown parameter(s) for rd{r}: {', '.join(sorted(unknown))}")
-    out = {k: v for k, v in params.items() if k in RD_PARAMS}
-    if r != 3:
-        for k in ("gamma", "mu_xi", "mu_nu"):
-            out.pop(k, None)
-    if r < 2:
-        for k in ("a", "gamma", "eps_margin", "Q22", "R22"):
-            out.pop(k, None)
-    return out
-
-
-def _rd2(plant: Plant, **params: Any) -> RdDesign:
-    return design_rd2(plant, **_split(params, 2))
-
-
-def _rd3(plant: Plant, **params: Any) -> RdDesign:
-    return design_rd3(plant, **_split(params, 3))
-
-
 def design_rd_any(plant: Plant, r: Any = None, **params: Any) -> Any:
-    """Design for relative degree ``r`` (dispatch in the module docstring).
+    """Design for relative degree ``r``: ``r = 1`` -> ``rd1``, ``2`` -> ``rd2``, ``3`` ->
+    ``rd3``, ``r >= 4`` -> :func:`~vfa.controller.rd_general.design_rd` with the filters,
+    the high-order tuner and ``F_r^i`` (7.6) added to ``extras``.
+
+    Accepts ``r`` and exactly the parameters of ``rd{r}`` (:func:`accepted_params`); every
+    other parameter raises :class:`DesignError` (e.g. ``Lambda_max`` for ``r >= 4``: no
+    bound of the thesis uses it there).
 
     Examples
     --------
@@ -143,16 +264,15 @@ def design_rd_any(plant: Plant, r: Any = None, **params: Any) -> Any:
     if r is None:
         raise DesignError("design 'rd' needs the relative degree: --param r=N")
     r = int(float(r))
+    acc = accepted_params("rd", r)
+    reject_unused(f"rd (r={r})", [k for k in params if k not in acc], acc)
     if r == 1:
         return DESIGNS["rd1"](plant, **params)
     if r == 2:
-        return _rd2(plant, **params)
+        return design_rd2(plant, **params)
     if r == 3:
-        return _rd3(plant, **params)
-    kw = _split(params, r)
-    for k in ("Lambda_max", "Psi_max"):
-        kw.pop(k, None)
-    d = design_rd(plant, r, **kw)
+        return design_rd3(plant, **params)
+    d = design_rd(plant, r, **params)
     return d.with_extras(
         filters={k: f.to_dict() for k, f in rd_filters(d.coeffs).items()},
         tuner=to_jsonable(high_order_tuner(d.coeffs, plant.m)),
@@ -161,9 +281,21 @@ def design_rd_any(plant: Plant, r: Any = None, **params: Any) -> Any:
     )
 
 
-register("rd2", _rd2, RdDesign)
-register("rd3", _rd3, RdDesign)
-register("rd", design_rd_any)
+def _design_fixed_r(r: int) -> Callable[..., Any]:
+    """The registered ``rd{r}`` (``r >= 4``): :func:`design_rd_any` with ``r`` fixed."""
+    def design(plant: Plant, **params: Any) -> Any:
+        reject_unused(f"rd{r}", [k for k in params if k not in RD_PARAMS], RD_PARAMS)
+        return design_rd_any(plant, r=r, **params)
+
+    design.__name__ = design.__qualname__ = f"design_rd{r}"
+    design.__doc__ = (f"Relative-degree-{r} design: :func:`design_rd_any` with ``r = {r}`` "
+                      "(parameters: :data:`~vfa.controller.rd_general.RD_PARAMS`).")
+    return design
+
+
+register("rd2", design_rd2, RdDesign, params=_merge(signature_params(design_rd2), RD_PARAMS))
+register("rd3", design_rd3, RdDesign, params=_merge(signature_params(design_rd3), RD_PARAMS))
+register("rd", design_rd_any, params=("r",))
 # records of general r have kind "rd4", "rd5", ...: rebuilt by RdDesign as well
 for _r in range(4, 10):
-    register(f"rd{_r}", lambda plant, _r=_r, **kw: design_rd_any(plant, r=_r, **kw), RdDesign)
+    register(f"rd{_r}", _design_fixed_r(_r), RdDesign, params=RD_PARAMS)

@@ -152,7 +152,7 @@ class LQRDesign:
 
 
 def design_lqr(plant: Plant, Q: Any = 1.0, R: Any = 1.0, margins: bool = True,
-               **_ignored: Any) -> LQRDesign:
+               **unknown: Any) -> LQRDesign:
     """Baseline LQR on the augmented plant (Step 4.3); ``u = -K x``.
 
     Parameters
@@ -163,9 +163,9 @@ def design_lqr(plant: Plant, Q: Any = 1.0, R: Any = 1.0, margins: bool = True,
         State and input weights (scalar = times identity; 1-D = diagonal).
     margins : bool
         Also compute the margins of ``L_u* = K (sI - A)^-1 B``.
-    **_ignored
-        Other CLI parameters (``eps``, ``rho``, ...) are accepted and ignored so that
-        every registered design has the same call signature.
+    **unknown
+        Refused: any other keyword (e.g. another design's ``eps``, ``rho``) raises
+        :class:`DesignError` naming it (no option is silently ignored).
 
     Examples
     --------
@@ -174,6 +174,10 @@ def design_lqr(plant: Plant, Q: Any = 1.0, R: Any = 1.0, margins: bool = True,
     >>> round(d.margins.classical.pm_deg, 1)  # classical PM of the LQR loop
     101.1
     """
+    if unknown:
+        from .designs import reject_unused
+
+        reject_unused("lqr", unknown)
     K, X = lqr_gain(plant.A, plant.B, Q, R)
     mg = None
     if margins:

@@ -151,56 +151,71 @@ def kyp_certificate_search(A, L, C, Bbar, S, *, B=None, Theta=None, Lambda=None,
     return P, cert_of(P)
 
 
-def min_trace_P0(A, L, C, Bbar, S, *,
-                 starts: tuple[float, ...] = (1.0,)):
-    """(4.54): ``min Tr(W_p^T W_p)`` s.t. ``W_p > 0``, ``(A - LC)^T P + P (A - LC) < 0``,
-    ``P = Cw^T (Cw Bbar)^-1 Cw + N^T W_p N`` with ``Cw = S C``.
+@dataclass(frozen=True, eq=False)
+class _TraceProblem:
+    """The decision variable of (4.54): ``P = P_0 + N^T W_p N`` with
+    ``P_0 = Cw^T (Cw Bbar)^-1 Cw`` (Lemma 3.5: every ``P`` with ``P Bbar = Cw^T``) and
+    ``W_p = sum_ij x_ij E_ij`` over the symmetric basis ``E_ij`` (upper triangle ``iu``);
+    the Lyapunov matrix ``(A - LC)^T P + P (A - LC) = lyap0 + sum_ij x_ij D_ij`` is affine
+    in ``x``."""
 
-    Solved without an SDP parser (the thesis used Yalmip). The problem is convex with a
-    strictly convex objective, so its minimiser is unique: SLSQP on the entries of the
-    symmetric ``W_p`` (constraint ``lambda_max(Lyap) <= -margin``, from several starting
-    points) finds a strictly feasible point, then a log-barrier path (damped Newton on
-    ``Tr(W_p^2) - mu (log det(-Lyap) + log det W_p)``, ``mu -> 1e-12``) converges to the
-    minimiser independently of round-off (SLSQP alone stalls on the non-smooth
-    ``lambda_max`` constraint). The minimiser lies on the boundary of the feasible set (the
-    Lyapunov expression is only semidefinite there), so the returned ``lyap_max_eig`` is
-    ~0 and the point does not by itself give a strict certificate.
+    P0: np.ndarray
+    N: np.ndarray
+    iu: tuple[np.ndarray, np.ndarray]
+    basis: list
+    dlyap: list
+    lyap0: np.ndarray
 
-    Returns
-    -------
-    P0 : ndarray
-    lyap_max_eig : float
-    trace_WpWp : float
-    """
+    @classmethod
+    def build(cls, A, L, C, Bbar, S) -> _TraceProblem:
+        """The pieces for ``Cw = S C`` and ``A - L C``."""
+        A = np.asarray(A, dtype=float)
+        Cs = S @ C
+        _, N = null_pair(Bbar, Cs)
+        k = N.shape[0]
+        P0 = Cs.T @ np.linalg.solve(Cs @ Bbar, Cs)
+        P0 = 0.5 * (P0 + P0.T)
+        Acl = A - L @ C
+        iu = np.triu_indices(k)
+        basis = []
+        for i, j in zip(*iu, strict=True):
+            E = np.zeros((k, k))
+            E[i, j] = E[j, i] = 1.0
+            basis.append(E)
+        dlyap = [Acl.T @ N.T @ E @ N + N.T @ E @ N @ Acl for E in basis]
+        return cls(P0=P0, N=N, iu=iu, basis=basis, dlyap=dlyap, lyap0=Acl.T @ P0 + P0 @ Acl)
+
+    @property
+    def k(self) -> int:
+        """Size of ``W_p`` (``n - p``)."""
+        return self.N.shape[0]
+
+    def W_of(self, x):
+        """``W_p(x)``."""
+        return sum(xi * E for xi, E in zip(x, self.basis, strict=True))
+
+    def lyap(self, x):
+        """The Lyapunov matrix at ``x``."""
+        return self.lyap0 + sum(xi * D for xi, D in zip(x, self.dlyap, strict=True))
+
+    def lmax(self, x) -> float:
+        """Its largest eigenvalue (must be < 0)."""
+        return float(np.max(np.linalg.eigvalsh(self.lyap(x))))
+
+    def result(self, x):
+        """``(P, lambda_max, Tr(W_p^T W_p))`` at ``x``."""
+        W = self.W_of(x)
+        return self.P0 + self.N.T @ W @ self.N, self.lmax(x), float(np.sum(W**2))
+
+
+def _strictly_feasible_start(tp: _TraceProblem, starts: tuple[float, ...]) -> np.ndarray:
+    """Step 1 of the (4.54) solver: SLSQP on ``Tr(W_p^2)`` subject to
+    ``lambda_max(Lyap) <= -1e-3 max(1, ||lyap0||)`` and ``W_p >= 0`` from ``s0 I`` for each
+    start; the best feasible result (or the best infeasible one)."""
     from scipy.optimize import minimize as _minimize
 
-    A = np.asarray(A, dtype=float)
-    Cs = S @ C
-    _, N = null_pair(Bbar, Cs)
-    k = N.shape[0]
-    P0 = Cs.T @ np.linalg.solve(Cs @ Bbar, Cs)
-    P0 = 0.5 * (P0 + P0.T)
-    Acl = A - L @ C
-    iu = np.triu_indices(k)
-    basis = []
-    for i, j in zip(*iu, strict=True):
-        E = np.zeros((k, k))
-        E[i, j] = E[j, i] = 1.0
-        basis.append(E)
-    dlyap = [Acl.T @ N.T @ E @ N + N.T @ E @ N @ Acl for E in basis]
-    lyap0 = Acl.T @ P0 + P0 @ Acl
-
-    def W_of(x):
-        return sum(xi * E for xi, E in zip(x, basis, strict=True))
-
-    def lyap(x):
-        return lyap0 + sum(xi * D for xi, D in zip(x, dlyap, strict=True))
-
-    def lmax(x):
-        return float(np.max(np.linalg.eigvalsh(lyap(x))))
-
-    # 1) a strictly feasible point (SLSQP with a margin)
-    scale = max(1.0, float(np.linalg.norm(lyap0, 2)))
+    W_of, lmax, k, iu = tp.W_of, tp.lmax, tp.k, tp.iu
+    scale = max(1.0, float(np.linalg.norm(tp.lyap0, 2)))
     cons = [{"type": "ineq", "fun": lambda x: -lmax(x) - 1e-3 * scale},
             {"type": "ineq", "fun": lambda x: float(np.min(np.linalg.eigvalsh(W_of(x))))}]
     best = None
@@ -211,11 +226,15 @@ def min_trace_P0(A, L, C, Bbar, S, *,
         key = (not feasible, r.fun)
         if best is None or key < best[0]:
             best = (key, r.x)
-    x = np.array(best[1], dtype=float)
-    if lmax(x) >= 0 or np.min(np.linalg.eigvalsh(W_of(x))) <= 0:
-        return P0 + N.T @ W_of(x) @ N, lmax(x), float(np.sum(W_of(x) ** 2))
+    return np.array(best[1], dtype=float)
 
-    # 2) log-barrier path following (damped Newton, exact gradient and Hessian)
+
+def _barrier_path(tp: _TraceProblem, x: np.ndarray) -> np.ndarray:
+    """Step 2 of the (4.54) solver: damped Newton (exact gradient and Hessian) on
+    ``Tr(W_p^2) - mu (log det(-Lyap) + log det W_p)`` along ``mu = 1e-2 Tr(W_p^2) ... 1e-12``
+    from a strictly feasible ``x``."""
+    basis, dlyap, lyap, W_of = tp.basis, tp.dlyap, tp.lyap, tp.W_of
+
     def phi(x, mu):
         M, W = -lyap(x), W_of(x)
         lm, lw = np.linalg.eigvalsh(M), np.linalg.eigvalsh(W)
@@ -247,8 +266,46 @@ def min_trace_P0(A, L, C, Bbar, S, *,
             while phi(x + t * dx, mu) > f0 + 0.25 * t * (g @ dx) and t > 1e-12:
                 t *= 0.5
             x = x + t * dx
-    W = W_of(x)
-    return P0 + N.T @ W @ N, lmax(x), float(np.sum(W**2))
+    return x
+
+
+def min_trace_P0(A, L, C, Bbar, S, *,
+                 starts: tuple[float, ...] = (1.0,)):
+    """(4.54): ``min Tr(W_p^T W_p)`` s.t. ``W_p > 0``, ``(A - LC)^T P + P (A - LC) < 0``,
+    ``P = Cw^T (Cw Bbar)^-1 Cw + N^T W_p N`` with ``Cw = S C``.
+
+    Solved without an SDP parser (the thesis used Yalmip). The problem is convex with a
+    strictly convex objective, so its minimiser is unique: SLSQP on the entries of the
+    symmetric ``W_p`` (constraint ``lambda_max(Lyap) <= -margin``, from several starting
+    points) finds a strictly feasible point (:func:`_strictly_feasible_start`), then a
+    log-barrier path (damped Newton on ``Tr(W_p^2) - mu (log det(-Lyap) + log det W_p)``,
+    ``mu -> 1e-12``, :func:`_barrier_path`) converges to the minimiser independently of
+    round-off (SLSQP alone stalls on the non-smooth ``lambda_max`` constraint). The
+    minimiser lies on the boundary of the feasible set (the Lyapunov expression is only
+    semidefinite there), so the returned ``lyap_max_eig`` is ~0 and the point does not by
+    itself give a strict certificate.
+
+    Returns
+    -------
+    P0 : ndarray
+    lyap_max_eig : float
+    trace_WpWp : float
+
+    Examples
+    --------
+    >>> from vfa.controller.plants import thesis_plant_4_43
+    >>> P = thesis_plant_4_43()
+    >>> d = design_obltr(P, Q=[1, 1, .01, .01, .01], R=10, v=6e-4, Qv0=1, Rv0=1e4,
+    ...                  certify=False, margins=False)
+    >>> P0, lmax, tr = min_trace_P0(P.A, d.L_v, P.C, d.Bbar1, d.W)
+    >>> abs(lmax) < 1e-6, round(tr)   # boundary point of (4.54)
+    (True, 2043)
+    """
+    tp = _TraceProblem.build(A, L, C, Bbar, S)
+    x = _strictly_feasible_start(tp, starts)                   # 1) strictly feasible point
+    if tp.lmax(x) >= 0 or np.min(np.linalg.eigvalsh(tp.W_of(x))) <= 0:
+        return tp.result(x)
+    return tp.result(_barrier_path(tp, x))                     # 2) log-barrier path
 
 
 @dataclass(frozen=True, eq=False)
@@ -334,7 +391,7 @@ class OBLTRDesign:
 def design_obltr(plant: Plant, Q: Any = 1.0, R: Any = 1.0, v: float = 1e-3, Qv0: Any = 1.0,
                  Rv0: Any = 1.0, shift: float = 0.0, squaring_lqr: str | bool = "auto",
                  certify: bool = True, min_trace: bool = False, check_assumptions: bool = True,
-                 margins: bool = True, **_ignored: Any) -> OBLTRDesign:
+                 margins: bool = True, **unknown: Any) -> OBLTRDesign:
     """OBLTR observer (4.35)-(4.39) with the LQR ``K`` of Step 4.3.
 
     Parameters
@@ -348,7 +405,15 @@ def design_obltr(plant: Plant, Q: Any = 1.0, R: Any = 1.0, v: float = 1e-3, Qv0:
         Search a KYP certificate ``P`` (:func:`kyp_certificate_search`).
     min_trace : bool
         Also compute ``P0*`` of (4.54) (:func:`min_trace_P0`; boundary point, ~0.5 s).
+    squaring_lqr, check_assumptions, margins
+        Case II option (C.20); run Step 4.1 first; compute the input-loop margins.
+
+    Any other keyword raises :class:`DesignError` naming it.
     """
+    if unknown:
+        from .designs import reject_unused
+
+        reject_unused("obltr", unknown)
     if check_assumptions:
         check_rd1_assumptions(plant)
     A, B, C = plant.A, plant.B, plant.C

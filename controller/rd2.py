@@ -48,7 +48,7 @@ import scipy.linalg as sla
 from .errors import DesignError
 from .filters import rd_filters
 from .plant import Plant
-from .rd_general import RdDesign, design_rd, eps_bound_terms, spectral_norm
+from .rd_general import RD_PARAMS, RdDesign, design_rd, eps_bound_terms, spectral_norm
 
 __all__ = ["bound_5_16", "design_rd2", "DEFAULTS_RD2"]
 
@@ -123,8 +123,10 @@ def design_rd2(plant: Plant, *, a: Any = None, Lambda_max: float = 2.0, Psi_max:
         Bounds of Assumptions 5.6-5.7 (default 2 and 30, Section 5.4); ``Psi_max``
         enters (5.16).
     **params
-        ``Q, R, eps, shift, QI, eps_margin, squaring_lqr, Q22, R22`` of
-        :func:`~vfa.controller.rd_general.design_rd`.
+        ``Q, R, eps, shift, QI, eps_margin, eps_rule, output_scaling, squaring_lqr, Q22,
+        R22, check_assumptions, margins`` of :func:`~vfa.controller.rd_general.design_rd`
+        (:data:`~vfa.controller.rd_general.RD_PARAMS`); any other keyword raises
+        :class:`DesignError` naming it.
 
     Returns
     -------
@@ -132,6 +134,11 @@ def design_rd2(plant: Plant, *, a: Any = None, Lambda_max: float = 2.0, Psi_max:
         ``name = "rd2"``; ``extras`` holds the bound detail, ``S2``, the filters and the
         parameter dimensions.
     """
+    unknown = [k for k in params if k not in RD_PARAMS]
+    if unknown:
+        from .designs import reject_unused
+
+        reject_unused("rd2", unknown)
     if not (Psi_max > 0 and Lambda_max > 0):
         raise DesignError("Psi_max and Lambda_max must be positive")
 

@@ -54,7 +54,7 @@ import scipy.linalg as sla
 from .errors import DesignError
 from .filters import high_order_tuner, rd_filters
 from .plant import Plant, to_jsonable
-from .rd_general import RdDesign, design_rd, eps_bound_terms, f_operator, spectral_norm
+from .rd_general import RD_PARAMS, RdDesign, design_rd, eps_bound_terms, f_operator, spectral_norm
 
 __all__ = ["bound_6_56", "tuner_gains", "design_rd3", "DEFAULTS_RD3"]
 
@@ -128,6 +128,30 @@ def tuner_gains(tuner: dict[str, np.ndarray], S: np.ndarray, C: np.ndarray, n: i
             "lambda_Q": lambda_Q, "P_H_norm": spectral_norm(P_H)}
 
 
+def _tuner_step(d: RdDesign, Lambda_max: float, gamma: float, mu_xi: float | None,
+                mu_nu: float | None) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """Step 6.6: the high-order tuner (6.80)-(6.82) and its gains (6.84), with
+    ``lambda_Q`` the smallest eigenvalue of the certificate's
+    ``Q = -[(A - LC)^T P + P (A - LC)]`` (6.85); ``mu_xi`` / ``mu_nu`` override (6.84)
+    (``mu_rule = "given"``). Returns ``(tuner, gains)``."""
+    plant = d.plant
+    Acl = plant.A - d.L @ plant.C
+    Qc = -(Acl.T @ d.P + d.P @ Acl)
+    lam_Q = float(np.min(np.linalg.eigvalsh(0.5 * (Qc + Qc.T))))
+    tuner = high_order_tuner(d.coeffs, plant.m)
+    gains: dict[str, Any] = tuner_gains(tuner, d.S, plant.C, plant.n, plant.m, lam_Q,
+                                        Lambda_max, gamma)
+    gains["mu_rule"] = "(6.84)"
+    if mu_xi is not None or mu_nu is not None:
+        for k, v in (("mu_xi", mu_xi), ("mu_nu", mu_nu)):
+            if v is not None:
+                if not v >= 0:
+                    raise DesignError(f"{k} must be >= 0, got {v}")
+                gains[k] = float(v)
+        gains["mu_rule"] = "given"
+    return tuner, gains
+
+
 def design_rd3(plant: Plant, *, a: Any = None, Lambda_max: float = 2.0, Psi_max: float = 30.0,
                gamma: float = 1.0, mu_xi: float | None = None, mu_nu: float | None = None,
                **params: Any) -> RdDesign:
@@ -147,30 +171,26 @@ def design_rd3(plant: Plant, *, a: Any = None, Lambda_max: float = 2.0, Psi_max:
         Override the varying-gain coefficients of (6.83) (default: (6.84); recorded as
         ``mu_rule``).
     **params
-        ``Q, R, eps, shift, QI, eps_margin, squaring_lqr, Q22, R22``.
+        ``Q, R, eps, shift, QI, eps_margin, eps_rule, output_scaling, squaring_lqr, Q22,
+        R22, check_assumptions, margins`` of :func:`~vfa.controller.rd_general.design_rd`
+        (:data:`~vfa.controller.rd_general.RD_PARAMS`); any other keyword raises
+        :class:`DesignError` naming it.
     """
+    unknown = [k for k in params if k not in RD_PARAMS]
+    if unknown:
+        from .designs import reject_unused
+
+        reject_unused("rd3", unknown)
     if not (Psi_max > 0 and Lambda_max > 0 and gamma > 0):
         raise DesignError("Psi_max, Lambda_max and gamma must be positive")
 
     def bound(**kw: Any) -> dict[str, float]:
         return bound_6_56(Psi_max=Psi_max, **kw)
 
-    d = design_rd(plant, 3, a=a, eps_bound_fn=bound, name="rd3", **params)
+    d = design_rd(plant, 3, a=a, eps_bound_fn=bound, name="rd3", **params)  # Steps 6.1-6.5
     n, m, p = plant.n, plant.m, plant.p
     A, B3 = plant.A, plant.B
-    Acl = A - d.L @ plant.C
-    Qc = -(Acl.T @ d.P + d.P @ Acl)
-    lam_Q = float(np.min(np.linalg.eigvalsh(0.5 * (Qc + Qc.T))))
-    tuner = high_order_tuner(d.coeffs, m)
-    gains = tuner_gains(tuner, d.S, plant.C, n, m, lam_Q, Lambda_max, gamma)
-    gains["mu_rule"] = "(6.84)"
-    if mu_xi is not None or mu_nu is not None:
-        for k, v in (("mu_xi", mu_xi), ("mu_nu", mu_nu)):
-            if v is not None:
-                if not v >= 0:
-                    raise DesignError(f"{k} must be >= 0, got {v}")
-                gains[k] = float(v)
-        gains["mu_rule"] = "given"
+    tuner, gains = _tuner_step(d, Lambda_max, gamma, mu_xi, mu_nu)            # Step 6.6
     Bb3 = np.hstack([B3, d.B_s1])
     F3 = {f"F_3^{i}": list(f_operator(A, B3, d.coeffs, i)) for i in (2, 3)}
     F3bar = {f"Fbar_3^{i}": list(f_operator(A, Bb3, d.coeffs, i)) for i in (2, 3)}

@@ -66,6 +66,7 @@ True
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -113,6 +114,7 @@ __all__ = [
     "choose_eps",
     "RdDesign",
     "design_rd",
+    "RD_PARAMS",
 ]
 
 #: A bound above this is "unusable" (L would be ~1e6 times B S: numerically meaningless).
@@ -802,29 +804,118 @@ class RdDesign:
         )
 
 
-def design_rd(
-    plant: Plant,
-    r: int,
-    *,
-    a: Any = None,
-    Q: Any = 1.0,
-    R: Any = 1.0,
-    eps: float | None = None,
-    shift: float = 0.0,
-    QI: Any = None,
-    eps_margin: float = 1.1,
-    eps_rule: str = "bound",
-    output_scaling: Any = None,
-    squaring_lqr: str | bool = "auto",
-    Q22: Any = 1.0,
-    R22: Any = 1.0,
-    eps_bound_fn: Callable[..., float] | None = None,
-    name: str | None = None,
-    check_assumptions: bool = True,
-    margins: bool = False,
-    **unused: Any,
-) -> RdDesign:
-    """Design for a plant of uniform relative degree ``r`` (module docstring).
+def _squared_up_path(plant: Plant, coeffs: np.ndarray, r: int, paths: tuple[np.ndarray, ...],
+                     squaring_lqr: str | bool, Q22: Any, R22: Any):
+    """Step 5.4 / 6.4 (non-square plants only): ``B_s1`` of Lemma 5.1 / 6.10
+    (:func:`square_up_rd`), :math:`\\bar B^1 = [B_r^1, B_{s1}]` and the transmission zeros
+    of :math:`\\{A, [B_r, B_{s1}], C\\}`. Square plants: no pseudo-inputs.
+
+    Returns ``(squaring record or None, B_s1, Bbar1, zeros)``.
+    """
+    A, Br, C = plant.A, plant.B, plant.C
+    if plant.p > plant.m:
+        sq = square_up_rd(A, Br, C, coeffs, r, lqr=squaring_lqr, Q22=Q22, R22=R22)
+        B_s1 = sq.B_s1
+    else:
+        sq, B_s1 = None, np.zeros((plant.n, 0))
+    Bbar1 = np.hstack([paths[0], B_s1])
+    zeros = transmission_zeros(A, np.hstack([Br, B_s1]), C)
+    return sq, B_s1, Bbar1, zeros
+
+
+@dataclass(frozen=True, eq=False)
+class _RdObserver:
+    """Result of Step 5.5 / 6.5: the SPR pair, its certificate and how eps was chosen."""
+
+    dvec: np.ndarray
+    pieces: KypPieces
+    S: np.ndarray
+    Rinv: np.ndarray
+    L: np.ndarray
+    P: np.ndarray
+    W: np.ndarray
+    method: str
+    cert: SPRCertificate
+    eps: float
+    rule: str
+    e_min: float
+    bound: float
+    bound_info: dict
+
+
+def _spr_candidate(A: np.ndarray, C: np.ndarray, Bbar1: np.ndarray, pc: KypPieces,
+                   dvec: np.ndarray, shift: float, QI: Any, e: float):
+    """(5.13)-(5.15) / (6.53)-(6.55) at ``eps = e`` (:func:`spr_pair`) with the certificate
+    candidate of :func:`certificate_P` that has the largest normalised Lyapunov margin,
+    checked by :func:`~vfa.controller.certificates.check_spr`.
+
+    Returns ``(S, R^-1, L, P, W, method, certificate)``.
+    """
+    S, Rinv, L = spr_pair(A, Bbar1, C, e, shift, d=dvec)
+    Acl = A - L @ C
+    nA = max(np.linalg.norm(Acl, 2), 1e-300)
+
+    def score(P_: np.ndarray) -> float | None:
+        c = check_spr(A, L, C, Bbar1, S, P_)
+        return -c.lyap_max_eig / (np.linalg.norm(P_, 2) * nA) if c.certified else None
+
+    P, W, method = certificate_P(pc, e, QI, A, score=score)
+    return S, Rinv, L, P, W, method, check_spr(A, L, C, Bbar1, S, P)
+
+
+def _observer_step(plant: Plant, coeffs: np.ndarray, Bbar1: np.ndarray, B_s1: np.ndarray, *,
+                   eps: float | None, shift: float, QI: Any, eps_margin: float, eps_rule: str,
+                   output_scaling: Any, eps_bound_fn: Callable[..., Any] | None
+                   ) -> _RdObserver:
+    """Step 5.5 / 6.5: epsilon by (5.16) / (6.56) (``eps_bound_fn``) or the certificate
+    search (:func:`choose_eps`), then the SPR pair ``S`` (5.13)/(6.53), ``L``
+    (5.15)/(6.55) and its certificate ``P``.
+
+    A certificate found by the search but not verified numerically (rounding in
+    ``(A - LC)^T P + P (A - LC)`` at large eps) moves eps further into the feasible set
+    (x1.5 ... x100, recorded in ``rule``).
+    """
+    A, Br, C = plant.A, plant.B, plant.C
+    dvec = output_weights(C, Bbar1, output_scaling)
+    pc = kyp_pieces(A, Bbar1, C, shift, d=dvec)
+    Wfix = None if QI is None else lyapunov_PI(A, pc.M, pc.N, QI)
+
+    def build(e: float):
+        return _spr_candidate(A, C, Bbar1, pc, dvec, shift, QI, e)
+
+    bound = math.inf
+    bound_info: dict[str, Any] = {}
+    if eps_bound_fn is not None:
+        bound_info = eps_bound_fn(A=A, Br=Br, C=C, coeffs=coeffs, Bbar1=Bbar1, B_s1=B_s1,
+                                  pieces=pc)
+        bound = float(bound_info.get("eps_bar", math.inf))
+    eps_used, rule, e_min = choose_eps(pc, eps, bound, lambda e: build(e)[-1], eps_margin, Wfix,
+                                       rule=eps_rule)
+    S, Rinv, L, P, W, method, cert = build(eps_used)
+    if not cert.certified and rule == "certificate-search":
+        # a certificate exists, but at large eps rounding in (A - LC)^T P + P (A - LC) can
+        # swamp its margin: move further into the feasible set until it verifies numerically
+        for f in (1.5, 2.0, 4.0, 10.0, 30.0, 100.0):
+            trial = build(eps_used * f)
+            if trial[-1].certified:
+                eps_used *= f
+                S, Rinv, L, P, W, method, cert = trial
+                rule = f"certificate-search (x{f:g} for numerical verification)"
+                break
+    return _RdObserver(dvec=dvec, pieces=pc, S=S, Rinv=Rinv, L=L, P=P, W=W, method=method,
+                       cert=cert, eps=eps_used, rule=rule, e_min=e_min, bound=bound,
+                       bound_info=bound_info)
+
+
+def design_rd(plant: Plant, r: int, *, a: Any = None, Q: Any = 1.0, R: Any = 1.0,
+              eps: float | None = None, shift: float = 0.0, QI: Any = None,
+              eps_margin: float = 1.1, eps_rule: str = "bound", output_scaling: Any = None,
+              squaring_lqr: str | bool = "auto", Q22: Any = 1.0, R22: Any = 1.0,
+              eps_bound_fn: Callable[..., float] | None = None, name: str | None = None,
+              check_assumptions: bool = True, margins: bool = False,
+              **unknown: Any) -> RdDesign:
+    """Design for a plant of uniform relative degree ``r`` (module docstring): Steps
+    5.1, 5.3-5.5 (``r = 2``), 6.1, 6.3-6.5 (``r = 3``) and their chapter-7 analogues.
 
     Parameters
     ----------
@@ -853,93 +944,88 @@ def design_rd(
         ``None`` = the thesis' ``S = (C Bbar^1)^T``. Recorded as ``extras["output_weights"]``.
     squaring_lqr, Q22, R22
         Options of the Case II squaring-up (C.20).
-    eps_bound_fn : callable, optional
-        ``f(design_so_far_dict) -> float``, the thesis bound ((5.16), (6.56)).
-    name : str
-        Record name (default ``f"rd{r}"``).
-    margins : bool
-        Add the baseline controller's input-loop margins (D1's ``input_loop_margins`` of
-        the observer-based loop (C.48) with ``K``, ``L``) as ``extras["margins"]``,
-        ``extras["classical_margins"]`` (off by default: it dominates the design time).
+    eps_bound_fn, name
+        Set by ``design_rd2`` / ``design_rd3``: the thesis bound (5.16) / (6.56)
+        (``f(**pieces) -> {"eps_bar": ...}``) and the record name (default ``f"rd{r}"``).
+    check_assumptions, margins : bool
+        Run Step 5.1 / 6.1 first; add the baseline input-loop margins of (C.48) with ``K``,
+        ``L`` to ``extras`` (off by default: it dominates the design time).
 
-    Returns
-    -------
-    RdDesign
+    Any other keyword raises :class:`DesignError` (parameters: :data:`RD_PARAMS`).
+
+    Examples
+    --------
+    >>> from vfa.controller.vfa_plant import corrected_5_31
+    >>> d = design_rd(corrected_5_31(), 2, a=0.2)
+    >>> d.name, d.spr.certified, d.L.shape
+    ('rd2', True, (10, 3))
     """
-    if unused:
-        bad = ", ".join(sorted(unused))
-        raise DesignError(f"unknown design parameter(s) for rd{r}: {bad}")
+    if unknown:
+        from .designs import reject_unused
+
+        reject_unused(name or f"design_rd (r={r})", unknown, RD_PARAMS)
     r = int(r)
     if r < 2:
         raise DesignError("design_rd needs r >= 2 (use the rd1 design for r = 1)")
     if not eps_margin >= 1.0:
         raise DesignError(f"eps_margin must be >= 1, got {eps_margin}")
-    A, Br, C = plant.A, plant.B, plant.C
-    n, m, p = plant.n, plant.m, plant.p
+    # Step 5.1 / 6.1 (Step 5.2 / 6.2, the integral errors, is in the plant record)
     report = check_rd_assumptions(plant, r) if check_assumptions else AssumptionReport(())
-    coeffs = filter_coefficients(a, r)
-    paths = input_paths(A, Br, coeffs)
-    if p > m:
-        sq = square_up_rd(A, Br, C, coeffs, r, lqr=squaring_lqr, Q22=Q22, R22=R22)
-        B_s1 = sq.B_s1
-    else:
-        sq, B_s1 = None, np.zeros((n, 0))
-    Bbar1 = np.hstack([paths[0], B_s1])
-    zeros = transmission_zeros(A, np.hstack([Br, B_s1]), C)
-    K, _ = lqr_gain(A, Br, weight_matrix(Q, n, "Q"), weight_matrix(R, m, "R"))
-    dvec = output_weights(C, Bbar1, output_scaling)
-    pc = kyp_pieces(A, Bbar1, C, shift, d=dvec)
-    Wfix = None if QI is None else lyapunov_PI(A, pc.M, pc.N, QI)
+    coeffs = filter_coefficients(a, r)                                    # (6.49)
+    paths = input_paths(plant.A, plant.B, coeffs)                         # (7.2)
+    sq, B_s1, Bbar1, zeros = _squared_up_path(plant, coeffs, r, paths,    # Step 5.4 / 6.4
+                                              squaring_lqr, Q22, R22)
+    K, _ = lqr_gain(plant.A, plant.B, weight_matrix(Q, plant.n, "Q"),     # Step 5.3 / 6.3
+                    weight_matrix(R, plant.m, "R"))
+    obs = _observer_step(plant, coeffs, Bbar1, B_s1, eps=eps, shift=shift, QI=QI,  # 5.5 / 6.5
+                         eps_margin=eps_margin, eps_rule=eps_rule,
+                         output_scaling=output_scaling, eps_bound_fn=eps_bound_fn)
+    return _rd_record(plant, r, name, coeffs, K, paths, sq, B_s1, Bbar1, zeros, report, obs,
+                      options={"Q": Q, "R": R, "eps": eps, "shift": shift, "QI": QI,
+                               "eps_margin": eps_margin, "squaring_lqr": squaring_lqr,
+                               "margins": margins, "eps_rule": eps_rule,
+                               "output_scaling": output_scaling})
 
-    def build(e: float):
-        S, Rinv, L = spr_pair(A, Bbar1, C, e, shift, d=dvec)
-        Acl = A - L @ C
-        nA = max(np.linalg.norm(Acl, 2), 1e-300)
 
-        def score(P_: np.ndarray) -> float | None:
-            c = check_spr(A, L, C, Bbar1, S, P_)
-            return -c.lyap_max_eig / (np.linalg.norm(P_, 2) * nA) if c.certified else None
-
-        P, W, method = certificate_P(pc, e, QI, A, score=score)
-        return S, Rinv, L, P, W, method, check_spr(A, L, C, Bbar1, S, P)
-
-    bound = math.inf
-    bound_info: dict[str, Any] = {}
-    if eps_bound_fn is not None:
-        bound_info = eps_bound_fn(A=A, Br=Br, C=C, coeffs=coeffs, Bbar1=Bbar1, B_s1=B_s1,
-                                  pieces=pc)
-        bound = float(bound_info.get("eps_bar", math.inf))
-    eps_used, rule, e_min = choose_eps(pc, eps, bound, lambda e: build(e)[-1], eps_margin, Wfix,
-                                       rule=eps_rule)
-    S, Rinv, L, P, W, method, cert = build(eps_used)
-    if not cert.certified and rule == "certificate-search":
-        # a certificate exists, but at large eps rounding in (A - LC)^T P + P (A - LC) can
-        # swamp its margin: move further into the feasible set until it verifies numerically
-        for f in (1.5, 2.0, 4.0, 10.0, 30.0, 100.0):
-            trial = build(eps_used * f)
-            if trial[-1].certified:
-                eps_used *= f
-                S, Rinv, L, P, W, method, cert = trial
-                rule = f"certificate-search (x{f:g} for numerical verification)"
-                break
-    params = {"a": coeffs, "Q": weight_matrix(Q, n, "Q").diagonal(),
-              "R": weight_matrix(R, m, "R").diagonal(), "eps": eps, "shift": shift,
-              "QI": QI, "eps_margin": eps_margin, "squaring_lqr": squaring_lqr,
-              "margins": bool(margins), "eps_rule": eps_rule,
-              "output_scaling": output_scaling if output_scaling is None or isinstance(
-                  output_scaling, str) else np.asarray(output_scaling, dtype=float)}
-    extras: dict[str, Any] = {"eps_bound_detail": bound_info} if bound_info else {}
-    if output_scaling is not None:
-        extras["output_weights"] = dvec
-    if margins:
+def _rd_record(plant: Plant, r: int, name: str | None, coeffs: np.ndarray, K: np.ndarray,
+               paths: tuple[np.ndarray, ...], sq: SquaringUp | None, B_s1: np.ndarray,
+               Bbar1: np.ndarray, zeros: np.ndarray, report: AssumptionReport,
+               obs: _RdObserver, options: dict[str, Any]) -> RdDesign:
+    """The frozen :class:`RdDesign` of :func:`design_rd` (``options``: its parameters as
+    given), with the baseline input-loop margins (C.48) in ``extras`` when
+    ``options["margins"]``."""
+    o = options
+    params = {"a": coeffs, "Q": weight_matrix(o["Q"], plant.n, "Q").diagonal(),
+              "R": weight_matrix(o["R"], plant.m, "R").diagonal(), "eps": o["eps"],
+              "shift": o["shift"], "QI": o["QI"], "eps_margin": o["eps_margin"],
+              "squaring_lqr": o["squaring_lqr"], "margins": bool(o["margins"]),
+              "eps_rule": o["eps_rule"],
+              "output_scaling": o["output_scaling"] if o["output_scaling"] is None
+              or isinstance(o["output_scaling"], str)
+              else np.asarray(o["output_scaling"], dtype=float)}
+    extras: dict[str, Any] = {"eps_bound_detail": obs.bound_info} if obs.bound_info else {}
+    if o["output_scaling"] is not None:
+        extras["output_weights"] = obs.dvec
+    if o["margins"]:
         from .margins import input_loop_margins, observer_loop
 
-        extras.update(input_loop_margins(observer_loop(A, Br, C, K, L)).to_summary())
+        extras.update(input_loop_margins(observer_loop(plant.A, plant.B, plant.C, K, obs.L))
+                      .to_summary())
+    QI = o["QI"]
     return RdDesign(
         name=name or f"rd{r}", r=r, plant=plant, coeffs=coeffs, K=K, B_paths=paths,
-        squaring=sq, B_s1=B_s1, Bbar1=Bbar1, S=S, Cbar=S @ C, Rinv=Rinv, L=L, P=P, W=W,
-        M=pc.M, N=pc.N, eps=eps_used, eps_rule=rule, eps_bound=bound, eps_min_certified=e_min,
-        eps_margin=eps_margin, shift=shift, QI=None if QI is None else float(np.mean(QI)),
-        p_method=method, spr=cert, zeros=zeros, assumptions=report, params=params,
-        extras=extras,
+        squaring=sq, B_s1=B_s1, Bbar1=Bbar1, S=obs.S, Cbar=obs.S @ plant.C, Rinv=obs.Rinv,
+        L=obs.L, P=obs.P, W=obs.W, M=obs.pieces.M, N=obs.pieces.N, eps=obs.eps,
+        eps_rule=obs.rule, eps_bound=obs.bound, eps_min_certified=obs.e_min,
+        eps_margin=o["eps_margin"], shift=o["shift"],
+        QI=None if QI is None else float(np.mean(QI)), p_method=obs.method, spr=obs.cert,
+        zeros=zeros, assumptions=report, params=params, extras=extras,
     )
+
+
+#: The parameters :func:`design_rd` accepts from a user (any ``r``; ``rd2`` / ``rd3`` add
+#: their own): every keyword of its signature except ``r`` and the hooks ``eps_bound_fn``,
+#: ``name`` that the rd2 / rd3 wrappers set.
+RD_PARAMS: tuple[str, ...] = tuple(
+    k for k, v in inspect.signature(design_rd).parameters.items()
+    if v.kind is inspect.Parameter.KEYWORD_ONLY and k not in ("eps_bound_fn", "name"))

@@ -169,17 +169,9 @@ def linear_az(A6: Any, B6: Any, V0: float) -> tuple[np.ndarray, np.ndarray]:
     return cz, dz
 
 
-def vfa_design_plant(
-    A6: Any,
-    B6: Any,
-    V0: float,
-    actuator: Actuator = "none",
-    tau: float = 1.0,
-    omega_n: float = 1.0,
-    zeta: float = 0.7,
-    name: str = "",
-    az: tuple[Any, Any] | None = None,
-) -> Plant:
+def vfa_design_plant(A6: Any, B6: Any, V0: float, actuator: Actuator = "none", tau: float = 1.0,
+                     omega_n: float = 1.0, zeta: float = 0.7, name: str = "",
+                     az: tuple[Any, Any] | None = None) -> Plant:
     """Augmented design plant (4.43)-form / (5.31) / (6.89), corrected (module docstring).
 
     Parameters
@@ -221,42 +213,18 @@ def vfa_design_plant(
     if tau <= 0 or omega_n <= 0 or zeta <= 0:
         raise PlantError("actuator parameters tau, omega_n, zeta must be positive")
     m = 2
-    iq, ie = PLANT_STATES.index("q"), PLANT_STATES.index("eta")
-    cz_az, dz_az = linear_az(A6, B6, V0) if az is None else (
-        as_matrix(az[0], "Cz_Az", (1, 6)), as_matrix(az[1], "Dz_Az", (1, 2)))
-    Cz_p = np.vstack([np.eye(6)[ie : ie + 1], cz_az])  # z = [eta, A_z]
-    Dz_p = np.vstack([np.zeros((1, m)), dz_az])
-    Cp = np.eye(6)[iq : iq + 1]
-    surf = tuple(s for _, s in DESIGN_INPUTS)
-    I2, Z2 = np.eye(m), np.zeros((m, m))
+    Cz_p, Dz_p = _tracked_outputs(A6, B6, V0, az)
+    iq = PLANT_STATES.index("q")
+    Cp = np.eye(6)[iq : iq + 1]                                        # y_p = q
     if actuator == "none":
-        Ap, Bp, Cpz, Dpz = A6, B6, Cz_p, Dz_p
-        names = PLANT_STATES
-        B1_p = B6
+        Ap, Bp, Cpz, Dpz, names, B1_p = A6, B6, Cz_p, Dz_p, PLANT_STATES, B6
     elif actuator == "first":
-        c = 1.0 / tau
-        Ap = np.block([[A6, B6], [np.zeros((m, 6)), -c * I2]])
-        Bp = np.vstack([np.zeros((6, m)), c * I2])
-        Cpz = np.hstack([Cz_p, Dz_p])
-        Dpz = np.zeros((2, m))
-        names = PLANT_STATES + surf
-        B1_p = np.vstack([B6, Z2])
+        Ap, Bp, Cpz, Dpz, names, B1_p = _first_order_actuators(A6, B6, Cz_p, Dz_p, tau)
     else:
-        w2, d2 = omega_n**2, 2.0 * zeta * omega_n
-        Ap = np.block(
-            [
-                [A6, B6, np.zeros((6, m))],
-                [np.zeros((m, 6)), Z2, I2],
-                [np.zeros((m, 6)), -w2 * I2, -d2 * I2],
-            ]
-        )
-        Bp = np.vstack([np.zeros((6 + m, m)), w2 * I2])
-        Cpz = np.hstack([Cz_p, Dz_p, np.zeros((2, m))])
-        Dpz = np.zeros((2, m))
-        names = PLANT_STATES + surf + tuple(f"{s}_dot" for s in surf)
-        B1_p = np.vstack([B6, Z2, Z2])
+        Ap, Bp, Cpz, Dpz, names, B1_p = _second_order_actuators(A6, B6, Cz_p, Dz_p, omega_n,
+                                                                zeta)
     Cp_full = np.hstack([Cp, np.zeros((1, Ap.shape[0] - 6))])
-    base = augment_integral_error(Ap, Bp, Cp_full, Cpz, Dpz)
+    base = augment_integral_error(Ap, Bp, Cp_full, Cpz, Dpz)           # (4.4), Step 5.2 / 6.2
     B1 = np.vstack([B1_p, Dz_p])
     return Plant(
         A=base.A,
@@ -271,6 +239,73 @@ def vfa_design_plant(
         output_names=("q", "w_eta", "w_Az"),
         name=name or f"3-wing VFA design plant, actuator={actuator}",
     )
+
+
+def _tracked_outputs(A6: np.ndarray, B6: np.ndarray, V0: float,
+                     az: tuple[Any, Any] | None) -> tuple[np.ndarray, np.ndarray]:
+    """``z = [eta, A_z] = Cz_p x_p + Dz_p u``: ``eta`` and the linear ``A_z`` row
+    (:func:`linear_az`, or ``az`` as given)."""
+    m = 2
+    ie = PLANT_STATES.index("eta")
+    cz_az, dz_az = linear_az(A6, B6, V0) if az is None else (
+        as_matrix(az[0], "Cz_Az", (1, 6)), as_matrix(az[1], "Dz_Az", (1, 2)))
+    Cz_p = np.vstack([np.eye(6)[ie : ie + 1], cz_az])  # z = [eta, A_z]
+    Dz_p = np.vstack([np.zeros((1, m)), dz_az])
+    return Cz_p, Dz_p
+
+
+def _first_order_actuators(A6, B6, Cz_p, Dz_p, tau: float):
+    """(5.2)-(5.3): ``delta' = -delta / tau + u / tau`` in front of ``B6`` (relative degree
+    two); the surfaces ``d_ao, d_ec`` become states, ``A_z``'s feedthrough a state term.
+
+    Returns ``(A, B_2, Cz, Dz, state names, B1 rows)``.
+
+    Examples
+    --------
+    >>> Ap, Bp, *_ = _first_order_actuators(*thesis_2_12(), np.zeros((2, 6)), np.eye(2), 2.0)
+    >>> Ap.shape, Bp[-2:].tolist()
+    ((8, 8), [[0.5, 0.0], [0.0, 0.5]])
+    """
+    m = 2
+    c = 1.0 / tau
+    I2, Z2 = np.eye(m), np.zeros((m, m))
+    surf = tuple(s for _, s in DESIGN_INPUTS)
+    Ap = np.block([[A6, B6], [np.zeros((m, 6)), -c * I2]])
+    Bp = np.vstack([np.zeros((6, m)), c * I2])
+    Cpz = np.hstack([Cz_p, Dz_p])
+    Dpz = np.zeros((2, m))
+    return Ap, Bp, Cpz, Dpz, PLANT_STATES + surf, np.vstack([B6, Z2])
+
+
+def _second_order_actuators(A6, B6, Cz_p, Dz_p, omega_n: float, zeta: float):
+    """(6.45)-(6.46): ``delta'' = -omega_n^2 delta - 2 zeta omega_n delta' + omega_n^2 u``
+    in front of ``B6`` (relative degree three; the corrected rows 7-10 of (6.89)).
+
+    Returns ``(A, B_3, Cz, Dz, state names, B1 rows)``.
+
+    Examples
+    --------
+    >>> Ap, Bp, *_ = _second_order_actuators(*thesis_2_12(), np.zeros((2, 6)), np.eye(2),
+    ...                                      1.0, 0.7)
+    >>> Ap.shape, float(Ap[-1, -1])
+    ((10, 10), -1.4)
+    """
+    m = 2
+    I2, Z2 = np.eye(m), np.zeros((m, m))
+    surf = tuple(s for _, s in DESIGN_INPUTS)
+    w2, d2 = omega_n**2, 2.0 * zeta * omega_n
+    Ap = np.block(
+        [
+            [A6, B6, np.zeros((6, m))],
+            [np.zeros((m, 6)), Z2, I2],
+            [np.zeros((m, 6)), -w2 * I2, -d2 * I2],
+        ]
+    )
+    Bp = np.vstack([np.zeros((6 + m, m)), w2 * I2])
+    Cpz = np.hstack([Cz_p, Dz_p, np.zeros((2, m))])
+    Dpz = np.zeros((2, m))
+    names = PLANT_STATES + surf + tuple(f"{s}_dot" for s in surf)
+    return Ap, Bp, Cpz, Dpz, names, np.vstack([B6, Z2, Z2])
 
 
 def plant_from_trim_point(

@@ -278,6 +278,12 @@ def trim(m: VFAModel, V0: float = 30.0, h0: float = 40_000.0, eta0: float = math
          guess: Mapping[str, float] | None = None) -> TrimPoint:
     """Solve for a trim (``etadot0 = 0``) or quasi-trim (``etadot0 != 0``).
 
+    The spec's trim rules (module docstring), one function each: check the condition and
+    the holds (:func:`_checked_condition`); four free variables - Newton
+    (:func:`_solve_square`); more - the least-norm solution closest to the reference
+    (:func:`_least_norm_reference`, :func:`_solve_least_norm`); accept only residual
+    ``<= TRIM_TOL`` within bounds (:func:`_accept`).
+
     Parameters
     ----------
     m : VFAModel
@@ -312,6 +318,47 @@ def trim(m: VFAModel, V0: float = 30.0, h0: float = 40_000.0, eta0: float = math
     bounds = TrimBounds() if bounds is None else bounds
     if hold is None:
         hold = dict(DEFAULT_HOLD) if etadot0 == 0.0 else {}
+    hold = _checked_condition(V0, h0, eta0, etadot0, hold)
+    free = tuple(n for n in TRIM_VARIABLES if n not in hold)
+    n_eq = len(TRIM_EQUATIONS)
+    if len(free) < n_eq:
+        raise ValueError(
+            f"trim is over-determined: {len(free)} free variables {list(free)} for {n_eq} "
+            f"equations; hold at most {len(TRIM_VARIABLES) - n_eq} of {TRIM_VARIABLES}")
+    fun = _trim_function(m)
+    c = np.array([V0, h0, eta0, etadot0], dtype=float)
+    free_idx = np.array([Z[n] for n in free], dtype=int)
+    zref_dict = None
+    if len(free) == n_eq:
+        rule = "square"
+        z, iters = _solve_square(fun, hold, guess, free_idx, c, etadot0, bounds)
+    else:
+        rule = "least-norm"
+        zref_dict = _least_norm_reference(m, V0, h0, eta0, bounds, reference)
+        z, iters = _solve_least_norm(fun, zref_dict, hold, weights, free_idx, c)
+    cond = (f"variant {m.variant}, V0={V0:g} ft/s, h0={h0:g} ft, "
+            f"eta0={math.degrees(eta0):g} deg, etadot0={math.degrees(etadot0):g} deg/s")
+    resid, xdot = _accept(fun, z, c, etadot0, bounds, cond, free, hold, rule, iters)
+    x0 = np.array([V0, z[Z["alpha"]], h0, z[Z["alpha"]], 0.0, eta0, etadot0])
+    u0 = np.array(z[1:], dtype=float)
+    for a in (x0, u0, xdot):
+        a.setflags(write=False)
+    return TrimPoint(variant=m.variant, V0=float(V0), h0=float(h0), eta0=float(eta0),
+                     etadot0=float(etadot0), x0=x0, u0=u0, residual=resid, xdot=xdot,
+                     held=dict(hold), free=free, rule=rule, reference=zref_dict,
+                     iterations=iters)
+
+
+def _checked_condition(V0: float, h0: float, eta0: float, etadot0: float,
+                       hold: Mapping[str, float]) -> dict[str, float]:
+    """The held trim variables as ``{name: float}``, after checking their names and the
+    flight condition (finite, ``V0 > 0``, ``h0`` inside the standard atmosphere).
+
+    Examples
+    --------
+    >>> _checked_condition(30.0, 40_000.0, 0.17, 0.0, {"alpha": 0})
+    {'alpha': 0.0}
+    """
     hold = {str(k): float(v) for k, v in hold.items()}
     unknown = sorted(set(hold) - set(TRIM_VARIABLES))
     if unknown:
@@ -324,58 +371,63 @@ def trim(m: VFAModel, V0: float = 30.0, h0: float = 40_000.0, eta0: float = math
     if not H_MIN_FT <= h0 <= H_MAX_FT:
         raise ValueError(f"trim altitude h0 = {h0:g} ft is outside the 1976 standard "
                          f"atmosphere's range [{H_MIN_FT:g}, {H_MAX_FT:g}] ft")
-    free = tuple(n for n in TRIM_VARIABLES if n not in hold)
-    n_eq = len(TRIM_EQUATIONS)
-    if len(free) < n_eq:
-        raise ValueError(
-            f"trim is over-determined: {len(free)} free variables {list(free)} for {n_eq} "
-            f"equations; hold at most {len(TRIM_VARIABLES) - n_eq} of {TRIM_VARIABLES}")
-    fun = _trim_function(m)
-    c = np.array([V0, h0, eta0, etadot0], dtype=float)
-    free_idx = np.array([Z[n] for n in free], dtype=int)
-    cond = (f"variant {m.variant}, V0={V0:g} ft/s, h0={h0:g} ft, "
-            f"eta0={math.degrees(eta0):g} deg, etadot0={math.degrees(etadot0):g} deg/s")
+    return hold
 
-    zref_dict = None
-    if len(free) == n_eq:
-        rule = "square"
-        if guess:
-            bad = sorted(set(guess) - set(TRIM_VARIABLES))
-            if bad:
-                raise ValueError(f"unknown trim variables in guess: {bad}")
-        best = None
-        for z0 in _initial_guesses(hold, guess):
-            z_try, it_try = _newton_square(fun, z0, free_idx, c)
-            r_try, oob = _assess(fun, z_try, c, etadot0, bounds)
-            key = (bool(oob), r_try > TRIM_TOL, r_try)
-            if best is None or key < best[0]:
-                best = (key, z_try, it_try)
-            if not oob and r_try <= TRIM_TOL:
-                break
-        _, z, iters = best
-    else:
-        rule = "least-norm"
-        if reference is None:
-            try:
-                base = trim(m, V0, h0, eta0, 0.0, None, bounds=bounds)
-            except TrimInfeasibleError as exc:
-                raise TrimInfeasibleError(
-                    f"least-norm reference (the etadot0 = 0 trim) failed: {exc}") from None
-            zref_dict = base.z
-        else:
-            missing = sorted(set(TRIM_VARIABLES) - set(reference))
-            if missing:
-                raise ValueError(f"least-norm reference misses trim variables {missing}")
-            zref_dict = {n: float(reference[n]) for n in TRIM_VARIABLES}
-        zref = np.array([zref_dict[n] for n in TRIM_VARIABLES])
-        for n, v in hold.items():
-            zref[Z[n]] = v
-        wd = dict(DEFAULT_WEIGHTS if weights is None else weights)
-        w = np.array([float(wd[n]) for n in TRIM_VARIABLES])
-        if np.any(w[free_idx] <= 0.0):
-            raise ValueError("least-norm weights of free variables must be positive")
-        z, iters = _least_norm(fun, zref, zref.copy(), free_idx, c, w)
 
+def _solve_square(fun, hold, guess, free_idx, c, etadot0, bounds):
+    """Four free variables: Newton from the user's ``guess`` and the built-in starts in turn
+    (:func:`_initial_guesses`), stopping at the first solution within bounds with residual
+    ``<= TRIM_TOL``; else the best one found. Returns ``(z, iterations)``."""
+    if guess:
+        bad = sorted(set(guess) - set(TRIM_VARIABLES))
+        if bad:
+            raise ValueError(f"unknown trim variables in guess: {bad}")
+    best = None
+    for z0 in _initial_guesses(hold, guess):
+        z_try, it_try = _newton_square(fun, z0, free_idx, c)
+        r_try, oob = _assess(fun, z_try, c, etadot0, bounds)
+        key = (bool(oob), r_try > TRIM_TOL, r_try)
+        if best is None or key < best[0]:
+            best = (key, z_try, it_try)
+        if not oob and r_try <= TRIM_TOL:
+            break
+    _, z, iters = best
+    return z, iters
+
+
+def _least_norm_reference(m, V0, h0, eta0, bounds, reference):
+    """The least-norm reference ``zref`` (all six variables): ``reference`` as given, or
+    the ``etadot0 = 0`` trim with the default holds at the same ``V0, h0, eta0``."""
+    if reference is None:
+        try:
+            base = trim(m, V0, h0, eta0, 0.0, None, bounds=bounds)
+        except TrimInfeasibleError as exc:
+            raise TrimInfeasibleError(
+                f"least-norm reference (the etadot0 = 0 trim) failed: {exc}") from None
+        return base.z
+    missing = sorted(set(TRIM_VARIABLES) - set(reference))
+    if missing:
+        raise ValueError(f"least-norm reference misses trim variables {missing}")
+    return {n: float(reference[n]) for n in TRIM_VARIABLES}
+
+
+def _solve_least_norm(fun, zref_dict, hold, weights, free_idx, c):
+    """More than four free variables: the solution closest to ``zref`` (held variables at
+    their values) in the weighted norm (:func:`_least_norm`). Returns ``(z, iterations)``."""
+    zref = np.array([zref_dict[n] for n in TRIM_VARIABLES])
+    for n, v in hold.items():
+        zref[Z[n]] = v
+    wd = dict(DEFAULT_WEIGHTS if weights is None else weights)
+    w = np.array([float(wd[n]) for n in TRIM_VARIABLES])
+    if np.any(w[free_idx] <= 0.0):
+        raise ValueError("least-norm weights of free variables must be positive")
+    return _least_norm(fun, zref, zref.copy(), free_idx, c, w)
+
+
+def _accept(fun, z, c, etadot0, bounds, cond, free, hold, rule, iters):
+    """Acceptance of a solution ``z``: residual ``<= TRIM_TOL`` and every variable within
+    ``bounds``, else :class:`TrimInfeasibleError` saying which and why.
+    Returns ``(residual, xdot)``."""
     xdot = np.array(fun(z, c)[2], dtype=float).ravel()
     resid, out_of_bounds = _assess(fun, z, c, etadot0, bounds)
     tried = f"free {_fmt_z(free, z)}; held {_fmt_z(tuple(hold), z)}"
@@ -387,11 +439,4 @@ def trim(m: VFAModel, V0: float = 30.0, h0: float = 40_000.0, eta0: float = math
         raise TrimInfeasibleError(
             f"infeasible trim ({cond}): no solution within bounds, the solution found "
             f"(residual {resid:.3e}) has {', '.join(out_of_bounds)} outside TrimBounds; {tried}")
-    x0 = np.array([V0, z[Z["alpha"]], h0, z[Z["alpha"]], 0.0, eta0, etadot0])
-    u0 = np.array(z[1:], dtype=float)
-    for a in (x0, u0, xdot):
-        a.setflags(write=False)
-    return TrimPoint(variant=m.variant, V0=float(V0), h0=float(h0), eta0=float(eta0),
-                     etadot0=float(etadot0), x0=x0, u0=u0, residual=resid, xdot=xdot,
-                     held=dict(hold), free=free, rule=rule, reference=zref_dict,
-                     iterations=iters)
+    return resid, xdot

@@ -9,8 +9,12 @@ from vfa.controller.errors import PlantError
 from vfa.controller.plant import Plant, augment_integral_error
 from vfa.controller.plants import thesis_plant_4_44
 
-THESIS = dict(Q=[1, 1, 0.01, 0.01, 0.01], R=10, eps=10, shift=0.2, QI=80, rho=5, v=6e-4, Qv0=1,
-              Rv0=1e4)
+_LQR = dict(Q=[1, 1, 0.01, 0.01, 0.01], R=10)
+#: Section 4.3.1's parameters, per design (a design refuses the parameters of the others)
+PARAMS = {"lqr": _LQR,
+          "rd1": dict(_LQR, eps=10, shift=0.2, QI=80, rho=5),
+          "obltr": dict(_LQR, v=6e-4, Qv0=1, Rv0=1e4)}
+THESIS = PARAMS["rd1"]
 
 
 def test_plant_roundtrip_and_uncertainty():
@@ -61,7 +65,7 @@ def test_augment_integral_error_matches_4_43():
 
 @pytest.mark.parametrize("name", ["lqr", "rd1", "obltr"])
 def test_design_records_roundtrip(name):
-    rec = DESIGNS[name](thesis_plant_4_44(), **THESIS)
+    rec = DESIGNS[name](thesis_plant_4_44(), **PARAMS[name])
     d = rec.to_dict()
     text = json.dumps(d, allow_nan=False)  # strictly JSON-ready
     d2 = json.loads(text)
