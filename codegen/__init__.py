@@ -1,32 +1,22 @@
-"""vfa.codegen - generated C (CasADi CodeGenerator) for the controllers and the closed loop.
+"""vfa.codegen - generated C (CasADi CodeGenerator) for control laws and closed loops.
 
 Public API
 ----------
-- :func:`run_compiled` - the compiled backend of ``vfa sim --backend compiled`` (same
-  :class:`vfa.sim.simulate.SimResult` as the Python simulator);
-- :class:`CompiledController` - one compiled controller instance, ``u = step(y, z_cmd,
-  sched)``, for use in other simulators;
-- :func:`prepare_library` - build (or reuse, content-hash cached) the library of a run-time
-  controller for a scenario's plant structure.
+- :func:`~.build.build_library` - generate, compile and check (content-hash cached) the C
+  library of a :class:`vfa.controller.runtime.Law`, optionally with a closed loop's
+  Functions around it (:class:`~.build.LoopFunctions`, built by ``vfa.sim``);
+- :class:`~.wrapper.CompiledController` - one compiled controller instance, ``u = step(y,
+  z_cmd, sched)``, for use in other simulators; :class:`~.wrapper.CompiledClosedLoop` - a
+  whole closed-loop run in C.
 
-See ``codegen/README.md`` for the C API and how to embed the generated controller.
+This package compiles Functions; it knows no plant, scenario or simulator. See
+``codegen/README.md`` for the C API and how to embed a generated controller.
 """
 
 from __future__ import annotations
 
-__version__ = "0.1.0"
+from .build import BuiltLibrary, LoopFunctions, build_library
+from .wrapper import CompiledClosedLoop, CompiledController, CompiledError
 
-__all__ = ["run_compiled", "prepare_library", "CompiledController", "CompiledClosedLoop"]
-
-
-def __getattr__(name: str):
-    """Lazy imports (keep ``import vfa.codegen`` cheap and free of import cycles)."""
-    if name in ("run_compiled", "prepare_library"):
-        from . import run
-
-        return getattr(run, name)
-    if name in ("CompiledController", "CompiledClosedLoop"):
-        from . import wrapper
-
-        return getattr(wrapper, name)
-    raise AttributeError(f"module 'vfa.codegen' has no attribute {name!r}")
+__all__ = ["BuiltLibrary", "CompiledClosedLoop", "CompiledController", "CompiledError",
+           "LoopFunctions", "build_library"]

@@ -1,7 +1,9 @@
-"""Build (generate + compile, content-hash cached) the libraries of one controller.
+"""Build (generate + compile, content-hash cached) the C library of a law, optionally with the
+simulator's closed loop around it.
 
-For a symbolic controller and a plant structure, :func:`build_controller_library`
-produces, in ``<out>/<kind>-<key12>/``::
+:func:`build_library` turns a :class:`~vfa.controller.runtime.Law` (and, for the compiled
+simulator backend, the closed-loop Functions of ``vfa.sim.closed_loop``, handed over as a
+:class:`LoopFunctions`) into ``<out>/<name>-<key12>/``::
 
     src/   vfa_status.h
            vfa_<kind>.h  vfa_<kind>_cg.c/.h  vfa_<kind>_api.c          controller unit
@@ -11,31 +13,37 @@ produces, in ``<out>/<kind>-<key12>/``::
     lib/   libvfa_<kind>.a   libvfa_<kind>_<key12>.so
     manifest.json  (cache key, sizes, instruction counts, hygiene result)
 
-The key hashes the gain tables, the controller options, the compiled-in plant structure and
-the generating source code (:mod:`vfa.codegen.cache`); a current build is reused as is. The
-shared object's file name carries the key so a process can load a rebuilt library next to
-an old one. Every library is checked with ``nm`` (:func:`vfa.codegen.toolchain.hygiene_violations`)
-and the build fails on a violation.
+The key hashes the serialized CasADi Functions (so any change of a law, a plant part or the
+integration scheme rebuilds), the initial state and signal names, the generating source
+(:mod:`vfa.codegen.cache`), the CasADi version and the compiler flags; a current build is
+reused. The shared object's name carries the key, so a process can load a rebuilt library
+next to an old one. Every library is checked with ``nm`` (no allocator, no mutable static
+data) and the build fails on a violation. This module knows nothing about aircraft or
+scenarios: it compiles Functions.
 
 Examples
 --------
->>> lib = build_controller_library(ctrl, pm, "build/codegen")  # doctest: +SKIP
+>>> lib = build_library("rd3", law, loop, "build/codegen")  # doctest: +SKIP
 >>> lib.shared.name  # doctest: +SKIP
 'libvfa_rd3_0123456789ab.so'
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import hashlib
+import shutil
+from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import cache, toolchain
-from .closed_loop import ClosedLoopModel, closed_loop
-from .generate import ClosedLoopUnit, ControllerUnit, build_library, write_status_header
-from .symbolic_controllers import SymbolicController
-from .symbolic_plant import ENVELOPE_LIMITS
+import casadi as ca
+from vfa.controller.runtime import Law
 
-#: Builds kept per controller kind (older content-hash directories are deleted).
+from . import cache, toolchain
+from .generate import ClosedLoopUnit, ControllerUnit, build_library_files, write_status_header
+
+__all__ = ["BuiltLibrary", "LoopFunctions", "CodegenError", "build_library", "KEEP_BUILDS"]
+
+#: Builds kept per library name (older content-hash directories are deleted).
 KEEP_BUILDS = 6
 
 
@@ -43,9 +51,38 @@ class CodegenError(RuntimeError):
     """Generated code failed a build or hygiene check."""
 
 
+@dataclass(frozen=True, eq=False)
+class LoopFunctions:
+    """The closed-loop Functions the compiled simulator runs (built by ``vfa.sim``).
+
+    Attributes
+    ----------
+    step : ``(X, r0, rh, r1, n, p, h) -> (X_next, k1)``
+    rhs : ``(X, r, n, p) -> Xdot``
+    log : ``(X, r, n, p) -> sig``
+    env : ``(X, p) -> env``
+    env_offsets : (int, int)
+        Offsets of the lower and upper envelope limits in ``p``.
+    layout : dict
+        JSON-ready layouts of every vector (written next to the sources).
+    """
+
+    step: ca.Function
+    rhs: ca.Function
+    log: ca.Function
+    env: ca.Function
+    env_offsets: tuple[int, int]
+    layout: dict = field(default_factory=dict)
+    digests: dict = field(default_factory=dict)
+
+    def digest_of(self, name: str) -> str:
+        """sha256 of the serialized Function ``name`` (precomputed or computed now)."""
+        return self.digests.get(name) or _digest(getattr(self, name))
+
+
 @dataclass(frozen=True)
 class BuiltLibrary:
-    """Paths and metadata of one built controller library."""
+    """Paths and metadata of one built library."""
 
     directory: Path
     kind: str
@@ -73,32 +110,64 @@ class BuiltLibrary:
 
     @property
     def closed_loop_prefix(self) -> str:
-        """C prefix of the closed-loop unit."""
-        return self.manifest["closed_loop_prefix"]
+        """C prefix of the closed-loop unit (None for a controller-only library)."""
+        return self.manifest.get("closed_loop_prefix")
+
+    @property
+    def key(self) -> str:
+        """The content-hash cache key."""
+        return self.manifest["key"]
 
 
-def envelope_offset(cl: ClosedLoopModel) -> int:
-    """Offset of the envelope limits in the run-parameter vector ``p``."""
-    return cl.plant.param_layout.slice("env").start
+def _digest(f: ca.Function) -> str:
+    return hashlib.sha256(f.serialize().encode()).hexdigest()
 
 
-def build_inputs(ctrl: SymbolicController, pm) -> dict:
+def build_inputs(law: Law, loop: LoopFunctions | None) -> dict:
     """Everything that determines the generated C of one library (hashed for the cache)."""
-    return {"kind": ctrl.kind, "tables": ctrl.tables_hash, "options": ctrl.options,
-            "structure": pm.structure(), "envelope_limits": list(ENVELOPE_LIMITS)}
+    inputs = {"kind": law.kind, "law": law.digest, "xc0": law.xc0.tolist(),
+              "names": [law.y_names, law.z_names, law.u_names],
+              "schedule": law.schedule_hash, "options": dict(law.options)}
+    if loop is not None:
+        inputs["loop"] = {k: loop.digest_of(k) for k in ("step", "rhs", "log", "env")}
+        inputs["env_offsets"] = list(loop.env_offsets)
+    return inputs
 
 
-def build_controller_library(ctrl: SymbolicController, pm, out: str | Path,
-                             force: bool = False) -> BuiltLibrary:
-    """Generate, compile and check the controller + closed-loop library (cached)."""
-    key = cache.build_key(build_inputs(ctrl, pm))
-    directory = Path(out) / f"{ctrl.kind}-{key[:12]}"
+def build_library(name: str, law: Law, loop: LoopFunctions | None, out: str | Path,
+                  force: bool = False, build: bool = True) -> BuiltLibrary:
+    """Generate, compile and check the library of ``law`` (+ ``loop``), cached by content.
+
+    Parameters
+    ----------
+    name : str
+        Library name (the directory ``<name>-<key12>``, the C prefixes ``vfa_<name>``).
+    law : Law
+    loop : LoopFunctions or None
+        The closed loop around the law (None: a controller-only library for embedding).
+    out : path
+        Build directory.
+    force : bool
+        Rebuild even when a current build exists.
+    build : bool
+        Compile when no current build exists (False: raise :class:`CodegenError`; e.g. the
+        workers of a campaign, which only load what the parent built).
+    """
+    inputs = build_inputs(law, loop)
+    key = cache.build_key(inputs)
+    directory = Path(out) / f"{name}-{key[:12]}"
     with cache.build_lock(directory):  # one builder per key (threads and processes)
         if not force:
-            current = _current(directory, ctrl.kind, key)
+            current = _current(directory, law.kind, key)
             if current is not None:
                 return current
-        return _build(ctrl, pm, Path(out), directory, key)
+        if not build:
+            raise CodegenError(f"no current build of {name} in {out} (key {key[:12]}): the law, "
+                               "the plant or the code generator changed since it was built")
+        man = cache.atomic_build(directory, key,
+                                 lambda tmp: _build(tmp, name, law, loop, inputs, key))
+    prune(Path(out), name, keep=directory)
+    return BuiltLibrary(directory=directory, kind=law.kind, manifest=man)
 
 
 def _current(directory: Path, kind: str, key: str) -> BuiltLibrary | None:
@@ -110,51 +179,41 @@ def _current(directory: Path, kind: str, key: str) -> BuiltLibrary | None:
     return None
 
 
-def _build(ctrl: SymbolicController, pm, out: Path, directory: Path, key: str) -> BuiltLibrary:
-    """Generate and compile into ``directory`` (caller holds the build lock)."""
-
-    def build(tmp: Path) -> dict:
-        src = tmp / "src"
-        src.mkdir()
-        write_status_header(src)
-        cp, clp = f"vfa_{ctrl.kind}", f"vfa_cl_{ctrl.kind}"
-        cu = ControllerUnit.from_rhs(cp, ctrl.kind, ctrl.rhs, ctrl.xc0, y_names=ctrl.y_names,
-                                     z_names=ctrl.z_names, u_names=ctrl.u_names,
-                                     tables_hash=ctrl.tables_hash)
-        cl = closed_loop(pm, ctrl)
-        clu = ClosedLoopUnit.from_rhs(clp, ctrl.kind, cl.rhs, cl.log, cl.env,
-                                      envelope_offset(cl), cl.layout_json())
-        sources = cu.write(src) + clu.write(src)
-        name = f"vfa_{ctrl.kind}"
-        libs = build_library(name, sources, src, tmp / "lib", tmp / "obj")
-        shared = libs["shared"].with_name(f"lib{name}_{key[:12]}.so")
-        libs["shared"].rename(shared)
-        bad = []
-        for lib in (libs["static"], shared):
-            bad += toolchain.hygiene_violations(lib)
-        if bad:
-            raise CodegenError("generated library violates the embedded rules: " + "; ".join(bad))
-        return {
-            "kind": ctrl.kind, "controller_prefix": cp, "closed_loop_prefix": clp,
-            "shared": shared.name, "static": libs["static"].name,
-            "inputs": build_inputs(ctrl, pm), "controller_sizes": cu.sizes(),
-            "closed_loop_sizes": clu.sizes(), "layout": cl.layout_json(),
-            "n_instructions": {"controller": cu.n_instructions(),
-                               "closed_loop": clu.n_instructions()},
-            "sources": sorted(p.name for p in src.iterdir()),
-            "hygiene": "clean",
-        }
-
-    man = cache.atomic_build(directory, key, build)
-    prune(out, ctrl.kind, keep=directory)
-    return BuiltLibrary(directory=directory, kind=ctrl.kind, manifest=man)
+def _build(tmp: Path, name: str, law: Law, loop: LoopFunctions | None, inputs: dict,
+           key: str) -> dict:
+    """Generate and compile into ``tmp`` (caller holds the build lock); the manifest."""
+    src = tmp / "src"
+    src.mkdir()
+    write_status_header(src)
+    cp, clp = f"vfa_{name}", f"vfa_cl_{name}"
+    cu = ControllerUnit.from_law(cp, law)
+    sources = cu.write(src)
+    clu = None
+    if loop is not None:
+        clu = ClosedLoopUnit.from_functions(clp, law.kind, loop.step, loop.rhs, loop.log,
+                                            loop.env, loop.env_offsets, loop.layout)
+        sources += clu.write(src)
+    libs = build_library_files(f"vfa_{name}", sources, src, tmp / "lib", tmp / "obj")
+    shared = libs["shared"].with_name(f"libvfa_{name}_{key[:12]}.so")
+    libs["shared"].rename(shared)
+    bad = [v for lib in (libs["static"], shared) for v in toolchain.hygiene_violations(lib)]
+    if bad:
+        raise CodegenError("generated library violates the embedded rules: " + "; ".join(bad))
+    man = {"kind": law.kind, "name": name, "controller_prefix": cp,
+           "shared": shared.name, "static": libs["static"].name, "inputs": inputs,
+           "controller_sizes": cu.sizes(),
+           "n_instructions": {"controller": cu.n_instructions()},
+           "sources": sorted(p.name for p in src.iterdir()), "hygiene": "clean"}
+    if clu is not None:
+        man.update(closed_loop_prefix=clp, closed_loop_sizes=clu.sizes(), layout=loop.layout)
+        man["n_instructions"]["closed_loop"] = clu.n_instructions()
+    return man
 
 
-def prune(out: Path, kind: str, keep: Path, n_keep: int = KEEP_BUILDS) -> None:
-    """Delete all but the ``n_keep`` most recent builds of ``kind`` (never ``keep``)."""
-    import shutil
-
-    olds = sorted((d for d in out.glob(f"{kind}-*") if d.is_dir() and d != keep),
+def prune(out: Path, name: str, keep: Path, n_keep: int = KEEP_BUILDS) -> None:
+    """Delete all but the ``n_keep`` most recent builds of ``name`` (never ``keep``)."""
+    olds = sorted((d for d in out.glob(f"{name}-*") if d.is_dir() and d != keep),
                   key=lambda d: d.stat().st_mtime, reverse=True)
     for d in olds[max(n_keep - 1, 0):]:
         shutil.rmtree(d, ignore_errors=True)
+        d.with_name(f".{d.name}.lock").unlink(missing_ok=True)

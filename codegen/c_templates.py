@@ -38,7 +38,8 @@ ERROR_CODES: dict[str, int] = {
 
 #: Placeholders of the controller templates (besides ``P``).
 PLACEHOLDERS: tuple[str, ...] = ("KIND", "TABLES_HASH", "Y_NAMES", "Z_NAMES", "S_NAMES",
-                                 "U_NAMES", "NXC", "NY", "NZ", "NS", "NU", "NXC0", "XC0",
+                                 "U_NAMES", "NXC", "NXC1", "NY", "NZ", "NS", "NU", "NXC0",
+                                 "XC0",
                                  "SZ_ARG", "SZ_RES", "SZ_IW", "SZ_W")
 
 
@@ -66,7 +67,7 @@ STATUS_H = """\
 """
 
 CONTROLLER_H = """\
-/* @P@.h - generated @KIND@ controller of the 3-wing VFA (vfa codegen), C99.
+/* @P@.h - generated @KIND@ controller (vfa codegen), C99.
  *
  * Controller: (xc, y, z_cmd, sched) -> (xc_dot, u), gain-scheduled in sched (eta, rad),
  * the gain tables are compiled in as constants (table hash @TABLES_HASH@).
@@ -98,7 +99,7 @@ typedef struct {
   casadi_real *res[@SZ_RES@];
   casadi_int iw[@SZ_IW@];
   casadi_real w[@SZ_W@];
-  casadi_real xn[@NXC@];
+  casadi_real xn[@NXC1@];
 } @P@_work;
 
 /* sizeof(@P@_work), for callers that allocate the work struct as raw memory. */
@@ -179,7 +180,7 @@ int @P@_ctrl_step(casadi_real *xc, const casadi_real *y, const casadi_real *zcmd
 """
 
 CLOSED_LOOP_H = """\
-/* @P@.h - generated closed loop (nonlinear VFA plant + actuators + @KIND@ controller),
+/* @P@.h - generated closed loop (plant + actuators + @KIND@ controller),
  * fixed-step RK4, C99. Vector layouts are listed in @P@_layout.json.
  *
  *   X     [@P@_NX]   closed-loop state = [model states, actuator states, controller states]
@@ -190,9 +191,9 @@ CLOSED_LOOP_H = """\
  *                    envelope limits, ...)
  *   log   [@P@_NLOG] signals logged every `decim` steps and at divergence
  *
- * Divergence (a simulation outcome, not an error): before each step the plant state is
- * checked against the envelope (@P@_env: |alpha|, |eta|, |q| limits, V range, finiteness)
- * and the closed-loop derivative for finiteness; the run then stops with *why != 0.
+ * Divergence (a simulation outcome, not an error): before each step the state is checked
+ * for finiteness and the envelope quantities (@P@_env) against their limits in p, and the
+ * closed-loop derivative for finiteness; the run then stops with *why != 0.
  * No heap, no mutable static data: one @P@_work struct per concurrent run.
  */
 #ifndef @P@_H
@@ -218,7 +219,7 @@ typedef struct {
   casadi_real x[@NX@];
   casadi_real xn[@NX@];
   casadi_real k1[@NX@];
-  casadi_real env[4];
+  casadi_real env[@NENV1@];
   casadi_real zero[@NZERO@];
 } @P@_work;
 
@@ -251,9 +252,11 @@ CLOSED_LOOP_DRIVER_C = """\
 #include <string.h>
 #include "@P@.h"
 
-/* offset of the envelope limits in p:
- * p[@IP_ENV@ + 0..4] = |alpha|max, |eta|max, |q|max, V_min, V_max */
-#define @P@_IP_ENV @IP_ENV@
+/* the envelope: @P@_env(X, p) gives @NENV@ quantities, each must lie in
+ * [p[@IP_ENV_LO@ + i], p[@IP_ENV_HI@ + i]] */
+#define @P@_NENV @NENV@
+#define @P@_IP_ENV_LO @IP_ENV_LO@
+#define @P@_IP_ENV_HI @IP_ENV_HI@
 
 static int @P@_finite(const casadi_real *v, long n) {
   long i;
@@ -272,14 +275,14 @@ long @P@_log_capacity(long n_steps, long decim) {
 
 /* 1 if the plant state is outside the envelope (or not finite), -1 on evaluation error */
 static int @P@_outside(@P@_work *wk, const casadi_real *x, const casadi_real *p) {
-  const casadi_real *lim = p + @P@_IP_ENV;
-  casadi_real V, a, q, e;
+  long i;
+  if (@P@_NENV == 0) return 0;
   wk->arg[0] = x; wk->arg[1] = p; wk->res[0] = wk->env;
   if (@P@_env(wk->arg, wk->res, wk->iw, wk->w, 0)) return -1;
-  V = wk->env[0]; a = wk->env[1]; q = wk->env[2]; e = wk->env[3];
-  if (!isfinite(V) || !isfinite(a) || !isfinite(q) || !isfinite(e)) return 1;
-  if (fabs(a) > lim[0] || fabs(e) > lim[1] || fabs(q) > lim[2]) return 1;
-  if (!(lim[3] <= V && V <= lim[4])) return 1;
+  for (i = 0; i < @P@_NENV; ++i) {
+    casadi_real v = wk->env[i];
+    if (!isfinite(v) || !(p[@P@_IP_ENV_LO + i] <= v && v <= p[@P@_IP_ENV_HI + i])) return 1;
+  }
   return 0;
 }
 

@@ -1,9 +1,9 @@
 """Content-hash cache of generated/compiled artefacts in the build directory.
 
-A build is identified by the sha256 of its *inputs*: the gain tables (file content), the
-scenario structure that is compiled in (plant kind, model variant, actuator order, limits,
-outputs), the controller kind and options, the source code that produces the C (the
-``vfa.codegen`` and ``vfa.model`` modules), the CasADi version and the compiler flags.
+A build is identified by the sha256 of its *inputs*: the serialized CasADi Functions that are
+compiled (law, closed loop: they carry the gain tables, the plant structure and the
+integration scheme), the controller's initial state and names, the source code that writes
+the C around them (the ``vfa.codegen`` modules), the CasADi version and the compiler flags.
 A build directory holds ``manifest.json`` with that key; :func:`is_current` compares it,
 :func:`atomic_build` builds into a temporary sibling directory and renames it into place
 only on success (a failed build never leaves a half-written result).
@@ -32,7 +32,7 @@ import casadi as ca
 from . import toolchain
 
 #: Packages whose source text determines the generated C.
-SOURCE_PACKAGES: tuple[str, ...] = ("vfa.codegen", "vfa.model")
+SOURCE_PACKAGES: tuple[str, ...] = ("vfa.codegen",)
 
 
 def source_hash() -> str:

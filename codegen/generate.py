@@ -3,13 +3,11 @@
 A *unit* is a set of CasADi SX functions sharing one prefix plus the hand-written C of
 :mod:`vfa.codegen.c_templates` around them:
 
-* :class:`ControllerUnit` ``vfa_<kind>``: ``<P>_rhs(xc, y, zcmd, sched) -> (xc_dot, u)`` and
-  ``<P>_step(xc, y, zcmd, sched, h) -> (xc_next, u)`` (one RK4 step, inputs held);
-* :class:`ClosedLoopUnit` ``vfa_cl_<kind>``: ``<P>_step(X, r0, rh, r1, n, p, h) ->
-  (X_next, k1)`` (one RK4 step of plant + controller with the exogenous signals at ``t``,
-  ``t+h/2``, ``t+h``, and the first stage derivative for the divergence check; common
-  subexpressions merged with ``casadi.cse``),
-  ``<P>_rhs``, ``<P>_log(X, r, n, p) -> sig`` and ``<P>_env(X, p)`` (envelope quantities),
+* :class:`ControllerUnit` ``vfa_<kind>``: a law's ``<P>_rhs(xc, y, zcmd, sched) -> (xc_dot,
+  u)`` and ``<P>_step(xc, y, zcmd, sched, h) -> (xc_next, u)`` (one RK4 step, inputs held);
+* :class:`ClosedLoopUnit` ``vfa_cl_<kind>``: the simulator's closed-loop Functions (built by
+  ``vfa.sim.closed_loop``, common subexpressions merged): ``<P>_step(X, r0, rh, r1, n, p,
+  h) -> (X_next, k1)``, ``<P>_rhs``, ``<P>_log(X, r, n, p) -> sig`` and ``<P>_env(X, p)``,
   driven by ``<P>_run``.
 
 Every unit is generated with the CodeGenerator options ``with_header`` (declarations in
@@ -21,11 +19,12 @@ no mutable state.
 
 Examples
 --------
->>> import casadi as ca
->>> x = ca.SX.sym("x", 1)
->>> unit = ControllerUnit.from_rhs("vfa_demo", "demo", ca.Function(
-...     "f", [x, ca.SX.sym("y", 1), ca.SX.sym("z", 1), ca.SX.sym("s", 1)], [-x, x]),
-...     xc0=[0.0])
+>>> import numpy as np
+>>> from vfa.controller.runtime import make_controller, LawMatrices
+>>> M = LawMatrices(A=np.array([[-1.0, 0.0], [1.0, 0.0]]), B=np.array([[1.0], [0.0]]),
+...                 C=np.eye(2), Bz=np.array([[0.0], [-1.0]]), K=np.ones((1, 2)),
+...                 L=np.eye(2), d=1)
+>>> unit = ControllerUnit.from_law("vfa_demo", make_controller("baseline", M))
 >>> unit.step.name_in()
 ['xc', 'y', 'zcmd', 'sched', 'h']
 """
@@ -39,6 +38,8 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
+from vfa.controller.runtime import Law
+from vfa.model.integrate import rk4
 
 from . import c_templates as T
 from . import toolchain
@@ -55,25 +56,26 @@ CG_OPTIONS: dict[str, object] = {
 }
 
 
-def rk4(f, x, h, *stage_args, with_k1: bool = False):
-    """Symbolic classical RK4 step ``x + h/6 (k1 + 2 k2 + 2 k3 + k4)``.
+#: Arithmetic CasADi operations counted as one flop each (:func:`operation_count`).
+CHEAP_OPS = {ca.OP_ADD, ca.OP_SUB, ca.OP_MUL, ca.OP_DIV, ca.OP_NEG, ca.OP_FABS, ca.OP_FMIN,
+             ca.OP_FMAX, ca.OP_SQ, ca.OP_TWICE, ca.OP_LT, ca.OP_LE, ca.OP_EQ, ca.OP_NE,
+             ca.OP_NOT, ca.OP_AND, ca.OP_OR, ca.OP_IF_ELSE_ZERO, ca.OP_SIGN, ca.OP_INV}
+_IGNORED_OPS = {ca.OP_CONST, ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_ASSIGN, ca.OP_PARAMETER}
 
-    ``stage_args`` are triples ``(a0, ah, a1)`` of the time-varying arguments at ``t``,
-    ``t + h/2`` and ``t + h``, or single values held over the step. ``f(x, *args)`` returns
-    the state derivative. The stage order and the combination ``k2 + k3``, ``2 (.)``,
-    ``+ k1 + k4``, ``h/6 (.)`` follow ``vfa.sim.integrate`` / ``vfa.sim.simulate``.
-    With ``with_k1`` the first stage derivative is returned as well.
-    """
-    def at(j):
-        return [a[j] if isinstance(a, tuple) else a for a in stage_args]
 
-    h2 = 0.5 * h
-    k1 = f(x, *at(0))
-    k2 = f(k1 * h2 + x, *at(1))
-    k3 = f(k2 * h2 + x, *at(1))
-    k4 = f(k3 * h + x, *at(2))
-    xn = x + (((k2 + k3) * 2.0 + k1) + k4) * (h / 6.0)
-    return (xn, k1) if with_k1 else xn
+def operation_count(f: ca.Function) -> dict[str, int]:
+    """Flops (arithmetic) and other calls (sin, atan2, sqrt, exp, pow, ...) of an SX
+    Function, from its instruction list (what the generated C executes)."""
+    flops = other = 0
+    for k in range(f.n_instructions()):
+        op = f.instruction_id(k)
+        if op in _IGNORED_OPS:
+            continue
+        if op in CHEAP_OPS:
+            flops += 1
+        else:
+            other += 1
+    return {"flops": flops, "transcendental": other}
 
 
 def _names(xs: Sequence[str]) -> str:
@@ -112,8 +114,9 @@ class ControllerUnit:
     tables_hash: str = ""
 
     @staticmethod
-    def from_rhs(prefix: str, kind: str, rhs: ca.Function, xc0, **kw) -> ControllerUnit:
-        """Build the unit from ``rhs(xc, y, zcmd, sched) -> (xc_dot, u)`` (RK4 added)."""
+    def from_law(prefix: str, law: Law) -> ControllerUnit:
+        """The unit of a law: its ``rhs`` and one RK4 step with the inputs held."""
+        rhs = law.rhs
         xc = ca.SX.sym("xc", rhs.size1_in(0))
         y = ca.SX.sym("y", rhs.size1_in(1))
         z = ca.SX.sym("zcmd", rhs.size1_in(2))
@@ -125,8 +128,10 @@ class ControllerUnit:
         xn = rk4(lambda x: rhs_n(x, y, z, s)[0], xc, h)
         step = ca.Function(f"{prefix}_step", [xc, y, z, s, h], [ca.cse(xn), ca.cse(u0)],
                            ["xc", "y", "zcmd", "sched", "h"], ["xc_next", "u"])
-        return ControllerUnit(prefix=prefix, kind=kind, rhs=rhs_n, step=step,
-                              xc0=tuple(float(v) for v in np.ravel(xc0)), **kw)
+        return ControllerUnit(prefix=prefix, kind=law.kind, rhs=rhs_n, step=step,
+                              xc0=tuple(float(v) for v in law.xc0), y_names=law.y_names,
+                              z_names=law.z_names, u_names=law.u_names,
+                              tables_hash=law.schedule_hash)
 
     def sizes(self) -> dict[str, int]:
         """Vector sizes of the C API."""
@@ -143,7 +148,8 @@ class ControllerUnit:
         subs = {"P": self.prefix, "KIND": self.kind, "TABLES_HASH": self.tables_hash or "n/a",
                 "Y_NAMES": _names(self.y_names), "Z_NAMES": _names(self.z_names),
                 "S_NAMES": _names(self.s_names), "U_NAMES": _names(self.u_names),
-                "NXC0": max(len(self.xc0), 1), "XC0": _c_array(self.xc0),
+                "NXC0": max(len(self.xc0), 1), "NXC1": max(len(self.xc0), 1),
+                "XC0": _c_array(self.xc0),
                 **self.sizes(), **_work_sizes([self.rhs, self.step])}
         (src / f"{self.prefix}.h").write_text(T.render(T.CONTROLLER_H, **subs))
         (src / f"{self.prefix}_api.c").write_text(T.render(T.CONTROLLER_API_C, **subs))
@@ -164,41 +170,32 @@ class ClosedLoopUnit:
     log: ca.Function
     step: ca.Function
     env: ca.Function
-    ip_env: int
+    env_offsets: tuple[int, int]
     layout: dict = field(default_factory=dict)
 
     @staticmethod
-    def from_rhs(prefix: str, kind: str, rhs: ca.Function, log: ca.Function,
-                 env: ca.Function, ip_env: int, layout: dict | None = None) -> ClosedLoopUnit:
-        """Add the RK4 step (exogenous ``r`` at three stage times, ``n``, ``p`` held).
+    def from_functions(prefix: str, kind: str, step: ca.Function, rhs: ca.Function,
+                       log: ca.Function, env: ca.Function, env_offsets: tuple[int, int],
+                       layout: dict | None = None) -> ClosedLoopUnit:
+        """Rename the closed loop's Functions with the unit prefix.
 
-        ``env(X, p) -> [V, alpha, q, eta]`` feeds the driver's envelope check, whose limits
-        are ``p[ip_env : ip_env + 5]``.
+        ``env(X, p)`` feeds the driver's envelope check, whose lower and upper limits are
+        ``p[env_offsets[0] + i]`` and ``p[env_offsets[1] + i]``.
         """
-        nx, nr, nn, npar = (rhs.size1_in(i) for i in range(4))
-        X = ca.SX.sym("X", nx)
-        r0, rh, r1 = (ca.SX.sym(f"r{j}", nr) for j in ("0", "h", "1"))
-        n = ca.SX.sym("n", nn)
-        p = ca.SX.sym("p", npar)
-        h = ca.SX.sym("h")
-        xn, k1 = rk4(lambda x, r: rhs(x, r, n, p), X, h, (r0, rh, r1), with_k1=True)
-        step = ca.Function(f"{prefix}_step", [X, r0, rh, r1, n, p, h], [ca.cse(xn), ca.cse(k1)],
-                           ["X", "r0", "rh", "r1", "n", "p", "h"], ["X_next", "k1"])
-        rhs_n = ca.Function(f"{prefix}_rhs", [X, r0, n, p], [rhs(X, r0, n, p)],
-                            ["X", "r", "n", "p"], ["Xdot"])
-        log_n = ca.Function(f"{prefix}_log", [X, r0, n, p], [log(X, r0, n, p)],
-                            ["X", "r", "n", "p"], ["sig"])
-        env_n = ca.Function(f"{prefix}_env", [X, p], [env(X, p)], ["X", "p"], ["env"])
-        if env_n.size1_out(0) != 4:
-            raise ValueError("env must return [V, alpha, q, eta]")
-        return ClosedLoopUnit(prefix=prefix, kind=kind, rhs=rhs_n, log=log_n, step=step,
-                              env=env_n, ip_env=int(ip_env), layout=dict(layout or {}))
+        def renamed(f: ca.Function, name: str) -> ca.Function:
+            return ca.Function(f"{prefix}_{name}", f.sx_in(), f.call(f.sx_in()),
+                               f.name_in(), f.name_out())
+
+        return ClosedLoopUnit(prefix=prefix, kind=kind, rhs=renamed(rhs, "rhs"),
+                              log=renamed(log, "log"), step=renamed(step, "step"),
+                              env=renamed(env, "env"), env_offsets=tuple(env_offsets),
+                              layout=dict(layout or {}))
 
     def sizes(self) -> dict[str, int]:
         """Vector sizes of the C API."""
         return {"NX": self.rhs.size1_in(0), "NR": self.rhs.size1_in(1),
                 "NN": self.rhs.size1_in(2), "NP": self.rhs.size1_in(3),
-                "NLOG": self.log.size1_out(0)}
+                "NLOG": self.log.size1_out(0), "NENV": self.env.size1_out(0)}
 
     def write(self, src: Path) -> list[Path]:
         """Write ``<P>_cg.c/.h``, ``<P>.h``, ``<P>_driver.c`` and ``<P>_layout.json``."""
@@ -210,7 +207,8 @@ class ClosedLoopUnit:
         cg.generate(str(src) + "/")
         sizes = self.sizes()
         subs = {"P": self.prefix, "KIND": self.kind, "NZERO": max(sizes["NN"], 1), **sizes,
-                "IP_ENV": self.ip_env,
+                "NENV1": max(sizes["NENV"], 1), "IP_ENV_LO": self.env_offsets[0],
+                "IP_ENV_HI": self.env_offsets[1],
                 **_work_sizes([self.rhs, self.step, self.log, self.env])}
         (src / f"{self.prefix}.h").write_text(T.render(T.CLOSED_LOOP_H, **subs))
         (src / f"{self.prefix}_driver.c").write_text(T.render(T.CLOSED_LOOP_DRIVER_C, **subs))
@@ -231,7 +229,7 @@ def write_status_header(src: Path) -> Path:
     return path
 
 
-def build_library(name: str, sources: Sequence[Path], src_dir: Path, lib_dir: Path,
+def build_library_files(name: str, sources: Sequence[Path], src_dir: Path, lib_dir: Path,
                   obj_dir: Path) -> dict[str, Path]:
     """Compile ``sources`` into ``lib<name>.a`` and ``lib<name>.so``."""
     for d in (lib_dir, obj_dir):

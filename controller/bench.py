@@ -22,6 +22,9 @@ import tempfile
 import time
 from pathlib import Path
 
+from vfa.model import build_model, trim_grid
+from vfa.model.grid import write_trim_grid
+
 __all__ = ["run"]
 
 
@@ -29,9 +32,6 @@ def _grid_file(tmp: Path) -> Path:
     p = Path("out/trim_grid.json")
     if p.exists():
         return p
-    from vfa.model import build_model, trim_grid
-    from vfa.model.grid import write_trim_grid
-
     m = build_model("thesis")
     return write_trim_grid(tmp / "trim_grid.json", m, trim_grid(m))
 

@@ -29,14 +29,17 @@ Examples
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .errors import PlantError
 
-__all__ = ["Plant", "augment_integral_error", "as_matrix", "to_jsonable"]
+__all__ = ["Plant", "augment_integral_error", "as_matrix", "to_jsonable", "load_plant_file",
+           "tracked_names"]
 
 
 def as_matrix(x: Any, name: str, shape: tuple[int | None, int | None] | None = None) -> np.ndarray:
@@ -342,3 +345,45 @@ def augment_integral_error(
     Bz = np.vstack([np.zeros((npp, d)), -np.eye(d)])
     Cz = np.hstack([Cpz, np.zeros((d, d))])
     return Plant(A=A, B=B, C=C, Bz=Bz, Cz=Cz, Dz=Dpz, **names)
+
+
+def load_plant_file(path: str | Path) -> Plant:
+    """Read a PLANT.json (:meth:`Plant.from_dict`); a missing file, invalid JSON or a
+    malformed plant raises :class:`PlantError` naming the file.
+
+    Examples
+    --------
+    >>> import json, os, tempfile
+    >>> f = os.path.join(tempfile.mkdtemp(), "P.json")
+    >>> _ = open(f, "w").write(json.dumps({"A": [[-1.0]], "B": [[1.0]], "C": [[1.0]]}))
+    >>> load_plant_file(f).n
+    1
+    """
+    try:
+        with open(path, encoding="utf-8") as fh:
+            d = json.load(fh)
+    except FileNotFoundError:
+        raise PlantError(f"plant file {path} does not exist") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise PlantError(f"{path}: not a readable PLANT.json ({exc})") from None
+    try:
+        return Plant.from_dict(d)
+    except PlantError as exc:
+        raise PlantError(f"{path}: {exc}") from None
+
+
+def tracked_names(plant: Plant) -> tuple[str, ...]:
+    """Names of the tracked outputs ``z`` of an augmented (4.5) plant: the integral-error
+    outputs ``w_<z>`` (the last ``d`` outputs) without their ``w_`` prefix.
+
+    Examples
+    --------
+    >>> from vfa.controller.plants import thesis_plant_4_43
+    >>> tracked_names(thesis_plant_4_43())
+    ('Az',)
+    """
+    if plant.Cz is None:
+        raise PlantError("the plant has no tracked outputs (Cz of the augmented form (4.5))")
+    d = plant.Cz.shape[0]
+    outs = plant.output_names or tuple(f"y{i}" for i in range(plant.p))
+    return tuple(s[2:] if s.startswith("w_") else f"z_{s}" for s in outs[plant.p - d:])

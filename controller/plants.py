@@ -1,38 +1,39 @@
-"""Ready-made plants printed in the thesis (inputs to the design, hard-coded as data).
+"""Ready-made plants printed in the thesis: data files, read with the PLANT.json loader.
+
+``plant_data/thesis_4_43.json`` is (4.43) (3-wing VFA pitch-dihedral model at 10 deg
+dihedral, augmented with the integrated vertical acceleration ``w_Az`` by Step 4.2: the
+thesis' ``V_z``) with the true uncertainty of (4.44) (``Theta*``, ``Lambda* = 0.1``). The same
+file is the plant of the chapter-4 simulation scenarios (``[plant] kind = "linear"``).
 
 Examples
 --------
 >>> from vfa.controller.plants import thesis_plant_4_43
 >>> P = thesis_plant_4_43()
 >>> P.state_names
-('alpha', 'q', 'eta', 'eta_dot', 'V_z')
+('alpha', 'q', 'eta', 'eta_dot', 'w_Az')
 """
 
 from __future__ import annotations
 
+from functools import cache
+from importlib import resources
+from pathlib import Path
+
 import numpy as np
 
-from .plant import Plant
+from .plant import Plant, load_plant_file
 
-__all__ = ["thesis_plant_4_43", "thesis_plant_4_44", "THESIS_4_44_THETA_T", "THESIS_4_44_LAMBDA"]
+__all__ = ["thesis_plant_4_43", "thesis_plant_4_44", "THESIS_4_43_FILE", "THESIS_4_44_THETA_T",
+           "THESIS_4_44_LAMBDA"]
 
-#: (4.43) A: states [alpha, q, eta, eta_dot, V_z], 3-wing VFA at 10 deg dihedral,
-#: with the integrated vertical acceleration V_z appended (Step 4.2).
-_A_4_43 = [
-    [-4.104, 1.013, 0.193, 0.100, 0.0],
-    [-54.04, 0.255, 1.845, 21.41, 0.0],
-    [0.0, 0.0, 0.0, 1.0, 0.0],
-    [0.044, 0.819, -0.075, -6.518, 0.0],
-    [-123.12, 0.0, 0.0, 0.0, 0.0],
-]
-#: (4.43) B: elevator delta_e.
-_B_4_43 = [[-0.795], [5.991], [0.0], [0.195], [-23.84]]
-#: (4.43) C: y = [q, V_z].
-_C_4_43 = [[0, 1, 0, 0, 0], [0, 0, 0, 0, 1]]
+#: The data file of (4.43)/(4.44).
+THESIS_4_43_FILE = Path(str(resources.files("vfa.controller") / "plant_data"
+                            / "thesis_4_43.json"))
 
-#: (4.44) Theta*^T (1 x 5) and Lambda* of the uncertain model.
-THESIS_4_44_THETA_T = (-31.94, 0.91, 9.1, -9.28, 0.0)
-THESIS_4_44_LAMBDA = 0.1
+
+@cache
+def _file_plant() -> Plant:
+    return load_plant_file(THESIS_4_43_FILE)
 
 
 def thesis_plant_4_43() -> Plant:
@@ -40,27 +41,14 @@ def thesis_plant_4_43() -> Plant:
 
     The tracking output is :math:`z = A_z` = the last row of (4.43):
     ``Cz = [-123.12, 0, 0, 0, 0]``, ``Dz = -23.84``, ``Bz = -e_5`` (so that
-    :math:`\\dot V_z = A_z - A_{z,cmd}`).
+    :math:`\\dot w_{Az} = A_z - A_{z,cmd}`).
 
     Examples
     --------
     >>> thesis_plant_4_43().B.ravel().tolist()
     [-0.795, 5.991, 0.0, 0.195, -23.84]
     """
-    A = np.array(_A_4_43)
-    B = np.array(_B_4_43)
-    return Plant(
-        A=A,
-        B=B,
-        C=np.array(_C_4_43, dtype=float),
-        Bz=np.array([[0.0], [0.0], [0.0], [0.0], [-1.0]]),
-        Cz=A[4:5, :],
-        Dz=B[4:5, :],
-        state_names=("alpha", "q", "eta", "eta_dot", "V_z"),
-        input_names=("delta_e",),
-        output_names=("q", "V_z"),
-        name="thesis (4.43): 3-wing VFA, eta = 10 deg, pitch-dihedral + integrated A_z",
-    )
+    return _file_plant().nominal()
 
 
 def thesis_plant_4_44() -> Plant:
@@ -72,11 +60,9 @@ def thesis_plant_4_44() -> Plant:
     >>> bool(max(np.linalg.eigvals(P.uncertain_A()).real) > 0)  # unstable pitch mode
     True
     """
-    return Plant(
-        **{
-            **thesis_plant_4_43().__dict__,
-            "Theta": np.array(THESIS_4_44_THETA_T).reshape(-1, 1),
-            "Lambda": np.array([[THESIS_4_44_LAMBDA]]),
-            "name": "thesis (4.44): (4.43) with Lambda* = 0.1 and Theta* as printed",
-        }
-    )
+    return _file_plant()
+
+
+#: (4.44) Theta*^T (1 x 5) and Lambda* of the uncertain model (from the data file).
+THESIS_4_44_THETA_T = tuple(float(v) for v in _file_plant().Theta.ravel())
+THESIS_4_44_LAMBDA = float(_file_plant().Lambda[0, 0])

@@ -43,6 +43,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from .actuated import with_actuators
 from .errors import PlantError
 from .plant import Plant, as_matrix, augment_integral_error
 
@@ -256,7 +257,8 @@ def _tracked_outputs(A6: np.ndarray, B6: np.ndarray, V0: float,
 
 def _first_order_actuators(A6, B6, Cz_p, Dz_p, tau: float):
     """(5.2)-(5.3): ``delta' = -delta / tau + u / tau`` in front of ``B6`` (relative degree
-    two); the surfaces ``d_ao, d_ec`` become states, ``A_z``'s feedthrough a state term.
+    two, :func:`~.actuated.with_actuators`); the surfaces ``d_ao, d_ec`` become states,
+    ``A_z``'s feedthrough a state term.
 
     Returns ``(A, B_2, Cz, Dz, state names, B1 rows)``.
 
@@ -266,15 +268,9 @@ def _first_order_actuators(A6, B6, Cz_p, Dz_p, tau: float):
     >>> Ap.shape, Bp[-2:].tolist()
     ((8, 8), [[0.5, 0.0], [0.0, 0.5]])
     """
-    m = 2
-    c = 1.0 / tau
-    I2, Z2 = np.eye(m), np.zeros((m, m))
     surf = tuple(s for _, s in DESIGN_INPUTS)
-    Ap = np.block([[A6, B6], [np.zeros((m, 6)), -c * I2]])
-    Bp = np.vstack([np.zeros((6, m)), c * I2])
-    Cpz = np.hstack([Cz_p, Dz_p])
-    Dpz = np.zeros((2, m))
-    return Ap, Bp, Cpz, Dpz, PLANT_STATES + surf, np.vstack([B6, Z2])
+    Ap, Bp, Cpz, Dpz, B1 = with_actuators(A6, B6, Cz_p, Dz_p, 1, tau=tau)
+    return Ap, Bp, Cpz, Dpz, PLANT_STATES + surf, B1
 
 
 def _second_order_actuators(A6, B6, Cz_p, Dz_p, omega_n: float, zeta: float):
@@ -290,22 +286,9 @@ def _second_order_actuators(A6, B6, Cz_p, Dz_p, omega_n: float, zeta: float):
     >>> Ap.shape, float(Ap[-1, -1])
     ((10, 10), -1.4)
     """
-    m = 2
-    I2, Z2 = np.eye(m), np.zeros((m, m))
     surf = tuple(s for _, s in DESIGN_INPUTS)
-    w2, d2 = omega_n**2, 2.0 * zeta * omega_n
-    Ap = np.block(
-        [
-            [A6, B6, np.zeros((6, m))],
-            [np.zeros((m, 6)), Z2, I2],
-            [np.zeros((m, 6)), -w2 * I2, -d2 * I2],
-        ]
-    )
-    Bp = np.vstack([np.zeros((6 + m, m)), w2 * I2])
-    Cpz = np.hstack([Cz_p, Dz_p, np.zeros((2, m))])
-    Dpz = np.zeros((2, m))
-    names = PLANT_STATES + surf + tuple(f"{s}_dot" for s in surf)
-    return Ap, Bp, Cpz, Dpz, names, np.vstack([B6, Z2, Z2])
+    Ap, Bp, Cpz, Dpz, B1 = with_actuators(A6, B6, Cz_p, Dz_p, 2, omega_n=omega_n, zeta=zeta)
+    return Ap, Bp, Cpz, Dpz, PLANT_STATES + surf + tuple(f"{s}_dot" for s in surf), B1
 
 
 def plant_from_trim_point(

@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 
+from . import integrate
 from .aerodynamics import aero_loads
 from .atmosphere import density
 from .kinematics import panel_kinematics
@@ -233,11 +234,7 @@ def build_model(variant: str = "thesis", params: VFAParameters | None = None, *,
     loads = ca.Function("vfa_loads", [x, u, d], [L, Dr, M, H_j], io["input_names"],
                         ["L", "D", "M", "H_j"])
     dt = ca.SX.sym("dt")
-    k1 = f(x, u, d)
-    k2 = f(x + dt / 2 * k1, u, d)
-    k3 = f(x + dt / 2 * k2, u, d)
-    k4 = f(x + dt * k3, u, d)
-    rk4 = ca.Function("vfa_rk4", [x, u, d, dt], [x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)],
+    rk4 = ca.Function("vfa_rk4", [x, u, d, dt], [integrate.rk4(lambda s: f(s, u, d), x, dt)],
                       ["x", "u", "d", "dt"], ["x_next"])
     return VFAModel(variant=variant, params=p, conventions=conv, f=f, accel=accel, jac=jac,
                     accel_jac=accel_jac, loads=loads, rk4=rk4)

@@ -51,3 +51,8 @@ class FastFunction:
             dst[:] = src
         self._eval()
         return self.outputs
+
+    def evaluate(self) -> list[np.ndarray]:
+        """Evaluate on the current contents of :attr:`inputs` (no copying in)."""
+        self._eval()
+        return self.outputs

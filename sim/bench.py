@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import importlib
 
-BENCH_MODULES = ("vfa.model.bench", "vfa.controller.bench", "vfa.codegen.bench",
+BENCH_MODULES = ("vfa.model.bench", "vfa.controller.bench",
                  "vfa.sim.benchmarks", "vfa.sim.campaign.bench")
 
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import math
 import os
 import sys
 
@@ -33,6 +34,48 @@ COMMAND_MODULES = (
 
 #: Exceptions that are user-facing failures (bad input, infeasible trim, violated assumption).
 USER_ERRORS: tuple[type[BaseException], ...] = (ValueError, RuntimeError, OSError, KeyError)
+
+
+#: Time options (``args`` attribute, flag) every sub-command that has them gets checked
+#: before it runs: a finite number of seconds > 0 (``--dt`` may also be ``auto``).
+TIME_OPTIONS: tuple[tuple[str, str], ...] = (("dt", "--dt"), ("t_final", "--t-final"),
+                                             ("log_dt", "--log-dt"))
+
+
+def check_time_options(args: argparse.Namespace) -> None:
+    """Refuse a zero, negative, non-finite or non-numeric ``--dt``/``--t-final``/``--log-dt``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments; options a sub-command does not have are skipped.
+
+    Raises
+    ------
+    ValueError
+        Naming the option and the value (the dispatcher prints it and exits 2).
+
+    Examples
+    --------
+    >>> check_time_options(argparse.Namespace(dt="auto", t_final=20.0))
+    >>> check_time_options(argparse.Namespace(dt="0"))
+    Traceback (most recent call last):
+    ...
+    ValueError: --dt must be a positive finite number of seconds or 'auto', got '0'
+    """
+    for attr, flag in TIME_OPTIONS:
+        value = getattr(args, attr, None)
+        if value is None or (attr == "dt" and value == "auto"):
+            continue
+        what = "a positive finite number of seconds" + (" or 'auto'" if attr == "dt" else "")
+        try:
+            x = float(value)
+        except (TypeError, ValueError):
+            kind = "a number or 'auto'" if attr == "dt" else "a number"
+            raise ValueError(f"{flag} must be {kind}, got {value!r}") from None
+        if not (math.isfinite(x) and x > 0):
+            shown = value if isinstance(value, str) else f"{x:g}"
+            raise ValueError(f"{flag} must be {what}, got {shown!r}")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -59,6 +102,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        check_time_options(args)
         rc = args.func(args)
     except USER_ERRORS as exc:
         if os.environ.get("VFA_DEBUG"):

@@ -1,8 +1,13 @@
-"""``vfa sim`` and ``vfa demo``: the simulator's sub-commands (registered by ``sim/cli.py``).
+"""``vfa sim``, ``vfa codegen``, ``vfa demo``, ``vfa sweep``: the simulator's sub-commands
+(registered by ``sim/cli.py``).
 
-``vfa sim SCENARIO --controller baseline|rd1|rd2|rd3 [--backend python|compiled]
+``vfa sim SCENARIO --controller KIND [--backend python|compiled] [--design D.json]
 [--t-final T] [--seed N] [--dt DT] [--tables PATH] [--plot] [--snapshot] --out DIR``
 writes ``DIR/metrics.json`` and ``DIR/trajectory.npz`` (and PNG figures with ``--plot``).
+
+``vfa codegen --out DIR [--design D.json [--controller KIND]]``: the compiled libraries of
+the scenario's controllers with their closed loops and ``controller_demo``, or (with
+``--design``) the controller-only library of a design record for embedding.
 
 ``vfa demo --out DIR``: trim grid -> gain tables -> Fig. 6-1b (baseline vs rd3) with plots.
 
@@ -21,13 +26,35 @@ Examples
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
+import sys
+import time
 from pathlib import Path
 from typing import Any
 
-from .controllers import CONTROLLER_KINDS
+import numpy as np
+from vfa.codegen.build import build_library
+from vfa.controller.designs import load_design
+from vfa.controller.runtime import make_controller
+from vfa.model.provenance import code_version, content_hash, write_json_atomic
 
-__all__ = ["register", "run_sim", "run_demo", "run_sweep_cmd"]
+from .c_demo import build_c_demo
+from .closed_loop import closed_loop
+from .compiled import loop_library
+from .controllers import CONTROLLER_KINDS, build_controller, build_design
+from .demo import demo
+from .metrics import compute_metrics
+from .output import atomic_write, write_run
+from .plant import build_plant
+from .plots import plot_run, plot_sweep
+from .scenario import load_scenario
+from .simulate import simulate
+from .snapshot import snapshots_of_run
+from .stepsize import StepSizeError, auto_dt, closed_loop_step_limit, step_size_message
+from .sweep import run_sweep, sweep_grid
+
+__all__ = ["register", "run_sim", "run_codegen", "run_demo", "run_sweep_cmd"]
 
 
 def register(subparsers: Any) -> None:
@@ -46,6 +73,8 @@ def register(subparsers: Any) -> None:
                    help="override the RK4 step (s), or 'auto' (0.8 x the RK4 stability limit "
                         "of the closed loop at t = 0)")
     p.add_argument("--tables", default=None, help="gain-schedule tables.json (vfa tables)")
+    p.add_argument("--design", default=None,
+                   help="design record D.json (vfa design) to use instead of the scenario's")
     p.add_argument("--sigma", type=float, default=None, help="sigma-modification (6.92)")
     p.add_argument("--gamma", type=float, default=None,
                    help="adaptation gain (every Gamma = gamma I); default: the scenario's")
@@ -87,59 +116,63 @@ def register(subparsers: Any) -> None:
     w.add_argument("--out", required=True, help="output directory")
     w.set_defaults(func=run_sweep_cmd)
 
+    c = subparsers.add_parser(
+        "codegen", help="generate + compile the C controllers, closed loops and demo",
+        description="Generate CasADi C for the scenario's controllers and closed loops (or, "
+                    "with --design, a controller-only library of a design record), compile "
+                    "it with gcc into shared/static libraries (cached by content hash), "
+                    "check the embedded rules, and build the standalone demo.")
+    c.add_argument("--out", default="build/codegen", help="build directory")
+    c.add_argument("--design", default=None,
+                   help="design record D.json: build only its controller library")
+    c.add_argument("--controller", default=None, choices=CONTROLLER_KINDS,
+                   help="law of the --design library (default: the record's kind)")
+    c.add_argument("--tables", default=None, help="gain-schedule tables.json (vfa tables)")
+    c.add_argument("--scenario", default="fig6-1b",
+                   help="scenario whose plant and controllers are compiled")
+    c.add_argument("--controllers", default=",".join(CONTROLLER_KINDS),
+                   help="comma-separated controller kinds")
+    c.add_argument("--demo", default="rd3", help="controller kind of controller_demo")
+    c.add_argument("--force", action="store_true", help="rebuild even when cached")
+    c.set_defaults(func=run_codegen)
+
+
+def _law(sc, args, opts):
+    """The law of ``vfa sim``: from ``--design D.json`` (verified), else the scenario's."""
+    design = load_design(args.design) if getattr(args, "design", None) else None
+    return build_controller(sc, args.controller, tables=args.tables, design=design, **opts)
+
 
 def run_sim(args: argparse.Namespace) -> int:
     """Implementation of ``vfa sim``."""
-    from .controllers import build_controller
-    from .metrics import compute_metrics
-    from .output import write_run
-    from .plant import build_plant
-    from .scenario import load_scenario
-    from .simulate import simulate
-    from .stepsize import auto_dt, closed_loop_step_limit
-
     sc = load_scenario(args.scenario)
     changes = {k: v for k, v in (("t_final", args.t_final), ("seed", args.seed))
                if v is not None}
     if args.dt is not None and args.dt != "auto":
-        try:
-            dt = float(args.dt)
-        except ValueError:
-            raise ValueError(f"--dt must be a number or 'auto', got {args.dt!r}") from None
+        dt = float(args.dt)
         changes["dt"] = dt
         changes["log_dt"] = max(1, round(sc.log_dt / dt)) * dt
     if changes:
         sc = sc.replace(**changes)
     opts = {k: v for k, v in (("sigma", args.sigma), ("gamma", args.gamma)) if v is not None}
     plant = build_plant(sc)
-    ctrl = build_controller(sc, args.controller, tables=args.tables, **opts)
-    limit = closed_loop_step_limit(sc, ctrl, plant)
+    law = _law(sc, args, opts)
+    limit = closed_loop_step_limit(sc, law, plant)
     if args.dt == "auto":
         sc = sc.replace(dt=auto_dt(limit, sc.log_dt))
         limit = {**limit, "dt": sc.dt, "dt_over_limit": sc.dt / limit["rk4_dt_max"]}
     if limit["dt_over_limit"] > 1.0 and not args.no_dt_check:
-        raise RuntimeError(
-            f"dt = {sc.dt:g} s exceeds the RK4 stability limit {limit['rk4_dt_max']:.3g} s of "
-            f"the stiffest closed-loop mode (|lambda| = {limit['max_abs_eig']:.4g} 1/s at "
-            f"t = 0); pass --dt {0.8 * limit['rk4_dt_max']:.2g} (or --no-dt-check)")
-    if args.backend == "compiled":
-        from vfa.codegen import run_compiled
-
-        res = run_compiled(sc, ctrl, plant=plant, build_dir=args.build_dir)
-    else:
-        res = simulate(sc, ctrl, plant=plant)
+        raise StepSizeError(step_size_message(limit))
+    res = simulate(sc, law, backend=args.backend, plant=plant, build_dir=args.build_dir)
     metrics = compute_metrics(res)
     metrics["step_limit"] = limit
     if args.snapshot:
-        from .snapshot import snapshots_of_run
-
-        metrics["snapshot"] = [s.summary() for s in snapshots_of_run(res, ctrl)]
+        metrics["snapshot"] = [s.summary() for s in snapshots_of_run(res, law)]
     out = Path(args.out)
-    extra = {"backend": args.backend, "tables": args.tables, "controller_options": opts}
+    extra = {"backend": args.backend, "tables": args.tables, "design": args.design,
+             "controller_options": opts}
     paths = write_run(res, metrics, out, extra_meta=extra)
     if args.plot:
-        from .plots import plot_run
-
         plot_run([res], out)
     summary = {k: metrics[k] for k in ("scenario", "controller", "diverged", "success",
                                        "settled_error")}
@@ -148,10 +181,58 @@ def run_sim(args: argparse.Namespace) -> int:
     return 0
 
 
+def run_codegen(args: argparse.Namespace) -> int:
+    """Implementation of ``vfa codegen`` (see :func:`register`)."""
+    out = Path(args.out)
+    if args.design:
+        return _codegen_design(args, out)
+    sc = load_scenario(args.scenario)
+    kinds = [k.strip() for k in args.controllers.split(",") if k.strip()]
+    unknown = [k for k in kinds if k not in CONTROLLER_KINDS]
+    if unknown:
+        raise ValueError(f"unknown controller kind(s) {unknown}; choose from "
+                         f"{list(CONTROLLER_KINDS)}")
+    plant = build_plant(sc)
+    built, laws = {}, {}
+    for kind in kinds:
+        law = build_controller(sc, kind, tables=args.tables)
+        lib = loop_library(closed_loop(plant.model, law), out, force=args.force)
+        built[kind], laws[kind] = lib, law
+        m = lib.manifest
+        print(f"codegen {kind}: {lib.directory} (n_xc = {m['controller_sizes']['NXC']}, "
+              f"closed-loop step {m['n_instructions']['closed_loop']['step']} instructions)")
+    demo_kind = args.demo if args.demo in built else next(iter(built))
+    exe = build_c_demo(sc, laws[demo_kind], out, build_dir=out)
+    print(f"codegen demo: {exe} ({demo_kind} on {sc.name})")
+    index = {"scenario": sc.name, "tables": args.tables,
+             "demo": {"kind": demo_kind, "path": str(exe)},
+             "libraries": {k: _lib_entry(v) for k, v in built.items()}}
+    atomic_write(out / "index.json",
+                 lambda p: p.write_text(json.dumps(index, indent=1, sort_keys=True)))
+    return 0
+
+
+def _lib_entry(lib) -> dict:
+    return {"directory": str(lib.directory), "shared": str(lib.shared),
+            "static": str(lib.static), "include": str(lib.include), "key": lib.key}
+
+
+def _codegen_design(args: argparse.Namespace, out: Path) -> int:
+    """``vfa codegen --design D.json``: the controller-only library of a design record."""
+    record = load_design(args.design)
+    kind = args.controller or (record.kind if record.kind in CONTROLLER_KINDS else "baseline")
+    if kind not in CONTROLLER_KINDS:
+        raise ValueError(f"unknown controller kind {kind!r}; choose from {list(CONTROLLER_KINDS)}")
+    law = make_controller(kind, record)
+    lib = build_library(kind, law, None, out, force=args.force)
+    print(f"codegen {kind}: {lib.directory} (controller only, n_xc = {law.n_xc}; header "
+          f"{lib.include / ('vfa_' + kind + '.h')}, y = {', '.join(law.y_names)}, "
+          f"u = {', '.join(law.u_names)})")
+    return 0
+
+
 def run_demo(args: argparse.Namespace) -> int:
     """Implementation of ``vfa demo`` (see :mod:`vfa.sim.demo`)."""
-    from .demo import demo
-
     demo(Path(args.out), t_final=args.t_final, quick=args.quick, backend=args.backend,
          build_dir=args.build_dir)
     return 0
@@ -168,18 +249,6 @@ def _floats(text: str | None, what: str) -> list[float] | None:
 
 def run_sweep_cmd(args: argparse.Namespace) -> int:
     """Implementation of ``vfa sweep``."""
-    import dataclasses
-    import sys
-    import time
-
-    import numpy as np
-    from vfa.model.provenance import code_version, content_hash, write_json_atomic
-
-    from .controllers import build_controller, build_design
-    from .plots import plot_sweep
-    from .scenario import load_scenario
-    from .sweep import run_sweep, sweep_grid
-
     sc = load_scenario(args.scenario)
     if args.t_final is not None:
         sc = sc.replace(t_final=args.t_final)

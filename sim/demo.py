@@ -21,8 +21,24 @@ Examples
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 from typing import Any
+
+from vfa.controller.tables import write_tables
+from vfa.model import build_model, trim_grid, write_trim_grid
+
+from .closed_loop import closed_loop
+from .compiled import loop_library
+from .controllers import build_controller
+from .metrics import compute_metrics
+from .output import atomic_write, write_run
+from .plant import build_plant
+from .plots import plot_run
+from .scenario import load_scenario
+from .simulate import simulate
+from .snapshot import snapshots_of_run
+from .stepsize import auto_dt, closed_loop_step_limit
 
 __all__ = ["demo", "DEMO_T_FINAL"]
 
@@ -33,27 +49,12 @@ DEMO_T_FINAL = 600.0
 
 
 def _log(msg: str) -> None:
-    import sys
-
     print(f"[demo] {msg}", file=sys.stderr, flush=True)
 
 
 def demo(out: Path, t_final: float | None = None, quick: bool = False,
          backend: str = "compiled", build_dir: Path | str = "build/codegen") -> dict[str, Any]:
     """Run the demo into ``out`` and return the summary dict."""
-    from vfa.controller.tables import write_tables
-    from vfa.model import build_model, trim_grid, write_trim_grid
-
-    from .controllers import build_controller
-    from .metrics import compute_metrics
-    from .output import atomic_write, write_run
-    from .plant import build_plant
-    from .plots import plot_run
-    from .scenario import load_scenario
-    from .simulate import simulate
-    from .snapshot import snapshots_of_run
-    from .stepsize import auto_dt, closed_loop_step_limit
-
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     m = build_model("thesis")
@@ -73,10 +74,9 @@ def demo(out: Path, t_final: float | None = None, quick: bool = False,
              for kind in ("baseline", "rd3")}
     summary: dict[str, Any] = {"scenario": sc.name, "runs": {}, "backend": backend}
     if backend == "compiled":
-        from vfa.codegen import prepare_library, run_compiled
-
         _log("3/5 code generation (generated C, gcc; cached by content hash)")
-        summary["codegen"] = {kind: str(prepare_library(sc, c, build_dir).shared)
+        summary["codegen"] = {kind: str(loop_library(closed_loop(plant.model, c),
+                                                     build_dir).shared)
                               for kind, c in ctrls.items()}
     else:
         _log("3/5 code generation: not used (backend = python)")
@@ -88,10 +88,7 @@ def demo(out: Path, t_final: float | None = None, quick: bool = False,
         run_sc = sc.replace(dt=auto_dt(limit, sc.log_dt)) if limit["dt_over_limit"] > 1 else sc
         _log(f"    dt = {run_sc.dt:.3g} s (RK4 limit {limit['rk4_dt_max']:.3g} s, fastest "
              f"closed-loop mode |lambda| = {limit['max_abs_eig']:.4g} 1/s)")
-        if backend == "compiled":
-            res = run_compiled(run_sc, ctrl, plant=plant, build_dir=build_dir)
-        else:
-            res = simulate(run_sc, ctrl, plant=plant)
+        res = simulate(run_sc, ctrl, backend=backend, plant=plant, build_dir=build_dir)
         met = compute_metrics(res)
         write_run(res, met, out / f"fig6-1b_{kind}", extra_meta={"tables": str(tables_path)})
         runs.append(res)

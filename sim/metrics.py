@@ -6,7 +6,14 @@
   command changes of *any* channel, and the last one up to the end of the run), the
   largest mean ``|z - z_cmd|`` over the last 10 s of the segment (whole segment when
   shorter), against the shaped command, in the units above.
-* ``success``: not diverged and every settled error <= 5 % of the channel's step size.
+* ``success``: not diverged and every settled error <= 5 % of the channel's step size;
+  ``false`` for a diverged run; ``null`` (*not judged*) when the run ended before any
+  command segment was complete (:func:`unjudged_reason`): a run that never saw the response
+  to a command step says nothing about tracking. ``success_reason`` says why, in words.
+  A *command segment* starts at a command change (a step of any channel, ``t > 0``) and is
+  complete when the run reaches the next command change, or - after the last change -
+  when the run lasts ``SETTLE_WINDOW`` (10 s) beyond it (so its settled window lies entirely
+  after the step). The initial hold ``[0, first change)`` is no command segment.
 * ``tracking_rms`` per channel over the whole run, ``max_surface_rate_deg_s`` per actuator,
   ``max_abs_parameter``, ``wall_time_s`` and ``wall_per_sim_second``.
 
@@ -31,7 +38,8 @@ import numpy as np
 from .reference import CommandSignal
 from .simulate import SimResult
 
-__all__ = ["compute_metrics", "settled_errors", "SUCCESS_FRACTION", "SETTLE_WINDOW"]
+__all__ = ["compute_metrics", "settled_errors", "unjudged_reason", "SUCCESS_FRACTION",
+           "SETTLE_WINDOW"]
 
 SUCCESS_FRACTION = 0.05
 SETTLE_WINDOW = 10.0
@@ -67,6 +75,46 @@ def settled_errors(t: np.ndarray, z_cmd: np.ndarray, z: np.ndarray, change_times
     return worst
 
 
+def unjudged_reason(change_times: np.ndarray, t_end: float,
+                    window: float = SETTLE_WINDOW) -> str | None:
+    """Why a run that did not diverge cannot be judged, or None when it can.
+
+    A run is judged when at least one command segment is complete (see the module
+    docstring): ``[c_k, c_{k+1})`` with ``c_{k+1} <= t_end``, or ``[c_n, t_end]`` after the
+    last change ``c_n`` with ``t_end >= c_n + window``.
+
+    Parameters
+    ----------
+    change_times : ndarray
+        Command change times (any channel).
+    t_end : float
+        End of the run [s].
+    window : float
+        Settling window after the last command change [s].
+
+    Examples
+    --------
+    >>> print(unjudged_reason(np.array([30.0, 90.0]), 20.0))  # doctest: +NORMALIZE_WHITESPACE
+    run ends at 20 s before the first command segment is complete (first command step at
+    30 s, segment complete at 90 s)
+    >>> unjudged_reason(np.array([30.0, 90.0]), 90.0) is None
+    True
+    >>> unjudged_reason(np.array([10.0]), 20.0) is None
+    True
+    """
+    cs = sorted({float(c) for c in change_times if c > 0.0})
+    if not cs:
+        return ("the scenario commands no step (no command change after t = 0): tracking "
+                "cannot be judged")
+    ends = [*cs[1:], cs[-1] + window]
+    if any(e <= t_end + 1e-9 for e in ends):
+        return None
+    last = f" (the last command change + the {window:g} s settling window)" \
+        if len(cs) == 1 else ""
+    return (f"run ends at {t_end:g} s before the first command segment is complete (first "
+            f"command step at {cs[0]:g} s, segment complete at {ends[0]:g} s{last})")
+
+
 def compute_metrics(res: SimResult) -> dict[str, Any]:
     """All metrics of a run as a JSON-ready dict (see the module docstring)."""
     sc = res.scenario
@@ -93,20 +141,34 @@ def compute_metrics(res: SimResult) -> dict[str, Any]:
     if res.diverged:
         out["settled_error"] = None
         out["success"] = False
+        t_div = res.t_diverged if res.t_diverged is not None else res.t_end
+        out["success_reason"] = (f"diverged at t = {t_div:g} s"
+                                 + (f": {res.reason}" if res.reason else ""))
     else:
         Z = np.column_stack([z[ch] for ch in channels])
         ZC = np.column_stack([zc[ch] for ch in channels])
         se = settled_errors(res.t, ZC, Z, change, res.t_end)
         out["settled_error"] = {ch: float(v) for ch, v in zip(channels, se, strict=True)}
-        ok = True
+        bad = []
         for ch, v in zip(channels, se, strict=True):
             ref = steps[ch]
-            if ref is None or not math.isfinite(v) or v > SUCCESS_FRACTION * ref:
-                ok = False
-        out["success"] = ok
+            if ref is None:
+                bad.append(f"{ch} has no command step")
+            elif not math.isfinite(v) or v > SUCCESS_FRACTION * ref:
+                bad.append(f"settled error of {ch} {v:.4g} > {SUCCESS_FRACTION:g} x step "
+                           f"{ref:g}")
+        unjudged = unjudged_reason(change, res.t_end)
+        if unjudged is not None:
+            out["success"] = None
+            out["success_reason"] = unjudged
+        else:
+            out["success"] = not bad
+            out["success_reason"] = "; ".join(bad) if bad else (
+                f"every settled error <= {SUCCESS_FRACTION:g} x its command step")
     out["success_criterion"] = (f"not diverged and settled_error <= {SUCCESS_FRACTION:g} * "
                                 f"step_size per channel (mean |z - z_cmd| over the last "
-                                f"{SETTLE_WINDOW:g} s of each command segment)")
+                                f"{SETTLE_WINDOW:g} s of each command segment); null = not "
+                                f"judged (no command segment complete)")
     out["tracking_rms"] = {
         ch: float(np.sqrt(np.mean((z[ch] - zc[ch]) ** 2))) if res.t.size else None
         for ch in channels

@@ -23,6 +23,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from vfa.controller.plant import to_jsonable
+from vfa.model.provenance import code_version, content_hash
 
 from .simulate import SimResult
 
@@ -57,9 +59,7 @@ def trajectory_hash(arrays: dict[str, np.ndarray]) -> str:
 
 def _code_version() -> dict[str, str]:
     try:
-        from vfa.model.provenance import code_version
-
-        return dict(code_version())
+        return dict(code_version("vfa.sim"))
     except Exception:  # pragma: no cover - provenance is best effort
         return {"vfa": "unknown"}
 
@@ -67,8 +67,6 @@ def _code_version() -> dict[str, str]:
 def make_meta(res: SimResult, payload: dict[str, Any], arrays: dict[str, np.ndarray],
               extra: dict[str, Any] | None = None) -> dict[str, Any]:
     """``meta`` block: scenario config, seed, code version, hashes."""
-    from vfa.model.provenance import content_hash
-
     hashed = {k: v for k, v in payload.items() if k not in TIMING_KEYS}
     meta = {
         "scenario": res.scenario.to_dict(),
@@ -103,7 +101,6 @@ def write_run(res: SimResult, metrics: dict[str, Any], out_dir: Path,
     """Write ``metrics.json`` and ``trajectory.npz`` into ``out_dir``; returns the paths."""
     out_dir = Path(out_dir)
     arrays = trajectory_arrays(res)
-    from vfa.controller.plant import to_jsonable
 
     payload = to_jsonable(metrics)
     doc = dict(payload)

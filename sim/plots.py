@@ -67,7 +67,7 @@ def plot_surfaces(runs: Sequence[SimResult], path: Path, title: str = "") -> Pat
     """Actuator deflections (absolute, deg) and rates (deg/s) per channel."""
     first = runs[0]
     m = first.plant.m
-    trim = np.degrees(np.array(first.plant.actuators.trim or [0.0] * m))
+    trim = np.degrees(first.plant.trim_deflections)
     fig, axes = plt.subplots(2, m, figsize=(5 * m, 5), sharex=True, squeeze=False)
     for j in range(m):
         for r in runs:

@@ -19,6 +19,18 @@ import time
 from pathlib import Path
 from typing import Any
 
+from vfa.controller.plant import to_jsonable
+from vfa.controller.runtime import KINDS
+
+from .controllers import build_controller
+from .metrics import compute_metrics
+from .output import write_run
+from .plant import build_plant
+from .scenario import load_scenario
+from .simulate import simulate
+from .snapshot import snapshots_of_run
+from .stepsize import auto_dt, closed_loop_step_limit
+
 __all__ = ["CASES", "reproduce", "main"]
 
 #: (scenario, controllers) of the acceptance table.
@@ -35,12 +47,10 @@ CASES = (
 )
 
 
-def _gamma_of(ctrl: Any) -> float | None:
-    """The adaptation gain the built controller runs with (its first Gamma = gamma I)."""
-    from .controllers import GAMMA_FIELDS
-
-    fields = GAMMA_FIELDS.get(str(getattr(ctrl, "name", "")).split("+")[0])
-    return None if fields is None else float(getattr(ctrl.config, fields[0]))
+def _gamma_of(law: Any) -> float | None:
+    """The adaptation gain the built law runs with (its first Gamma = gamma I)."""
+    fields = KINDS[law.kind].gamma_fields
+    return float(getattr(law.config, fields[0])) if fields else None
 
 
 def _fmt_se(se: dict | None) -> str:
@@ -58,19 +68,9 @@ def reproduce(out: Path | None = None, t_final: float | None = None,
               backend: str = "compiled") -> list[dict[str, Any]]:
     """Run the cases; return one row per run (and write trajectories under ``out``).
 
-    ``backend="compiled"`` runs the nonlinear cases through the generated C loop
-    (``vfa.codegen.run_compiled``, equal to the Python reference to 1e-9, tests/codegen);
-    the linear chapter-4 plant always runs on the Python reference.
+    ``backend="compiled"`` runs every case through the generated C loop (the same Functions
+    as the Python backend).
     """
-    from .controllers import build_controller
-    from .metrics import compute_metrics
-    from .output import write_run
-    from .plant import build_plant
-    from .scenario import load_scenario
-    from .simulate import simulate
-    from .snapshot import snapshots_of_run
-    from .stepsize import auto_dt, closed_loop_step_limit
-
     rows = []
     for name, run_kinds in CASES:
         if cases and name not in cases:
@@ -102,14 +102,8 @@ def reproduce(out: Path | None = None, t_final: float | None = None,
                                    f"{horizon:g} s only: a divergence decides 'fails', "
                                    "otherwise undecided")
                     run_sc = run_sc.replace(t_final=max(horizon, run_sc.dt))
-                if backend == "compiled" and run_sc.plant.kind == "nonlinear":
-                    from vfa.codegen import run_compiled
-
-                    res = run_compiled(run_sc, ctrl, plant=plant)
-                    row["backend"] = "compiled"
-                else:
-                    res = simulate(run_sc, ctrl, plant=plant)
-                    row["backend"] = "python"
+                res = simulate(run_sc, ctrl, backend=backend, plant=plant)
+                row["backend"] = backend
                 row["gamma"] = _gamma_of(ctrl)
                 met = compute_metrics(res)
                 if "note" in row and not res.diverged:
@@ -127,8 +121,6 @@ def reproduce(out: Path | None = None, t_final: float | None = None,
             row["t_final"] = sc.t_final
             rows.append(row)
             if json_path is not None:  # progressive dump: a long campaign keeps its rows
-                from vfa.controller.plant import to_jsonable
-
                 Path(json_path).write_text(json.dumps(to_jsonable(rows), indent=1))
             print(json.dumps({k: row.get(k) for k in ("scenario", "controller", "thesis",
                                                       "success", "diverged_reason",

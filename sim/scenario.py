@@ -16,17 +16,25 @@ Schema (all angles in the files are in degrees, as the thesis plots them)::
     dt = 0.005                          # s, RK4 step (optional, default DEFAULT_DT)
     log_dt = 0.05                       # s, logging interval (multiple of dt)
     seed = 1
-    [plant]   kind = "nonlinear" | "linear-4.44"; variant = "thesis"; eta0_deg = 10.0
-              az_output = "linear" | "nonlinear"   (nonlinear plant only)
+    [plant]   kind = "nonlinear" | "linear"; eta0_deg = 10.0
+              variant = "thesis"; az_output = "linear" | "nonlinear"      (nonlinear plant)
               surfaces = ["d_ao", "d_ec"]          (model inputs driven by u_e, u_a)
-              alpha0_deg = 8.4426                  (linear plant: trim offsets for the envelope)
+              file = "PLANT.json"                  (linear plant: augmented form (4.5), path
+                                                    relative to the scenario file)
+              angle_outputs = ["q"]                (linear plant: outputs in rad or rad/s)
+              offsets = {alpha_deg = 8.4426}       (linear plant: trim values of states, for
+                                                    the envelope; "_deg": given in degrees)
     [uncertainty] Lambda = [[..]]  Theta = [[..]]   (rows = inputs, cols = Theta_states)
-              Theta_states = ["V", "alpha", "theta", "q", "eta", "etadot"]
-    [actuators] order = 1 | 2; tau = 1.0 | omega_n = 1.0, zeta = 0.7 (rad/s, -)
+              Theta_states = ["V", "alpha", "theta", "q", "eta", "etadot"]  (linear: all)
+    [actuators] order = 0 | 1 | 2; tau = 1.0 | omega_n = 1.0, zeta = 0.7 (rad/s, -)
               max_deflection_deg, max_rate_deg_s   (optional saturation)
+    [envelope] alpha_deg = [-30, 30]; q = [-1, 1, "rad/s"]   (linear plant: limits on the
+                                                    states + offsets; VFA: fixed)
     [commands] shaping_tau = 1.0                    (first-order command prefilter, s; 0 = raw)
-      [commands.eta_deg] initial = 10.0; steps = [[t, value], ...]   (absolute dihedral)
-      [commands.az]      initial = 0.0;  steps = [[t, value], ...]   (ft/s^2)
+      [commands.eta_deg] initial = 10.0; steps = [[t, value], ...]   (VFA: absolute dihedral)
+      [commands.az]      initial = 0.0;  steps = [[t, value], ...]   (VFA: ft/s^2)
+      [commands.<z>]     ...           (linear plant: one per tracked output, plant units)
+    [design.<kind>] Q = [...], R = 10.0, ...       (design parameters of a linear plant)
     [noise] input_std = 0.0; output_std = 0.0; unit = "deg" | "rad"
     [sine] amplitude = 0.2; frequency_rad_s = 2.0; inputs = true; outputs = true; unit = "deg"
     [[gusts]] channel = "w_g"; start = 100.0; duration = 10.0; amplitude = 1.0  (1-cos, ft/s)
@@ -49,9 +57,14 @@ import dataclasses
 import math
 import tomllib
 from dataclasses import dataclass, field
+from functools import cache
 from importlib import resources
 from pathlib import Path
 from typing import Any
+
+from vfa.controller.errors import PlantError
+from vfa.controller.plant import Plant, load_plant_file, tracked_names
+from vfa.controller.runtime import KINDS
 
 __all__ = [
     "ScenarioError",
@@ -74,11 +87,10 @@ __all__ = [
 #: Default RK4 step (s). The stiffest closed-loop modes measured on the linearizations of the
 #: rd1..rd3 designs are reported in ``sim/README.md``; RK4 is stable for |lambda dt| < 2.78.
 DEFAULT_DT = 0.005
-PLANT_KINDS = ("nonlinear", "linear-4.44")
-#: Tracked outputs (commands) of each plant kind.
-TRACKED = {"nonlinear": ("eta_deg", "az"), "linear-4.44": ("az",)}
+PLANT_KINDS = ("nonlinear", "linear")
+#: Command channels of the nonlinear VFA (a linear plant's are its tracked outputs).
+VFA_TRACKED = ("eta_deg", "az")
 THETA_STATES_DEFAULT = ("V", "alpha", "theta", "q", "eta", "etadot")
-THETA_STATES_LINEAR = ("alpha", "q", "eta", "etadot")
 
 
 class ScenarioError(ValueError):
@@ -91,7 +103,7 @@ class PlantSpec:
 
     Attributes
     ----------
-    kind : {"nonlinear", "linear-4.44"}
+    kind : {"nonlinear", "linear"}
     variant : str
         Model variant of ``vfa.model.build_model`` (nonlinear plant).
     eta0_deg, etadot0_deg_s : float
@@ -101,8 +113,13 @@ class PlantSpec:
         nonlinear normal acceleration minus its trim value.
     surfaces : tuple of str
         Model inputs driven by the controller channels ``(u_e, u_a)``.
-    alpha0_deg : float
-        Linear plant only: trim angle of attack added for the envelope check.
+    file : str
+        Linear plant: absolute path of its PLANT.json (augmented form (4.5)).
+    angle_outputs : tuple of str
+        Linear plant: measured outputs in rad or rad/s (the ``deg`` unit of noise and
+        sinusoids applies to them).
+    offsets : tuple of (str, float)
+        Linear plant: trim values of states (plant units) added for the envelope check.
     """
 
     kind: str = "nonlinear"
@@ -111,7 +128,14 @@ class PlantSpec:
     etadot0_deg_s: float = 0.0
     az_output: str = "linear"
     surfaces: tuple[str, ...] = ("d_ao", "d_ec")
-    alpha0_deg: float = 8.4426
+    file: str = ""
+    angle_outputs: tuple[str, ...] = ()
+    offsets_: tuple[tuple[str, float], ...] = ()
+
+    @property
+    def offsets(self) -> dict[str, float]:
+        """State name -> trim value (plant units)."""
+        return dict(self.offsets_)
 
 
 @dataclass(frozen=True)
@@ -211,15 +235,27 @@ class Scenario:
     noise: NoiseSpec = field(default_factory=NoiseSpec)
     sine: SineSpec = field(default_factory=SineSpec)
     gusts: tuple[GustSpec, ...] = ()
+    envelope: tuple[tuple[str, tuple], ...] = ()
     controller: tuple[tuple[str, Any], ...] = ()
+    design: tuple[tuple[str, Any], ...] = ()
     sweep: tuple[tuple[str, Any], ...] = ()
     thesis: tuple[tuple[str, Any], ...] = ()
     source: str = ""
 
     @property
     def tracked(self) -> tuple[str, ...]:
-        """Names of the tracked channels (``eta_deg``, ``az``)."""
-        return TRACKED[self.plant.kind]
+        """Command channels: ``eta_deg``, ``az`` (VFA) or a linear plant's tracked outputs."""
+        if self.plant.kind == "nonlinear":
+            return VFA_TRACKED
+        try:
+            return tracked_names(_plant_file(self.plant.file))
+        except PlantError as exc:
+            raise ScenarioError(f"[plant].file {self.plant.file}: {exc}") from None
+
+    @property
+    def design_params(self) -> dict[str, dict[str, Any]]:
+        """``[design.<kind>]`` tables: design parameters per controller kind."""
+        return {k: _thaw(v) for k, v in self.design}
 
     @property
     def controller_options(self) -> dict[str, Any]:
@@ -238,6 +274,25 @@ class Scenario:
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (for ``meta``), tuples as lists."""
         return _plain(dataclasses.asdict(self))
+
+
+def _thaw(v: Any) -> Any:
+    """Frozen ``(key, value)`` tuples back to dicts / lists."""
+    if isinstance(v, tuple) and v and all(isinstance(x, tuple) and len(x) == 2
+                                          and isinstance(x[0], str) for x in v):
+        return {k: _thaw(x) for k, x in v}
+    if isinstance(v, tuple):
+        return [_thaw(x) for x in v]
+    return v
+
+
+@cache
+def _plant_file(path: str) -> Plant:
+    """The PLANT.json of a linear-plant scenario (read once per process and path)."""
+    try:
+        return load_plant_file(path)
+    except PlantError as exc:
+        raise ScenarioError(f"[plant].file: {exc}") from None
 
 
 def _plain(x: Any) -> Any:
@@ -295,60 +350,105 @@ def _matrix(val: Any, key: str) -> tuple[tuple[float, ...], ...]:
     return tuple(tuple(float(v) for v in r) for r in rows)
 
 
-def parse_scenario(data: dict[str, Any], source: str = "<dict>") -> Scenario:
-    """Build a validated :class:`Scenario` from a parsed TOML dict.
+TOP_KEYS = {
+    "name": str, "description": str, "figure": str, "t_final": NUM, "dt": NUM,
+    "log_dt": NUM, "seed": int, "plant": dict, "uncertainty": dict, "actuators": dict,
+    "commands": dict, "noise": dict, "sine": dict, "gusts": list, "envelope": dict,
+    "controller": dict, "design": dict, "sweep": dict, "thesis": dict,
+}
+
+
+def parse_scenario(data: dict[str, Any], source: str = "<dict>",
+                   base_dir: str | Path | None = None) -> Scenario:
+    """Build a validated :class:`Scenario` from a parsed TOML dict (``base_dir``: where a
+    linear plant's relative ``file`` is looked up; default the current directory).
 
     Examples
     --------
-    >>> sc = parse_scenario({"name": "x", "t_final": 5.0,
-    ...     "plant": {"kind": "linear-4.44"}, "commands": {"az": {"steps": [[1.0, 1.0]]}}})
+    >>> sc = parse_scenario({"name": "x", "t_final": 5.0, "plant": {"kind": "nonlinear"},
+    ...     "commands": {"az": {"steps": [[1.0, 1.0]]}, "eta_deg": {"initial": 10.0}}})
     >>> sc.commands.channel("az").steps
     ((1.0, 1.0),)
     """
-    top = _take(
-        data,
-        "top level",
-        {
-            "name": str, "description": str, "figure": str, "t_final": NUM, "dt": NUM,
-            "log_dt": NUM, "seed": int, "plant": dict, "uncertainty": dict, "actuators": dict,
-            "commands": dict, "noise": dict, "sine": dict, "gusts": list, "controller": dict,
-            "sweep": dict, "thesis": dict,
-        },
-    )
+    top = _take(data, "top level", TOP_KEYS)
     for req in ("name", "t_final", "plant", "commands"):
         if req not in top:
             raise ScenarioError(f"scenario {source}: required key {req!r} is missing")
-    plant_d = _take(
-        top["plant"], "plant",
-        {"kind": str, "variant": str, "eta0_deg": NUM, "etadot0_deg_s": NUM, "az_output": str,
-         "surfaces": list, "alpha0_deg": NUM},
+    plant = _parse_plant(top["plant"], Path(base_dir) if base_dir else Path.cwd())
+    sc = Scenario(
+        name=top["name"], t_final=float(top["t_final"]), plant=plant,
+        commands=_parse_commands(top["commands"]),
+        description=top.get("description", ""), figure=top.get("figure", ""),
+        dt=float(top.get("dt", DEFAULT_DT)), log_dt=float(top.get("log_dt", 0.05)),
+        seed=int(top.get("seed", 1)), uncertainty=_parse_uncertainty(top, plant),
+        actuators=ActuatorSpec(**_take(
+            top.get("actuators", {}), "actuators",
+            {"order": int, "tau": NUM, "omega_n": NUM, "zeta": NUM,
+             "max_deflection_deg": NUM, "max_rate_deg_s": NUM})),
+        noise=NoiseSpec(**_take(top.get("noise", {}), "noise",
+                                {"input_std": NUM, "output_std": NUM, "unit": str})),
+        sine=SineSpec(**_take(top.get("sine", {}), "sine",
+                              {"amplitude": NUM, "frequency_rad_s": NUM, "inputs": bool,
+                               "outputs": bool, "unit": str})),
+        gusts=tuple(GustSpec(**_take(g, f"gusts[{i}]", {"channel": str, "start": NUM,
+                                                        "duration": NUM, "amplitude": NUM}))
+                    for i, g in enumerate(top.get("gusts", []))),
+        envelope=_parse_envelope(top.get("envelope", {})),
+        controller=_frozen_items(top.get("controller", {})),
+        design=_frozen_items(_take(top.get("design", {}), "design",
+                                   dict.fromkeys(KINDS, dict))),
+        sweep=_frozen_items(top.get("sweep", {})), thesis=_frozen_items(top.get("thesis", {})),
+        source=source,
     )
+    return _validated(sc)
+
+
+def _deg_keys(d: dict[str, Any], where: str) -> tuple[tuple[str, float], ...]:
+    """``{name: value, name_deg: value}`` -> ``((name, value_in_plant_units), ...)``."""
+    out = []
+    for key, val in d.items():
+        if not isinstance(val, NUM) or isinstance(val, bool):
+            raise ScenarioError(f"{where}.{key} must be a number, got {val!r}")
+        if key.endswith("_deg"):
+            out.append((key[:-4], math.radians(float(val))))
+        else:
+            out.append((key, float(val)))
+    return tuple(out)
+
+
+def _parse_plant(d: dict[str, Any], base_dir: Path) -> PlantSpec:
+    plant_d = _take(d, "plant", {"kind": str, "variant": str, "eta0_deg": NUM,
+                                 "etadot0_deg_s": NUM, "az_output": str, "surfaces": list,
+                                 "file": str, "angle_outputs": list, "offsets": dict})
     if "surfaces" in plant_d:
         plant_d["surfaces"] = tuple(str(s) for s in plant_d["surfaces"])
-    plant = PlantSpec(**plant_d)
+    if "angle_outputs" in plant_d:
+        plant_d["angle_outputs"] = tuple(str(s) for s in plant_d["angle_outputs"])
+    if "offsets" in plant_d:
+        plant_d["offsets_"] = _deg_keys(plant_d.pop("offsets"), "[plant].offsets")
+    if "file" in plant_d:
+        plant_d["file"] = str((base_dir / plant_d["file"]).resolve())
+    return PlantSpec(**plant_d)
+
+
+def _parse_uncertainty(top: dict[str, Any], plant: PlantSpec) -> UncertaintySpec:
     unc_d = _take(top.get("uncertainty", {}), "uncertainty",
                   {"Lambda": (list, int, float), "Theta": list, "Theta_states": list})
-    default_states = THETA_STATES_LINEAR if plant.kind == "linear-4.44" else THETA_STATES_DEFAULT
-    unc = UncertaintySpec(
+    default_states = THETA_STATES_DEFAULT if plant.kind == "nonlinear" else ()
+    return UncertaintySpec(
         Lambda=_matrix(unc_d["Lambda"], "[uncertainty].Lambda") if "Lambda" in unc_d else None,
         Theta=_matrix(unc_d["Theta"], "[uncertainty].Theta") if "Theta" in unc_d else None,
         states=tuple(str(s) for s in unc_d.get("Theta_states", default_states)),
     )
-    act = ActuatorSpec(**_take(
-        top.get("actuators", {}), "actuators",
-        {"order": int, "tau": NUM, "omega_n": NUM, "zeta": NUM, "max_deflection_deg": NUM,
-         "max_rate_deg_s": NUM},
-    ))
-    cmd_d = dict(top["commands"])
+
+
+def _parse_commands(d: dict[str, Any]) -> CommandSpec:
+    cmd_d = dict(d)
     shaping = cmd_d.pop("shaping_tau", 0.0)
     if not isinstance(shaping, NUM) or isinstance(shaping, bool):
         raise ScenarioError("[commands].shaping_tau must be a number (s)")
     channels = []
     for key, val in cmd_d.items():
-        if key not in ("eta_deg", "az"):
-            raise ScenarioError(
-                f"[commands] has unknown channel {key!r}; allowed: 'eta_deg', 'az', 'shaping_tau'"
-            )
         ch = _take(val, f"commands.{key}", {"initial": NUM, "steps": list})
         steps = []
         for s in ch.get("steps", []):
@@ -359,27 +459,21 @@ def parse_scenario(data: dict[str, Any], source: str = "<dict>") -> Scenario:
             steps.append((float(s[0]), float(s[1])))
         channels.append((key, CommandChannel(initial=float(ch.get("initial", 0.0)),
                                              steps=tuple(steps))))
-    commands = CommandSpec(channels=tuple(channels), shaping_tau=float(shaping))
-    noise = NoiseSpec(**_take(top.get("noise", {}), "noise",
-                              {"input_std": NUM, "output_std": NUM, "unit": str}))
-    sine = SineSpec(**_take(top.get("sine", {}), "sine",
-                            {"amplitude": NUM, "frequency_rad_s": NUM, "inputs": bool,
-                             "outputs": bool, "unit": str}))
-    gusts = tuple(
-        GustSpec(**_take(g, f"gusts[{i}]", {"channel": str, "start": NUM, "duration": NUM,
-                                            "amplitude": NUM}))
-        for i, g in enumerate(top.get("gusts", []))
-    )
-    sc = Scenario(
-        name=top["name"], t_final=float(top["t_final"]), plant=plant, commands=commands,
-        description=top.get("description", ""), figure=top.get("figure", ""),
-        dt=float(top.get("dt", DEFAULT_DT)), log_dt=float(top.get("log_dt", 0.05)),
-        seed=int(top.get("seed", 1)), uncertainty=unc, actuators=act, noise=noise, sine=sine,
-        gusts=gusts, controller=_frozen_items(top.get("controller", {})),
-        sweep=_frozen_items(top.get("sweep", {})), thesis=_frozen_items(top.get("thesis", {})),
-        source=source,
-    )
-    return _validated(sc)
+    return CommandSpec(channels=tuple(channels), shaping_tau=float(shaping))
+
+
+def _parse_envelope(d: dict[str, Any]) -> tuple[tuple[str, tuple], ...]:
+    """``name = [lo, hi]`` or ``[lo, hi, "unit"]`` (the unit of the violation message)."""
+    out = []
+    for key, val in d.items():
+        ok = (isinstance(val, list) and len(val) in (2, 3)
+              and all(isinstance(v, NUM) and not isinstance(v, bool) for v in val[:2])
+              and (len(val) == 2 or isinstance(val[2], str)) and val[0] < val[1])
+        if not ok:
+            raise ScenarioError(f"[envelope].{key} must be [lo, hi] or [lo, hi, \"unit\"] with "
+                                f"lo < hi, got {val!r}")
+        out.append((key, (float(val[0]), float(val[1]), *val[2:])))
+    return tuple(out)
 
 
 def _frozen_items(d: dict[str, Any]) -> tuple[tuple[str, Any], ...]:
@@ -396,16 +490,53 @@ def _frozen_items(d: dict[str, Any]) -> tuple[tuple[str, Any], ...]:
 def _validated(sc: Scenario) -> Scenario:
     """Check cross-field conditions; raise ScenarioError naming the violated condition."""
     where = f"scenario {sc.name!r}"
-    if sc.plant.kind not in PLANT_KINDS:
+    for check in (_check_plant, _check_time, _check_actuators, _check_uncertainty,
+                  _check_commands, _check_signals):
+        check(sc, where)
+    return sc
+
+
+def _plant_m(sc: Scenario) -> int:
+    return 2 if sc.plant.kind == "nonlinear" else _plant_file(sc.plant.file).m
+
+
+def _check_plant(sc: Scenario, where: str) -> None:
+    pl = sc.plant
+    if pl.kind not in PLANT_KINDS:
         raise ScenarioError(f"{where}: [plant].kind must be one of {PLANT_KINDS}, got "
-                            f"{sc.plant.kind!r}")
-    if sc.plant.az_output not in ("linear", "nonlinear"):
+                            f"{pl.kind!r}")
+    if pl.az_output not in ("linear", "nonlinear"):
         raise ScenarioError(f"{where}: [plant].az_output must be 'linear' or 'nonlinear'")
-    if sc.plant.kind == "linear-4.44" and sc.plant.az_output != "linear":
-        raise ScenarioError(f"{where}: the linear plant (4.44) has only the linear A_z output")
-    if len(sc.plant.surfaces) != (2 if sc.plant.kind == "nonlinear" else 1) and \
-            sc.plant.kind == "nonlinear":
-        raise ScenarioError(f"{where}: [plant].surfaces must name 2 model inputs (u_e, u_a)")
+    if pl.kind == "nonlinear":
+        if len(pl.surfaces) != 2:
+            raise ScenarioError(f"{where}: [plant].surfaces must name 2 model inputs (u_e, u_a)")
+        if pl.file or pl.angle_outputs or pl.offsets_ or sc.envelope:
+            raise ScenarioError(f"{where}: [plant].file, angle_outputs, offsets and [envelope] "
+                                "are for linear plants (the VFA's envelope is fixed)")
+        return
+    if not pl.file:
+        raise ScenarioError(f"{where}: a linear plant needs [plant].file = \"PLANT.json\"")
+    plant = _plant_file(pl.file)
+    d = len(sc.tracked)
+    states = tuple(plant.state_names or (f"x{i}" for i in range(plant.n)))[: plant.n - d]
+    for name, _ in pl.offsets_:
+        if name not in states:
+            raise ScenarioError(f"{where}: [plant].offsets: {name!r} is not a simulated plant "
+                                f"state {list(states)} (the integral errors are the "
+                                "controller's)")
+    for key, _ in sc.envelope:
+        name = key[:-4] if key.endswith("_deg") else key
+        if name not in states:
+            raise ScenarioError(f"{where}: [envelope].{key}: {name!r} is not a simulated plant "
+                                f"state {list(states)}")
+    outs = plant.output_names or ()
+    for name in pl.angle_outputs:
+        if name not in tuple(outs[: plant.p - len(sc.tracked)]) + sc.tracked:
+            raise ScenarioError(f"{where}: [plant].angle_outputs: {name!r} is not a measured "
+                                "output of the plant")
+
+
+def _check_time(sc: Scenario, where: str) -> None:
     if not (sc.t_final > 0 and math.isfinite(sc.t_final)):
         raise ScenarioError(f"{where}: t_final must be positive and finite, got {sc.t_final}")
     if not (0 < sc.dt <= 0.1):
@@ -416,9 +547,12 @@ def _validated(sc: Scenario) -> Scenario:
                             f"dt = {sc.dt}")
     if sc.seed < 0:
         raise ScenarioError(f"{where}: seed must be >= 0")
+
+
+def _check_actuators(sc: Scenario, where: str) -> None:
     a = sc.actuators
-    if a.order not in (1, 2):
-        raise ScenarioError(f"{where}: [actuators].order must be 1 or 2, got {a.order}")
+    if a.order not in (0, 1, 2):
+        raise ScenarioError(f"{where}: [actuators].order must be 0, 1 or 2, got {a.order}")
     if a.order == 1 and not a.tau > 0:
         raise ScenarioError(f"{where}: [actuators].tau must be > 0")
     if a.order == 2 and not (a.omega_n > 0 and a.zeta > 0):
@@ -427,36 +561,43 @@ def _validated(sc: Scenario) -> Scenario:
         v = getattr(a, lim)
         if v is not None and not v > 0:
             raise ScenarioError(f"{where}: [actuators].{lim} must be > 0")
-    m = 2 if sc.plant.kind == "nonlinear" else 1
-    u = sc.uncertainty
+
+
+def _check_uncertainty(sc: Scenario, where: str) -> None:
+    m, u = _plant_m(sc), sc.uncertainty
     if u.Lambda is not None:
         shape = (len(u.Lambda), len(u.Lambda[0]))
-        if shape == (1, 1) and m > 1:
-            pass  # scalar Lambda = lambda I
-        elif shape != (m, m):
+        if shape != (m, m) and not (shape == (1, 1) and m > 1):  # scalar: lambda I
             raise ScenarioError(f"{where}: [uncertainty].Lambda must be {m} x {m}, got {shape}")
     if u.Theta is not None:
+        states = u.states or tuple((_plant_file(sc.plant.file).state_names or ())[
+            : _plant_file(sc.plant.file).n - len(sc.tracked)])
         shape = (len(u.Theta), len(u.Theta[0]))
-        if shape != (m, len(u.states)):
+        if shape != (m, len(states)):
             raise ScenarioError(
-                f"{where}: [uncertainty].Theta must be {m} x {len(u.states)} (inputs x "
-                f"Theta_states {list(u.states)}), got {shape}"
-            )
+                f"{where}: [uncertainty].Theta must be {m} x {len(states)} (inputs x "
+                f"Theta_states {list(states)}), got {shape}")
+
+
+def _check_commands(sc: Scenario, where: str) -> None:
     names = [k for k, _ in sc.commands.channels]
     for ch in sc.tracked:
         if ch not in names:
-            raise ScenarioError(f"{where}: [commands.{ch}] is required for plant "
-                                f"{sc.plant.kind!r}")
+            raise ScenarioError(f"{where}: [commands.{ch}] is required (tracked outputs "
+                                f"{list(sc.tracked)})")
     for ch in names:
         if ch not in sc.tracked:
-            raise ScenarioError(f"{where}: channel {ch!r} is not tracked by plant "
-                                f"{sc.plant.kind!r} (tracked: {list(sc.tracked)})")
+            raise ScenarioError(f"{where}: [commands] has unknown channel {ch!r}; the plant "
+                                f"tracks {list(sc.tracked)}")
     for key, ch in sc.commands.channels:
         times = [t for t, _ in ch.steps]
         if times != sorted(times) or any(t < 0 for t in times):
             raise ScenarioError(f"{where}: [commands.{key}].steps times must be >= 0 and sorted")
     if sc.commands.shaping_tau < 0:
         raise ScenarioError(f"{where}: [commands].shaping_tau must be >= 0")
+
+
+def _check_signals(sc: Scenario, where: str) -> None:
     for sec in (sc.noise, sc.sine):
         if sec.unit not in ("deg", "rad"):
             raise ScenarioError(f"{where}: noise/sine unit must be 'deg' or 'rad'")
@@ -467,7 +608,6 @@ def _validated(sc: Scenario) -> Scenario:
             raise ScenarioError(f"{where}: gust channel must be 'u_g' or 'w_g' with duration > 0")
         if sc.plant.kind != "nonlinear":
             raise ScenarioError(f"{where}: gusts need the nonlinear plant")
-    return sc
 
 
 # ---------------------------------------------------------------------------------- loading
@@ -496,7 +636,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     if path.suffix == ".toml" or path.exists() or "/" in text_path:
         if not path.is_file():
             raise ScenarioError(f"scenario file {text_path!r} does not exist")
-        raw, source = path.read_bytes(), str(path)
+        raw, source, base = path.read_bytes(), str(path), path.resolve().parent
     else:
         res = resources.files("vfa.sim") / "scenarios" / f"{text_path}.toml"
         if not res.is_file():
@@ -505,8 +645,9 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
                 "(or pass a path to a .toml file)"
             )
         raw, source = res.read_bytes(), f"vfa.sim/scenarios/{text_path}.toml"
+        base = Path(str(resources.files("vfa.sim") / "scenarios"))
     try:
         data = tomllib.loads(raw.decode("utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ScenarioError(f"scenario {source}: invalid TOML: {exc}") from None
-    return parse_scenario(data, source)
+    return parse_scenario(data, source, base)

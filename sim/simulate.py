@@ -1,50 +1,49 @@
-"""Closed-loop simulation: true plant + run-time controller, fixed-step RK4, decimated log.
+"""Closed-loop simulation: one entry point, two backends running the same Functions.
 
-Per RK4 stage ``(t, s = [x; xc])``:
+``simulate(scenario, law, backend="python" | "compiled")`` builds the closed loop of the
+scenario's plant and the law (:mod:`vfa.sim.closed_loop`), prepares its inputs
+(:mod:`vfa.sim.run_inputs`) and runs the fixed-step loop:
 
-1. ``y, env, surf = g(x, d(t))`` (noise-free measurements, envelope, effective surfaces);
-2. ``y_meas = y + w_out[k] + sine_out(t)``, ``sched = eta_ref + y_meas[eta]``;
-3. ``u = controller.output(t, xc, y_meas, z_cmd(t), sched)``;
-4. ``xdot = f(x, u + w_in[k] + sine_in(t), d(t))``, ``xc_dot = controller.derivative(...)``
-   (both from one ``controller.evaluate(...)`` call when the controller has it).
+1. before step ``k``: the envelope quantities and the state are checked (a violation stops
+   the run, "diverged", with the reason and the time);
+2. ``X_{k+1}, k1 = step(X_k, r(t_k), r(t_k + h/2), r(t_{k+1}), noise_k, p, h)`` (RK4); a
+   non-finite ``k1`` or state stops the run;
+3. every ``log_dt`` (and at the stop) the signals ``log(X_k, r(t_k), noise_k, p)`` are
+   recorded.
 
-The noise samples ``w_in[k], w_out[k]`` are held over step ``k`` (drawn up front from the
-seed). After every step the state is checked against the envelope: non-finite values,
-``|alpha| > 30 deg``, ``|eta| > 45 deg``, ``|q| > 1 rad/s`` or ``V`` outside 10..60 ft/s
-stop the run ("diverged", with the reason and the time).
+The Python backend runs this loop in Python around CasADi's evaluation of ``step``, ``log``,
+``env``; the compiled backend runs it in generated C (``vfa.codegen``) around the same
+Functions. Both return the same :class:`SimResult`.
 
 Examples
 --------
 >>> from vfa.sim.scenario import load_scenario
->>> from vfa.sim.plant import build_plant
+>>> from vfa.sim.controllers import build_controller
 >>> sc = load_scenario("fig4-5a").replace(t_final=1.0)
->>> class Zero:
-...     name = "zero"; n_xc = 0; feedthrough = False
-...     def initial_state(self): return np.zeros(0)
-...     def output(self, t, xc, y, z, s): return np.zeros(1)
-...     def derivative(self, t, xc, y, z, s): return np.zeros(0)
-...     def adaptive_parameters(self, xc): return np.zeros(0)
->>> res = simulate(sc, Zero())
+>>> res = simulate(sc, build_controller(sc, "baseline"))
 >>> res.diverged, float(res.t[-1])
 (False, 1.0)
 """
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from vfa.model.fastcall import FastFunction
 
-from .disturbances import Disturbances, disturbances_from_spec
-from .integrate import RK4
-from .plant import ENVELOPE, SimPlant, build_plant
-from .reference import CommandSignal
-from .scenario import Scenario
+from .closed_loop import ClosedLoop, closed_loop
+from .compiled import run_compiled_loop
+from .plant import SimPlant, build_plant
+from .run_inputs import RunInputs, RunOutput, run_inputs
+from .scenario import Scenario, ScenarioError
 
-__all__ = ["SimResult", "apply_overrides", "simulate", "envelope_violation"]
+__all__ = ["SimResult", "RunOutput", "apply_overrides", "simulate", "BACKENDS"]
+
+#: The simulator backends.
+BACKENDS = ("python", "compiled")
 
 
 @dataclass(frozen=True, eq=False)
@@ -109,45 +108,6 @@ class SimResult:
         return float(self.t[-1]) if self.t.size else 0.0
 
 
-def envelope_violation(env: np.ndarray) -> str:
-    """Empty string when ``env = [V, alpha, q, eta]`` is inside the envelope, else why not.
-
-    Examples
-    --------
-    >>> envelope_violation(np.array([30.0, 0.1, 0.0, 0.2]))
-    ''
-    >>> envelope_violation(np.array([30.0, 0.1, 1.5, 0.2]))
-    '|q| = 1.5 rad/s > 1 rad/s'
-    """
-    V, alpha, q, eta = (float(v) for v in env)
-    if not all(math.isfinite(v) for v in (V, alpha, q, eta)):
-        return "non-finite plant state"
-    if abs(alpha) > ENVELOPE["alpha"]:
-        return f"|alpha| = {math.degrees(abs(alpha)):.1f} deg > 30 deg"
-    if abs(eta) > ENVELOPE["eta"]:
-        return f"|eta| = {math.degrees(abs(eta)):.1f} deg > 45 deg"
-    if abs(q) > ENVELOPE["q"]:
-        return f"|q| = {abs(q):.3g} rad/s > 1 rad/s"
-    lo, hi = ENVELOPE["V"]
-    if not lo <= V <= hi:
-        return f"V = {V:.1f} ft/s outside [{lo:.0f}, {hi:.0f}] ft/s"
-    return ""
-
-
-def _check_controller(ctrl: Any, plant: SimPlant) -> None:
-    for attr in ("n_xc", "initial_state", "derivative", "output", "adaptive_parameters"):
-        if not hasattr(ctrl, attr):
-            raise TypeError(f"controller lacks {attr!r} (vfa.controller.runtime.interface)")
-    for what, mine in (("y_names", plant.y_names), ("z_names", plant.z_names),
-                       ("u_names", plant.u_names)):
-        theirs = getattr(ctrl, what, None)
-        if theirs is not None and len(tuple(theirs)) != len(mine):
-            raise ValueError(
-                f"controller {getattr(ctrl, 'name', '?')!r} has {what} = {tuple(theirs)}, the "
-                f"{plant.kind} plant provides {mine}"
-            )
-
-
 def apply_overrides(scenario: Scenario, t_final: float | None = None,
                     dt: float | None = None, seed: int | None = None,
                     log_dt: float | None = None) -> Scenario:
@@ -155,148 +115,114 @@ def apply_overrides(scenario: Scenario, t_final: float | None = None,
     keeps the logging interval a whole number of steps (both backends use this rule)."""
     changes = {k: v for k, v in (("t_final", t_final), ("dt", dt), ("seed", seed),
                                  ("log_dt", log_dt)) if v is not None}
+    for k in ("t_final", "dt", "log_dt"):
+        if k in changes and not (np.isfinite(changes[k]) and changes[k] > 0):
+            raise ScenarioError(f"{k} must be a positive finite number of seconds, got "
+                                f"{changes[k]}")
     if "dt" in changes and "log_dt" not in changes:
         k = max(1, round(scenario.log_dt / changes["dt"]))
         changes["log_dt"] = k * changes["dt"]
     return scenario.replace(**changes) if changes else scenario
 
 
-def simulate(
-    scenario: Scenario,
-    controller: Any,
-    *,
-    plant: SimPlant | None = None,
-    t_final: float | None = None,
-    dt: float | None = None,
-    seed: int | None = None,
-    log_dt: float | None = None,
-) -> SimResult:
-    """Run the scenario's closed loop with ``controller`` (``vfa.controller.runtime``
-    interface).
+def simulate(scenario: Scenario, law: Any, *, backend: str = "python",
+             plant: SimPlant | None = None, t_final: float | None = None,
+             dt: float | None = None, seed: int | None = None, log_dt: float | None = None,
+             x0=None, build_dir=None) -> SimResult:
+    """Run the scenario's closed loop with ``law`` (a ``vfa.controller.runtime.Law``).
 
     Parameters
     ----------
     scenario : Scenario
-    controller : Controller
+    law : Law
+    backend : {"python", "compiled"}
     plant : SimPlant, optional
-        Prebuilt plant (saves the trim when running several controllers).
+        Prebuilt plant of the scenario (saves the trim when running several laws).
     t_final, dt, seed, log_dt : optional
         Override the scenario's values.
+    x0 : array, optional
+        Initial ``[plant; actuators; controller]`` state (default: reference trim, ``xc0``).
+    build_dir : path, optional
+        Cache of the generated libraries (compiled backend; default ``build/codegen``).
 
     Returns
     -------
     SimResult
     """
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}; choose one of {BACKENDS}")
     sc = apply_overrides(scenario, t_final, dt, seed, log_dt)
     p = plant if plant is not None else build_plant(sc)
-    _check_controller(controller, p)
-    dist: Disturbances = disturbances_from_spec(
-        sc.noise, sc.sine, sc.gusts, p.m, p.output_is_angle, p.disturbance_names)
-    cmd = CommandSignal.from_spec(sc.commands, sc.tracked, sc.plant.eta0_deg)
+    cl = closed_loop(p.model, law)
+    inputs = run_inputs(sc, p, law, x0)
+    if backend == "compiled":
+        out = run_compiled_loop(cl, inputs, build_dir)
+    else:
+        out = run_python_loop(cl, inputs)
+    return result_from_run(sc, law, p, cl, inputs, out, backend)
 
-    h = sc.dt
-    n_steps = int(round(sc.t_final / h))
-    every = int(round(sc.log_dt / h))
-    n_log = n_steps // every + 1
-    nx, nxc = p.n_x, int(controller.n_xc)
-    n = nx + nxc
-    # exogenous tables: commands at t_k and t_k + h/2, noise per step
-    t_grid = np.arange(n_steps + 1) * h
-    cmd_full = cmd(t_grid).reshape(n_steps + 1, -1)
-    cmd_half = cmd(t_grid[:-1] + 0.5 * h).reshape(n_steps, -1) if n_steps else cmd_full[:0]
-    w_in, w_out = dist.noise_table(n_steps + 1, sc.seed)
-    has_sine, has_gust = dist.has_sine, bool(dist.gusts)
 
-    f_fast, g_fast = p.fast()
-    d_buf = np.zeros(p.n_d)
-    iy_eta, eta_ref, z_index = p.eta_y_index, p.eta_ref, list(p.z_index)
-    ctrl_out, ctrl_der = controller.output, controller.derivative
-    # one pass per stage when the controller offers it (rd2/rd3 evaluate the whole law for
-    # either output: calling output + derivative would do that work twice)
-    ctrl_eval = getattr(controller, "evaluate", None)
-
-    # per-stage scratch shared with the logger
-    stage: dict[str, Any] = {}
-
-    def F(t: float, s: np.ndarray, out: np.ndarray, k: int, zc: np.ndarray) -> None:
-        x, xc = s[:nx], s[nx:]
-        if has_gust:
-            dist.gust(t, d_buf)
-        y, env, surf = g_fast(x, d_buf)
-        ym = y + w_out[k]
-        if has_sine:
-            si, so = dist.sine(t)
-            ym = ym + so
-        sched = eta_ref + (ym[iy_eta] if iy_eta is not None else env[3] - eta_ref)
-        if ctrl_eval is not None:
-            u, xc_dot = ctrl_eval(t, xc, ym, zc, sched)
-            u = np.asarray(u, dtype=float)
-        else:
-            u = np.asarray(ctrl_out(t, xc, ym, zc, sched), dtype=float)
-            xc_dot = ctrl_der(t, xc, ym, zc, sched) if nxc else None
-        ua = u + w_in[k]
-        if has_sine:
-            ua = ua + si
-        xdot, rate = f_fast(x, ua, d_buf)
-        out[:nx] = xdot
-        if nxc:
-            out[nx:] = xc_dot
-        stage["y"], stage["u"], stage["env"], stage["surf"], stage["rate"] = \
-            ym, u, env, surf, rate
-        stage["ytrue"] = y
-
-    s = np.concatenate([p.x0, np.asarray(controller.initial_state(), dtype=float).ravel()])
-    if s.size != n:
-        raise ValueError(f"controller initial_state has {s.size - nx} entries, n_xc = {nxc}")
-    xc0 = s[nx:].copy()
-    n_par = np.asarray(controller.adaptive_parameters(s[nx:])).size
-    m, py, d = p.m, len(p.y_names), len(p.z_names)
-    L = {
-        "t": np.zeros(n_log), "x": np.zeros((n_log, nx)), "u": np.zeros((n_log, m)),
-        "y": np.zeros((n_log, py)), "z": np.zeros((n_log, d)), "z_cmd": np.zeros((n_log, d)),
-        "params": np.zeros((n_log, n_par)), "delta": np.zeros((n_log, m)),
-        "delta_rate": np.zeros((n_log, m)), "surf": np.zeros((n_log, m)),
-    }
-    rk = RK4(n)
-    k1 = rk.k1
-    diverged, reason, t_div = False, "", None
-    i_log = 0
-    t0 = time.perf_counter()
-    k = 0
+def run_python_loop(cl: ClosedLoop, ri: RunInputs) -> RunOutput:
+    """The fixed-step loop of the module docstring, in Python around CasADi's evaluation."""
+    step, log, env = FastFunction(cl.step), FastFunction(cl.log), FastFunction(cl.env)
+    lo, hi = _limits(cl, ri.p)
+    x, p, h, n = ri.x0.copy(), ri.p, ri.h, ri.n_steps
+    rows, why, k = [], 0, 0
+    c0, t0 = time.process_time(), time.perf_counter()
     while True:
-        t = k * h
-        zc = cmd_full[k]
-        F(t, s, k1, k, zc)
-        why = envelope_violation(stage["env"])
-        if not why and not (np.all(np.isfinite(k1)) and np.all(np.isfinite(s))):
-            why = "non-finite closed-loop state"
-        if k % every == 0 or why:
-            L["t"][i_log] = t
-            L["x"][i_log] = s[:nx]
-            L["u"][i_log] = stage["u"]
-            L["y"][i_log] = stage["y"]
-            L["z"][i_log] = stage["ytrue"][z_index]
-            L["z_cmd"][i_log] = zc
-            L["params"][i_log] = np.asarray(controller.adaptive_parameters(s[nx:])).ravel()
-            L["delta"][i_log] = s[nx - p.actuators.n_states: nx - p.actuators.n_states + m]
-            L["delta_rate"][i_log] = stage["rate"]
-            L["surf"][i_log] = stage["surf"]
-            i_log += 1
-        if why:
-            diverged, reason, t_div = True, why, t
+        e = env(x, p)[0]
+        stop = 1 if (e.size and not (np.all(lo <= e) and np.all(e <= hi))) else 0
+        if not stop:
+            if k < n:
+                xn, k1 = step(x, ri.r[2 * k], ri.r[2 * k + 1], ri.r[2 * k + 2], ri.noise[k], p, h)
+            else:
+                k1 = FastFunction(cl.rhs)(x, ri.r[2 * k], ri.noise[k], p)[0]
+            if not (np.all(np.isfinite(k1)) and np.all(np.isfinite(x))):
+                stop = 2
+        if k % ri.every == 0 or stop:
+            rows.append(log(x, ri.r[2 * k], ri.noise[k], p)[0].copy())
+        if stop or k >= n:
+            why = stop
             break
-        if k >= n_steps:
-            break
-        zh = cmd_half[k]
-        zn = cmd_full[k + 1]
-        rk.step(F, t, s, h, True, half=(k, zh), end=(k, zn))
+        x[:] = xn
         k += 1
-    wall = time.perf_counter() - t0
-    logs = {key: val[:i_log] for key, val in L.items()}
-    return SimResult(
-        scenario=sc, controller_name=str(getattr(controller, "name", type(controller).__name__)),
-        plant=p, z_cmd_raw=cmd.raw(logs["t"]).reshape(i_log, -1), diverged=diverged,
-        reason=reason, t_diverged=t_div, wall_time=wall, n_steps=k, dt=h, seed=sc.seed,
-        xc0=xc0, x_final=s[:nx].copy(), xc_final=s[nx:].copy(), **logs,
-    )
+    return RunOutput(log=np.array(rows), k_end=k, why=why, x_final=x,
+                     cpu_time=time.process_time() - c0, wall_time=time.perf_counter() - t0)
 
+
+def _limits(cl: ClosedLoop, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    par = cl.plant.param_layout.unpack(p)
+    return np.asarray(par["env_lo"]), np.asarray(par["env_hi"])
+
+
+def result_from_run(sc: Scenario, law: Any, plant: SimPlant, cl: ClosedLoop, ri: RunInputs,
+                    out: RunOutput, backend: str) -> SimResult:
+    """The result record of a run (same unpacking for both backends)."""
+    if not out.log.shape[0]:
+        raise RuntimeError("the run logged nothing")
+    sig = cl.log_layout.unpack(out.log)
+    n_x, h = plant.n_x, ri.h
+    X = sig["X"]
+    k_rows = np.arange(out.log.shape[0]) * ri.every
+    if out.why and out.k_end % ri.every != 0:
+        k_rows[-1] = out.k_end
+    t = k_rows * h
+    reason = ""
+    if out.why == 1:
+        reason = cl.plant.envelope.violation(sig["env"][-1])
+    elif out.why == 2:
+        reason = "non-finite closed-loop state"
+    return SimResult(
+        scenario=sc, controller_name=law.name, plant=plant, t=t, x=X[:, :n_x].copy(),
+        u=sig["u"].copy(), y=sig["y"].copy(), z=sig["z"].copy(),
+        z_cmd=np.asarray(ri.cmd(t)).reshape(t.size, -1),
+        z_cmd_raw=np.asarray(ri.cmd.raw(t)).reshape(t.size, -1),
+        params=law.adaptive_parameters(X[:, n_x:]), delta=sig["delta"].copy(),
+        delta_rate=sig["delta_rate"].copy(), surf=sig["surf"].copy(),
+        diverged=bool(out.why), reason=reason,
+        t_diverged=float(out.k_end * h) if out.why else None, wall_time=out.wall_time,
+        n_steps=int(out.k_end), dt=h, seed=sc.seed, xc0=ri.x0[n_x:].copy(),
+        x_final=out.x_final[:n_x].copy(), xc_final=out.x_final[n_x:].copy(),
+        extra={"backend": backend, "cpu_time": out.cpu_time, "sched": sig["sched"][:, 0].copy(),
+               **out.extra},
+    )

@@ -6,14 +6,11 @@ true plant linearized at the reference trim (true actuators and true uncertainty
 :math:`\\Lambda^*, \\Theta^*`, h dropped as in (2.12)) in feedback with the controller whose
 adaptive-parameter components of ``xc`` are held constant (their derivative set to zero).
 
-* **Which components are parameters**: the controller's ``adaptive_components`` (rd3: the
-  first-order parameters and both tuner states) or else ``parameter_components``
-  attribute when every name is a state component, else those that
-  ``controller.adaptive_parameters(xc)`` depends on (found by perturbing each component).
+* **Which components are parameters**: the law's ``adaptive_components`` (rd3: the
+  first-order parameters and both tuner states).
 * **Controller linearization**: with the parameters frozen, the controller is linear in the
-  remaining states and in ``y``; its matrices ``(A_k, B_k, C_k, D_k)`` are obtained by
-  central differences around the snapshot state (exact up to round-off for a linear map),
-  at ``z_cmd = 0`` and ``sched = eta_ref``.
+  remaining states and in ``y``; its matrices ``(A_k, B_k, C_k, D_k)`` are the exact
+  Jacobians of the law's ``rhs`` at the snapshot state, ``z_cmd = 0``, ``sched = eta_ref``.
 * **Loop broken at the plant input** (negative feedback, ``u = -w``):
   ``L_u(s)`` from ``v`` (plant input) to ``w = -u``, and its return-difference margins
   (``vfa.controller.margins.return_difference_margins``: GM, PM from min singular values
@@ -35,6 +32,8 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
+from vfa.controller.margins import LoopGain, return_difference_margins
+from vfa.controller.runtime import Law
 
 from .plant import SimPlant, build_plant
 from .scenario import ActuatorSpec, Scenario, UncertaintySpec
@@ -45,7 +44,9 @@ __all__ = ["Snapshot", "plant_linearization", "frozen_components", "controller_l
 
 #: Nominal (design) actuators per plant kind / actuator order.
 NOMINAL_ACTUATORS = {
-    ("linear-4.44", 1): ActuatorSpec(order=1, tau=0.1),
+    ("linear", 0): ActuatorSpec(order=0),
+    ("linear", 1): ActuatorSpec(order=1, tau=0.1),
+    ("nonlinear", 0): ActuatorSpec(order=0),
     ("nonlinear", 1): ActuatorSpec(order=1, tau=1.0),
     ("nonlinear", 2): ActuatorSpec(order=2, omega_n=1.0, zeta=0.7),
 }
@@ -63,8 +64,8 @@ class Snapshot:
         Input loop gain ``L_u``.
     closed_loop_eigs : ndarray
         Eigenvalues of the snapshot closed loop.
-    margins : LoopMargins
-        Return-difference margins.
+    margins : LoopMargins or None
+        Return-difference margins (None when not computed).
     """
 
     label: str
@@ -74,16 +75,14 @@ class Snapshot:
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready margins and stability of the snapshot."""
+        out = {"label": self.label,
+               "stable": bool(np.max(self.closed_loop_eigs.real) < 0),
+               "max_real_eig": float(np.max(self.closed_loop_eigs.real))}
         mg = self.margins
-        return {
-            "label": self.label,
-            "stable": bool(np.max(self.closed_loop_eigs.real) < 0),
-            "max_real_eig": float(np.max(self.closed_loop_eigs.real)),
-            "gm_db": [float(mg.gm_db[0]), float(mg.gm_db[1])],
-            "pm_deg": float(mg.pm_deg),
-            "r_S": float(mg.r_S),
-            "r_T": float(mg.r_T),
-        }
+        if mg is not None:
+            out.update(gm_db=[float(mg.gm_db[0]), float(mg.gm_db[1])], pm_deg=float(mg.pm_deg),
+                       r_S=float(mg.r_S), r_T=float(mg.r_T))
+        return out
 
 
 def plant_linearization(plant: SimPlant, drop: tuple[str, ...] = ("h",)):
@@ -92,7 +91,7 @@ def plant_linearization(plant: SimPlant, drop: tuple[str, ...] = ("h",)):
     u = ca.SX.sym("u", plant.m)
     d = ca.SX.sym("d", plant.n_d)
     xdot, _ = plant.f(x, u, d)
-    y, _, _ = plant.g(x, d)
+    y = plant.g(x, d)[0]
     J = ca.Function("J", [x, u, d], [ca.jacobian(xdot, x), ca.jacobian(xdot, u),
                                      ca.jacobian(y, x)])
     A, B, C = (np.array(v) for v in J(plant.x0, np.zeros(plant.m), np.zeros(plant.n_d)))
@@ -100,78 +99,35 @@ def plant_linearization(plant: SimPlant, drop: tuple[str, ...] = ("h",)):
     return A[np.ix_(keep, keep)], B[keep], C[:, keep], np.zeros((C.shape[0], plant.m))
 
 
-def frozen_components(controller: Any, xc: np.ndarray) -> list[str]:
-    """Layout components that the adaptive parameters depend on (to be frozen)."""
-    for attr in ("adaptive_components", "parameter_components"):
-        names = getattr(controller, attr, None)
-        if names is not None:
-            missing = [n for n in names if n not in controller.layout]
-            if not missing:
-                return list(names)
-            if attr == "adaptive_components":
-                raise ValueError(f"{type(controller).__name__}.adaptive_components lists "
-                                 f"{missing}, not in its state layout {list(controller.layout)}")
-    base = np.asarray(controller.adaptive_parameters(xc), dtype=float).ravel()
-    out = []
-    for name, sl in controller.layout.items():
-        if sl.stop <= sl.start:
-            continue
-        xp = xc.copy()
-        xp[sl] += 1e-3 * (1.0 + np.abs(xp[sl]))
-        pert = np.asarray(controller.adaptive_parameters(xp), dtype=float).ravel()
-        if pert.size != base.size or np.any(pert != base):
-            out.append(name)
-    return out
+def frozen_components(law: Law) -> list[str]:
+    """State components a snapshot holds constant: the law's ``adaptive_components``."""
+    return list(law.adaptive_components)
 
 
-def controller_linearization(controller: Any, xc: np.ndarray, p: int, d: int, sched: float,
-                             frozen: list[str], h: float = 1e-6):
-    """``(A_k, B_k, C_k, D_k)`` of the controller with ``frozen`` components held, and the
-    free-state index, by central differences around ``xc`` (``y = 0``, ``z_cmd = 0``)."""
-    mask = np.ones(xc.size, dtype=bool)
+def controller_linearization(law: Law, xc: np.ndarray, sched: float, frozen: list[str]):
+    """``(A_k, B_k, C_k, D_k)`` of the law with the ``frozen`` components held, and the
+    free-state index: exact Jacobians of its ``rhs`` at ``xc``, ``y = 0``, ``z_cmd = 0``."""
+    mask = np.ones(law.n_xc, dtype=bool)
     for name in frozen:
-        mask[controller.layout[name]] = False
+        mask[law.layout.slice(name)] = False
     free = np.flatnonzero(mask)
-    y0, z0 = np.zeros(p), np.zeros(d)
-
-    def fu(xf, y):
-        x = xc.copy()
-        x[free] = xf
-        return (np.asarray(controller.derivative(0.0, x, y, z0, sched), dtype=float)[free],
-                np.asarray(controller.output(0.0, x, y, z0, sched), dtype=float))
-
-    xf0 = xc[free]
-    nf = free.size
-    f0, u0 = fu(xf0, y0)
-    m = u0.size
-    Ak, Bk, Ck, Dk = np.zeros((nf, nf)), np.zeros((nf, p)), np.zeros((m, nf)), np.zeros((m, p))
-    for j in range(nf):
-        e = np.zeros(nf)
-        e[j] = h * (1.0 + abs(xf0[j]))
-        fp, up = fu(xf0 + e, y0)
-        fm, um = fu(xf0 - e, y0)
-        Ak[:, j] = (fp - fm) / (2 * e[j])
-        Ck[:, j] = (up - um) / (2 * e[j])
-    for j in range(p):
-        e = np.zeros(p)
-        e[j] = h
-        fp, up = fu(xf0, e)
-        fm, um = fu(xf0, -e)
-        Bk[:, j] = (fp - fm) / (2 * h)
-        Dk[:, j] = (up - um) / (2 * h)
+    xs = ca.SX.sym("xc", law.n_xc)
+    ys = ca.SX.sym("y", len(law.y_names))
+    xc_dot, u = law.rhs(xs, ys, ca.DM.zeros(len(law.z_names), 1), float(sched))
+    xf, fd = xs[free.tolist()], xc_dot[free.tolist()]
+    J = ca.Function("J", [xs, ys], [ca.jacobian(fd, xf), ca.jacobian(fd, ys),
+                                    ca.jacobian(u, xf), ca.jacobian(u, ys)])
+    Ak, Bk, Ck, Dk = (np.array(v) for v in J(np.asarray(xc, dtype=float),
+                                            np.zeros(len(law.y_names))))
     return Ak, Bk, Ck, Dk, free
 
 
-def frozen_loop(Ap: np.ndarray, Bp: np.ndarray, Cp: np.ndarray, controller: Any,
-                xc: np.ndarray, d: int, sched: float):
+def frozen_loop(Ap: np.ndarray, Bp: np.ndarray, Cp: np.ndarray, law: Law,
+                xc: np.ndarray, sched: float):
     """Loop gain broken at the plant input of the linear plant ``(Ap, Bp, Cp)`` (measurements
-    ``y = Cp x``, ``d`` tracked outputs) in feedback with ``controller`` frozen at ``xc``
-    (module docstring); ``A - B C`` of the result is the closed loop."""
-    from vfa.controller.margins import LoopGain
-
-    p = Cp.shape[0]
-    frozen = frozen_components(controller, xc)
-    Ak, Bk, Ck, Dk, _ = controller_linearization(controller, xc, p, d, sched, frozen)
+    ``y = Cp x``) in feedback with ``law`` frozen at ``xc`` (module docstring); ``A - B C`` of
+    the result is the closed loop."""
+    Ak, Bk, Ck, Dk, _ = controller_linearization(law, xc, sched, frozen_components(law))
     n, nk = Ap.shape[0], Ak.shape[0]
     A = np.block([[Ap, np.zeros((n, nk))], [Bk @ Cp, Ak]])
     B = np.vstack([Bp, np.zeros((nk, Bp.shape[1]))])
@@ -179,16 +135,15 @@ def frozen_loop(Ap: np.ndarray, Bp: np.ndarray, Cp: np.ndarray, controller: Any,
     return LoopGain(A, B, C, np.zeros((C.shape[0], B.shape[1])))
 
 
-def snapshot_loop(plant: SimPlant, controller: Any, xc: np.ndarray, label: str) -> Snapshot:
-    """Snapshot of ``controller`` at state ``xc`` on ``plant`` (module docstring)."""
-    from vfa.controller.margins import return_difference_margins
-
+def snapshot_loop(plant: SimPlant, law: Law, xc: np.ndarray, label: str,
+                  margins: bool = True) -> Snapshot:
+    """Snapshot of ``law`` at state ``xc`` on ``plant`` (module docstring); without
+    ``margins`` only the closed-loop eigenvalues are computed."""
     Ap, Bp, Cp, _ = plant_linearization(plant)
-    loop = frozen_loop(Ap, Bp, Cp, controller, np.asarray(xc, dtype=float),
-                       len(plant.z_names), plant.eta_ref)
+    loop = frozen_loop(Ap, Bp, Cp, law, np.asarray(xc, dtype=float), plant.eta_ref)
     eigs = np.linalg.eigvals(loop.A - loop.B @ loop.C)  # v = -w closes the loop: u = v
-    margins = return_difference_margins(loop)
-    return Snapshot(label=label, loop=loop, closed_loop_eigs=eigs, margins=margins)
+    mg = return_difference_margins(loop) if margins else None
+    return Snapshot(label=label, loop=loop, closed_loop_eigs=eigs, margins=mg)
 
 
 def nominal_scenario(sc: Scenario) -> Scenario:
@@ -198,7 +153,7 @@ def nominal_scenario(sc: Scenario) -> Scenario:
                       actuators=dataclasses.replace(act))
 
 
-def snapshot_margins(sc: Scenario, controller: Any, xcs: dict[str, np.ndarray],
+def snapshot_margins(sc: Scenario, controller: Law, xcs: dict[str, np.ndarray],
                      plant: SimPlant | None = None, nominal: bool = True) -> list[Snapshot]:
     """Snapshots at the given controller states (``{"t=0": xc0, "t=600": xc_end}``) on the
     true plant, preceded by the nominal snapshot (initial parameters, design plant)."""
@@ -213,7 +168,7 @@ def snapshot_margins(sc: Scenario, controller: Any, xcs: dict[str, np.ndarray],
     return out
 
 
-def snapshots_of_run(res, controller: Any) -> list[Snapshot]:
+def snapshots_of_run(res, controller: Law) -> list[Snapshot]:
     """Nominal, ``t = 0`` and end-of-run snapshots of a :class:`SimResult`."""
     return snapshot_margins(res.scenario, controller,
                             {"t=0": res.xc0, f"t={res.t_end:g}": res.xc_final}, plant=res.plant)

@@ -8,7 +8,7 @@ initial parameters; see :mod:`.snapshot`) and report ``|lambda|_max`` and the RK
 
 Examples
 --------
->>> from vfa.sim.integrate import rk4_stability_limit
+>>> from vfa.model.integrate import rk4_stability_limit
 >>> round(rk4_stability_limit(np.array([-100.0])), 4)
 0.0279
 """
@@ -18,13 +18,25 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from vfa.model.integrate import rk4_stability_limit
 
-from .integrate import rk4_stability_limit
 from .plant import build_plant
 from .scenario import Scenario
 from .snapshot import snapshot_loop
 
-__all__ = ["closed_loop_step_limit", "auto_dt"]
+__all__ = ["StepSizeError", "check_step_size", "closed_loop_step_limit", "auto_dt",
+           "step_size_message"]
+
+
+class StepSizeError(RuntimeError):
+    """``dt`` exceeds the RK4 stability limit of the closed loop at ``t = 0``.
+
+    A :class:`RuntimeError`, so the ``vfa`` dispatcher prints ``vfa CMD: error: MSG`` and
+    exits 2. ``retryable = False``: rerunning does not change the verdict (the campaign
+    layer does not retry a run refused for it).
+    """
+
+    retryable = False
 
 
 def auto_dt(limit: dict[str, float], log_dt: float, safety: float = 0.8) -> float:
@@ -37,6 +49,58 @@ def auto_dt(limit: dict[str, float], log_dt: float, safety: float = 0.8) -> floa
     """
     k = int(np.ceil(log_dt / (safety * limit["rk4_dt_max"])))
     return log_dt / max(k, 1)
+
+
+def step_size_message(limit: dict[str, float], hint: str | None = None) -> str:
+    """The refusal message of ``vfa sim`` for a ``limit`` of :func:`closed_loop_step_limit`.
+
+    Parameters
+    ----------
+    limit : dict
+        ``{"dt", "rk4_dt_max", "max_abs_eig", ...}``.
+    hint : str, optional
+        What to do instead (default: the ``vfa sim`` options).
+
+    Examples
+    --------
+    >>> step_size_message({"dt": 0.1, "rk4_dt_max": 0.0104, "max_abs_eig": 268.1})[:62]
+    'dt = 0.1 s exceeds the RK4 stability limit 0.0104 s of the sti'
+    """
+    if hint is None:
+        hint = f"pass --dt {0.8 * limit['rk4_dt_max']:.2g} (or --no-dt-check)"
+    return (f"dt = {limit['dt']:g} s exceeds the RK4 stability limit {limit['rk4_dt_max']:.3g} s "
+            f"of the stiffest closed-loop mode (|lambda| = {limit['max_abs_eig']:.4g} 1/s at "
+            f"t = 0); {hint}")
+
+
+def check_step_size(sc: Scenario, controller: Any, plant: Any = None, *,
+                    hint: str | None = None) -> dict[str, float]:
+    """The check ``vfa sim`` applies before a run: :func:`closed_loop_step_limit`, refused
+    when ``dt`` exceeds the RK4 limit.
+
+    Parameters
+    ----------
+    sc : Scenario
+    controller : run-time controller
+    plant : optional
+        The scenario's true plant (built when omitted).
+    hint : str, optional
+        Remedy appended to the message (see :func:`step_size_message`).
+
+    Returns
+    -------
+    dict
+        The limit (as :func:`closed_loop_step_limit`) when ``dt`` is within it.
+
+    Raises
+    ------
+    StepSizeError
+        When ``dt / rk4_dt_max > 1``.
+    """
+    limit = closed_loop_step_limit(sc, controller, plant)
+    if limit["dt_over_limit"] > 1.0:
+        raise StepSizeError(step_size_message(limit, hint))
+    return limit
 
 
 def closed_loop_step_limit(sc: Scenario, controller: Any, plant: Any = None) -> dict[str, float]:

@@ -25,7 +25,10 @@ from typing import Any
 
 import numpy as np
 
+from .metrics import compute_metrics
+from .plant import build_plant
 from .scenario import Scenario
+from .simulate import simulate
 
 __all__ = ["mmstd", "SweepPoint", "sweep_grid", "run_sweep"]
 
@@ -92,29 +95,18 @@ def run_sweep(sc: Scenario, controller_factory: Any, *, frequencies=None, sigmas
     controller_factory : callable
         ``controller_factory(sigma) -> Controller``.
     backend : {"python", "compiled"}
-        ``"compiled"`` runs each point through the generated C loop
-        (``vfa.codegen.run_compiled``, equal to the Python reference to 1e-9): the full
-        26-run Fig. 6-7 sweep then takes 11-18 s instead of hours.
+        ``"compiled"`` runs each point through the generated C loop (the same Functions
+        as the Python backend): the full 26-run Fig. 6-7 sweep takes 11-18 s.
     build_dir : path, optional
         Cache of the generated libraries (compiled backend).
     """
-    from .metrics import compute_metrics
-    from .plant import build_plant
-    from .simulate import simulate
-
-    if backend not in ("python", "compiled"):
-        raise ValueError(f"backend must be 'python' or 'compiled', got {backend!r}")
-
     freqs, sigs, win = sweep_grid(sc, frequencies, sigmas, window)
     p = plant if plant is not None else build_plant(sc)
-    if backend == "compiled":
-        from vfa.codegen import run_compiled
 
-        def run_one(run_sc, ctrl):
-            return run_compiled(run_sc, ctrl, plant=p, t_final=t_final, build_dir=build_dir)
-    else:
-        def run_one(run_sc, ctrl):
-            return simulate(run_sc, ctrl, plant=p, t_final=t_final)
+    def run_one(run_sc, ctrl):
+        return simulate(run_sc, ctrl, backend=backend, plant=p, t_final=t_final,
+                        build_dir=build_dir)
+
     out = []
     for sigma in sigs:
         ctrl = controller_factory(float(sigma))

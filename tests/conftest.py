@@ -1,6 +1,12 @@
 """Shared pytest configuration."""
 
+import sys
+from pathlib import Path
+
 from hypothesis import HealthCheck, settings
+
+# the NumPy oracles (tests/oracles) are imported as the package ``oracles``
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 # "ci" (default): derandomized, so `make test` / CI are reproducible; run
 # `pytest --hypothesis-profile=explore` to search fresh random plants (more examples).

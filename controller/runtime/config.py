@@ -28,12 +28,13 @@ Examples
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
 __all__ = ["RD1Config", "RD2Config", "RD3Config", "THESIS_GAMMA", "THESIS_PROJ_EPS",
-           "THESIS_SIGMA"]
+           "THESIS_SIGMA", "config_options"]
 
 #: (4.56): Gamma_theta = Gamma_lambda = 0.01 I.
 THESIS_GAMMA = 0.01
@@ -70,6 +71,13 @@ class _Common:
                 raise ValueError("lambda_sign entries must be +1 or -1 (sign(Lambda*))")
             object.__setattr__(self, "lambda_sign", s)
 
+    def __getstate__(self) -> dict:
+        return {**self.__dict__, "projection": dict(self.projection)}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        object.__setattr__(self, "projection", _frozen_map(state["projection"]))
+
 
 @dataclass(frozen=True)
 class RD1Config(_Common):
@@ -81,7 +89,7 @@ class RD1Config(_Common):
         :math:`\\Gamma_\\theta = \\gamma_\\theta I`, :math:`\\Gamma_\\lambda = \\gamma_\\lambda I`.
     regressor : {"x_p", "x"}
         :math:`\\Phi(x_{mp}) = x_{mp}` (first ``n_p`` observer states, (4.9)) or the whole
-        ``x_m`` (the form of (4.44), whose Theta* has a zero in the V_z column).
+        ``x_m`` (the form of (4.44), whose Theta* has a zero in the w_Az column).
     """
 
     gamma_theta: float = THESIS_GAMMA
@@ -150,3 +158,18 @@ class RD3Config(_Common):
             v = getattr(self, k)
             if v is not None and v < 0:
                 raise ValueError(f"tuner {k} must be >= 0, got {v}")
+
+
+def config_options(cfg) -> dict:
+    """JSON-ready form of a law configuration (provenance and the codegen cache key).
+
+    Examples
+    --------
+    >>> config_options(RD1Config(projection={"Theta": 4.0}))["projection"]
+    {'Theta': 4.0}
+    """
+    out = {}
+    for f in dataclasses.fields(cfg):
+        v = getattr(cfg, f.name)
+        out[f.name] = dict(v) if hasattr(v, "items") else v
+    return out

@@ -18,10 +18,7 @@ augmented model (4.4)/(5.3)/(6.46), ``x = [x_p; (actuator states); w_z]``):
 The integral errors are controller states (see :mod:`.interface`), so the structure
 ``C = [[C_p, 0], [0, I_d]]`` and ``Bz = [0; -I_d]`` of (4.4) is required and checked.
 
-Gain scheduling: :class:`ScheduledMatrices` interpolates every matrix linearly in the
-measured dihedral (clamped at the table ends) - the thesis "schedule[s] the control
-parameters using real-time eta measurements" (Sections 5.4, 6.4) without saying how; linear
-interpolation between the 25 (here: the tabulated) design points is our choice.
+Gain scheduling over several design points: :class:`~.schedule.GainSchedule`.
 
 Examples
 --------
@@ -35,18 +32,17 @@ Examples
 
 from __future__ import annotations
 
-import copy
-from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
-from ..plant import StateSpaceDims
+from ..plant import Plant, StateSpaceDims
 
-__all__ = ["LawMatrices", "ScheduledMatrices", "FixedMatrices", "law_matrices_from_record"]
+__all__ = ["LAW_ARRAYS", "LawMatrices", "law_matrices_from_record", "law_matrices_from_dict"]
 
-_ARRAYS = ("A", "B", "C", "Bz", "K", "L", "S", "Rinv")
+#: The matrices of a design point that a law uses (and the gain schedule interpolates).
+LAW_ARRAYS = ("A", "B", "C", "Bz", "K", "L", "S", "Rinv")
 
 
 def _arr(x: Any, name: str) -> np.ndarray:
@@ -90,7 +86,7 @@ class LawMatrices(StateSpaceDims):
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
-        for k in _ARRAYS:
+        for k in LAW_ARRAYS:
             v = getattr(self, k)
             if v is not None:
                 set_(self, k, _arr(v, k))
@@ -153,23 +149,6 @@ class LawMatrices(StateSpaceDims):
         """Names of the control inputs."""
         return self.u_names or tuple(f"u{i}" for i in range(self.m))
 
-    def interpolate(self, other: LawMatrices, w: float) -> LawMatrices:
-        """``(1 - w) self + w other`` entry-wise (same dimensions and structure required;
-        the structure checks of the two points carry over, so they are not repeated)."""
-        if len(self.coeffs) != len(other.coeffs) or self.d != other.d or self.n_p != other.n_p:
-            raise ValueError("cannot interpolate design points of different structure")
-        out = copy.copy(self)
-        set_ = object.__setattr__
-        for k in _ARRAYS:
-            a, b = getattr(self, k), getattr(other, k)
-            if (a is None) != (b is None):
-                raise ValueError(f"cannot interpolate law matrix {k}: present in one point only")
-            if a is not None:
-                set_(out, k, (1.0 - w) * a + w * b)
-        set_(out, "coeffs", tuple((1.0 - w) * a + w * b for a, b in
-                                  zip(self.coeffs, other.coeffs, strict=True)))
-        return out
-
 
 def law_matrices_from_record(record: Any, **overrides: Any) -> LawMatrices:
     """Build :class:`LawMatrices` from a D1 (``RD1Design``) or D2 (``RdDesign``) record.
@@ -188,7 +167,7 @@ def law_matrices_from_record(record: Any, **overrides: Any) -> LawMatrices:
     ...                shift=0.2, pshift=0.0, QI=80, rho=5)
     >>> M = law_matrices_from_record(d)
     >>> M.n_p, M.measured_names()
-    (4, ('q', 'd_V_z'))
+    (4, ('q', 'Az'))
     """
     if isinstance(record, LawMatrices):
         return replace(record, **overrides) if overrides else record
@@ -222,89 +201,6 @@ def law_matrices_from_record(record: Any, **overrides: Any) -> LawMatrices:
     return LawMatrices(**kw)
 
 
-@dataclass(frozen=True, eq=False)
-class FixedMatrices:
-    """Fixed gains: ``at(sched)`` ignores the scheduling variable.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> M = LawMatrices(A=np.array([[-1.0, 0.0], [1.0, 0.0]]), B=np.eye(2)[:, :1], C=np.eye(2),
-    ...                 Bz=np.array([[0.0], [-1.0]]), K=np.zeros((1, 2)), L=np.eye(2), d=1)
-    >>> FixedMatrices(M).at(0.3) is M
-    True
-    """
-
-    point: LawMatrices
-    scheduled: bool = False
-
-    def at(self, sched: float) -> LawMatrices:
-        """The design point (independent of ``sched``)."""
-        return self.point
-
-    @property
-    def reference(self) -> LawMatrices:
-        """Representative design point (dimensions, names)."""
-        return self.point
-
-
-@dataclass(frozen=True, eq=False)
-class ScheduledMatrices:
-    """Design points tabulated in the scheduling variable, linearly interpolated.
-
-    Parameters
-    ----------
-    breakpoints : sequence of float
-        Strictly increasing scheduling values (absolute dihedral, rad).
-    points : sequence of LawMatrices
-        One design point per breakpoint (same structure).
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> mk = lambda k: LawMatrices(A=np.array([[-1.0, 0.0], [1.0, 0.0]]), B=np.eye(2)[:, :1],
-    ...     C=np.eye(2), Bz=np.array([[0.0], [-1.0]]), K=k * np.ones((1, 2)), L=np.eye(2), d=1)
-    >>> S = ScheduledMatrices((0.0, 1.0), (mk(0.0), mk(2.0)))
-    >>> S.at(0.25).K.tolist(), S.at(5.0).K.tolist()
-    ([[0.5, 0.5]], [[2.0, 2.0]])
-    """
-
-    breakpoints: Sequence[float]
-    points: Sequence[LawMatrices]
-    scheduled: bool = True
-
-    def __post_init__(self) -> None:
-        bp = tuple(float(b) for b in self.breakpoints)
-        if len(bp) != len(self.points) or len(bp) < 1:
-            raise ValueError("schedule needs one design point per breakpoint")
-        if any(b1 <= b0 for b0, b1 in zip(bp, bp[1:], strict=False)):
-            raise ValueError("schedule breakpoints must be strictly increasing")
-        object.__setattr__(self, "breakpoints", bp)
-        object.__setattr__(self, "points", tuple(self.points))
-        ref = self.points[0]
-        for p in self.points[1:]:
-            for f in ("n", "m", "p", "d", "n_p"):
-                if getattr(p, f) != getattr(ref, f):
-                    raise ValueError(f"schedule design points differ in {f}")
-
-    @property
-    def reference(self) -> LawMatrices:
-        """Representative design point (dimensions, names)."""
-        return self.points[0]
-
-    def at(self, sched: float) -> LawMatrices:
-        """Design point interpolated at ``sched`` (clamped to the table range)."""
-        bp = self.breakpoints
-        s = float(sched)
-        if s <= bp[0] or len(bp) == 1:
-            return self.points[0]
-        if s >= bp[-1]:
-            return self.points[-1]
-        k = int(np.searchsorted(bp, s, side="right")) - 1
-        w = (s - bp[k]) / (bp[k + 1] - bp[k])
-        return self.points[k].interpolate(self.points[k + 1], w)
-
-
 def law_matrices_from_dict(d: dict[str, Any], **overrides: Any) -> LawMatrices:
     """:class:`LawMatrices` from a design's JSON OUT dict (``RD1Design.to_dict`` /
     ``RdDesign.to_dict``, e.g. one entry of ``tables.json``).
@@ -318,8 +214,6 @@ def law_matrices_from_dict(d: dict[str, Any], **overrides: Any) -> LawMatrices:
     >>> bool(np.allclose(law_matrices_from_dict(rec.to_dict()).L, rec.L_rho))
     True
     """
-    from vfa.controller.plant import Plant
-
     if not isinstance(d, dict) or "plant" not in d or "K" not in d:
         raise ValueError("design dict needs 'plant' and 'K' (a design OUT.json record)")
     plant = Plant.from_dict(d["plant"])
@@ -344,19 +238,3 @@ def law_matrices_from_dict(d: dict[str, Any], **overrides: Any) -> LawMatrices:
     rec.bounds = dict(d.get("bounds", {}) or {})
     rec.extras = {k: d[k] for k in ("mu_xi", "mu_nu") if k in d}
     return law_matrices_from_record(rec, **overrides)
-
-
-def schedule_from_table(table: Any, design: str, etadot0_deg_s: float = 0.0,
-                        tol: float = 1e-9) -> ScheduledMatrices:
-    """Schedule of ``design`` over the ``eta0`` points of a D2 ``GainTable`` (``tables.json``)
-    at ``etadot0_deg_s``; breakpoints in **radians** (the scheduling variable of the run-time
-    interface is the measured absolute dihedral in rad)."""
-    pts = sorted((p for p in table.points if abs(p.etadot0_deg_s - etadot0_deg_s) <= tol),
-                 key=lambda p: p.eta0_deg)
-    if not pts:
-        raise ValueError(f"no table points at etadot0 = {etadot0_deg_s} deg/s")
-    missing = [p.eta0_deg for p in pts if design not in p.designs]
-    if missing:
-        raise ValueError(f"design {design!r} missing at eta0 = {missing} deg")
-    return ScheduledMatrices(tuple(np.deg2rad(p.eta0_deg) for p in pts),
-                             tuple(law_matrices_from_dict(dict(p.designs[design])) for p in pts))

@@ -44,107 +44,77 @@ on closed-loop trajectories in ``tests/controller/test_rt_rd2.py``.
 
 Examples
 --------
->>> from vfa.controller.runtime.rd2 import RD2Controller
->>> RD2Controller.parameter_components
-('Omega', 'psi')
+>>> from vfa.controller.vfa_plant import corrected_5_31
+>>> from vfa.controller.rd2 import design_rd2
+>>> law = rd2_law(GainSchedule.fixed(law_matrices_from_record(design_rd2(corrected_5_31()))))
+>>> law.parameter_components, law.feedthrough
+(('Omega', 'psi'), True)
 """
 
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
+from vfa.model.layout import Layout
 
-from .base import ControllerBase, StateLayout, parameter_rate
-from .baseline import baseline_control_4_7
-from .config import RD2Config
+from .adaptation import parameter_rate
+from .config import RD2Config, config_options
 from .filters import FirstOrderFilter
+from .gains import law_matrices_from_record  # noqa: F401  (doctest)
+from .law import Law, LawSymbols
+from .names import law_names
+from .schedule import GainSchedule
 
-__all__ = ["RD2Controller", "crm_rhs_5_9", "adaptive_laws_5_25"]
-
-
-def crm_rhs_5_9(M, x_m, u_bl, pi_psi_e, z_cmd, e_y) -> np.ndarray:
-    """(5.9): :math:`A x_m + B_2 u_{bl} + B_2\\pi(s)[\\psi_2^{1T}\\bar e_{sy}] + B_z z_{cmd} +
-    L e_y` (``pi_psi_e`` is the already evaluated :math:`\\pi(s)[\\cdot]`)."""
-    return M.A @ x_m + M.B @ (u_bl + pi_psi_e) + M.Bz @ z_cmd + M.L @ e_y
+__all__ = ["rd2_law", "crm_rhs_5_9"]
 
 
-def adaptive_laws_5_25(xi, e_bar, e_y, S2):
-    """Unscaled directions of (5.25): ``(-xi e_y^T S_2^T, e_bar e_y^T S_2^T)``."""
-    v = S2 @ e_y
-    return -np.outer(xi, v), np.outer(e_bar, v)
+def crm_rhs_5_9(M: dict, x_m, u_bl, pi_psi_e, z_cmd, e_y):
+    """(5.9): :math:`A x_m + B_2 u_{bl} + B_2\\pi(s)[\\psi_2^{1T}\\bar e_{sy}] + B_z z_{cmd}
+    + L e_y` (``pi_psi_e`` is the already evaluated :math:`\\pi(s)[\\cdot]`)."""
+    return (ca.mtimes(M["A"], x_m) + ca.mtimes(M["B"], u_bl + pi_psi_e)
+            + ca.mtimes(M["Bz"], z_cmd) + ca.mtimes(M["L"], e_y))
 
 
-class RD2Controller(ControllerBase):
-    """Adaptive controller of Section 5.2 (fixed or gain-scheduled gains)."""
-
-    name = "rd2"
-    feedthrough = True
-    parameter_components = ("Omega", "psi")
-
-    def __init__(self, gains, config: RD2Config | None = None, names=None,
-                 Omega0: np.ndarray | None = None, psi0: np.ndarray | None = None):
-        self.config = config or RD2Config()
-        ref = gains.reference
-        if len(ref.coeffs) != 2:
-            raise ValueError(f"rd2 needs filter coefficients (a_1^1, a_1^0), got {ref.coeffs}")
-        if ref.S is None or ref.Rinv is None:
-            raise ValueError("rd2 needs S (5.13) and R^-1 (5.14) in the design")
-        n, m, p, d = ref.n, ref.m, ref.p, ref.d
-        self.n_xi = m + 2 * n
-        layout = StateLayout((
-            ("w_z", (d,)), ("x_m", (n,)),
-            ("chi_u", (m,)), ("chi_x", (n,)), ("chi_e", (p,)),
-            ("Omega", (self.n_xi, m)), ("psi", (p, m)),
-        ))
-        super().__init__(gains, layout, names)
-        self._Omega0 = (np.vstack([np.eye(m), np.zeros((2 * n, m))]) if Omega0 is None
-                        else np.asarray(Omega0, dtype=float))
-        self._psi0 = np.zeros((p, m)) if psi0 is None else np.asarray(psi0, dtype=float)
-
-    def initial_parts(self):
-        return {"Omega": self._Omega0, "psi": self._psi0}
-
-    def signals(self, t, xc, y, z_cmd, sched) -> dict[str, np.ndarray]:
-        """All internal signals of (5.5)-(5.11), (5.25) (for evaluation, tests and logging)."""
-        M = self.gains.at(sched)
-        a1, a0 = M.coeffs
-        flt = FirstOrderFilter(a1, a0)
-        s = self.unpack(xc)
-        cfg = self.config
-        x_m = s["x_m"]
-        y_p, z = self.split_measurements(y)
-        z_cmd = np.asarray(z_cmd, dtype=float).ravel()
-        e_y = self.augmented_output(y_p, s["w_z"]) - M.C @ x_m            # (5.10)
-        e_sy = M.Rinv @ (M.S @ e_y)                                       # (5.10)
-        u_bl = baseline_control_4_7(M.K, x_m)                             # (5.6)
-        # filters (5.11)
-        d_chi_u = flt.rhs(s["chi_u"], u_bl)
-        d_chi_x = flt.rhs(s["chi_x"], x_m)
-        d_chi_e = flt.rhs(s["chi_e"], e_sy)
-        u_bar, x_bar, e_bar = s["chi_u"], a1 * s["chi_x"], a1 * s["chi_e"]
-        d_e_bar = a1 * d_chi_e
-        xi = np.concatenate([u_bar, -x_m, -x_bar])                        # (5.8)
-        # adaptive laws (5.25)
-        g_om, g_psi = adaptive_laws_5_25(xi, e_bar, e_y, M.S_m)
-        d_Omega = parameter_rate("Omega", s["Omega"], g_om, cfg.gamma_omega, cfg)
-        d_psi = parameter_rate("psi", s["psi"], g_psi, cfg.gamma_psi, cfg)
-        # CRM (5.9) with pi(s)[psi^T e_bar] by the product rule
-        psi = s["psi"]
-        pi_psi_e = a1 * (d_psi.T @ e_bar + psi.T @ d_e_bar) + a0 * (psi.T @ e_bar)
-        d_x_m = crm_rhs_5_9(M, x_m, u_bl, pi_psi_e, z_cmd, e_y)
-        # control (5.7): u = pi(s)[Omega^T xi]
-        d_xi = np.concatenate([d_chi_u, -d_x_m, -a1 * d_chi_x])
-        Om = s["Omega"]
-        u = a1 * (d_Omega.T @ xi + Om.T @ d_xi) + a0 * (Om.T @ xi)
-        return {
-            "u": u, "u_bl": u_bl, "e_y": e_y, "e_sy": e_sy, "e_bar": e_bar, "xi": xi,
-            "d_xi": d_xi,
-            "xc_dot": self.pack({
-                "w_z": z - z_cmd, "x_m": d_x_m, "chi_u": d_chi_u, "chi_x": d_chi_x,
-                "chi_e": d_chi_e, "Omega": d_Omega, "psi": d_psi,
-            }),
-        }
-
-    def evaluate(self, t, xc, y, z_cmd, sched):
-        """Return ``(u, xc_dot)``."""
-        sig = self.signals(t, xc, y, z_cmd, sched)
-        return sig["u"], sig["xc_dot"]
+def rd2_law(schedule: GainSchedule, config: RD2Config | None = None, names=None,
+            Omega0=None, psi0=None) -> Law:
+    """The rd2 law on the schedule's design points (module docstring)."""
+    cfg = config or RD2Config()
+    ref = schedule.reference
+    if len(ref.coeffs) != 2:
+        raise ValueError(f"rd2 needs filter coefficients (a_1^1, a_1^0), got {ref.coeffs}")
+    if ref.S is None or ref.Rinv is None:
+        raise ValueError("rd2 needs S (5.13) and R^-1 (5.14) in the design")
+    n, m, p, d = ref.n, ref.m, ref.p, ref.d
+    n_xi = m + 2 * n
+    sym = LawSymbols(Layout.of([("w_z", d), ("x_m", n), ("chi_u", m), ("chi_x", n),
+                                ("chi_e", p), ("Omega", (n_xi, m)), ("psi", (p, m))]), p, d)
+    M = schedule.at(sym.sched)
+    a1, a0 = M["coeffs"][0, 0], M["coeffs"][0, 1]
+    flt = FirstOrderFilter(a1, a0)
+    x_m, w_z = sym.part("x_m"), sym.part("w_z")
+    chi_u, chi_x, chi_e = sym.part("chi_u"), sym.part("chi_x"), sym.part("chi_e")
+    Om, psi = sym.part("Omega"), sym.part("psi")
+    e_y = ca.vertcat(sym.y_p, w_z) - ca.mtimes(M["C"], x_m)                   # (5.10)
+    e_sy = ca.mtimes(M["Rinv"], ca.mtimes(M["S"], e_y))                        # (5.10)
+    u_bl = -ca.mtimes(M["K"], x_m)                                             # (5.6)
+    d_chi_u, d_chi_x, d_chi_e = flt.rhs(chi_u, u_bl), flt.rhs(chi_x, x_m), flt.rhs(chi_e, e_sy)
+    e_bar = a1 * chi_e                                                         # (5.11)
+    xi = ca.vertcat(chi_u, -x_m, -a1 * chi_x)                                  # (5.8)
+    v = ca.mtimes(M["S"][:m, :], e_y)
+    d_Om = parameter_rate("Omega", Om, -ca.mtimes(xi, v.T), cfg.gamma_omega, cfg)   # (5.25)
+    d_psi = parameter_rate("psi", psi, ca.mtimes(e_bar, v.T), cfg.gamma_psi, cfg)
+    pi_psi_e = (a1 * (ca.mtimes(d_psi.T, e_bar) + ca.mtimes(psi.T, a1 * d_chi_e))
+                + a0 * ca.mtimes(psi.T, e_bar))                                # product rule
+    d_x_m = crm_rhs_5_9(M, x_m, u_bl, pi_psi_e, sym.zcmd, e_y)                # (5.9)
+    d_xi = ca.vertcat(d_chi_u, -d_x_m, -a1 * d_chi_x)
+    u = a1 * (ca.mtimes(d_Om.T, xi) + ca.mtimes(Om.T, d_xi)) + a0 * ca.mtimes(Om.T, xi)  # (5.7)
+    rates = {"w_z": sym.z - sym.zcmd, "x_m": d_x_m, "chi_u": d_chi_u, "chi_x": d_chi_x,
+             "chi_e": d_chi_e, "Omega": d_Om, "psi": d_psi}
+    xc0 = sym.layout.pack({
+        "Omega": np.vstack([np.eye(m), np.zeros((2 * n, m))]) if Omega0 is None else Omega0,
+        "psi": np.zeros((p, m)) if psi0 is None else psi0}, fill_zero=True)
+    return sym.law("rd2", rates, u, xc0=xc0, feedthrough=True, scheduled=schedule.scheduled,
+                   schedule_hash=schedule.content_hash(),
+                   parameter_components=("Omega", "psi"),
+                   adaptive_components=("Omega", "psi"), config=cfg,
+                   options=config_options(cfg), **law_names(ref, names))

@@ -109,211 +109,282 @@ error-model test):
 
 Examples
 --------
->>> RD3Controller.parameter_components
-('Omega', 'Phi')
+>>> from vfa.controller.vfa_plant import corrected_6_89
+>>> from vfa.controller.rd3 import design_rd3
+>>> law = rd3_law(GainSchedule.fixed(law_matrices_from_record(design_rd3(corrected_6_89()))))
+>>> law.parameter_components, law.n_xc
+(('X1_Omega', 'X1_Phi'), 292)
 """
 
 from __future__ import annotations
 
-import numpy as np
+from dataclasses import dataclass
 
-from .base import ControllerBase, StateLayout, parameter_rate, sign_matrix
-from .baseline import baseline_control_4_7
-from .config import RD3Config
+import casadi as ca
+import numpy as np
+from vfa.model.layout import Layout
+
+from .adaptation import parameter_rate, sign_matrix
+from .config import RD3Config, config_options
 from .filters import SecondOrderFilter
+from .gains import LawMatrices, law_matrices_from_record  # noqa: F401  (doctest)
+from .law import Law, LawSymbols
+from .names import law_names
+from .schedule import GainSchedule
 from .tuner import HighOrderTuner
 
-__all__ = ["RD3Controller", "f32_6_59", "f33_6_59", "product_pi"]
+__all__ = ["rd3_law", "product_pi", "rd3_layout"]
 
 
-def product_pi(coeffs, P, dP, ddP, w, dw, ddw) -> np.ndarray:
+def product_pi(cf, P, dP, ddP, w, dw, ddw):
     """:math:`\\pi(s)[P^T w]` by the product rule (choice 5 of the module docstring)."""
-    a2, a1, a0 = coeffs
-    return (a2 * (ddP.T @ w + 2.0 * dP.T @ dw + P.T @ ddw) + a1 * (dP.T @ w + P.T @ dw)
-            + a0 * (P.T @ w))
+    a2, a1, a0 = cf
+    return (a2 * (ca.mtimes(ddP.T, w) + 2.0 * ca.mtimes(dP.T, dw) + ca.mtimes(P.T, ddw))
+            + a1 * (ca.mtimes(dP.T, w) + ca.mtimes(P.T, dw)) + a0 * ca.mtimes(P.T, w))
 
 
-def f32_6_59(B32, B3, a0, w, dw) -> np.ndarray:
+def f32_6_59(B32, B3, a0, w, dw):
     """:math:`F_3^2(w) = B_3^2\\dot w + B_3 a_2^0 w` (6.59)."""
-    return B32 @ dw + a0 * (B3 @ w)
+    return ca.mtimes(B32, dw) + a0 * ca.mtimes(B3, w)
 
 
-def f33_6_59(B3, coeffs, P, dP, ddP, w, dw, ddw) -> np.ndarray:
-    """:math:`F_3^3(P^T w) = B_3\\pi(s)[P^T w]` (6.59)."""
-    return B3 @ product_pi(coeffs, P, dP, ddP, w, dw, ddw)
+def rd3_layout(n: int, m: int, d: int, n_p: int) -> Layout:
+    """State components of the rd3 law (choices 7, 8 of the module docstring)."""
+    n_xi, n_v = m + n_p + 2 * n, 3 * m
+    return Layout.of([
+        ("w_z", d), ("x_m", n),
+        ("chi_u", (2, m)), ("chi_x", (2, n)), ("chi_e", (2, m)), ("chi_e12", (2, m)),
+        ("e_y0", n_p), ("chi_w", (2, m)), ("chi_w12", (2, m)),
+        ("Omega_p", (n_xi, m)), ("X1_Omega", (n_xi, m)), ("X2_Omega", (n_xi, m)),
+        ("Phi_p", (n_v, m)), ("X1_Phi", (n_v, m)), ("X2_Phi", (n_v, m)),
+    ])
 
 
-class RD3Controller(ControllerBase):
-    """Adaptive controller of Section 6.3 (fixed or gain-scheduled gains)."""
+def _check_structure(ref: LawMatrices) -> None:
+    """Assumption 6.5 / (6.65): B_3, A B_3 and B_z vanish on the support of Psi_1."""
+    if len(ref.coeffs) != 3:
+        raise ValueError(f"rd3 needs filter coefficients (a_2^2, a_2^1, a_2^0), got "
+                         f"{ref.coeffs}")
+    if ref.S is None or ref.Rinv is None:
+        raise ValueError("rd3 needs S (6.53) and R^-1 (6.54) in the design")
+    B3, n_p = ref.B, ref.n_p
+    AB3 = ref.A @ B3
+    scale = max(1.0, float(np.abs(B3).max()), float(np.abs(AB3).max()))
+    if (np.abs(B3[:n_p]).max() > 1e-12 * scale or np.abs(AB3[:n_p]).max() > 1e-12 * scale
+            or np.abs(ref.Bz[:n_p]).max() > 0):
+        raise ValueError("Assumption 6.5 / (6.65) structure violated: B_3, A B_3 and B_z must"
+                         " vanish on the x_p rows (the support of Psi_1)")
 
-    name = "rd3"
-    feedthrough = True
-    parameter_components = ("Omega", "Phi")
-    #: State components of the adaptation (first-order parameters and tuner states): what a
-    #: frozen-parameter snapshot holds constant (``vfa.sim.snapshot``).
-    adaptive_components = ("Omega_p", "X1_Omega", "X2_Omega", "Phi_p", "X1_Phi", "X2_Phi")
 
-    def __init__(self, gains, config: RD3Config | None = None, names=None,
-                 Omega0: np.ndarray | None = None, Phi0: np.ndarray | None = None):
-        self.config = cfg = config or RD3Config()
-        ref = gains.reference
-        if len(ref.coeffs) != 3:
-            raise ValueError(
-                f"rd3 needs filter coefficients (a_2^2, a_2^1, a_2^0), got {ref.coeffs}")
-        if ref.S is None or ref.Rinv is None:
-            raise ValueError("rd3 needs S (6.53) and R^-1 (6.54) in the design")
-        n, m, d, n_p = ref.n, ref.m, ref.d, ref.n_p
-        B3, A = ref.B, ref.A
-        scale = max(1.0, float(np.abs(B3).max()), float(np.abs(A @ B3).max()))
-        if (np.abs(B3[:n_p]).max() > 1e-12 * scale or np.abs((A @ B3)[:n_p]).max() > 1e-12 * scale
-                or np.abs(ref.Bz[:n_p]).max() > 0):
-            raise ValueError("Assumption 6.5 / (6.65) structure violated: B_3, A B_3 and B_z must"
-                             " vanish on the x_p rows (the support of Psi_1)")
-        self.n_xi = m + n_p + 2 * n
-        # rows of Omega (Psi2, Psi3 blocks) on the integral errors w_z (last d states of x_m)
-        self._wz_rows = np.r_[m + n_p + n - d: m + n_p + n, m + n_p + 2 * n - d: self.n_xi]
-        self.n_v = 3 * m
-        layout = StateLayout((
-            ("w_z", (d,)), ("x_m", (n,)),
-            ("chi_u", (2, m)), ("chi_x", (2, n)), ("chi_e", (2, m)), ("chi_e12", (2, m)),
-            ("e_y0", (n_p,)), ("chi_w", (2, m)), ("chi_w12", (2, m)),
-            ("Omega_p", (self.n_xi, m)), ("X1_Omega", (self.n_xi, m)),
-            ("X2_Omega", (self.n_xi, m)),
-            ("Phi_p", (self.n_v, m)), ("X1_Phi", (self.n_v, m)), ("X2_Phi", (self.n_v, m)),
-        ))
-        super().__init__(gains, layout, names)
-        self._sgn = sign_matrix(cfg, m)
-        ex = ref.extras or {}
-        self.mu_xi = float(cfg.mu_xi if cfg.mu_xi is not None else ex.get("mu_xi", 0.0) or 0.0)
-        self.mu_nu = float(cfg.mu_nu if cfg.mu_nu is not None else ex.get("mu_nu", 0.0) or 0.0)
-        self._Omega0 = (np.vstack([np.eye(m), np.zeros((self.n_xi - m, m))]) if Omega0 is None
-                        else np.asarray(Omega0, dtype=float))
-        self._Phi0 = (np.vstack([np.zeros((2 * m, m)), np.eye(m)]) if Phi0 is None
-                      else np.asarray(Phi0, dtype=float))
+def rd3_law(schedule: GainSchedule, config: RD3Config | None = None, names=None,
+            Omega0=None, Phi0=None) -> Law:
+    """The rd3 law on the schedule's design points (module docstring)."""
+    cfg = config or RD3Config()
+    ref = schedule.reference
+    _check_structure(ref)
+    n, m, p, d, n_p = ref.n, ref.m, ref.p, ref.d, ref.n_p
+    ex = ref.extras or {}
+    mu_xi = float(cfg.mu_xi if cfg.mu_xi is not None else ex.get("mu_xi", 0.0) or 0.0)
+    mu_nu = float(cfg.mu_nu if cfg.mu_nu is not None else ex.get("mu_nu", 0.0) or 0.0)
+    sym = LawSymbols(rd3_layout(n, m, d, n_p), p, d)
+    rates, u = _rd3_equations(sym, schedule.at(sym.sched), cfg, (n, m, d, n_p), mu_xi, mu_nu)
+    n_xi = m + n_p + 2 * n
+    om0 = np.vstack([np.eye(m), np.zeros((n_xi - m, m))]) if Omega0 is None else Omega0
+    ph0 = np.vstack([np.zeros((2 * m, m)), np.eye(m)]) if Phi0 is None else Phi0
+    xc0 = sym.layout.pack({"Omega_p": om0, "X1_Omega": om0, "Phi_p": ph0, "X1_Phi": ph0},
+                          fill_zero=True)
+    return sym.law("rd3", rates, u, xc0=xc0, feedthrough=True, scheduled=schedule.scheduled,
+                   schedule_hash=schedule.content_hash(),
+                   parameter_components=("X1_Omega", "X1_Phi"),
+                   adaptive_components=("Omega_p", "X1_Omega", "X2_Omega", "Phi_p", "X1_Phi",
+                                        "X2_Phi"),
+                   config=cfg, options={**config_options(cfg), "mu_xi": mu_xi,
+                                        "mu_nu": mu_nu}, **law_names(ref, names))
 
-    # -- blocks ---------------------------------------------------------------------------
-    def omega_blocks(self, Om: np.ndarray) -> dict[str, np.ndarray]:
-        """Split :math:`\\Omega` (rows) into ``Lambda, Psi1, Psi2, Psi3``."""
-        m, n_p, n = self._ref.m, self._ref.n_p, self._ref.n
-        i0, i1, i2 = m, m + n_p, m + n_p + n
-        return {"Lambda": Om[:i0], "Psi1": Om[i0:i1], "Psi2": Om[i1:i2], "Psi3": Om[i2:]}
 
-    def phi_blocks(self, Ph: np.ndarray) -> dict[str, np.ndarray]:
-        """Split :math:`\\Phi` (rows) into ``psi1, psi2, Lambda_phi_T`` (the last block is
-        :math:`\\Lambda_\\phi^T`)."""
-        m = self._ref.m
-        return {"psi1": Ph[:m], "psi2": Ph[m: 2 * m], "Lambda_phi_T": Ph[2 * m:]}
+@dataclass
+class _Ctx:
+    """Symbols, matrices and helpers shared by the steps of one rd3 evaluation."""
 
-    def initial_parts(self):
-        return {"Omega_p": self._Omega0, "X1_Omega": self._Omega0,
-                "Phi_p": self._Phi0, "X1_Phi": self._Phi0}
+    sym: LawSymbols
+    M: dict
+    cfg: RD3Config
+    n: int
+    m: int
+    d: int
+    n_p: int
+    flt: SecondOrderFilter
+    tO: HighOrderTuner
+    tP: HighOrderTuner
 
-    def adaptive_parameters(self, xc: np.ndarray) -> np.ndarray:
-        """Tuner outputs :math:`\\Omega, \\Phi` (flattened)."""
-        s = self.unpack(xc)
-        return np.concatenate([s["X1_Omega"].ravel(), s["X1_Phi"].ravel()])
+    @property
+    def cf(self):
+        return self.flt.a2, self.flt.a1, self.flt.a0
 
-    # -- the law --------------------------------------------------------------------------
-    def signals(self, t, xc, y, z_cmd, sched) -> dict[str, np.ndarray]:
-        """All internal signals of (6.50)-(6.66), (6.80)-(6.86) (evaluation, tests, logging)."""
-        M = self.gains.at(sched)
-        cf = M.coeffs
-        a2, a1, a0 = cf
-        flt = SecondOrderFilter(a2, a1, a0)
-        tO = HighOrderTuner(a2, a1, a0, self.mu_xi)
-        tP = HighOrderTuner(a2, a1, a0, self.mu_nu)
-        cfg = self.config
-        s = self.unpack(xc)
-        m, n_p = M.m, M.n_p
-        A, B3, C, L = M.A, M.B, M.C, M.L
-        B32 = A @ B3 * a2 + B3 * a1                                    # (6.60)
-        Lp = L[:n_p]
-        x_m, w_z = s["x_m"], s["w_z"]
-        y_p, z = self.split_measurements(y)
-        z_cmd = np.asarray(z_cmd, dtype=float).ravel()
-        e_y = self.augmented_output(y_p, w_z) - C @ x_m                # (6.61)
-        e_sy = (M.Rinv @ (M.S @ e_y))[:m]                              # (6.61), choice 6
-        u_bl = baseline_control_4_7(M.K, x_m)                          # (6.51)
-        x_mp = x_m[:n_p]
-        e_y0 = s["e_y0"]
-        # filtered baseline signals (6.66)
-        cu, cx = s["chi_u"], s["chi_x"]
-        ub = (cu[0], cu[1], flt.chi_ddot(cu, u_bl))                    # 1/pi u_bl, 2 derivs
-        xb1_0, xb1_1 = flt.out1(cx), flt.out1_d1(cx, x_m)              # pi^1/pi x_m
-        xb2 = (flt.out2(cx), flt.out2_d1(cx), flt.out2_d2(cx, x_m))    # pi^0/pi x_m
-        xi = np.concatenate([ub[0], -x_mp, -xb1_0, -xb2[0]])           # (6.79)
-        # Omega tuner: value, first derivative (6.80)-(6.83)
-        g_xi = tO.gain(xi)
-        X1O, X2O, OmP = s["X1_Omega"], s["X2_Omega"], s["Omega_p"]
-        Om, dOm = X1O, g_xi * X2O
-        bO, bdO = self.omega_blocks(Om), self.omega_blocks(dOm)
-        # omega = s[Psi1^T e_y0] (6.62)
-        de_y0 = Lp @ e_y - cfg.ey0_leak * e_y0                       # choice 10
-        omega = bdO["Psi1"].T @ e_y0 + bO["Psi1"].T @ de_y0
-        # filtered error signals (6.61), (6.62)
-        ce, ce12, cw, cw12 = s["chi_e"], s["chi_e12"], s["chi_w"], s["chi_w12"]
-        e1 = (flt.out1(ce), flt.out1_d1(ce, e_sy))
-        e2 = (flt.out2(ce), flt.out2_d1(ce), flt.out2_d2(ce, e_sy))
-        e12_01 = (flt.out2(ce12), flt.out2_d1(ce12))
-        w1 = (flt.out1(cw), flt.out1_d1(cw, omega))
-        w12_01 = (flt.out2(cw12), flt.out2_d1(cw12))
-        v = np.concatenate([-(e1[0] + e12_01[0] + w12_01[0]), -e2[0], -w1[0]])      # (6.79)
-        v_d = np.concatenate([-(e1[1] + e12_01[1] + w12_01[1]), -e2[1], -w1[1]])
-        # Phi tuner: value and two derivatives
-        g_v = tP.gain(v)
-        Ph, dPh, ddPh = tP.derivatives(s["X1_Phi"], s["X2_Phi"], s["Phi_p"], g_v,
-                                       tP.gain_rate(v, v_d))
-        bP, bdP, bddP = self.phi_blocks(Ph), self.phi_blocks(dPh), self.phi_blocks(ddPh)
-        psi1 = (bP["psi1"], bdP["psi1"], bddP["psi1"])
-        psi2 = (bP["psi2"], bdP["psi2"], bddP["psi2"])
-        LphT = (bP["Lambda_phi_T"], bdP["Lambda_phi_T"])
-        # recursive adaptation signals
-        s1 = psi1[0].T @ e1[0]
-        s1_d = psi1[1].T @ e1[0] + psi1[0].T @ e1[1]                   # s[psi1^T e^[1]]
-        e12 = (*e12_01, flt.out2_d2(ce12, s1_d))
-        s2 = LphT[0].T @ w1[0]
-        s2_d = LphT[1].T @ w1[0] + LphT[0].T @ w1[1]                   # s[Lambda_phi w^[1]]
-        w12 = (*w12_01, flt.out2_d2(cw12, s2_d))
-        F_L = (f32_6_59(B32, B3, a0, s1, s1_d) + f33_6_59(B3, cf, *psi1, *e12)
-               + f33_6_59(B3, cf, *psi2, *e2))                         # (6.57)
-        F_xm = f32_6_59(B32, B3, a0, s2, s2_d) + f33_6_59(B3, cf, *psi1, *w12)  # (6.58)
-        d_x_m = A @ x_m + B3 @ u_bl + M.Bz @ z_cmd + L @ e_y + F_L + F_xm       # (6.52)
-        # Omega second derivative (needs d xi/dt, hence d x_m/dt)
-        xi_d = np.concatenate([ub[1], -d_x_m[:n_p], -xb1_1, -xb2[1]])
-        _, _, ddOm = tO.derivatives(X1O, X2O, OmP, g_xi, tO.gain_rate(xi, xi_d))
-        bddO = self.omega_blocks(ddOm)
-        xb1 = (xb1_0, xb1_1, flt.out1_d2(cx, d_x_m))
-        # control (6.63)
-        blk = lambda k: (bO[k], bdO[k], bddO[k])  # noqa: E731
-        dx_mp = d_x_m[:n_p]
-        r0, r1 = x_mp - e_y0, dx_mp - de_y0                             # x_mp - e_y0 and rate
-        r2 = A[:n_p] @ d_x_m + cfg.ey0_leak * de_y0                     # choices 3, 10
-        P1, dP1, ddP1 = blk("Psi1")
-        U_psi1 = (a2 * (ddP1.T @ r0 + 2.0 * dP1.T @ r1 + P1.T @ r2) + a1 * (dP1.T @ r0 + P1.T @ r1)
-                  + a0 * (P1.T @ x_mp))
-        u = (product_pi(cf, *blk("Lambda"), *ub) - product_pi(cf, *blk("Psi2"), *xb1)
-             - product_pi(cf, *blk("Psi3"), *xb2) - U_psi1)
-        # adaptive laws (6.86) (+ projection / sigma-modification (6.92))
-        vS = M.S_m @ e_y
-        d_OmP = parameter_rate("Omega", OmP, -np.outer(xi, vS) @ self._sgn, cfg.gamma_omega, cfg)
-        if cfg.known_wz_zero:                                          # choice 9
-            d_OmP[self._wz_rows] = 0.0
-        d_PhP = parameter_rate("Phi", s["Phi_p"], -np.outer(v, vS), cfg.gamma_phi, cfg)
-        dX1O, dX2O = tO.rhs(X1O, X2O, OmP, g_xi)
-        dX1P, dX2P = tP.rhs(s["X1_Phi"], s["X2_Phi"], s["Phi_p"], g_v)
-        xc_dot = self.pack({
-            "w_z": z - z_cmd, "x_m": d_x_m,
-            "chi_u": flt.rhs(cu, u_bl), "chi_x": flt.rhs(cx, x_m), "chi_e": flt.rhs(ce, e_sy),
-            "chi_e12": flt.rhs(ce12, s1_d), "e_y0": de_y0, "chi_w": flt.rhs(cw, omega),
-            "chi_w12": flt.rhs(cw12, s2_d),
-            "Omega_p": d_OmP, "X1_Omega": dX1O, "X2_Omega": dX2O,
-            "Phi_p": d_PhP, "X1_Phi": dX1P, "X2_Phi": dX2P,
-        })
-        return {"u": u, "u_bl": u_bl, "e_y": e_y, "e_sy": e_sy, "xi": xi, "v": v,
-                "Omega": Om, "Phi": Ph, "omega": omega, "F_L": F_L, "F_xm": F_xm,
-                "xc_dot": xc_dot}
+    @property
+    def n_xi(self) -> int:
+        return self.m + self.n_p + 2 * self.n
 
-    def evaluate(self, t, xc, y, z_cmd, sched):
-        """Return ``(u, xc_dot)``."""
-        sig = self.signals(t, xc, y, z_cmd, sched)
-        return sig["u"], sig["xc_dot"]
+    def omega_block(self, P, key: str):
+        """Rows of ``Lambda, Psi1, Psi2, Psi3`` in :math:`\\Omega` (choice 7)."""
+        m, n_p, n = self.m, self.n_p, self.n
+        a, b = {"Lambda": (0, m), "Psi1": (m, m + n_p), "Psi2": (m + n_p, m + n_p + n),
+                "Psi3": (m + n_p + n, self.n_xi)}[key]
+        return P[a:b, :]
+
+    def phi_block(self, P, key: str):
+        """Rows of ``psi1, psi2, Lambda_phi^T`` in :math:`\\Phi`."""
+        a, b = {"psi1": (0, self.m), "psi2": (self.m, 2 * self.m),
+                "LphT": (2 * self.m, 3 * self.m)}[key]
+        return P[a:b, :]
+
+
+def _rd3_equations(sym: LawSymbols, M: dict, cfg: RD3Config, dims, mu_xi: float,
+                   mu_nu: float):
+    """Rates of every state component and ``u`` of (6.50)-(6.66), (6.80)-(6.86)."""
+    n, m, d, n_p = dims
+    cf = tuple(M["coeffs"][0, j] for j in range(3))
+    c = _Ctx(sym, M, cfg, n, m, d, n_p, SecondOrderFilter(*cf), HighOrderTuner(*cf, mu_xi),
+             HighOrderTuner(*cf, mu_nu))
+    x_m, w_z = sym.part("x_m"), sym.part("w_z")
+    e_y = ca.vertcat(sym.y_p, w_z) - ca.mtimes(M["C"], x_m)                 # (6.61)
+    e_sy = ca.mtimes(M["Rinv"], ca.mtimes(M["S"], e_y))[:m]                  # choice 6
+    u_bl = -ca.mtimes(M["K"], x_m)                                          # (6.51)
+    base = _filtered_baseline(c, u_bl, x_m)
+    om = _omega_tuner(c, base["xi"])
+    err = _error_signals(c, e_y, e_sy, om)
+    ph = _phi_tuner(c, err)
+    d_x_m, rec = _crm_6_52(c, x_m, u_bl, e_y, err, ph)
+    om["dd"] = _omega_second_derivative(c, base, om, d_x_m)
+    u = _control_6_63(c, base, om, err, x_m, d_x_m)
+    rates = {"w_z": sym.z - sym.zcmd, "x_m": d_x_m, **_filter_rates(c, u_bl, x_m, e_sy, err, rec),
+             **_adaptive_laws_6_86(c, base["xi"], err["v"], e_y, om, ph)}
+    return rates, u
+
+
+def _filtered_baseline(c: _Ctx, u_bl, x_m) -> dict:
+    """(6.66), (6.79): :math:`\\bar u_{bl}^{[2]}` (and two derivatives),
+    :math:`\\bar x_m^{[1]}, \\bar x_m^{[2]}` and the regressor :math:`\\bar\\xi`."""
+    flt, cu, cx = c.flt, c.sym.part("chi_u"), c.sym.part("chi_x")
+    ub = (*flt.rows(cu), flt.chi_ddot(cu, u_bl))
+    xb1 = (flt.out1(cx), flt.out1_d1(cx, x_m))
+    xb2 = (flt.out2(cx), flt.out2_d1(cx), flt.out2_d2(cx, x_m))
+    xi = ca.vertcat(ub[0], -x_m[: c.n_p], -xb1[0], -xb2[0])
+    return {"ub": ub, "xb1": xb1, "xb2": xb2, "xi": xi}
+
+
+def _omega_tuner(c: _Ctx, xi) -> dict:
+    """(6.80)-(6.83): the tuner output :math:`\\Omega = X_1` and its derivative
+    :math:`g X_2`, :math:`g = 1 + \\mu_\\xi |\\bar\\xi|^2`."""
+    X1, X2 = c.sym.part("X1_Omega"), c.sym.part("X2_Omega")
+    g = c.tO.gain(xi)
+    return {"g": g, "X1": X1, "X2": X2, "P": c.sym.part("Omega_p"), "v": X1, "d": g * X2}
+
+
+def _error_signals(c: _Ctx, e_y, e_sy, om: dict) -> dict:
+    """(6.61), (6.62): :math:`e_{y^0}` and :math:`\\omega = s[\\Psi_1^T e_{y^0}]`, the
+    filtered errors :math:`\\bar e^{[1]}, \\bar e^{[2]}`, :math:`\\bar\\omega^{[1]}` and the
+    regressor :math:`\\bar v` with its derivative."""
+    flt, sym, cfg = c.flt, c.sym, c.cfg
+    e_y0 = sym.part("e_y0")
+    de_y0 = ca.mtimes(c.M["L"][: c.n_p, :], e_y) - cfg.ey0_leak * e_y0       # choice 10
+    omega = (ca.mtimes(c.omega_block(om["d"], "Psi1").T, e_y0)
+             + ca.mtimes(c.omega_block(om["v"], "Psi1").T, de_y0))
+    ce, ce12 = sym.part("chi_e"), sym.part("chi_e12")
+    cw, cw12 = sym.part("chi_w"), sym.part("chi_w12")
+    e1 = (flt.out1(ce), flt.out1_d1(ce, e_sy))
+    e2 = (flt.out2(ce), flt.out2_d1(ce), flt.out2_d2(ce, e_sy))
+    e12 = (flt.out2(ce12), flt.out2_d1(ce12))
+    w1 = (flt.out1(cw), flt.out1_d1(cw, omega))
+    w12 = (flt.out2(cw12), flt.out2_d1(cw12))
+    v = ca.vertcat(-(e1[0] + e12[0] + w12[0]), -e2[0], -w1[0])              # (6.79)
+    v_d = ca.vertcat(-(e1[1] + e12[1] + w12[1]), -e2[1], -w1[1])
+    return {"e_y0": e_y0, "de_y0": de_y0, "omega": omega, "e1": e1, "e2": e2, "e12": e12,
+            "w1": w1, "w12": w12, "v": v, "v_d": v_d}
+
+
+def _phi_tuner(c: _Ctx, err: dict) -> dict:
+    """(6.80)-(6.83) for :math:`\\Phi`: value and two exact derivatives (choice 5)."""
+    X1, X2, P = c.sym.part("X1_Phi"), c.sym.part("X2_Phi"), c.sym.part("Phi_p")
+    g = c.tP.gain(err["v"])
+    vals = c.tP.derivatives(X1, X2, P, g, c.tP.gain_rate(err["v"], err["v_d"]))
+    return {"g": g, "X1": X1, "X2": X2, "P": P,
+            **{k: tuple(c.phi_block(Q, k) for Q in vals) for k in ("psi1", "psi2", "LphT")}}
+
+
+def _crm_6_52(c: _Ctx, x_m, u_bl, e_y, err: dict, ph: dict):
+    """(6.52), (6.57), (6.58): the CRM with :math:`F_L, F_{x_m}`; also the derivatives of
+    the recursive signals :math:`s[\\psi_3^{1T}\\bar e^{[1]}]`, :math:`s[\\Lambda_\\phi
+    \\bar\\omega^{[1]}]` that drive their filters."""
+    flt, M, cf = c.flt, c.M, c.cf
+    A, B3 = M["A"], M["B"]
+    B32 = ca.mtimes(A, B3) * cf[0] + B3 * cf[1]                            # (6.60)
+    psi1, psi2, LphT = ph["psi1"], ph["psi2"], ph["LphT"]
+    e1, w1 = err["e1"], err["w1"]
+    s1 = ca.mtimes(psi1[0].T, e1[0])
+    s1_d = ca.mtimes(psi1[1].T, e1[0]) + ca.mtimes(psi1[0].T, e1[1])
+    e12 = (*err["e12"], flt.out2_d2(c.sym.part("chi_e12"), s1_d))
+    s2 = ca.mtimes(LphT[0].T, w1[0])
+    s2_d = ca.mtimes(LphT[1].T, w1[0]) + ca.mtimes(LphT[0].T, w1[1])
+    w12 = (*err["w12"], flt.out2_d2(c.sym.part("chi_w12"), s2_d))
+    F_L = (f32_6_59(B32, B3, cf[2], s1, s1_d) + ca.mtimes(B3, product_pi(cf, *psi1, *e12))
+           + ca.mtimes(B3, product_pi(cf, *psi2, *err["e2"])))              # (6.57)
+    F_xm = f32_6_59(B32, B3, cf[2], s2, s2_d) + ca.mtimes(B3, product_pi(cf, *psi1, *w12))
+    d_x_m = (ca.mtimes(A, x_m) + ca.mtimes(B3, u_bl) + ca.mtimes(M["Bz"], c.sym.zcmd)
+             + ca.mtimes(M["L"], e_y) + F_L + F_xm)
+    return d_x_m, {"s1_d": s1_d, "s2_d": s2_d}
+
+
+def _omega_second_derivative(c: _Ctx, base: dict, om: dict, d_x_m):
+    """:math:`\\ddot\\Omega` (choice 5): needs :math:`\\dot{\\bar\\xi}`, hence
+    :math:`\\dot x_m`."""
+    xi_d = ca.vertcat(base["ub"][1], -d_x_m[: c.n_p], -base["xb1"][1], -base["xb2"][1])
+    return c.tO.derivatives(om["X1"], om["X2"], om["P"], om["g"],
+                            c.tO.gain_rate(base["xi"], xi_d))[2]
+
+
+def _control_6_63(c: _Ctx, base: dict, om: dict, err: dict, x_m, d_x_m):
+    """(6.63), (6.66): :math:`u`, with :math:`U_{\\Psi_1}` on :math:`x_{mp} - e_{y^0}` and
+    the exact accessible second derivative (choices 3, 4, 10)."""
+    cf, n_p = c.cf, c.n_p
+    a2, a1, a0 = cf
+
+    def ob(key):
+        return tuple(c.omega_block(P, key) for P in (om["v"], om["d"], om["dd"]))
+
+    xb1 = (*base["xb1"], c.flt.out1_d2(c.sym.part("chi_x"), d_x_m))
+    x_mp, e_y0, de_y0 = x_m[:n_p], err["e_y0"], err["de_y0"]
+    r0, r1 = x_mp - e_y0, d_x_m[:n_p] - de_y0
+    r2 = ca.mtimes(c.M["A"][:n_p, :], d_x_m) + c.cfg.ey0_leak * de_y0
+    P1, dP1, ddP1 = ob("Psi1")
+    U_psi1 = (a2 * (ca.mtimes(ddP1.T, r0) + 2.0 * ca.mtimes(dP1.T, r1) + ca.mtimes(P1.T, r2))
+              + a1 * (ca.mtimes(dP1.T, r0) + ca.mtimes(P1.T, r1)) + a0 * ca.mtimes(P1.T, x_mp))
+    return (product_pi(cf, *ob("Lambda"), *base["ub"]) - product_pi(cf, *ob("Psi2"), *xb1)
+            - product_pi(cf, *ob("Psi3"), *base["xb2"]) - U_psi1)
+
+
+def _filter_rates(c: _Ctx, u_bl, x_m, e_sy, err: dict, rec: dict) -> dict:
+    """Rates of the zero-adding filters (6.61), (6.62), (6.66) and of :math:`e_{y^0}`."""
+    flt, part = c.flt, c.sym.part
+    return {"chi_u": flt.rhs(part("chi_u"), u_bl), "chi_x": flt.rhs(part("chi_x"), x_m),
+            "chi_e": flt.rhs(part("chi_e"), e_sy), "chi_e12": flt.rhs(part("chi_e12"), rec["s1_d"]),
+            "e_y0": err["de_y0"], "chi_w": flt.rhs(part("chi_w"), err["omega"]),
+            "chi_w12": flt.rhs(part("chi_w12"), rec["s2_d"])}
+
+
+def _adaptive_laws_6_86(c: _Ctx, xi, v, e_y, om: dict, ph: dict) -> dict:
+    """(6.86) with projection / sigma-modification (6.92), and the tuners (6.80)."""
+    m, n, n_p, d, cfg = c.m, c.n, c.n_p, c.d, c.cfg
+    vS = ca.mtimes(c.M["S"][:m, :], e_y)
+    d_OmP = parameter_rate("Omega", om["P"], -ca.mtimes(ca.mtimes(xi, vS.T),
+                                                        sign_matrix(cfg, m)),
+                           cfg.gamma_omega, cfg)
+    if cfg.known_wz_zero:  # choice 9: the Psi2/Psi3 rows on w_z (last d states of x_m) held
+        keep = np.ones((c.n_xi, m))
+        keep[np.r_[m + n_p + n - d: m + n_p + n, m + n_p + 2 * n - d: c.n_xi]] = 0.0
+        d_OmP = d_OmP * ca.DM(keep)
+    d_PhP = parameter_rate("Phi", ph["P"], -ca.mtimes(v, vS.T), cfg.gamma_phi, cfg)
+    dX1O, dX2O = c.tO.rhs(om["X1"], om["X2"], om["P"], om["g"])
+    dX1P, dX2P = c.tP.rhs(ph["X1"], ph["X2"], ph["P"], ph["g"])
+    return {"Omega_p": d_OmP, "X1_Omega": dX1O, "X2_Omega": dX2O,
+            "Phi_p": d_PhP, "X1_Phi": dX1P, "X2_Phi": dX2P}

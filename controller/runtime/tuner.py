@@ -1,121 +1,83 @@
-"""High-order tuner (6.80)-(6.83) (Morse 1992; Evesque, Annaswamy et al. 2003).
+"""High-order tuner (6.80)-(6.83) on CasADi SX (Morse 1992; Evesque, Annaswamy et al. 2003).
 
-Each scalar parameter :math:`\\omega` of :math:`\\Omega^T` (and of :math:`\\Phi^T`) is the output of
-a second-order filter of the "first-order" parameter :math:`\\omega'` driven by the adaptive law
-(6.86), with a state-dependent time scale :math:`g = 1 + \\mu \\bar\\xi^T\\bar\\xi` (6.83):
+Each entry :math:`\\omega` of :math:`\\Omega` (and of :math:`\\Phi`) is the output of a
+second-order filter of the "first-order" parameter :math:`\\omega'` driven by the adaptive
+law (6.86), with the state-dependent time scale :math:`g = 1 + \\mu\\,w^T w` (6.83):
 
 .. math::
 
     \\dot X = (A_h X + b_h \\omega') g,\\quad
     A_h = \\begin{bmatrix} 0 & 1 \\\\ -a_2^0/a_2^2 & -a_2^1/a_2^2 \\end{bmatrix},\\;
     b_h = \\begin{bmatrix} 0 \\\\ a_2^0/a_2^2 \\end{bmatrix},\\;
-    \\omega = c_h X = X_1 \\qquad (6.80), (6.81)
+    \\omega = X_1 \\qquad (6.80), (6.81)
 
-so :math:`c_h(sI - A_h)^{-1} b_h = \\pi_2^2(0)/\\pi_2^2(s)` (unit DC gain). ``X`` is stored as two
-arrays ``X1, X2`` of the parameter's shape (the block-diagonal :math:`A_H, B_H, C_H` of (6.80)
-act element-wise).
+(unit DC gain). ``X`` is stored as two blocks ``X1, X2`` of the parameter's shape.
 
-**Exact derivatives (choice, differs from (6.82) as printed).** (6.82) gives
-:math:`\\dot\\Omega^T = C_H^1 X`, :math:`\\ddot\\Omega^T = C_H^2 X`; these are the derivatives only
-for :math:`g \\equiv 1` and the second one also omits the :math:`b_h\\omega'` term. The error
-model (6.78) needs the true derivatives of :math:`\\Omega(t)` inside
-:math:`\\pi_2^2(s)[\\Omega^T\\bar\\xi]`, so we use
+**Exact derivatives (choice; (6.82) as printed is exact only for** :math:`g \\equiv 1`
+**and omits the** :math:`b_h\\omega'` **term):**
 
 .. math::
 
-    \\dot\\omega = g X_2,\\qquad
+    \\dot\\omega = g X_2,\\quad
     \\ddot\\omega = \\dot g X_2 + g^2\\big(-\\tfrac{a_2^0}{a_2^2}X_1 - \\tfrac{a_2^1}{a_2^2}X_2
-        + \\tfrac{a_2^0}{a_2^2}\\omega'\\big),\\qquad \\dot g = 2\\mu\\,\\bar\\xi^T\\dot{\\bar\\xi},
-
-which need :math:`\\omega'` (a state) but not :math:`\\dot\\omega'` - the point of the tuner.
-
-The error coordinate of the proof of Theorem 6.2, :math:`Z = X + A_h^{-1}b_h\\omega'
-= [X_1 - \\omega';\\, X_2]` (E.56), gives :math:`\\Omega - \\Omega' = C_H Z` (E.58).
+        + \\tfrac{a_2^0}{a_2^2}\\omega'\\big),\\quad \\dot g = 2\\mu\\,w^T\\dot w.
 
 Examples
 --------
->>> import numpy as np
->>> t = HighOrderTuner(1.0, 2.0, 1.0, mu=0.0)
->>> X1, X2 = t.steady_state(np.array([3.0]))
->>> [a.tolist() for a in t.rhs(X1, X2, np.array([3.0]), g=1.0)]  # at rest
-[[0.0], [0.0]]
+>>> import casadi as ca
+>>> t = HighOrderTuner(1.0, 2.0, 1.0, mu=0.5)
+>>> x = ca.SX.sym("x", 2)
+>>> float(ca.Function("g", [x], [t.gain(x)])([1.0, 1.0]))
+2.0
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
-import numpy as np
+import casadi as ca
 
 __all__ = ["HighOrderTuner"]
 
 
 @dataclass(frozen=True)
 class HighOrderTuner:
-    """Element-wise second-order tuner with time scale ``g(x) = 1 + mu x^T x``.
+    """Element-wise second-order tuner with time scale ``g(w) = 1 + mu w^T w``.
 
     Parameters
     ----------
-    a2, a1, a0 : float
-        Coefficients of :math:`\\pi_2^2(s) = a_2^2 s^2 + a_2^1 s + a_2^0` (6.49).
+    a2, a1, a0 : float or SX
+        Coefficients of :math:`\\pi_2^2(s)` (6.49).
     mu : float
         Normalisation gain :math:`\\mu` of (6.83), >= 0.
-
-    Examples
-    --------
-    >>> HighOrderTuner(1.0, 2.0, 1.0, mu=0.5).gain(np.array([1.0, 1.0]))
-    2.0
     """
 
-    a2: float
-    a1: float
-    a0: float
+    a2: Any
+    a1: Any
+    a0: Any
     mu: float = 0.0
 
     def __post_init__(self) -> None:
-        if not (self.a2 > 0 and self.a1 > 0 and self.a0 > 0):
-            raise ValueError("high-order tuner needs a2, a1, a0 > 0 (Hurwitz pi_2^2)")
         if self.mu < 0:
             raise ValueError(f"high-order tuner needs mu >= 0, got {self.mu}")
 
-    @property
-    def A_h(self) -> np.ndarray:
-        """:math:`A_h` of (6.81)."""
-        return np.array([[0.0, 1.0], [-self.a0 / self.a2, -self.a1 / self.a2]])
+    def gain(self, w):
+        """:math:`g = 1 + \\mu w^T w` (6.83)."""
+        return 1.0 + self.mu * ca.dot(w, w) if self.mu else ca.SX(1.0)
 
-    @property
-    def b_h(self) -> np.ndarray:
-        """:math:`b_h` of (6.81)."""
-        return np.array([0.0, self.a0 / self.a2])
+    def gain_rate(self, w, w_dot):
+        """:math:`\\dot g = 2\\mu w^T\\dot w`."""
+        return 2.0 * self.mu * ca.dot(w, w_dot) if self.mu else ca.SX(0.0)
 
-    def gain(self, x: np.ndarray) -> float:
-        """:math:`g(x;\\mu) = 1 + \\mu x^T x` (6.83)."""
-        xv = np.asarray(x, dtype=float).ravel()
-        return float(1.0 + self.mu * (xv @ xv))
-
-    def gain_rate(self, x: np.ndarray, x_dot: np.ndarray) -> float:
-        """:math:`\\dot g = 2\\mu x^T\\dot x`."""
-        xv = np.asarray(x, dtype=float).ravel()
-        return float(2.0 * self.mu * (xv @ np.asarray(x_dot, dtype=float).ravel()))
-
-    def _inner(self, X1, X2, target):
+    def inner(self, X1, X2, target):
+        """:math:`(A_h X + b_h\\omega')_2 = (-a_2^0 X_1 - a_2^1 X_2 + a_2^0\\omega')/a_2^2`."""
         return (-self.a0 * X1 - self.a1 * X2 + self.a0 * target) / self.a2
 
-    def rhs(self, X1: np.ndarray, X2: np.ndarray, target: np.ndarray, g: float):
+    def rhs(self, X1, X2, target, g):
         """``(dX1/dt, dX2/dt)`` of (6.80) with input ``target`` = :math:`\\omega'`."""
-        return g * X2, g * self._inner(X1, X2, target)
+        return g * X2, g * self.inner(X1, X2, target)
 
-    def derivatives(self, X1, X2, target, g: float, g_dot: float):
-        """``(omega, omega_dot, omega_ddot)`` - exact derivatives of the tuner output."""
-        return X1, g * X2, g_dot * X2 + g * g * self._inner(X1, X2, target)
-
-    @staticmethod
-    def steady_state(theta0: np.ndarray):
-        """Tuner state at rest with output ``theta0`` (``X1 = theta0``, ``X2 = 0``)."""
-        th = np.asarray(theta0, dtype=float)
-        return th.copy(), np.zeros_like(th)
-
-    @staticmethod
-    def error_coordinate(X1, X2, target):
-        """:math:`Z = [X_1 - \\omega';\\, X_2]` (E.56)."""
-        return X1 - target, X2
+    def derivatives(self, X1, X2, target, g, g_dot):
+        """``(omega, omega_dot, omega_ddot)``: exact derivatives of the tuner output."""
+        return X1, g * X2, g_dot * X2 + g * g * self.inner(X1, X2, target)

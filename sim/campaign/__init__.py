@@ -9,8 +9,12 @@ Modules (one idea each):
 - :mod:`~vfa.sim.campaign.job`, :mod:`~vfa.sim.campaign.watchdog` - a run on a worker,
   never raising; per-run wall-clock timeout
 - :mod:`~vfa.sim.campaign.execute` - LocalCluster / external scheduler, retries, resume
-- :mod:`~vfa.sim.campaign.journal`, :mod:`~vfa.sim.campaign.progress` - JSON-lines journal,
-  progress bar
+- :mod:`~vfa.sim.campaign.journal`, :mod:`~vfa.sim.campaign.progress` - JSON-lines journal
+  (strictly validated on resume), progress bar
+- :mod:`~vfa.sim.campaign.identity` - campaign identity (content hashes of spec, scenario
+  file, tables, code), ``campaign.json``, resume refusals, the per-directory lock
+- :mod:`~vfa.sim.campaign.interrupt` - Ctrl-C: workers ignore the terminal's SIGINT, the
+  parent stops promptly
 - :mod:`~vfa.sim.campaign.results`, :mod:`~vfa.sim.campaign.report`,
   :mod:`~vfa.sim.campaign.plots`, :mod:`~vfa.sim.campaign.stats` - Parquet/CSV table,
   summary.json / report.md, plots, Wilson interval

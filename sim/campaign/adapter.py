@@ -11,6 +11,13 @@
 * :func:`trajectory` re-simulates one run with logging (for the worst-runs plot).
 * :func:`validate_parameters` checks, before anything is written, that every spec parameter
   names something in the base scenario and that a few sampled runs give valid scenarios.
+* :func:`check_step_sizes` applies ``vfa sim``'s step-size check
+  (:func:`vfa.sim.stepsize.check_step_size`: ``dt`` within the RK4 stability limit of the
+  closed loop at ``t = 0``) before anything is written, to every controller on run 0's
+  scenario, and refuses the campaign with the same :class:`~vfa.sim.stepsize.StepSizeError`
+  (CLI exit 2). When the spec samples ``dt`` the check runs per run instead, in the worker:
+  a run whose ``dt`` is too large becomes an ``error`` record naming the limit (not
+  retried).
 
 Examples
 --------
@@ -30,11 +37,22 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
+from vfa.codegen.build import CodegenError
+
+from ..closed_loop import closed_loop
+from ..compiled import loop_library
+from ..controllers import build_controller, build_design
+from ..metrics import compute_metrics
+from ..plant import build_plant
+from ..scenario import ScenarioError, load_scenario
+from ..simulate import simulate
+from ..stepsize import StepSizeError, closed_loop_step_limit, step_size_message
 from .errors import CampaignSpecError
 from .overrides import apply_overrides
 from .spec import CampaignSpec
 
-__all__ = ["BackendPrep", "prepare_backend", "run", "trajectory", "validate_parameters"]
+__all__ = ["BackendPrep", "check_step_sizes", "prepare_backend", "run", "trajectory",
+           "validate_parameters"]
 
 DEFAULT_RUNNER = "vfa.sim.campaign.adapter:run"
 
@@ -52,7 +70,6 @@ class BackendPrep:
 
 @lru_cache(maxsize=8)
 def _base_scenario(name: str) -> Any:
-    from vfa.sim.scenario import load_scenario
 
     return load_scenario(name)
 
@@ -64,7 +81,6 @@ def scenario_for(scenario: str, params: dict) -> Any:
 
 def validate_parameters(spec: CampaignSpec, n_probe: int = 3) -> None:
     """Raise :class:`CampaignSpecError` unless the spec's parameters fit its base scenario."""
-    from vfa.sim.scenario import ScenarioError
 
     try:
         _base_scenario(spec.scenario)
@@ -75,6 +91,43 @@ def validate_parameters(spec: CampaignSpec, n_probe: int = 3) -> None:
             scenario_for(spec.scenario, spec.parameters_of(i))
         except CampaignSpecError as exc:
             raise CampaignSpecError(f"{spec.source}: run {i}: {exc}") from exc
+
+
+def dt_is_sampled(spec: CampaignSpec) -> bool:
+    """Whether the spec varies ``dt`` from run to run (a non-fixed ``dt`` parameter)."""
+    from .distributions import Fixed
+
+    return any(n == "dt" and not isinstance(d, Fixed) for n, d in spec.parameters)
+
+
+def _step_hint(limit: dict, where: str) -> str:
+    return (f"{where}: set dt <= {0.8 * limit['rk4_dt_max']:.2g} s (campaign parameter "
+            "'dt' or the scenario's dt)")
+
+
+def check_step_sizes(spec: CampaignSpec, controllers: dict[str, Any] | None = None) -> None:
+    """``vfa sim``'s step-size check for every controller on run 0's scenario.
+
+    Parameters
+    ----------
+    spec : CampaignSpec
+    controllers : dict, optional
+        Already built run-time controllers by kind (the compiled path builds them anyway).
+
+    Raises
+    ------
+    StepSizeError
+        Naming the limit, the run and the controller.
+    """
+
+    sc = scenario_for(spec.scenario, spec.parameters_of(0))
+    plant = build_plant(sc)
+    for c in spec.controllers:
+        ctrl = (controllers or {}).get(c) or _build_controller(sc, c)
+        limit = closed_loop_step_limit(sc, ctrl, plant)
+        if limit["dt_over_limit"] > 1.0:
+            raise StepSizeError(step_size_message(
+                limit, _step_hint(limit, f"campaign {spec.name!r}, run 0, controller {c}")))
 
 
 def _design_key(sc: Any, kind: str) -> tuple:
@@ -89,7 +142,6 @@ _DESIGNS: dict[tuple, Any] = {}
 
 def _design(sc: Any, kind: str) -> Any:
     """The controller design, cached per process (designing is the slow part of a run)."""
-    from vfa.sim.controllers import build_design
 
     key = _design_key(sc, kind)
     if key not in _DESIGNS:
@@ -98,7 +150,6 @@ def _design(sc: Any, kind: str) -> Any:
 
 
 def _build_controller(sc: Any, kind: str) -> Any:
-    from vfa.sim.controllers import build_controller
 
     return build_controller(sc, kind, design=_design(sc, kind))
 
@@ -119,31 +170,38 @@ def prepare_backend(spec: CampaignSpec, runner: str = DEFAULT_RUNNER) -> Backend
     if runner != DEFAULT_RUNNER:
         return BackendPrep(backend=spec.backend)
     validate_parameters(spec)
+    sampled_dt = dt_is_sampled(spec)
+    checks = {"check_dt": True} if sampled_dt else {}
     if spec.backend == "python":
-        return BackendPrep(backend="python")
+        if not sampled_dt:
+            check_step_sizes(spec)
+        return BackendPrep(backend="python", context=checks)
     probes = [scenario_for(spec.scenario, spec.parameters_of(i))
               for i in range(min(3, spec.runs))]
     if len({_design_key(sc, c) for sc in probes for c in spec.controllers}) > \
             len(spec.controllers):
+        if not sampled_dt:
+            check_step_sizes(spec)
         return BackendPrep(
-            backend="python",
+            backend="python", context=checks,
             note="the sampled parameters change the controller design (reference trim / plant "
                  "structure, e.g. eta0): compiled libraries would be rebuilt per run; falling "
                  "back to the python backend (much slower)",
         )
     build_dir = default_build_dir()
     libs: dict[str, str] = {}
+    sc = probes[0]
+    ctrls = {c: _build_controller(sc, c) for c in spec.controllers}
+    if not sampled_dt:  # refused here rather than 1000 runs labelled "diverged"
+        check_step_sizes(spec, ctrls)
     try:
-        from vfa.codegen.run import prepare_library
-
-        sc = probes[0]
+        plant = build_plant(sc)
         for c in spec.controllers:
-            lib = prepare_library(sc, _build_controller(sc, c), build_dir)
-            libs[c] = str(lib.shared)
+            libs[c] = str(loop_library(closed_loop(plant.model, ctrls[c]), build_dir).shared)
     except (ImportError, RuntimeError, ValueError, OSError, KeyError) as exc:
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
         return BackendPrep(
-            backend="python",
+            backend="python", context=checks,
             note=f"compiled backend unavailable ({type(exc).__name__}: {msg}); falling back "
                  "to the python backend (much slower)",
         )
@@ -152,11 +210,9 @@ def prepare_backend(spec: CampaignSpec, runner: str = DEFAULT_RUNNER) -> Backend
         lib_dir = Path(so).parent.parent  # <build_dir>/<kind>-<key12>/
         for f in (lib_dir / "manifest.json", Path(so)):
             ship[str(f.relative_to(build_dir))] = f.read_bytes()
-    from vfa.codegen import cache
-
     return BackendPrep(backend="compiled",
-                       context={"build_dir": str(build_dir), "libraries": libs,
-                                "source_hash": cache.source_hash()}, ship=ship)
+                       context={"build_dir": str(build_dir), "libraries": libs, **checks},
+                       ship=ship)
 
 
 def _worker_build_dir(context: dict) -> Path:
@@ -171,40 +227,31 @@ def _worker_build_dir(context: dict) -> Path:
 
 def _simulate(sc: Any, controller: str, backend: str, context: dict) -> Any:
     """Simulate with the python or compiled backend; returns the ``SimResult``."""
-    from vfa.sim.plant import build_plant
-
-    if backend == "compiled":
-        from vfa.codegen import cache
-
-        want_src = context.get("source_hash")
-        if want_src and cache.source_hash() != want_src:  # would recompile in this worker
-            raise RuntimeError(
-                "the codegen/model sources changed since the campaign built its libraries; "
-                "workers do not recompile - restart the campaign (new --out) to rebuild"
-            )
     ctrl = _build_controller(sc, controller)
     plant = build_plant(sc)
+    if context.get("check_dt"):  # the spec samples dt: vfa sim's check, per run
+
+        limit = closed_loop_step_limit(sc, ctrl, plant)
+        if limit["dt_over_limit"] > 1.0:
+            raise StepSizeError(step_size_message(limit, _step_hint(limit, "this run")))
     if backend == "compiled":
-        from vfa.codegen.run import run_compiled
-
-        res = run_compiled(sc, ctrl, plant=plant, build_dir=_worker_build_dir(context))
+        build_dir = _worker_build_dir(context)
+        try:  # workers never compile: only the library the parent built is accepted
+            lib = loop_library(closed_loop(plant.model, ctrl), build_dir, build=False)
+        except CodegenError as exc:
+            raise RuntimeError(f"{exc}; restart the campaign (new --out) to rebuild") from None
         want = Path(context.get("libraries", {}).get(controller, "")).name
-        got = Path(str(res.extra.get("library", ""))).name
-        if want and got != want:
+        if want and lib.shared.name != want:
             raise RuntimeError(
-                f"compiled library {got} is not the one the campaign built ({want}): the "
-                "sources or the design changed during the campaign"
-            )
-        return res
-    from vfa.sim.simulate import simulate
-
+                f"compiled library {lib.shared.name} is not the one the campaign built "
+                f"({want}): the sources or the design changed during the campaign")
+        return simulate(sc, ctrl, backend="compiled", plant=plant, build_dir=build_dir)
     return simulate(sc, ctrl, plant=plant)
 
 
 def run(scenario: str, params: dict, controller: str, backend: str, context: dict) -> dict:
     """Simulate one run with the vfa simulator; return its metrics.json dict
     (``vfa.sim.metrics.compute_metrics``) plus ``backend``."""
-    from vfa.sim.metrics import compute_metrics
 
     sc = scenario_for(scenario, params)
     metrics = compute_metrics(_simulate(sc, controller, backend, context))

@@ -43,6 +43,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="simulation backend (overrides spec; default compiled)")
     p.add_argument("--timeout", type=float, default=None,
                    help="per-run wall-clock limit [s] (overrides spec)")
+    p.add_argument("--max-attempts", type=int, default=None, dest="max_attempts",
+                   help="attempts per run for infrastructure failures (error, timeout, "
+                        "worker_died), counted across resumes (overrides spec; default 3)")
+    p.add_argument("--allow-code-change", action="store_true", dest="allow_code_change",
+                   help="resume a campaign although the vfa code changed since it started "
+                        "(earlier runs are kept as they are); without it such a resume is "
+                        "refused")
     p.add_argument("--no-plots", action="store_true", help="skip the plots")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--runner", default=None, help=argparse.SUPPRESS)  # tests: module:function
@@ -54,11 +61,18 @@ def main(args: argparse.Namespace) -> int:
     from .execute import DEFAULT_RUNNER, run_campaign
     from .spec import load_spec
 
-    spec = load_spec(args.spec).with_overrides(runs=args.runs, t_final=args.t_final,
-                                               backend=args.backend, timeout=args.timeout)
-    out = run_campaign(spec, args.out, workers=args.workers, scheduler=args.scheduler,
-                       progress=not args.quiet, runner=args.runner or DEFAULT_RUNNER,
-                       write_plots=not args.no_plots)
+    spec = load_spec(args.spec).with_overrides(
+        runs=args.runs, t_final=args.t_final, backend=args.backend, timeout=args.timeout,
+        max_attempts=getattr(args, "max_attempts", None))
+    try:
+        out = run_campaign(spec, args.out, workers=args.workers, scheduler=args.scheduler,
+                           progress=not args.quiet, runner=args.runner or DEFAULT_RUNNER,
+                           write_plots=not args.no_plots,
+                           allow_code_change=getattr(args, "allow_code_change", False))
+    except KeyboardInterrupt:  # before the runs started or while writing the results
+        print(f"vfa campaign: interrupted (Ctrl-C); every finished run is in "
+              f"{args.out}/journal.jsonl; rerun the same command to resume", file=sys.stderr)
+        return 130
     if out.interrupted:
         return 130
     print(f"campaign {spec.name}: {out.n_total} runs ({out.n_new} new, {out.n_skipped} "

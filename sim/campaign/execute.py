@@ -4,15 +4,29 @@
 
 1. prepares the backend once in the parent (the compiled libraries are built there, once,
    and workers load the ``.so`` by path; for a remote scheduler the files are shipped to
-   every worker - including replacements - by the :class:`ShipFiles` worker plugin);
-2. checks ``out_dir`` belongs to this spec (:func:`~.journal.check_identity`) and reads the
-   journal: finished ``(run, controller)`` pairs are skipped (and counted);
-3. submits one task per remaining pair, ``retries=1``, on a LocalCluster with one
-   single-threaded worker process per core (or ``--workers N``), with the scheduler's
-   ``allowed-failures = 1``: a worker that dies is replaced by its nanny and the run is
-   retried once; a second death makes the run a ``worker_died`` row;
-4. journals every record as it arrives (parent is the only writer), drives the progress bar,
-   and finally writes the results (:mod:`.results`, :mod:`.report`, :mod:`.plots`).
+   every worker - including replacements - by the :class:`ShipFiles` worker plugin; the
+   vfa runner also applies ``vfa sim``'s step-size check, :mod:`.adapter`);
+2. locks ``out_dir`` (:class:`~.identity.DirectoryLock`: one campaign per directory),
+   checks that it holds this campaign - same identity, i.e. same spec, scenario file, tables
+   and code (:func:`~.identity.open_campaign_dir`) - and reads the journal strictly
+   (:func:`~.journal.load_journal`): final ``(run, controller)`` records are skipped (and
+   counted), infrastructure failures below the attempt bound are planned again;
+3. submits one task per remaining pair on a LocalCluster with one single-threaded worker
+   process per core (or ``--workers N``; the workers ignore the terminal's SIGINT,
+   :mod:`.interrupt`), with the scheduler's ``allowed-failures = 1``: a worker that dies
+   is replaced by its nanny and the run is rerun once; a second death makes the attempt a
+   ``worker_died`` record;
+4. journals every record as it arrives (parent is the only writer; each record carries the
+   campaign identity, its ``attempt`` and ``max_attempts``); an infrastructure failure
+   (``error``, ``timeout``, ``worker_died``) is resubmitted at once while
+   ``attempt < max_attempts`` (unless it is marked ``retryable: false``); drives the
+   progress bar, and finally writes the results (:mod:`.results`, :mod:`.report`,
+   :mod:`.plots`).
+
+Ctrl-C (SIGINT, also when the terminal sends it to the whole process group) stops the
+campaign within about a second: futures cancelled, workers closed with 1 s timeouts and
+killed when they do not stop, exit status 130; every finished run is in the journal, runs in
+progress are redone by the resume. A second Ctrl-C aborts at once.
 
 Examples
 --------
@@ -28,22 +42,24 @@ Examples
 
 from __future__ import annotations
 
+import asyncio
 import hashlib
 import logging
 import os
 import signal
 import sys
-import threading
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
+import uuid
+from collections import deque
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, TextIO
 
 from .errors import CampaignError
-from .job import Job
-from .journal import Journal, check_identity, read_journal
+from .identity import DirectoryLock, campaign_inputs, identity_of, open_campaign_dir
+from .interrupt import SigintFlag, sigint_immune_spawning
+from .job import INFRA_STATUSES, Job
+from .journal import Journal, load_journal
 from .progress import Progress
 from .spec import CampaignSpec
 
@@ -67,6 +83,8 @@ class CampaignOutcome:
     wall_time: float
     files: tuple[str, ...] = ()
     records: tuple[dict, ...] = field(default=(), repr=False)
+    #: attempts resubmitted after an infrastructure failure (this session)
+    n_retries: int = 0
     #: perf_counter times of the first and last new record (steady-state rate)
     first_result_at: float | None = None
     last_result_at: float | None = None
@@ -118,10 +136,31 @@ class ShipFiles(_WorkerPlugin):  # type: ignore[misc]
             os.replace(tmp, dst)
 
 
+def is_final(rec: dict, max_attempts: int) -> bool:
+    """Whether a journal record is the run's final outcome (not to be retried).
+
+    A controller outcome (``ok``, ``diverged``) is final; an infrastructure failure is final
+    once ``attempt >= max_attempts`` or when it is marked ``retryable: false``.
+
+    Examples
+    --------
+    >>> is_final({"status": "ok", "attempt": 1}, 3)
+    True
+    >>> is_final({"status": "worker_died", "attempt": 1}, 3), \\
+    ...     is_final({"status": "worker_died", "attempt": 3}, 3)
+    (False, True)
+    """
+    if rec.get("status") not in INFRA_STATUSES or rec.get("retryable", True) is False:
+        return True
+    return int(rec.get("attempt", 1)) >= max_attempts
+
+
 def plan_jobs(spec: CampaignSpec, *, runner: str, backend: str, context: dict,
-              fault_dir: str | None, skip: set[tuple[int, str]] | frozenset = frozenset()
-              ) -> list[Job]:
+              fault_dir: str | None, skip: set[tuple[int, str]] | frozenset = frozenset(),
+              attempts: dict[tuple[int, str], int] | None = None) -> list[Job]:
     """All jobs of the campaign not in ``skip``, ordered by run index then controller.
+
+    ``attempts`` gives the attempt number of a job (default 1).
 
     Examples
     --------
@@ -132,6 +171,7 @@ def plan_jobs(spec: CampaignSpec, *, runner: str, backend: str, context: dict,
     ...                           fault_dir=None, skip={(0, "rd3")})]
     [(0, 'rd1'), (1, 'rd1'), (1, 'rd3')]
     """
+    attempts = attempts or {}
     jobs = []
     for i in range(spec.runs):
         params = None
@@ -142,48 +182,136 @@ def plan_jobs(spec: CampaignSpec, *, runner: str, backend: str, context: dict,
                 params = spec.parameters_of(i)
             jobs.append(Job(run=i, controller=c, params=params, scenario=spec.scenario,
                             backend=backend, runner=runner, timeout=spec.timeout,
-                            context=context, faults=spec.faults, fault_dir=fault_dir))
+                            context=context, faults=spec.faults, fault_dir=fault_dir,
+                            attempt=attempts.get((i, c), 1)))
     return jobs
 
 
-@contextmanager
-def _client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
-    import dask
-    from distributed import Client, LocalCluster
+#: Bounded waits when closing the cluster [s]: a worker that does not stop is killed.
+WORKER_CLOSE_TIMEOUT = 1.0
+CLOSE_TIMEOUT = 10.0
 
-    if scheduler:
-        if workers is not None:
-            raise CampaignError("--workers applies to the embedded cluster, not to --scheduler")
+
+class _Cluster:
+    """The Dask client (and, unless ``scheduler`` is given, the embedded LocalCluster).
+
+    Closing is bounded: :meth:`close` with ``abort=True`` (Ctrl-C, or an exception)
+    cancels the given futures, closes every worker with a 1 s timeout and kills the worker
+    processes still alive; without it the idle workers get :data:`CLOSE_TIMEOUT`.
+    """
+
+    def __init__(self, workers: int | None, scheduler: str | None) -> None:
+        self.workers, self.scheduler = workers, scheduler
+        self.client: Any = None
+        self.cluster: Any = None
+        self._spawning: Any = None
+        self._pids: set[int] = set()
+
+    def __enter__(self) -> _Cluster:
         try:
-            client = Client(scheduler, timeout="20s")
-        except OSError as exc:
-            raise CampaignError(f"cannot connect to Dask scheduler {scheduler!r}: {exc}") from exc
-        try:
-            yield client
-        finally:
-            client.close()
-        return
-    n = workers if workers is not None else (os.cpu_count() or 1)
-    if n < 1:
-        raise CampaignError(f"--workers must be >= 1 (got {n})")
-    with dask.config.set({"distributed.scheduler.allowed-failures": 1,
-                          # one task per worker thread: a dying worker takes only its own run
-                          "distributed.scheduler.worker-saturation": 1.0,
-                          "distributed.worker.daemon": False,
-                          "distributed.admin.log-events": 0,
-                          "distributed.scheduler.worker-ttl": None}):
-        # the scheduler's HTTP server always starts; a random port avoids clashes on 8787
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=":0", scheduler_kwargs={"dashboard": False},
-                               silence_logs=logging.CRITICAL)
-        client = Client(cluster)
-        try:
-            yield client
-        finally:
+            self._start()
+        except BaseException:
+            self.close(abort=True)
+            raise
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close(abort=exc[0] is not None)
+
+    def _start(self) -> None:
+        import dask
+        from distributed import Client, LocalCluster
+
+        if self.scheduler:
             try:
-                client.close()
-            finally:
-                cluster.close()
+                self.client = Client(self.scheduler, timeout="20s")
+            except OSError as exc:
+                raise CampaignError(f"cannot connect to Dask scheduler {self.scheduler!r}: "
+                                    f"{exc}") from exc
+            return
+        n = self.workers if self.workers is not None else (os.cpu_count() or 1)
+        if n < 1:
+            raise CampaignError(f"--workers must be >= 1 (got {n})")
+        self._spawning = sigint_immune_spawning()
+        self._spawning.__enter__()
+        with dask.config.set({"distributed.scheduler.allowed-failures": 1,
+                              # one task per worker thread: a dying worker takes only its run
+                              "distributed.scheduler.worker-saturation": 1.0,
+                              "distributed.worker.daemon": False,
+                              "distributed.worker.multiprocessing-method": "spawn",
+                              "distributed.admin.log-events": 0,
+                              "distributed.scheduler.worker-ttl": None}):
+            # the scheduler's HTTP server always starts; a random port avoids clashes on 8787
+            self.cluster = LocalCluster(
+                n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                scheduler_kwargs={"dashboard": False}, silence_logs=logging.CRITICAL,
+                preload=["vfa.sim.campaign.interrupt"])
+            self.client = Client(self.cluster)
+        self._note_pids()
+
+    def _note_pids(self) -> None:
+        if self.cluster is not None:
+            for w in list(self.cluster.workers.values()):
+                pid = getattr(w, "pid", None)
+                if pid:
+                    self._pids.add(int(pid))
+
+    def close(self, abort: bool = False, futures: list | None = None) -> None:
+        """Close the client and the embedded cluster (bounded; see the class docstring)."""
+        try:
+            if abort and futures and self.client is not None:
+                try:
+                    self.client.cancel(futures, force=True)
+                except Exception:  # noqa: BLE001 - closing anyway
+                    pass
+            if self.cluster is not None:
+                self._note_pids()
+                if abort:
+                    self._close_workers_fast()
+            if self.client is not None:
+                try:
+                    self.client.close(timeout=2.0 if abort else CLOSE_TIMEOUT)
+                except Exception:  # noqa: BLE001
+                    pass
+            if self.cluster is not None:
+                try:
+                    self.cluster.close(timeout=3.0 if abort else CLOSE_TIMEOUT)
+                except Exception:  # noqa: BLE001 - e.g. TimeoutError: kill below
+                    pass
+        finally:
+            self._kill_leftovers()
+            if self._spawning is not None:
+                self._spawning.__exit__(None, None, None)
+                self._spawning = None
+
+    def _close_workers_fast(self) -> None:
+        cluster = self.cluster
+
+        async def close_all() -> None:
+            await asyncio.gather(*(w.close(timeout=WORKER_CLOSE_TIMEOUT)
+                                   for w in list(cluster.workers.values())),
+                                 return_exceptions=True)
+
+        try:
+            cluster.sync(close_all, callback_timeout=4.0 * WORKER_CLOSE_TIMEOUT)
+        except Exception:  # noqa: BLE001 - leftovers are killed
+            pass
+
+    def _kill_leftovers(self) -> None:
+        """SIGKILL the worker processes this campaign started that are still running."""
+        import multiprocessing
+
+        children = {p.pid: p for p in multiprocessing.active_children()}
+        for pid in sorted(self._pids):
+            proc = children.get(pid)
+            if proc is None or not proc.is_alive():
+                continue
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except OSError:
+                continue
+            proc.join(timeout=2.0)
+        self._pids.clear()
 
 
 def _failure_record(job: Job, exc: BaseException | None, fut: Any = None) -> dict:
@@ -193,9 +321,10 @@ def _failure_record(job: Job, exc: BaseException | None, fut: Any = None) -> dic
         status, msg = "error", f"task ended in Dask state {getattr(fut, 'status', '?')!r}"
     elif isinstance(exc, KilledWorker):
         status, msg = "worker_died", (
-            "the worker process died twice running this run (retried once): a crash in "
-            "native code, memory exhaustion, or a run stuck in compiled code beyond the hard "
-            f"timeout; last: {str(exc).splitlines()[0] if str(exc) else 'KilledWorker'}"
+            "the worker process died twice running this run (Dask reran it once on a new "
+            "worker): a crash in native code, memory exhaustion, or a run stuck in compiled "
+            "code beyond the hard timeout; last: "
+            f"{str(exc).splitlines()[0] if str(exc) else 'KilledWorker'}"
         )
     else:
         status, msg = "error", f"task failed outside the run: {type(exc).__name__}: {exc}"
@@ -203,27 +332,69 @@ def _failure_record(job: Job, exc: BaseException | None, fut: Any = None) -> dic
             "status": status, "message": msg, "metrics": {}, "worker": "", "wall_time": None}
 
 
+@dataclass
+class _Session:
+    """What one call of :func:`run_campaign` collects while the runs execute."""
+
+    identity: str
+    max_attempts: int
+    new_records: list[dict] = field(default_factory=list)
+    arrivals: list[float] = field(default_factory=list)
+    n_retries: int = 0
+    n_cancelled: int = 0
+
+
 def _execute_jobs(jobs: list[Job], workers: int | None, scheduler: str | None, prep: Any,
-                  identity: str, journal_path: Path, new_records: list[dict],
-                  arrivals: list[float], bar: Progress | None, stop_after: int | None) -> bool:
-    """Submit ``jobs``, journal every record as it arrives; return True when interrupted."""
+                  journal_path: Path, session: _Session, bar: Progress | None,
+                  stop_after: int | None, stop: SigintFlag) -> bool:
+    """Run ``jobs`` with one task in flight per worker thread, journal every record as it
+    arrives, resubmit infrastructure failures below the attempt bound; return True when
+    interrupted.
+
+    At most one task per worker thread is submitted at a time (refilled as records arrive),
+    so a worker never holds a queued run besides the one it executes: a dying worker takes
+    only its own run with it, and a Ctrl-C has little to cancel.
+    """
     from distributed import as_completed
 
     interrupted = False
-    stop = _SigintFlag()
-    with _client(workers, scheduler) as client, Journal(journal_path) as journal:
-        if scheduler and prep.ship:
-            client.register_plugin(ShipFiles(prep.ship))
-        futures = {}
+    nonce = uuid.uuid4().hex[:6]
+    futures: dict[Any, Job] = {}
+    pending = deque(jobs)
+    with _Cluster(workers, scheduler) as cl, Journal(journal_path) as journal:
+        aborted = True
         try:
-            for job in jobs:
-                fut = client.submit(_execute, job, key=f"run-{job.run}-{job.controller}-"
-                                    f"{identity[:10]}", pure=False, retries=1)
-                futures[fut] = job
-            # with_results: the record is fetched as soon as the task finishes, so a later
-            # death of the worker holding it cannot lose it (Dask would recompute it)
-            for fut, res in as_completed(futures, with_results=True, raise_errors=False):
-                job = futures[fut]
+            client = cl.client
+            if scheduler and prep.ship:
+                client.register_plugin(ShipFiles(prep.ship))
+            ac = as_completed(with_results=True, raise_errors=False)
+            window = _Window(client)
+
+            def refill() -> None:
+                while pending and len(futures) < window.size() and not stop.is_set():
+                    job = pending.popleft()
+                    key = (f"run-{job.run}-{job.controller}-a{job.attempt}-"
+                           f"{session.identity[:10]}-{nonce}")
+                    fut = client.submit(_execute, job, key=key, pure=False)
+                    futures[fut] = job
+                    ac.add(fut)
+
+            refill()
+            while True:
+                if stop.is_set():
+                    interrupted = True
+                    break
+                if not ac.has_ready():
+                    if not futures and not pending:
+                        break
+                    _wait_for_result(ac, stop)
+                    refill()  # the window may have grown (workers joined the scheduler)
+                    continue
+                # with_results: the record is fetched as soon as the task finishes (a worker
+                # that dies before that makes Dask recompute it: same record, runs are
+                # deterministic; only the stateful test fault hooks could tell)
+                fut, res = next(ac)
+                job = futures.pop(fut)
                 if isinstance(res, dict) and res.get("run") == job.run:
                     rec = res
                 else:
@@ -231,61 +402,77 @@ def _execute_jobs(jobs: list[Job], workers: int | None, scheduler: str | None, p
                         fut.exception() if fut.status == "error" else None)
                     rec = _failure_record(job, exc, fut)
                 fut.release()
+                rec = {**rec, "campaign": session.identity, "attempt": job.attempt,
+                       "max_attempts": session.max_attempts}
                 journal.append(rec)
-                new_records.append(rec)
-                arrivals.append(time.perf_counter())
+                if not is_final(rec, session.max_attempts):
+                    session.n_retries += 1
+                    if bar is not None:
+                        bar.retry()
+                    pending.appendleft(replace(job, attempt=job.attempt + 1))
+                    refill()
+                    continue
+                session.new_records.append(rec)
+                session.arrivals.append(time.perf_counter())
                 if bar is not None:
                     bar.update(rec["status"])
-                if stop.is_set() or (stop_after is not None
-                                     and len(new_records) >= stop_after):
+                if stop_after is not None and len(session.new_records) >= stop_after:
                     interrupted = True
                     break
-        except KeyboardInterrupt:
-            interrupted = True
+                refill()
+            aborted = interrupted
         finally:
-            stop.restore()
-        if interrupted:
-            client.cancel(list(futures))
+            session.n_cancelled = len(futures) if aborted else 0
+            cl.close(abort=aborted, futures=list(futures))
+            cl.cluster = cl.client = None  # closed: the context exit has nothing left to do
     return interrupted
 
 
-class _SigintFlag:
-    """Ctrl-C as a flag checked after every arriving record (a KeyboardInterrupt raised in
-    the middle of Dask's client code can be swallowed there); a second Ctrl-C raises."""
+def _wait_for_result(ac: Any, stop: SigintFlag, timeout: float = 0.1) -> None:
+    """Sleep until a result arrives in ``ac``, ``stop`` is set, or ``timeout`` passes."""
+    cond = getattr(ac, "thread_condition", None)  # notified by as_completed on arrival
+    if cond is None:  # pragma: no cover - other distributed versions
+        stop.wait(min(timeout, 0.02))
+        return
+    with cond:
+        if not ac.has_ready() and not stop.is_set():
+            cond.wait(timeout)
 
-    def __init__(self) -> None:
-        self._event = threading.Event()
-        self._old = None
-        if threading.current_thread() is threading.main_thread():
-            self._old = signal.signal(signal.SIGINT, self._handle)
 
-    def _handle(self, signum, frame) -> None:
-        if self._event.is_set():
-            raise KeyboardInterrupt
-        self._event.set()
+class _Window:
+    """How many tasks may be in flight: the worker threads of the cluster (at least 1);
+    for an external scheduler re-read every few seconds (workers may come and go)."""
 
-    def is_set(self) -> bool:
-        return self._event.is_set()
+    def __init__(self, client: Any) -> None:
+        self.client = client
+        self._size = 1
+        self._at = -1e9
 
-    def restore(self) -> None:
-        if self._old is not None:
-            signal.signal(signal.SIGINT, self._old)
-            self._old = None
+    def size(self) -> int:
+        now = time.monotonic()
+        if now - self._at > 5.0:
+            self._at = now
+            try:
+                self._size = max(1, sum(self.client.nthreads().values()))
+            except Exception:  # noqa: BLE001 - keep the last known size
+                pass
+        return self._size
 
 
 def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, workers: int | None = None,
                  scheduler: str | None = None, progress: bool = True,
                  runner: str = DEFAULT_RUNNER, stop_after: int | None = None,
                  write_plots: bool = True, resimulate_worst: int = 3,
-                 stream: TextIO | None = None) -> CampaignOutcome:
+                 stream: TextIO | None = None, allow_code_change: bool = False,
+                 stop: SigintFlag | None = None) -> CampaignOutcome:
     """Run (or resume) ``spec`` writing into ``out_dir`` (see the module docstring).
 
     Parameters
     ----------
     spec : CampaignSpec
     out_dir : path
-        Results directory (``campaign.json``, ``journal.jsonl``, ``runs.parquet``,
-        ``runs.csv``, ``summary.json``, plots).
+        Results directory (``campaign.json``, ``campaign.lock``, ``journal.jsonl``,
+        ``runs.parquet``, ``runs.csv``, ``summary.json``, ``report.md``, plots).
     workers : int, optional
         Worker processes of the embedded cluster (default: one per core).
     scheduler : str, optional
@@ -295,11 +482,25 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, workers: int | None
     runner : str
         ``"module:function"`` simulating one run (default: the vfa simulator).
     stop_after : int, optional
-        Stop after this many new records (simulated interruption, for tests).
+        Stop after this many new final records (simulated interruption, for tests).
     write_plots : bool
         Also write the plots (and re-simulate the worst runs with logging).
     resimulate_worst : int
         How many worst runs to re-simulate for the trajectory plot.
+    stream : text stream, optional
+        Messages and progress (default stderr).
+    allow_code_change : bool
+        Resume a directory whose only changed input is the code version (else refused).
+    stop : SigintFlag, optional
+        A flag that stops the campaign when set (default: installed here on SIGINT).
+
+    Raises
+    ------
+    CampaignError
+        Directory in use (lock), or it holds another campaign / a journal this campaign
+        cannot vouch for (:mod:`.identity`, :func:`~.journal.load_journal`).
+    CampaignSpecError, StepSizeError
+        The spec does not fit its scenario, or its ``dt`` exceeds the RK4 limit.
     """
     from . import results as results_mod
 
@@ -312,63 +513,75 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, workers: int | None
     out = Path(out_dir)
     from .adapter import prepare_backend
 
+    # everything that can refuse the spec runs before the directory is touched
     prep = prepare_backend(spec, runner=runner)
-    if prep.note:
-        print(f"vfa campaign: {prep.note}", file=stream)
     eff = replace(spec, backend=prep.backend)
-    identity = results_mod.campaign_identity(eff, runner)
-    version = results_mod.code_version()
-    resumed = check_identity(out, identity, {**results_mod.spec_meta(eff, runner),
-                                             "code_version": version})
-    if resumed:
-        import json
-
-        old_version = json.loads((out / "campaign.json").read_text()).get("spec", {}).get(
-            "code_version")
-        if old_version and old_version != version:
-            print(f"vfa campaign: warning: {out} was started with code {old_version}, now "
-                  f"{version}; earlier runs are kept as they are", file=stream)
-    journal_path = out / "journal.jsonl"
-    done = read_journal(journal_path)
-    wanted = {(i, c) for i in range(eff.runs) for c in eff.controllers}
-    skip = {k for k in done if k in wanted}
-    fault_dir = str(out / ".faults") if eff.faults.any else None
-    jobs = plan_jobs(eff, runner=runner, backend=prep.backend, context=prep.context,
-                     fault_dir=fault_dir, skip=skip)
-    total = len(wanted)
-    if resumed or skip:
-        print(f"vfa campaign: resuming {out}: {len(skip)} of {total} runs already recorded "
-              f"(skipped), {len(jobs)} to do", file=stream)
-    bar = Progress(total, skipped=len(skip), stream=stream, label=eff.name) if progress else None
-    new_records: list[dict] = []
-    arrivals: list[float] = []
-    interrupted = False
-    if jobs:
-        try:
-            interrupted = _execute_jobs(jobs, workers, scheduler, prep, identity,
-                                        journal_path, new_records, arrivals, bar, stop_after)
-        except KeyboardInterrupt:  # during start-up or shutdown of the cluster
-            interrupted = True
-    if bar is not None:
-        bar.close()
-    all_records = read_journal(journal_path)
-    files: tuple[str, ...] = ()
-    if interrupted:
-        print(f"vfa campaign: interrupted after {len(new_records)} new runs; "
-              f"{len([k for k in all_records if k in wanted])} of {total} recorded in "
-              f"{journal_path}; rerun the same command to resume", file=stream)
-    else:
-        recs = [all_records[(i, c)] for i in range(eff.runs) for c in eff.controllers]
-        files = results_mod.write_all(out, eff, recs, runner=runner, backend_note=prep.note,
-                                      write_plots=write_plots,
-                                      resimulate_worst=resimulate_worst, stream=stream,
-                                      context=prep.context)
+    with DirectoryLock(out):
+        inputs = campaign_inputs(eff, runner)
+        identity = identity_of(inputs)
+        resumed, accepted, note = open_campaign_dir(
+            out, identity, inputs, results_mod.spec_meta(eff, runner),
+            allow_code_change=allow_code_change)
+        if prep.note:
+            print(f"vfa campaign: {prep.note}", file=stream)
+        if note:
+            print(f"vfa campaign: {note}", file=stream)
+        journal_path = out / "journal.jsonl"
+        done = load_journal(journal_path, accepted)
+        wanted = {(i, c) for i in range(eff.runs) for c in eff.controllers}
+        skip = {k for k, r in done.items() if k in wanted and is_final(r, eff.max_attempts)}
+        again = {k: int(done[k].get("attempt", 1)) + 1 for k in wanted
+                 if k in done and k not in skip}
+        fault_dir = str(out / ".faults") if eff.faults.any else None
+        jobs = plan_jobs(eff, runner=runner, backend=prep.backend, context=prep.context,
+                         fault_dir=fault_dir, skip=skip, attempts=again)
+        total = len(wanted)
+        if resumed or skip or again:
+            retry = (f" ({len(again)} of them retries of infrastructure failures, attempt "
+                     f"bound {eff.max_attempts})" if again else "")
+            print(f"vfa campaign: resuming {out}: {len(skip)} of {total} runs already "
+                  f"recorded (skipped), {len(jobs)} to do{retry}", file=stream)
+        bar = Progress(total, skipped=len(skip), stream=stream, label=eff.name) \
+            if progress else None
+        session = _Session(identity=identity, max_attempts=eff.max_attempts)
+        interrupted = False
+        if jobs:
+            own = stop is None
+            stop = SigintFlag() if own else stop
+            try:
+                interrupted = _execute_jobs(jobs, workers, scheduler, prep, journal_path,
+                                            session, bar, stop_after, stop)
+            except KeyboardInterrupt:  # second Ctrl-C: the cluster is closed on the way out
+                interrupted = True
+            finally:
+                if own:
+                    stop.restore()
+        if bar is not None:
+            bar.close()
+        all_records = load_journal(journal_path, accepted)
+        files: tuple[str, ...] = ()
+        if interrupted:
+            n_rec = len([k for k, r in all_records.items()
+                         if k in wanted and is_final(r, eff.max_attempts)])
+            why = "stopped" if stop_after is not None and not (stop and stop.is_set()) \
+                else "interrupted (Ctrl-C)"
+            print(f"vfa campaign: {why} after {len(session.new_records)} new runs"
+                  f" ({session.n_cancelled} in progress cancelled, redone on resume); "
+                  f"{n_rec} of {total} recorded in {journal_path}; rerun the same command "
+                  "to resume", file=stream)
+        else:
+            recs = [all_records[(i, c)] for i in range(eff.runs) for c in eff.controllers]
+            files = results_mod.write_all(out, eff, recs, runner=runner,
+                                          backend_note=prep.note, write_plots=write_plots,
+                                          resimulate_worst=resimulate_worst, stream=stream,
+                                          context=prep.context)
     return CampaignOutcome(
-        out_dir=out, n_total=total, n_new=len(new_records), n_skipped=len(skip),
+        out_dir=out, n_total=total, n_new=len(session.new_records), n_skipped=len(skip),
         interrupted=interrupted, backend=prep.backend, backend_note=prep.note,
-        wall_time=time.perf_counter() - t0, files=files, records=tuple(new_records),
-        first_result_at=arrivals[0] if arrivals else None,
-        last_result_at=arrivals[-1] if arrivals else None,
+        wall_time=time.perf_counter() - t0, files=files, records=tuple(session.new_records),
+        first_result_at=session.arrivals[0] if session.arrivals else None,
+        last_result_at=session.arrivals[-1] if session.arrivals else None,
+        n_retries=session.n_retries,
     )
 
 

@@ -11,6 +11,12 @@ every outcome is a record (a dict) with a ``status``:
 ``timeout``      the run exceeded the per-run wall-clock limit
 ``worker_died``  set by the parent when the worker process died twice on this run
 
+``error``, ``timeout`` and ``worker_died`` are *infrastructure failures* (:data:`INFRA_STATUSES`):
+not an outcome of the controller. The parent retries them (:attr:`Job.attempt`, bounded by
+the spec's ``max_attempts``) unless the record says ``"retryable": false`` (the run raised an
+exception whose class has ``retryable = False``, e.g. the step-size refusal
+:class:`vfa.sim.stepsize.StepSizeError`: a rerun gives the same verdict).
+
 Python warnings raised during the run (e.g. numpy overflow in a diverging run) are kept off
 the terminal and counted in the record (``warnings``).
 
@@ -46,9 +52,11 @@ from typing import Any
 from .spec import Faults
 from .watchdog import RunTimeout, call_with_timeout
 
-__all__ = ["STATUSES", "Job", "execute_job", "resolve_runner"]
+__all__ = ["INFRA_STATUSES", "STATUSES", "Job", "execute_job", "resolve_runner"]
 
 STATUSES = ("ok", "diverged", "error", "timeout", "worker_died")
+#: Statuses that are not the controller's outcome (retried, reported apart).
+INFRA_STATUSES = ("error", "timeout", "worker_died")
 #: Exit code of a worker killed by a test fault hook.
 FAULT_EXIT_CODE = 17
 
@@ -69,6 +77,8 @@ class Job:
     fault_dir: str | None = None
     #: end the worker if the soft timeout cannot interrupt the run (stuck in C code)
     hard_timeout: bool = True
+    #: 1-based attempt number of this (run, controller), counted across resumes
+    attempt: int = 1
 
     @property
     def key(self) -> tuple[int, str]:
@@ -95,7 +105,7 @@ def _apply_faults(job: Job) -> None:
     f = job.faults
     if job.run in f.raise_runs:
         raise RuntimeError(f"test fault: injected exception in run {job.run}")
-    if job.run in f.exit_always:
+    if job.run in f.exit_always or (job.run in f.exit_first and job.attempt == 1):
         os._exit(FAULT_EXIT_CODE)
     if job.run in f.exit_once:
         if job.fault_dir is None:
@@ -105,6 +115,15 @@ def _apply_faults(job: Job) -> None:
             marker.parent.mkdir(parents=True, exist_ok=True)
             marker.write_text(str(os.getpid()))
             os._exit(FAULT_EXIT_CODE)
+    if job.run in f.hang_once:
+        if job.fault_dir is None:
+            raise RuntimeError("test fault hang_once needs a fault directory")
+        marker = Path(job.fault_dir) / f"hang_once-{job.run}-{job.controller}"
+        if not marker.exists():
+            marker.parent.mkdir(parents=True, exist_ok=True)
+            marker.write_text(str(os.getpid()))
+            while True:
+                time.sleep(0.02)
     if job.run in f.hang:
         while True:
             time.sleep(0.02)
@@ -166,6 +185,8 @@ def execute_job(job: Job) -> dict:
         tb = traceback.extract_tb(exc.__traceback__)
         where = f" at {Path(tb[-1].filename).name}:{tb[-1].lineno}" if tb else ""
         rec["message"] = f"{type(exc).__name__}: {exc}{where}"
+        if getattr(exc, "retryable", True) is False:
+            rec["retryable"] = False
     if caught:
         first = caught[0]
         rec["warnings"] = {"count": len(caught),

@@ -38,6 +38,7 @@ Examples
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any
 
 from .errors import CampaignSpecError
@@ -179,6 +180,12 @@ def apply_overrides(sc: Any, params: dict[str, Any]) -> Any:
             out = _set_command(out, parts[1], parts[2], value, full)
         else:
             out = _set_path(out, parts, value, full)
+    for name in ("t_final", "dt", "log_dt"):  # named errors, not ZeroDivisionError / NaN
+        v = getattr(out, name)
+        if name in params and (isinstance(v, bool) or not isinstance(v, int | float)
+                               or not (math.isfinite(v) and v > 0)):
+            raise CampaignSpecError(f"parameter {name!r} must be a finite number of seconds "
+                                    f"> 0 (got {params[name]!r})")
     if "dt" in params and "log_dt" not in params:  # keep log_dt a multiple of dt (as vfa sim)
         out = dataclasses.replace(out, log_dt=max(1, round(out.log_dt / out.dt)) * out.dt)
     if lam is not None:

@@ -1,6 +1,8 @@
 """Campaign plots: success map, settled-error histograms, worst-run trajectories.
 
-* ``success_map.png`` - success fraction over the two most varied numeric parameters
+* ``success_map.png`` - success fraction of the judged runs (not-judged runs and
+  infrastructure failures left out, :func:`~.results.outcome`) over the two most varied
+  numeric parameters
   (:func:`most_varied`), one heat-map panel per controller, bins logarithmic for
   log-distributed parameters; empty bins grey; spec regions drawn as boxes. With a single
   varied parameter: success fraction per bin, one line per controller.
@@ -102,6 +104,9 @@ def success_map(out_dir: Path, spec: CampaignSpec, rows: list[dict], nbins: int 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from .results import JUDGED, row_outcome
+
+    rows = [r for r in rows if row_outcome(r) in JUDGED]
     names = [n for n in spec.parameter_names if n != "noise.seed"]
     # a parameter colliding with a metric name is stored as param.<name>
     cols = {n: (f"param.{n}" if rows and f"param.{n}" in rows[0] else n) for n in names}
@@ -218,11 +223,11 @@ def worst_trajectories(out_dir: Path, spec: CampaignSpec, rows: list[dict], runn
     """Re-simulate the ``k`` worst failing runs with logging; write ``worst_runs.png``."""
     from .adapter import DEFAULT_RUNNER, trajectory
     from .report import severity_key
+    from .results import row_outcome
 
     if runner != DEFAULT_RUNNER or k <= 0:
         return None
-    failing = [r for r in sorted(rows, key=severity_key)
-               if not r.get("success") and r["status"] in ("ok", "diverged")]
+    failing = [r for r in sorted(rows, key=severity_key) if row_outcome(r) == "failure"]
     # round-robin over controllers: the worst failing run of each, then the next ...
     per = {c: [r for r in failing if r["controller"] == c] for c in spec.controllers}
     bad: list[dict] = []

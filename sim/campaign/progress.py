@@ -55,6 +55,7 @@ class Progress:
         self.log_every = log_every
         self.width = width
         self.counts: Counter[str] = Counter()
+        self.retries = 0
         self.t0 = time.perf_counter()
         self._last = 0.0
         self._tty = bool(getattr(self.stream, "isatty", lambda: False)())
@@ -77,6 +78,7 @@ class Progress:
                 f"{self.done}/{self.total} {rate:6.2f} runs/s ETA {format_duration(eta)}"
                 f" elapsed {format_duration(time.perf_counter() - self.t0)}"
                 + (f" not-ok {bad}" if bad else "")
+                + (f" retried {self.retries}" if self.retries else "")
                 + (f" (skipped {self.skipped})" if self.skipped else ""))
 
     def update(self, status: str = "ok") -> None:
@@ -89,6 +91,10 @@ class Progress:
             self._draw(final=False)
             self._last = now
             self._drawn_at = self.done
+
+    def retry(self) -> None:
+        """Count an attempt that ended in an infrastructure failure and is resubmitted."""
+        self.retries += 1
 
     def _draw(self, final: bool) -> None:
         if self._tty:

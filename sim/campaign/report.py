@@ -1,15 +1,26 @@
 """Campaign summary (``summary.json``): success rates, settled errors, worst runs, regions.
 
-Per controller: number of runs, status counts, successes, success rate with its Wilson 95%
-interval (:func:`~.stats.wilson_interval`), percentiles of ``settled_error_rel`` (settled
-error / command step, max over channels), of each channel's ``settled_error.<ch>`` and
-``tracking_rms.<ch>`` over the runs that finished (status ok); the ten worst runs with their
-parameters (failures first - error, timeout, worker_died, diverged, then unsuccessful -
-then by settled error, largest first). Paired outcomes count, for each pair of controllers,
-the samples on which one succeeds and the other fails (all controllers see the same samples).
-For each spec region (``[regions.*]``) the success rate inside the box is compared with the
-thesis' reported outcome: ``agrees`` is true when the Wilson interval lies on the thesis'
-side of 1/2, false when it lies on the other side, and ``null`` (undecided) otherwise.
+Every row has an *outcome* (:func:`~.results.outcome`): ``success`` or ``failure`` (the
+controller's outcome: a diverged run is a failure), ``not_judged`` (the run finished but
+ended before any command segment was complete: metrics ``success`` null) or ``infra`` (an
+infrastructure failure - ``error``, ``timeout``, ``worker_died`` - after its retries: not the
+controller's outcome).
+
+Per controller: number of runs, status counts, ``n_judged`` (success + failure),
+``n_success``, ``n_failure``, ``n_not_judged``, ``n_infra``, the success rate
+``n_success / n_judged`` with its Wilson 95% interval (:func:`~.stats.wilson_interval`) -
+not-judged runs and infrastructure failures count neither way -, percentiles of
+``settled_error_rel`` (settled error / command step, max over channels), of each channel's
+``settled_error.<ch>`` and ``tracking_rms.<ch>`` over the judged runs that finished (status
+ok); the ten worst judged runs with their parameters (diverged first, then unsuccessful,
+then by settled error, largest first); ``infra_failures`` (every one: run, status, attempts,
+message) and ``not_judged`` (count per reason). Top level: ``infra_failures`` and
+``not_judged`` over all controllers. Paired outcomes count, for each pair of controllers,
+the samples judged for both on which one succeeds and the other fails (all controllers see
+the same samples). For each spec region (``[regions.*]``) the success rate inside the box is
+compared with the thesis' reported outcome: ``agrees`` is true when the Wilson interval lies
+on the thesis' side of 1/2, false when it lies on the other side, and ``null`` (undecided)
+otherwise.
 
 ``meta`` holds the spec, the code version and ``content_hash`` = sha256 of the canonical JSON
 of the summary without ``meta.content_hash``.
@@ -35,7 +46,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from .results import BASE_COLUMNS, code_version, finite, spec_meta
+from .results import BASE_COLUMNS, JUDGED, code_version, finite, row_outcome, spec_meta
 from .spec import CampaignSpec, sha256_of
 from .stats import percentiles, wilson_interval
 
@@ -62,9 +73,10 @@ def _param_columns(spec: CampaignSpec, row: dict) -> dict:
 
 
 def worst_rows(spec: CampaignSpec, rows: list[dict], k: int = 10) -> list[dict]:
-    """The ``k`` most severe rows as compact dicts with their parameters."""
+    """The ``k`` most severe judged rows as compact dicts with their parameters."""
     out = []
-    for r in sorted(rows, key=severity_key)[:k]:
+    judged = [r for r in rows if row_outcome(r) in JUDGED]
+    for r in sorted(judged, key=severity_key)[:k]:
         out.append({
             "run": r["run"], "controller": r["controller"], "status": r["status"],
             "success": r.get("success"), "message": r.get("message", ""),
@@ -77,11 +89,32 @@ def worst_rows(spec: CampaignSpec, rows: list[dict], k: int = 10) -> list[dict]:
 
 
 def _rate(rows: list[dict]) -> dict:
-    n = len(rows)
-    k = sum(1 for r in rows if r.get("success"))
+    """Counts per outcome and the success rate over the judged rows."""
+    outcomes = [row_outcome(r) for r in rows]
+    n = sum(1 for o in outcomes if o in JUDGED)
+    k = outcomes.count("success")
     lo, hi = wilson_interval(k, n)
-    return {"n": n, "n_success": k, "success_rate": (k / n) if n else None,
-            "wilson95": [lo, hi]}
+    return {"n": len(rows), "n_judged": n, "n_success": k, "n_failure": n - k,
+            "n_not_judged": outcomes.count("not_judged"), "n_infra": outcomes.count("infra"),
+            "success_rate": (k / n) if n else None, "wilson95": [lo, hi]}
+
+
+def _infra_list(rows: list[dict]) -> list[dict]:
+    return [{"run": r["run"], "controller": r["controller"], "status": r["status"],
+             "attempts": r.get("attempts", 1), "message": r.get("message", ""),
+             "worker": r.get("worker", "")}
+            for r in sorted(rows, key=lambda r: (r["run"], r["controller"]))
+            if row_outcome(r) == "infra"]
+
+
+def _not_judged(rows: list[dict]) -> dict:
+    reasons: dict[str, int] = {}
+    for r in rows:
+        if row_outcome(r) == "not_judged":
+            why = str(r.get("success_reason") or r.get("metric.success_reason")
+                      or "metrics success is null")
+            reasons[why] = reasons.get(why, 0) + 1
+    return {"n": sum(reasons.values()), "reasons": dict(sorted(reasons.items()))}
 
 
 def summarize(spec: CampaignSpec, rows: list[dict], *, runner: str,
@@ -93,10 +126,9 @@ def summarize(spec: CampaignSpec, rows: list[dict], *, runner: str,
         statuses: dict[str, int] = {}
         for r in rs:
             statuses[r["status"]] = statuses.get(r["status"], 0) + 1
-        finished = [r for r in rs if r["status"] in ("ok", "diverged")]
         d = _rate(rs)
         d["status_counts"] = dict(sorted(statuses.items()))
-        ok_rows = [r for r in finished if r["status"] == "ok"]
+        ok_rows = [r for r in rs if r["status"] == "ok" and row_outcome(r) in JUDGED]
         d["settled_error_rel"] = percentiles([r.get("settled_error_rel") for r in ok_rows])
         for col in sorted({k for r in rs for k in r}):
             if col == "settled_error" or col.startswith(("settled_error.", "tracking_rms")):
@@ -104,8 +136,11 @@ def summarize(spec: CampaignSpec, rows: list[dict], *, runner: str,
         wt = [r.get("run_wall_time") for r in rs if finite(r.get("run_wall_time"))]
         d["run_wall_time"] = percentiles(wt, qs=(50, 95))
         d["worst_runs"] = worst_rows(spec, rs, 10)
+        d["infra_failures"] = _infra_list(rs)
+        d["not_judged"] = _not_judged(rs)
         per[c] = d
-    success = {(r["run"], r["controller"]): bool(r.get("success")) for r in rows}
+    success = {(r["run"], r["controller"]): row_outcome(r) == "success" for r in rows
+               if row_outcome(r) in JUDGED}
     samples = sorted({r["run"] for r in rows})
     paired = {}
     ctrls = list(spec.controllers)
@@ -140,11 +175,19 @@ def summarize(spec: CampaignSpec, rows: list[dict], *, runner: str,
             rd["controllers"][c] = cr
         regions[reg.name] = rd
     worst_all = worst_rows(spec, rows, 10)
+    infra = _infra_list(rows)
+    by_status: dict[str, int] = {}
+    for r in infra:
+        by_status[r["status"]] = by_status.get(r["status"], 0) + 1
     summary = {
         "campaign": spec.name,
         "description": spec.description,
         "runs": spec.runs,
+        "max_attempts": spec.max_attempts,
         "controllers": per,
+        "infra_failures": {"n": len(infra), "by_status": dict(sorted(by_status.items())),
+                           "runs": infra},
+        "not_judged": _not_judged(rows),
         "paired": paired,
         "regions": regions,
         "worst_runs": worst_all,
@@ -190,16 +233,18 @@ def _pct(x: float | None) -> str:
 
 
 def markdown(summary: dict) -> str:
-    """A short human-readable report (``report.md``): rates, regions vs thesis, worst runs.
+    """A short human-readable report (``report.md``): rates, regions vs thesis, worst runs,
+    infrastructure failures and runs not judged.
 
     Examples
     --------
     >>> md = markdown({"campaign": "c", "description": "", "runs": 1, "controllers": {
-    ...     "rd1": {"n": 1, "n_success": 1, "success_rate": 1.0, "wilson95": [0.2, 1.0],
+    ...     "rd1": {"n": 1, "n_judged": 1, "n_success": 1, "success_rate": 1.0,
+    ...             "wilson95": [0.2, 1.0], "n_not_judged": 0, "n_infra": 0,
     ...             "status_counts": {"ok": 1}, "settled_error_rel": {"p50": 0.01,
     ...             "p95": 0.02}}}, "regions": {}, "worst_runs": [], "meta": {"backend":
     ...     "python", "backend_note": "", "content_hash": "ab"}})
-    >>> "| rd1 | 1 | 1 | 100.0% | 20.0% - 100.0% |" in md
+    >>> "| rd1 | 1 | 1 | 1 | 100.0% | 20.0% - 100.0% | 0 | 0 |" in md
     True
     """
     lines = [f"# Campaign {summary['campaign']}", ""]
@@ -208,38 +253,62 @@ def markdown(summary: dict) -> str:
     meta = summary.get("meta", {})
     lines += [f"{summary['runs']} samples per controller, backend {meta.get('backend')}"
               + (f" ({meta['backend_note']})" if meta.get("backend_note") else "") + ".", ""]
-    lines += ["| controller | runs | successes | rate | Wilson 95% | statuses | "
-              "settled err/step p50 | p95 |", "|---|---|---|---|---|---|---|---|"]
+    lines += ["Success rate = successes / judged runs. *Not judged*: the run ended before any "
+              "command segment was complete (metrics success null). *Infra*: error, timeout "
+              "or worker died after the retries - not the controller's outcome; neither "
+              "counts in the rate.", ""]
+    lines += ["| controller | runs | judged | successes | rate | Wilson 95% | not judged | "
+              "infra | statuses | settled err/step p50 | p95 |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for c, d in summary["controllers"].items():
         se = d.get("settled_error_rel", {})
         st = ", ".join(f"{k} {v}" for k, v in d.get("status_counts", {}).items())
         p50, p95 = se.get("p50"), se.get("p95")
         lines.append(
-            f"| {c} | {d['n']} | {d['n_success']} | {_pct(d['success_rate'])} | "
-            f"{_pct(d['wilson95'][0])} - {_pct(d['wilson95'][1])} | {st} | "
+            f"| {c} | {d['n']} | {d.get('n_judged', d['n'])} | {d['n_success']} | "
+            f"{_pct(d['success_rate'])} | "
+            f"{_pct(d['wilson95'][0])} - {_pct(d['wilson95'][1])} | "
+            f"{d.get('n_not_judged', 0)} | {d.get('n_infra', 0)} | {st} | "
             f"{'-' if p50 is None else f'{p50:.3g}'} | {'-' if p95 is None else f'{p95:.3g}'} |"
         )
     if summary.get("regions"):
         lines += ["", "## Thesis cases (regions)", "",
-                  "| region | controller | runs | rate | Wilson 95% | thesis | agrees |",
+                  "| region | controller | judged | rate | Wilson 95% | thesis | agrees |",
                   "|---|---|---|---|---|---|---|"]
         for name, r in summary["regions"].items():
             for c, d in r["controllers"].items():
                 th = {True: "tracks", False: "fails", None: "-"}[d.get("thesis")]
                 ag = {True: "yes", False: "**NO**", None: "undecided"}[d.get("agrees")]
-                lines.append(f"| {name} | {c} | {d['n']} | {_pct(d['success_rate'])} | "
+                lines.append(f"| {name} | {c} | {d.get('n_judged', d['n'])} | "
+                             f"{_pct(d['success_rate'])} | "
                              f"{_pct(d['wilson95'][0])} - {_pct(d['wilson95'][1])} | {th} | "
                              f"{ag} |")
             if r.get("note"):
                 lines.append(f"| | {r['note']} | | | | | |")
     if summary.get("worst_runs"):
-        lines += ["", "## Worst runs", "", "| run | controller | status | message | "
+        lines += ["", "## Worst runs (judged)", "", "| run | controller | status | message | "
                   "parameters |", "|---|---|---|---|---|"]
         for w in summary["worst_runs"]:
             ps = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}"
                            for k, v in w["parameters"].items())
             lines.append(f"| {w['run']} | {w['controller']} | {w['status']} | "
                          f"{str(w.get('message', ''))[:80]} | {ps} |")
+    infra = summary.get("infra_failures") or {}
+    if infra.get("n"):
+        shown = infra["runs"][:20]
+        lines += ["", f"## Infrastructure failures ({infra['n']}; not controller outcomes, "
+                  f"retried up to {summary.get('max_attempts', '?')} attempts)", "",
+                  "| run | controller | status | attempts | message |", "|---|---|---|---|---|"]
+        for w in shown:
+            lines.append(f"| {w['run']} | {w['controller']} | {w['status']} | "
+                         f"{w.get('attempts', 1)} | {str(w.get('message', ''))[:100]} |")
+        if infra["n"] > len(shown):
+            lines.append(f"| ... | {infra['n'] - len(shown)} more in summary.json | | | |")
+    nj = summary.get("not_judged") or {}
+    if nj.get("n"):
+        lines += ["", f"## Not judged ({nj['n']} runs)", "", "| runs | reason |", "|---|---|"]
+        for why, n in nj["reasons"].items():
+            lines.append(f"| {n} | {why} |")
     lines += ["", f"content hash (summary.json): `{meta.get('content_hash', '')}`", ""]
     return "\n".join(lines)
 

@@ -1,9 +1,12 @@
 """Campaign results: one row per run in ``runs.parquet`` and ``runs.csv``.
 
 Columns, in order: ``run`` (sample index), ``controller``, ``status`` (see
-:data:`~.job.STATUSES`), ``success`` (metrics ``success`` for a finished run, false
-otherwise), ``message``, ``run_wall_time`` (campaign-side wall time of the run [s], including
-controller design / library loading), ``worker``; then every sampled parameter (the spec's
+:data:`~.job.STATUSES`), ``success`` (metrics ``success`` for a finished run - true, false or
+empty = not judged, see :mod:`vfa.sim.metrics` -, false for a diverged run, empty for an
+infrastructure failure), ``outcome`` (:func:`outcome`: ``success``, ``failure``,
+``not_judged`` or ``infra``), ``message``, ``run_wall_time`` (campaign-side wall time of the
+run [s], including controller design / library loading), ``worker``, ``n_warnings``,
+``attempts`` (attempt number of the final record); then every sampled parameter (the spec's
 dotted names, e.g. ``actuator.omega_n``, plus ``noise.seed``) and every metric of
 metrics.json, nested per-channel dicts flattened with dots (``diverged``,
 ``settled_error.eta_deg``, ``settled_error.az``, ``tracking_rms.az``, ...), plus the derived
@@ -37,6 +40,9 @@ from .spec import CampaignSpec, sha256_of
 
 __all__ = [
     "BASE_COLUMNS",
+    "JUDGED",
+    "outcome",
+    "row_outcome",
     "campaign_identity",
     "code_version",
     "records_to_rows",
@@ -45,19 +51,57 @@ __all__ = [
     "write_table",
 ]
 
-BASE_COLUMNS = ("run", "controller", "status", "success", "message", "run_wall_time", "worker",
-                "n_warnings")
+BASE_COLUMNS = ("run", "controller", "status", "success", "outcome", "message",
+                "run_wall_time", "worker", "n_warnings", "attempts")
+#: Outcomes that judge the controller (the success rate is successes / these).
+JUDGED = ("success", "failure")
+
+
+def outcome(status: str, success: Any) -> str:
+    """``success`` / ``failure`` (a judged controller outcome), ``not_judged`` (the run
+    finished but ended before any command segment was complete: ``success`` null) or
+    ``infra`` (an infrastructure failure: ``error``, ``timeout``, ``worker_died``).
+
+    Examples
+    --------
+    >>> outcome("ok", True), outcome("diverged", False), outcome("ok", None)
+    ('success', 'failure', 'not_judged')
+    >>> outcome("worker_died", None)
+    'infra'
+    """
+    from .job import INFRA_STATUSES
+
+    if status in INFRA_STATUSES:
+        return "infra"
+    if status == "diverged":
+        return "failure"
+    if success is None:
+        return "not_judged"
+    return "success" if success else "failure"
+
+
+def row_outcome(row: dict) -> str:
+    """The ``outcome`` of a table row (computed from status/success when absent)."""
+    return row.get("outcome") or outcome(row["status"], row.get("success"))
 
 
 def code_version() -> dict[str, str]:
-    """``vfa`` package version and ``git describe`` of the source tree (if available)."""
+    """The code version of a campaign.
+
+    ``vfa`` (package version), ``source_sha256`` (sha256 over the text of every ``*.py``
+    file of the vfa packages, :func:`.identity.source_sha256`) - these two are the code
+    part of the campaign identity - and ``git`` (``git describe --always --dirty --tags``,
+    informational, when the source is a git work tree).
+    """
     from importlib.metadata import PackageNotFoundError, version
+
+    from .identity import source_sha256
 
     try:
         v = version("vfa")
     except PackageNotFoundError:  # pragma: no cover
         v = "unknown"
-    out = {"vfa": v}
+    out = {"vfa": v, "source_sha256": source_sha256()}
     root = Path(__file__).resolve().parents[2]
     try:
         desc = subprocess.run(["git", "describe", "--always", "--dirty", "--tags"], cwd=root,
@@ -154,16 +198,22 @@ def records_to_rows(records: list[dict]) -> list[dict]:
     rows = []
     for r, fm in zip(records, flat, strict=True):
         m = r.get("metrics", {}) or {}
-        ok = r["status"] == "ok"
+        status = str(r["status"])
+        if status == "ok":
+            success = None if m.get("success") is None else bool(m["success"])
+        else:
+            success = False if status == "diverged" else None
         row: dict[str, Any] = {
             "run": int(r["run"]),
             "controller": str(r["controller"]),
-            "status": str(r["status"]),
-            "success": bool(ok and m.get("success", False)),
+            "status": status,
+            "success": success,
+            "outcome": outcome(status, success),
             "message": str(r.get("message", "")),
             "run_wall_time": (None if r.get("wall_time") is None else float(r["wall_time"])),
             "worker": str(r.get("worker", "")),
             "n_warnings": int((r.get("warnings") or {}).get("count", 0)),
+            "attempts": int(r.get("attempt", 1)),
         }
         p = r.get("params", {})
         for name in param_names:
@@ -197,7 +247,7 @@ def write_table(rows: list[dict], out_dir: Path) -> tuple[Path, Path]:
     for c in columns:
         vals = [r.get(c) for r in rows]
         kinds = {type(v) for v in vals if v is not None}
-        if c in ("run", "noise.seed", "param.noise.seed", "n_warnings"):
+        if c in ("run", "noise.seed", "param.noise.seed", "n_warnings", "attempts"):
             arr = pa.array(vals, type=pa.int64())
         elif kinds <= {bool} and kinds:
             arr = pa.array(vals, type=pa.bool_())

@@ -10,6 +10,7 @@ A campaign spec is a TOML file::
     seed = 2016                        # campaign seed
     backend = "compiled"               # or "python"
     timeout = 120.0                    # per-run wall-clock limit [s]
+    max_attempts = 3                   # attempts per run for infrastructure failures
     t_final = 600.0                    # optional; same as parameters.t_final = 600.0
     noise_seeds = "per-run"            # or "fixed" (keep the scenario's noise seed)
 
@@ -31,7 +32,9 @@ worker count or order, and sample ``i`` is the same for every controller (paired
 
 A ``[test_faults]`` table (test-only; never in production specs) injects faults into
 chosen runs: ``raise = [runs]``, ``exit_once = [runs]`` (the worker process dies on the first
-attempt), ``exit_always = [runs]``, ``hang = [runs]``.
+try), ``exit_first = [runs]`` (it dies on every try of the run's first attempt, so that
+attempt ends ``worker_died``), ``exit_always = [runs]``, ``hang = [runs]``,
+``hang_once = [runs]`` (hangs on the first try only).
 
 Examples
 --------
@@ -75,8 +78,10 @@ __all__ = [
 CONTROLLERS = ("baseline", "rd1", "rd2", "rd3")
 BACKENDS = ("compiled", "python")
 _CAMPAIGN_KEYS = {"name", "scenario", "controllers", "runs", "seed", "backend", "timeout",
-                  "t_final", "noise_seeds", "description"}
-_FAULT_KEYS = {"raise", "exit_once", "exit_always", "hang"}
+                  "t_final", "noise_seeds", "description", "max_attempts"}
+_FAULT_KEYS = {"raise", "exit_once", "exit_first", "exit_always", "hang", "hang_once"}
+#: Default bound on the attempts of one run that ends in an infrastructure failure.
+DEFAULT_MAX_ATTEMPTS = 3
 
 
 def canonical_json(obj: Any) -> str:
@@ -110,18 +115,23 @@ class Faults:
     exit_once: frozenset[int] = frozenset()
     exit_always: frozenset[int] = frozenset()
     hang: frozenset[int] = frozenset()
+    hang_once: frozenset[int] = frozenset()
+    exit_first: frozenset[int] = frozenset()
 
     @property
     def any(self) -> bool:
         """Whether any fault is configured."""
-        return bool(self.raise_runs or self.exit_once or self.exit_always or self.hang)
+        return bool(self.raise_runs or self.exit_once or self.exit_always or self.hang
+                    or self.hang_once or self.exit_first)
 
     def describe(self) -> dict:
         """JSON-able form (for meta / spec hash)."""
         return {k: sorted(v) for k, v in (("raise", self.raise_runs),
                                           ("exit_once", self.exit_once),
+                                          ("exit_first", self.exit_first),
                                           ("exit_always", self.exit_always),
-                                          ("hang", self.hang)) if v}
+                                          ("hang", self.hang),
+                                          ("hang_once", self.hang_once)) if v}
 
 
 @dataclass(frozen=True)
@@ -174,6 +184,10 @@ class CampaignSpec:
     noise_seeds : {"per-run", "fixed"}
     faults : Faults
         Test-only fault injection.
+    max_attempts : int
+        Attempts of one run whose outcome is an infrastructure failure (``error``,
+        ``timeout``, ``worker_died``) before that failure is final, counted across resumes;
+        not part of the identity.
     source : str
         Where the spec came from (path or ``"<dict>"``).
     """
@@ -191,6 +205,7 @@ class CampaignSpec:
     source: str = "<dict>"
     description: str = ""
     regions: tuple[Region, ...] = ()
+    max_attempts: int = DEFAULT_MAX_ATTEMPTS
 
     # -- derived -------------------------------------------------------------------------
     @property
@@ -253,25 +268,34 @@ class CampaignSpec:
             "faults": self.faults.describe(),
             "source": self.source,
             "regions": {r.name: r.describe() for r in self.regions},
+            "max_attempts": self.max_attempts,
         }
 
     def identity(self) -> str:
         """Hash of everything that determines a run's result given its index.
 
-        Excludes ``runs`` (more runs extend a campaign), ``timeout``, ``backend`` is
-        included (the two backends need not agree bit for bit), ``source`` excluded.
-        A results directory belongs to one identity; resuming checks it.
+        Excludes ``runs`` (more runs extend a campaign), ``timeout``, ``max_attempts``,
+        ``source``, ``faults`` and ``regions``; ``backend`` is included (the two backends
+        need not agree bit for bit). The campaign identity (:mod:`.identity`) adds the
+        content of the scenario file and the code version.
         """
         d = self.to_dict()
-        for k in ("runs", "timeout", "source", "faults", "regions"):
+        for k in ("runs", "timeout", "source", "faults", "regions", "max_attempts"):
             d.pop(k)
         return sha256_of(d)
 
     def with_overrides(self, *, runs: int | None = None, t_final: float | None = None,
-                       backend: str | None = None, timeout: float | None = None
-                       ) -> CampaignSpec:
-        """Return a copy with CLI overrides (``--runs``, ``--t-final``, ``--backend``)."""
+                       backend: str | None = None, timeout: float | None = None,
+                       max_attempts: int | None = None) -> CampaignSpec:
+        """Return a copy with CLI overrides (``--runs``, ``--t-final``, ``--backend``,
+        ``--timeout``, ``--max-attempts``)."""
         spec = self
+        if max_attempts is not None:
+            if isinstance(max_attempts, bool) or not isinstance(max_attempts, int) \
+                    or max_attempts < 1:
+                raise CampaignSpecError(f"--max-attempts must be an integer >= 1 "
+                                        f"(got {max_attempts!r})")
+            spec = replace(spec, max_attempts=int(max_attempts))
         if runs is not None:
             if runs < 1:
                 raise CampaignSpecError(f"--runs must be >= 1 (got {runs})")
@@ -287,7 +311,7 @@ class CampaignSpec:
                 raise CampaignSpecError(f"backend must be one of {BACKENDS} (got {backend!r})")
             spec = replace(spec, backend=backend)
         if timeout is not None:
-            if not timeout > 0:
+            if not (timeout > 0 and math.isfinite(timeout)):
                 raise CampaignSpecError(f"timeout must be > 0 (got {timeout})")
             spec = replace(spec, timeout=float(timeout))
         return spec
@@ -362,8 +386,14 @@ def parse_spec(data: dict, source: str = "<dict>") -> CampaignSpec:
     if backend not in BACKENDS:
         raise CampaignSpecError(f"{where}: campaign.backend must be one of {BACKENDS}")
     timeout = camp.get("timeout", 300.0)
-    if isinstance(timeout, bool) or not isinstance(timeout, int | float) or not timeout > 0:
-        raise CampaignSpecError(f"{where}: campaign.timeout must be a number > 0 [s]")
+    if isinstance(timeout, bool) or not isinstance(timeout, int | float) \
+            or not (timeout > 0 and math.isfinite(timeout)):
+        raise CampaignSpecError(f"{where}: campaign.timeout must be a finite number > 0 [s]")
+    max_attempts = camp.get("max_attempts", DEFAULT_MAX_ATTEMPTS)
+    if isinstance(max_attempts, bool) or not isinstance(max_attempts, int) or max_attempts < 1:
+        raise CampaignSpecError(
+            f"{where}: campaign.max_attempts must be an integer >= 1 (got {max_attempts!r})"
+        )
     noise = camp.get("noise_seeds", "per-run")
     if noise not in ("per-run", "fixed"):
         raise CampaignSpecError(f"{where}: campaign.noise_seeds must be 'per-run' or 'fixed'")
@@ -396,6 +426,8 @@ def parse_spec(data: dict, source: str = "<dict>") -> CampaignSpec:
         exit_once=_int_list(ft.get("exit_once", []), "test_faults.exit_once"),
         exit_always=_int_list(ft.get("exit_always", []), "test_faults.exit_always"),
         hang=_int_list(ft.get("hang", []), "test_faults.hang"),
+        hang_once=_int_list(ft.get("hang_once", []), "test_faults.hang_once"),
+        exit_first=_int_list(ft.get("exit_first", []), "test_faults.exit_first"),
     )
     regions = _parse_regions(data.get("regions", {}), [n for n, _ in params], list(ctrls),
                              where)
@@ -405,6 +437,7 @@ def parse_spec(data: dict, source: str = "<dict>") -> CampaignSpec:
         backend=backend, timeout=float(timeout), parameters=tuple(params),
         noise_seeds=noise, faults=faults, source=source,
         description=str(camp.get("description", "")), regions=regions,
+        max_attempts=max_attempts,
     )
 
 

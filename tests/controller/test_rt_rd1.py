@@ -1,14 +1,16 @@
 """rd1 law (4.6)-(4.11), (4.56) and the baseline (4.7)-(4.8) on the thesis plant (4.43)/(4.44)
 with D1's design: closed-loop eigenvalues, the Lyapunov function of Lemma 4.1 / Corollary 4.1,
-projection bounds along closed-loop integration."""
+projection bounds along closed-loop integration. The product laws (``make_controller``) run in
+the oracle's linear RK4 loop (``oracles.linear_loop``) through ``oracles.adapter.timed``."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from oracles.adapter import timed
+from oracles.linear_loop import LinearPlant, closed_loop_jacobian, simulate
 from vfa.controller.plants import thesis_plant_4_43, thesis_plant_4_44
-from vfa.controller.runtime import integrator_counts, make_controller
-from vfa.controller.runtime.linear_loop import LinearPlant, closed_loop_jacobian, simulate
+from vfa.controller.runtime import make_controller
 from vfa.controller.spr import design_spr
 
 KW = dict(Q=[1, 1, 0.01, 0.01, 0.01], R=10, eps=10, shift=0.2, pshift=0.0, QI=80, rho=5)
@@ -37,15 +39,15 @@ def test_baseline_and_rd1_off_closed_loop_eigenvalues(design):
     plant = LinearPlant.from_augmented(P.A, P.B, P.C, 1)
     sep = np.concatenate([np.linalg.eigvals(P.A - P.B @ d.K),
                           np.linalg.eigvals(P.A - d.L_rho @ P.C)])
-    base = make_controller("baseline", d)
+    base = timed(make_controller("baseline", d))
     ev_b = np.linalg.eigvals(closed_loop_jacobian(base, plant))
     _match(ev_b, sep, 1e-6)
-    rd1 = make_controller("rd1", d, adapt=False)
+    rd1 = timed(make_controller("rd1", d, adapt=False))
     ev_a = np.linalg.eigvals(closed_loop_jacobian(rd1, plant))
     n_par = rd1.n_xc - base.n_xc
     _match(ev_a, np.concatenate([ev_b, np.zeros(n_par)]), 1e-6)
     # with adaptation on, the Jacobian at the nominal point (e = 0) is the same loop
-    rd1_on = make_controller("rd1", d, gamma_theta=5.0, gamma_lambda=5.0)
+    rd1_on = timed(make_controller("rd1", d, gamma_theta=5.0, gamma_lambda=5.0))
     ev_on = np.linalg.eigvals(closed_loop_jacobian(rd1_on, plant))
     _match(ev_on, ev_a, 1e-6)
 
@@ -54,8 +56,8 @@ def test_rd1_equals_baseline_trajectory_without_uncertainty(design):
     P = thesis_plant_4_43()
     plant = LinearPlant.from_augmented(P.A, P.B, P.C, 1)
     cmd = lambda t: np.array([1.0 if t > 0.2 else 0.0])  # noqa: E731
-    a = simulate(make_controller("rd1", design, adapt=False), plant, cmd, 4.0, 2e-3)
-    b = simulate(make_controller("baseline", design), plant, cmd, 4.0, 2e-3)
+    a = simulate(timed(make_controller("rd1", design, adapt=False)), plant, cmd, 4.0, 2e-3)
+    b = simulate(timed(make_controller("baseline", design)), plant, cmd, 4.0, 2e-3)
     np.testing.assert_allclose(a["u"], b["u"], rtol=0, atol=1e-12 * np.abs(b["u"]).max())
     np.testing.assert_allclose(a["x"], b["x"], rtol=0, atol=1e-12 * np.abs(b["x"]).max())
 
@@ -77,13 +79,14 @@ def test_rd1_lyapunov_function_decreases(design, with_theta):
     c = make_controller("rd1", d, gamma_theta=gt, gamma_lambda=gl)
     plant = LinearPlant.from_augmented(A_t, P.B @ lam, P.C, 1)
     cmd = lambda t: np.array([1.0 if (t % 8) < 4 else -1.0])  # noqa: E731
-    out = simulate(c, plant, cmd, 16.0, 2e-3)
+    out = simulate(timed(c), plant, cmd, 16.0, 2e-3)
+    n_phi = c.shapes["Theta"][0]
     Lam_inv = np.linalg.inv(lam)
     V = []
     for x, xc in zip(out["x"][::5], out["xc"][::5], strict=True):
         s = c.unpack(xc)
         e = np.concatenate([x, s["w_z"]]) - s["x_m"]
-        Tt = s["Theta"] - theta[: c.n_phi]
+        Tt = s["Theta"] - theta[:n_phi]
         Lt = s["Lambda"] - Lam_inv.T
         V.append(e @ d.P @ e + np.trace(Lt.T @ Lt @ np.abs(lam)) / gl
                  + np.trace(Tt.T @ Tt @ np.abs(lam)) / gt)
@@ -103,8 +106,8 @@ def test_rd1_projection_keeps_parameters_in_bounds(design):
     bounds = {"Theta": 0.05, "Lambda": 1.5}
     c = make_controller("rd1", design, gamma_theta=500.0, gamma_lambda=500.0,
                         projection=bounds, proj_eps=0.1)
-    out = simulate(c, plant, cmd, 8.0, 2e-3)
-    free = simulate(make_controller("rd1", design, gamma_theta=500.0, gamma_lambda=500.0),
+    out = simulate(timed(c), plant, cmd, 8.0, 2e-3)
+    free = simulate(timed(make_controller("rd1", design, gamma_theta=500.0, gamma_lambda=500.0)),
                     plant, cmd, 8.0, 2e-3)
     for name, b in bounds.items():
         cols = [np.linalg.norm(c.unpack(xc)[name], axis=0).max() for xc in out["xc"]]
@@ -128,7 +131,12 @@ def test_rd1_integrator_counts(design):
     P = design.plant
     c = make_controller("rd1", design)
     n, m, d = P.n, P.m, P.Bz.shape[1]
-    cnt = integrator_counts(c)
+    cnt = c.integrator_counts()
     assert cnt == {"w_z": d, "x_m": n, "Theta": (n - d) * m, "Lambda": m * m,
                    "total": d + n + (n - d) * m + m * m}
-    assert integrator_counts(make_controller("baseline", design))["total"] == d + n
+    assert list(cnt)[:-1] == list(c.layout.names)
+    assert make_controller("baseline", design).integrator_counts() == {"w_z": d, "x_m": n,
+                                                                     "total": d + n}
+    # regressor="x" (the form of (4.44)): Theta over all of x_m
+    cx = make_controller("rd1", design, regressor="x")
+    assert cx.shapes["Theta"] == (n, m) and cx.n_xc == d + n + n * m + m * m

@@ -1,14 +1,25 @@
 """rd2 law (5.5)-(5.11), (5.25) against the thesis' error model (5.22)-(5.24) and the
-Lyapunov function of Theorem 5.1 (independent formulations of the same law)."""
+Lyapunov function of Theorem 5.1 (independent formulations of the same law).
+
+The product law (``make_controller``) runs in the oracle's linear RK4 loop
+(``oracles.linear_loop`` via ``oracles.adapter.timed``). The internal signals the error model
+needs (``xi``, ``e_bar``, ``e_y``) come from the NumPy oracle law (``oracles.factory``) at the
+product's states; at every sampled state the product's ``(u, xc_dot)`` is checked to equal the
+oracle's (1e-12 relative), so the identities hold for the product law."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from oracles.adapter import agreement, timed
+from oracles.factory import make_oracle
+from oracles.linear_loop import LinearPlant, closed_loop_jacobian, simulate
 from vfa.controller.plant import Plant
 from vfa.controller.rd_general import design_rd
 from vfa.controller.runtime import make_controller
-from vfa.controller.runtime.linear_loop import LinearPlant, closed_loop_jacobian, simulate
+
+#: product vs oracle: max relative difference of u and of xc_dot (per array, to its max)
+AGREE = 1e-12
 
 
 def small_rd2_plant(tau: float = 0.5) -> Plant:
@@ -106,24 +117,28 @@ def test_rd2_error_model_identity(design, mimo_design, mimo):
     assert tp["resid"] < 1e-12                      # Assumptions 5.4/5.5 hold
     assert np.allclose(P.C @ tp["B1s"], P.C @ tp["B1"])  # C B_2^{1*} = C B_2^1 (S is exact)
     c = make_controller("rd2", d, gamma_omega=3.0, gamma_psi=3.0)
+    o = make_oracle("rd2", d, gamma_omega=3.0, gamma_psi=3.0)
     plant = LinearPlant.from_augmented(tp["A_star"], P.B @ Lam, P.C, P.Bz.shape[1])
     a1, _ = d.coeffs
     A_L = tp["A_star"] - tp["L_star"] @ P.C
     n = P.n
 
     def analysis(t, x, xc, y, u, e):
-        sig = c.signals(t, xc, y, smooth(t), 0.0)
+        sig = o.signals(t, xc, y, smooth(t), 0.0)
         s = c.unpack(xc)
         w = (Lam @ (s["Omega"] - tp["Omega"]).T @ sig["xi"]
              - (s["psi"] - tp["psi"]).T @ sig["e_bar"])
         return A_L @ e + tp["B1s"] @ w
 
-    out = simulate(c, plant, smooth, 6.0, 2e-3, extra_rhs=analysis, extra0=np.zeros(n))
+    out = simulate(timed(c), plant, smooth, 6.0, 2e-3, extra_rhs=analysis, extra0=np.zeros(n))
     e_y, e_mx = [], out["extra"]
     gap = []
-    for k in range(0, out["t"].size, 50):
+    ks = range(0, out["t"].size, 50)
+    assert max(agreement(c, o, [(out["xc"][k], out["y"][k], smooth(out["t"][k]), 0.0)
+                                for k in ks])) <= AGREE
+    for k in ks:
         t, xc, y = out["t"][k], out["xc"][k], out["y"][k]
-        sig = c.signals(t, xc, y, smooth(t), 0.0)
+        sig = o.signals(t, xc, y, smooth(t), 0.0)
         s = c.unpack(xc)
         x_true = np.concatenate([out["x"][k], s["w_z"]])
         e_x = x_true - s["x_m"]
@@ -131,7 +146,7 @@ def test_rd2_error_model_identity(design, mimo_design, mimo):
              - (s["psi"] - tp["psi"]).T @ sig["e_bar"] - Lam @ tp["Psi1bT"] @ s["x_m"])
         gap.append(np.abs(e_x - P.B @ (a1 * w) - e_mx[k]).max())
         e_y.append(np.abs(sig["e_y"] - P.C @ e_mx[k]).max())
-    scale = np.abs(out["xc"][:, c.layout["x_m"]]).max()
+    scale = np.abs(out["xc"][:, c.layout.slice("x_m")]).max()
     ey_scale = max(np.abs(P.C @ e_mx.T).max(), 1e-12)
     assert ey_scale > 1e-3 * scale                   # the parameter errors do excite e_y
     assert max(e_y) < 1e-6 * ey_scale
@@ -152,16 +167,21 @@ def test_rd2_lyapunov_decreases(design):
     Lam = np.array([[0.5]])
     g_om, g_psi = 2.0, 1.5
     c = make_controller("rd2", d, gamma_omega=g_om, gamma_psi=g_psi)
+    o = make_oracle("rd2", d, gamma_omega=g_om, gamma_psi=g_psi)
     plant = LinearPlant.from_augmented(P.A, P.B @ Lam, P.C, 1)
     m = P.m
-    Omega_star = np.vstack([np.linalg.inv(Lam), np.zeros((c.n_xi - m, m))])
+    n_xi = c.shapes["Omega"][0]
+    Omega_star = np.vstack([np.linalg.inv(Lam), np.zeros((n_xi - m, m))])
     a1, _ = d.coeffs
     cmd = lambda t: np.array([1.0 if (t % 10) < 5 else -0.5])  # noqa: E731
-    out = simulate(c, plant, cmd, 20.0, 2e-3)
+    out = simulate(timed(c), plant, cmd, 20.0, 2e-3)
     V = []
-    for k in range(0, out["t"].size, 5):
+    ks = range(0, out["t"].size, 5)
+    assert max(agreement(c, o, [(out["xc"][k], out["y"][k], cmd(out["t"][k]), 0.0)
+                                for k in ks])) <= AGREE
+    for k in ks:
         t, xc, y = out["t"][k], out["xc"][k], out["y"][k]
-        sig = c.signals(t, xc, y, cmd(t), 0.0)
+        sig = o.signals(t, xc, y, cmd(t), 0.0)
         s = c.unpack(xc)
         Om_t, psi_t = s["Omega"] - Omega_star, s["psi"]
         e_x = np.concatenate([out["x"][k], s["w_z"]]) - s["x_m"]
@@ -181,10 +201,10 @@ def test_rd2_adaptation_off_equals_baseline(design):
     P = d.plant
     plant = LinearPlant.from_augmented(P.A, P.B, P.C, 1)
     c = make_controller("rd2", d, adapt=False)
-    ev = np.linalg.eigvals(closed_loop_jacobian(c, plant))
+    ev = np.linalg.eigvals(closed_loop_jacobian(timed(c), plant))
     sep = np.concatenate([np.linalg.eigvals(P.A - P.B @ d.K), np.linalg.eigvals(P.A - d.L @ P.C)])
     a1, a0 = d.coeffs
-    extra = [-a0 / a1] * (P.m + P.n + P.p) + [0.0] * (c.n_xi * P.m + P.p * P.m)
+    extra = [-a0 / a1] * (P.m + P.n + P.p) + [0.0] * (c.shapes["Omega"][0] * P.m + P.p * P.m)
     want = np.sort_complex(np.concatenate([sep, extra]))
     assert ev.size == want.size
     got = np.sort_complex(ev)

@@ -1,15 +1,51 @@
 """rd3 law (6.50)-(6.66) with high-order tuners (6.80)-(6.86): closed-loop trajectories
 against the SPR error model of Lemma 6.9 ((6.78), (E.54)) built independently from the true
-uncertainty via Lemma 6.7 and Proposition 6.3."""
+uncertainty via Lemma 6.7 and Proposition 6.3.
+
+The product law (``make_controller``) runs in the oracle's linear RK4 loop
+(``oracles.linear_loop`` via ``oracles.adapter.timed``). The internal signals the error model
+needs (``Omega, Phi, xi, v, e_y``) come from the NumPy oracle law (``oracles.factory``) with
+the same options, evaluated at the product's states; at the sampled states the product's
+``(u, xc_dot)`` is checked to equal the oracle's (1e-12 relative), so the identities hold for
+the product law."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from oracles.adapter import agreement, timed
+from oracles.factory import make_oracle
+from oracles.linear_loop import LinearPlant, closed_loop_jacobian, simulate
+from oracles.tuner import HighOrderTuner
 from vfa.controller.plant import Plant
 from vfa.controller.rd_general import design_rd
 from vfa.controller.runtime import make_controller
-from vfa.controller.runtime.linear_loop import LinearPlant, simulate
+
+#: product vs oracle: max relative difference of u and of xc_dot (per array, to its max)
+AGREE = 1e-12
+
+
+def law_pair(d, **options):
+    """The product law and the NumPy oracle law with the same options."""
+    return make_controller("rd3", d, **options), make_oracle("rd3", d, **options)
+
+
+def wz_rows(c):
+    """Rows of Omega (its Psi2, Psi3 blocks) on the integral errors w_z (the last d states of
+    x_m): what known_wz_zero holds."""
+    n, d = c.shapes["x_m"][0], c.shapes["w_z"][0]
+    m, n_p = c.shapes["chi_u"][1], c.shapes["e_y0"][0]
+    n_xi = c.shapes["Omega_p"][0]
+    assert n_xi == m + n_p + 2 * n
+    return np.r_[m + n_p + n - d: m + n_p + n, n_xi - d: n_xi]
+
+
+def assert_agree(c, o, out, command, sched=0.0, every=1):
+    """Product == oracle at every ``every``-th state of the run ``out``."""
+    pts = [(out["xc"][k], out["y"][k], command(out["t"][k]), sched)
+           for k in range(0, out["t"].size, every)]
+    worst = agreement(c, o, pts)
+    assert max(worst) <= AGREE, worst
 
 
 def small_rd3_plant(wn: float = 2.0, zeta: float = 0.7) -> Plant:
@@ -110,20 +146,23 @@ def cmd2(t):
     return np.array([0.5 * (1.0 - np.cos(0.9 * t)), 0.4 * np.sin(0.37 * t) ** 2])
 
 
-def _closed_loop_vs_error_model(c, P, tp, Lam, command):
-    """Closed loop on the true plant with, alongside, the error model (6.78)
-    ``e' = A_L e + B1s w`` driven by the parameter errors; returns the run, the
-    controller's ``e_y`` and ``C e`` of the model."""
+def _closed_loop_vs_error_model(c, o, P, tp, Lam, command):
+    """Closed loop of the product law ``c`` on the true plant with, alongside, the error model
+    (6.78) ``e' = A_L e + B1s w`` driven by the parameter errors (signals of the oracle ``o``
+    at the product's states); returns the run, the law's ``e_y`` and ``C e`` of the model.
+    Checks product == oracle at every state of the run."""
     plant = LinearPlant.from_augmented(tp["A_star"], P.B @ Lam, P.C, P.Bz.shape[1])
     A_L = tp["A_star"] - tp["L_star"] @ P.C
 
     def analysis(t, x, xc, y, u, e):
-        sig = c.signals(t, xc, y, command(t), 0.0)
+        sig = o.signals(t, xc, y, command(t), 0.0)
         w = Lam @ (sig["Omega"] - tp["Omega"]).T @ sig["xi"] + (sig["Phi"] - tp["Phi"]).T @ sig["v"]
         return A_L @ e + tp["B1s"] @ w
 
-    out = simulate(c, plant, command, 4.0, 4e-3, extra_rhs=analysis, extra0=np.zeros(P.n))
-    ey = np.array([c.signals(t, xc, y, command(t), 0.0)["e_y"]
+    out = simulate(timed(c), plant, command, 4.0, 4e-3, extra_rhs=analysis,
+                   extra0=np.zeros(P.n))
+    assert_agree(c, o, out, command)
+    ey = np.array([o.signals(t, xc, y, command(t), 0.0)["e_y"]
                    for t, xc, y in zip(out["t"], out["xc"], out["y"], strict=True)])
     return out, ey, out["extra"] @ P.C.T
 
@@ -152,8 +191,8 @@ def test_rd3_error_model_identity(coeffs, mu, mimo):
     tp = true_parameters(d, Psi1T, Psi3T, Lam)
     assert tp["res72"] < 1e-10 and tp["res71"] < 1e-10   # Assumptions 6.4 / 6.5 hold
     assert tp["psi1_support"] < 1e-10                     # Psi1b* has the (6.65) structure
-    c = make_controller("rd3", d, gamma_omega=2.0, gamma_phi=2.0, mu_xi=mu, mu_nu=mu)
-    out, ey, ey_model = _closed_loop_vs_error_model(c, P, tp, Lam, command)
+    c, o = law_pair(d, gamma_omega=2.0, gamma_phi=2.0, mu_xi=mu, mu_nu=mu)
+    out, ey, ey_model = _closed_loop_vs_error_model(c, o, P, tp, Lam, command)
     scale = np.abs(ey_model).max()
     assert scale > 1e-3                                   # parameter errors excite e_y
     assert np.abs(ey - ey_model).max() < 1e-5 * scale
@@ -170,11 +209,14 @@ def test_rd3_adaptation_off_equals_baseline(design):
     plant = LinearPlant.from_augmented(P.A + P.B @ np.array([[0.0, 0.0, 0.2, 0.1, 0.0]]),
                                        P.B @ Lam, P.C, 1)
     step = lambda t: np.array([1.0 if t > 0.5 else 0.0])  # noqa: E731
-    a = simulate(make_controller("rd3", d, adapt=False), plant, step, 3.0, 5e-3)
-    b = simulate(make_controller("baseline", d), plant, step, 3.0, 5e-3)
-    ca = make_controller("rd3", d)
-    xm = a["xc"][:, ca.layout["x_m"]]
-    xb = b["xc"][:, 1:]
+    a = simulate(timed(make_controller("rd3", d, adapt=False)), plant, step, 3.0, 5e-3)
+    base = make_controller("baseline", d)
+    b = simulate(timed(base), plant, step, 3.0, 5e-3)
+    c = make_controller("rd3", d)
+    xm = a["xc"][:, c.layout.slice("x_m")]
+    xb = b["xc"][:, base.layout.slice("x_m")]
+    wa, wb = a["xc"][:, c.layout.slice("w_z")], b["xc"][:, base.layout.slice("w_z")]
+    assert np.abs(wa - wb).max() < 1e-9 * np.abs(wb).max()
     assert np.abs(xm - xb).max() < 1e-9 * np.abs(xb).max()
     assert np.abs(a["u"] - b["u"]).max() < 1e-9 * np.abs(b["u"]).max()
 
@@ -191,6 +233,8 @@ def test_rd3_structure_check_rejects_wrong_plant(design):
     B[0, 0] = 1.0
     with pytest.raises(ValueError, match="Assumption 6.5"):
         make_controller("rd3", replace(M, B=B))
+    with pytest.raises(ValueError, match="Assumption 6.5"):
+        make_oracle("rd3", replace(M, B=B))
 
 
 def test_rd3_lyapunov_with_tuners_decreases():
@@ -199,7 +243,6 @@ def test_rd3_lyapunov_with_tuners_decreases():
     V = e^T P e + tr(Om~'^T G^-1 Om~' |L*|) + tr(Ph~'^T G^-1 Ph~') + d_O sum z^T P_h z
     + d_P sum z^T P_h z  (E.60) is non-increasing (e = state of the SPR error model (6.78))."""
     import scipy.linalg as sla
-    from vfa.controller.runtime.tuner import HighOrderTuner
 
     d = rd3_design()
     P = d.plant
@@ -215,22 +258,23 @@ def test_rd3_lyapunov_with_tuners_decreases():
     SC2 = np.linalg.norm(d.S_m @ P.C, 2) ** 2
     gam, lmax = 0.1, 0.6
     c0 = make_controller("rd3", d)
-    q_O, q_P = c0.n_xi, c0.n_v
+    q_O, q_P = c0.shapes["Omega_p"][0], c0.shapes["Phi_p"][0]
     d_O, d_P = lmax / (gam * k), 1.0 / (gam * k)
     mu_O = 8 * q_O * lmax * gam * k * SC2 / lam_Q
     mu_P = 8 * q_P * gam * k * SC2 / lam_Q
-    c = make_controller("rd3", d, gamma_omega=gam, gamma_phi=gam, mu_xi=mu_O, mu_nu=mu_P)
+    c, o = law_pair(d, gamma_omega=gam, gamma_phi=gam, mu_xi=mu_O, mu_nu=mu_P)
     Om_star = np.vstack([np.linalg.inv(Lam).T, np.zeros((q_O - m, m))])
     Ph_star = np.vstack([np.zeros((2 * m, m)), Lam.T])
     plant = LinearPlant.from_augmented(P.A, P.B @ Lam, P.C, 1)
     small = lambda t: 0.2 * cmd(t)  # noqa: E731
 
     def analysis(t, x, xc, y, u, e):
-        sig = c.signals(t, xc, y, small(t), 0.0)
+        sig = o.signals(t, xc, y, small(t), 0.0)
         w = Lam @ (sig["Omega"] - Om_star).T @ sig["xi"] + (sig["Phi"] - Ph_star).T @ sig["v"]
         return A_L @ e + d.B_paths[0] @ w
 
-    out = simulate(c, plant, small, 2.0, 1e-3, extra_rhs=analysis, extra0=np.zeros(P.n))
+    out = simulate(timed(c), plant, small, 2.0, 1e-3, extra_rhs=analysis, extra0=np.zeros(P.n))
+    assert_agree(c, o, out, small, every=4)
     V = []
     for k_, xc in enumerate(out["xc"][::4]):
         s = c.unpack(xc)
@@ -255,8 +299,6 @@ def test_rd3_lyapunov_with_tuners_decreases():
 #   estimates (as in the VFA runs, /work/notes/closed_loop_debug.md) is unstable at a high
 #   adaptation gain with the full regressor and stable with the rows frozen.
 
-from vfa.controller.runtime.linear_loop import closed_loop_jacobian  # noqa: E402
-
 
 def _mimo_truth():
     d = rd3_design((1.0, 2.0, 1.0), True)
@@ -269,12 +311,23 @@ def _mimo_truth():
 
 
 def test_rd3_true_psi23_vanish_on_integral_errors():
+    """The true Psi_2*, Psi_3* vanish on w_z; the product law with known_wz_zero holds exactly
+    these rows of Omega' (zero rate at random states, with and without sigma-modification),
+    the other rows adapt."""
     d, _, _, _, tp = _mimo_truth()
-    c = make_controller("rd3", d, known_wz_zero=True)
-    rows = c._wz_rows
+    c, o = law_pair(d, known_wz_zero=True, gamma=2.0)
+    rows = wz_rows(c)
+    np.testing.assert_array_equal(rows, o._wz_rows)
     assert rows.size == 2 * d.plant.Bz.shape[1]
     assert np.abs(tp["Omega"]).max() > 0.05                      # nontrivial truth
     assert np.abs(tp["Omega"][rows]).max() < 1e-10               # ... but zero on w_z
+    rng = np.random.default_rng(8)
+    for cs in (c, make_controller("rd3", d, known_wz_zero=True, gamma=2.0, sigma=0.1)):
+        for _ in range(5):
+            xc = cs.initial_state() + 0.3 * rng.normal(size=cs.n_xc)
+            dO = cs.unpack(cs.derivative(xc, rng.normal(size=3), rng.normal(size=2), 0.0))
+            assert np.all(dO["Omega_p"][rows] == 0.0)
+            assert np.abs(np.delete(dO["Omega_p"], rows, axis=0)).min() > 0
 
 
 @pytest.mark.parametrize("leak", [0.0, 0.5])
@@ -283,14 +336,14 @@ def test_rd3_known_wz_zero_keeps_rows_and_error_model(leak):
     equals C e'' of (6.78) with the independently computed true parameters."""
     d, _, _, Lam, tp = _mimo_truth()
     P = d.plant
-    c = make_controller("rd3", d, gamma_omega=2.0, gamma_phi=2.0, mu_xi=0.3, mu_nu=0.3,
-                        known_wz_zero=True, ey0_leak=leak)
-    out, ey, ey_model = _closed_loop_vs_error_model(c, P, tp, Lam, cmd2)
+    c, o = law_pair(d, gamma_omega=2.0, gamma_phi=2.0, mu_xi=0.3, mu_nu=0.3,
+                    known_wz_zero=True, ey0_leak=leak)
+    out, ey, ey_model = _closed_loop_vs_error_model(c, o, P, tp, Lam, cmd2)
     scale = np.abs(ey_model).max()
     assert scale > 1e-3
     assert np.abs(ey - ey_model).max() < 1e-5 * scale
     parts = [c.unpack(xc) for xc in out["xc"]]
-    frozen = np.array([[p[k][c._wz_rows] for k in ("Omega_p", "X1_Omega", "X2_Omega")]
+    frozen = np.array([[p[k][wz_rows(c)] for k in ("Omega_p", "X1_Omega", "X2_Omega")]
                        for p in parts])
     assert np.abs(frozen).max() == 0.0
     moved = np.abs(c.adaptive_parameters(out["xc"][-1]) - c.adaptive_parameters(out["xc"][0]))
@@ -298,8 +351,9 @@ def test_rd3_known_wz_zero_keeps_rows_and_error_model(leak):
     if leak:
         ey0 = np.array([c.unpack(xc)["e_y0"] for xc in out["xc"]])
         ey0_int = np.array([c.unpack(xc)["e_y0"] for xc in
-                            simulate(make_controller("rd3", d, gamma_omega=2.0, gamma_phi=2.0,
-                                                     mu_xi=0.3, mu_nu=0.3, known_wz_zero=True),
+                            simulate(timed(make_controller(
+                                         "rd3", d, gamma_omega=2.0, gamma_phi=2.0, mu_xi=0.3,
+                                         mu_nu=0.3, known_wz_zero=True)),
                                      LinearPlant.from_augmented(tp["A_star"], P.B @ Lam, P.C,
                                                                 P.Bz.shape[1]),
                                      cmd2, 4.0, 4e-3)["xc"]])
@@ -309,7 +363,7 @@ def test_rd3_known_wz_zero_keeps_rows_and_error_model(leak):
 def _vfa_rd3_equilibrium(gamma, known_wz_zero, z_cmd):
     """rd3 on the corrected (6.89) VFA plant with the table parameters, plant = model, at the
     steady state of the nominal loop for a constant command (e_y = 0, filters and tuners at
-    rest, parameters nominal): ``(controller, plant, x_p, xc)``."""
+    rest, parameters nominal): ``(law, oracle, plant, x_p, xc)``."""
     import vfa.controller.tables  # noqa: F401  (registers rd3)
     from vfa.controller.designs import DESIGNS
     from vfa.controller.tables import table_params
@@ -321,15 +375,14 @@ def _vfa_rd3_equilibrium(gamma, known_wz_zero, z_cmd):
     d = _DESIGNS["vfa"]
     P = d.plant
     n, k, a0 = P.n, P.Bz.shape[1], d.coeffs[2]
-    c = make_controller("rd3", d, gamma_omega=gamma, gamma_phi=gamma,
-                        known_wz_zero=known_wz_zero)
+    c, o = law_pair(d, gamma_omega=gamma, gamma_phi=gamma, known_wz_zero=known_wz_zero)
     x = -np.linalg.solve(P.A - P.B @ d.K, P.Bz @ z_cmd)          # (A - BK) x + Bz z_cmd = 0
     s = c.unpack(c.initial_state())
     s["x_m"], s["w_z"] = x, x[n - k:]
     s["chi_x"] = np.vstack([x / a0, np.zeros(n)])                  # pi(s) chi = x_m at rest
     u_bl = -d.K @ x
     s["chi_u"] = np.vstack([u_bl / a0, np.zeros_like(u_bl)])
-    return c, LinearPlant.from_augmented(P.A, P.B, P.C, k), x[: n - k], c.pack(s)
+    return c, o, LinearPlant.from_augmented(P.A, P.B, P.C, k), x[: n - k], c.pack(s)
 
 
 def test_rd3_high_gain_instability_removed_by_known_wz_zero():
@@ -341,14 +394,23 @@ def test_rd3_high_gain_instability_removed_by_known_wz_zero():
     z_cmd = np.array([np.radians(1.0), 0.5])
     worst = {}
     for flag in (False, True):
-        c, plant, x_p, xc = _vfa_rd3_equilibrium(10.0, flag, z_cmd)
+        c, o, plant, x_p, xc = _vfa_rd3_equilibrium(10.0, flag, z_cmd)
         y = plant.measure(x_p, None)
-        sig = c.signals(0.0, xc, y, z_cmd, 0.0)
+        sig = o.signals(0.0, xc, y, z_cmd, 0.0)
         assert np.abs(sig["e_y"]).max() < 1e-12                     # really at rest
+        assert np.abs(c.derivative(xc, y, z_cmd, 0.0)).max() < 1e-9
         assert np.abs(sig["xc_dot"]).max() < 1e-9
-        xi_r = np.delete(sig["xi"], c._wz_rows)
+        # product == oracle around the equilibrium (at rest xc_dot is round-off: compare u
+        # there, and both at perturbed states, where the Jacobian below is taken)
+        u, uo = c.output(xc, y, z_cmd, 0.0), sig["u"]
+        assert np.abs(u - uo).max() <= AGREE * np.abs(uo).max()
+        rng = np.random.default_rng(2)
+        near = [(xc + 1e-4 * rng.normal(size=xc.size), y + 1e-4 * rng.normal(size=y.size),
+                 z_cmd, 0.0) for _ in range(4)]
+        assert max(agreement(c, o, near)) <= AGREE
+        xi_r = np.delete(sig["xi"], wz_rows(c))
         assert xi_r @ xi_r < 0.01 * (sig["xi"] @ sig["xi"])
-        J = closed_loop_jacobian(c, plant, z_cmd=z_cmd, x0=x_p, xc0=xc)
+        J = closed_loop_jacobian(timed(c), plant, z_cmd=z_cmd, x0=x_p, xc0=xc)
         worst[flag] = np.linalg.eigvals(J).real.max()
     assert worst[False] > 0.1
     assert worst[True] < 1e-6
@@ -361,7 +423,7 @@ def _frozen_loop_margins(c, plant: LinearPlant, sched: float):
     from vfa.sim.snapshot import frozen_loop
 
     return return_difference_margins(frozen_loop(plant.A, plant.B, plant.Cy, c,
-                                                 np.asarray(c.initial_state()), 2, sched))
+                                                 np.asarray(c.initial_state()), sched))
 
 
 def test_rd3_vfa_ideal_parameters_follow_the_crm_but_leave_no_margin():
@@ -388,14 +450,15 @@ def test_rd3_vfa_ideal_parameters_follow_the_crm_but_leave_no_margin():
     def command(t):
         return np.array([0.02 * (1.0 - np.cos(0.5 * t)), 0.5 * np.sin(0.3 * t) ** 2])
 
-    ideal = make_controller("rd3", d, adapt=False, Omega0=tp["Omega"], Phi0=tp["Phi"])
-    out = simulate(ideal, plant, command, 10.0, 5e-3, sched=sched)
-    ey = np.array([ideal.signals(t, xc, y, command(t), sched)["e_y"]
+    ideal, ideal_o = law_pair(d, adapt=False, Omega0=tp["Omega"], Phi0=tp["Phi"])
+    out = simulate(timed(ideal), plant, command, 10.0, 5e-3, sched=sched)
+    assert_agree(ideal, ideal_o, out, command, sched, every=10)
+    ey = np.array([ideal_o.signals(t, xc, y, command(t), sched)["e_y"]
                    for t, xc, y in zip(out["t"], out["xc"], out["y"], strict=True)])
     assert np.abs(out["y"]).max() > 0.01  # the loop moves
     assert np.abs(ey).max() < 1e-10
     start = make_controller("rd3", d, adapt=False)  # Omega(0), Phi(0): the baseline
-    assert np.abs(simulate(start, plant, command, 10.0, 5e-3, sched=sched)["y"]
+    assert np.abs(simulate(timed(start), plant, command, 10.0, 5e-3, sched=sched)["y"]
                   - out["y"]).max() > 1e-3  # ... which does not follow the CRM
     m0 = _frozen_loop_margins(make_controller("rd3", d, adapt=False, ey0_leak=0.1), plant, sched)
     ms = _frozen_loop_margins(make_controller("rd3", d, adapt=False, ey0_leak=0.1,

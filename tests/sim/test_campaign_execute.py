@@ -25,10 +25,10 @@ SYN = "vfa.sim.campaign.synthetic:run"
 VOLATILE = {"wall_time", "worker", "run_wall_time", "wall_time_s", "wall_per_sim_second"}
 
 
-def _spec(runs=8, faults=None, t_final=30.0, timeout=30.0, seed=5):
+def _spec(runs=8, faults=None, t_final=30.0, timeout=30.0, seed=5, max_attempts=3):
     d = {"campaign": {"scenario": "none", "controllers": ["baseline", "rd3"], "runs": runs,
                       "seed": seed, "backend": "python", "t_final": t_final,
-                      "timeout": timeout},
+                      "timeout": timeout, "max_attempts": max_attempts},
          "parameters": {"actuator": {
              "omega_n": {"dist": "log-uniform", "low": 0.3, "high": 3.0},
              "zeta": {"dist": "uniform", "low": 0.3, "high": 2.5}}}}
@@ -96,22 +96,24 @@ def test_results_identical_for_one_and_two_workers_and_after_resume(tmp_path):
 
 
 def test_faults_are_rows_not_crashes(tmp_path):
-    spec = _spec(runs=6, t_final=5.0, timeout=2.0,
+    # max_attempts = 2: every infrastructure failure is retried once (keeps the test short)
+    spec = _spec(runs=6, t_final=5.0, timeout=2.0, max_attempts=2,
                  faults={"raise": [1], "exit_once": [2], "exit_always": [3], "hang": [4]})
     out = run_campaign(spec, tmp_path, workers=2, progress=False, runner=SYN,
                        write_plots=False)
-    assert not out.interrupted and out.n_new == 12
+    assert not out.interrupted and out.n_new == 12 and out.n_retries == 6
     j = read_journal(tmp_path / "journal.jsonl")
     for c in spec.controllers:
         assert j[(0, c)]["status"] == "ok" and j[(5, c)]["status"] == "ok"
-        assert j[(1, c)]["status"] == "error"
+        assert j[(0, c)]["attempt"] == 1
+        assert j[(1, c)]["status"] == "error" and j[(1, c)]["attempt"] == 2
         assert "injected exception" in j[(1, c)]["message"]
-        # the worker died on the first attempt, was replaced, the retry succeeded
-        assert j[(2, c)]["status"] == "ok"
+        # the worker died on the first try, was replaced, Dask's rerun succeeded
+        assert j[(2, c)]["status"] == "ok" and j[(2, c)]["attempt"] == 1
         assert (tmp_path / ".faults" / f"exit_once-2-{c}").exists()
-        assert j[(3, c)]["status"] == "worker_died"
-        assert "retried once" in j[(3, c)]["message"]
-        assert j[(4, c)]["status"] == "timeout"
+        assert j[(3, c)]["status"] == "worker_died" and j[(3, c)]["attempt"] == 2
+        assert "died twice" in j[(3, c)]["message"]
+        assert j[(4, c)]["status"] == "timeout" and j[(4, c)]["attempt"] == 2
         assert "2 s wall-clock limit" in j[(4, c)]["message"]
     # retrying a worker-killing run gives the same numbers as an undisturbed one
     clean = run_campaign(_spec(runs=6, t_final=5.0, timeout=2.0), tmp_path / "clean",
@@ -119,10 +121,14 @@ def test_faults_are_rows_not_crashes(tmp_path):
     cj = read_journal(clean.out_dir / "journal.jsonl")
     assert _stable(cj)[(2, "rd3")]["metrics"] == _stable(j)[(2, "rd3")]["metrics"]
     summary = json.loads((tmp_path / "summary.json").read_text())
-    counts = summary["controllers"]["rd3"]["status_counts"]
-    assert counts == {"error": 1, "ok": 3, "timeout": 1, "worker_died": 1}
-    worst = summary["controllers"]["rd3"]["worst_runs"]
-    assert [w["status"] for w in worst[:3]] == ["error", "timeout", "worker_died"]
+    rd3 = summary["controllers"]["rd3"]
+    assert rd3["status_counts"] == {"error": 1, "ok": 3, "timeout": 1, "worker_died": 1}
+    # infrastructure failures are listed apart, not counted in the success rate
+    assert (rd3["n_judged"], rd3["n_infra"]) == (3, 3)
+    assert [(w["run"], w["status"], w["attempts"]) for w in rd3["infra_failures"]] == \
+        [(1, "error", 2), (3, "worker_died", 2), (4, "timeout", 2)]
+    assert all(w["status"] == "ok" for w in rd3["worst_runs"])
+    assert summary["infra_failures"]["n"] == 6
 
 
 def test_cli_errors_write_nothing_and_interrupt_resumes(tmp_path):
@@ -154,7 +160,10 @@ def test_cli_errors_write_nothing_and_interrupt_resumes(tmp_path):
     assert "rerun the same command to resume" in err
     n_done = len(read_journal(journal))
     assert 20 <= n_done < 800
-    res = subprocess.run(cmd + ["--quiet"], capture_output=True, text=True, timeout=120)
+    # --allow-code-change: an edit of the tree by someone else between the two processes
+    # must not make this test flaky (identity checks: test_campaign_reliability.py)
+    res = subprocess.run(cmd + ["--quiet", "--allow-code-change"], capture_output=True,
+                         text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     assert f"{n_done} of 800 runs already recorded (skipped)" in res.stderr
     assert f"800 runs ({800 - n_done} new, {n_done} skipped)" in res.stdout
@@ -175,7 +184,15 @@ def test_campaign_real_simulator_python_backend(tmp_path):
     for r in j.values():
         assert r["status"] in ("ok", "diverged"), r["message"]
         assert r["metrics"]["t_final"] == 3.0
-    assert "success_map.png" in out.files and "summary.json" in out.files
+    assert "summary.json" in out.files and "settled_error_hist.png" in out.files
+    # 3 s runs end before fig4-5b's first command step (10 s): not judged, and said so
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["not_judged"]["n"] == 6
+    assert all("before the first command segment" in why
+               for why in summary["not_judged"]["reasons"])
+    assert all(d["n_judged"] == 0 and d["success_rate"] is None
+               for d in summary["controllers"].values())
+    assert "success_map.png" not in out.files  # nothing judged to map
     # the same runs in this process (no Dask) give the same metrics: worker-independent
     from vfa.sim.campaign.adapter import run as run_one
 

@@ -75,8 +75,11 @@ def test_table_has_one_row_per_run_with_required_columns(campaign):
         if rec["status"] == "ok":
             assert row["success"] == rec["metrics"]["success"]
             assert row["settled_error"] == rec["metrics"]["settled_error"]
-        else:
-            assert row["success"] is False
+            assert row["outcome"] == ("success" if row["success"] else "failure")
+        elif rec["status"] == "diverged":
+            assert row["success"] is False and row["outcome"] == "failure"
+        else:  # an infrastructure failure: not the controller's outcome
+            assert row["success"] is None and row["outcome"] == "infra"
     with open(out / "runs.csv", newline="") as fh:
         csv_rows = list(csv.DictReader(fh))
     assert len(csv_rows) == len(rows)
@@ -89,26 +92,31 @@ def test_summary_rates_intervals_and_hash(campaign):
     s = json.loads((out / "summary.json").read_text())
     for c in spec.controllers:
         mine = [r for r in recs if r["controller"] == c]
+        judged = [r for r in mine if r["status"] in ("ok", "diverged")]
         k = sum(1 for r in mine if r["status"] == "ok" and r["metrics"]["success"])
         d = s["controllers"][c]
-        assert (d["n"], d["n_success"]) == (len(mine), k)
-        assert d["success_rate"] == pytest.approx(k / len(mine))
-        assert d["wilson95"] == pytest.approx(list(wilson_interval(k, len(mine))))
+        assert (d["n"], d["n_judged"], d["n_success"]) == (len(mine), len(judged), k)
+        assert d["n_infra"] == len(mine) - len(judged)
+        # the rate is over the judged runs: infrastructure failures count neither way
+        assert d["success_rate"] == pytest.approx(k / len(judged))
+        assert d["wilson95"] == pytest.approx(list(wilson_interval(k, len(judged))))
         errs = sorted(r["metrics"]["settled_error"] for r in mine if r["status"] == "ok"
                       and math.isfinite(r["metrics"]["settled_error"]))
         assert d["settled_error"]["max"] == pytest.approx(errs[-1])
         assert len(d["worst_runs"]) == 10
     assert s["controllers"]["baseline"]["status_counts"] == {"error": 1, "ok": spec.runs - 1}
-    assert s["worst_runs"][0]["status"] == "error"
+    assert [(w["run"], w["controller"], w["status"]) for w in s["infra_failures"]["runs"]] == \
+        [(0, "baseline", "error"), (0, "rd1", "timeout")]
+    assert s["worst_runs"][0]["status"] in ("ok", "diverged")  # judged runs only
     assert set(s["worst_runs"][0]["parameters"]) >= {"actuator.omega_n", "actuator.zeta"}
     # worst runs of a controller: failures first, then by decreasing settled error
     w = s["controllers"]["rd3"]["worst_runs"]
     errs = [x["settled_error_rel"] for x in w if x["status"] == "ok" and not x["success"]]
     assert errs == sorted(errs, reverse=True)
     # paired outcomes add up
-    p = s["paired"]["baseline|rd3"]
-    assert p["n"] == spec.runs and p["only_baseline"] + p["only_rd3"] + p["both"] + \
-        p["neither"] == spec.runs
+    p = s["paired"]["baseline|rd3"]  # sample 0 of baseline is an infrastructure failure
+    assert p["n"] == spec.runs - 1 and p["only_baseline"] + p["only_rd3"] + p["both"] + \
+        p["neither"] == spec.runs - 1
     # content hash = sha256 of the canonical summary without the hash itself
     h = s["meta"].pop("content_hash")
     assert h == sha256_of(s)

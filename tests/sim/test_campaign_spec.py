@@ -25,7 +25,8 @@ def _spec(params=None, **camp):
 
 
 MODULES = ["distributions", "spec", "stats", "journal", "progress", "results", "report",
-           "overrides", "watchdog", "plots", "cli", "job", "synthetic", "adapter"]
+           "overrides", "watchdog", "plots", "cli", "job", "synthetic", "adapter", "identity",
+           "interrupt"]
 
 
 @pytest.mark.parametrize("name", MODULES)
@@ -242,24 +243,30 @@ def test_compiled_backend_falls_back_loudly(monkeypatch):
     prep = adapter.prepare_backend(s)
     assert prep.backend == "python" and "change the controller design" in prep.note
 
-    import vfa.codegen.run as cg
-
     def broken(*a, **k):
         raise RuntimeError("no C compiler found")
 
-    monkeypatch.setattr(cg, "prepare_library", broken)
+    monkeypatch.setattr(adapter, "loop_library", broken)
+    monkeypatch.setattr(adapter, "closed_loop", lambda pm, law: None)
     monkeypatch.setattr(adapter, "_build_controller", lambda sc, kind: object())
+    checked = []  # the step-size check needs real controllers; here only that it runs
+    monkeypatch.setattr(adapter, "check_step_sizes", lambda spec, *a: checked.append(spec))
     s2 = parse_spec({"campaign": {"scenario": "fig6-1a", "controllers": ["rd3"], "runs": 3,
                                   "seed": 0, "backend": "compiled"}})
     prep = adapter.prepare_backend(s2)
     assert prep.backend == "python"
     assert "compiled backend unavailable" in prep.note and "no C compiler" in prep.note
     assert adapter.prepare_backend(s2.with_overrides(backend="python")).note == ""
+    assert len(checked) == 2
 
 
-def test_workers_never_recompile_when_sources_changed():
+def test_workers_never_recompile_when_sources_changed(tmp_path):
+    """A worker that does not find the library the parent built (the law, the plant or the
+    code generator changed) refuses instead of compiling."""
     from vfa.sim.campaign.adapter import run
 
-    ctx = {"build_dir": "/nonexistent", "libraries": {}, "source_hash": "0" * 64}
-    with pytest.raises(RuntimeError, match="sources changed"):
+    ctx = {"build_dir": str(tmp_path), "libraries": {}}
+    with pytest.raises(RuntimeError, match="no current build .* restart the campaign"):
         run("fig6-1a", {"t_final": 1.0}, "rd3", "compiled", ctx)
+    assert not any(tmp_path.iterdir()) or all(p.suffix == ".lock" or p.name.startswith(".")
+                                              for p in tmp_path.iterdir())

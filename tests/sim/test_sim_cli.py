@@ -51,7 +51,7 @@ def test_sim_writes_metrics_and_trajectory(tmp_path):
     for key in ("diverged", "step_size", "settled_error", "success", "tracking_rms",
                 "max_surface_rate_deg_s", "max_abs_parameter", "wall_time_s", "meta"):
         assert key in m
-    assert m["step_size"] == {"az": 1.0}
+    assert m["step_size"] == {"Az": 1.0}
     assert m["meta"]["seed"] == 1 and m["meta"]["content_hash"].startswith("sha256:")
     assert m["meta"]["scenario"]["name"] == "fig4-5c"
     tr = np.load(out / "trajectory.npz")
@@ -81,3 +81,29 @@ def test_sweep_command_writes_points_plot_and_provenance(tmp_path, capsys):
     assert main(["sweep", "fig4-5a", "--controller", "baseline", "--out",
                  str(tmp_path / "x")]) == 2
     assert "no [sweep] table" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("args", "flag"), [
+    (["--dt", "0"], "--dt"), (["--dt", "nan"], "--dt"), (["--dt", "-0.001"], "--dt"),
+    (["--dt", "inf"], "--dt"), (["--t-final", "nan"], "--t-final"),
+    (["--t-final", "0"], "--t-final"), (["--t-final", "-5"], "--t-final"),
+    (["--t-final", "inf"], "--t-final"),
+])
+def test_bad_time_options_are_named_errors(tmp_path, capsys, args, flag):
+    """`--dt 0` was a ZeroDivisionError traceback, `--dt nan` 'cannot convert float NaN'."""
+    rc = main(["sim", "fig4-5a", "--controller", "rd1", *args, "--out", str(tmp_path / "o")])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"vfa sim: error: {flag} must be a positive finite number of "
+                          "seconds") and err.count("\n") == 1, err
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("value", ["nan", "0", "-5", "inf"])
+def test_bad_campaign_t_final_is_a_named_error(tmp_path, capsys, value):
+    rc = main(["campaign", "actuators", "--out", str(tmp_path / "c"), "--t-final", value])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert err.startswith("vfa campaign: error: --t-final must be a positive finite number "
+                          "of seconds"), err
+    assert not (tmp_path / "c").exists()

@@ -23,3 +23,36 @@ def test_settled_error_channels_independent():
     z = np.column_stack([np.full(t.size, 0.01), np.full(t.size, -0.3)])
     se = settled_errors(t, zc, z, np.array([]), 20.0)
     assert np.allclose(se, [0.01, 0.3])
+
+
+def test_unjudged_reason_needs_a_complete_command_segment():
+    from vfa.sim.metrics import unjudged_reason
+
+    steps = np.array([30.0, 90.0, 130.0])
+    # before the first step, and between the first step and the next change: not judged
+    for t_end in (20.0, 29.9, 60.0, 89.9):
+        why = unjudged_reason(steps, t_end)
+        assert why is not None and why.startswith(f"run ends at {t_end:g} s before the first")
+        assert "first command step at 30 s, segment complete at 90 s" in why
+    assert unjudged_reason(steps, 90.0) is None and unjudged_reason(steps, 600.0) is None
+    # a single step: complete after the 10 s settling window
+    assert unjudged_reason(np.array([10.0]), 19.0) is not None
+    assert unjudged_reason(np.array([10.0]), 20.0) is None
+    assert "commands no step" in unjudged_reason(np.array([]), 100.0)
+    assert "commands no step" in unjudged_reason(np.array([0.0]), 100.0)
+
+
+def test_run_that_ends_before_the_first_command_segment_is_not_judged(tmp_path, capsys):
+    """`vfa sim fig6-1b --t-final 20` used to report success: true (nothing commanded yet)."""
+    import json
+
+    from vfa.sim.cli import main
+
+    out = tmp_path / "run"
+    assert main(["sim", "fig6-1b", "--controller", "baseline", "--t-final", "20",
+                 "--out", str(out)]) == 0
+    m = json.loads((out / "metrics.json").read_text())
+    assert not m["diverged"] and m["success"] is None
+    assert m["success_reason"].startswith("run ends at 20 s before the first command segment "
+                                          "is complete (first command step at 30 s")
+    assert json.loads(capsys.readouterr().out.splitlines()[0])["success"] is None

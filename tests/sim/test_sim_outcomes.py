@@ -11,6 +11,9 @@
 * Chapter 5 (full 600 s runs on the compiled backend, ~1 s each after one build): on
   fig5-1a/b/c rd2 succeeds; on fig5-1b the chapter-5 baseline fails (it tracks the first
   100 s and leaves the envelope at 327 s) - the thesis' statements for these cases.
+
+The divergence times and settled errors pinned here are those of sim/RESULTS.md (the
+simulator before the one-definition refactor), reproduced by the refactored code.
 """
 
 from __future__ import annotations
@@ -44,6 +47,9 @@ def test_fig4_5b_baseline_fails():
     sc = load_scenario("fig4-5b").replace(t_final=130.0)
     m = compute_metrics(simulate(sc, build_controller(sc, "baseline")))
     assert m["diverged"] and not m["success"]
+    # as before the refactor (sim/RESULTS.md): |q| leaves the envelope at 100.52 s
+    assert m["diverged_time"] == pytest.approx(100.52, abs=0.05)
+    assert m["diverged_reason"].startswith("|q| = 1")
 
 
 @pytest.fixture(scope="module")
@@ -57,6 +63,7 @@ def test_fig4_5b_rd1_succeeds(fig4_5b_rd1):
     res, _ = fig4_5b_rd1
     m = compute_metrics(res)
     assert m["success"], m["settled_error"]
+    assert m["settled_error"]["Az"] == pytest.approx(0.031, rel=0.02)  # sim/RESULTS.md
 
 
 def test_fig4_5b_rd1_snapshot_margins_recover(fig4_5b_rd1):
@@ -94,7 +101,6 @@ def _failure_decided(res) -> bool:
 
 @pytest.fixture(scope="module")
 def compiled_run(tmp_path_factory):
-    from vfa.codegen import run_compiled
     from vfa.codegen.toolchain import ToolchainError, find_compiler
 
     try:
@@ -105,7 +111,9 @@ def compiled_run(tmp_path_factory):
 
     def run(name: str, kind: str):
         sc = load_scenario(name)
-        return compute_metrics(run_compiled(sc, build_controller(sc, kind), build_dir=build))
+        res = simulate(sc, build_controller(sc, kind), backend="compiled", build_dir=build)
+        assert res.extra["backend"] == "compiled"
+        return compute_metrics(res)
 
     return run
 
@@ -113,13 +121,21 @@ def compiled_run(tmp_path_factory):
 def test_fig5_1b_baseline_fails(compiled_run):
     m = compiled_run("fig5-1b", "baseline")
     assert not m["success"] and m["diverged"]
+    # as before the refactor (sim/RESULTS.md): |q| leaves the envelope at 326.9 s
+    assert m["diverged_time"] == pytest.approx(326.855, abs=0.5)
+    assert m["diverged_reason"].startswith("|q| = 1") and "rad/s" in m["diverged_reason"]
 
 
-@pytest.mark.parametrize("name", ["fig5-1a", "fig5-1b", "fig5-1c"])
-def test_fig5_1_rd2_succeeds(compiled_run, name):
+@pytest.mark.parametrize(("name", "eta_err", "az_err"), [("fig5-1a", 0.0143, 0.0108),
+                                                          ("fig5-1b", 0.0148, 0.00496),
+                                                          ("fig5-1c", 0.0131, 0.00444)])
+def test_fig5_1_rd2_succeeds(compiled_run, name, eta_err, az_err):
     m = compiled_run(name, "rd2")
     assert m["success"], m["settled_error"]
     assert m["settled_error"]["eta_deg"] <= 0.05 and m["settled_error"]["az"] <= 0.025
+    # sim/RESULTS.md (before the refactor)
+    assert m["settled_error"]["eta_deg"] == pytest.approx(eta_err, rel=0.02)
+    assert m["settled_error"]["az"] == pytest.approx(az_err, rel=0.02)
 
 
 def test_fig6_1b_baseline_fails():

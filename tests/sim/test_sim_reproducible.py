@@ -1,9 +1,10 @@
-"""Acceptance: a seeded noisy run of fig4-5c (rd1) is bit-for-bit reproducible; another
-seed differs."""
+"""Acceptance: a seeded noisy run of fig4-5c (rd1) is bit-for-bit reproducible, on both
+backends; another seed differs."""
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from vfa.sim.controllers import build_controller, build_design
 from vfa.sim.output import trajectory_arrays, trajectory_hash
 from vfa.sim.plant import build_plant
@@ -24,3 +25,21 @@ def test_fig4_5c_seeded_noise_bit_reproducible():
     assert not np.array_equal(a["y"], trajectory_arrays(other)["y"])
     assert trajectory_hash(a) != trajectory_hash(trajectory_arrays(other))
     assert np.std(a["y"][:, 0] - a["x"][:, p.index("q")]) > 0  # the noise is really there
+
+
+def test_fig4_5c_compiled_backend_is_bit_identical(tmp_path):
+    """Both backends run the same closed-loop Functions: the seeded noisy run hashes the
+    same in generated C as in CasADi's virtual machine."""
+    from vfa.codegen.toolchain import ToolchainError, find_compiler
+
+    try:
+        find_compiler()
+    except ToolchainError as exc:  # pragma: no cover - machines without gcc
+        pytest.skip(f"no C compiler: {exc}")
+    sc = load_scenario("fig4-5c").replace(t_final=4.0)
+    p = build_plant(sc)
+    law = build_controller(sc, "rd1")
+    py = simulate(sc, law, plant=p)
+    cc = simulate(sc, law, plant=p, backend="compiled", build_dir=tmp_path)
+    assert cc.extra["backend"] == "compiled"
+    assert trajectory_hash(trajectory_arrays(py)) == trajectory_hash(trajectory_arrays(cc))

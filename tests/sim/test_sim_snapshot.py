@@ -1,12 +1,21 @@
-"""Snapshot loops: the assembled loop reproduces the closed loop; parameter detection."""
+"""Snapshot loops: the assembled loop reproduces the closed loop; the exact controller
+linearization with the adaptive components frozen; the sweep."""
 
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 import pytest
+from vfa.controller.runtime.law import LawSymbols
+from vfa.model.layout import Layout
 from vfa.sim.plant import build_plant
 from vfa.sim.scenario import load_scenario
-from vfa.sim.snapshot import frozen_components, plant_linearization, snapshot_loop
+from vfa.sim.snapshot import (
+    controller_linearization,
+    frozen_components,
+    plant_linearization,
+    snapshot_loop,
+)
 from vfa.sim.sweep import mmstd
 
 
@@ -14,7 +23,7 @@ def test_snapshot_closed_loop_matches_direct_assembly(lqg_factory):
     sc = load_scenario("fig4-5b")
     p = build_plant(sc)
     c = lqg_factory(build_plant(load_scenario("fig4-5a")))  # designed on the nominal plant
-    snap = snapshot_loop(p, c, c.initial_state(), "t=0")
+    snap = snapshot_loop(p, c.law, c.law.initial_state(), "t=0")
     A, B, C, _ = plant_linearization(p)
     n, nz = A.shape[0], c.nz
     Kx, Kw = c.K[:, : c.n], c.K[:, c.n:]
@@ -27,16 +36,51 @@ def test_snapshot_closed_loop_matches_direct_assembly(lqg_factory):
     got = np.sort_complex(snap.closed_loop_eigs)
     assert got == pytest.approx(want, rel=1e-5, abs=1e-6)
     assert n == 5
+    assert snap.summary()["stable"] == bool(np.max(want.real) < 0)
 
 
-def test_frozen_components_detects_parameters():
-    class C:
-        layout = {"w_z": slice(0, 1), "x_m": slice(1, 3), "Theta": slice(3, 5)}
+def test_controller_linearization_is_the_lqg_matrices(lqg_factory):
+    """The exact Jacobians of the law's rhs are the servo's own matrices."""
+    c = lqg_factory(build_plant(load_scenario("fig4-5a")))
+    Ak, Bk, Ck, Dk, free = controller_linearization(c.law, c.law.initial_state(), 0.0, [])
+    nz, n = c.nz, c.n
+    Kx, Kw = c.K[:, :n], c.K[:, n:]
+    E = np.eye(len(c.law.y_names))[c.zi]
+    assert free.tolist() == list(range(nz + n))
+    np.testing.assert_allclose(Ak, np.block([[np.zeros((nz, nz)), np.zeros((nz, n))],
+                                             [-c.B @ Kw, c.A - c.B @ Kx - c.L @ c.C]]),
+                               rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(Bk, np.vstack([E, c.L]), rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(Ck, -np.hstack([Kw, Kx]), rtol=1e-13, atol=1e-13)
+    assert np.array_equal(Dk, np.zeros_like(Dk))
 
-        def adaptive_parameters(self, xc):
-            return xc[3:5]
 
-    assert frozen_components(C(), np.zeros(5)) == ["Theta"]
+def _adaptive_law(adaptive=("Theta",)):
+    """``u = -Theta^T x_m``, ``Theta' = -x_m y_1``, ``x_m' = -x_m + y``, ``w_z' = z - z_cmd``."""
+    sym = LawSymbols(Layout.of([("w_z", 1), ("x_m", 2), ("Theta", 2)]), 2, 1)
+    x_m, th = sym.part("x_m"), sym.part("Theta")
+    u = -ca.dot(th, x_m)
+    rates = {"w_z": sym.z - sym.zcmd, "x_m": -x_m + sym.y, "Theta": -x_m * sym.y[0]}
+    return sym.law("adapt", rates, u, xc0=np.zeros(5), names=("q", "z"), z_names=("z",),
+                   u_names=("u",), parameter_components=("Theta",),
+                   adaptive_components=adaptive)
+
+
+def test_frozen_components_are_the_laws_adaptive_components():
+    law = _adaptive_law()
+    assert frozen_components(law) == ["Theta"]
+    xc = law.pack({"x_m": [0.3, -0.2], "Theta": [2.0, -5.0]})
+    Ak, Bk, Ck, Dk, free = controller_linearization(law, xc, 0.0, frozen_components(law))
+    assert free.tolist() == [0, 1, 2]  # w_z, x_m; Theta held
+    # the frozen law is linear in the remaining states, with Theta at its snapshot value
+    np.testing.assert_array_equal(Ak, np.diag([0.0, -1.0, -1.0]))
+    np.testing.assert_array_equal(Bk, [[0.0, 1.0], [1.0, 0.0], [0.0, 1.0]])
+    np.testing.assert_array_equal(Ck, [[0.0, -2.0, 5.0]])
+    np.testing.assert_array_equal(Dk, [[0.0, 0.0]])
+    # without freezing, Theta's own (nonlinear) adaptation enters the linearization
+    Ak_all, *_, free_all = controller_linearization(law, xc, 0.0, [])
+    assert free_all.tolist() == list(range(5)) and Ak_all.shape == (5, 5)
+    assert _adaptive_law(adaptive=()).adaptive_components == ()
 
 
 def test_mmstd_of_sine_and_constant():
@@ -73,8 +117,8 @@ def test_sweep_compiled_backend_equals_python(tmp_path):
                    backend="compiled", build_dir=tmp_path)
     for a, b in zip(py, cc, strict=True):
         assert a.diverged == b.diverged
-        assert b.mmstd_eta_deg == pytest.approx(a.mmstd_eta_deg, rel=1e-9)
-        assert b.mmstd_delta_a_deg == pytest.approx(a.mmstd_delta_a_deg, rel=1e-9)
+        assert b.mmstd_eta_deg == a.mmstd_eta_deg  # the same Functions: bit-identical
+        assert b.mmstd_delta_a_deg == a.mmstd_delta_a_deg
     with pytest.raises(ValueError, match="backend"):
         run_sweep(sc, lambda s: None, backend="fortran")
 
@@ -89,9 +133,9 @@ def test_rd3_snapshot_freezes_the_whole_adaptation_and_reduces_to_the_baseline()
 
     sc = load_scenario("fig6-1b")
     c = build_controller(sc, "rd3")
-    xc0 = np.asarray(c.initial_state(), dtype=float)
-    frozen = frozen_components(c, xc0)
+    frozen = frozen_components(c)
     assert set(frozen) == {"Omega_p", "X1_Omega", "X2_Omega", "Phi_p", "X1_Phi", "X2_Phi"}
+    assert set(c.parameter_components) < set(frozen)  # the logged parameters: X1 only
     nominal = snapshot_margins(sc, c, {})[0]
     assert nominal.label == "nominal" and np.max(nominal.closed_loop_eigs.real) < 0
     d = build_design(sc, "rd3")
@@ -101,9 +145,6 @@ def test_rd3_snapshot_freezes_the_whole_adaptation_and_reduces_to_the_baseline()
 
 
 def test_listed_adaptive_components_must_exist():
-    class Bad:
-        adaptive_components = ("nope",)
-        layout = {"x": slice(0, 1)}
-
-    with pytest.raises(ValueError, match="adaptive_components"):
-        frozen_components(Bad(), np.zeros(1))
+    with pytest.raises(ValueError, match=r"adaptive_components \['nope'\] are not state "
+                                         r"components \['w_z', 'x_m', 'Theta'\]"):
+        _adaptive_law(adaptive=("nope",))

@@ -23,3 +23,33 @@ def test_auto_dt_respects_the_limit():
     dt = auto_dt(lim, sc.log_dt)
     assert dt <= 0.8 * lim["rk4_dt_max"]
     assert abs(sc.log_dt / dt - round(sc.log_dt / dt)) < 1e-9
+
+
+def test_limit_is_sharp_on_the_linear_time_invariant_loop():
+    """fig4-5a baseline (linear plant, fixed-gain law: the loop is the snapshot): a run just
+    inside the RK4 limit stays bounded, one just outside blows up (the fastest mode, an
+    actuator/observer pole at |lambda| = 369 1/s)."""
+    import numpy as np
+    from vfa.sim.plant import build_plant
+    from vfa.sim.simulate import simulate
+
+    sc = load_scenario("fig4-5a")
+    c = build_controller(sc, "baseline")
+    lim = closed_loop_step_limit(sc, c)
+    assert lim["max_real_eig"] < 0 and lim["max_abs_eig"] == pytest.approx(369.0, rel=1e-3)
+    p = build_plant(sc)
+    inside = simulate(sc, c, plant=p, dt=0.95 * lim["rk4_dt_max"], t_final=20.0)
+    outside = simulate(sc, c, plant=p, dt=1.05 * lim["rk4_dt_max"], t_final=20.0)
+    assert not inside.diverged and np.abs(inside.x).max() < 0.1
+    assert outside.diverged and outside.reason.startswith("|q| = ")
+
+
+def test_check_step_size_refuses_a_dt_beyond_the_limit():
+    from vfa.sim.stepsize import StepSizeError, check_step_size
+
+    sc = load_scenario("fig4-5b")
+    c = build_controller(sc, "rd1")
+    assert check_step_size(sc, c)["dt"] == DEFAULT_DT
+    with pytest.raises(StepSizeError, match=r"dt = 0.01 s exceeds the RK4 stability limit "
+                                            r"0.00755 s of the stiffest closed-loop mode"):
+        check_step_size(sc.replace(dt=0.01), c)

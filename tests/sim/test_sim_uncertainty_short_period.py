@@ -1,10 +1,11 @@
 """Why the chapter-5 baseline leaves the envelope on fig5-1a (sim/NOTES.md section 11).
 
 The injected Lambda*, Theta_p* (text after (5.31), applied after the actuators as in
-``vfa.sim.uncertainty``) turn the short-period mode from well damped into almost undamped -
-on the printed (5.31) model as on ours - and the table baseline K then destabilises it.
-These are the measured mechanisms behind a thesis label we do not reproduce; the tests pin
-them so that a model or design change that alters the explanation is noticed.
+``vfa.sim.plant``: ``Lambda* (delta + Theta_p*^T (x_p - x_p0))``) turn the short-period
+mode from well damped into almost undamped - on the printed (5.31) model as on ours - and
+the table baseline K then destabilises it. These are the measured mechanisms behind a
+thesis label we do not reproduce; the tests pin them so that a model or design change that
+alters the explanation is noticed.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from vfa.controller.vfa_plant import corrected_5_31
 from vfa.sim.controllers import build_controller
 from vfa.sim.plant import build_plant
 from vfa.sim.scenario import UncertaintySpec, load_scenario
-from vfa.sim.snapshot import snapshot_loop
+from vfa.sim.snapshot import plant_linearization, snapshot_loop
 
 
 def _short_period(A: np.ndarray) -> complex:
@@ -46,6 +47,19 @@ def test_injected_uncertainty_removes_short_period_damping_on_printed_5_31():
     assert _damping(nom) > 0.25
     assert -0.2 < unc_.real < 0.0 and 6.5 < unc_.imag < 7.0
     assert _damping(unc_) < 0.02
+
+
+def test_injected_uncertainty_removes_short_period_damping_on_the_simulator_plant():
+    """The same on the simulator's plant (nonlinear VFA linearized at the reference trim,
+    true first-order actuators): nominal pair as printed, injected pair nearly undamped."""
+    sc = load_scenario("fig5-1a")
+    nominal = sc.replace(uncertainty=UncertaintySpec(states=sc.uncertainty.states))
+    nom = _short_period(plant_linearization(build_plant(nominal))[0])
+    unc = _short_period(plant_linearization(build_plant(sc))[0])
+    assert nom.real == pytest.approx(-1.683, abs=0.01)
+    assert nom.imag == pytest.approx(5.797, abs=0.01)
+    assert -0.2 < unc.real < 0.0 and 6.5 < unc.imag < 7.0
+    assert _damping(unc) < 0.02
 
 
 def test_fig5_1a_baseline_frozen_loop_unstable_only_with_the_injection():

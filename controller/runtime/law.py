@@ -1,0 +1,259 @@
+"""A run-time control law: one CasADi Function every backend evaluates.
+
+A law is a *pure* continuous-time system
+
+.. math::
+
+    \\dot x_c = f(x_c, y, z_{cmd}, \\eta_{meas}), \\qquad u = h(x_c, y, z_{cmd}, \\eta_{meas})
+
+defined once, symbolically, as ``rhs(xc, y, zcmd, sched) -> (xc_dot, u)``. The Python
+backend of the simulator evaluates this Function (CasADi's virtual machine), the compiled
+backend generates C from the same Function, and :mod:`vfa.codegen` exports it as an
+embeddable controller library.
+
+Signal conventions (deviations from the reference trim unless stated)
+---------------------------------------------------------------------
+``y`` : the physical measurements ``y = [y_p; z]`` (``y_names``): the strictly proper
+    measurements ``y_p`` followed by the measured tracked outputs ``z`` (VFA: ``q``, ``eta``,
+    ``A_z``). The integral errors ``w_z = int (z - z_cmd) dt`` of (4.4)/(5.3)/(6.46) run in the
+    flight computer, so they are controller states (component ``w_z``); the thesis'
+    augmented measurement ``[y_p; w_z] = C x`` is rebuilt inside the law.
+``zcmd`` : commands of the tracked outputs (``z_names``).
+``sched`` : the measured absolute dihedral ``eta`` (rad); fixed-gain laws ignore it.
+``u`` : actuator commands (``u_names``).
+
+``feedthrough`` tells whether ``u`` depends on ``y`` directly (rd2/rd3: the zero-adding
+operators act on signals whose derivative contains ``L e_y``); such a law must be connected
+to measurements that do not depend on ``u`` directly.
+
+Examples
+--------
+>>> import casadi as ca, numpy as np
+>>> sym = LawSymbols(Layout.of([("w_z", 1), ("x_m", 2)]), p=2, d=1)
+>>> x_m = sym.part("x_m")
+>>> law = sym.law("demo", {"w_z": sym.y[1:] - sym.zcmd, "x_m": -x_m}, -x_m[:1],
+...               xc0=np.zeros(3), names=("q", "z"), z_names=("z",), u_names=("u",))
+>>> u, xc_dot = law.evaluate(np.array([0.0, 1.0, 2.0]), [0.5, 0.1], [0.0], 0.0)
+>>> u.tolist(), xc_dot.tolist()
+([-1.0], [0.1, -1.0, -2.0])
+"""
+
+from __future__ import annotations
+
+import hashlib
+import threading
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from vfa.model.fastcall import FastFunction
+from vfa.model.layout import Layout
+
+__all__ = ["Law", "LawSymbols", "RHS_INPUTS", "RHS_OUTPUTS"]
+
+#: Named inputs and outputs of every law's ``rhs`` Function.
+RHS_INPUTS = ("xc", "y", "zcmd", "sched")
+RHS_OUTPUTS = ("xc_dot", "u")
+
+
+@dataclass(frozen=True, eq=False)
+class Law:
+    """A run-time control law (module docstring): its Function and how to read its state.
+
+    Attributes
+    ----------
+    kind : str
+        Registry kind (``baseline``, ``rd1``, ...).
+    rhs : casadi.Function
+        ``(xc, y, zcmd, sched) -> (xc_dot, u)``.
+    layout : Layout
+        Named components of ``xc`` (e.g. ``w_z``, ``x_m``, ``Theta``; matrices row-major).
+    xc0 : ndarray
+        Initial state (observer and filters at zero, parameters at their initial values).
+    y_names, z_names, u_names : tuple of str
+        Signal names (``y = [y_p; z]``).
+    feedthrough : bool
+        Whether ``u`` depends on ``y`` directly.
+    scheduled : bool
+        Gains interpolated in ``sched``.
+    parameter_components : tuple of str
+        State components whose concatenation is the logged parameter vector
+        (:meth:`adaptive_parameters`).
+    adaptive_components : tuple of str
+        State components a frozen-parameter snapshot holds constant.
+    config : object
+        The frozen law configuration (adaptation gains, projection, ...), or None.
+    options : dict
+        JSON-ready options (configuration and derived constants; provenance).
+    schedule_hash : str
+        Content hash of the gain schedule compiled into ``rhs``.
+    """
+
+    kind: str
+    rhs: ca.Function
+    layout: Layout
+    xc0: np.ndarray
+    y_names: tuple[str, ...]
+    z_names: tuple[str, ...]
+    u_names: tuple[str, ...]
+    feedthrough: bool = False
+    scheduled: bool = False
+    parameter_components: tuple[str, ...] = ()
+    adaptive_components: tuple[str, ...] = ()
+    config: Any = None
+    options: Mapping[str, Any] = field(default_factory=dict)
+    schedule_hash: str = ""
+
+    def __post_init__(self) -> None:
+        if tuple(self.rhs.name_in()) != RHS_INPUTS or tuple(self.rhs.name_out()) != RHS_OUTPUTS:
+            raise ValueError(f"law rhs must map {RHS_INPUTS} -> {RHS_OUTPUTS}, got "
+                             f"{self.rhs.name_in()} -> {self.rhs.name_out()}")
+        sizes = {k: self.rhs.size1_in(i) for i, k in enumerate(RHS_INPUTS)}
+        want = {"xc": self.layout.size, "y": len(self.y_names), "zcmd": len(self.z_names),
+                "sched": 1}
+        if sizes != want:
+            raise ValueError(f"law rhs input sizes {sizes} do not match its layout/names {want}")
+        if self.rhs.size1_out(1) != len(self.u_names):
+            raise ValueError("law rhs output u does not match u_names")
+        xc0 = np.array(self.xc0, dtype=float).reshape(-1)
+        if xc0.size != self.layout.size:
+            raise ValueError(f"xc0 has {xc0.size} entries, the layout {self.layout.size}")
+        xc0.setflags(write=False)
+        object.__setattr__(self, "xc0", xc0)
+        for attr in ("parameter_components", "adaptive_components"):
+            names = tuple(getattr(self, attr))
+            missing = [n for n in names if n not in self.layout.names]
+            if missing:
+                raise ValueError(f"{attr} {missing} are not state components "
+                                 f"{list(self.layout.names)}")
+            object.__setattr__(self, attr, names)
+        object.__setattr__(self, "_param_idx", self.layout.indices(self.parameter_components))
+        object.__setattr__(self, "_local", threading.local())
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        state.pop("_local", None)  # per-thread evaluators are rebuilt on use
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        object.__setattr__(self, "_local", threading.local())
+
+    # -- identity -------------------------------------------------------------------------
+    @property
+    def name(self) -> str:
+        """``kind``, with ``+sched`` when gain scheduled."""
+        return f"{self.kind}+sched" if self.scheduled else self.kind
+
+    @property
+    def n_xc(self) -> int:
+        """Controller state dimension (integrators of the flight computer)."""
+        return self.layout.size
+
+    @cached_property
+    def digest(self) -> str:
+        """sha256 of the serialized ``rhs`` (identifies the law's equations and gains)."""
+        return hashlib.sha256(self.rhs.serialize().encode()).hexdigest()
+
+    @property
+    def shapes(self) -> dict[str, tuple[int, ...]]:
+        """Shape of each state component."""
+        return self.layout.shapes
+
+    def integrator_counts(self) -> dict[str, int]:
+        """Integrators per state component plus ``total`` (compare Table 6.1)."""
+        counts = self.layout.sizes()
+        counts["total"] = self.n_xc
+        return counts
+
+    # -- state ----------------------------------------------------------------------------
+    def initial_state(self) -> np.ndarray:
+        """A copy of ``xc0``."""
+        return self.xc0.copy()
+
+    def unpack(self, xc) -> dict[str, np.ndarray]:
+        """Named views of a controller state (matrices reshaped)."""
+        return self.layout.unpack(np.asarray(xc, dtype=float))
+
+    def pack(self, parts: Mapping[str, Any]) -> np.ndarray:
+        """Controller state from named parts (missing components are zero)."""
+        return self.layout.pack(parts, fill_zero=True)
+
+    def adaptive_parameters(self, xc) -> np.ndarray:
+        """The logged parameter vector (``parameter_components`` of ``xc``, flattened)."""
+        return np.asarray(xc, dtype=float)[..., self._param_idx]
+
+    # -- numeric evaluation -------------------------------------------------------------
+    def _fast(self) -> FastFunction:
+        f = getattr(self._local, "fast", None)
+        if f is None:
+            f = self._local.fast = FastFunction(self.rhs)
+        return f
+
+    def evaluate(self, xc, y, zcmd, sched) -> tuple[np.ndarray, np.ndarray]:
+        """``(u, xc_dot)`` at one point (copies; thread-safe)."""
+        xc_dot, u = self._fast()(np.asarray(xc, dtype=float), np.asarray(y, dtype=float),
+                                 np.asarray(zcmd, dtype=float),
+                                 np.asarray(sched, dtype=float).reshape(1))
+        return u.copy(), xc_dot.copy()
+
+    def derivative(self, xc, y, zcmd, sched) -> np.ndarray:
+        """``d xc / dt``."""
+        return self.evaluate(xc, y, zcmd, sched)[1]
+
+    def output(self, xc, y, zcmd, sched) -> np.ndarray:
+        """``u``."""
+        return self.evaluate(xc, y, zcmd, sched)[0]
+
+    def __repr__(self) -> str:
+        return f"<Law {self.name}: n_xc={self.n_xc}>"
+
+
+class LawSymbols:
+    """Symbols of one law evaluation: ``xc`` split by its layout, ``y``, ``zcmd``, ``sched``.
+
+    Parameters
+    ----------
+    layout : Layout
+        Components of ``xc``.
+    p, d : int
+        Sizes of ``y = [y_p; z]`` and of ``z`` (= ``zcmd``).
+    """
+
+    def __init__(self, layout: Layout, p: int, d: int):
+        self.layout = layout
+        self.xc = ca.SX.sym("xc", layout.size)
+        self.y = ca.SX.sym("y", p)
+        self.zcmd = ca.SX.sym("zcmd", d)
+        self.sched = ca.SX.sym("sched", 1)
+        self._parts = layout.split(self.xc)
+        self.d = d
+
+    def part(self, name: str):
+        """State component ``name`` (a matrix for matrix-valued components)."""
+        return self._parts[name]
+
+    @property
+    def y_p(self):
+        """The strictly proper measurements (first ``p - d`` entries of ``y``)."""
+        return self.y[: self.y.numel() - self.d]
+
+    @property
+    def z(self):
+        """The measured tracked outputs (last ``d`` entries of ``y``)."""
+        return self.y[self.y.numel() - self.d:]
+
+    def rhs(self, name: str, rates: Mapping[str, Any], u) -> ca.Function:
+        """``(xc, y, zcmd, sched) -> (xc_dot, u)`` from the rate of every component."""
+        return ca.Function(name, [self.xc, self.y, self.zcmd, self.sched],
+                           [self.layout.join(rates), u], list(RHS_INPUTS), list(RHS_OUTPUTS))
+
+    def law(self, kind: str, rates: Mapping[str, Any], u, *, xc0, names: Sequence[str],
+            z_names: Sequence[str], u_names: Sequence[str], **kw) -> Law:
+        """The :class:`Law` with these rates and output (``names`` are the ``y_names``)."""
+        return Law(kind=kind, rhs=self.rhs(f"{kind}_rhs", rates, u), layout=self.layout,
+                   xc0=np.asarray(xc0, dtype=float), y_names=tuple(names),
+                   z_names=tuple(z_names), u_names=tuple(u_names), **kw)

@@ -1,0 +1,319 @@
+"""Relative-degree-three adaptive controller (6.50)-(6.66), high-order tuners (6.80)-(6.86),
+sigma-modification (6.92).
+
+Notation: :math:`\\pi(s) = \\pi_2^2(s) = a_2^2 s^2 + a_2^1 s + a_2^0`,
+:math:`\\pi^1(s) = a_2^2 s + a_2^1`, :math:`\\pi^0 = a_2^2` (6.49) (``coeffs``);
+:math:`B_3^2 = A B_3 a_2^2 + B_3 a_2^1` (6.60); :math:`F_3^2(w) = (B_3^2 s + B_3 a_2^0)[w]`,
+:math:`F_3^3(w) = B_3\\pi(s)[w]` (6.59); ``y = [y_p; w_z]``, :math:`e_y = y - C x_m`.
+
+.. math::
+
+    u &= u_{bl} + u_{ad},\\quad u_{bl} = -K x_m &(6.50),(6.51)\\\\
+    \\dot x_m &= A x_m + B_3 u_{bl} + B_z z_{cmd} + L e_y + F_L + F_{x_m} &(6.52)\\\\
+    F_L &= F_3^2(\\psi_3^{1T}\\bar e^{[1]}) + F_3^3(\\psi_3^{1T}\\bar e^{[1][2]})
+        + F_3^3(\\psi_3^{2T}\\bar e^{[2]}) &(6.57)\\\\
+    F_{x_m} &= F_3^2(\\Lambda_\\phi\\bar\\omega^{[1]}) + F_3^3(\\psi_3^{1T}\\bar\\omega^{[1][2]})
+        &(6.58)\\\\
+    e_{sy} &= [I_m\\;0] R^{-1} S e_y,\\;
+    \\bar e^{[1]} = \\tfrac{\\pi^1}{\\pi} e_{sy},\\; \\bar e^{[2]} = \\tfrac{\\pi^0}{\\pi}e_{sy},\\;
+    \\bar e^{[1][2]} = \\tfrac{\\pi^0}{\\pi}\\, s[\\psi_3^{1T}\\bar e^{[1]}] &(6.61)\\\\
+    e_{y^0} &= \\textstyle\\int_0^t L_p e_y\\,dt,\\; \\omega = s[\\Psi_1^T e_{y^0}],\\;
+    \\bar\\omega^{[1]} = \\tfrac{\\pi^1}{\\pi}\\omega,\\;
+    \\bar\\omega^{[1][2]} = \\tfrac{\\pi^0}{\\pi}\\, s[\\Lambda_\\phi\\bar\\omega^{[1]}] &(6.62)\\\\
+    u &= \\pi(s)[\\Lambda^T\\bar u_{bl}^{[2]} - \\Psi_2^T\\bar x_m^{[1]} - \\Psi_3^T\\bar x_m^{[2]}]
+        - U_{\\Psi_1} &(6.63),(6.66)\\\\
+    U_{\\Psi_1} &= \\pi(s)[\\Psi_1^T(x_{mp} - e_{y^0})] + a_2^0\\Psi_1^T e_{y^0}
+        = \\pi(s)[\\Psi_1^T x_{mp}] - \\pi^1(s)[\\omega] &(6.63),(E.52),(E.53)\\\\
+    \\dot\\Omega' &= -\\Gamma\\bar\\xi e_y^T S_3^T\\mathrm{sign}(\\Lambda^*),\\;
+    \\dot\\Phi' = -\\Gamma\\bar v e_y^T S_3^T\\; (-\\sigma\\Omega', -\\sigma\\Phi'
+        \\text{ with (6.92)}) &(6.86)
+
+with :math:`\\Omega^T = [\\Lambda^T, \\Psi_1^T, \\Psi_2^T, \\Psi_3^T]`,
+:math:`\\bar\\xi = [\\bar u_{bl}^{[2]}; -x_{mp}; -\\bar x_m^{[1]}; -\\bar x_m^{[2]}]`,
+:math:`\\Phi^T = [\\psi_3^{1T}, \\psi_3^{2T}, \\Lambda_\\phi]`,
+:math:`\\bar v = [-(\\bar e^{[1]} + \\bar e^{[1][2]} + \\bar\\omega^{[1][2]});\\,
+-\\bar e^{[2]};\\, -\\bar\\omega^{[1]}]`, and :math:`\\Omega, \\Phi` (with their first and second
+derivatives) the outputs of the high-order tuners (:mod:`.tuner`) driven by
+:math:`\\Omega', \\Phi'`.
+
+Resulting error model (Lemma 6.9, (6.78), (E.54); verified numerically on closed-loop
+trajectories in ``tests/controller/test_rt_rd3.py``):
+
+.. math::
+
+    \\dot e'' = A^*_{L^*} e''
+        + B_3^{1*}(\\Lambda^*\\tilde\\Omega^T\\bar\\xi + \\tilde\\Phi^T\\bar v),
+    \\qquad e_y = C e''
+
+with :math:`A^*_{L^*} = A^* - L^* C`, :math:`L^* = L + [B_3^{1*} - B_3^1,\\,0] R^{-1} S`,
+:math:`\\Omega^{*T} = [\\Lambda^{*-1}, \\bar\\Psi_1^{*T}, \\bar\\Psi_2^{*T}, \\bar\\Psi_3^{*T}]`
+((6.72)/(E.42): :math:`A^* - A = B_3^{1*}\\Lambda^*\\bar\\Psi_1^{*T} + B_3^{2*}\\Lambda^*
+\\bar\\Psi_2^{*T} + B_3^{3*}\\Lambda^*\\bar\\Psi_3^{*T}`), :math:`\\Phi^{*T} = [\\psi_3^{1*T},
+\\psi_3^{2*T}, \\Lambda^*]` ((6.71): :math:`B_3^{1*} - B_3^1 = B_3^{2*}\\psi_3^{1*T} +
+B_3^{3*}\\psi_3^{2*T}`).
+
+**Choices where the thesis is ambiguous or inconsistent** (each one is exercised by the
+error-model test):
+
+1. *Two different Lambdas.* :math:`\\Lambda` in :math:`\\Omega` estimates
+   :math:`\\Lambda^{*-1}` (as in rd1/rd2), the :math:`\\Lambda` of (6.58)/(6.62)/(6.79) inside
+   :math:`\\Phi` estimates :math:`\\Lambda^*` itself; we name the latter ``Lambda_phi``.
+2. *Sign of the* :math:`e_{y^0}` *terms.* (E.14)/(E.51) use
+   :math:`\\Psi_1^T\\dot x_m = \\Psi_1^T(A x_m - L e_y)`, but the CRM (6.52) has
+   :math:`+L e_y`. With the CRM as printed, the correction enters ``u`` as
+   :math:`+\\pi^1(s)[\\omega]` (not :math:`-`, (E.53)) and :math:`F_{x_m}` enters the CRM
+   with ``+`` (not ``-``, (6.52)); :math:`\\bar v` then carries :math:`-\\bar\\omega^{[1][2]},
+   -\\bar\\omega^{[1]}` where (6.79) has ``+`` (the two slips cancel in the thesis' algebra).
+3. *Accessible part of* :math:`\\ddot x_m`. (6.64) approximates it by
+   :math:`A^2 x_m + A B_z z_{cmd} + B_z\\dot z_{cmd} - A L e_y`, dropping
+   :math:`A(F_L + F_{x_m})` and :math:`A B_3 u_{bl}`. We use the exact accessible part
+   :math:`\\Psi_1^T(\\ddot x_m - L\\dot e_y) = \\Psi_1^T A\\dot x_m` (valid because
+   :math:`\\Psi_1^T B_3 = \\Psi_1^T A B_3 = \\Psi_1^T B_z = 0`, checked at construction);
+   :math:`\\dot z_{cmd}` is then not needed (:math:`\\Psi_1^T B_z = 0`, :math:`A B_z = 0`).
+4. *Tuner derivatives.* (6.82) holds only for :math:`g \\equiv 1`; the exact derivatives of
+   the tuner outputs are used (:mod:`.tuner`), incl. :math:`\\dot g = 2\\mu\\bar\\xi^T
+   \\dot{\\bar\\xi}` (which needs :math:`\\dot x_m`: no circularity since :math:`\\dot x_m`
+   only needs :math:`\\Phi, \\dot\\Phi, \\ddot\\Phi` and :math:`\\Omega, \\dot\\Omega`).
+   :math:`g(\\cdot;\\mu)` is one scalar per tuner (whole :math:`\\bar\\xi` resp. :math:`\\bar v`).
+5. *Which derivatives go where.* Every :math:`\\pi(s)[P^T w]` is expanded by the product
+   rule :math:`a_2^2(\\ddot P^T w + 2\\dot P^T\\dot w + P^T\\ddot w) + a_2^1(\\dot P^T w +
+   P^T\\dot w) + a_2^0 P^T w` with :math:`P, \\dot P, \\ddot P` from the tuner and
+   :math:`w, \\dot w, \\ddot w` from the filter states (:mod:`.filters`); the second derivative
+   of a ``[1]`` signal uses the filter input's derivative (e.g. :math:`\\ddot{\\bar x}_m^{[1]}
+   = \\dot x_m - a_2^0\\dot\\chi_x`). :math:`F_3^2` needs only first derivatives.
+6. *Non-square plants.* :math:`\\bar B_3^1 = [B_3^1, B_{s1}]` (pseudo-inputs of relative
+   degree one, D2's design), so :math:`L^* - L` lies in the range of :math:`B_3^{2*}, B_3^{3*}`
+   only through the first ``m`` entries of :math:`R^{-1}Se_y`: :math:`e_{sy}` is
+   ``m``-dimensional and :math:`\\psi_3^{1}, \\psi_3^{2}` are ``m x m`` (the printed
+   :math:`e_{sy} = R^{-1}Se_y` is ``p``-dimensional, which does not fit
+   :math:`\\psi_3^{1T}\\in\\mathbb{R}^{m\\times m}` when ``p > m``). :math:`F_L` uses
+   :math:`B_3` only.
+7. *Structure.* :math:`\\Psi_1` is stored on its support only (``n_p x m``, (6.65)), so
+   :math:`\\bar\\xi \\in \\mathbb{R}^{m + n_p + 2n}` instead of :math:`m + 3n`; only the ``n_p``
+   rows of :math:`e_{y^0}` that :math:`\\Psi_1^T` sees are integrated.
+8. :math:`\\bar x_m^{[1]}, \\bar x_m^{[2]}` share one filter of ``2n`` states;
+   :math:`\\bar e^{[1]}, \\bar e^{[2]}` one of ``2m``.
+9. *Known zeros (option* ``known_wz_zero`` *, default off).* The true
+   :math:`\\bar\\Psi_2^*, \\bar\\Psi_3^*` vanish on the integral errors ``w_z`` (the ``w_z``
+   columns of :math:`A^* - A` are zero); with the option the corresponding rows of
+   :math:`\\Omega'` are not adapted. Without it :math:`|\\bar\\xi|^2` is dominated by the
+   (large, slowly growing) integral-error estimates, and with ``mu = 0`` (tuner without
+   normalisation, no Theorem 6.2 guarantee) the loop gain :math:`\\gamma|\\bar\\xi|^2`
+   destabilises the adaptive loop even when the plant equals the model.
+10. *Leak on* :math:`e_{y^0}` *(option* ``ey0_leak`` *= lambda, default 0 = (6.62)).*
+    :math:`\\dot e_{y^0} = L_p e_y - \\lambda e_{y^0}`; :math:`\\omega`, the rates of
+    :math:`x_{mp} - e_{y^0}` in :math:`U_{\\Psi_1}` use this derivative, so the error model
+    (6.78) stays exact. With a persistent :math:`e_y` (nonlinear plant, unmatched
+    uncertainty) the pure integral :math:`e_{y^0}` drifts without bound (VFA: ~0.3 ft/s per s on
+    the V row) and multiplies :math:`\\dot\\Psi_1, \\ddot\\Psi_1` in ``u``.
+
+Examples
+--------
+>>> RD3Controller.parameter_components
+('Omega', 'Phi')
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from vfa.controller.runtime.config import RD3Config
+
+from .base import ControllerBase, StateLayout, parameter_rate, sign_matrix
+from .baseline import baseline_control_4_7
+from .filters import SecondOrderFilter
+from .tuner import HighOrderTuner
+
+__all__ = ["RD3Controller", "f32_6_59", "f33_6_59", "product_pi"]
+
+
+def product_pi(coeffs, P, dP, ddP, w, dw, ddw) -> np.ndarray:
+    """:math:`\\pi(s)[P^T w]` by the product rule (choice 5 of the module docstring)."""
+    a2, a1, a0 = coeffs
+    return (a2 * (ddP.T @ w + 2.0 * dP.T @ dw + P.T @ ddw) + a1 * (dP.T @ w + P.T @ dw)
+            + a0 * (P.T @ w))
+
+
+def f32_6_59(B32, B3, a0, w, dw) -> np.ndarray:
+    """:math:`F_3^2(w) = B_3^2\\dot w + B_3 a_2^0 w` (6.59)."""
+    return B32 @ dw + a0 * (B3 @ w)
+
+
+def f33_6_59(B3, coeffs, P, dP, ddP, w, dw, ddw) -> np.ndarray:
+    """:math:`F_3^3(P^T w) = B_3\\pi(s)[P^T w]` (6.59)."""
+    return B3 @ product_pi(coeffs, P, dP, ddP, w, dw, ddw)
+
+
+class RD3Controller(ControllerBase):
+    """Adaptive controller of Section 6.3 (fixed or gain-scheduled gains)."""
+
+    name = "rd3"
+    feedthrough = True
+    parameter_components = ("Omega", "Phi")
+    #: State components of the adaptation (first-order parameters and tuner states): what a
+    #: frozen-parameter snapshot holds constant (``vfa.sim.snapshot``).
+    adaptive_components = ("Omega_p", "X1_Omega", "X2_Omega", "Phi_p", "X1_Phi", "X2_Phi")
+
+    def __init__(self, gains, config: RD3Config | None = None, names=None,
+                 Omega0: np.ndarray | None = None, Phi0: np.ndarray | None = None):
+        self.config = cfg = config or RD3Config()
+        ref = gains.reference
+        if len(ref.coeffs) != 3:
+            raise ValueError(
+                f"rd3 needs filter coefficients (a_2^2, a_2^1, a_2^0), got {ref.coeffs}")
+        if ref.S is None or ref.Rinv is None:
+            raise ValueError("rd3 needs S (6.53) and R^-1 (6.54) in the design")
+        n, m, d, n_p = ref.n, ref.m, ref.d, ref.n_p
+        B3, A = ref.B, ref.A
+        scale = max(1.0, float(np.abs(B3).max()), float(np.abs(A @ B3).max()))
+        if (np.abs(B3[:n_p]).max() > 1e-12 * scale or np.abs((A @ B3)[:n_p]).max() > 1e-12 * scale
+                or np.abs(ref.Bz[:n_p]).max() > 0):
+            raise ValueError("Assumption 6.5 / (6.65) structure violated: B_3, A B_3 and B_z must"
+                             " vanish on the x_p rows (the support of Psi_1)")
+        self.n_xi = m + n_p + 2 * n
+        # rows of Omega (Psi2, Psi3 blocks) on the integral errors w_z (last d states of x_m)
+        self._wz_rows = np.r_[m + n_p + n - d: m + n_p + n, m + n_p + 2 * n - d: self.n_xi]
+        self.n_v = 3 * m
+        layout = StateLayout((
+            ("w_z", (d,)), ("x_m", (n,)),
+            ("chi_u", (2, m)), ("chi_x", (2, n)), ("chi_e", (2, m)), ("chi_e12", (2, m)),
+            ("e_y0", (n_p,)), ("chi_w", (2, m)), ("chi_w12", (2, m)),
+            ("Omega_p", (self.n_xi, m)), ("X1_Omega", (self.n_xi, m)),
+            ("X2_Omega", (self.n_xi, m)),
+            ("Phi_p", (self.n_v, m)), ("X1_Phi", (self.n_v, m)), ("X2_Phi", (self.n_v, m)),
+        ))
+        super().__init__(gains, layout, names)
+        self._sgn = sign_matrix(cfg, m)
+        ex = ref.extras or {}
+        self.mu_xi = float(cfg.mu_xi if cfg.mu_xi is not None else ex.get("mu_xi", 0.0) or 0.0)
+        self.mu_nu = float(cfg.mu_nu if cfg.mu_nu is not None else ex.get("mu_nu", 0.0) or 0.0)
+        self._Omega0 = (np.vstack([np.eye(m), np.zeros((self.n_xi - m, m))]) if Omega0 is None
+                        else np.asarray(Omega0, dtype=float))
+        self._Phi0 = (np.vstack([np.zeros((2 * m, m)), np.eye(m)]) if Phi0 is None
+                      else np.asarray(Phi0, dtype=float))
+
+    # -- blocks ---------------------------------------------------------------------------
+    def omega_blocks(self, Om: np.ndarray) -> dict[str, np.ndarray]:
+        """Split :math:`\\Omega` (rows) into ``Lambda, Psi1, Psi2, Psi3``."""
+        m, n_p, n = self._ref.m, self._ref.n_p, self._ref.n
+        i0, i1, i2 = m, m + n_p, m + n_p + n
+        return {"Lambda": Om[:i0], "Psi1": Om[i0:i1], "Psi2": Om[i1:i2], "Psi3": Om[i2:]}
+
+    def phi_blocks(self, Ph: np.ndarray) -> dict[str, np.ndarray]:
+        """Split :math:`\\Phi` (rows) into ``psi1, psi2, Lambda_phi_T`` (the last block is
+        :math:`\\Lambda_\\phi^T`)."""
+        m = self._ref.m
+        return {"psi1": Ph[:m], "psi2": Ph[m: 2 * m], "Lambda_phi_T": Ph[2 * m:]}
+
+    def initial_parts(self):
+        return {"Omega_p": self._Omega0, "X1_Omega": self._Omega0,
+                "Phi_p": self._Phi0, "X1_Phi": self._Phi0}
+
+    def adaptive_parameters(self, xc: np.ndarray) -> np.ndarray:
+        """Tuner outputs :math:`\\Omega, \\Phi` (flattened)."""
+        s = self.unpack(xc)
+        return np.concatenate([s["X1_Omega"].ravel(), s["X1_Phi"].ravel()])
+
+    # -- the law --------------------------------------------------------------------------
+    def signals(self, t, xc, y, z_cmd, sched) -> dict[str, np.ndarray]:
+        """All internal signals of (6.50)-(6.66), (6.80)-(6.86) (evaluation, tests, logging)."""
+        M = self.gains.at(sched)
+        cf = M.coeffs
+        a2, a1, a0 = cf
+        flt = SecondOrderFilter(a2, a1, a0)
+        tO = HighOrderTuner(a2, a1, a0, self.mu_xi)
+        tP = HighOrderTuner(a2, a1, a0, self.mu_nu)
+        cfg = self.config
+        s = self.unpack(xc)
+        m, n_p = M.m, M.n_p
+        A, B3, C, L = M.A, M.B, M.C, M.L
+        B32 = A @ B3 * a2 + B3 * a1                                    # (6.60)
+        Lp = L[:n_p]
+        x_m, w_z = s["x_m"], s["w_z"]
+        y_p, z = self.split_measurements(y)
+        z_cmd = np.asarray(z_cmd, dtype=float).ravel()
+        e_y = self.augmented_output(y_p, w_z) - C @ x_m                # (6.61)
+        e_sy = (M.Rinv @ (M.S @ e_y))[:m]                              # (6.61), choice 6
+        u_bl = baseline_control_4_7(M.K, x_m)                          # (6.51)
+        x_mp = x_m[:n_p]
+        e_y0 = s["e_y0"]
+        # filtered baseline signals (6.66)
+        cu, cx = s["chi_u"], s["chi_x"]
+        ub = (cu[0], cu[1], flt.chi_ddot(cu, u_bl))                    # 1/pi u_bl, 2 derivs
+        xb1_0, xb1_1 = flt.out1(cx), flt.out1_d1(cx, x_m)              # pi^1/pi x_m
+        xb2 = (flt.out2(cx), flt.out2_d1(cx), flt.out2_d2(cx, x_m))    # pi^0/pi x_m
+        xi = np.concatenate([ub[0], -x_mp, -xb1_0, -xb2[0]])           # (6.79)
+        # Omega tuner: value, first derivative (6.80)-(6.83)
+        g_xi = tO.gain(xi)
+        X1O, X2O, OmP = s["X1_Omega"], s["X2_Omega"], s["Omega_p"]
+        Om, dOm = X1O, g_xi * X2O
+        bO, bdO = self.omega_blocks(Om), self.omega_blocks(dOm)
+        # omega = s[Psi1^T e_y0] (6.62)
+        de_y0 = Lp @ e_y - cfg.ey0_leak * e_y0                       # choice 10
+        omega = bdO["Psi1"].T @ e_y0 + bO["Psi1"].T @ de_y0
+        # filtered error signals (6.61), (6.62)
+        ce, ce12, cw, cw12 = s["chi_e"], s["chi_e12"], s["chi_w"], s["chi_w12"]
+        e1 = (flt.out1(ce), flt.out1_d1(ce, e_sy))
+        e2 = (flt.out2(ce), flt.out2_d1(ce), flt.out2_d2(ce, e_sy))
+        e12_01 = (flt.out2(ce12), flt.out2_d1(ce12))
+        w1 = (flt.out1(cw), flt.out1_d1(cw, omega))
+        w12_01 = (flt.out2(cw12), flt.out2_d1(cw12))
+        v = np.concatenate([-(e1[0] + e12_01[0] + w12_01[0]), -e2[0], -w1[0]])      # (6.79)
+        v_d = np.concatenate([-(e1[1] + e12_01[1] + w12_01[1]), -e2[1], -w1[1]])
+        # Phi tuner: value and two derivatives
+        g_v = tP.gain(v)
+        Ph, dPh, ddPh = tP.derivatives(s["X1_Phi"], s["X2_Phi"], s["Phi_p"], g_v,
+                                       tP.gain_rate(v, v_d))
+        bP, bdP, bddP = self.phi_blocks(Ph), self.phi_blocks(dPh), self.phi_blocks(ddPh)
+        psi1 = (bP["psi1"], bdP["psi1"], bddP["psi1"])
+        psi2 = (bP["psi2"], bdP["psi2"], bddP["psi2"])
+        LphT = (bP["Lambda_phi_T"], bdP["Lambda_phi_T"])
+        # recursive adaptation signals
+        s1 = psi1[0].T @ e1[0]
+        s1_d = psi1[1].T @ e1[0] + psi1[0].T @ e1[1]                   # s[psi1^T e^[1]]
+        e12 = (*e12_01, flt.out2_d2(ce12, s1_d))
+        s2 = LphT[0].T @ w1[0]
+        s2_d = LphT[1].T @ w1[0] + LphT[0].T @ w1[1]                   # s[Lambda_phi w^[1]]
+        w12 = (*w12_01, flt.out2_d2(cw12, s2_d))
+        F_L = (f32_6_59(B32, B3, a0, s1, s1_d) + f33_6_59(B3, cf, *psi1, *e12)
+               + f33_6_59(B3, cf, *psi2, *e2))                         # (6.57)
+        F_xm = f32_6_59(B32, B3, a0, s2, s2_d) + f33_6_59(B3, cf, *psi1, *w12)  # (6.58)
+        d_x_m = A @ x_m + B3 @ u_bl + M.Bz @ z_cmd + L @ e_y + F_L + F_xm       # (6.52)
+        # Omega second derivative (needs d xi/dt, hence d x_m/dt)
+        xi_d = np.concatenate([ub[1], -d_x_m[:n_p], -xb1_1, -xb2[1]])
+        _, _, ddOm = tO.derivatives(X1O, X2O, OmP, g_xi, tO.gain_rate(xi, xi_d))
+        bddO = self.omega_blocks(ddOm)
+        xb1 = (xb1_0, xb1_1, flt.out1_d2(cx, d_x_m))
+        # control (6.63)
+        blk = lambda k: (bO[k], bdO[k], bddO[k])  # noqa: E731
+        dx_mp = d_x_m[:n_p]
+        r0, r1 = x_mp - e_y0, dx_mp - de_y0                             # x_mp - e_y0 and rate
+        r2 = A[:n_p] @ d_x_m + cfg.ey0_leak * de_y0                     # choices 3, 10
+        P1, dP1, ddP1 = blk("Psi1")
+        U_psi1 = (a2 * (ddP1.T @ r0 + 2.0 * dP1.T @ r1 + P1.T @ r2) + a1 * (dP1.T @ r0 + P1.T @ r1)
+                  + a0 * (P1.T @ x_mp))
+        u = (product_pi(cf, *blk("Lambda"), *ub) - product_pi(cf, *blk("Psi2"), *xb1)
+             - product_pi(cf, *blk("Psi3"), *xb2) - U_psi1)
+        # adaptive laws (6.86) (+ projection / sigma-modification (6.92))
+        vS = M.S_m @ e_y
+        d_OmP = parameter_rate("Omega", OmP, -np.outer(xi, vS) @ self._sgn, cfg.gamma_omega, cfg)
+        if cfg.known_wz_zero:                                          # choice 9
+            d_OmP[self._wz_rows] = 0.0
+        d_PhP = parameter_rate("Phi", s["Phi_p"], -np.outer(v, vS), cfg.gamma_phi, cfg)
+        dX1O, dX2O = tO.rhs(X1O, X2O, OmP, g_xi)
+        dX1P, dX2P = tP.rhs(s["X1_Phi"], s["X2_Phi"], s["Phi_p"], g_v)
+        xc_dot = self.pack({
+            "w_z": z - z_cmd, "x_m": d_x_m,
+            "chi_u": flt.rhs(cu, u_bl), "chi_x": flt.rhs(cx, x_m), "chi_e": flt.rhs(ce, e_sy),
+            "chi_e12": flt.rhs(ce12, s1_d), "e_y0": de_y0, "chi_w": flt.rhs(cw, omega),
+            "chi_w12": flt.rhs(cw12, s2_d),
+            "Omega_p": d_OmP, "X1_Omega": dX1O, "X2_Omega": dX2O,
+            "Phi_p": d_PhP, "X1_Phi": dX1P, "X2_Phi": dX2P,
+        })
+        return {"u": u, "u_bl": u_bl, "e_y": e_y, "e_sy": e_sy, "xi": xi, "v": v,
+                "Omega": Om, "Phi": Ph, "omega": omega, "F_L": F_L, "F_xm": F_xm,
+                "xc_dot": xc_dot}
+
+    def evaluate(self, t, xc, y, z_cmd, sched):
+        """Return ``(u, xc_dot)``."""
+        sig = self.signals(t, xc, y, z_cmd, sched)
+        return sig["u"], sig["xc_dot"]
