@@ -19,8 +19,6 @@ from functools import cache
 from importlib import resources
 from pathlib import Path
 
-import numpy as np
-
 from .plant import Plant, load_plant_file
 
 __all__ = ["thesis_plant_4_43", "thesis_plant_4_44", "THESIS_4_43_FILE", "THESIS_4_44_THETA_T",
@@ -56,6 +54,7 @@ def thesis_plant_4_44() -> Plant:
 
     Examples
     --------
+    >>> import numpy as np
     >>> P = thesis_plant_4_44()
     >>> bool(max(np.linalg.eigvals(P.uncertain_A()).real) > 0)  # unstable pitch mode
     True

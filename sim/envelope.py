@@ -5,8 +5,8 @@ non-finite or an envelope quantity is outside ``[lo, hi]``. The nonlinear VFA ch
 ``|alpha| <= 30 deg``, ``|eta| <= 45 deg``, ``|q| <= 1 rad/s`` and ``10 <= V <= 60 ft/s``
 (absolute values); a linear plant checks the states named in the scenario's ``[envelope]``
 table (``name = [lo, hi]`` or ``[lo, hi, "unit"]`` in the state's units, or ``name_deg =
-[lo, hi]`` in degrees for a state in radians, applied to ``offset + deviation`` with the ``[plant] offsets``), or nothing
-but finiteness. The limits are run parameters of the
+[lo, hi]`` in degrees for a state in radians, applied to ``offset + deviation`` with the
+``[plant] offsets``), or nothing but finiteness. The limits are run parameters of the
 compiled library (``env_lo``, ``env_hi``); the check itself is written twice, in the Python
 driver (:func:`Envelope.violation`) and in the C driver, on the same quantities.
 
