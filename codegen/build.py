@@ -31,20 +31,25 @@ Examples
 from __future__ import annotations
 
 import hashlib
+import os
 import shutil
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import casadi as ca
 from vfa.controller.runtime import Law
+from vfa.model.sxlock import SX_LOCK
 
 from . import cache, toolchain
 from .generate import ClosedLoopUnit, ControllerUnit, build_library_files, write_status_header
 
 __all__ = ["BuiltLibrary", "LoopFunctions", "CodegenError", "build_library", "KEEP_BUILDS"]
 
-#: Builds kept per library name (older content-hash directories are deleted).
+#: Builds kept per library name (older content-hash directories are deleted) ...
 KEEP_BUILDS = 6
+#: ... unless they were used within this many seconds.
+KEEP_SECONDS = 24 * 3600.0
 
 
 class CodegenError(RuntimeError):
@@ -171,10 +176,12 @@ def build_library(name: str, law: Law, loop: LoopFunctions | None, out: str | Pa
 
 
 def _current(directory: Path, kind: str, key: str) -> BuiltLibrary | None:
-    """The finished build of ``key`` in ``directory``, if there is one."""
+    """The finished build of ``key`` in ``directory``, if there is one (its use is recorded
+    in the directory's modification time, which :func:`prune` reads)."""
     if cache.is_current(directory, key, ("lib",)):
         man = cache.read_manifest(directory)
         if (directory / "lib" / man["shared"]).exists():
+            os.utime(directory)
             return BuiltLibrary(directory=directory, kind=kind, manifest=man)
     return None
 
@@ -186,13 +193,14 @@ def _build(tmp: Path, name: str, law: Law, loop: LoopFunctions | None, inputs: d
     src.mkdir()
     write_status_header(src)
     cp, clp = f"vfa_{name}", f"vfa_cl_{name}"
-    cu = ControllerUnit.from_law(cp, law)
-    sources = cu.write(src)
     clu = None
-    if loop is not None:
-        clu = ClosedLoopUnit.from_functions(clp, law.kind, loop.step, loop.rhs, loop.log,
-                                            loop.env, loop.env_offsets, loop.layout)
-        sources += clu.write(src)
+    with SX_LOCK:  # the expression graphs are copied and code-generated here
+        cu = ControllerUnit.from_law(cp, law)
+        sources = cu.write(src)
+        if loop is not None:
+            clu = ClosedLoopUnit.from_functions(clp, law.kind, loop.step, loop.rhs, loop.log,
+                                                loop.env, loop.env_offsets, loop.layout)
+            sources += clu.write(src)
     libs = build_library_files(f"vfa_{name}", sources, src, tmp / "lib", tmp / "obj")
     shared = libs["shared"].with_name(f"libvfa_{name}_{key[:12]}.so")
     libs["shared"].rename(shared)
@@ -210,10 +218,15 @@ def _build(tmp: Path, name: str, law: Law, loop: LoopFunctions | None, inputs: d
     return man
 
 
-def prune(out: Path, name: str, keep: Path, n_keep: int = KEEP_BUILDS) -> None:
-    """Delete all but the ``n_keep`` most recent builds of ``name`` (never ``keep``)."""
+def prune(out: Path, name: str, keep: Path, n_keep: int = KEEP_BUILDS,
+          min_age_s: float = KEEP_SECONDS) -> None:
+    """Delete the builds of ``name`` beyond the ``n_keep`` most recently used that were not
+    used for ``min_age_s`` (never ``keep``; another process may still be using a recent one)."""
     olds = sorted((d for d in out.glob(f"{name}-*") if d.is_dir() and d != keep),
                   key=lambda d: d.stat().st_mtime, reverse=True)
+    now = time.time()
     for d in olds[max(n_keep - 1, 0):]:
+        if now - d.stat().st_mtime < min_age_s:
+            continue
         shutil.rmtree(d, ignore_errors=True)
         d.with_name(f".{d.name}.lock").unlink(missing_ok=True)

@@ -47,6 +47,7 @@ from .aerodynamics import aero_loads
 from .atmosphere import density
 from .kinematics import panel_kinematics
 from .parameters import VFAParameters
+from .sxlock import sx_locked
 from .variants import Conventions, check_variant
 
 STATE_NAMES: tuple[str, ...] = ("V", "alpha", "h", "theta", "q", "eta", "etadot")
@@ -186,6 +187,7 @@ def equations_of_motion(x, u, d, p: VFAParameters, conv: Conventions):
     return xdot, a_z, (loads.L, loads.D, M, H_j)
 
 
+@sx_locked
 def build_model(variant: str = "thesis", params: VFAParameters | None = None, *,
                 conventions: Conventions | None = None) -> VFAModel:
     """Build the symbolic model and its CasADi functions.

@@ -19,6 +19,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from .sxlock import SX_LOCK
+
 __all__ = ["FastFunction"]
 
 
@@ -33,7 +35,8 @@ class FastFunction:
 
     def __init__(self, fun: ca.Function) -> None:
         self.fun = fun
-        self._buf, self._eval = fun.buffer()
+        with SX_LOCK:
+            self._buf, self._eval = fun.buffer()
         self.inputs = [np.zeros(fun.nnz_in(i)) for i in range(fun.n_in())]
         self.outputs = [np.zeros(fun.nnz_out(i)) for i in range(fun.n_out())]
         for i in range(fun.n_in()):

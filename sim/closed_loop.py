@@ -32,6 +32,7 @@ import casadi as ca
 from vfa.controller.runtime import Law
 from vfa.model.integrate import rk4
 from vfa.model.layout import Layout
+from vfa.model.sxlock import sx_locked
 
 from .plant import PlantModel
 
@@ -63,6 +64,7 @@ class ClosedLoop:
                 "log": self.log_layout.to_json(), "xc": self.law.layout.to_json()}
 
     @cached_property
+    @sx_locked
     def digests(self) -> dict[str, str]:
         """sha256 of each serialized Function (the compiled library's cache key)."""
         return {k: hashlib.sha256(getattr(self, k).serialize().encode()).hexdigest()
@@ -116,6 +118,7 @@ _CACHE: OrderedDict = OrderedDict()
 _CACHE_SIZE = 16
 
 
+@sx_locked
 def closed_loop(pm: PlantModel, law: Law) -> ClosedLoop:
     """The closed loop of plant structure ``pm`` and ``law`` (module docstring); built once
     per process for each plant structure and law content."""

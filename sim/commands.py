@@ -163,7 +163,8 @@ def run_sim(args: argparse.Namespace) -> int:
         limit = {**limit, "dt": sc.dt, "dt_over_limit": sc.dt / limit["rk4_dt_max"]}
     if limit["dt_over_limit"] > 1.0 and not args.no_dt_check:
         raise StepSizeError(step_size_message(limit))
-    res = simulate(sc, law, backend=args.backend, plant=plant, build_dir=args.build_dir)
+    res = simulate(sc, law, backend=args.backend, plant=plant, build_dir=args.build_dir,
+                   check_dt=False)  # checked above (--no-dt-check may skip it)
     metrics = compute_metrics(res)
     metrics["step_limit"] = limit
     if args.snapshot:

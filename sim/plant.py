@@ -58,6 +58,7 @@ from vfa.model import (
     trim,
 )
 from vfa.model.layout import Layout
+from vfa.model.sxlock import sx_locked
 
 from .actuators import actuator_model, actuator_parameters
 from .envelope import Envelope, envelope_for
@@ -474,6 +475,7 @@ class SimPlant:
 
     # -- numeric functions of the one symbolic definition -----------------------------------
     @cached_property
+    @sx_locked
     def _functions(self):
         pm = self.model
         X = ca.SX.sym("x", self.n_x)

@@ -39,6 +39,7 @@ from .compiled import run_compiled_loop
 from .plant import SimPlant, build_plant
 from .run_inputs import RunInputs, RunOutput, run_inputs
 from .scenario import Scenario, ScenarioError
+from .stepsize import check_step_size
 
 __all__ = ["SimResult", "RunOutput", "apply_overrides", "simulate", "BACKENDS"]
 
@@ -128,7 +129,7 @@ def apply_overrides(scenario: Scenario, t_final: float | None = None,
 def simulate(scenario: Scenario, law: Any, *, backend: str = "python",
              plant: SimPlant | None = None, t_final: float | None = None,
              dt: float | None = None, seed: int | None = None, log_dt: float | None = None,
-             x0=None, build_dir=None) -> SimResult:
+             x0=None, build_dir=None, check_dt: bool = True) -> SimResult:
     """Run the scenario's closed loop with ``law`` (a ``vfa.controller.runtime.Law``).
 
     Parameters
@@ -144,15 +145,27 @@ def simulate(scenario: Scenario, law: Any, *, backend: str = "python",
         Initial ``[plant; actuators; controller]`` state (default: reference trim, ``xc0``).
     build_dir : path, optional
         Cache of the generated libraries (compiled backend; default ``build/codegen``).
+    check_dt : bool
+        Refuse a ``dt`` beyond the RK4 stability limit of the loop's fastest stable mode at
+        ``t = 0`` (:func:`vfa.sim.stepsize.check_step_size`, a few ms), naming the mode and a
+        ``dt`` that works; a run that cannot be stable is not started.
 
     Returns
     -------
     SimResult
+
+    Raises
+    ------
+    StepSizeError
+        ``dt`` exceeds the RK4 limit (with ``check_dt``).
     """
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; choose one of {BACKENDS}")
     sc = apply_overrides(scenario, t_final, dt, seed, log_dt)
     p = plant if plant is not None else build_plant(sc)
+    if check_dt:
+        check_step_size(sc, law, p, hint="use dt <= {dt_ok} s (simulate(..., dt=...)) or "
+                        "check_dt=False")
     cl = closed_loop(p.model, law)
     inputs = run_inputs(sc, p, law, x0)
     if backend == "compiled":

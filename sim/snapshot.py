@@ -34,6 +34,7 @@ import casadi as ca
 import numpy as np
 from vfa.controller.margins import LoopGain, return_difference_margins
 from vfa.controller.runtime import Law
+from vfa.model.sxlock import sx_locked
 
 from .plant import SimPlant, build_plant
 from .scenario import ActuatorSpec, Scenario, UncertaintySpec
@@ -85,6 +86,7 @@ class Snapshot:
         return out
 
 
+@sx_locked
 def plant_linearization(plant: SimPlant, drop: tuple[str, ...] = ("h",)):
     """``(A, B, C, D)`` of the simulator plant at its reference state (u = 0, d = 0)."""
     x = ca.SX.sym("x", plant.n_x)
@@ -104,6 +106,7 @@ def frozen_components(law: Law) -> list[str]:
     return list(law.adaptive_components)
 
 
+@sx_locked
 def controller_linearization(law: Law, xc: np.ndarray, sched: float, frozen: list[str]):
     """``(A_k, B_k, C_k, D_k)`` of the law with the ``frozen`` components held, and the
     free-state index: exact Jacobians of its ``rhs`` at ``xc``, ``y = 0``, ``z_cmd = 0``."""

@@ -59,7 +59,8 @@ def step_size_message(limit: dict[str, float], hint: str | None = None) -> str:
     limit : dict
         ``{"dt", "rk4_dt_max", "max_abs_eig", ...}``.
     hint : str, optional
-        What to do instead (default: the ``vfa sim`` options).
+        What to do instead (default: the ``vfa sim`` options); ``{dt_ok}`` is replaced by a
+        step that works (0.8 x the limit).
 
     Examples
     --------
@@ -67,7 +68,8 @@ def step_size_message(limit: dict[str, float], hint: str | None = None) -> str:
     'dt = 0.1 s exceeds the RK4 stability limit 0.0104 s of the sti'
     """
     if hint is None:
-        hint = f"pass --dt {0.8 * limit['rk4_dt_max']:.2g} (or --no-dt-check)"
+        hint = "pass --dt {dt_ok} (or --no-dt-check)"
+    hint = hint.replace("{dt_ok}", f"{0.8 * limit['rk4_dt_max']:.2g}")
     return (f"dt = {limit['dt']:g} s exceeds the RK4 stability limit {limit['rk4_dt_max']:.3g} s "
             f"of the stiffest closed-loop mode (|lambda| = {limit['max_abs_eig']:.4g} 1/s at "
             f"t = 0); {hint}")
@@ -107,7 +109,8 @@ def closed_loop_step_limit(sc: Scenario, controller: Any, plant: Any = None) -> 
     """``{"max_abs_eig", "max_real_eig", "rk4_dt_max", "dt", "dt_over_limit"}`` for the
     scenario's closed loop at ``t = 0``."""
     plant = plant if plant is not None else build_plant(sc)
-    snap = snapshot_loop(plant, controller, np.asarray(controller.initial_state()), "t=0")
+    snap = snapshot_loop(plant, controller, np.asarray(controller.initial_state()), "t=0",
+                         margins=False)
     ev = snap.closed_loop_eigs
     stable = ev[ev.real < 0]
     lim = rk4_stability_limit(stable)

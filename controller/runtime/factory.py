@@ -36,6 +36,7 @@ from dataclasses import fields, replace
 from typing import Any
 
 import numpy as np
+from vfa.model.sxlock import sx_locked
 
 from .gains import LawMatrices
 from .law import Law
@@ -77,6 +78,7 @@ def _config(kind, options: dict[str, Any], ref: LawMatrices):
     return replace(cfg, **options) if cfg is not None else kind.config(**options)
 
 
+@sx_locked
 def make_controller(kind: str, design_or_tables: Any, **options: Any) -> Law:
     """Build the law ``kind`` (see the module docstring).
 

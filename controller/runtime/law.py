@@ -51,6 +51,7 @@ import casadi as ca
 import numpy as np
 from vfa.model.fastcall import FastFunction
 from vfa.model.layout import Layout
+from vfa.model.sxlock import SX_LOCK
 
 __all__ = ["Law", "LawSymbols", "RHS_INPUTS", "RHS_OUTPUTS"]
 
@@ -156,7 +157,8 @@ class Law:
     @cached_property
     def digest(self) -> str:
         """sha256 of the serialized ``rhs`` (identifies the law's equations and gains)."""
-        return hashlib.sha256(self.rhs.serialize().encode()).hexdigest()
+        with SX_LOCK:
+            return hashlib.sha256(self.rhs.serialize().encode()).hexdigest()
 
     @property
     def shapes(self) -> dict[str, tuple[int, ...]]:

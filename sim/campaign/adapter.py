@@ -245,8 +245,9 @@ def _simulate(sc: Any, controller: str, backend: str, context: dict) -> Any:
             raise RuntimeError(
                 f"compiled library {lib.shared.name} is not the one the campaign built "
                 f"({want}): the sources or the design changed during the campaign")
-        return simulate(sc, ctrl, backend="compiled", plant=plant, build_dir=build_dir)
-    return simulate(sc, ctrl, plant=plant)
+        return simulate(sc, ctrl, backend="compiled", plant=plant, build_dir=build_dir,
+                        check_dt=False)  # checked up front, or per run above
+    return simulate(sc, ctrl, plant=plant, check_dt=False)
 
 
 def run(scenario: str, params: dict, controller: str, backend: str, context: dict) -> dict:

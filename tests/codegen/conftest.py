@@ -1,6 +1,8 @@
-"""Fixtures of the codegen tests: controllers of the thesis scenarios and their compiled
-libraries, built once per session into the project's ``build/codegen`` (content-hash cached,
-so a second session reuses them)."""
+"""Fixtures of the codegen tests: the fig6-1b laws of every kind (product: one CasADi
+definition, ``vfa.controller.runtime``), their NumPy oracles (``tests/oracles``, same designs
+and options), their closed loops (``vfa.sim.closed_loop``) and the compiled libraries of those
+loops, built once per session into the project's ``build/codegen`` (content-hash cached, so a
+second session reuses them)."""
 
 from __future__ import annotations
 
@@ -32,20 +34,50 @@ def fig6():
 
 
 @pytest.fixture(scope="session")
-def controllers(fig6):
-    """The scenario's Python reference controller of every kind."""
-    from vfa.sim.controllers import build_controller
-
-    sc, _ = fig6
-    return {k: build_controller(sc, k) for k in KINDS}
-
-
-@pytest.fixture(scope="session")
-def libraries(fig6, controllers, build_dir):
-    """Compiled library (controller + closed loop) of every kind for fig6-1b."""
-    from vfa.codegen.run import prepare_library
+def designs(fig6):
+    """The design record every kind uses on fig6-1b (``vfa.sim.controllers.build_design``)."""
+    from vfa.sim.controllers import build_design
 
     sc, _ = fig6
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return {k: prepare_library(sc, c, build_dir) for k, c in controllers.items()}
+        return {k: build_design(sc, k) for k in KINDS}
+
+
+@pytest.fixture(scope="session")
+def controllers(fig6, designs):
+    """The scenario's law of every kind (``vfa.controller.runtime.Law``)."""
+    from vfa.sim.controllers import build_controller
+
+    sc, _ = fig6
+    return {k: build_controller(sc, k, design=designs[k]) for k in KINDS}
+
+
+@pytest.fixture(scope="session")
+def oracle_laws(fig6, designs):
+    """The NumPy oracle of every law: same design, same options (``law_options``)."""
+    from oracles.factory import make_oracle
+    from vfa.sim.controllers import law_options
+
+    sc, _ = fig6
+    return {k: make_oracle(k, designs[k], **law_options(sc, k)) for k in KINDS}
+
+
+@pytest.fixture(scope="session")
+def loops(fig6, controllers):
+    """The closed loop (plant + law, CasADi Functions) of every kind."""
+    from vfa.sim.closed_loop import closed_loop
+
+    _, plant = fig6
+    return {k: closed_loop(plant.model, law) for k, law in controllers.items()}
+
+
+@pytest.fixture(scope="session")
+def libraries(loops, build_dir):
+    """Compiled library (controller unit + closed-loop unit) of every kind for fig6-1b."""
+    from vfa.sim.compiled import loop_library
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return {k: loop_library(cl, build_dir) for k, cl in loops.items()}
+

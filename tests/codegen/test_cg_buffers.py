@@ -135,23 +135,18 @@ N_STEPS = 7
 
 @pytest.fixture(scope="module")
 def run_inputs(fig6, controllers, tmp_path_factory):
-    """``x0, p, r, noise`` of the first 7 steps of fig6-1b (as ``run_compiled`` builds them),
-    so the guarded run fills its whole log."""
-    from vfa.codegen.run import envelope_values, stage_signals
-    from vfa.codegen.symbolic_plant import plant_model, plant_parameters
-    from vfa.model import build_model
-    from vfa.sim.plant import reference_trim
+    """``x0, p, r, noise`` of the first 7 steps of fig6-1b (``vfa.sim.run_inputs``: what both
+    backends feed the closed loop), so the guarded run fills its whole log."""
+    from vfa.sim.run_inputs import run_inputs as prepare
 
     sc, plant = fig6
-    pm = plant_model(sc)
-    r, _, _ = stage_signals(sc, plant, pm, N_STEPS, sc.dt)
-    tp, lin = reference_trim(build_model(sc.plant.variant), sc.plant.eta0_deg)
     out = {}
-    for kind, ctrl in controllers.items():
+    for kind, law in controllers.items():
+        ri = prepare(sc.replace(t_final=N_STEPS * sc.dt), plant, law)
+        assert (ri.n_steps, ri.r.shape[0], ri.noise.shape[0]) == (N_STEPS, 2 * N_STEPS + 1,
+                                                                  N_STEPS + 1)
         path = tmp_path_factory.mktemp("guard") / f"{kind}.npz"
-        np.savez(path, x0=np.concatenate([plant.x0, ctrl.initial_state()]),
-                 p=plant_parameters(pm, sc, tp, lin, envelope_values()), r=r,
-                 noise=np.zeros((N_STEPS + 1, pm.noise_layout.size)))
+        np.savez(path, x0=ri.x0, p=ri.p, r=ri.r, noise=ri.noise)
         out[kind] = path
     return out
 

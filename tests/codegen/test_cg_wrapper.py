@@ -1,5 +1,5 @@
-"""ctypes wrapper: the compiled controller step equals the reference law integrated by RK4;
-instances are independent (interleaved and concurrent runs are bit-identical)."""
+"""ctypes wrapper: the compiled controller step equals the NumPy oracle of the law integrated
+by RK4; instances are independent (interleaved and concurrent runs are bit-identical)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,6 @@ import warnings
 
 import numpy as np
 import pytest
-from vfa.codegen.run import run_compiled
 from vfa.codegen.wrapper import CompiledController
 
 KINDS = ("baseline", "rd1", "rd2", "rd3")
@@ -23,14 +22,15 @@ def _inputs(ctrl, k: int):
 
 
 @pytest.mark.parametrize("kind", KINDS)
-def test_cg_controller_step_is_rk4_of_reference(libraries, controllers, kind):
+def test_cg_controller_step_is_rk4_of_oracle(libraries, controllers, oracle_laws, kind):
     """CompiledController.step: u = output at the step start, xc advanced by one RK4 step
-    with the inputs held; compared with RK4 of the NumPy reference law."""
-    lib, ref = libraries[kind], controllers[kind]
+    with the inputs held; compared with RK4 of the NumPy oracle of the law (an independent
+    implementation of the equations the C was generated from)."""
+    lib, law, ref = libraries[kind], controllers[kind], oracle_laws[kind]
     h = 1e-6  # the observer poles of the designs reach ~1e5 rad/s: RK4 needs h << 2.8e-5
     ctrl = CompiledController(lib.shared, lib.controller_prefix, h=h)
     xc = ref.initial_state()
-    assert np.array_equal(ctrl.xc, xc)
+    assert np.array_equal(ctrl.xc, xc) and np.array_equal(law.xc0, xc)
     worst = 0.0
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -45,10 +45,11 @@ def test_cg_controller_step_is_rk4_of_reference(libraries, controllers, kind):
             worst = max(worst, np.abs(u - u_ref).max() / max(np.abs(u_ref).max(), 1e-12),
                         np.abs(ctrl.xc - xc).max() / max(np.abs(xc).max(), 1e-12))
     assert worst < 1e-10, worst
-    xdot, u = ctrl.rhs(xc, *_inputs(ref, 0))
-    u_ref, xdot_ref = ref.evaluate(0.0, xc, *(v if i < 2 else v[0]
-                                              for i, v in enumerate(_inputs(ref, 0))))
+    y, z, s = _inputs(ref, 0)
+    xdot, u = ctrl.rhs(xc, y, z, s)
+    u_ref, xdot_ref = ref.evaluate(0.0, xc, y, z, s[0])
     assert np.allclose(xdot, xdot_ref, rtol=1e-12, atol=1e-14 * np.abs(xdot_ref).max())
+    assert np.allclose(u, u_ref, rtol=1e-12, atol=1e-14 * max(np.abs(u_ref).max(), 1e-300))
 
 
 def test_cg_two_instances_interleaved_bit_identical(libraries, controllers):
@@ -68,33 +69,24 @@ def test_cg_two_instances_interleaved_bit_identical(libraries, controllers):
 
 
 def test_cg_threads_each_own_instance_bit_identical(fig6, controllers, libraries, build_dir):
-    """Closed-loop runs in several threads (one work struct each) equal a single run."""
+    """Closed-loop runs in several threads (one CompiledClosedLoop, i.e. one work struct,
+    each) equal a single run and the compiled backend's record."""
     from vfa.codegen.wrapper import CompiledClosedLoop
+    from vfa.sim.run_inputs import run_inputs
+    from vfa.sim.simulate import simulate
 
     sc, plant = fig6
-    ctrl = controllers["rd2"]
-    ref = run_compiled(sc, ctrl, plant=plant, t_final=20.0, build_dir=build_dir)
-    lib = libraries["rd2"]
-    # the same inputs through independent CompiledClosedLoop instances, concurrently
-    from vfa.codegen.run import envelope_values, stage_signals
-    from vfa.codegen.symbolic_plant import plant_model, plant_parameters
-    from vfa.model import build_model
-    from vfa.sim.plant import reference_trim
-
+    law = controllers["rd2"]
     sc20 = sc.replace(t_final=20.0)
-    pm = plant_model(sc20)
-    n = int(round(sc20.t_final / sc20.dt))
-    every = int(round(sc20.log_dt / sc20.dt))
-    r, dist, _ = stage_signals(sc20, plant, pm, n, sc20.dt)
-    noise = np.zeros((n + 1, pm.noise_layout.size))
-    tp, lin = reference_trim(build_model("thesis"), sc20.plant.eta0_deg)
-    p = plant_parameters(pm, sc20, tp, lin, envelope_values())
-    x0 = np.concatenate([plant.x0, ctrl.initial_state()])
+    ref = simulate(sc20, law, backend="compiled", plant=plant, build_dir=build_dir)
+    lib = libraries["rd2"]
+    assert ref.extra["library"] == str(lib.shared)
+    ri = run_inputs(sc20, plant, law)  # the same inputs, through independent instances
     results = [None] * 4
 
     def work(i):
         loop = CompiledClosedLoop(lib.shared, lib.closed_loop_prefix)
-        out = loop.run(x0, p, r, noise, sc20.dt, n, every)
+        out = loop.run(ri.x0, ri.p, ri.r, ri.noise, ri.h, ri.n_steps, ri.every)
         results[i] = (out["log"][: out["n_logged"]].copy(), out["x_final"].copy())
 
     threads = [threading.Thread(target=work, args=(i,)) for i in range(4)]
@@ -105,5 +97,5 @@ def test_cg_threads_each_own_instance_bit_identical(fig6, controllers, libraries
     for log, xf in results:
         assert np.array_equal(log, results[0][0])
         assert np.array_equal(xf, results[0][1])
-    n_x = plant.n_x
-    assert np.array_equal(results[0][0][:, :n_x], ref.x)
+    assert np.array_equal(results[0][0][:, : plant.n_x], ref.x)
+    assert np.array_equal(results[0][1][: plant.n_x], ref.x_final)
