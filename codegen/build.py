@@ -30,19 +30,23 @@ Examples
 
 from __future__ import annotations
 
-import hashlib
 import os
 import shutil
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
-import casadi as ca
 from vfa.controller.runtime import Law
 from vfa.model.sxlock import SX_LOCK
 
 from . import cache, toolchain
-from .generate import ClosedLoopUnit, ControllerUnit, build_library_files, write_status_header
+from .generate import (
+    ClosedLoopUnit,
+    ControllerUnit,
+    LoopFunctions,
+    build_library_files,
+    write_status_header,
+)
 
 __all__ = ["BuiltLibrary", "LoopFunctions", "CodegenError", "build_library", "KEEP_BUILDS"]
 
@@ -54,35 +58,6 @@ KEEP_SECONDS = 24 * 3600.0
 
 class CodegenError(RuntimeError):
     """Generated code failed a build or hygiene check."""
-
-
-@dataclass(frozen=True, eq=False)
-class LoopFunctions:
-    """The closed-loop Functions the compiled simulator runs (built by ``vfa.sim``).
-
-    Attributes
-    ----------
-    step : ``(X, r0, rh, r1, n, p, h) -> (X_next, k1)``
-    rhs : ``(X, r, n, p) -> Xdot``
-    log : ``(X, r, n, p) -> sig``
-    env : ``(X, p) -> env``
-    env_offsets : (int, int)
-        Offsets of the lower and upper envelope limits in ``p``.
-    layout : dict
-        JSON-ready layouts of every vector (written next to the sources).
-    """
-
-    step: ca.Function
-    rhs: ca.Function
-    log: ca.Function
-    env: ca.Function
-    env_offsets: tuple[int, int]
-    layout: dict = field(default_factory=dict)
-    digests: dict = field(default_factory=dict)
-
-    def digest_of(self, name: str) -> str:
-        """sha256 of the serialized Function ``name`` (precomputed or computed now)."""
-        return self.digests.get(name) or _digest(getattr(self, name))
 
 
 @dataclass(frozen=True)
@@ -122,10 +97,6 @@ class BuiltLibrary:
     def key(self) -> str:
         """The content-hash cache key."""
         return self.manifest["key"]
-
-
-def _digest(f: ca.Function) -> str:
-    return hashlib.sha256(f.serialize().encode()).hexdigest()
 
 
 def build_inputs(law: Law, loop: LoopFunctions | None) -> dict:
@@ -198,8 +169,7 @@ def _build(tmp: Path, name: str, law: Law, loop: LoopFunctions | None, inputs: d
         cu = ControllerUnit.from_law(cp, law)
         sources = cu.write(src)
         if loop is not None:
-            clu = ClosedLoopUnit.from_functions(clp, law.kind, loop.step, loop.rhs, loop.log,
-                                                loop.env, loop.env_offsets, loop.layout)
+            clu = ClosedLoopUnit.from_functions(clp, law.kind, loop)
             sources += clu.write(src)
     libs = build_library_files(f"vfa_{name}", sources, src, tmp / "lib", tmp / "obj")
     shared = libs["shared"].with_name(f"libvfa_{name}_{key[:12]}.so")

@@ -31,6 +31,7 @@ Examples
 
 from __future__ import annotations
 
+import hashlib
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -160,66 +161,89 @@ class ControllerUnit:
         return {"rhs": self.rhs.n_instructions(), "step": self.step.n_instructions()}
 
 
-@dataclass(frozen=True)
-class ClosedLoopUnit:
-    """A closed loop to generate: ``rhs(X, r, n, p) -> Xdot`` and ``log(X, r, n, p)``."""
+@dataclass(frozen=True, eq=False)
+class LoopFunctions:
+    """The closed-loop Functions the compiled simulator runs (built by ``vfa.sim``).
 
-    prefix: str
-    kind: str
+    Attributes
+    ----------
+    step : ``(X, r0, rh, r1, n, p, h) -> (X_next, k1)``
+    rhs : ``(X, r, n, p) -> Xdot``
+    log : ``(X, r, n, p) -> sig``
+    env : ``(X, p) -> env``
+    env_offsets : (int, int)
+        Offsets of the lower and upper envelope limits in ``p``.
+    layout : dict
+        JSON-ready layouts of every vector (written next to the sources).
+    """
+
+    step: ca.Function
     rhs: ca.Function
     log: ca.Function
-    step: ca.Function
     env: ca.Function
     env_offsets: tuple[int, int]
     layout: dict = field(default_factory=dict)
+    digests: dict = field(default_factory=dict)
+
+    def digest_of(self, name: str) -> str:
+        """sha256 of the serialized Function ``name`` (precomputed or computed now)."""
+        return self.digests.get(name) or hashlib.sha256(
+            getattr(self, name).serialize().encode()).hexdigest()
+
+
+
+@dataclass(frozen=True)
+class ClosedLoopUnit:
+    """A closed loop to generate: its Functions renamed with the unit prefix."""
+
+    prefix: str
+    kind: str
+    fns: LoopFunctions
 
     @staticmethod
-    def from_functions(prefix: str, kind: str, step: ca.Function, rhs: ca.Function,
-                       log: ca.Function, env: ca.Function, env_offsets: tuple[int, int],
-                       layout: dict | None = None) -> ClosedLoopUnit:
-        """Rename the closed loop's Functions with the unit prefix.
-
-        ``env(X, p)`` feeds the driver's envelope check, whose lower and upper limits are
-        ``p[env_offsets[0] + i]`` and ``p[env_offsets[1] + i]``.
-        """
+    def from_functions(prefix: str, kind: str, loop: LoopFunctions) -> ClosedLoopUnit:
+        """The unit of ``loop`` (``env(X, p)`` feeds the driver's envelope check, whose lower
+        and upper limits are ``p[env_offsets[0] + i]`` and ``p[env_offsets[1] + i]``)."""
         def renamed(f: ca.Function, name: str) -> ca.Function:
             return ca.Function(f"{prefix}_{name}", f.sx_in(), f.call(f.sx_in()),
                                f.name_in(), f.name_out())
 
-        return ClosedLoopUnit(prefix=prefix, kind=kind, rhs=renamed(rhs, "rhs"),
-                              log=renamed(log, "log"), step=renamed(step, "step"),
-                              env=renamed(env, "env"), env_offsets=tuple(env_offsets),
-                              layout=dict(layout or {}))
+        fns = LoopFunctions(**{k: renamed(getattr(loop, k), k)
+                               for k in ("step", "rhs", "log", "env")},
+                            env_offsets=tuple(loop.env_offsets), layout=dict(loop.layout),
+                            digests=dict(loop.digests))
+        return ClosedLoopUnit(prefix=prefix, kind=kind, fns=fns)
 
     def sizes(self) -> dict[str, int]:
         """Vector sizes of the C API."""
-        return {"NX": self.rhs.size1_in(0), "NR": self.rhs.size1_in(1),
-                "NN": self.rhs.size1_in(2), "NP": self.rhs.size1_in(3),
-                "NLOG": self.log.size1_out(0), "NENV": self.env.size1_out(0)}
+        f = self.fns
+        return {"NX": f.rhs.size1_in(0), "NR": f.rhs.size1_in(1), "NN": f.rhs.size1_in(2),
+                "NP": f.rhs.size1_in(3), "NLOG": f.log.size1_out(0),
+                "NENV": f.env.size1_out(0)}
 
     def write(self, src: Path) -> list[Path]:
         """Write ``<P>_cg.c/.h``, ``<P>.h``, ``<P>_driver.c`` and ``<P>_layout.json``."""
+        f = self.fns
+        funcs = [f.rhs, f.step, f.log, f.env]
         cg = ca.CodeGenerator(f"{self.prefix}_cg.c", CG_OPTIONS)
-        cg.add(self.rhs)
-        cg.add(self.step)
-        cg.add(self.log)
-        cg.add(self.env)
+        for fn in funcs:
+            cg.add(fn)
         cg.generate(str(src) + "/")
         sizes = self.sizes()
         subs = {"P": self.prefix, "KIND": self.kind, "NZERO": max(sizes["NN"], 1), **sizes,
-                "NENV1": max(sizes["NENV"], 1), "IP_ENV_LO": self.env_offsets[0],
-                "IP_ENV_HI": self.env_offsets[1],
-                **_work_sizes([self.rhs, self.step, self.log, self.env])}
+                "NENV1": max(sizes["NENV"], 1), "IP_ENV_LO": f.env_offsets[0],
+                "IP_ENV_HI": f.env_offsets[1], **_work_sizes(funcs)}
         (src / f"{self.prefix}.h").write_text(T.render(T.CLOSED_LOOP_H, **subs))
         (src / f"{self.prefix}_driver.c").write_text(T.render(T.CLOSED_LOOP_DRIVER_C, **subs))
         (src / f"{self.prefix}_layout.json").write_text(
-            json.dumps({"sizes": sizes, **self.layout}, indent=1, sort_keys=True))
+            json.dumps({"sizes": sizes, **f.layout}, indent=1, sort_keys=True))
         return [src / f"{self.prefix}_cg.c", src / f"{self.prefix}_driver.c"]
 
     def n_instructions(self) -> dict[str, int]:
         """CasADi instruction counts (a flop-count proxy) of rhs and one RK4 step."""
-        return {"rhs": self.rhs.n_instructions(), "step": self.step.n_instructions(),
-                "log": self.log.n_instructions()}
+        f = self.fns
+        return {"rhs": f.rhs.n_instructions(), "step": f.step.n_instructions(),
+                "log": f.log.n_instructions()}
 
 
 def write_status_header(src: Path) -> Path:

@@ -195,14 +195,11 @@ def actuated_plant(Ap: Any, Bp: Any, Cp: Any, Cpz: Any, Dpz: Any | None = None, 
     ``w_<z>``), ``input_names`` (default ``u0..``).
     """
     Ap = as_matrix(Ap, "Ap")
-    n = Ap.shape[0]
-    Bp = as_matrix(Bp, "Bp", (n, None))
-    m = Bp.shape[1]
-    Cp = as_matrix(Cp, "Cp", (None, n))
-    Cpz = as_matrix(Cpz, "Cpz", (None, n))
-    d = Cpz.shape[0]
-    Dpz = np.zeros((d, m)) if Dpz is None else as_matrix(Dpz, "Dpz", (d, m))
+    n, m = Ap.shape[0], np.shape(Bp)[1]
+    d = np.shape(Cpz)[0]
+    Dpz = np.zeros((d, m)) if Dpz is None else Dpz
     A, B, Cz, Dz, B1 = with_actuators(Ap, Bp, Cpz, Dpz, order, **params)
+    Cp = as_matrix(Cp, "Cp", (None, n))
     na = A.shape[0] - n
     Cy = np.hstack([Cp, np.zeros((Cp.shape[0], na))])
     xs = tuple(state_names or (f"x{i}" for i in range(n)))
@@ -214,5 +211,5 @@ def actuated_plant(Ap: Any, Bp: Any, Cp: Any, Cpz: Any, Dpz: Any | None = None, 
                                output_names=ys + tuple(f"w_{z}" for z in zs),
                                name=name or f"plant with {ACTUATOR_ORDERS[order]} actuators")
     if order:  # the uncertainty enters through the plant input and the tracked output's D
-        return Plant(**{**P.__dict__, "B1": np.vstack([B1, Dpz])})
+        return Plant(**{**P.__dict__, "B1": np.vstack([B1, as_matrix(Dpz, "Dpz")])})
     return P

@@ -20,7 +20,8 @@ import threading
 import time
 from pathlib import Path
 
-from vfa.codegen.build import BuiltLibrary, LoopFunctions, build_library
+from vfa.codegen.build import BuiltLibrary, build_library
+from vfa.codegen.generate import LoopFunctions
 from vfa.codegen.wrapper import CompiledClosedLoop
 
 from .closed_loop import ClosedLoop

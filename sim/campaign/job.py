@@ -101,29 +101,30 @@ def resolve_runner(spec: str) -> Callable[..., dict]:
     return getattr(importlib.import_module(mod), fn)
 
 
+def _first_time(job: Job, hook: str) -> bool:
+    """True the first time test fault ``hook`` fires for this (run, controller): a marker
+    file in the campaign's fault directory remembers it across worker processes."""
+    if job.fault_dir is None:
+        raise RuntimeError(f"test fault {hook} needs a fault directory")
+    marker = Path(job.fault_dir) / f"{hook}-{job.run}-{job.controller}"
+    if marker.exists():
+        return False
+    marker.parent.mkdir(parents=True, exist_ok=True)
+    marker.write_text(str(os.getpid()))
+    return True
+
+
 def _apply_faults(job: Job) -> None:
     f = job.faults
     if job.run in f.raise_runs:
         raise RuntimeError(f"test fault: injected exception in run {job.run}")
     if job.run in f.exit_always or (job.run in f.exit_first and job.attempt == 1):
         os._exit(FAULT_EXIT_CODE)
-    if job.run in f.exit_once:
-        if job.fault_dir is None:
-            raise RuntimeError("test fault exit_once needs a fault directory")
-        marker = Path(job.fault_dir) / f"exit_once-{job.run}-{job.controller}"
-        if not marker.exists():
-            marker.parent.mkdir(parents=True, exist_ok=True)
-            marker.write_text(str(os.getpid()))
-            os._exit(FAULT_EXIT_CODE)
-    if job.run in f.hang_once:
-        if job.fault_dir is None:
-            raise RuntimeError("test fault hang_once needs a fault directory")
-        marker = Path(job.fault_dir) / f"hang_once-{job.run}-{job.controller}"
-        if not marker.exists():
-            marker.parent.mkdir(parents=True, exist_ok=True)
-            marker.write_text(str(os.getpid()))
-            while True:
-                time.sleep(0.02)
+    if job.run in f.exit_once and _first_time(job, "exit_once"):
+        os._exit(FAULT_EXIT_CODE)
+    if job.run in f.hang_once and _first_time(job, "hang_once"):
+        while True:
+            time.sleep(0.02)
     if job.run in f.hang:
         while True:
             time.sleep(0.02)

@@ -1,29 +1,4 @@
-"""Baseline observer-based controller (4.7)-(4.8) (also (5.6)/(5.9), (6.51)/(6.52) without
-their adaptive terms).
-
-.. math::
-
-    \\dot w_z = z - z_{cmd},\\qquad
-    \\dot x_m = A x_m + B u_{bl} + B_z z_{cmd} + L (y - C x_m),\\qquad u = u_{bl} = -K x_m
-
-with ``y = [y_p; w_z]`` the thesis' augmented measurement (4.4) (``w_z`` is a controller
-state, see :mod:`.interface`) and ``L`` the record's observer gain (``L_rho`` of (4.28) for
-an rd1 record: the "baseline SPR/LTR controller" of Section 4.2.2; ``L`` of (5.15)/(6.55)
-for rd2/rd3 records). Gains may be scheduled in the measured dihedral.
-
-Examples
---------
->>> import numpy as np
->>> from vfa.controller.runtime.gains import LawMatrices, FixedMatrices
->>> M = LawMatrices(A=np.array([[-1.0, 0.0], [1.0, 0.0]]), B=np.array([[1.0], [0.0]]),
-...                 C=np.eye(2), Bz=np.array([[0.0], [-1.0]]), K=np.array([[1.0, 1.0]]),
-...                 L=np.eye(2), d=1)
->>> c = BaselineController(FixedMatrices(M))
->>> c.n_xc, c.layout["x_m"]
-(3, slice(1, 3, None))
->>> c.derivative(0.0, c.initial_state(), np.array([0.0, 1.0]), np.array([0.0]), 0.0).tolist()
-[1.0, 0.0, 0.0]
-"""
+"""NumPy oracle of the baseline observer-based controller (4.7)-(4.8)."""
 
 from __future__ import annotations
 

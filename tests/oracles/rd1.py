@@ -1,38 +1,5 @@
-"""Relative-degree-one adaptive SPR/LTR controller (4.6)-(4.11), with projection (4.56).
-
-.. math::
-
-    u &= u_{bl} + u_{ad},\\quad u_{bl} = -K x_m &(4.6),(4.7)\\\\
-    \\dot x_m &= A x_m + B u_{bl} + B_z z_{cmd} + L_\\rho (y - C x_m) &(4.8)\\\\
-    u_{ad} &= -u_{bl} + \\Lambda^T u_{bl} - \\Theta^T \\Phi(x_{mp}) &(4.9)\\\\
-    \\dot\\Theta &= \\Gamma_\\theta \\Phi(x_{mp}) e_y^T S_1^T \\mathrm{sign}(\\Lambda^*),\\quad
-    \\dot\\Lambda = -\\Gamma_\\lambda u_{bl} e_y^T S_1^T \\mathrm{sign}(\\Lambda^*) &(4.11)
-
-with :math:`e_y = y - C x_m`, ``y = [y_p; w_z]`` (integral errors are controller states,
-:math:`\\dot w_z = z - z_{cmd}`), :math:`\\Phi(x_{mp}) = x_{mp}` (first ``n_p`` observer
-states; ``regressor="x"`` uses all of ``x_m``), :math:`\\Lambda` the estimate of
-:math:`\\Lambda^{*-1}` (starts at ``I``) and :math:`\\Theta` of :math:`\\Theta^{*}` (starts at 0).
-With projection, :math:`\\dot\\Theta = \\mathrm{Proj}_{\\Gamma}(\\Theta, \\cdot)` column-wise
-(:mod:`.projection`); sigma-modification is available as an option (6.92).
-
-The error model (4.10) and the Lyapunov function of the proof of Lemma 4.1/Theorem 4.1,
-:math:`V = e_x^T P e_x
-+ \\mathrm{tr}(\\tilde\\Lambda^T\\Gamma_\\lambda^{-1}\\tilde\\Lambda|\\Lambda^*|)
-+ \\mathrm{tr}(\\tilde\\Theta^T\\Gamma_\\theta^{-1}\\tilde\\Theta|\\Lambda^*|)`, are checked in
-``tests/controller/test_rt_rd1.py``. With adaptation off and the initial values, ``u = u_bl``:
-the baseline SPR/LTR controller.
-
-Examples
---------
->>> from vfa.controller.plants import thesis_plant_4_43
->>> from vfa.controller.spr import design_spr
->>> d = design_spr(thesis_plant_4_43(), Q=[1, 1, .01, .01, .01], R=10, eps=10,
-...                shift=0.2, pshift=0.0, QI=80, rho=5)
->>> from vfa.controller.runtime import make_controller
->>> c = make_controller("rd1", d)
->>> c.shapes["Theta"], c.shapes["Lambda"], c.n_xc
-((4, 1), (1, 1), 11)
-"""
+"""NumPy oracle of the rd1 law (4.6)-(4.11), projection (4.56): the pre-refactor
+implementation (equations and choices: ``vfa.controller.runtime.rd1``)."""
 
 from __future__ import annotations
 

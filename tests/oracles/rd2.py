@@ -1,53 +1,5 @@
-"""Relative-degree-two adaptive controller (5.5)-(5.11), (5.25).
-
-With :math:`\\pi(s) = a_1^1 s + a_1^0` (``coeffs = (a_1^1, a_1^0)``) and
-:math:`e_y = y - C x_m`, ``y = [y_p; w_z]``:
-
-.. math::
-
-    u &= u_{bl} + u_{ad},\\; u_{bl} = -K x_m, \\;
-    u_{ad} = -u_{bl} + \\pi(s)[\\Omega^T\\bar\\xi] &(5.5)-(5.7)\\\\
-    \\Omega^T &= [\\Lambda^T, \\Psi_1^T, \\Psi_2^T],\\;
-    \\bar\\xi = [\\bar u_{bl}; -x_m; -\\bar x_m] &(5.8)\\\\
-    \\dot x_m &= A x_m + B_2 u_{bl} + B_2\\pi(s)[\\psi_2^{1T}\\bar e_{sy}] + B_z z_{cmd}
-        + L e_y &(5.9)\\\\
-    e_{sy} &= R^{-1} S e_y,\\; \\bar u_{bl} = \\tfrac{1}{\\pi(s)}u_{bl},\\;
-        \\bar x_m = \\tfrac{a_1^1}{\\pi(s)}x_m,\\;
-        \\bar e_{sy} = \\tfrac{a_1^1}{\\pi(s)}e_{sy} &(5.10),(5.11)\\\\
-    \\dot\\Omega &= -\\Gamma_{\\psi_\\lambda}\\bar\\xi e_y^T S_2^T,\\;
-    \\dot\\psi_2^1 = \\Gamma_{\\psi_m}\\bar e_{sy} e_y^T S_2^T &(5.25)
-
-Implementation choices (documented, tested):
-
-- (5.9) prints ``B_2 z_cmd``; it must be ``B_z z_cmd`` (dimension ``d`` command path of
-  (5.3)); we use ``B_z``.
-- The operator :math:`\\pi(s)` acting on a product of an adapted parameter and a filtered
-  signal is realised without differentiating measured signals, by the product rule with
-  the *known* rates: :math:`\\pi(s)[\\Omega^T\\bar\\xi] = a_1^1(\\dot\\Omega^T\\bar\\xi +
-  \\Omega^T\\dot{\\bar\\xi}) + a_1^0\\Omega^T\\bar\\xi`, where :math:`\\dot\\Omega` is the
-  right-hand side (5.25) (after projection / sigma-modification, if enabled) and
-  :math:`\\dot{\\bar\\xi} = [\\dot{\\bar u}_{bl}; -\\dot x_m; -\\dot{\\bar x}_m]` uses the CRM
-  right-hand side :math:`\\dot x_m` itself (which contains :math:`L e_y`). Hence ``u``
-  depends on ``y`` directly: ``feedthrough = True``.
-- :math:`\\bar e_{sy}` is ``p``-dimensional and :math:`\\psi_2^{1T}` is ``m x p`` as printed
-  (its true value is :math:`[\\psi_2^{1*T}, 0]`, (5.21)).
-- :math:`\\bar u_{bl}` and :math:`\\bar x_m`/ :math:`\\bar e_{sy}` use one first-order state per
-  signal entry (``chi_u``, ``chi_x``, ``chi_e``; ``\\bar x_m = a_1^1 chi_x``).
-
-The error model (5.23)/(5.24), :math:`\\dot e_{mx} = A^*_{L^*}e_{mx} + B_2^{1*}(\\Lambda^*
-\\tilde\\Omega^T\\bar\\xi - \\tilde\\psi_2^{1T}\\bar e_{sy})`, :math:`e_y = C e_{mx}` with
-:math:`e_{mx} = e_x - B_2 a_1^1(\\Lambda^*\\tilde\\Omega^T\\bar\\xi
-- \\tilde\\psi_2^{1T}\\bar e_{sy} - \\Lambda^*\\bar\\Psi_1^{*T} x_m)` (Lemma 3.3, (3.18); the
-thesis only writes :math:`e_x + B_2[\\cdot]`; the :math:`\\bar\\Psi_1^*` term is there because it
-enters (5.22) through :math:`B_2^{1*}` directly, not through :math:`B_2\\pi(s)`), is verified
-on closed-loop trajectories in ``tests/controller/test_rt_rd2.py``.
-
-Examples
---------
->>> from vfa.controller.runtime.rd2 import RD2Controller
->>> RD2Controller.parameter_components
-('Omega', 'psi')
-"""
+"""NumPy oracle of the rd2 law (5.5)-(5.11), (5.25): the pre-refactor implementation
+(equations and choices: ``vfa.controller.runtime.rd2``)."""
 
 from __future__ import annotations
 
