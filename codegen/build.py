@@ -171,7 +171,15 @@ def _build(tmp: Path, name: str, law: Law, loop: LoopFunctions | None, inputs: d
         if loop is not None:
             clu = ClosedLoopUnit.from_functions(clp, law.kind, loop)
             sources += clu.write(src)
-    libs = build_library_files(f"vfa_{name}", sources, src, tmp / "lib", tmp / "obj")
+    extra = toolchain.sim_cflags() if loop is not None else ()
+    try:
+        libs = build_library_files(f"vfa_{name}", sources, src, tmp / "lib", tmp / "obj", extra)
+    except toolchain.ToolchainError:
+        if not extra:
+            raise
+        # a compiler without -march=x86-64-v3 (gcc < 11): the portable flags, same results
+        shutil.rmtree(tmp / "obj", ignore_errors=True)
+        libs = build_library_files(f"vfa_{name}", sources, src, tmp / "lib", tmp / "obj")
     shared = libs["shared"].with_name(f"libvfa_{name}_{key[:12]}.so")
     libs["shared"].rename(shared)
     bad = [v for lib in (libs["static"], shared) for v in toolchain.hygiene_violations(lib)]

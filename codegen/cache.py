@@ -53,7 +53,7 @@ def build_key(inputs: dict) -> str:
     """The cache key of a build: hash of ``inputs`` + code + CasADi version + flags."""
     return toolchain.content_hash({
         "inputs": inputs, "code": source_hash(), "casadi": ca.__version__,
-        "cflags": list(toolchain.CFLAGS),
+        "cflags": list(toolchain.CFLAGS), "sim_cflags": list(toolchain.sim_cflags()),
     })
 
 

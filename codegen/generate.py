@@ -254,11 +254,13 @@ def write_status_header(src: Path) -> Path:
 
 
 def build_library_files(name: str, sources: Sequence[Path], src_dir: Path, lib_dir: Path,
-                  obj_dir: Path) -> dict[str, Path]:
-    """Compile ``sources`` into ``lib<name>.a`` and ``lib<name>.so``."""
+                        obj_dir: Path, extra_cflags: Sequence[str] = ()) -> dict[str, Path]:
+    """Compile ``sources`` into ``lib<name>.a`` and ``lib<name>.so`` (``extra_cflags`` after
+    :data:`~vfa.codegen.toolchain.CFLAGS`)."""
     for d in (lib_dir, obj_dir):
         d.mkdir(parents=True, exist_ok=True)
-    objs = toolchain.compile_objects(sources, obj_dir, include_dirs=[src_dir])
+    objs = toolchain.compile_objects(sources, obj_dir, include_dirs=[src_dir],
+                                     extra=extra_cflags)
     return {
         "static": toolchain.archive(objs, lib_dir / f"lib{name}.a"),
         "shared": toolchain.link_shared(objs, lib_dir / f"lib{name}.so"),

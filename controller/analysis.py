@@ -6,7 +6,9 @@
   ``Theta(t)`` ("snapshot", Section 4.3.1 / Fig. 4-6);
 - :func:`snapshot` - closed-loop eigenvalues and input-loop margins of a linear plant
   with a frozen controller;
-- :func:`gang_of_six` - max singular values of the six closed-loop maps (Fig. 4-9);
+- :func:`state_feedback_controller` - the LQR ``u = -K x`` as a static controller;
+- the gang of six of Fig. 4-9: :mod:`vfa.controller.gang_of_six` (python-control, kept
+  out of this module so the run-time path does not import it);
 - :func:`spr_frequency_check` - SPR necessary condition in frequency:
   ``G(jw) + G(jw)^H > 0`` (SISO: phase within +-90 deg, Figs. 4-2, 4-3).
 
@@ -36,7 +38,7 @@ __all__ = [
     "frozen_adaptive_controller",
     "SnapshotResult",
     "snapshot",
-    "gang_of_six",
+    "state_feedback_controller",
     "SPRFrequencyCheck",
     "spr_frequency_check",
 ]
@@ -136,24 +138,18 @@ def _fr(A, B, C, D, w):
     return C @ np.linalg.solve(1j * w * np.eye(A.shape[0]) - A, B) + D
 
 
-def gang_of_six(Ap, Bp, Cp, ctrl: ControllerSS, omega: np.ndarray) -> dict[str, np.ndarray]:
-    """Max singular value over ``omega`` of the six maps with ``Pl = Cp (sI-Ap)^-1 Bp`` and
-    the (negative-feedback) controller ``Kc = -(C_k (sI - A_k)^-1 B_k + D_k)``:
-    ``So = (I + Pl Kc)^-1``, ``To = Pl Kc So``, ``PSi = Pl (I + Kc Pl)^-1``,
-    ``CSo = Kc So``, ``Si = (I + Kc Pl)^-1``, ``Ti = Kc Pl Si``; also ``Lu = Kc Pl``."""
-    names = ("So", "To", "PSi", "CSo", "Si", "Ti", "Lu")
-    out = {k: np.empty(len(omega)) for k in names}
-    p, m = Cp.shape[0], Bp.shape[1]
-    for i, w in enumerate(omega):
-        Pl = _fr(Ap, Bp, Cp, np.zeros((p, m)), w)
-        Kc = -_fr(ctrl.A, ctrl.B, ctrl.C, ctrl.D, w)
-        So = np.linalg.inv(np.eye(p) + Pl @ Kc)
-        Si = np.linalg.inv(np.eye(m) + Kc @ Pl)
-        mats = {"So": So, "To": Pl @ Kc @ So, "PSi": Pl @ Si, "CSo": Kc @ So, "Si": Si,
-                "Ti": Kc @ Pl @ Si, "Lu": Kc @ Pl}
-        for k in names:
-            out[k][i] = np.linalg.svd(mats[k], compute_uv=False)[0]
-    return out
+def state_feedback_controller(K) -> ControllerSS:
+    """The LQR ``u = -K x`` as a static controller (no states) on the measurement
+    ``y = x`` (plant ``C = I``): the reference loop of Figs. 4-4 and 4-9.
+
+    Examples
+    --------
+    >>> state_feedback_controller([[1.0, 2.0]]).D.tolist()
+    [[-1.0, -2.0]]
+    """
+    K = np.atleast_2d(np.asarray(K, dtype=float))
+    m, n = K.shape
+    return ControllerSS(np.zeros((0, 0)), np.zeros((0, n)), np.zeros((m, 0)), -K)
 
 
 @dataclass(frozen=True, eq=False)

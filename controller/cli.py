@@ -14,7 +14,9 @@
     does not use is refused (``vfa design: error: design rd2 does not use parameter 'rho'
     (it is an rd1 parameter); rd2 accepts: ...``, exit 2): nothing is silently ignored.
     OUT.json is the design record's ``to_dict()`` plus ``meta`` (config, code version,
-    content hash of the record).
+    content hash of the record). On success it prints a one-screen summary
+    (:mod:`~vfa.controller.design_summary`: certified, eps, margins at the plant input,
+    fastest observer pole; ``--quiet`` omits it).
 
 ``vfa tables --grid GRID.json --out DIR``
     rd1, rd2, rd3 at every grid point -> ``DIR/tables.json`` (:mod:`~vfa.controller.tables`),
@@ -43,6 +45,8 @@ from typing import Any
 
 import numpy as np
 
+from .design_summary import design_summary
+from .designs import design_from_dict
 from .errors import DesignError, PlantError
 from .plant import Plant, to_jsonable
 from .tables import code_version, content_hash, write_json_atomic, write_tables
@@ -144,6 +148,8 @@ def _cmd_design(args: argparse.Namespace) -> int:
     doc = run_design(args.method, plant, params)
     doc["meta"]["config"]["plant"] = str(args.plant)
     write_json_atomic(args.out, doc)
+    if not args.quiet:
+        print("\n".join([*design_summary(design_from_dict(doc)), f"wrote {args.out}"]))
     return 0
 
 
@@ -164,6 +170,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--param", action="append", metavar="NAME=VALUE",
                    help="design parameter (repeatable): " + ", ".join(PARAM_NAMES))
     p.add_argument("--out", required=True, help="OUT.json")
+    p.add_argument("--quiet", action="store_true",
+                   help="no summary (certificates, eps, margins, fastest observer pole)")
     p.set_defaults(func=_cmd_design)
     t = subparsers.add_parser("tables", help="rd1/rd2/rd3 gain tables over the trim grid")
     t.add_argument("--grid", default="out/trim_grid.json", help="trim_grid.json")

@@ -28,10 +28,12 @@ Examples
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
-from scipy.optimize import minimize_scalar
+from scipy.linalg import rsf2csf, schur, solve_triangular
+from scipy.optimize import brentq, minimize_scalar
 
 from .plant import from_jsonable_float, to_jsonable
 
@@ -45,7 +47,177 @@ __all__ = [
     "return_difference_margins",
     "input_loop_margins",
     "default_omega",
+    "freqresp_dense",
+    "SchurCascade",
+    "cascade_blocks",
 ]
+
+#: Rows of a diagonal block of the blocked back-substitution (:func:`_solve_shifted`; the
+#: updates above a block are one matrix product; 64 measured best for n = 80..1280 here).
+_BLOCK = 64
+#: Complex right-hand-side entries per frequency chunk of :meth:`LoopGain.freqresp`.
+_CHUNK = 2 ** 22
+#: Smallest diagonal block kept separate by :func:`cascade_blocks` (smaller ones merge).
+_MIN_CASCADE = 32
+
+
+def cascade_blocks(A: np.ndarray, min_size: int = _MIN_CASCADE) -> list[tuple[int, int]]:
+    """Diagonal blocks ``[(i0, i1), ...]`` of a block lower triangular ``A`` (exact zeros
+    above them), neighbours merged until each has ``min_size`` rows (the last may be
+    smaller only when it is the only one).
+
+    The observer loop (C.48) ``[[A, 0], [L C, A - BK - LC]]`` splits at ``n``: its two
+    blocks are factorised apart, which is 4x cheaper than one ``2n`` Schur form and keeps
+    the plant block's rounding at the scale of ``A`` instead of the (often 1e4 times
+    larger) observer block's.
+
+    Examples
+    --------
+    >>> F = np.ones((40, 40))
+    >>> A = np.block([[F, np.zeros((40, 40))], [F, F]])
+    >>> cascade_blocks(A) == [(0, 40), (40, 80)], cascade_blocks(A, min_size=50) == [(0, 80)]
+    (True, True)
+    """
+    n = A.shape[0]
+    if n == 0:
+        return []
+    nz = A != 0
+    last = np.where(nz.any(axis=1), n - 1 - np.argmax(nz[:, ::-1], axis=1), -1)
+    reach = np.maximum.accumulate(last)
+    cuts = [k for k in range(1, n) if reach[k - 1] < k]
+    edges = [0]
+    for k in cuts:
+        if k - edges[-1] >= min_size:
+            edges.append(k)
+    if n - edges[-1] < min_size and len(edges) > 1:
+        edges.pop()
+    edges.append(n)
+    return list(zip(edges[:-1], edges[1:], strict=False))
+
+
+def _solve_shifted(T: np.ndarray, X: np.ndarray, s: np.ndarray) -> None:
+    """In place: ``X[:, k, :] <- (s_k I - T)^-1 X[:, k, :]`` for an upper triangular ``T``
+    and ``X`` of shape ``(n, len(s), m)``.
+
+    A few points: one LAPACK triangular solve each. Many: blocked back-substitution on all
+    points at once - inside a diagonal block of :data:`_BLOCK` rows one row at a time
+    (vectorised over the points), above the block one matrix product.
+    """
+    n, nf, m = X.shape
+    if nf <= 4:
+        for k, sk in enumerate(s):
+            M = -T
+            M.flat[:: n + 1] += sk
+            X[:, k, :] = solve_triangular(M, X[:, k, :], check_finite=False)
+        return
+    X2 = X.reshape(n, nf * m)
+    inv = 1.0 / (s[None, :] - np.diag(T)[:, None])
+    for i1 in range(n, 0, -_BLOCK):
+        i0 = max(0, i1 - _BLOCK)
+        for i in range(i1 - 1, i0 - 1, -1):
+            if i + 1 < i1:
+                X2[i] += T[i, i + 1:i1] @ X2[i + 1:i1]
+            X[i] *= inv[i][:, None]
+        if i0:
+            X2[:i0] += T[:i0, i0:i1] @ X2[i0:i1]
+
+
+@dataclass(frozen=True)
+class SchurCascade:
+    """Solves ``(sI - A) X = R`` for many points ``s`` after one factorisation of ``A``.
+
+    Per diagonal block ``j`` of a block lower triangular ``A`` (:func:`cascade_blocks`; a
+    general ``A`` is one block): ``A_jj = Z_j T_j Z_j^H``, the complex Schur form (``T_j``
+    upper triangular). A solve is block forward substitution in the original coordinates,
+    ``X_j = Z_j (sI - T_j)^-1 Z_j^H (R_j + sum_(i<j) A_ji X_i)``, ``O(n^2 m)`` per point;
+    :meth:`transfer` adds one step of iterative refinement (residual with ``A`` itself).
+    """
+
+    A: np.ndarray
+    blocks: tuple[tuple[int, int], ...]
+    T: tuple[np.ndarray, ...]
+    Z: tuple[np.ndarray, ...]
+
+    @classmethod
+    def of(cls, A: np.ndarray) -> SchurCascade:
+        """Factorise ``A``: the real Schur form of each block (LAPACK ``dgees``) made
+        complex-triangular by :func:`scipy.linalg.rsf2csf` (about 2.5x cheaper than
+        ``zgees`` and as backward stable)."""
+        blocks = tuple(cascade_blocks(A))
+        Ts, Zs = [], []
+        for i0, i1 in blocks:
+            T, Z = schur(A[i0:i1, i0:i1], output="real")
+            T, Z = rsf2csf(T, Z, check_finite=False)
+            Ts.append(T)
+            Zs.append(Z)
+        return cls(A, blocks, tuple(Ts), tuple(Zs))
+
+    def solve(self, R: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """``X[:, k, :] = (s_k I - A)^-1 R[:, k, :]`` for ``R`` of shape ``(n, len(s), m)``."""
+        n, nf, m = R.shape
+        X = np.empty((n, nf, m), dtype=complex)
+        X2 = X.reshape(n, nf * m)
+        R2 = R.reshape(n, nf * m)
+        for (j0, j1), T, Z in zip(self.blocks, self.T, self.Z, strict=True):
+            rhs = R2[j0:j1].astype(complex)
+            if j0:
+                rhs += self.A[j0:j1, :j0] @ X2[:j0]
+            Y = (Z.conj().T @ rhs).reshape(j1 - j0, nf, m)
+            _solve_shifted(T, Y, s)
+            X2[j0:j1] = Z @ Y.reshape(j1 - j0, nf * m)
+        return X
+
+    def transfer(self, B: np.ndarray, C: np.ndarray, s: np.ndarray,
+                 refine: bool = True) -> np.ndarray:
+        """``C (s_k I - A)^-1 B`` stacked ``(len(s), p, m)``.
+
+        ``refine``: one step of fixed-precision iterative refinement, the residual
+        ``B - (s I - A) X`` formed with ``A`` itself. It brings the Schur solve's error at
+        ill-conditioned points (lightly damped modes, ``cond ~ 1e9``: 4e-9 relative
+        without, measured) down to that of a dense LU solve (5e-11), for about 5x the
+        ``O(n^2 m)`` work per point.
+        """
+        s = np.asarray(s, dtype=complex)
+        n, m = B.shape
+        out = np.zeros((len(s), C.shape[0], m), dtype=complex)
+        if n == 0 or len(s) == 0:
+            return out
+        step = max(1, _CHUNK // (n * m))
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            for k0 in range(0, len(s), step):
+                sk = s[k0:k0 + step]
+                nf = len(sk)
+                Rb = np.broadcast_to(B[:, None, :], (n, nf, m))
+                X = self.solve(Rb, sk)
+                X2 = X.reshape(n, nf * m)
+                if refine:
+                    res = Rb - sk[None, :, None] * X + (self.A @ X2).reshape(n, nf, m)
+                    X += self.solve(res, sk)
+                out[k0:k0 + nf] = (C @ X2).reshape(-1, nf, m).transpose(1, 0, 2)
+        return out
+
+
+def freqresp_dense(loop: LoopGain, omega: np.ndarray) -> np.ndarray:
+    """``L(j omega)`` by one dense complex solve per frequency (the reference the Schur
+    path of :meth:`LoopGain.freqresp` replaced; kept for tests and ``make bench``).
+
+    Examples
+    --------
+    >>> lg = lqr_loop(np.array([[-1.0]]), np.array([[1.0]]), np.array([[1.0]]))
+    >>> w = np.array([0.5, 2.0])
+    >>> bool(np.allclose(freqresp_dense(lg, w), lg.freqresp(w), rtol=1e-14))
+    True
+    """
+    omega = np.atleast_1d(np.asarray(omega, dtype=float))
+    n = loop.A.shape[0]
+    out = np.empty((len(omega), loop.C.shape[0], loop.B.shape[1]), dtype=complex)
+    eye = np.eye(n)
+    for k0 in range(0, len(omega), 512):
+        w = omega[k0:k0 + 512]
+        M = 1j * w[:, None, None] * eye[None] - loop.A[None]
+        X = np.linalg.solve(M, np.broadcast_to(loop.B, (len(w),) + loop.B.shape))
+        out[k0:k0 + 512] = loop.C[None] @ X + loop.D[None]
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -57,18 +229,25 @@ class LoopGain:
     C: np.ndarray
     D: np.ndarray
 
+    @cached_property
+    def factors(self) -> SchurCascade:
+        """The Schur factorisation behind :meth:`freqresp` (computed once per loop)."""
+        return SchurCascade.of(self.A)
+
     def freqresp(self, omega: np.ndarray) -> np.ndarray:
-        """``L(j omega)`` stacked, shape ``(len(omega), m, m)`` (batched solves)."""
+        """``L(j omega)`` stacked, shape ``(len(omega), m, m)``.
+
+        One Schur factorisation (:attr:`factors`, cached; the two blocks of an observer
+        loop apart) and per frequency triangular solves (:class:`SchurCascade`). Agrees
+        with the dense solve of :func:`freqresp_dense` to rounding: both are backward
+        stable, their forward errors are ``~1e-16 cond(j omega I - A)``.
+        """
+        return self._response(omega, refine=True)
+
+    def _response(self, omega: np.ndarray, refine: bool) -> np.ndarray:
         omega = np.atleast_1d(np.asarray(omega, dtype=float))
-        n = self.A.shape[0]
-        out = np.empty((len(omega), self.C.shape[0], self.B.shape[1]), dtype=complex)
-        eye = np.eye(n)
-        for k0 in range(0, len(omega), 512):
-            w = omega[k0:k0 + 512]
-            M = 1j * w[:, None, None] * eye[None] - self.A[None]
-            X = np.linalg.solve(M, np.broadcast_to(self.B, (len(w),) + self.B.shape))
-            out[k0:k0 + 512] = self.C[None] @ X + self.D[None]
-        return out
+        G = self.factors.transfer(self.B, self.C, 1j * omega, refine=refine)
+        return G + self.D[None]
 
     def poles(self) -> np.ndarray:
         """Eigenvalues of ``A``."""
@@ -158,13 +337,20 @@ def _smin_stack(X: np.ndarray) -> np.ndarray:
     return np.linalg.svd(X, compute_uv=False)[:, -1]
 
 
-def _grid_S(loop: LoopGain, omega: np.ndarray) -> np.ndarray:
-    Lw = loop.freqresp(omega)
+def _grid_response(loop: LoopGain, omega: np.ndarray) -> np.ndarray:
+    """``L(j omega)`` on a search grid: the Schur solve without refinement (its values only
+    place the minima and crossings; every reported number is a refined point value) unless
+    a subclass has its own :meth:`LoopGain.freqresp`."""
+    if type(loop).freqresp is LoopGain.freqresp:
+        return loop._response(omega, refine=False)
+    return loop.freqresp(omega)
+
+
+def _grid_S(Lw: np.ndarray) -> np.ndarray:
     return _smin_stack(np.eye(Lw.shape[1])[None] + Lw)
 
 
-def _grid_T(loop: LoopGain, omega: np.ndarray) -> np.ndarray:
-    Lw = loop.freqresp(omega)
+def _grid_T(Lw: np.ndarray, omega: np.ndarray) -> np.ndarray:
     m = Lw.shape[1]
     # sigma_min(I + L^-1) = sigma_min(L^-1 (L + I)); singular L -> treat as +inf
     out = np.full(len(omega), np.inf)
@@ -178,7 +364,8 @@ def _min_over_omega(f, omega: np.ndarray, grid=None) -> tuple[float, float]:
     vals = np.array([f(w) for w in omega]) if grid is None else grid
     i = int(np.nanargmin(vals))
     lo, hi = np.log(omega[max(i - 1, 0)]), np.log(omega[min(i + 1, len(omega) - 1)])
-    best_w, best = float(omega[i]), float(vals[i])
+    best_w, best = float(omega[i]), (float(f(float(omega[i]))) if grid is not None
+                                     else float(vals[i]))
     if hi > lo:
         res = minimize_scalar(lambda lw: f(float(np.exp(lw))), bounds=(lo, hi), method="bounded",
                               options={"xatol": 1e-8})
@@ -213,27 +400,44 @@ class ClassicalMargins:
                    from_jsonable_float(d.get("w_pc"), np.nan), d.get("method", "siso"))
 
 
-def _siso_margins(loop: LoopGain, omega: np.ndarray) -> ClassicalMargins:
-    """Crossovers of a SISO loop from its frequency response on ``omega``, refined by
-    Brent's method in log-frequency. Phase crossovers: ``Im L = 0`` with ``Re L < 0``
-    (also at ``omega = 0`` when ``L(0)`` is finite, real and negative)."""
-    from scipy.optimize import brentq
+def _crossing(fun, lw: np.ndarray, i: int) -> float | None:
+    """Root of ``fun`` (log-frequency) in the grid interval ``[lw[i], lw[i+1]]`` where the
+    search grid changed sign. The grid and the refined point values differ by rounding: when
+    the point values do not bracket there (a sign decided by ~1e-10 at a grid point), the
+    interval is widened by one grid point on either side; no bracket -> None."""
+    last = len(lw) - 1
+    for a, b in ((i, i + 1), (max(i - 1, 0), i + 1), (i, min(i + 2, last))):
+        try:
+            return brentq(fun, lw[a], lw[b], xtol=1e-13)
+        except ValueError:
+            continue
+    return None
 
+
+def _siso_margins(loop: LoopGain, omega: np.ndarray,
+                  grid: np.ndarray | None = None) -> ClassicalMargins:
+    """Crossovers of a SISO loop from its frequency response on ``omega`` (``grid``, when
+    given: that response, shape ``(len(omega),)``), refined by Brent's method in
+    log-frequency. Phase crossovers: ``Im L = 0`` with ``Re L < 0`` (also at ``omega = 0``
+    when ``L(0)`` is finite, real and negative)."""
     def Lj(w: float) -> complex:
         return complex(loop.freqresp(np.array([w]))[0, 0, 0])
 
     omega = np.asarray(omega, dtype=float)
-    Lw = loop.freqresp(omega)[:, 0, 0]
+    Lw = _grid_response(loop, omega)[:, 0, 0] if grid is None else grid
     lw = np.log(omega)
     mag = np.log(np.abs(Lw) + 1e-300)
     gcs: list[float] = []
     for i in np.nonzero(np.sign(mag[:-1]) != np.sign(mag[1:]))[0]:
-        gcs.append(float(np.exp(brentq(lambda x: np.log(abs(Lj(np.exp(x))) + 1e-300),
-                                       lw[i], lw[i + 1], xtol=1e-13))))
+        x = _crossing(lambda x: np.log(abs(Lj(np.exp(x))) + 1e-300), lw, int(i))
+        if x is not None:
+            gcs.append(float(np.exp(x)))
     pcs: list[tuple[float, float]] = []
     im = Lw.imag
     for i in np.nonzero(np.sign(im[:-1]) != np.sign(im[1:]))[0]:
-        x = brentq(lambda x: Lj(np.exp(x)).imag, lw[i], lw[i + 1], xtol=1e-13)
+        x = _crossing(lambda x: Lj(np.exp(x)).imag, lw, int(i))
+        if x is None:
+            continue
         val = Lj(float(np.exp(x)))
         if val.real < 0:
             pcs.append((float(np.exp(x)), -1.0 / val.real))
@@ -261,17 +465,42 @@ def _siso_margins(loop: LoopGain, omega: np.ndarray) -> ClassicalMargins:
 
 def classical_margins(loop: LoopGain, omega: np.ndarray | None = None) -> ClassicalMargins:
     """Classical gain/phase margins (SISO) or loop-at-a-time worst case (MIMO)."""
-    m = loop.B.shape[1]
     if omega is None:
         omega = default_omega(loop)
+    return _classical(loop, omega, None)
+
+
+def _channel_grid(Lw: np.ndarray, i: int) -> np.ndarray:
+    """Loop-at-a-time response of input ``i`` with the others closed, from the full loop's
+    ``L(j omega)`` (``L_ii - L_io (I + L_oo)^-1 L_oi``, the state-space loop of
+    :func:`classical_margins` for ``D = 0``): the search grid without one more Schur form."""
+    m = Lw.shape[1]
+    o = [j for j in range(m) if j != i]
+    Loo = np.eye(m - 1)[None] + Lw[:, o][:, :, o]
+    X = np.linalg.solve(Loo, Lw[:, o][:, :, [i]])
+    return Lw[:, i, i] - (Lw[:, [i]][:, :, o] @ X)[:, 0, 0]
+
+
+def _classical(loop: LoopGain, omega: np.ndarray, Lw: np.ndarray | None) -> ClassicalMargins:
+    """:func:`classical_margins` on ``omega``; ``Lw``: the loop's grid response if known."""
+    m = loop.B.shape[1]
     if m == 1:
-        return _siso_margins(loop, omega)
+        return _siso_margins(loop, omega, None if Lw is None else Lw[:, 0, 0])
+    shared = not np.any(loop.D) and type(loop).freqresp is LoopGain.freqresp
+    if shared and Lw is None:
+        Lw = _grid_response(loop, omega)
     worst: ClassicalMargins | None = None
     for i in range(m):
         others = [j for j in range(m) if j != i]
         Ai = loop.A - loop.B[:, others] @ loop.C[others, :]
         li = LoopGain(Ai, loop.B[:, [i]], loop.C[[i], :], np.zeros((1, 1)))
-        cm = _siso_margins(li, omega)
+        grid = None
+        if shared:
+            with np.errstate(all="ignore"):
+                grid = _channel_grid(Lw, i)
+            if not np.all(np.isfinite(grid)):
+                grid = None
+        cm = _siso_margins(li, omega, grid)
         if worst is None:
             worst = cm
         else:
@@ -333,8 +562,13 @@ def return_difference_margins(loop: LoopGain, omega: np.ndarray | None = None) -
     """Return-difference margins (module docstring); classical left empty."""
     if omega is None:
         omega = default_omega(loop)
-    rS, wS = _min_over_omega(lambda w: _smin_S(loop, w), omega, _grid_S(loop, omega))
-    rT, wT = _min_over_omega(lambda w: _smin_T(loop, w), omega, _grid_T(loop, omega))
+    return _return_difference(loop, omega, _grid_response(loop, omega))
+
+
+def _return_difference(loop: LoopGain, omega: np.ndarray, Lw: np.ndarray) -> LoopMargins:
+    """:func:`return_difference_margins` on ``omega`` with the grid response ``Lw``."""
+    rS, wS = _min_over_omega(lambda w: _smin_S(loop, w), omega, _grid_S(Lw))
+    rT, wT = _min_over_omega(lambda w: _smin_T(loop, w), omega, _grid_T(Lw, omega))
     lo = 20 * np.log10(1 - rT) if rT < 1 else -np.inf
     hi = -20 * np.log10(1 - rS) if rS < 1 else np.inf
     return LoopMargins(rS, rT, wS, wT, (float(lo), float(hi)), _pm(min(rS, rT)), _pm(rS), _pm(rT))
@@ -344,6 +578,7 @@ def input_loop_margins(loop: LoopGain, omega: np.ndarray | None = None) -> LoopM
     """Return-difference and classical margins of ``loop``."""
     if omega is None:
         omega = default_omega(loop)
-    rd = return_difference_margins(loop, omega)
+    Lw = _grid_response(loop, omega)
+    rd = _return_difference(loop, omega, Lw)
     return LoopMargins(rd.r_S, rd.r_T, rd.w_S, rd.w_T, rd.gm_db, rd.pm_deg, rd.pm_S_deg,
-                       rd.pm_T_deg, classical_margins(loop, omega))
+                       rd.pm_T_deg, _classical(loop, omega, Lw))

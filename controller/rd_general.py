@@ -115,6 +115,7 @@ __all__ = [
     "RdDesign",
     "design_rd",
     "RD_PARAMS",
+    "true_error_model_spr",
 ]
 
 #: A bound above this is "unusable" (L would be ~1e6 times B S: numerically meaningless).
@@ -1029,3 +1030,58 @@ def _rd_record(plant: Plant, r: int, name: str | None, coeffs: np.ndarray, K: np
 RD_PARAMS: tuple[str, ...] = tuple(
     k for k, v in inspect.signature(design_rd).parameters.items()
     if v.kind is inspect.Parameter.KEYWORD_ONLY and k not in ("eps_bound_fn", "name"))
+
+
+
+def true_error_model_spr(design: RdDesign, A_star: Any,
+                         omegas: Any = None) -> dict[str, float]:
+    """Measure the SPR property Lemma 6.6 (and its chapter-7 analogue) needs for a *true*
+    plant: :math:`\\bar W^{1*}(s) = SC(sI - A^* + L^*C)^{-1}\\bar B^{1*}` with
+    :math:`L^* = \\bar B^{1*}R^{-1}(\\varepsilon)S` (6.55)/(6.87) and
+    :math:`\\bar B^{1*} = [\\pi^{r-1}(A^*)B_r, B_{s1}]` (6.69)/(7.2), with ``S``, ``R^-1``,
+    ``B_s1`` of the design.
+
+    The design certifies this for the nominal plant only when no bound function is given
+    (``design_rd`` for ``r >= 4``, or whenever (6.56) is unusable: the smallest certifiable
+    eps times a margin); the thesis takes :math:`\\varepsilon > \\bar\\varepsilon` of (6.56)
+    so that it holds for every plant of the uncertainty class. A measurement on a frequency
+    grid, not a certificate.
+
+    Parameters
+    ----------
+    design : RdDesign
+        The design (``design.plant.B`` is :math:`B_r`).
+    A_star : array_like
+        True state matrix, e.g. :math:`A + B_1\\Theta^{*T}`. :math:`\\Lambda^*` does not
+        enter :math:`\\bar W^{1*}` (it multiplies the parameter errors in (6.78)).
+    omegas : array_like, optional
+        Frequencies in rad/s (default ``logspace(-3, 3, 2000)``).
+
+    Returns
+    -------
+    dict
+        ``max_re_eig`` (largest real part of :math:`A^* - L^*C`), ``min_herm`` (smallest
+        eigenvalue of :math:`\\bar W^{1*} + \\bar W^{1*H}` on the grid), ``omega_min``
+        (where) and ``spr`` (``max_re_eig < 0`` and ``min_herm > 0``).
+
+    Examples
+    --------
+    >>> from vfa.controller.plant_families import actuated_family
+    >>> d = design_rd(actuated_family(2, seed=2), 3)
+    >>> true_error_model_spr(d, d.plant.A)["spr"]
+    True
+    """
+    P = design.plant
+    A_s = np.asarray(A_star, dtype=float)
+    w = np.logspace(-3, 3, 2000) if omegas is None else np.asarray(omegas, dtype=float)
+    B1s = input_paths(A_s, P.B, design.coeffs)[0]
+    Bbar = np.hstack([B1s, design.B_s1]) if design.B_s1.size else B1s
+    Acl = A_s - Bbar @ design.Rinv @ design.S @ P.C
+    Cb = design.S @ P.C
+    eye = np.eye(P.n)
+    herm = np.array([np.linalg.eigvalsh(G + G.conj().T).min() for G in
+                     (Cb @ np.linalg.solve(1j * om * eye - Acl, Bbar) for om in w)])
+    k = int(np.argmin(herm))
+    mx = float(np.max(np.linalg.eigvals(Acl).real))
+    return {"max_re_eig": mx, "min_herm": float(herm[k]), "omega_min": float(w[k]),
+            "spr": bool(mx < 0 and herm[k] > 0)}

@@ -1,21 +1,34 @@
 """``make bench``: run every layer's benchmark in one process and print the figures.
 
 Each layer may provide ``bench.py`` with ``run() -> list[tuple[str, float, str]]``
-(name, value, unit). Ratios (compiled vs Python reference) are reported by the layers
-that own both backends, measured in the same run.
+(name, value, unit). Every figure that is a speed comes with a ratio against a baseline
+measured in the same run (the machine is shared: absolute times vary run to run, ratios
+much less). The campaign benchmark (40-run probes with 1 and 2 workers and the 1000-run
+rd3 campaign, ~10 min or more) runs only with ``--campaign`` (``python -m vfa.sim.bench
+--campaign``; the Makefile's ``bench`` target runs without it); the rest ~5 minutes here.
 """
 
 from __future__ import annotations
 
+import argparse
 import importlib
+import time
 
-BENCH_MODULES = ("vfa.model.bench", "vfa.controller.bench",
-                 "vfa.sim.benchmarks", "vfa.sim.campaign.bench")
+BENCH_MODULES = ("vfa.model.bench", "vfa.controller.bench", "vfa.sim.benchmarks")
+#: Behind ``--campaign``.
+CAMPAIGN_MODULES = ("vfa.sim.campaign.bench",)
 
 
-def main() -> None:
-    """Run all available layer benchmarks and print one line per figure."""
-    for name in BENCH_MODULES:
+def main(argv: list[str] | None = None) -> None:
+    """Run the layer benchmarks and print one line per figure (``--campaign``: also the
+    campaign benchmark)."""
+    ap = argparse.ArgumentParser(prog="python -m vfa.sim.bench")
+    ap.add_argument("--campaign", action="store_true",
+                    help="also the campaign benchmark (1000 rd3 runs of 600 s, long)")
+    args = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    names = BENCH_MODULES + (CAMPAIGN_MODULES if args.campaign else ())
+    for name in names:
         try:
             module = importlib.import_module(name)
         except ModuleNotFoundError as exc:
@@ -25,7 +38,10 @@ def main() -> None:
             continue
         print(f"[bench] {name}")
         for label, value, unit in module.run():
-            print(f"  {label:<60s} {value:12.4g} {unit}")
+            print(f"  {label:<60s} {value:12.4g} {unit}", flush=True)
+    # TODO(flex): flex scaling section - call vfa.sim.flex.bench.main() here (import it at the
+    # top of this module once vfa/sim/flex/bench.py exists).
+    print(f"[bench] total wall time {time.perf_counter() - t0:.1f} s")
 
 
 if __name__ == "__main__":

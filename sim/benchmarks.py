@@ -4,8 +4,15 @@ Figures, measured in one run on fig6-1b (CPU time of this process, so other jobs
 machine do not inflate them), per controller kind: cost per simulated second of the Python
 backend (CasADi's virtual machine evaluating the closed loop's ``step``) and of the compiled
 backend (the same Functions as generated C, the loop in C), their ratio, the flops and other
-calls of one closed-loop RK4 step and the achieved arithmetic rate; the 600 s fig6-1b rd3 run
-in C. Speed is reported, never asserted.
+calls of one closed-loop RK4 step and the achieved arithmetic rate, the scalar-FMA bound of
+that step (``flops / (4 flop/cycle x clock)``: two FMA pipes, every mul+add pair fused; the
+clock is /proc/cpuinfo's, no boost) and the measured time over it; the 600 s fig6-1b rd3
+run in C. Start-up of ``vfa sim fig6-1b --controller rd3 --backend compiled --t-final 1``
+(wall time of the whole command, best of 3) with the interpreter's own start-up and the
+import of numpy + scipy.linalg + casadi, and of python-control, measured in the same run
+as baselines; the whole 600 s command. :mod:`.peers`: CasADi, scipy and CVODES on the same
+fig6-1b rd3 loop, cost ratio and trajectory error against ours. Speed is reported, never
+asserted.
 
 Examples
 --------
@@ -15,21 +22,90 @@ Examples
 
 from __future__ import annotations
 
+import collections
+import subprocess
+import sys
+import tempfile
+import time
 import warnings
+from pathlib import Path
 
+import casadi as ca
 import numpy as np
 from vfa.codegen.generate import operation_count
 
 from .closed_loop import closed_loop
 from .compiled import DEFAULT_BUILD_DIR, loop_library
 from .controllers import build_controller
+from .peers import peer_rows
 from .plant import build_plant
 from .scenario import load_scenario
 from .simulate import simulate
 
-__all__ = ["run", "KINDS"]
+__all__ = ["run", "KINDS", "startup_rows", "clock_hz", "op_mix"]
 
 KINDS = ("baseline", "rd1", "rd2", "rd3")
+#: Scalar flops per cycle of the bound: 2 FMA pipes x (mul + add) (AMD Zen 3, Intel since
+#: Haswell).
+FLOPS_PER_CYCLE = 4.0
+_OP_NAMES = {getattr(ca, k): k[3:].lower() for k in dir(ca) if k.startswith("OP_")}
+
+
+def clock_hz() -> float:
+    """The CPU clock ``/proc/cpuinfo`` reports (Hz; nominal, no boost), nan if unknown."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("cpu MHz"):
+                return float(line.split(":")[1]) * 1e6
+    except (OSError, ValueError):
+        pass
+    return float("nan")
+
+
+def op_mix(f) -> dict[str, int]:
+    """Instruction counts of an SX Function by operation (constants, inputs, outputs and
+    assignments left out)."""
+    skip = {"const", "input", "output", "assign", "parameter"}
+    c = collections.Counter(_OP_NAMES.get(f.instruction_id(k), "?")
+                            for k in range(f.n_instructions()))
+    return {k: v for k, v in c.most_common() if k not in skip}
+
+
+def _wall(cmd: list[str], repeat: int = 3) -> float:
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        res = subprocess.run(cmd, capture_output=True, text=True)
+        t = time.perf_counter() - t0
+        if res.returncode != 0:
+            raise RuntimeError(f"{' '.join(cmd)} failed: {res.stderr.strip()[-200:]}")
+        best = min(best, t)
+    return best
+
+
+def startup_rows() -> list[tuple[str, float, str]]:
+    """Start-up of ``vfa sim`` (module docstring): wall times and ratios, same run."""
+    py = sys.executable
+    exe = Path(py).with_name("vfa")
+    vfa = [str(exe)] if exe.exists() else [py, "-m", "vfa.sim.cli"]
+    with tempfile.TemporaryDirectory() as td:
+        args = ["sim", "fig6-1b", "--controller", "rd3", "--backend", "compiled", "--out", td]
+        t_interp = _wall([py, "-c", "pass"])
+        t_base = _wall([py, "-c", "import numpy, scipy.linalg, casadi"])
+        t_ctrl = _wall([py, "-c", "import control"])
+        t_help = _wall([*vfa, "--help"])
+        t1 = _wall([*vfa, *args, "--t-final", "1"])
+        t600 = _wall([*vfa, *args, "--t-final", "600"], repeat=1)
+    return [
+        ("start-up: python -c pass", t_interp, "s"),
+        ("start-up: import numpy, scipy.linalg, casadi", t_base, "s"),
+        ("start-up: import control (python-control; pulls scipy.signal, matplotlib)",
+         t_ctrl, "s"),
+        ("start-up: vfa --help (every command module imported)", t_help, "s"),
+        ("start-up: vfa sim fig6-1b rd3 compiled --t-final 1", t1, "s"),
+        ("start-up: that / import numpy+scipy+casadi (same run)", t1 / t_base, "x"),
+        ("start-up: vfa sim fig6-1b rd3 compiled --t-final 600 (whole command)", t600, "s"),
+    ]
 
 
 def _cpu(sc, law, plant, repeat: int = 1, **kw) -> tuple[float, object]:
@@ -60,6 +136,8 @@ def run(kinds=KINDS, scenario: str = "fig6-1b", build_dir=None) -> list[tuple[st
         per_p = cpu_p / max(res_p.n_steps, 1)
         steps_per_s = 1.0 / sc.dt
         ops = operation_count(cl.step)
+        mix = op_mix(cl.step)
+        bound = ops["flops"] / (FLOPS_PER_CYCLE * clock_hz())
         rows += [
             (f"{kind}: python backend CPU per simulated s", per_p * steps_per_s, "s/s"),
             (f"{kind}: compiled backend CPU per simulated s", per_c * steps_per_s, "s/s"),
@@ -68,6 +146,11 @@ def run(kinds=KINDS, scenario: str = "fig6-1b", build_dir=None) -> list[tuple[st
             (f"{kind}: other calls (libm) per step", float(ops["transcendental"]), "call"),
             (f"{kind}: time per step (C)", per_c * 1e9, "ns"),
             (f"{kind}: achieved arithmetic rate", ops["flops"] / per_c / 1e9, "GFLOP/s"),
+            (f"{kind}: mul / add+sub / div per step", float(mix.get("mul", 0)),
+             f"/ {mix.get('add', 0) + mix.get('sub', 0)} / {mix.get('div', 0)}"),
+            (f"{kind}: scalar-FMA bound of the step ({clock_hz() / 1e9:.2f} GHz)", bound * 1e9,
+             "ns"),
+            (f"{kind}: time per step / scalar-FMA bound", per_c / bound, "x"),
         ]
         if res_c.diverged:
             rows.append((f"{kind}: (the compiled run left the envelope at "
@@ -78,4 +161,6 @@ def run(kinds=KINDS, scenario: str = "fig6-1b", build_dir=None) -> list[tuple[st
             if r600.diverged:
                 label += f" [diverged at {r600.t_diverged} s]"
             rows.append((label, cpu600, "s"))
+    rows += startup_rows()
+    rows += peer_rows(scenario, "rd3", build_dir=build_dir, t_window=3.0)
     return rows

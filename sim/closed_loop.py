@@ -8,9 +8,10 @@ that do not depend on ``u`` directly; a law without it is evaluated first, then 
 measurements see its ``u`` (refused: an algebraic loop).
 
 Both simulator backends run the same Functions built here: ``step(X, r0, rh, r1, n, p, h)``
-(one classical RK4 step with the exogenous signals at ``t``, ``t + h/2``, ``t + h`` and the
-noise held; its first-stage derivative for the divergence check), ``rhs``, ``log`` and
-``env``. The Python backend evaluates them with CasADi's virtual machine, the compiled
+(the law's held components sampled (``Law.sample``), then one classical RK4 step with the
+exogenous signals at ``t``, ``t + h/2``, ``t + h`` and the noise held, exponential (ETDRK4) on
+the law's exponential groups; its first-stage derivative for the divergence check), ``rhs``,
+``log`` and ``env``. The Python backend evaluates them with CasADi's virtual machine, the compiled
 backend generates C from them.
 
 Examples
@@ -29,8 +30,9 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import casadi as ca
+import numpy as np
 from vfa.controller.runtime import Law
-from vfa.model.integrate import rk4
+from vfa.model.integrate import LinearGroup, etdrk4
 from vfa.model.layout import Layout
 from vfa.model.sxlock import sx_locked
 
@@ -157,16 +159,23 @@ def _assemble(pm: PlantModel, law: Law) -> ClosedLoop:
                                   sig["surf"], sig["sched"], env_expr)], ["X", "r", "n", "p"],
                       ["sig"])
     env = ca.Function("cl_env", [X, p], [env_expr], ["X", "p"], ["env"])
-    return ClosedLoop(plant=pm, law=law, rhs=rhs, step=_rk4_step(rhs), log=log, env=env,
-                      state_layout=X_lay, log_layout=log_lay)
+    return ClosedLoop(plant=pm, law=law, rhs=rhs, step=_step(rhs, law, X_lay), log=log,
+                      env=env, state_layout=X_lay, log_layout=log_lay)
 
 
-def _rk4_step(rhs: ca.Function) -> ca.Function:
-    """One RK4 step of ``rhs`` with ``r`` at three stage times, ``n, p`` held."""
+def _step(rhs: ca.Function, law: Law, X_lay: Layout) -> ca.Function:
+    """One step of ``rhs`` with ``r`` at three stage times, ``n, p`` held: the law's held
+    components sampled at the start, then RK4, or ETDRK4 on the law's exponential groups."""
     nx, nr, nn, npar = (rhs.size1_in(i) for i in range(4))
     X = ca.SX.sym("X", nx)
     r0, rh, r1 = (ca.SX.sym(f"r{j}", nr) for j in ("0", "h", "1"))
     n, p, h = ca.SX.sym("n", nn), ca.SX.sym("p", npar), ca.SX.sym("h")
-    xn, k1 = rk4(lambda x, rr: rhs(x, rr, n, p), X, h, (r0, rh, r1), with_k1=True)
+    xc = X_lay.slice("xc")
+    Xs = X if law.sample is None else ca.vertcat(X[: xc.start], law.sample(X[xc]))
+    groups = [LinearGroup(np.vstack([xc.start + law.layout.indices([c]) for c in g.components]),
+                          g.A, Xs[xc.start + int(law.layout.indices([g.rate])[0])])
+              for g in law.exponential]
+    xn, k1 = etdrk4(lambda x, rr: rhs(x, rr, n, p), Xs, h, groups, (r0, rh, r1),
+                    with_k1=True)
     return ca.Function("cl_step", [X, r0, rh, r1, n, p, h], [ca.cse(xn), ca.cse(k1)],
                        ["X", "r0", "rh", "r1", "n", "p", "h"], ["X_next", "k1"])

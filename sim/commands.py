@@ -3,7 +3,8 @@
 
 ``vfa sim SCENARIO --controller KIND [--backend python|compiled] [--design D.json]
 [--t-final T] [--seed N] [--dt DT] [--tables PATH] [--plot] [--snapshot] --out DIR``
-writes ``DIR/metrics.json`` and ``DIR/trajectory.npz`` (and PNG figures with ``--plot``).
+writes ``DIR/metrics.json`` and ``DIR/trajectory.npz`` (and PNG figures with ``--plot``);
+on a terminal it shows the simulated time and rate on stderr (:mod:`vfa.sim.progress`).
 
 ``vfa codegen --out DIR [--design D.json [--controller KIND]]``: the compiled libraries of
 the scenario's controllers with their closed loops and ``controller_demo``, or (with
@@ -42,12 +43,13 @@ from vfa.model.provenance import code_version, content_hash, write_json_atomic
 from .c_demo import build_c_demo
 from .closed_loop import closed_loop
 from .compiled import loop_library
-from .controllers import CONTROLLER_KINDS, build_controller, build_design
+from .controllers import CONTROLLER_KINDS, THESIS_KINDS, build_controller, build_design
 from .demo import demo
 from .metrics import compute_metrics
 from .output import atomic_write, write_run
 from .plant import build_plant
 from .plots import plot_run, plot_sweep
+from .progress import terminal_progress
 from .scenario import load_scenario
 from .simulate import simulate
 from .snapshot import snapshots_of_run
@@ -130,7 +132,7 @@ def register(subparsers: Any) -> None:
     c.add_argument("--tables", default=None, help="gain-schedule tables.json (vfa tables)")
     c.add_argument("--scenario", default="fig6-1b",
                    help="scenario whose plant and controllers are compiled")
-    c.add_argument("--controllers", default=",".join(CONTROLLER_KINDS),
+    c.add_argument("--controllers", default=",".join(THESIS_KINDS),
                    help="comma-separated controller kinds")
     c.add_argument("--demo", default="rd3", help="controller kind of controller_demo")
     c.add_argument("--force", action="store_true", help="rebuild even when cached")
@@ -163,8 +165,12 @@ def run_sim(args: argparse.Namespace) -> int:
         limit = {**limit, "dt": sc.dt, "dt_over_limit": sc.dt / limit["rk4_dt_max"]}
     if limit["dt_over_limit"] > 1.0 and not args.no_dt_check:
         raise StepSizeError(step_size_message(limit))
+    progress = terminal_progress(f"{sc.name} {law.name} ({args.backend})")
     res = simulate(sc, law, backend=args.backend, plant=plant, build_dir=args.build_dir,
-                   check_dt=False)  # checked above (--no-dt-check may skip it)
+                   check_dt=False,  # checked above (--no-dt-check may skip it)
+                   progress=progress)
+    if progress is not None:
+        progress.finish(res.t_end, sc.t_final)
     metrics = compute_metrics(res)
     metrics["step_limit"] = limit
     if args.snapshot:

@@ -12,8 +12,13 @@
   order 1 s, rd3: second order 1 rad/s, 0.7); ``baseline`` is the observer-based controller
   of the scenario's chapter (actuator order 1: the rd2 design; 2: rd3; 0: rd1).
 
-A design record (``vfa design ... --out D.json``, :func:`vfa.controller.designs.load_design`)
-can be given instead: it is used as it is.
+Gains: fixed at the reference trim, or (``[controller] gains = "scheduled"``, the thesis'
+"We schedule the control parameters using real-time eta measurements", the default of the
+chapter 5/6 scenarios) interpolated in the measured dihedral between the designs at
+eta0 = 10, 10.5, ..., 12 deg (etadot0 = 0; the points of ``vfa tables``, built once per
+process) - or from a ``tables.json`` (``--tables``). A design record (``vfa design ... --out
+D.json``, :func:`vfa.controller.designs.load_design`) can be given instead: it is used as
+it is.
 
 Examples
 --------
@@ -23,6 +28,7 @@ Examples
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -32,25 +38,27 @@ from vfa.controller.runtime.schedule import GainSchedule
 from vfa.controller.schedule import load_tables
 from vfa.controller.tables import design_point
 from vfa.model import build_model
+from vfa.model.grid import DEFAULT_ETA0_DEG
 
 from .plant import load_plant_file, reference_trim
 from .scenario import Scenario
 
-__all__ = ["CONTROLLER_KINDS", "design_for", "build_design", "schedule_from_tables",
-           "build_controller", "RD3_SIM_OPTIONS"]
+__all__ = ["CONTROLLER_KINDS", "THESIS_KINDS", "GAINS", "design_for", "build_design",
+           "schedule_from_tables", "schedule_from_model", "gains_mode", "build_controller",
+           "RD3_SIM_OPTIONS"]
 
 #: The registered controller kinds (CLI choices).
 CONTROLLER_KINDS = tuple(KINDS)
-#: rd3 on the nonlinear VFA (sim/DEBUG_rd3.md): the Psi_2/Psi_3 rows on the integral errors
-#: held at their true value 0 and a 0.1 1/s leak on e_y0 (runtime choices 9, 10); scenario
-#: key ``gamma_rd3`` (default: the common ``gamma``) because rd3's adaptive loop gain is
-#: gamma |xi|^2 behind the tuner lag (unstable at an equilibrium for gamma = 1000).
-#: Every law has such a key (``gamma_rd1``, ``gamma_rd2``, ``gamma_rd3``): the law's own
-#: gain, else the scenario's common ``gamma``. The tuner time scale g = 1 + mu |xi|^2
-#: (6.83) with mu = 0.1 (the thesis' mu of (6.84) is ~4e5 gamma, too stiff for RK4; with
-#: mu = 0 fig6-1b leaves the envelope at 69.5 s, with 0.1 all three Fig. 6-1 cases stay
-#: bounded for 600 s, with 1 fig6-1c leaves it at 65.8 s: sim/NOTES.md section 9).
-RD3_SIM_OPTIONS = {"known_wz_zero": True, "ey0_leak": 0.1, "mu_xi": 0.1, "mu_nu": 0.1}
+#: The kinds the thesis runs on the 3-wing VFA (the defaults of ``vfa codegen``); the general
+#: rd-r kinds (rd4, ...) need a plant of relative degree r.
+THESIS_KINDS = ("baseline", "rd1", "rd2", "rd3")
+#: Options the VFA scenarios add to rd3 (none: the law as Theorem 6.2 states it, mu of (6.84);
+#: ``known_wz_zero`` / ``ey0_leak`` are law options a scenario or ``--option`` may set - see
+#: sim/README.md "Rules" for the runs that decided this). Every law has a key ``gamma_<kind>``
+#: (the law's own gain, else the scenario's common ``gamma``).
+RD3_SIM_OPTIONS: dict[str, Any] = {}
+#: ``[controller] gains`` values: fixed at the reference trim, or scheduled on measured eta.
+GAINS = ("fixed", "scheduled")
 #: Design of the VFA baseline per true actuator order.
 _VFA_BASELINE = {0: "rd1", 1: "rd2", 2: "rd3"}
 
@@ -65,11 +73,40 @@ def design_for(kind: str, actuator_order: int, plant_kind: str) -> str:
     return _VFA_BASELINE[actuator_order] if plant_kind == "nonlinear" else "rd1"
 
 
-def _vfa_point(sc: Scenario, model: Any | None) -> dict[str, Any]:
+def _vfa_point(sc: Scenario, model: Any | None, eta0_deg: float | None = None,
+               etadot0_deg_s: float | None = None) -> dict[str, Any]:
     m = model if model is not None else build_model(sc.plant.variant)
-    tp, lin = reference_trim(m, sc.plant.eta0_deg, sc.plant.etadot0_deg_s)
-    return {"A6": lin.A6, "B6": lin.B6, "x0": tp.x0, "eta0_deg": sc.plant.eta0_deg,
-            "etadot0_deg_s": sc.plant.etadot0_deg_s}
+    eta = sc.plant.eta0_deg if eta0_deg is None else eta0_deg
+    etad = sc.plant.etadot0_deg_s if etadot0_deg_s is None else etadot0_deg_s
+    tp, lin = reference_trim(m, eta, etad)
+    return {"A6": lin.A6, "B6": lin.B6, "x0": tp.x0, "eta0_deg": eta, "etadot0_deg_s": etad}
+
+
+def gains_mode(sc: Scenario) -> str:
+    """``[controller] gains`` of ``sc`` (default ``"fixed"``), checked against :data:`GAINS`."""
+    mode = sc.controller_options.get("gains", "fixed")
+    if mode not in GAINS:
+        raise ValueError(f"[controller] gains = {mode!r}: choose one of {list(GAINS)}")
+    if mode == "scheduled" and sc.plant.kind != "nonlinear":
+        raise ValueError("[controller] gains = 'scheduled' needs the nonlinear VFA (a linear "
+                         "plant has one design)")
+    return mode
+
+
+_SCHEDULES: dict[tuple, GainSchedule] = {}
+
+
+def schedule_from_model(sc: Scenario, dname: str, model: Any | None = None) -> GainSchedule:
+    """Design ``dname`` at eta0 = :data:`~vfa.model.grid.DEFAULT_ETA0_DEG` (etadot0 = 0) of
+    the scenario's model variant, as a schedule in the measured dihedral (rad); built once
+    per process."""
+    key = (sc.plant.variant, dname, DEFAULT_ETA0_DEG)
+    if key not in _SCHEDULES:
+        m = model if model is not None else build_model(sc.plant.variant)
+        _SCHEDULES[key] = GainSchedule.from_pairs(
+            [(math.radians(e), design_point(_vfa_point(sc, m, e, 0.0), (dname,))[dname])
+             for e in DEFAULT_ETA0_DEG])
+    return _SCHEDULES[key]
 
 
 def build_design(sc: Scenario, kind: str, *, tables: str | Path | None = None,
@@ -83,6 +120,8 @@ def build_design(sc: Scenario, kind: str, *, tables: str | Path | None = None,
         return DESIGNS[dname](load_plant_file(sc), **params)
     if tables is not None:
         return schedule_from_tables(tables, dname)
+    if gains_mode(sc) == "scheduled":
+        return schedule_from_model(sc, dname, model)
     # the same per-point design as `vfa tables` (nominal actuators tau = 1 s / 1 rad/s, 0.7)
     return design_point(_vfa_point(sc, model), (dname,))[dname]
 
@@ -106,6 +145,7 @@ def law_options(sc: Scenario, kind: str, **opts: Any) -> dict[str, Any]:
     """The law options of ``kind`` on scenario ``sc``: ``[controller]`` merged under
     ``opts``, the law's own ``gamma_<kind>``, the VFA's rd3 defaults."""
     options = {**sc.controller_options, **opts}
+    options.pop("gains", None)                      # how the design is built (build_design)
     own = {k: options.pop(f"gamma_{k}", None) for k in KINDS}
     if own.get(kind) is not None and "gamma" not in opts:  # an explicit --gamma wins
         options["gamma"] = float(own[kind])

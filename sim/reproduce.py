@@ -1,9 +1,13 @@
 """Regenerate ``sim/RESULTS.md``: the thesis outcome table, full-length runs, seed 1.
 
 ``python -m vfa.sim.reproduce [--out DIR] [--t-final T] [--cases fig5-1b,...]
-[--tables PATH] [--no-snapshot]`` runs every (scenario, controller) pair the thesis reports
-on, compares "success" with the thesis' statement and writes the markdown table (plus the
-Fig. 6-1b snapshot margins). Full runs take minutes; CI tests use short runs.
+[--tables PATH] [--no-snapshot] [--no-half-step] [--no-sweep]`` runs every (scenario,
+controller) pair the thesis reports on, compares "success" with the thesis' statement and
+writes the markdown tables: the thesis cases, the injected stress family
+(``*-injected``, not the thesis' setup), the Fig. 6-1b rd3 snapshot margins at t = 0, mid-run
+and the end against nominal (Fig. 6-5) and the Fig. 6-7 sweep with and without sigma. Every
+run is repeated at ``dt / 2`` (column "dt/2"): a label that changes with the step is a
+numerical artefact, not a result. Full runs take minutes; CI tests use short runs.
 
 Examples
 --------
@@ -28,10 +32,11 @@ from .output import write_run
 from .plant import build_plant
 from .scenario import load_scenario
 from .simulate import simulate
-from .snapshot import snapshots_of_run
+from .snapshot import snapshot_margins
 from .stepsize import auto_dt, closed_loop_step_limit
+from .sweep import run_sweep
 
-__all__ = ["CASES", "reproduce", "main"]
+__all__ = ["CASES", "INJECTED_CASES", "reproduce", "main"]
 
 #: (scenario, controllers) of the acceptance table.
 CASES = (
@@ -45,6 +50,27 @@ CASES = (
     ("fig6-1b", ("baseline", "rd1", "rd3")),
     ("fig6-1c", ("baseline", "rd1", "rd3")),
 )
+#: The stress family (injected Lambda*, Theta_p* on the nonlinear model; not the thesis').
+INJECTED_CASES = tuple((f"{n}-injected", k) for n, k in CASES if n.startswith(("fig5", "fig6")))
+
+
+def _three_snapshots(res: Any, ctrl: Any) -> list[Any]:
+    """Nominal, ``t = 0``, mid-run and end-of-run snapshots (Fig. 6-5)."""
+    i_mid = res.t.size // 2
+    return snapshot_margins(res.scenario, ctrl, {
+        "t=0": res.xc0, f"t={res.t[i_mid]:g}": res.xc[i_mid],
+        f"t={res.t_end:g}": res.xc_final}, plant=res.plant)
+
+
+def sweep_rows(backend: str = "compiled") -> list[dict[str, Any]]:
+    """The Fig. 6-7 sweep (``fig6-6``'s ``[sweep]``: frequencies x sigma in {0, 0.001}) of
+    rd3: per point the MMSTD of eta and delta_a (10 s window) and the outcome."""
+    sc = load_scenario("fig6-6")
+    pts = run_sweep(sc, lambda sigma: build_controller(sc, "rd3", sigma=sigma),
+                    backend=backend)
+    return [{"omega": p.frequency_rad_s, "sigma": p.sigma, "diverged": p.diverged,
+             "mmstd_eta_deg": p.mmstd_eta_deg, "mmstd_delta_a_deg": p.mmstd_delta_a_deg}
+            for p in pts]
 
 
 def _gamma_of(law: Any) -> float | None:
@@ -61,18 +87,18 @@ def _fmt_se(se: dict | None) -> str:
 
 def reproduce(out: Path | None = None, t_final: float | None = None,
               cases: list[str] | None = None, tables: str | None = None,
-              snapshot: bool = True, max_steps: float = 4.0e5,
+              snapshot: bool = True, max_steps: float = 2.0e6,
               decide_horizon: float = 60.0,
               kinds: list[str] | None = None,
               json_path: Path | None = None,
-              backend: str = "compiled") -> list[dict[str, Any]]:
+              backend: str = "compiled", half_step: bool = True) -> list[dict[str, Any]]:
     """Run the cases; return one row per run (and write trajectories under ``out``).
 
     ``backend="compiled"`` runs every case through the generated C loop (the same Functions
     as the Python backend).
     """
     rows = []
-    for name, run_kinds in CASES:
+    for name, run_kinds in CASES + INJECTED_CASES:
         if cases and name not in cases:
             continue
         sc = load_scenario(name)
@@ -111,8 +137,13 @@ def reproduce(out: Path | None = None, t_final: float | None = None,
                 row.update({k: met[k] for k in ("success", "diverged", "diverged_reason",
                                                 "diverged_time", "settled_error",
                                                 "step_size", "max_abs_parameter", "t_end")})
+                if half_step:
+                    half = compute_metrics(simulate(run_sc, ctrl, backend=backend, plant=plant,
+                                                    dt=run_sc.dt / 2, check_dt=False))
+                    row["half_step"] = {k: half[k] for k in ("success", "diverged_time",
+                                                             "settled_error")}
                 if snapshot and name == "fig6-1b" and kind == "rd3" and not res.diverged:
-                    row["snapshot"] = [s.summary() for s in snapshots_of_run(res, ctrl)]
+                    row["snapshot"] = [s.summary() for s in _three_snapshots(res, ctrl)]
                 if out is not None:
                     write_run(res, met, Path(out) / f"{name}_{kind}")
             except (RuntimeError, ValueError) as exc:
@@ -129,25 +160,22 @@ def reproduce(out: Path | None = None, t_final: float | None = None,
     return rows
 
 
-def to_markdown(rows: list[dict[str, Any]]) -> str:
-    """The RESULTS.md table."""
-    lines = [
-        "# Simulator results: thesis outcomes (seed 1)",
-        "",
-        "Generated by `python -m vfa.sim.reproduce` (do not edit by hand). success = not "
-        "diverged and every settled error (mean |z - z_cmd| over the last 10 s of each "
-        "command segment) <= 5 % of the smallest command step (eta 1 deg, A_z 0.5 or 1 "
-        "ft/s^2). Adaptation gains: every Gamma = gamma I, gamma per scenario "
-        "(`[controller] gamma`, `gamma_rd2`, `gamma_rd3`; column gamma; sensitivity in "
-        "sim/NOTES.md); nonlinear cases on the compiled backend; designs as built by "
-        "`vfa.controller.tables.design_point` at the "
-        "reference trim eta0 = 10 deg (fixed gains, no schedule) unless `--tables` is given. "
-        "Discussion of the disagreements: sim/NOTES.md.",
-        "",
-        "| scenario | controller | thesis | ours | agree | diverged | settled error "
-        "(eta deg, A_z ft/s^2) | gamma | simulated (s) | dt (s) | wall (s) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
+def _half_cell(r: dict[str, Any]) -> str:
+    """The dt/2 column: does the label survive halving the step?"""
+    h = r.get("half_step")
+    if not h:
+        return "-"
+    if h["success"] == r.get("success"):
+        return "same"
+    lab = "undecided" if h["success"] is None else ("success" if h["success"] else "fails")
+    at = f" (diverged {h['diverged_time']:.1f} s)" if h.get("diverged_time") else ""
+    return f"**{lab}**{at}"
+
+
+def _case_table(rows: list[dict[str, Any]]) -> list[str]:
+    lines = ["| scenario | controller | thesis | ours | agree | diverged | settled error "
+             "(eta deg, A_z ft/s^2) | gamma | simulated (s) | dt (s) | dt/2 | wall (s) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         th = r.get("thesis")
         ours = r.get("success")
@@ -159,24 +187,59 @@ def to_markdown(rows: list[dict[str, Any]]) -> str:
             f"| {r['scenario']} | {r['controller']} | "
             f"{'-' if th is None else ('success' if th else 'fails')} | "
             f"{'undecided' if ours is None else ('success' if ours else 'fails')} | {agree} | "
-            f"{div} | "
-            f"{_fmt_se(r.get('settled_error'))} | "
+            f"{div} | {_fmt_se(r.get('settled_error'))} | "
             f"{'-' if r.get('gamma') is None else format(r['gamma'], 'g')} | "
-            f"{r.get('t_end') or 0:g} | "
-            f"{r.get('dt') or 0:.3g} | {r.get('wall_s', 0):.0f} |")
+            f"{r.get('t_end') or 0:g} | {r.get('dt') or 0:.3g} | {_half_cell(r)} | "
+            f"{r.get('wall_s', 0):.0f} |")
+    return lines
+
+
+def to_markdown(rows: list[dict[str, Any]], sweep: list[dict[str, Any]] | None = None) -> str:
+    """The RESULTS.md tables."""
+    thesis = [r for r in rows if not r["scenario"].endswith("-injected")]
+    injected = [r for r in rows if r["scenario"].endswith("-injected")]
+    lines = [
+        "# Simulator results: thesis outcomes (seed 1)",
+        "",
+        "Generated by `python -m vfa.sim.reproduce` (do not edit by hand). success = not "
+        "diverged and every settled error (mean |z - z_cmd| over the last 10 s of each "
+        "command segment) <= 5 % of the smallest command step (eta 1 deg, A_z 0.5 or 1 "
+        "ft/s^2). The rules behind every quantity (LQR weights, adaptation gain, command "
+        "profile, gains scheduled on measured eta, rd3 as Theorem 6.2 states it) are in "
+        "sim/README.md \"Rules\"; they were fixed before these labels were looked at. "
+        "Chapters 5-6: the nonlinear model plus the actuator anomaly, no injected "
+        "uncertainty. Column dt/2: the same run at half the step (a label that changes is "
+        "a step-size artefact). Nonlinear cases on the compiled backend. Discussion: "
+        "sim/NOTES.md.",
+        "",
+        *_case_table(thesis),
+    ]
     notes = [r for r in rows if "note" in r]
     if notes:
         lines += ["", "Runs shortened by the step budget (stiff closed loops):", ""]
         lines += [f"- {r['scenario']} {r['controller']}: {r['note']}" for r in notes]
-    snaps = [r for r in rows if "snapshot" in r]
-    for r in snaps:
-        lines += ["", f"## Snapshot margins, {r['scenario']} {r['controller']}", "",
+    if injected:
+        lines += ["", "## Stress family: injected Lambda*, Theta_p* (not the thesis' setup)", "",
+                  "The Lambda*, Theta_p* printed after (5.31)/(6.89) added on top of the "
+                  "nonlinear model (the decision of issue 13: the text says the "
+                  "linearization at etadot0 = 0.2 deg/s *can be approximated* with them; they "
+                  "are ~35 % of ||A_p|| and leave an almost undamped short period). Same "
+                  "rules, same profile.", "", *_case_table(injected)]
+    for r in (r for r in rows if "snapshot" in r):
+        lines += ["", f"## Snapshot margins, {r['scenario']} {r['controller']} (Fig. 6-5)", "",
                   "| snapshot | stable | GM (dB) | PM (deg) | r_S | r_T |",
                   "|---|---|---|---|---|---|"]
         for s in r["snapshot"]:
             lines.append(f"| {s['label']} | {s['stable']} | [{s['gm_db'][0]:.1f}, "
                          f"{s['gm_db'][1]:.1f}] | {s['pm_deg']:.1f} | {s['r_S']:.3f} | "
                          f"{s['r_T']:.3f} |")
+    if sweep:
+        lines += ["", "## Fig. 6-7 sweep: rd3 on fig6-6, MMSTD (10 s window)", "",
+                  "| omega (rad/s) | sigma | diverged | MMSTD eta (deg) | MMSTD delta_a (deg) |",
+                  "|---|---|---|---|---|"]
+        for p in sweep:
+            lines.append(f"| {p['omega']:g} | {p['sigma']:g} | {p['diverged']} | "
+                         f"{p['mmstd_eta_deg']:.3g} | {p['mmstd_delta_a_deg']:.3g} |")
     return "\n".join(lines) + "\n"
 
 
@@ -189,7 +252,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cases", default=None, help="comma-separated scenario names")
     ap.add_argument("--tables", default=None, help="gain-schedule tables.json")
     ap.add_argument("--no-snapshot", action="store_true")
-    ap.add_argument("--max-steps", type=float, default=4.0e5,
+    ap.add_argument("--no-half-step", action="store_true",
+                    help="skip the dt/2 repetition of every run")
+    ap.add_argument("--no-sweep", action="store_true", help="skip the Fig. 6-7 sweep")
+    ap.add_argument("--max-steps", type=float, default=2.0e6,
                     help="RK4 step budget per run; longer runs are cut to --decide-horizon")
     ap.add_argument("--decide-horizon", type=float, default=60.0)
     ap.add_argument("--json", default=None, help="also dump the rows as JSON here")
@@ -197,20 +263,28 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--backend", default="compiled", choices=("python", "compiled"),
                     help="backend of the nonlinear cases (chapter 4 always runs in Python)")
     ap.add_argument("--merge", nargs="*", default=None,
-                    help="only merge these JSON row dumps into --results (no runs)")
+                    help="only merge these JSON row dumps into --results (no runs); a later "
+                         "dump's (scenario, controller) row replaces an earlier one")
+    ap.add_argument("--sweep-json", default=None,
+                    help="the Fig. 6-7 sweep rows: written here by a run, read by --merge")
     a = ap.parse_args(argv)
     if a.merge is not None:
-        rows = [r for f in a.merge for r in json.loads(Path(f).read_text())]
-        order = {n: i for i, (n, _) in enumerate(CASES)}
-        rows.sort(key=lambda r: order.get(r["scenario"], 99))
-        Path(a.results).write_text(to_markdown(rows))
+        merged = {(r["scenario"], r["controller"]): r
+                  for f in a.merge for r in json.loads(Path(f).read_text())}
+        order = {n: i for i, (n, _) in enumerate(CASES + INJECTED_CASES)}
+        rows = sorted(merged.values(), key=lambda r: order.get(r["scenario"], 99))
+        sweep = json.loads(Path(a.sweep_json).read_text()) if a.sweep_json else None
+        Path(a.results).write_text(to_markdown(rows, sweep))
         print(f"wrote {a.results}")
         return 0
     rows = reproduce(Path(a.out) if a.out else None, a.t_final,
                      a.cases.split(",") if a.cases else None, a.tables, not a.no_snapshot,
                      a.max_steps, a.decide_horizon, a.kinds.split(",") if a.kinds else None,
-                     Path(a.json) if a.json else None, a.backend)
-    Path(a.results).write_text(to_markdown(rows))
+                     Path(a.json) if a.json else None, a.backend, not a.no_half_step)
+    sweep = None if a.no_sweep else sweep_rows(a.backend)
+    if sweep is not None and a.sweep_json:
+        Path(a.sweep_json).write_text(json.dumps(sweep, indent=1))
+    Path(a.results).write_text(to_markdown(rows, sweep))
     print(f"wrote {a.results}")
     return 0
 

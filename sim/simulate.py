@@ -28,6 +28,7 @@ Examples
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -41,7 +42,7 @@ from .run_inputs import RunInputs, RunOutput, run_inputs
 from .scenario import Scenario, ScenarioError
 from .stepsize import check_step_size
 
-__all__ = ["SimResult", "RunOutput", "apply_overrides", "simulate", "BACKENDS"]
+__all__ = ["SimResult", "RunOutput", "apply_overrides", "simulate", "law_layout", "BACKENDS"]
 
 #: The simulator backends.
 BACKENDS = ("python", "compiled")
@@ -66,6 +67,8 @@ class SimResult:
         Unshaped step commands.
     params : ndarray (N, n_theta)
         Adaptive parameters (empty columns for the baseline).
+    xc : ndarray (N, n_xc)
+        Controller state (the law's ``layout``; e.g. rd3's held tuner time scales).
     delta, delta_rate : ndarray (N, m)
         Actuator deflections (deviation) and rates (rad, rad/s).
     surf : ndarray (N, m)
@@ -101,6 +104,7 @@ class SimResult:
     xc0: np.ndarray = field(default_factory=lambda: np.zeros(0))
     x_final: np.ndarray = field(default_factory=lambda: np.zeros(0))
     xc_final: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    xc: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     extra: dict = field(default_factory=dict)
 
     @property
@@ -129,7 +133,8 @@ def apply_overrides(scenario: Scenario, t_final: float | None = None,
 def simulate(scenario: Scenario, law: Any, *, backend: str = "python",
              plant: SimPlant | None = None, t_final: float | None = None,
              dt: float | None = None, seed: int | None = None, log_dt: float | None = None,
-             x0=None, build_dir=None, check_dt: bool = True) -> SimResult:
+             x0=None, build_dir=None, check_dt: bool = True,
+             progress: Callable[[float, float], None] | None = None) -> SimResult:
     """Run the scenario's closed loop with ``law`` (a ``vfa.controller.runtime.Law``).
 
     Parameters
@@ -149,6 +154,9 @@ def simulate(scenario: Scenario, law: Any, *, backend: str = "python",
         Refuse a ``dt`` beyond the RK4 stability limit of the loop's fastest stable mode at
         ``t = 0`` (:func:`vfa.sim.stepsize.check_step_size`, a few ms), naming the mode and a
         ``dt`` that works; a run that cannot be stable is not started.
+    progress : callable, optional
+        ``progress(t, t_final)`` called every ~1 % of the run and at its end (Python
+        backend; the compiled backend calls it once, at the end).
 
     Returns
     -------
@@ -171,18 +179,25 @@ def simulate(scenario: Scenario, law: Any, *, backend: str = "python",
     if backend == "compiled":
         out = run_compiled_loop(cl, inputs, build_dir)
     else:
-        out = run_python_loop(cl, inputs)
+        out = run_python_loop(cl, inputs, progress)
+    if progress is not None:
+        progress(out.k_end * inputs.h, inputs.n_steps * inputs.h)
     return result_from_run(sc, law, p, cl, inputs, out, backend)
 
 
-def run_python_loop(cl: ClosedLoop, ri: RunInputs) -> RunOutput:
-    """The fixed-step loop of the module docstring, in Python around CasADi's evaluation."""
+def run_python_loop(cl: ClosedLoop, ri: RunInputs,
+                    progress: Callable[[float, float], None] | None = None) -> RunOutput:
+    """The fixed-step loop of the module docstring, in Python around CasADi's evaluation
+    (``progress(t, t_final)`` every ~1 % of the steps when given)."""
     step, log, env = FastFunction(cl.step), FastFunction(cl.log), FastFunction(cl.env)
     lo, hi = _limits(cl, ri.p)
     x, p, h, n = ri.x0.copy(), ri.p, ri.h, ri.n_steps
     rows, why, k = [], 0, 0
+    every = max(1, n // 100)
     c0, t0 = time.process_time(), time.perf_counter()
     while True:
+        if progress is not None and k % every == 0 and 0 < k < n:
+            progress(k * h, n * h)
         e = env(x, p)[0]
         stop = 1 if (e.size and not (np.all(lo <= e) and np.all(e <= hi))) else 0
         if not stop:
@@ -206,6 +221,13 @@ def run_python_loop(cl: ClosedLoop, ri: RunInputs) -> RunOutput:
 def _limits(cl: ClosedLoop, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     par = cl.plant.param_layout.unpack(p)
     return np.asarray(par["env_lo"]), np.asarray(par["env_hi"])
+
+
+def law_layout(law: Any) -> dict[str, Any]:
+    """What figures need to read the logged parameters of ``law``: its ``kind``, the
+    ``shapes`` of its state components and its ``parameter_components`` (in log order)."""
+    return {"kind": law.kind, "shapes": dict(law.shapes),
+            "parameter_components": list(law.parameter_components)}
 
 
 def result_from_run(sc: Scenario, law: Any, plant: SimPlant, cl: ClosedLoop, ri: RunInputs,
@@ -236,6 +258,8 @@ def result_from_run(sc: Scenario, law: Any, plant: SimPlant, cl: ClosedLoop, ri:
         t_diverged=float(out.k_end * h) if out.why else None, wall_time=out.wall_time,
         n_steps=int(out.k_end), dt=h, seed=sc.seed, xc0=ri.x0[n_x:].copy(),
         x_final=out.x_final[:n_x].copy(), xc_final=out.x_final[n_x:].copy(),
-        extra={"backend": backend, "cpu_time": out.cpu_time, "sched": sig["sched"][:, 0].copy(),
+        xc=X[:, n_x:].copy(),
+        extra={"backend": backend, "cpu_time": out.cpu_time,
+               "sched": sig["sched"][:, 0].copy(), "law_layout": law_layout(law),
                **out.extra},
     )

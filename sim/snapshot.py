@@ -32,6 +32,7 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
+from vfa.controller.analysis import ControllerSS
 from vfa.controller.margins import LoopGain, return_difference_margins
 from vfa.controller.runtime import Law
 from vfa.model.sxlock import sx_locked
@@ -41,7 +42,7 @@ from .scenario import ActuatorSpec, Scenario, UncertaintySpec
 
 __all__ = ["Snapshot", "plant_linearization", "frozen_components", "controller_linearization",
            "frozen_loop", "snapshot_loop", "snapshot_margins", "nominal_scenario",
-           "snapshots_of_run"]
+           "snapshots_of_run", "snapshot_parts"]
 
 #: Nominal (design) actuators per plant kind / actuator order.
 NOMINAL_ACTUATORS = {
@@ -102,14 +103,17 @@ def plant_linearization(plant: SimPlant, drop: tuple[str, ...] = ("h",)):
 
 
 def frozen_components(law: Law) -> list[str]:
-    """State components a snapshot holds constant: the law's ``adaptive_components``."""
-    return list(law.adaptive_components)
+    """State components a snapshot holds constant: the law's ``adaptive_components`` and its
+    held registers (``held_components``: rd3's tuner time scales, zero rate)."""
+    return list(law.adaptive_components) + [h for h in law.held_components
+                                            if h not in law.adaptive_components]
 
 
 @sx_locked
 def controller_linearization(law: Law, xc: np.ndarray, sched: float, frozen: list[str]):
     """``(A_k, B_k, C_k, D_k)`` of the law with the ``frozen`` components held, and the
-    free-state index: exact Jacobians of its ``rhs`` at ``xc``, ``y = 0``, ``z_cmd = 0``."""
+    free-state index: exact Jacobians of its ``rhs`` at ``xc``, ``y = 0``, ``z_cmd = 0``,
+    restricted to the states that reach ``u`` (:func:`_reaching_u`)."""
     mask = np.ones(law.n_xc, dtype=bool)
     for name in frozen:
         mask[law.layout.slice(name)] = False
@@ -122,7 +126,22 @@ def controller_linearization(law: Law, xc: np.ndarray, sched: float, frozen: lis
                                     ca.jacobian(u, xf), ca.jacobian(u, ys)])
     Ak, Bk, Ck, Dk = (np.array(v) for v in J(np.asarray(xc, dtype=float),
                                             np.zeros(len(law.y_names))))
-    return Ak, Bk, Ck, Dk, free
+    keep = _reaching_u(Ak, Ck)
+    return (Ak[np.ix_(keep, keep)], Bk[keep], Ck[:, keep], Dk, free[keep])
+
+
+def _reaching_u(Ak: np.ndarray, Ck: np.ndarray) -> np.ndarray:
+    """Indices of the free states with a path to ``u`` (``Ck`` column non-zero, or feeding
+    such a state through ``Ak``). The others - rd3's integral ``e_y0`` (6.60), which with the
+    parameters frozen feeds only the (frozen) adaptation - are unobservable integrators of
+    the snapshot: they change neither its loop gain nor its margins, and their eigenvalue 0
+    would make every snapshot "not stable"."""
+    reach = np.abs(Ck).sum(axis=0) != 0
+    while True:
+        more = reach | (np.abs(Ak[reach]).sum(axis=0) != 0)
+        if np.array_equal(more, reach):
+            return np.flatnonzero(reach)
+        reach = more
 
 
 def frozen_loop(Ap: np.ndarray, Bp: np.ndarray, Cp: np.ndarray, law: Law,
@@ -175,3 +194,14 @@ def snapshots_of_run(res, controller: Law) -> list[Snapshot]:
     """Nominal, ``t = 0`` and end-of-run snapshots of a :class:`SimResult`."""
     return snapshot_margins(res.scenario, controller,
                             {"t=0": res.xc0, f"t={res.t_end:g}": res.xc_final}, plant=res.plant)
+
+
+def snapshot_parts(plant: SimPlant, law: Law, xc: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, ControllerSS]:
+    """``(A_p, B_p, C_p, controller)`` of a snapshot: the true plant linearized at its
+    reference state (``y = C_p x``) and ``law`` frozen at ``xc`` as a
+    :class:`~vfa.controller.analysis.ControllerSS` (``u = C_k x_k + D_k y``)."""
+    Ap, Bp, Cp, _ = plant_linearization(plant)
+    Ak, Bk, Ck, Dk, _ = controller_linearization(law, np.asarray(xc, dtype=float),
+                                                 plant.eta_ref, frozen_components(law))
+    return Ap, Bp, Cp, ControllerSS(Ak, Bk, Ck, Dk)

@@ -9,10 +9,10 @@ Thesis-based defaults (where the thesis prints a value):
   off unless bounds are given (``projection={"Theta": 40.0, ...}``: component -> column-norm
   bound), or taken from the design's a-priori bounds by the factory;
 - sigma-modification (6.92): ``sigma = 0`` by default, the thesis' value is 0.001;
-- high-order tuner (6.83)-(6.84): ``mu_xi = mu_nu = 0`` (``g = 1``) by default; ``None`` takes
-  them from the design record (D2 evaluates (6.84): about 4e6 and 1e6 for the corrected (6.89)
-  design, which makes the tuner time scale ``1/(mu |xi|^2)`` far too stiff for fixed-step
-  integration - the thesis does not print the values it used);
+- high-order tuner (6.83)-(6.84): ``mu_xi = mu_nu = None`` by default = (6.84) from the
+  design, scaled to the law's adaptation gains (:func:`.rd3.tuner_mu`; about 4e5 gamma and
+  1.4e5 gamma for the VFA's rd3 design). The closed loop integrates the tuner exactly for
+  any ``g`` (:mod:`.tuner`); ``0`` gives ``g = 1`` (no normalisation, no Theorem 6.2);
 - ``lambda_sign``: ``sign(Lambda*)`` of Assumptions 4.5 / 6.7 (known), default all +1.
 
 Initial parameters default to the "nominal" values: estimates of ``Lambda*^{-1}`` start at
@@ -33,7 +33,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
-__all__ = ["RD1Config", "RD2Config", "RD3Config", "THESIS_GAMMA", "THESIS_PROJ_EPS",
+__all__ = ["RD1Config", "RD2Config", "RD3Config", "RDrConfig", "THESIS_GAMMA", "THESIS_PROJ_EPS",
            "THESIS_SIGMA", "config_options"]
 
 #: (4.56): Gamma_theta = Gamma_lambda = 0.01 I.
@@ -126,7 +126,8 @@ class RD3Config(_Common):
     gamma_omega, gamma_phi : float
         :math:`\\Gamma = \\gamma I` of (6.86) for :math:`\\Omega'` and :math:`\\Phi'`.
     mu_xi, mu_nu : float or None
-        Tuner normalisations (6.83)/(6.84); default 0; None = from the design record.
+        Tuner normalisations (6.83); default None = (6.84) from the design record (scaled
+        to ``gamma_omega`` / ``gamma_phi``); 0 = no normalisation (``g = 1``).
     known_wz_zero : bool
         Hold the rows of :math:`\\Psi_2, \\Psi_3` that multiply the integral errors ``w_z``
         of :math:`\\bar x_m^{[1]}, \\bar x_m^{[2]}` at their initial value (0 by default), the
@@ -143,8 +144,8 @@ class RD3Config(_Common):
 
     gamma_omega: float = THESIS_GAMMA
     gamma_phi: float = THESIS_GAMMA
-    mu_xi: float | None = 0.0
-    mu_nu: float | None = 0.0
+    mu_xi: float | None = None
+    mu_nu: float | None = None
     known_wz_zero: bool = False
     ey0_leak: float = 0.0
 
@@ -173,3 +174,44 @@ def config_options(cfg) -> dict:
         v = getattr(cfg, f.name)
         out[f.name] = dict(v) if hasattr(v, "items") else v
     return out
+
+
+@dataclass(frozen=True)
+class RDrConfig(_Common):
+    """General relative-degree-``r`` law (7.8)-(7.17) (:mod:`.rdr`): the fields of
+    :class:`RD3Config` plus ``full_esy``.
+
+    Attributes
+    ----------
+    gamma_omega, gamma_phi : float
+        :math:`\\Gamma = \\gamma I` for :math:`\\Omega'` and :math:`\\Phi'` (6.86).
+    mu_xi, mu_nu : float or None
+        Tuner normalisations (6.83) (``r >= 3``); None = (6.84) from the design when it has
+        it, else 0 (``rdr.py`` choice d).
+    known_wz_zero : bool
+        As :class:`RD3Config` (the full-state ``Psi_{r-1}, Psi_r`` rows on ``w_z`` held).
+    ey0_leak : float
+        As :class:`RD3Config` (``r = 3`` only).
+    full_esy : bool
+        :math:`e_{sy} = R^{-1}Se_y` with all ``p`` rows (rd2's printed form) instead of the
+        first ``m`` (rd3 choice 6).
+    """
+
+    gamma_omega: float = THESIS_GAMMA
+    gamma_phi: float = THESIS_GAMMA
+    mu_xi: float | None = None
+    mu_nu: float | None = None
+    known_wz_zero: bool = False
+    ey0_leak: float = 0.0
+    full_esy: bool = False
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.gamma_omega < 0 or self.gamma_phi < 0:
+            raise ValueError("adaptation gains must be >= 0")
+        if self.ey0_leak < 0:
+            raise ValueError(f"e_y0 leak must be >= 0, got {self.ey0_leak}")
+        for k in ("mu_xi", "mu_nu"):
+            v = getattr(self, k)
+            if v is not None and v < 0:
+                raise ValueError(f"tuner {k} must be >= 0, got {v}")

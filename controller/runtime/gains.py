@@ -236,5 +236,5 @@ def law_matrices_from_dict(d: dict[str, Any], **overrides: Any) -> LawMatrices:
         rec.coeffs = np.array(d["coeffs"], dtype=float)
     rec.params = dict(d.get("params", {}) or {})
     rec.bounds = dict(d.get("bounds", {}) or {})
-    rec.extras = {k: d[k] for k in ("mu_xi", "mu_nu") if k in d}
+    rec.extras = {k: d[k] for k in ("mu_xi", "mu_nu", "gamma") if k in d}
     return law_matrices_from_record(rec, **overrides)

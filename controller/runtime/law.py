@@ -26,6 +26,15 @@ Signal conventions (deviations from the reference trim unless stated)
 operators act on signals whose derivative contains ``L e_y``); such a law must be connected
 to measurements that do not depend on ``u`` directly.
 
+Held states and exponential groups (rd3 with a normalised tuner, :mod:`.tuner`)
+-------------------------------------------------------------------------------
+``held_components`` have zero rate in ``rhs`` and are set once per integration step by
+``sample(xc) -> xc`` (a sample-and-hold register, not an integrator). An
+:class:`ExponentialGroup` declares components whose rates are, entry by entry,
+``rate * A @ [c_1; ...; c_k] + (the rest)`` with ``rate`` a held component: the closed loop
+integrates that linear part exactly (:func:`vfa.model.integrate.etdrk4`). A caller that
+integrates ``rhs`` itself must call ``sample`` at the start of every step.
+
 Examples
 --------
 >>> import casadi as ca, numpy as np
@@ -41,6 +50,7 @@ Examples
 from __future__ import annotations
 
 import hashlib
+import json
 import threading
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -53,11 +63,36 @@ from vfa.model.fastcall import FastFunction
 from vfa.model.layout import Layout
 from vfa.model.sxlock import SX_LOCK
 
-__all__ = ["Law", "LawSymbols", "RHS_INPUTS", "RHS_OUTPUTS"]
+__all__ = ["Law", "LawSymbols", "ExponentialGroup", "RHS_INPUTS", "RHS_OUTPUTS"]
 
 #: Named inputs and outputs of every law's ``rhs`` Function.
 RHS_INPUTS = ("xc", "y", "zcmd", "sched")
 RHS_OUTPUTS = ("xc_dot", "u")
+
+
+@dataclass(frozen=True)
+class ExponentialGroup:
+    """Components ``c_1..c_k`` (same shape) with the linear part ``rate * A`` acting across
+    them, entry by entry (module docstring).
+
+    Parameters
+    ----------
+    components : tuple of str
+        ``k`` state components.
+    A : (k, k) array
+        Constant matrix (its eigenvalues: one repeated or distinct real ones).
+    rate : str
+        A held one-entry component (the time scale, e.g. ``g_Omega``).
+    """
+
+    components: tuple[str, ...]
+    A: Any
+    rate: str
+
+    def to_json(self) -> dict:
+        """JSON-ready form (part of the law's digest)."""
+        return {"components": list(self.components), "A": np.asarray(self.A).tolist(),
+                "rate": self.rate}
 
 
 @dataclass(frozen=True, eq=False)
@@ -80,11 +115,18 @@ class Law:
         Whether ``u`` depends on ``y`` directly.
     scheduled : bool
         Gains interpolated in ``sched``.
-    parameter_components : tuple of str
+    parameter_components : tuple of (str or tuple of str)
         State components whose concatenation is the logged parameter vector
-        (:meth:`adaptive_parameters`).
+        (:meth:`adaptive_parameters`); a tuple of same-shape components stands for their sum
+        (rd3: ``("Omega_p", "X1d_Omega")`` is the tuner output :math:`\\Omega`).
     adaptive_components : tuple of str
         State components a frozen-parameter snapshot holds constant.
+    held_components : tuple of str
+        Components with zero rate, set once per step by ``sample`` (module docstring).
+    sample : casadi.Function or None
+        ``xc -> xc``: the held components updated from the state (None: nothing held).
+    exponential : tuple of ExponentialGroup
+        Linear parts the closed loop integrates exactly.
     config : object
         The frozen law configuration (adaptation gains, projection, ...), or None.
     options : dict
@@ -102,8 +144,11 @@ class Law:
     u_names: tuple[str, ...]
     feedthrough: bool = False
     scheduled: bool = False
-    parameter_components: tuple[str, ...] = ()
+    parameter_components: tuple[Any, ...] = ()
     adaptive_components: tuple[str, ...] = ()
+    held_components: tuple[str, ...] = ()
+    sample: ca.Function | None = None
+    exponential: tuple[ExponentialGroup, ...] = ()
     config: Any = None
     options: Mapping[str, Any] = field(default_factory=dict)
     schedule_hash: str = ""
@@ -124,15 +169,56 @@ class Law:
             raise ValueError(f"xc0 has {xc0.size} entries, the layout {self.layout.size}")
         xc0.setflags(write=False)
         object.__setattr__(self, "xc0", xc0)
-        for attr in ("parameter_components", "adaptive_components"):
-            names = tuple(getattr(self, attr))
+        params = tuple(p if isinstance(p, str) else tuple(p) for p in self.parameter_components)
+        object.__setattr__(self, "parameter_components", params)
+        for attr in ("adaptive_components", "held_components"):
+            object.__setattr__(self, attr, tuple(getattr(self, attr)))
+        flat = [n for p in params for n in ((p,) if isinstance(p, str) else p)]
+        for attr, names in (("parameter_components", flat),
+                            ("adaptive_components", self.adaptive_components),
+                            ("held_components", self.held_components)):
             missing = [n for n in names if n not in self.layout.names]
             if missing:
                 raise ValueError(f"{attr} {missing} are not state components "
                                  f"{list(self.layout.names)}")
-            object.__setattr__(self, attr, names)
-        object.__setattr__(self, "_param_idx", self.layout.indices(self.parameter_components))
+        object.__setattr__(self, "exponential", tuple(self.exponential))
+        self._check_sampling()
+        object.__setattr__(self, "_param_idx", [
+            [self.layout.indices([n]) for n in ((p,) if isinstance(p, str) else p)]
+            for p in params])
         object.__setattr__(self, "_local", threading.local())
+
+    def _check_sampling(self) -> None:
+        """``sample`` maps ``xc`` to ``xc``; held components have zero rate; exponential
+        groups name same-size components, a ``(k, k)`` matrix and a held one-entry rate."""
+        if self.held_components and self.sample is None:
+            raise ValueError(f"held components {list(self.held_components)} need a sample "
+                             "function")
+        if self.sample is not None and (self.sample.n_in() != 1 or self.sample.n_out() != 1
+                                        or self.sample.size1_in(0) != self.layout.size
+                                        or self.sample.size1_out(0) != self.layout.size):
+            raise ValueError(f"law sample must map xc ({self.layout.size}) -> xc")
+        if self.held_components:
+            with SX_LOCK:
+                xc = ca.SX.sym("xc", self.layout.size)
+                rate = self.rhs(xc, ca.SX.sym("y", len(self.y_names)),
+                                ca.SX.sym("z", len(self.z_names)), ca.SX.sym("s"))[0]
+                idx = self.layout.indices(self.held_components)
+                moving = [int(i) for i in idx if not rate[int(i)].is_zero()]
+            if moving:
+                raise ValueError(f"held components {list(self.held_components)} must have "
+                                 f"zero rate in rhs (entries {moving} do not)")
+        sizes = self.layout.sizes()
+        for grp in self.exponential:
+            A = np.asarray(grp.A, dtype=float)
+            k = len(grp.components)
+            bad = [n for n in grp.components if n not in sizes]
+            if bad or A.shape != (k, k) or len({sizes[n] for n in grp.components}) != 1:
+                raise ValueError(f"exponential group {grp.to_json()}: needs {k} existing "
+                                 "same-size components and a (k, k) matrix")
+            if grp.rate not in self.held_components or sizes[grp.rate] != 1:
+                raise ValueError(f"exponential group rate {grp.rate!r} must be a held "
+                                 "one-entry component")
 
     def __getstate__(self) -> dict:
         state = dict(self.__dict__)
@@ -156,9 +242,14 @@ class Law:
 
     @cached_property
     def digest(self) -> str:
-        """sha256 of the serialized ``rhs`` (identifies the law's equations and gains)."""
+        """sha256 of the serialized ``rhs``, ``sample`` and exponential groups (identifies
+        the law's equations, gains and step)."""
         with SX_LOCK:
-            return hashlib.sha256(self.rhs.serialize().encode()).hexdigest()
+            h = hashlib.sha256(self.rhs.serialize().encode())
+            if self.sample is not None:
+                h.update(self.sample.serialize().encode())
+        h.update(json.dumps([g.to_json() for g in self.exponential]).encode())
+        return h.hexdigest()
 
     @property
     def shapes(self) -> dict[str, tuple[int, ...]]:
@@ -166,9 +257,11 @@ class Law:
         return self.layout.shapes
 
     def integrator_counts(self) -> dict[str, int]:
-        """Integrators per state component plus ``total`` (compare Table 6.1)."""
-        counts = self.layout.sizes()
-        counts["total"] = self.n_xc
+        """Integrators per state component plus ``total`` (compare Table 6.1); held
+        components are registers, not integrators, and are left out."""
+        counts = {k: v for k, v in self.layout.sizes().items()
+                  if k not in self.held_components}
+        counts["total"] = sum(counts.values())
         return counts
 
     # -- state ----------------------------------------------------------------------------
@@ -185,8 +278,11 @@ class Law:
         return self.layout.pack(parts, fill_zero=True)
 
     def adaptive_parameters(self, xc) -> np.ndarray:
-        """The logged parameter vector (``parameter_components`` of ``xc``, flattened)."""
-        return np.asarray(xc, dtype=float)[..., self._param_idx]
+        """The logged parameter vector (``parameter_components`` of ``xc``, flattened; a
+        tuple of components is summed)."""
+        x = np.asarray(xc, dtype=float)
+        parts = [sum(x[..., i] for i in group) for group in self._param_idx]
+        return np.concatenate(parts, axis=-1) if parts else x[..., :0]
 
     # -- numeric evaluation -------------------------------------------------------------
     def _fast(self) -> FastFunction:
@@ -252,6 +348,16 @@ class LawSymbols:
         """``(xc, y, zcmd, sched) -> (xc_dot, u)`` from the rate of every component."""
         return ca.Function(name, [self.xc, self.y, self.zcmd, self.sched],
                            [self.layout.join(rates), u], list(RHS_INPUTS), list(RHS_OUTPUTS))
+
+    def sample(self, name: str, held: Mapping[str, Any]) -> ca.Function:
+        """``xc -> xc`` with the ``held`` components replaced by their expressions (which
+        may depend on ``xc`` only)."""
+        parts = {n: held.get(n, self._parts[n]) for n in self.layout.names}
+        out = self.layout.join(parts)
+        free = [s for s in (self.y, self.zcmd, self.sched) if ca.depends_on(out, s)]
+        if free:
+            raise ValueError(f"sample {name!r} may depend on xc only")
+        return ca.Function(name, [self.xc], [out], ["xc"], ["xc_held"])
 
     def law(self, kind: str, rates: Mapping[str, Any], u, *, xc0, names: Sequence[str],
             z_names: Sequence[str], u_names: Sequence[str], **kw) -> Law:

@@ -71,7 +71,8 @@ error-model test):
    :math:`\\Psi_1^T B_3 = \\Psi_1^T A B_3 = \\Psi_1^T B_z = 0`, checked at construction);
    :math:`\\dot z_{cmd}` is then not needed (:math:`\\Psi_1^T B_z = 0`, :math:`A B_z = 0`).
 4. *Tuner derivatives.* (6.82) holds only for :math:`g \\equiv 1`; the exact derivatives of
-   the tuner outputs are used (:mod:`.tuner`), incl. :math:`\\dot g = 2\\mu\\bar\\xi^T
+   the tuner outputs are used (:mod:`.tuner`), :math:`\\dot\\Omega = g X_2`,
+   :math:`\\ddot\\Omega = \\dot g X_2 + g^2 (A_h D)_2`, incl. :math:`\\dot g = 2\\mu\\bar\\xi^T
    \\dot{\\bar\\xi}` (which needs :math:`\\dot x_m`: no circularity since :math:`\\dot x_m`
    only needs :math:`\\Phi, \\dot\\Phi, \\ddot\\Phi` and :math:`\\Omega, \\dot\\Omega`).
    :math:`g(\\cdot;\\mu)` is one scalar per tuner (whole :math:`\\bar\\xi` resp. :math:`\\bar v`).
@@ -107,13 +108,25 @@ error-model test):
     uncertainty) the pure integral :math:`e_{y^0}` drifts without bound (VFA: ~0.3 ft/s per s on
     the V row) and multiplies :math:`\\dot\\Psi_1, \\ddot\\Psi_1` in ``u``.
 
+11. *Normalised tuner as the theorem states it.* ``mu_xi, mu_nu`` default to (6.84), taken
+    from the design (the largest over the schedule's points) and scaled by the law's
+    adaptation gain over the design's (:func:`tuner_mu`; :math:`\\mu\\propto\\gamma`). With
+    ``mu > 0`` the time scale ``g = 1 + mu |w|^2`` is a held state (``g_Omega``, ``g_Phi``)
+    set from :math:`\\bar\\xi, \\bar v` once per integration step by the law's ``sample``
+    (both are functions of the controller state only), and the tuner states are declared an
+    exponential group: the closed loop integrates :math:`\\dot D = g A_h D` exactly for any
+    ``g`` (:func:`vfa.model.integrate.etdrk4`). ``u`` uses the derivatives of (6.80) with the
+    time-varying ``g`` (choice 4), so as :math:`h \\to 0` the implemented law is the
+    continuous-time law with exact derivatives; the held ``g`` is an :math:`O(h\\dot g)`
+    discretisation (:mod:`.tuner`). ``mu = 0``: ``g = 1``, no held state, classical RK4.
+
 Examples
 --------
 >>> from vfa.controller.vfa_plant import corrected_6_89
 >>> from vfa.controller.rd3 import design_rd3
 >>> law = rd3_law(GainSchedule.fixed(law_matrices_from_record(design_rd3(corrected_6_89()))))
->>> law.parameter_components, law.n_xc
-(('X1_Omega', 'X1_Phi'), 292)
+>>> law.held_components, law.n_xc, law.integrator_counts()["total"]
+(('g_Omega', 'g_Phi'), 294, 292)
 """
 
 from __future__ import annotations
@@ -128,12 +141,12 @@ from .adaptation import parameter_rate, sign_matrix
 from .config import RD3Config, config_options
 from .filters import SecondOrderFilter
 from .gains import LawMatrices, law_matrices_from_record  # noqa: F401  (doctest)
-from .law import Law, LawSymbols
+from .law import ExponentialGroup, Law, LawSymbols
 from .names import law_names
 from .schedule import GainSchedule
 from .tuner import HighOrderTuner
 
-__all__ = ["rd3_law", "product_pi", "rd3_layout"]
+__all__ = ["rd3_law", "product_pi", "rd3_layout", "tuner_mu"]
 
 
 def product_pi(cf, P, dP, ddP, w, dw, ddw):
@@ -148,16 +161,46 @@ def f32_6_59(B32, B3, a0, w, dw):
     return ca.mtimes(B32, dw) + a0 * ca.mtimes(B3, w)
 
 
-def rd3_layout(n: int, m: int, d: int, n_p: int) -> Layout:
-    """State components of the rd3 law (choices 7, 8 of the module docstring)."""
+def rd3_layout(n: int, m: int, d: int, n_p: int, held: tuple[str, ...] = ()) -> Layout:
+    """State components of the rd3 law (choices 7, 8, 11 of the module docstring);
+    ``held``: the tuner time scales ``g_Omega``, ``g_Phi`` that are present (``mu > 0``)."""
     n_xi, n_v = m + n_p + 2 * n, 3 * m
     return Layout.of([
         ("w_z", d), ("x_m", n),
         ("chi_u", (2, m)), ("chi_x", (2, n)), ("chi_e", (2, m)), ("chi_e12", (2, m)),
         ("e_y0", n_p), ("chi_w", (2, m)), ("chi_w12", (2, m)),
-        ("Omega_p", (n_xi, m)), ("X1_Omega", (n_xi, m)), ("X2_Omega", (n_xi, m)),
-        ("Phi_p", (n_v, m)), ("X1_Phi", (n_v, m)), ("X2_Phi", (n_v, m)),
+        ("Omega_p", (n_xi, m)), ("X1d_Omega", (n_xi, m)), ("X2_Omega", (n_xi, m)),
+        ("Phi_p", (n_v, m)), ("X1d_Phi", (n_v, m)), ("X2_Phi", (n_v, m)),
+        *((h, 1) for h in held),
     ])
+
+
+def tuner_mu(schedule: GainSchedule, cfg: RD3Config) -> dict[str, float]:
+    """``mu_xi, mu_nu`` of the law: the configured values, or (6.84) from the design points
+    (the largest over the schedule) scaled to the law's adaptation gains (choice 11):
+    :math:`\\mu \\propto 1/\\delta \\propto \\gamma` in (6.84), and the design evaluated it
+    at its own ``gamma``."""
+    out = {}
+    for key, gamma in (("mu_xi", cfg.gamma_omega), ("mu_nu", cfg.gamma_phi)):
+        given = getattr(cfg, key)
+        if given is not None:
+            out[key] = float(given)
+            continue
+        if not cfg.adapt or gamma == 0.0:
+            out[key] = 0.0
+            continue
+        vals = []
+        for p in schedule.points:
+            ex = p.extras or {}
+            if ex.get(key) is None or not ex.get("gamma"):
+                raise ValueError(f"(6.84): the design has no {key} / gamma to scale; give "
+                                 f"{key} explicitly")
+            vals.append(float(ex[key]) * gamma / float(ex["gamma"]))
+        if not all(np.isfinite(vals)):
+            raise ValueError(f"(6.84): {key} is infinite (lambda_Q <= 0 in (6.85) at some "
+                             "design point); give it explicitly")
+        out[key] = max(vals)
+    return out
 
 
 def _check_structure(ref: LawMatrices) -> None:
@@ -183,23 +226,42 @@ def rd3_law(schedule: GainSchedule, config: RD3Config | None = None, names=None,
     ref = schedule.reference
     _check_structure(ref)
     n, m, p, d, n_p = ref.n, ref.m, ref.p, ref.d, ref.n_p
-    ex = ref.extras or {}
-    mu_xi = float(cfg.mu_xi if cfg.mu_xi is not None else ex.get("mu_xi", 0.0) or 0.0)
-    mu_nu = float(cfg.mu_nu if cfg.mu_nu is not None else ex.get("mu_nu", 0.0) or 0.0)
-    sym = LawSymbols(rd3_layout(n, m, d, n_p), p, d)
-    rates, u = _rd3_equations(sym, schedule.at(sym.sched), cfg, (n, m, d, n_p), mu_xi, mu_nu)
+    mu = tuner_mu(schedule, cfg)
+    held = tuple(h for h, k in (("g_Omega", "mu_xi"), ("g_Phi", "mu_nu")) if mu[k] > 0)
+    constant = _constant_filter(schedule)
+    if held and constant is None:
+        raise ValueError("rd3 with a normalised tuner (mu > 0) needs the same pi(s) at every "
+                         "design point (one constant A_h for the exponential step)")
+    sym = LawSymbols(rd3_layout(n, m, d, n_p, held), p, d)
+    M = schedule.at(sym.sched)
+    if constant is not None:
+        M["coeffs"] = ca.DM(constant).T
+    rates, u, tuners = _rd3_equations(sym, M, cfg, (n, m, d, n_p), mu["mu_xi"], mu["mu_nu"])
     n_xi = m + n_p + 2 * n
     om0 = np.vstack([np.eye(m), np.zeros((n_xi - m, m))]) if Omega0 is None else Omega0
     ph0 = np.vstack([np.zeros((2 * m, m)), np.eye(m)]) if Phi0 is None else Phi0
-    xc0 = sym.layout.pack({"Omega_p": om0, "X1_Omega": om0, "Phi_p": ph0, "X1_Phi": ph0},
+    xc0 = sym.layout.pack({"Omega_p": om0, "Phi_p": ph0, **{h: 1.0 for h in held}},
                           fill_zero=True)
+    A_h = HighOrderTuner(*ref.coeffs).A_h
+    groups = tuple(ExponentialGroup((f"X1d_{w}", f"X2_{w}"), A_h, f"g_{w}")
+                   for w in ("Omega", "Phi") if f"g_{w}" in held)
+    sample = (sym.sample("rd3_sample", {h: tuners[h][0].gain(tuners[h][1]) for h in held})
+              if held else None)
     return sym.law("rd3", rates, u, xc0=xc0, feedthrough=True, scheduled=schedule.scheduled,
                    schedule_hash=schedule.content_hash(),
-                   parameter_components=("X1_Omega", "X1_Phi"),
-                   adaptive_components=("Omega_p", "X1_Omega", "X2_Omega", "Phi_p", "X1_Phi",
-                                        "X2_Phi"),
-                   config=cfg, options={**config_options(cfg), "mu_xi": mu_xi,
-                                        "mu_nu": mu_nu}, **law_names(ref, names))
+                   parameter_components=(("Omega_p", "X1d_Omega"), ("Phi_p", "X1d_Phi")),
+                   adaptive_components=("Omega_p", "X1d_Omega", "X2_Omega", "Phi_p",
+                                        "X1d_Phi", "X2_Phi"),
+                   held_components=held, sample=sample, exponential=groups,
+                   config=cfg, options={**config_options(cfg), **mu}, **law_names(ref, names))
+
+
+def _constant_filter(schedule: GainSchedule) -> tuple[float, ...] | None:
+    """The coefficients of :math:`\\pi_2^2(s)` if every design point has the same ones
+    (then they enter as constants), else None."""
+    ref = tuple(float(c) for c in schedule.reference.coeffs)
+    same = all(tuple(float(c) for c in p.coeffs) == ref for p in schedule.points)
+    return ref if same else None
 
 
 @dataclass
@@ -241,7 +303,8 @@ class _Ctx:
 
 def _rd3_equations(sym: LawSymbols, M: dict, cfg: RD3Config, dims, mu_xi: float,
                    mu_nu: float):
-    """Rates of every state component and ``u`` of (6.50)-(6.66), (6.80)-(6.86)."""
+    """Rates of every state component, ``u`` of (6.50)-(6.66), (6.80)-(6.86), and the
+    sampled tuner time scales (6.83) (``g_Omega``, ``g_Phi``; choice 11)."""
     n, m, d, n_p = dims
     cf = tuple(M["coeffs"][0, j] for j in range(3))
     c = _Ctx(sym, M, cfg, n, m, d, n_p, SecondOrderFilter(*cf), HighOrderTuner(*cf, mu_xi),
@@ -251,15 +314,21 @@ def _rd3_equations(sym: LawSymbols, M: dict, cfg: RD3Config, dims, mu_xi: float,
     e_sy = ca.mtimes(M["Rinv"], ca.mtimes(M["S"], e_y))[:m]                  # choice 6
     u_bl = -ca.mtimes(M["K"], x_m)                                          # (6.51)
     base = _filtered_baseline(c, u_bl, x_m)
-    om = _omega_tuner(c, base["xi"])
+    om = _tuner_output(c, "Omega", None)
     err = _error_signals(c, e_y, e_sy, om)
-    ph = _phi_tuner(c, err)
+    ph = _tuner_output(c, "Phi", c.tP.gain_rate(err["v"], err["v_d"]))
+    ph.update({k: tuple(c.phi_block(Q, k) for Q in ph["vals"]) for k in ("psi1", "psi2",
+                                                                         "LphT")})
     d_x_m, rec = _crm_6_52(c, x_m, u_bl, e_y, err, ph)
     om["dd"] = _omega_second_derivative(c, base, om, d_x_m)
     u = _control_6_63(c, base, om, err, x_m, d_x_m)
     rates = {"w_z": sym.z - sym.zcmd, "x_m": d_x_m, **_filter_rates(c, u_bl, x_m, e_sy, err, rec),
              **_adaptive_laws_6_86(c, base["xi"], err["v"], e_y, om, ph)}
-    return rates, u
+    for h in ("g_Omega", "g_Phi"):
+        if h in sym.layout.names:
+            rates[h] = ca.SX(0.0)
+    tuners = {"g_Omega": (c.tO, base["xi"]), "g_Phi": (c.tP, err["v"])}
+    return rates, u, tuners
 
 
 def _filtered_baseline(c: _Ctx, u_bl, x_m) -> dict:
@@ -273,12 +342,25 @@ def _filtered_baseline(c: _Ctx, u_bl, x_m) -> dict:
     return {"ub": ub, "xb1": xb1, "xb2": xb2, "xi": xi}
 
 
-def _omega_tuner(c: _Ctx, xi) -> dict:
-    """(6.80)-(6.83): the tuner output :math:`\\Omega = X_1` and its derivative
-    :math:`g X_2`, :math:`g = 1 + \\mu_\\xi |\\bar\\xi|^2`."""
-    X1, X2 = c.sym.part("X1_Omega"), c.sym.part("X2_Omega")
-    g = c.tO.gain(xi)
-    return {"g": g, "X1": X1, "X2": X2, "P": c.sym.part("Omega_p"), "v": X1, "d": g * X2}
+def _tuner_output(c: _Ctx, which: str, g_dot) -> dict:
+    """(6.80)-(6.83) for :math:`\\Omega` or :math:`\\Phi`: the tuner output and its exact
+    derivatives, ``g`` the held time scale (choices 4, 11); ``g_dot = None``: the second
+    derivative is left to :func:`_omega_second_derivative`."""
+    part = c.sym.part
+    tun = c.tO if which == "Omega" else c.tP
+    D1, X2, P = part(f"X1d_{which}"), part(f"X2_{which}"), part(f"{which}_p")
+    g = part(f"g_{which}") if f"g_{which}" in c.sym.layout.names else ca.SX(1.0)
+    vals = tun.derivatives(D1, X2, P, g, ca.SX(0.0) if g_dot is None else g_dot)
+    return {"g": g, "D1": D1, "X2": X2, "P": P, "vals": vals, "v": vals[0], "d": vals[1],
+            "dd": vals[2]}
+
+
+def _omega_second_derivative(c: _Ctx, base: dict, om: dict, d_x_m):
+    """:math:`\\ddot\\Omega` (choices 4, 5): :math:`\\dot g` needs
+    :math:`\\dot{\\bar\\xi}`, hence :math:`\\dot x_m`."""
+    xi_d = ca.vertcat(base["ub"][1], -d_x_m[: c.n_p], -base["xb1"][1], -base["xb2"][1])
+    return c.tO.derivatives(om["D1"], om["X2"], om["P"], om["g"],
+                            c.tO.gain_rate(base["xi"], xi_d))[2]
 
 
 def _error_signals(c: _Ctx, e_y, e_sy, om: dict) -> dict:
@@ -303,15 +385,6 @@ def _error_signals(c: _Ctx, e_y, e_sy, om: dict) -> dict:
             "w1": w1, "w12": w12, "v": v, "v_d": v_d}
 
 
-def _phi_tuner(c: _Ctx, err: dict) -> dict:
-    """(6.80)-(6.83) for :math:`\\Phi`: value and two exact derivatives (choice 5)."""
-    X1, X2, P = c.sym.part("X1_Phi"), c.sym.part("X2_Phi"), c.sym.part("Phi_p")
-    g = c.tP.gain(err["v"])
-    vals = c.tP.derivatives(X1, X2, P, g, c.tP.gain_rate(err["v"], err["v_d"]))
-    return {"g": g, "X1": X1, "X2": X2, "P": P,
-            **{k: tuple(c.phi_block(Q, k) for Q in vals) for k in ("psi1", "psi2", "LphT")}}
-
-
 def _crm_6_52(c: _Ctx, x_m, u_bl, e_y, err: dict, ph: dict):
     """(6.52), (6.57), (6.58): the CRM with :math:`F_L, F_{x_m}`; also the derivatives of
     the recursive signals :math:`s[\\psi_3^{1T}\\bar e^{[1]}]`, :math:`s[\\Lambda_\\phi
@@ -333,14 +406,6 @@ def _crm_6_52(c: _Ctx, x_m, u_bl, e_y, err: dict, ph: dict):
     d_x_m = (ca.mtimes(A, x_m) + ca.mtimes(B3, u_bl) + ca.mtimes(M["Bz"], c.sym.zcmd)
              + ca.mtimes(M["L"], e_y) + F_L + F_xm)
     return d_x_m, {"s1_d": s1_d, "s2_d": s2_d}
-
-
-def _omega_second_derivative(c: _Ctx, base: dict, om: dict, d_x_m):
-    """:math:`\\ddot\\Omega` (choice 5): needs :math:`\\dot{\\bar\\xi}`, hence
-    :math:`\\dot x_m`."""
-    xi_d = ca.vertcat(base["ub"][1], -d_x_m[: c.n_p], -base["xb1"][1], -base["xb2"][1])
-    return c.tO.derivatives(om["X1"], om["X2"], om["P"], om["g"],
-                            c.tO.gain_rate(base["xi"], xi_d))[2]
 
 
 def _control_6_63(c: _Ctx, base: dict, om: dict, err: dict, x_m, d_x_m):
@@ -384,7 +449,7 @@ def _adaptive_laws_6_86(c: _Ctx, xi, v, e_y, om: dict, ph: dict) -> dict:
         keep[np.r_[m + n_p + n - d: m + n_p + n, m + n_p + 2 * n - d: c.n_xi]] = 0.0
         d_OmP = d_OmP * ca.DM(keep)
     d_PhP = parameter_rate("Phi", ph["P"], -ca.mtimes(v, vS.T), cfg.gamma_phi, cfg)
-    dX1O, dX2O = c.tO.rhs(om["X1"], om["X2"], om["P"], om["g"])
-    dX1P, dX2P = c.tP.rhs(ph["X1"], ph["X2"], ph["P"], ph["g"])
-    return {"Omega_p": d_OmP, "X1_Omega": dX1O, "X2_Omega": dX2O,
-            "Phi_p": d_PhP, "X1_Phi": dX1P, "X2_Phi": dX2P}
+    dD1O, dX2O = c.tO.rhs(om["D1"], om["X2"], d_OmP, om["g"])
+    dD1P, dX2P = c.tP.rhs(ph["D1"], ph["X2"], d_PhP, ph["g"])
+    return {"Omega_p": d_OmP, "X1d_Omega": dD1O, "X2_Omega": dX2O,
+            "Phi_p": d_PhP, "X1d_Phi": dD1P, "X2_Phi": dX2P}

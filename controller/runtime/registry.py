@@ -9,7 +9,7 @@ controller kinds (factory, CLI choices, simulator, code generation, campaigns) r
 Examples
 --------
 >>> list(KINDS)
-['baseline', 'rd1', 'rd2', 'rd3']
+['baseline', 'rd1', 'rd2', 'rd3', 'rd4', 'rd5']
 >>> KINDS["rd3"].gamma_fields
 ('gamma_omega', 'gamma_phi')
 """
@@ -20,10 +20,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from .baseline import baseline_law
-from .config import RD1Config, RD2Config, RD3Config
+from .config import RD1Config, RD2Config, RD3Config, RDrConfig
 from .rd1 import rd1_law
 from .rd2 import rd2_law
 from .rd3 import rd3_law
+from .rdr import make_rdr_builder
 
 __all__ = ["LawKind", "KINDS", "kind_names", "register_kind"]
 
@@ -84,3 +85,8 @@ register_kind(LawKind("rd2", rd2_law, RD2Config, ("Omega0", "psi0"),
 register_kind(LawKind("rd3", rd3_law, RD3Config, ("Omega0", "Phi0"),
                       ("gamma_omega", "gamma_phi"), 3,
                       "relative degree three (6.50)-(6.66), high-order tuners (6.80)-(6.86)"))
+for _r in (4, 5):  # the general law (7.8)-(7.17); any r via make_rdr_builder / rdr_law
+    register_kind(LawKind(f"rd{_r}", make_rdr_builder(_r), RDrConfig, ("Omega0", "Phi0"),
+                          ("gamma_omega", "gamma_phi"), _r,
+                          f"relative degree {_r}, general law (7.8)-(7.17), tuners of order "
+                          f"{_r - 1}"))

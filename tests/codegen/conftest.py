@@ -23,13 +23,26 @@ def build_dir() -> Path:
     return BUILD
 
 
+def early_commands(sc, first: float = 5.0):
+    """``sc`` with every command step moved earlier by the same amount, so that the first one
+    is at ``first`` seconds (the shipped profile's first change is at 230 s: a 60 s window
+    would see the loop at rest, where every signal is round-off)."""
+    import dataclasses
+
+    t0 = min(t for _, ch in sc.commands.channels for t, _ in ch.steps)
+    chans = tuple((name, dataclasses.replace(ch, steps=tuple((t - t0 + first, v)
+                                                              for t, v in ch.steps)))
+                  for name, ch in sc.commands.channels)
+    return sc.replace(commands=dataclasses.replace(sc.commands, channels=chans))
+
+
 @pytest.fixture(scope="session")
 def fig6():
-    """Scenario fig6-1b and its simulator plant."""
+    """Scenario fig6-1b (commands from 5 s on: :func:`early_commands`) and its plant."""
     from vfa.sim.plant import build_plant
     from vfa.sim.scenario import load_scenario
 
-    sc = load_scenario("fig6-1b")
+    sc = early_commands(load_scenario("fig6-1b"))
     return sc, build_plant(sc)
 
 

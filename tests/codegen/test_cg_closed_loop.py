@@ -14,6 +14,7 @@ Per scenario (issue 12):
     runs leave it, for the same reason, within one log interval, and agree to 1e-9 up to 1 s
     before the earlier divergence - and no further than the loop's round-off horizon
     (:func:`roundoff_horizon`).
+    The fig6-1b runs start their commands at 5 s (``conftest.early_commands``).
 """
 
 from __future__ import annotations
@@ -232,10 +233,9 @@ def _stable_law(sc, kind):
     import dataclasses
 
     from vfa.controller.lqr import kalman_gain, lqr_gain
-    from vfa.controller.runtime.gains import law_matrices_from_record
     from vfa.sim.controllers import build_design
 
-    M = law_matrices_from_record(build_design(sc, kind))
+    M = build_design(sc, kind).reference      # fig6-1b schedules: its eta0 = 10 deg point
     K, _ = lqr_gain(M.A, M.B, 0.1 * np.eye(M.n), 100.0 * np.eye(M.m))
     L, _ = kalman_gain(M.A, M.C, np.eye(M.n), np.eye(M.p))
     return dataclasses.replace(M, K=K, L=L)

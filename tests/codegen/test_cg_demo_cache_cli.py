@@ -118,7 +118,6 @@ def test_cg_cache_key_follows_the_compiled_functions(fig6, controllers, loops, l
     (1e-12 relative), the plant structure - and not with the run parameters of one
     structure (actuator constants, Lambda*, Theta*), which the library takes as ``p``."""
     from vfa.controller.runtime import make_controller
-    from vfa.controller.runtime.gains import law_matrices_from_record
     from vfa.sim.controllers import build_controller, build_design
     from vfa.sim.plant import build_plant
     from vfa.sim.scenario import load_scenario
@@ -133,7 +132,7 @@ def test_cg_cache_key_follows_the_compiled_functions(fig6, controllers, loops, l
     assert _key(sig, closed_loop(plant.model, sig)) != libraries["rd2"].key
     assert _key(sig) != _key(rd2)  # the controller-only library too
     # a gain changed by 1e-12 relative -> another key
-    M = law_matrices_from_record(build_design(sc, "baseline"))
+    M = build_design(sc, "baseline").reference          # fig6-1b: scheduled gains
     other = make_controller("baseline", dataclasses.replace(M, K=M.K * (1 + 1e-12)))
     assert other.schedule_hash != controllers["baseline"].schedule_hash
     assert _key(other, closed_loop(plant.model, other)) != libraries["baseline"].key
@@ -144,7 +143,7 @@ def test_cg_cache_key_follows_the_compiled_functions(fig6, controllers, loops, l
     # ... and other numbers of the same structure: fig6-1c (omega_n, zeta), Lambda*, Theta*
     sc6c = load_scenario("fig6-1c")
     assert sc6c.actuators != sc.actuators
-    unc = dataclasses.replace(sc.uncertainty, Lambda=((1.0, 0.0), (0.0, 1.0)), Theta=None)
+    unc = dataclasses.replace(sc.uncertainty, Lambda=((0.5, 0.0), (0.0, 0.8)), Theta=None)
     for s in (sc6c, sc.replace(uncertainty=unc)):
         p = build_plant(s)
         assert not np.array_equal(p.p, plant.p)  # different run parameters

@@ -54,10 +54,9 @@ def _rel(a, b) -> float:
 
 
 def _designs(designs, kind):
-    """Fixed gains, and a two-point schedule in the measured dihedral (9.5, 10.5 deg)."""
-    from vfa.controller.runtime.gains import law_matrices_from_record
-
-    M = law_matrices_from_record(designs[kind])
+    """Fixed gains (the scenario schedule's reference point, eta0 = 10 deg), and a two-point
+    schedule in the measured dihedral (9.5, 10.5 deg)."""
+    M = designs[kind].reference
     M2 = dataclasses.replace(M, K=1.1 * M.K, L=0.9 * M.L, A=1.01 * M.A)
     return {"fixed": M, "scheduled": [(np.radians(9.5), M), (np.radians(10.5), M2)]}
 
@@ -160,10 +159,12 @@ def _vfa_reference(sc):
     x0, u0 = np.ravel(tp.x0), np.ravel(tp.u0)
     Az_C, Az_D = np.ravel(lin.Az_C), np.ravel(lin.Az_D)
     a_z0 = float(model.accel(x0, u0, np.zeros(2)))
-    lam = np.array(sc.uncertainty.Lambda, dtype=float)
-    theta = np.array(sc.uncertainty.Theta, dtype=float)
     i_th = [STATE_NAMES.index(s) for s in sc.uncertainty.states]
     i_s = [INPUT_NAMES.index(s) for s in sc.plant.surfaces]
+    unc = sc.uncertainty                                 # none given: Lambda = I, Theta = 0
+    lam = np.eye(len(i_s)) if unc.Lambda is None else np.array(unc.Lambda, dtype=float)
+    theta = (np.zeros((len(i_s), len(i_th))) if unc.Theta is None
+             else np.array(unc.Theta, dtype=float))
     trim = u0[i_s]
     iq, ie = STATE_NAMES.index("q"), STATE_NAMES.index("eta")
 
@@ -231,19 +232,23 @@ def _linear_reference(sc):
 def _plant_cases():
     from vfa.sim.scenario import load_scenario
 
-    fig6 = load_scenario("fig6-1b")
-    limited = fig6.replace(  # saturations and the nonlinear A_z output exercised too
-        actuators=dataclasses.replace(fig6.actuators, max_deflection_deg=12.0,
+    fig6 = load_scenario("fig6-1b")                # the thesis' truth: no injected Lambda, Theta
+    injected = load_scenario("fig6-1b-injected")
+    limited = injected.replace(  # saturations and the nonlinear A_z output exercised too
+        actuators=dataclasses.replace(injected.actuators, max_deflection_deg=12.0,
                                       max_rate_deg_s=1.0),
-        plant=dataclasses.replace(fig6.plant, az_output="nonlinear"))
+        plant=dataclasses.replace(injected.plant, az_output="nonlinear"))
     lin = load_scenario("fig4-5b")
     lin_lim = lin.replace(actuators=dataclasses.replace(lin.actuators, max_deflection_deg=2.0,
                                                         max_rate_deg_s=5.0))
-    return {"fig6-1b": fig6, "fig6-1b+limits+nonlinear-Az": limited,
-            "fig5-1b": load_scenario("fig5-1b"), "fig4-5b": lin, "fig4-5b+limits": lin_lim}
+    return {"fig6-1b": fig6, "fig6-1b-injected": injected,
+            "fig6-1b-injected+limits+nonlinear-Az": limited,
+            "fig5-1b-injected": load_scenario("fig5-1b-injected"), "fig4-5b": lin,
+            "fig4-5b+limits": lin_lim}
 
 
-PLANT_CASES = ("fig6-1b", "fig6-1b+limits+nonlinear-Az", "fig5-1b", "fig4-5b", "fig4-5b+limits")
+PLANT_CASES = ("fig6-1b", "fig6-1b-injected", "fig6-1b-injected+limits+nonlinear-Az",
+               "fig5-1b-injected", "fig4-5b", "fig4-5b+limits")
 
 
 @pytest.mark.parametrize("case", PLANT_CASES)
@@ -355,7 +360,11 @@ def _random_loop_point(rng, plant, law, cl):
     xp = plant.x0[: plant.n_x - n_a] + np.array([0.5, 0.02, 3.0, 0.02, 0.05, 0.02, 0.03]) \
         * rng.standard_normal(plant.n_x - n_a)
     xa = 0.02 * rng.standard_normal(n_a)
-    xc = law.initial_state() + 0.01 * (1.0 + np.abs(law.xc0)) * rng.standard_normal(law.n_xc)
+    scale = 0.01 * (1.0 + np.abs(law.xc0))
+    for name in law.layout.names:     # rd3's tuner deviations decay on the time scale 1/g
+        if name.startswith(("X1d_", "X2_")):  # (g ~ 1e4 here): keep them of that size
+            scale[law.layout.slice(name)] *= 1e-6
+    xc = law.initial_state() + scale * rng.standard_normal(law.n_xc)
     X = np.concatenate([xp, xa, xc])
     assert X.size == cl.state_layout.size
     r = [0.02 * rng.standard_normal(pm.exo_layout.size) for _ in range(3)]

@@ -1,7 +1,8 @@
 """Analysis helpers: snapshot loop gain vs (C.48), gang of six identities, LTR observer."""
 
 import numpy as np
-from vfa.controller.analysis import gang_of_six, observer_controller, snapshot
+from vfa.controller.analysis import observer_controller, snapshot
+from vfa.controller.gang_of_six import gang_of_six
 from vfa.controller.lqr import design_lqr, ltr_observer
 from vfa.controller.margins import input_loop_margins, observer_loop
 from vfa.controller.plants import thesis_plant_4_43

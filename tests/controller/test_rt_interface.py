@@ -10,18 +10,23 @@ import numpy as np
 import pytest
 from oracles.adapter import rel_diff
 from oracles.interface import check_layout
+from vfa.controller.rd3 import design_rd3
 from vfa.controller.rd_general import design_rd
-from vfa.controller.runtime import KINDS, GainSchedule, Law, make_controller
+from vfa.controller.runtime import GainSchedule, Law, make_controller
 from vfa.controller.runtime.gains import law_matrices_from_record
 from vfa.controller.spr import design_spr
 from vfa.controller.vfa_plant import corrected_5_31, corrected_6_89, thesis_2_12, vfa_design_plant
+
+#: The thesis' kinds on the VFA design plants; the general rd-r kinds (rd4, rd5) on their own
+#: plant families: tests/controller/test_rt_rdr.py.
+KINDS = ("baseline", "rd1", "rd2", "rd3")
 
 
 @pytest.fixture(scope="module")
 def records():
     rd1 = design_spr(vfa_design_plant(*thesis_2_12(), V0=30.0, actuator="none"))
     return {"baseline": rd1, "rd1": rd1, "rd2": design_rd(corrected_5_31(), 2),
-            "rd3": design_rd(corrected_6_89(), 3)}
+            "rd3": design_rd3(corrected_6_89())}
 
 
 def _random_state(c, rng):
@@ -43,10 +48,12 @@ def test_layout_names_and_counts(records, kind):
     check_layout(slices, c.n_xc)                              # contiguous, covers 0..n_xc
     for k, sl in slices.items():
         assert sl.stop - sl.start == int(np.prod(c.shapes[k]))
-    cnt = c.integrator_counts()
-    assert cnt["total"] == c.n_xc == c.initial_state().size == c.layout.size
+    cnt = c.integrator_counts()             # held registers (rd3: g_Omega, g_Phi) are not
+    held = c.layout.indices(c.held_components).size                        # integrators
+    assert c.held_components == (("g_Omega", "g_Phi") if kind == "rd3" else ())
+    assert cnt["total"] == c.n_xc - held and c.n_xc == c.initial_state().size == c.layout.size
     assert {k: v for k, v in cnt.items() if k != "total"} == {
-        k: sl.stop - sl.start for k, sl in slices.items()}
+        k: sl.stop - sl.start for k, sl in slices.items() if k not in c.held_components}
     assert c.y_names == ("q", "eta", "Az")
     assert c.z_names == ("eta", "Az")
     assert c.u_names == ("u_e", "u_a")
@@ -63,12 +70,15 @@ def test_layout_names_and_counts(records, kind):
     for k, v in parts.items():
         assert v.shape == c.shapes[k]
         np.testing.assert_array_equal(v.reshape(-1), xc[slices[k]])
-    # the parameter vector is the parameter components of the state, flattened
+    # the parameter vector is the parameter components of the state, flattened (rd3: the
+    # tuner outputs Omega = Omega' + D_1, Phi = Phi' + D_1)
     want = {"baseline": (), "rd1": ("Theta", "Lambda"), "rd2": ("Omega", "psi"),
-            "rd3": ("X1_Omega", "X1_Phi")}[kind]
+            "rd3": (("Omega_p", "X1d_Omega"), ("Phi_p", "X1d_Phi"))}[kind]
     assert c.parameter_components == want
     p = c.adaptive_parameters(xc)
-    np.testing.assert_array_equal(p, np.concatenate([parts[k].ravel() for k in want])
+    value = {k if isinstance(k, str) else k[0]: parts[k] if isinstance(k, str)
+             else parts[k[0]] + parts[k[1]] for k in want}
+    np.testing.assert_array_equal(p, np.concatenate([v.ravel() for v in value.values()])
                                   if want else np.zeros(0))
     assert set(c.adaptive_components) <= set(c.layout.names)
 
@@ -108,7 +118,7 @@ def test_pure_functions_and_feedthrough(records, kind):
 
 def test_factory_errors_and_options(records):
     with pytest.raises(ValueError, match="unknown controller kind"):
-        make_controller("rd4", records["rd1"])
+        make_controller("rd9", records["rd1"])
     with pytest.raises(ValueError, match=r"unknown rd1 option\(s\) \['rhoo'\]; allowed: "):
         make_controller("rd1", records["rd1"], rhoo=9)
     with pytest.raises(ValueError, match="unknown rd3 option"):
@@ -126,7 +136,14 @@ def test_factory_errors_and_options(records):
     assert (c.config.gamma_theta, c.config.gamma_lambda) == (1.5, 0.2)
     c = make_controller("rd3", records["rd3"], gamma=0.7, sigma=1e-3, mu_xi=0.5)
     assert (c.config.gamma_omega, c.config.gamma_phi, c.config.sigma) == (0.7, 0.7, 1e-3)
-    assert c.options["mu_xi"] == 0.5 and c.options["mu_nu"] == 0.0
+    # a given mu is taken; the other one is (6.84) of the design, scaled to this gamma
+    ex = records["rd3"].extras
+    assert c.options["mu_xi"] == 0.5
+    assert c.options["mu_nu"] == pytest.approx(ex["mu_nu"] * 0.7 / ex["gamma"], rel=1e-15)
+    with pytest.raises(ValueError, match=r"\(6.84\): the design has no mu_xi"):
+        make_controller("rd3", design_rd(corrected_6_89(), 3))      # no tuner step (6.84)
+    assert make_controller("rd3", design_rd(corrected_6_89(), 3), mu_xi=0.0,
+                           mu_nu=0.0).held_components == ()
     # initial values are taken
     M = law_matrices_from_record(records["rd2"])
     om0 = np.arange(float((M.m + 2 * M.n) * M.m)).reshape(M.m + 2 * M.n, M.m)
@@ -170,8 +187,10 @@ def test_gain_scheduling_equals_fixed_law_at_the_point(records, kind):
     (at the grid points, in between, and clamped outside); the fixed law ignores eta."""
     rec = records[kind]
     M0 = law_matrices_from_record(rec)
-    M1 = replace(M0, K=2.0 * M0.K, L=0.5 * M0.L, A=M0.A * 1.1,
-                 coeffs=tuple(1.3 * np.asarray(M0.coeffs)))
+    # scheduled filters, except for rd3 (its normalised tuner needs one pi(s); rd3 with
+    # scheduled filters and mu = 0: test_rt_oracle_agreement)
+    cf = np.asarray(M0.coeffs) * (1.0 if kind == "rd3" else 1.3)
+    M1 = replace(M0, K=2.0 * M0.K, L=0.5 * M0.L, A=M0.A * 1.1, coeffs=tuple(cf))
     M2 = replace(M0, K=0.7 * M0.K, L=1.2 * M0.L)
     etas = (np.deg2rad(8.0), np.deg2rad(10.0), np.deg2rad(13.0))
     S = GainSchedule(etas, (M0, M1, M2))

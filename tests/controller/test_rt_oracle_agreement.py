@@ -44,7 +44,10 @@ KW_443 = dict(Q=[1, 1, 0.01, 0.01, 0.01], R=10, eps=10, shift=0.2, pshift=0.0, Q
 ETAS = (0.10, 0.17, 0.25)
 V0S = (28.0, 30.0, 32.0)
 A_RD2 = ((0.2, 1.0), (0.25, 1.0), (0.3, 1.0))
-A_RD3 = ((1.0, 2.0, 1.0), (0.8, 1.9, 1.0), (1.2, 2.2, 1.0))
+#: rd3 schedules: "sched" with one pi(s) (what the normalised tuner's exponential step needs,
+#: and what `vfa tables` designs), "sched-filters" with scheduled filters (mu = 0 only)
+A_RD3 = {"sched": ((1.0, 2.0, 1.0),) * 3,
+         "sched-filters": ((1.0, 2.0, 1.0), (0.8, 1.9, 1.0), (1.2, 2.2, 1.0))}
 
 
 @cache
@@ -67,7 +70,7 @@ def design(kind: str, which: str):
         return design_rd3(corrected_6_89())
     return tuple((e, design_rd3(vfa_design_plant(*thesis_2_12(), V0=v, actuator="second",
                                                  omega_n=1.0, zeta=0.7), a=a))
-                 for e, v, a in zip(ETAS, V0S, A_RD3, strict=True))
+                 for e, v, a in zip(ETAS, V0S, A_RD3[which], strict=True))
 
 
 #: projection bounds (column norms) per kind; the sampled states put the parameter columns
@@ -101,11 +104,14 @@ OPTIONS = {
         "wz+leak+proj+mu": dict(gamma=0.9, sigma=1e-3, proj_eps=0.2, projection=PROJ["rd3"],
                                 mu_xi=0.2, mu_nu=0.4, known_wz_zero=True, ey0_leak=0.2),
         "adapt-off": dict(adapt=False, mu_xi=0.5),
+        "mu0": dict(gamma=0.9, mu_xi=0.0, mu_nu=0.0),
     },
 }
 WHICH = {"baseline": ("4.43", "vfa", "sched"), "rd1": ("4.43", "vfa", "sched"),
-         "rd2": ("vfa", "sched"), "rd3": ("vfa", "sched")}
-CASES = [(k, w, o) for k in OPTIONS for w in WHICH[k] for o in OPTIONS[k]]
+         "rd2": ("vfa", "sched"), "rd3": ("vfa", "sched", "sched-filters")}
+#: scheduled filters: the normalised tuner (mu > 0, the default) is refused (tested below)
+CASES = [(k, w, o) for k in OPTIONS for w in WHICH[k] for o in OPTIONS[k]
+         if not (w == "sched-filters" and o != "mu0")]
 
 
 def _options(kind, name, m):
@@ -146,13 +152,12 @@ def _component_agreement(law, oracle, pts) -> float:
 @pytest.mark.parametrize("kind, which, opt", CASES, ids=["-".join(c) for c in CASES])
 def test_product_law_equals_oracle(kind, which, opt, record_property):
     rec = design(kind, which)
-    ref = make_controller(kind, rec)
-    m = len(ref.u_names)
+    m = len(make_controller(kind, rec, **OPTIONS[kind].get("mu0", {})).u_names)
     opts = _options(kind, opt, m)
     law = make_controller(kind, rec, **opts)
     ora = make_oracle(kind, rec, **opts)
     # the same controller structure
-    assert law.scheduled == (which == "sched") == ora.gains.scheduled
+    assert law.scheduled == which.startswith("sched") == ora.gains.scheduled
     assert law.name == ora.name
     assert list(law.layout.slices().items()) == list(ora.layout.items())
     assert law.shapes == ora.shapes
@@ -178,18 +183,28 @@ def test_product_law_equals_oracle(kind, which, opt, record_property):
                 c_ = PROJ_STATE.get(comp, "Omega_p" if kind == "rd3" else comp)
                 same += list(np.all(a[c_] == b[c_], axis=0))
         assert any(same) and not all(same)          # active and inactive columns sampled
-    if opts.get("mu_xi") and opts.get("adapt", True):
-        flat = make_oracle(kind, rec, **{**opts, "mu_xi": 0.0, "mu_nu": 0.0})
-        xc, y, z, s = pts[0]
-        assert rel_diff(flat.evaluate(0.0, xc, y, z, s)[1],
-                        ora.evaluate(0.0, xc, y, z, s)[1]) > 1e-6
+    # the normalised tuner: the sampled time scales and rescaled X2 agree (choice 11)
+    assert (law.sample is None) == (not getattr(ora, "held", ()))
+    if law.sample is not None:
+        for xc, *_ in pts[:4]:
+            a, b = np.array(law.sample(xc)).ravel(), ora.sample(xc)
+            assert rel_diff(a, b) <= TOL and rel_diff(a, xc) > 1e-6
+
+
+def test_normalised_tuner_needs_one_filter():
+    """mu > 0 (the default, (6.84)) needs the same pi(s) at every design point: scheduled
+    filters are refused with the reason; mu = 0 accepts them."""
+    pairs = design("rd3", "sched-filters")
+    with pytest.raises(ValueError, match="same pi\\(s\\) at every design point"):
+        make_controller("rd3", pairs)
+    assert make_controller("rd3", pairs, mu_xi=0.0, mu_nu=0.0).held_components == ()
 
 
 def test_schedule_is_the_oracles_interpolation():
     """GainSchedule.numeric_at (product, symbolic hat functions) == the oracle's
     ScheduledMatrices.at (NumPy searchsorted + linear interpolation), all arrays and the
     filter coefficients, on the grid, in between and clamped outside."""
-    pairs = design("rd3", "sched")
+    pairs = design("rd3", "sched-filters")
     S = GainSchedule.from_pairs(pairs)
     ora = make_oracle("rd3", pairs).gains
     for eta in (*ETAS, 0.13, 0.2, 0.249, -1.0, 2.0):

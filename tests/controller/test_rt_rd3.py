@@ -146,7 +146,7 @@ def cmd2(t):
     return np.array([0.5 * (1.0 - np.cos(0.9 * t)), 0.4 * np.sin(0.37 * t) ** 2])
 
 
-def _closed_loop_vs_error_model(c, o, P, tp, Lam, command):
+def _closed_loop_vs_error_model(c, o, P, tp, Lam, command, dt=4e-3):
     """Closed loop of the product law ``c`` on the true plant with, alongside, the error model
     (6.78) ``e' = A_L e + B1s w`` driven by the parameter errors (signals of the oracle ``o``
     at the product's states); returns the run, the law's ``e_y`` and ``C e`` of the model.
@@ -159,12 +159,26 @@ def _closed_loop_vs_error_model(c, o, P, tp, Lam, command):
         w = Lam @ (sig["Omega"] - tp["Omega"]).T @ sig["xi"] + (sig["Phi"] - tp["Phi"]).T @ sig["v"]
         return A_L @ e + tp["B1s"] @ w
 
-    out = simulate(timed(c), plant, command, 4.0, 4e-3, extra_rhs=analysis,
+    out = simulate(timed(c), plant, command, 4.0, dt, extra_rhs=analysis,
                    extra0=np.zeros(P.n))
     assert_agree(c, o, out, command)
     ey = np.array([o.signals(t, xc, y, command(t), 0.0)["e_y"]
                    for t, xc, y in zip(out["t"], out["xc"], out["y"], strict=True)])
     return out, ey, out["extra"] @ P.C.T
+
+
+def _assert_error_model(c, o, P, tp, Lam, command, mismatch):
+    """e_y = C e'' of (6.78): to integration error with mu = 0 (g = 1); with mu > 0 the tuner
+    time scale is held over each step (runtime choice 11), an O(h) discretisation: the
+    mismatch is small and halves with the step (measured 3.3e-4 -> 1.7e-4 -> 8.3e-5 at
+    4, 2, 1 ms; 0.17 at any step without the g_dot X2 term of the exact derivative)."""
+    if not c.held_components:
+        assert mismatch < 1e-5
+        return
+    assert mismatch < 2e-3
+    _, ey, em = _closed_loop_vs_error_model(c, o, P, tp, Lam, command, dt=2e-3)
+    half = np.abs(ey - em).max() / np.abs(em).max()
+    assert 0.4 < half / mismatch < 0.6                   # first order in the step
 
 
 @pytest.mark.parametrize("coeffs, mu, mimo", [((1.0, 2.0, 1.0), 0.0, False),
@@ -195,7 +209,7 @@ def test_rd3_error_model_identity(coeffs, mu, mimo):
     out, ey, ey_model = _closed_loop_vs_error_model(c, o, P, tp, Lam, command)
     scale = np.abs(ey_model).max()
     assert scale > 1e-3                                   # parameter errors excite e_y
-    assert np.abs(ey - ey_model).max() < 1e-5 * scale
+    _assert_error_model(c, o, P, tp, Lam, command, np.abs(ey - ey_model).max() / scale)
     # adaptation really happened
     moved = np.abs(c.adaptive_parameters(out["xc"][-1]) - c.adaptive_parameters(out["xc"][0]))
     assert moved.max() > 1e-3
@@ -212,7 +226,7 @@ def test_rd3_adaptation_off_equals_baseline(design):
     a = simulate(timed(make_controller("rd3", d, adapt=False)), plant, step, 3.0, 5e-3)
     base = make_controller("baseline", d)
     b = simulate(timed(base), plant, step, 3.0, 5e-3)
-    c = make_controller("rd3", d)
+    c = make_controller("rd3", d, adapt=False)
     xm = a["xc"][:, c.layout.slice("x_m")]
     xb = b["xc"][:, base.layout.slice("x_m")]
     wa, wb = a["xc"][:, c.layout.slice("w_z")], b["xc"][:, base.layout.slice("w_z")]
@@ -257,7 +271,7 @@ def test_rd3_lyapunov_with_tuners_decreases():
     k = np.linalg.norm(P_h @ np.linalg.solve(tun.A_h, tun.b_h))
     SC2 = np.linalg.norm(d.S_m @ P.C, 2) ** 2
     gam, lmax = 0.1, 0.6
-    c0 = make_controller("rd3", d)
+    c0 = make_controller("rd3", d, adapt=False)
     q_O, q_P = c0.shapes["Omega_p"][0], c0.shapes["Phi_p"][0]
     d_O, d_P = lmax / (gam * k), 1.0 / (gam * k)
     mu_O = 8 * q_O * lmax * gam * k * SC2 / lam_Q
@@ -280,8 +294,8 @@ def test_rd3_lyapunov_with_tuners_decreases():
         s = c.unpack(xc)
         e = out["extra"][4 * k_]
         Ot, Pt = s["Omega_p"] - Om_star, s["Phi_p"] - Ph_star
-        zO = (s["X1_Omega"] - s["Omega_p"], s["X2_Omega"])
-        zP = (s["X1_Phi"] - s["Phi_p"], s["X2_Phi"])
+        zO = (s["X1d_Omega"], s["X2_Omega"])                     # (E.56): Z = D
+        zP = (s["X1d_Phi"], s["X2_Phi"])
         quad = lambda z: float(np.sum(P_h[0, 0] * z[0] ** 2 + 2 * P_h[0, 1] * z[0] * z[1]  # noqa: E731
                                       + P_h[1, 1] * z[1] ** 2))
         V.append(e @ d.P @ e + np.trace(Ot.T @ Ot @ np.abs(Lam)) / gam
@@ -315,14 +329,15 @@ def test_rd3_true_psi23_vanish_on_integral_errors():
     these rows of Omega' (zero rate at random states, with and without sigma-modification),
     the other rows adapt."""
     d, _, _, _, tp = _mimo_truth()
-    c, o = law_pair(d, known_wz_zero=True, gamma=2.0)
+    c, o = law_pair(d, known_wz_zero=True, gamma=2.0, mu_xi=0.0, mu_nu=0.0)
     rows = wz_rows(c)
     np.testing.assert_array_equal(rows, o._wz_rows)
     assert rows.size == 2 * d.plant.Bz.shape[1]
     assert np.abs(tp["Omega"]).max() > 0.05                      # nontrivial truth
     assert np.abs(tp["Omega"][rows]).max() < 1e-10               # ... but zero on w_z
     rng = np.random.default_rng(8)
-    for cs in (c, make_controller("rd3", d, known_wz_zero=True, gamma=2.0, sigma=0.1)):
+    for cs in (c, make_controller("rd3", d, known_wz_zero=True, gamma=2.0, sigma=0.1,
+                                  mu_xi=0.0, mu_nu=0.0)):
         for _ in range(5):
             xc = cs.initial_state() + 0.3 * rng.normal(size=cs.n_xc)
             dO = cs.unpack(cs.derivative(xc, rng.normal(size=3), rng.normal(size=2), 0.0))
@@ -341,9 +356,9 @@ def test_rd3_known_wz_zero_keeps_rows_and_error_model(leak):
     out, ey, ey_model = _closed_loop_vs_error_model(c, o, P, tp, Lam, cmd2)
     scale = np.abs(ey_model).max()
     assert scale > 1e-3
-    assert np.abs(ey - ey_model).max() < 1e-5 * scale
+    _assert_error_model(c, o, P, tp, Lam, cmd2, np.abs(ey - ey_model).max() / scale)
     parts = [c.unpack(xc) for xc in out["xc"]]
-    frozen = np.array([[p[k][wz_rows(c)] for k in ("Omega_p", "X1_Omega", "X2_Omega")]
+    frozen = np.array([[p[k][wz_rows(c)] for k in ("Omega_p", "X1d_Omega", "X2_Omega")]
                        for p in parts])
     assert np.abs(frozen).max() == 0.0
     moved = np.abs(c.adaptive_parameters(out["xc"][-1]) - c.adaptive_parameters(out["xc"][0]))
@@ -375,7 +390,8 @@ def _vfa_rd3_equilibrium(gamma, known_wz_zero, z_cmd):
     d = _DESIGNS["vfa"]
     P = d.plant
     n, k, a0 = P.n, P.Bz.shape[1], d.coeffs[2]
-    c, o = law_pair(d, gamma_omega=gamma, gamma_phi=gamma, known_wz_zero=known_wz_zero)
+    c, o = law_pair(d, gamma_omega=gamma, gamma_phi=gamma, known_wz_zero=known_wz_zero,
+                    mu_xi=0.0, mu_nu=0.0)
     x = -np.linalg.solve(P.A - P.B @ d.K, P.Bz @ z_cmd)          # (A - BK) x + Bz z_cmd = 0
     s = c.unpack(c.initial_state())
     s["x_m"], s["w_z"] = x, x[n - k:]

@@ -37,87 +37,89 @@ def _fast(fun):
 
 
 class Tuner:
-    """Numeric view of the product's HighOrderTuner on parameters of ``k`` entries driven by a
-    regressor of ``q`` entries (``g = 1 + mu |xi|^2``)."""
+    """Numeric view of the product's HighOrderTuner (deviation coordinates ``D1 = X1 -
+    omega'``, ``X2``) on parameters of ``k`` entries driven by a regressor of ``q``
+    entries."""
 
     def __init__(self, coeffs, mu, k=2, q=2):
         self.sym = tun = HighOrderTuner(*coeffs, mu=mu)
-        X1, X2, tgt = (ca.SX.sym(n, k) for n in ("X1", "X2", "tgt"))
-        xi, xi_d = ca.SX.sym("xi", q), ca.SX.sym("xi_d", q)
-        g = tun.gain(xi)
-        self.rhs = _fast(ca.Function("rhs", [X1, X2, tgt, xi], list(tun.rhs(X1, X2, tgt, g))))
-        self.derivatives = _fast(ca.Function(
-            "der", [X1, X2, tgt, xi, xi_d],
-            list(tun.derivatives(X1, X2, tgt, g, tun.gain_rate(xi, xi_d)))))
-        self.gain = _fast(ca.Function("g", [xi, xi_d], [g, tun.gain_rate(xi, xi_d)]))
-        # A_h, b_h of (6.81) as the product realises them: Jacobians of the rhs at g = 1
-        x1, x2, w = ca.SX.sym("x1"), ca.SX.sym("x2"), ca.SX.sym("w")
-        r = ca.vertcat(*tun.rhs(x1, x2, w, 1.0))
-        J = ca.Function("J", [], [ca.jacobian(r, ca.vertcat(x1, x2)), ca.jacobian(r, w)])()
-        self.A_h, self.b_h = np.array(J["o0"]), np.array(J["o1"]).ravel()
+        D1, X2, tgt, rate = (ca.SX.sym(n, k) for n in ("D1", "X2", "tgt", "rate"))
+        g, gd, xi, xid = ca.SX.sym("g"), ca.SX.sym("gd"), ca.SX.sym("xi", q), ca.SX.sym("xid", q)
+        self.rhs = _fast(ca.Function("rhs", [D1, X2, rate, g], list(tun.rhs(D1, X2, rate, g))))
+        self.derivatives = _fast(ca.Function("der", [D1, X2, tgt, g, gd],
+                                             list(tun.derivatives(D1, X2, tgt, g, gd))))
+        self.gain = _fast(ca.Function("g", [xi, xid], [tun.gain(xi), tun.gain_rate(xi, xid)]))
+        # the realisation: Jacobian of the rhs in (D1, X2) at g = 1 is A_h of (6.81)
+        d1, x2 = ca.SX.sym("d1"), ca.SX.sym("x2")
+        r = ca.vertcat(*tun.rhs(d1, x2, 0.0, 1.0))
+        self.A_h = np.array(ca.Function("J", [], [ca.jacobian(r, ca.vertcat(d1, x2))])()["o0"])
 
+
+def _held_g(t, H=0.05):
+    """A piecewise-constant time scale (held over intervals of ``H``), 1 ... 40."""
+    return 1.0 + 39.0 * np.sin(1.7 * np.floor(t / H) * H) ** 2
 
 
 @pytest.mark.parametrize("coeffs", COEFFS)
 @pytest.mark.parametrize("mu", [0.0, 0.8])
 def test_tuner_derivatives_are_exact(coeffs, mu):
-    """omega_dot, omega_ddot of HighOrderTuner.derivatives equal finite differences of the
-    integrated tuner output, with a time-varying gain g = 1 + mu |xi(t)|^2 and target."""
+    """omega = omega' + D1, omega_dot = g X2, omega_ddot = g^2 (A_h D)_2 are the derivatives
+    of the tuner output integrated with a held time scale (constant within intervals, as in
+    the closed loop) and a time-varying target omega'(t); (6.80) in the X coordinates gives
+    the same output."""
     tun = Tuner(coeffs, mu)
-    xi = lambda t: np.array([np.sin(1.3 * t), 0.5 * np.cos(0.7 * t)])  # noqa: E731
-    xi_d = lambda t: np.array([1.3 * np.cos(1.3 * t), -0.35 * np.sin(0.7 * t)])  # noqa: E731
     tgt = lambda t: np.array([np.sin(t) + 0.3 * t, np.cos(2 * t)])  # noqa: E731
+    tgt_d = lambda t: np.array([np.cos(t) + 0.3, -2 * np.sin(2 * t)])  # noqa: E731
+    H, dt = 0.05, 1e-4
+    n_sub = int(round(H / dt))
 
-    def f(t, X):
-        return np.concatenate(tun.rhs(X[:2], X[2:], tgt(t), xi(t)))
+    def f(t, D, g):
+        return np.concatenate(tun.rhs(D[:2], D[2:], tgt_d(t), g))
 
-    dt = 1e-3
-    X = np.zeros(4)
-    traj = [X]
-    for k in range(3000):
-        X = rk4(f, X, k * dt, dt)
-        traj.append(X)
-    traj = np.array(traj)
-    for k in (800, 1500, 2900):
-        t = k * dt
-        w, wd, wdd = tun.derivatives(traj[k, :2], traj[k, 2:], tgt(t), xi(t), xi_d(t))
-        fd1 = (traj[k + 1, :2] - traj[k - 1, :2]) / (2 * dt)
-        fd2 = (traj[k + 1, :2] - 2 * traj[k, :2] + traj[k - 1, :2]) / dt**2
-        np.testing.assert_allclose(w, traj[k, :2])
-        np.testing.assert_allclose(wd, fd1, rtol=1e-5, atol=1e-6)
-        np.testing.assert_allclose(wdd, fd2, rtol=1e-3, atol=1e-4)
-        if mu > 0:  # (6.82) as printed (C_H^1 X) is not the derivative when g != 1
-            assert np.abs(traj[k, 2:] - fd1).max() > 1e-3
-        g, gd = (float(v[0]) for v in tun.gain(xi(t), xi_d(t)))
-        assert g == pytest.approx(1 + mu * xi(t) @ xi(t), rel=1e-15)
-        assert gd == pytest.approx(2 * mu * xi(t) @ xi_d(t), rel=1e-15, abs=1e-300)
+    def fX(t, X, g):   # (6.80) as printed, X = D + [omega'; 0]
+        return g * np.concatenate([X[2:], tun.A_h[1, 0] * (X[:2] - tgt(t)) + tun.A_h[1, 1] * X[2:]])
+
+    D, X = np.zeros(4), np.concatenate([tgt(0.0), np.zeros(2)])
+    for j in range(20):                                   # 20 held intervals: g changes
+        g = _held_g(j * H, H)
+        traj = [D]
+        for i in range(n_sub):
+            t = j * H + i * dt
+            D = rk4(lambda tt, v, _g=g: f(tt, v, _g), D, t, dt)
+            X = rk4(lambda tt, v, _g=g: fX(tt, v, _g), X, t, dt)
+            traj.append(D)
+        traj = np.array(traj)
+        k = n_sub // 2
+        t = j * H + k * dt
+        om = traj[:, :2] + np.array([tgt(j * H + i * dt) for i in range(n_sub + 1)])
+        w, wd, wdd = tun.derivatives(traj[k, :2], traj[k, 2:], tgt(t), g, 0.0)  # g held
+        np.testing.assert_allclose(w, om[k], rtol=1e-14)
+        np.testing.assert_allclose(wd, (om[k + 1] - om[k - 1]) / (2 * dt), rtol=1e-6, atol=1e-7)
+        np.testing.assert_allclose(wdd, (om[k + 1] - 2 * om[k] + om[k - 1]) / dt**2,
+                                   rtol=1e-4, atol=1e-4)
+        np.testing.assert_allclose(X[:2], D[:2] + tgt((j + 1) * H), rtol=1e-10, atol=1e-12)
 
 
 @pytest.mark.parametrize("coeffs", COEFFS)
 def test_tuner_transfer_function_and_error_coordinate(coeffs):
-    """The product's realisation: c_h (sI - A_h)^-1 b_h = pi(0)/pi(s) (6.81);
-    C_H A_H^-1 B_H = -1 (E.58); at rest (X1 = target, X2 = 0) for any g; the error coordinate
-    Z = X + A_h^-1 b_h omega' = [X1 - omega'; X2] (E.56) obeys dZ/dt = g A_h Z for a constant
-    omega'."""
+    """The product's realisation: A_h of (6.81) (Jacobian in the deviation coordinates),
+    b_h = -A_h [1; 0] so that X = D + [omega'; 0] is (6.80) with c_h (sI - A_h)^-1 b_h =
+    pi(0)/pi(s); at rest (D = 0) for any g and constant omega'; dD/dt = g A_h D - [omega'_dot;
+    0] (the error coordinate Z = D of (E.56))."""
     a2, a1, a0 = coeffs
     tun = Tuner(coeffs, 0.0, k=1, q=1)
     np.testing.assert_allclose(tun.A_h, [[0.0, 1.0], [-a0 / a2, -a1 / a2]], rtol=1e-15)
-    np.testing.assert_allclose(tun.b_h, [0.0, a0 / a2], rtol=1e-15)
+    np.testing.assert_allclose(tun.A_h, tun.sym.A_h, rtol=0)
+    b_h = -tun.A_h @ [1.0, 0.0]
+    np.testing.assert_allclose(b_h, [0.0, a0 / a2], rtol=1e-15)
     for s in (0.0, 0.7j, 2.0 + 1.0j):
-        G = np.array([1.0, 0.0]) @ np.linalg.solve(s * np.eye(2) - tun.A_h, tun.b_h)
+        G = np.array([1.0, 0.0]) @ np.linalg.solve(s * np.eye(2) - tun.A_h, b_h)
         assert abs(G - a0 / (a2 * s**2 + a1 * s + a0)) < 1e-12
-    hb = np.linalg.solve(tun.A_h, tun.b_h)
-    assert abs(np.array([1.0, 0.0]) @ hb + 1.0) < 1e-12
-    np.testing.assert_allclose(hb, [-1.0, 0.0], atol=1e-15)
-    xi = np.array([np.sqrt(2.0)])                     # mu = 0.5 below: g = 1 + 0.5 * 2 = 2
-    tmu = Tuner(coeffs, 0.5, k=1, q=1)
-    for t_, gg in ((tun, 1.0), (tmu, 2.0)):
-        assert all(np.all(v == 0) for v in t_.rhs([2.5], [0.0], [2.5], xi))
-        X1, X2, tgt = np.array([2.6]), np.array([0.3]), np.array([2.5])
-        Z = np.array([X1[0], X2[0]]) + hb * tgt[0]
-        np.testing.assert_allclose(Z, [X1[0] - tgt[0], X2[0]], atol=1e-15)
-        dZ = np.concatenate(t_.rhs(X1, X2, tgt, xi))     # dZ/dt = dX/dt (omega' constant)
-        np.testing.assert_allclose(dZ, gg * tun.A_h @ Z, rtol=1e-14)
+    for g in (1.0, 2.0, 1e9):
+        assert all(np.all(v == 0) for v in tun.rhs([0.0], [0.0], [0.0], g))
+        D1, X2, rate = np.array([0.1]), np.array([0.3]), np.array([0.25])
+        dD = np.concatenate(tun.rhs(D1, X2, rate, g))
+        np.testing.assert_allclose(dD, g * tun.A_h @ [0.1, 0.3] - [0.25, 0.0], rtol=1e-14)
     with pytest.raises(ValueError, match="mu >= 0"):
         HighOrderTuner(1.0, 2.0, 1.0, mu=-1.0)
 
@@ -130,13 +132,16 @@ def test_tuner_equals_oracle(coeffs, mu):
     ora = oracle_tuner.HighOrderTuner(*coeffs, mu=mu)
     rng = np.random.default_rng(11)
     for _ in range(10):
-        X1, X2, tgt = (rng.normal(size=3) for _ in range(3))
+        D1, X2, tgt, rate = (rng.normal(size=3) for _ in range(4))
         xi, xid = rng.normal(size=4), rng.normal(size=4)
         g, gd = ora.gain(xi), ora.gain_rate(xi, xid)
-        for a, b in zip(tun.rhs(X1, X2, tgt, xi), ora.rhs(X1, X2, tgt, g), strict=True):
+        pg, pgd = (float(v[0]) for v in tun.gain(xi, xid))
+        assert pg == pytest.approx(g, rel=1e-15)
+        assert pgd == pytest.approx(gd, rel=1e-14, abs=1e-300)
+        for a, b in zip(tun.rhs(D1, X2, rate, g), ora.rhs(D1, X2, rate, g), strict=True):
             assert rel_diff(a, b) <= 1e-14
-        for a, b in zip(tun.derivatives(X1, X2, tgt, xi, xid),
-                        ora.derivatives(X1, X2, tgt, g, gd), strict=True):
+        for a, b in zip(tun.derivatives(D1, X2, tgt, g, gd), ora.derivatives(D1, X2, tgt, g, gd),
+                        strict=True):
             assert rel_diff(a, b) <= 1e-14
 
 

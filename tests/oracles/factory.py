@@ -11,10 +11,12 @@ from typing import Any
 
 import numpy as np
 from vfa.controller.runtime.config import RD1Config, RD2Config, RD3Config
+from vfa.controller.runtime.schedule import GainSchedule
 
 from .base import as_schedule
 from .baseline import BaselineController
 from .gains import (  # noqa: F401
+    FixedMatrices,
     LawMatrices,
     ScheduledMatrices,
     law_matrices_from_dict,
@@ -37,6 +39,10 @@ _INIT = {"rd1": ("Theta0", "Lambda0"), "rd2": ("Omega0", "psi0"), "rd3": ("Omega
 
 
 def _schedule(design_or_tables: Any, table_design: str):
+    if isinstance(design_or_tables, GainSchedule):          # the product's schedule record
+        g = design_or_tables
+        return (ScheduledMatrices(g.grid, g.points) if g.scheduled
+                else FixedMatrices(g.reference))
     if hasattr(design_or_tables, "points") and hasattr(design_or_tables, "designs"):
         return schedule_from_table(design_or_tables, table_design)
     if isinstance(design_or_tables, dict):

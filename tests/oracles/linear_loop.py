@@ -28,6 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .etd import etdrk4_step, sampling
+
 __all__ = ["LinearPlant", "simulate"]
 
 
@@ -144,12 +146,16 @@ def simulate(controller, plant: LinearPlant, z_cmd, T: float, dt: float,
     u0, y0, _ = io(0.0, x, xc)
     U = np.empty((N + 1, u0.size))
     Y = np.empty((N + 1, y0.size))
+    sample, groups = sampling(controller)
     for k in range(N + 1):
         t = ts[k]
         u, y, _ = io(t, x, xc)
         X[k], XC[k], U[k], Y[k], E[k] = x, xc, u, y, e
         if k == N:
             break
+        if sample is not None or groups:  # held time scales, exponential groups (oracles.etd)
+            x, xc, e = _etd_step(f, t, dt, x, sample(xc) if sample else xc, e, groups)
+            continue
         k1 = f(t, x, xc, e)
         k2 = f(t + dt / 2, x + dt / 2 * k1[0], xc + dt / 2 * k1[1], e + dt / 2 * k1[2])
         k3 = f(t + dt / 2, x + dt / 2 * k2[0], xc + dt / 2 * k2[1], e + dt / 2 * k2[2])
@@ -161,6 +167,19 @@ def simulate(controller, plant: LinearPlant, z_cmd, T: float, dt: float,
     if extra_rhs is not None:
         out["extra"] = E
     return out
+
+
+def _etd_step(f, t, dt, x, xc, e, groups):
+    """One ETDRK4 step of the loop (``oracles.etd``) with the groups' rates read from ``xc``."""
+    nx, nc = x.size, xc.size
+
+    def fj(j, v):
+        parts = f(t + (0.0, 0.5 * dt, dt)[j], v[:nx], v[nx:nx + nc], v[nx + nc:])
+        return np.concatenate(parts)
+
+    s = etdrk4_step(fj, np.concatenate([x, xc, e]), dt,
+                    [(idx + nx, A, float(xc[r])) for idx, A, r in groups])
+    return s[:nx], s[nx:nx + nc], s[nx + nc:]
 
 
 def closed_loop_jacobian(controller, plant: LinearPlant, z_cmd=None, sched: float = 0.0,

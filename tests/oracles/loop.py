@@ -21,6 +21,8 @@ from vfa.sim.plant import build_plant
 from vfa.sim.run_inputs import run_inputs
 from vfa.sim.simulate import apply_overrides
 
+from .etd import etdrk4_step, sampling
+
 __all__ = ["OracleResult", "oracle_simulate", "RK4"]
 
 
@@ -51,6 +53,13 @@ class RK4:
         k2 += k4
         k2 *= dt / 6.0
         s += k2
+
+
+def _F(F, t, v, k, h, j):
+    """``F`` at stage ``j`` (0: ``t``, 1: ``t + h/2``, 2: ``t + h``) into a new array."""
+    out = np.empty_like(v)
+    F(t + (0.0, 0.5 * h, h)[j], v, out, k, 2 * k + j)
+    return out
 
 
 class OracleResult:
@@ -93,6 +102,7 @@ def oracle_simulate(scenario, law, *, plant=None, t_final=None, dt=None, seed=No
 
     s = ri.x0.copy()
     rk = RK4(n)
+    sample, groups = sampling(law)
     rows = {k: [] for k in ("t", "x", "u", "y", "z", "params", "delta_rate", "surf")}
     z_index = list(p.z_index)
     diverged, reason, k = False, "", 0
@@ -113,7 +123,12 @@ def oracle_simulate(scenario, law, *, plant=None, t_final=None, dt=None, seed=No
             break
         if k >= ri.n_steps:
             break
-        rk.step(F, k * h, s, h, True, half=(k, 2 * k + 1), end=(k, 2 * k + 2))
+        if sample is not None or groups:  # held time scales, exponential groups (oracles.etd)
+            s[nx:] = sample(s[nx:]) if sample else s[nx:]
+            s[:] = etdrk4_step(lambda j, v, _k=k: _F(F, _k * h, v, _k, h, j), s, h,
+                               [(idx + nx, A, float(s[nx + r])) for idx, A, r in groups])
+        else:
+            rk.step(F, k * h, s, h, True, half=(k, 2 * k + 1), end=(k, 2 * k + 2))
         k += 1
     out = {key: np.array(val) for key, val in rows.items()}
     out["params"] = out["params"].reshape(len(rows["t"]), -1)

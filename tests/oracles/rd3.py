@@ -1,5 +1,8 @@
 """NumPy oracle of the rd3 law (6.50)-(6.66), tuners (6.80)-(6.86): the pre-refactor
-implementation (equations and the ten documented choices: ``vfa.controller.runtime.rd3``)."""
+implementation (equations and the eleven documented choices: ``vfa.controller.runtime.rd3``),
+with the tuner in deviation coordinates and the held time scales ``g_Omega, g_Phi`` (choice
+11): :meth:`RD3Controller.sample` sets them, :attr:`RD3Controller.exponential` declares the
+tuner blocks whose linear part the loops integrate exactly (``oracles.etd``)."""
 
 from __future__ import annotations
 
@@ -31,15 +34,26 @@ def f33_6_59(B3, coeffs, P, dP, ddP, w, dw, ddw) -> np.ndarray:
     return B3 @ product_pi(coeffs, P, dP, ddP, w, dw, ddw)
 
 
+def _mu_6_84(cfg: RD3Config, gains, key: str, gamma: float) -> float:
+    """The tuner normalisation: given, or (6.84) of the design points scaled from the
+    design's gamma to ``gamma`` (the largest over the points)."""
+    given = getattr(cfg, key)
+    if given is not None:
+        return float(given)
+    if not cfg.adapt or gamma == 0.0:
+        return 0.0
+    pts = getattr(gains, "points", None) or (gains.reference,)
+    return max(float(p.extras[key]) * gamma / float(p.extras["gamma"]) for p in pts)
+
+
 class RD3Controller(ControllerBase):
     """Adaptive controller of Section 6.3 (fixed or gain-scheduled gains)."""
 
     name = "rd3"
     feedthrough = True
-    parameter_components = ("Omega", "Phi")
     #: State components of the adaptation (first-order parameters and tuner states): what a
     #: frozen-parameter snapshot holds constant (``vfa.sim.snapshot``).
-    adaptive_components = ("Omega_p", "X1_Omega", "X2_Omega", "Phi_p", "X1_Phi", "X2_Phi")
+    adaptive_components = ("Omega_p", "X1d_Omega", "X2_Omega", "Phi_p", "X1d_Phi", "X2_Phi")
 
     def __init__(self, gains, config: RD3Config | None = None, names=None,
                  Omega0: np.ndarray | None = None, Phi0: np.ndarray | None = None):
@@ -61,19 +75,24 @@ class RD3Controller(ControllerBase):
         # rows of Omega (Psi2, Psi3 blocks) on the integral errors w_z (last d states of x_m)
         self._wz_rows = np.r_[m + n_p + n - d: m + n_p + n, m + n_p + 2 * n - d: self.n_xi]
         self.n_v = 3 * m
+        self.mu_xi, self.mu_nu = (_mu_6_84(cfg, gains, k, g) for k, g in (
+            ("mu_xi", cfg.gamma_omega), ("mu_nu", cfg.gamma_phi)))
+        self.held = tuple(h for h, mu in (("g_Omega", self.mu_xi), ("g_Phi", self.mu_nu))
+                          if mu > 0)
         layout = StateLayout((
             ("w_z", (d,)), ("x_m", (n,)),
             ("chi_u", (2, m)), ("chi_x", (2, n)), ("chi_e", (2, m)), ("chi_e12", (2, m)),
             ("e_y0", (n_p,)), ("chi_w", (2, m)), ("chi_w12", (2, m)),
-            ("Omega_p", (self.n_xi, m)), ("X1_Omega", (self.n_xi, m)),
+            ("Omega_p", (self.n_xi, m)), ("X1d_Omega", (self.n_xi, m)),
             ("X2_Omega", (self.n_xi, m)),
-            ("Phi_p", (self.n_v, m)), ("X1_Phi", (self.n_v, m)), ("X2_Phi", (self.n_v, m)),
+            ("Phi_p", (self.n_v, m)), ("X1d_Phi", (self.n_v, m)), ("X2_Phi", (self.n_v, m)),
+            *((h, (1,)) for h in self.held),
         ))
         super().__init__(gains, layout, names)
         self._sgn = sign_matrix(cfg, m)
-        ex = ref.extras or {}
-        self.mu_xi = float(cfg.mu_xi if cfg.mu_xi is not None else ex.get("mu_xi", 0.0) or 0.0)
-        self.mu_nu = float(cfg.mu_nu if cfg.mu_nu is not None else ex.get("mu_nu", 0.0) or 0.0)
+        A_h = HighOrderTuner(*ref.coeffs).A_h
+        self.exponential = tuple(((f"X1d_{w}", f"X2_{w}"), A_h, f"g_{w}")
+                                 for w in ("Omega", "Phi") if f"g_{w}" in self.held)
         self._Omega0 = (np.vstack([np.eye(m), np.zeros((self.n_xi - m, m))]) if Omega0 is None
                         else np.asarray(Omega0, dtype=float))
         self._Phi0 = (np.vstack([np.zeros((2 * m, m)), np.eye(m)]) if Phi0 is None
@@ -93,13 +112,30 @@ class RD3Controller(ControllerBase):
         return {"psi1": Ph[:m], "psi2": Ph[m: 2 * m], "Lambda_phi_T": Ph[2 * m:]}
 
     def initial_parts(self):
-        return {"Omega_p": self._Omega0, "X1_Omega": self._Omega0,
-                "Phi_p": self._Phi0, "X1_Phi": self._Phi0}
+        z = {k: np.zeros(shape) for k, shape in self._layout.shapes.items()}
+        return {**z, "Omega_p": self._Omega0, "Phi_p": self._Phi0,
+                **{h: np.ones(1) for h in self.held}}
 
     def adaptive_parameters(self, xc: np.ndarray) -> np.ndarray:
-        """Tuner outputs :math:`\\Omega, \\Phi` (flattened)."""
+        """Tuner outputs :math:`\\Omega = \\Omega' + D_1`, :math:`\\Phi` (flattened)."""
         s = self.unpack(xc)
-        return np.concatenate([s["X1_Omega"].ravel(), s["X1_Phi"].ravel()])
+        return np.concatenate([(s["Omega_p"] + s["X1d_Omega"]).ravel(),
+                               (s["Phi_p"] + s["X1d_Phi"]).ravel()])
+
+    def _g(self, s, which: str) -> float:
+        return float(s[f"g_{which}"][0]) if f"g_{which}" in self.held else 1.0
+
+    def sample(self, xc: np.ndarray) -> np.ndarray:
+        """``xc`` with the held time scales set to (6.83) at this state (choice 11)."""
+        if not self.held:
+            return np.asarray(xc, dtype=float).copy()
+        sig = self.signals(0.0, xc, np.zeros(self._ref.p), np.zeros(self._ref.d), 0.0)
+        s = self.unpack(xc)
+        a2, a1, a0 = self._ref.coeffs
+        for which, mu, w in (("Omega", self.mu_xi, sig["xi"]), ("Phi", self.mu_nu, sig["v"])):
+            if f"g_{which}" in self.held:
+                s[f"g_{which}"] = np.array([HighOrderTuner(a2, a1, a0, mu).gain(w)])
+        return self.pack(s)
 
     # -- the law --------------------------------------------------------------------------
     def signals(self, t, xc, y, z_cmd, sched) -> dict[str, np.ndarray]:
@@ -130,10 +166,10 @@ class RD3Controller(ControllerBase):
         xb1_0, xb1_1 = flt.out1(cx), flt.out1_d1(cx, x_m)              # pi^1/pi x_m
         xb2 = (flt.out2(cx), flt.out2_d1(cx), flt.out2_d2(cx, x_m))    # pi^0/pi x_m
         xi = np.concatenate([ub[0], -x_mp, -xb1_0, -xb2[0]])           # (6.79)
-        # Omega tuner: value, first derivative (6.80)-(6.83)
-        g_xi = tO.gain(xi)
-        X1O, X2O, OmP = s["X1_Omega"], s["X2_Omega"], s["Omega_p"]
-        Om, dOm = X1O, g_xi * X2O
+        # Omega tuner: value and two derivatives (6.80)-(6.83), g held (choice 11)
+        g_xi = self._g(s, "Omega")
+        D1O, X2O, OmP = s["X1d_Omega"], s["X2_Omega"], s["Omega_p"]
+        Om, dOm, _ = tO.derivatives(D1O, X2O, OmP, g_xi, 0.0)
         bO, bdO = self.omega_blocks(Om), self.omega_blocks(dOm)
         # omega = s[Psi1^T e_y0] (6.62)
         de_y0 = Lp @ e_y - cfg.ey0_leak * e_y0                       # choice 10
@@ -148,8 +184,8 @@ class RD3Controller(ControllerBase):
         v = np.concatenate([-(e1[0] + e12_01[0] + w12_01[0]), -e2[0], -w1[0]])      # (6.79)
         v_d = np.concatenate([-(e1[1] + e12_01[1] + w12_01[1]), -e2[1], -w1[1]])
         # Phi tuner: value and two derivatives
-        g_v = tP.gain(v)
-        Ph, dPh, ddPh = tP.derivatives(s["X1_Phi"], s["X2_Phi"], s["Phi_p"], g_v,
+        g_v = self._g(s, "Phi")
+        Ph, dPh, ddPh = tP.derivatives(s["X1d_Phi"], s["X2_Phi"], s["Phi_p"], g_v,
                                        tP.gain_rate(v, v_d))
         bP, bdP, bddP = self.phi_blocks(Ph), self.phi_blocks(dPh), self.phi_blocks(ddPh)
         psi1 = (bP["psi1"], bdP["psi1"], bddP["psi1"])
@@ -168,7 +204,7 @@ class RD3Controller(ControllerBase):
         d_x_m = A @ x_m + B3 @ u_bl + M.Bz @ z_cmd + L @ e_y + F_L + F_xm       # (6.52)
         # Omega second derivative (needs d xi/dt, hence d x_m/dt)
         xi_d = np.concatenate([ub[1], -d_x_m[:n_p], -xb1_1, -xb2[1]])
-        _, _, ddOm = tO.derivatives(X1O, X2O, OmP, g_xi, tO.gain_rate(xi, xi_d))
+        _, _, ddOm = tO.derivatives(D1O, X2O, OmP, g_xi, tO.gain_rate(xi, xi_d))
         bddO = self.omega_blocks(ddOm)
         xb1 = (xb1_0, xb1_1, flt.out1_d2(cx, d_x_m))
         # control (6.63)
@@ -187,15 +223,16 @@ class RD3Controller(ControllerBase):
         if cfg.known_wz_zero:                                          # choice 9
             d_OmP[self._wz_rows] = 0.0
         d_PhP = parameter_rate("Phi", s["Phi_p"], -np.outer(v, vS), cfg.gamma_phi, cfg)
-        dX1O, dX2O = tO.rhs(X1O, X2O, OmP, g_xi)
-        dX1P, dX2P = tP.rhs(s["X1_Phi"], s["X2_Phi"], s["Phi_p"], g_v)
+        dD1O, dX2O = tO.rhs(D1O, X2O, d_OmP, g_xi)
+        dD1P, dX2P = tP.rhs(s["X1d_Phi"], s["X2_Phi"], d_PhP, g_v)
         xc_dot = self.pack({
             "w_z": z - z_cmd, "x_m": d_x_m,
             "chi_u": flt.rhs(cu, u_bl), "chi_x": flt.rhs(cx, x_m), "chi_e": flt.rhs(ce, e_sy),
             "chi_e12": flt.rhs(ce12, s1_d), "e_y0": de_y0, "chi_w": flt.rhs(cw, omega),
             "chi_w12": flt.rhs(cw12, s2_d),
-            "Omega_p": d_OmP, "X1_Omega": dX1O, "X2_Omega": dX2O,
-            "Phi_p": d_PhP, "X1_Phi": dX1P, "X2_Phi": dX2P,
+            "Omega_p": d_OmP, "X1d_Omega": dD1O, "X2_Omega": dX2O,
+            "Phi_p": d_PhP, "X1d_Phi": dD1P, "X2_Phi": dX2P,
+            **{h: np.zeros(1) for h in self.held},
         })
         return {"u": u, "u_bl": u_bl, "e_y": e_y, "e_sy": e_sy, "xi": xi, "v": v,
                 "Omega": Om, "Phi": Ph, "omega": omega, "F_L": F_L, "F_xm": F_xm,

@@ -15,29 +15,25 @@ so :math:`c_h(sI - A_h)^{-1} b_h = \\pi_2^2(0)/\\pi_2^2(s)` (unit DC gain). ``X`
 arrays ``X1, X2`` of the parameter's shape (the block-diagonal :math:`A_H, B_H, C_H` of (6.80)
 act element-wise).
 
-**Exact derivatives (choice, differs from (6.82) as printed).** (6.82) gives
-:math:`\\dot\\Omega^T = C_H^1 X`, :math:`\\ddot\\Omega^T = C_H^2 X`; these are the derivatives only
-for :math:`g \\equiv 1` and the second one also omits the :math:`b_h\\omega'` term. The error
-model (6.78) needs the true derivatives of :math:`\\Omega(t)` inside
-:math:`\\pi_2^2(s)[\\Omega^T\\bar\\xi]`, so we use
+**Deviation coordinates and a held time scale (the product's choices, vfa.controller.runtime.
+tuner).** The state is :math:`D = X - [\\omega'; 0] = [X_1 - \\omega';\\, X_2]` (the error
+coordinate :math:`Z` of (E.56)), with ``g`` constant over an integration step:
 
 .. math::
 
-    \\dot\\omega = g X_2,\\qquad
-    \\ddot\\omega = \\dot g X_2 + g^2\\big(-\\tfrac{a_2^0}{a_2^2}X_1 - \\tfrac{a_2^1}{a_2^2}X_2
-        + \\tfrac{a_2^0}{a_2^2}\\omega'\\big),\\qquad \\dot g = 2\\mu\\,\\bar\\xi^T\\dot{\\bar\\xi},
+    \\dot D = g A_h D - [\\dot\\omega'; 0],\\qquad
+    \\omega = \\omega' + D_1,\\quad \\dot\\omega = g D_2,\\quad
+    \\ddot\\omega = \\dot g D_2 + g^2 (A_h D)_2,\\qquad \\dot g = 2\\mu\\bar\\xi^T\\dot{\\bar\\xi}
 
-which need :math:`\\omega'` (a state) but not :math:`\\dot\\omega'` - the point of the tuner.
-
-The error coordinate of the proof of Theorem 6.2, :math:`Z = X + A_h^{-1}b_h\\omega'
-= [X_1 - \\omega';\\, X_2]` (E.56), gives :math:`\\Omega - \\Omega' = C_H Z` (E.58).
+(the derivatives of (6.80) with a time-varying ``g``; (6.82) as printed is the ``g = 1``
+case).
 
 Examples
 --------
 >>> import numpy as np
 >>> t = HighOrderTuner(1.0, 2.0, 1.0, mu=0.0)
->>> X1, X2 = t.steady_state(np.array([3.0]))
->>> [a.tolist() for a in t.rhs(X1, X2, np.array([3.0]), g=1.0)]  # at rest
+>>> D1, X2 = np.zeros(1), np.zeros(1)
+>>> [a.tolist() for a in t.rhs(D1, X2, np.zeros(1), g=1.0)]  # at rest
 [[0.0], [0.0]]
 """
 
@@ -93,29 +89,18 @@ class HighOrderTuner:
         xv = np.asarray(x, dtype=float).ravel()
         return float(1.0 + self.mu * (xv @ xv))
 
+    def _inner(self, D1, X2):
+        return (-self.a0 * D1 - self.a1 * X2) / self.a2
+
+    def rhs(self, D1: np.ndarray, X2: np.ndarray, target_rate: np.ndarray, g: float):
+        """``(dD1/dt, dX2/dt)`` with :math:`\\dot\\omega'` = ``target_rate``."""
+        return g * X2 - target_rate, g * self._inner(D1, X2)
+
     def gain_rate(self, x: np.ndarray, x_dot: np.ndarray) -> float:
         """:math:`\\dot g = 2\\mu x^T\\dot x`."""
         xv = np.asarray(x, dtype=float).ravel()
         return float(2.0 * self.mu * (xv @ np.asarray(x_dot, dtype=float).ravel()))
 
-    def _inner(self, X1, X2, target):
-        return (-self.a0 * X1 - self.a1 * X2 + self.a0 * target) / self.a2
-
-    def rhs(self, X1: np.ndarray, X2: np.ndarray, target: np.ndarray, g: float):
-        """``(dX1/dt, dX2/dt)`` of (6.80) with input ``target`` = :math:`\\omega'`."""
-        return g * X2, g * self._inner(X1, X2, target)
-
-    def derivatives(self, X1, X2, target, g: float, g_dot: float):
+    def derivatives(self, D1, X2, target, g: float, g_dot: float):
         """``(omega, omega_dot, omega_ddot)`` - exact derivatives of the tuner output."""
-        return X1, g * X2, g_dot * X2 + g * g * self._inner(X1, X2, target)
-
-    @staticmethod
-    def steady_state(theta0: np.ndarray):
-        """Tuner state at rest with output ``theta0`` (``X1 = theta0``, ``X2 = 0``)."""
-        th = np.asarray(theta0, dtype=float)
-        return th.copy(), np.zeros_like(th)
-
-    @staticmethod
-    def error_coordinate(X1, X2, target):
-        """:math:`Z = [X_1 - \\omega';\\, X_2]` (E.56)."""
-        return X1 - target, X2
+        return target + D1, g * X2, g_dot * X2 + g * g * self._inner(D1, X2)

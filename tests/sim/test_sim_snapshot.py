@@ -124,9 +124,9 @@ def test_sweep_compiled_backend_equals_python(tmp_path):
 
 
 def test_rd3_snapshot_freezes_the_whole_adaptation_and_reduces_to_the_baseline():
-    """rd3: the snapshot holds Omega', Phi' and both tuner states (its parameter outputs
-    alone are not state components); the nominal snapshot at the initial parameters is the
-    design's observer-based baseline loop, so its margins equal the design's."""
+    """rd3: the snapshot holds Omega', Phi', both tuner states and the held time scales (its
+    parameter outputs alone are not state components); the nominal snapshot at the initial
+    parameters is the design's observer-based baseline loop, so its margins equal the design's."""
     from vfa.controller.margins import observer_loop, return_difference_margins
     from vfa.sim.controllers import build_controller, build_design
     from vfa.sim.snapshot import snapshot_margins
@@ -134,8 +134,10 @@ def test_rd3_snapshot_freezes_the_whole_adaptation_and_reduces_to_the_baseline()
     sc = load_scenario("fig6-1b")
     c = build_controller(sc, "rd3")
     frozen = frozen_components(c)
-    assert set(frozen) == {"Omega_p", "X1_Omega", "X2_Omega", "Phi_p", "X1_Phi", "X2_Phi"}
-    assert set(c.parameter_components) < set(frozen)  # the logged parameters: X1 only
+    assert set(frozen) == {"Omega_p", "X1d_Omega", "X2_Omega", "Phi_p", "X1d_Phi", "X2_Phi",
+                           "g_Omega", "g_Phi"}        # + the held tuner time scales
+    # the logged parameters Omega = Omega' + X1d, Phi = Phi' + X1d: sums of frozen parts
+    assert {n for p in c.parameter_components for n in p} < set(frozen)
     nominal = snapshot_margins(sc, c, {})[0]
     assert nominal.label == "nominal" and np.max(nominal.closed_loop_eigs.real) < 0
     d = build_design(sc, "rd3")
