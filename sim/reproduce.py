@@ -227,10 +227,11 @@ def to_markdown(rows: list[dict[str, Any]], sweep: list[dict[str, Any]] | None =
                   "rules, same profile.", "", *_case_table(injected)]
     for r in (r for r in rows if "snapshot" in r):
         lines += ["", f"## Snapshot margins, {r['scenario']} {r['controller']} (Fig. 6-5)", "",
-                  "| snapshot | stable | GM (dB) | PM (deg) | r_S | r_T |",
-                  "|---|---|---|---|---|---|"]
+                  "| snapshot | stable | max Re(eig) (1/s) | GM (dB) | PM (deg) | r_S | r_T |",
+                  "|---|---|---|---|---|---|---|"]
         for s in r["snapshot"]:
-            lines.append(f"| {s['label']} | {s['stable']} | [{s['gm_db'][0]:.1f}, "
+            lines.append(f"| {s['label']} | {s['stable']} | {s['max_real_eig']:.2g} | "
+                         f"[{s['gm_db'][0]:.1f}, "
                          f"{s['gm_db'][1]:.1f}] | {s['pm_deg']:.1f} | {s['r_S']:.3f} | "
                          f"{s['r_T']:.3f} |")
     if sweep:

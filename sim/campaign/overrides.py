@@ -29,7 +29,7 @@ raises :class:`~.errors.CampaignSpecError` listing the valid ones.
 Examples
 --------
 >>> from vfa.sim.scenario import load_scenario
->>> sc = apply_overrides(load_scenario("fig6-1a"), {"actuator.omega_n": 2.0,
+>>> sc = apply_overrides(load_scenario("fig6-1a-injected"), {"actuator.omega_n": 2.0,
 ...                      "actuator.zeta": 0.5, "theta_scale": 2.0, "noise.seed": 7})
 >>> sc.actuators.omega_n, sc.actuators.zeta, sc.seed
 (2.0, 0.5, 7)

@@ -451,8 +451,8 @@ def test_rd3_vfa_ideal_parameters_follow_the_crm_but_leave_no_margin():
     from vfa.sim.controllers import build_design
     from vfa.sim.scenario import load_scenario
 
-    sc = load_scenario("fig6-1b")
-    d = build_design(sc, "rd3")
+    sc = load_scenario("fig6-1b-injected")
+    d = build_design(sc.replace(controller=()), "rd3")      # fixed gains: the 10 deg design
     P = d.plant
     Lam = np.asarray(sc.uncertainty.Lambda, float)
     ThT = np.asarray(sc.uncertainty.Theta, float)

@@ -168,7 +168,7 @@ def test_records_carry_the_identity_and_an_edited_scenario_file_is_refused(tmp_p
     j = read_journal(out / "journal.jsonl")
     assert len(j) == 4 and {r["campaign"] for r in j.values()} == {meta["identity"]}
     assert _run(spec.with_overrides(runs=3), out).n_skipped == 4  # unchanged: extends
-    scen.write_text(scen.read_text().replace("t_final = 600.0", "t_final = 300.0"))
+    scen.write_text(scen.read_text().replace("t_final = 2990.0", "t_final = 300.0"))
     with pytest.raises(CampaignError, match=r"scenario file fig6-1b\.toml changed since the "
                        r"campaign started \(sha256 [0-9a-f]{12}\.\. -> [0-9a-f]{12}\.\.\)"):
         _run(spec.with_overrides(runs=4), out)

@@ -190,7 +190,7 @@ def test_default_campaigns_resolve_and_fit_their_scenarios():
 
 
 def test_overrides_reach_the_scenario_record():
-    base = load_scenario("fig6-1a")
+    base = load_scenario("fig6-1a-injected")  # has a Theta_p* to scale
     sc = apply_overrides(base, {
         "actuator.omega_n": 2.0, "actuator.zeta": 0.5, "lambda.u_a": 0.3,
         "lambda_scale.u_e": 0.5, "theta_scale": 2.0, "eta0": 11.0, "noise.output_std": 0.1,

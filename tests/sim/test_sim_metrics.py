@@ -54,5 +54,5 @@ def test_run_that_ends_before_the_first_command_segment_is_not_judged(tmp_path, 
     m = json.loads((out / "metrics.json").read_text())
     assert not m["diverged"] and m["success"] is None
     assert m["success_reason"].startswith("run ends at 20 s before the first command segment "
-                                          "is complete (first command step at 30 s")
+                                          "is complete (first command step at 230 s")
     assert json.loads(capsys.readouterr().out.splitlines()[0])["success"] is None

@@ -118,26 +118,32 @@ def compiled_run(tmp_path_factory):
     return run
 
 
-def test_fig5_1b_baseline_fails(compiled_run):
+def test_fig5_1b_baseline_tracks_on_the_truth_and_fails_with_the_injection(compiled_run):
+    """The thesis' fig5-1b baseline fails; on the nonlinear truth it tracks (its loop stays
+    stable with tau = 2 s: tests/sim/test_sim_label_mechanisms.py), with the injected
+    Lambda*, Theta_p* it leaves the envelope after the 12 deg command (sim/RESULTS.md)."""
     m = compiled_run("fig5-1b", "baseline")
-    assert not m["success"] and m["diverged"]
-    # as before the refactor (sim/RESULTS.md): |q| leaves the envelope at 326.9 s
-    assert m["diverged_time"] == pytest.approx(326.855, abs=0.5)
-    assert m["diverged_reason"].startswith("|q| = 1") and "rad/s" in m["diverged_reason"]
+    assert m["success"] and not m["diverged"], m
+    assert m["settled_error"]["eta_deg"] < 1e-6 and m["settled_error"]["az"] < 1e-6
+    inj = compiled_run("fig5-1b-injected", "baseline")
+    assert inj["diverged"] and not inj["success"]
+    assert 920.0 < inj["diverged_time"] < 1610.0          # measured 1254.9 s
+    assert inj["diverged_reason"].startswith("|q| = 1") and "rad/s" in inj["diverged_reason"]
 
 
-@pytest.mark.parametrize(("name", "eta_err", "az_err"), [("fig5-1a", 0.0143, 0.0108),
-                                                          ("fig5-1b", 0.0148, 0.00496),
-                                                          ("fig5-1c", 0.0131, 0.00444)])
+@pytest.mark.parametrize(("name", "eta_err", "az_err"), [("fig5-1a", 6.502e-05, 1.129e-05),
+                                                          ("fig5-1b", 2.742e-04, 5.204e-05),
+                                                          ("fig5-1c", 9.471e-04, 1.371e-03)])
 def test_fig5_1_rd2_succeeds(compiled_run, name, eta_err, az_err):
     m = compiled_run(name, "rd2")
     assert m["success"], m["settled_error"]
     assert m["settled_error"]["eta_deg"] <= 0.05 and m["settled_error"]["az"] <= 0.025
-    # sim/RESULTS.md (before the refactor)
+    # sim/RESULTS.md (2990 s profile, scheduled gains, gamma = 10)
     assert m["settled_error"]["eta_deg"] == pytest.approx(eta_err, rel=0.02)
     assert m["settled_error"]["az"] == pytest.approx(az_err, rel=0.02)
 
 
 def test_fig6_1b_baseline_fails():
-    sc = load_scenario("fig6-1b").replace(t_final=100.0)
+    """Decided within 400 s: it leaves the envelope at 369 s (sim/RESULTS.md)."""
+    sc = load_scenario("fig6-1b").replace(t_final=400.0)
     assert _failure_decided(simulate(sc, build_controller(sc, "baseline")))

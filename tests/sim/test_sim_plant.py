@@ -22,7 +22,7 @@ THETA = np.array([[0.06, -4.52, 0.0, 0.05, 0.041, 1.47],
 
 @pytest.fixture(scope="module")
 def nl_plant():
-    return build_plant(load_scenario("fig5-1b"))
+    return build_plant(load_scenario("fig5-1b-injected"))
 
 
 @pytest.fixture(scope="module")
@@ -108,7 +108,7 @@ def test_actuator_order_0_has_no_dynamics_and_saturates(nl_plant):
     """Order 0: no actuator states, the command reaches the surfaces at once (through the
     uncertainty, like an order-1 actuator's state), the logged rate is 0, and the magnitude
     limit on the absolute deflection ``delta_0 + u`` still applies."""
-    p = build_plant(_with_actuators("fig5-1b", order=0, max_deflection_deg=40.0))
+    p = build_plant(_with_actuators("fig5-1b-injected", order=0, max_deflection_deg=40.0))
     assert p.state_names == nl_plant.state_names[:7] and p.n_x == 7
     assert p.model.actuator.n_states == 0
     trim = p.trim_deflections

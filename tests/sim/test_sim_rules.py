@@ -112,8 +112,8 @@ def test_scheduled_law_interpolates_the_model_designs():
     sc = load_scenario("fig6-1a")
     assert build_controller(sc, "rd3").scheduled
     law = build_controller(sc, "rd3", mu_xi=1e3, mu_nu=1e3)
-    fixed = build_controller(sc.replace(controller=(("gamma", 100.0),)), "rd3", mu_xi=1e3,
-                             mu_nu=1e3)
+    fixed = build_controller(sc.replace(controller=tuple(
+        (k, v) for k, v in sc.controller if k != "gains")), "rd3", mu_xi=1e3, mu_nu=1e3)
     assert not fixed.scheduled
     rng = np.random.default_rng(3)
     xc = fixed.initial_state() + 0.01 * rng.normal(size=fixed.n_xc)

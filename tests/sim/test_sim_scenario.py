@@ -42,8 +42,9 @@ def test_all_thesis_scenarios_ship_and_load():
 def test_thesis_scenario_contents():
     b = load_scenario("fig5-1b")
     assert (b.actuators.order, b.actuators.tau) == (1, 2.0)
-    assert b.uncertainty.Lambda == ((0.91, 0.53), (0.52, 0.79))
-    assert b.t_final == 600.0
+    assert b.uncertainty.Lambda is None and b.uncertainty.Theta is None  # issue 13, decision 1
+    assert load_scenario("fig5-1b-injected").uncertainty.Lambda == ((0.91, 0.53), (0.52, 0.79))
+    assert b.t_final == 2990.0                                           # sim/profile_rule.py
     assert b.tracked == ("eta_deg", "az")
     c = load_scenario("fig6-1c")
     assert (c.actuators.order, c.actuators.omega_n, c.actuators.zeta) == (2, 0.5, 2.0)
@@ -137,7 +138,7 @@ def test_plant_file_is_relative_to_the_scenario_file(tmp_path, monkeypatch):
         (_base(gusts=[{"channel": "w_g", "duration": 1.0}]), "gusts need the nonlinear plant"),
         (_base(design={"lqr": {"R": 1.0}}),
          r"\[design\] has unknown key\(s\) \['lqr'\]; allowed: \['baseline', 'rd1', 'rd2', "
-         r"'rd3'\]"),
+         r"'rd3', 'rd4', 'rd5'\]"),
         (_base(design={"rd1": 3.0}), r"\[design\].rd1 must be dict"),
     ],
 )

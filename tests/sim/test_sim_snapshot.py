@@ -71,15 +71,16 @@ def test_frozen_components_are_the_laws_adaptive_components():
     assert frozen_components(law) == ["Theta"]
     xc = law.pack({"x_m": [0.3, -0.2], "Theta": [2.0, -5.0]})
     Ak, Bk, Ck, Dk, free = controller_linearization(law, xc, 0.0, frozen_components(law))
-    assert free.tolist() == [0, 1, 2]  # w_z, x_m; Theta held
+    # Theta held; w_z (w_z' = z - z_cmd) does not reach u: dropped (snapshot._reaching_u)
+    assert free.tolist() == [1, 2]
     # the frozen law is linear in the remaining states, with Theta at its snapshot value
-    np.testing.assert_array_equal(Ak, np.diag([0.0, -1.0, -1.0]))
-    np.testing.assert_array_equal(Bk, [[0.0, 1.0], [1.0, 0.0], [0.0, 1.0]])
-    np.testing.assert_array_equal(Ck, [[0.0, -2.0, 5.0]])
+    np.testing.assert_array_equal(Ak, np.diag([-1.0, -1.0]))
+    np.testing.assert_array_equal(Bk, [[1.0, 0.0], [0.0, 1.0]])
+    np.testing.assert_array_equal(Ck, [[-2.0, 5.0]])
     np.testing.assert_array_equal(Dk, [[0.0, 0.0]])
     # without freezing, Theta's own (nonlinear) adaptation enters the linearization
     Ak_all, *_, free_all = controller_linearization(law, xc, 0.0, [])
-    assert free_all.tolist() == list(range(5)) and Ak_all.shape == (5, 5)
+    assert free_all.tolist() == [1, 2, 3, 4] and Ak_all.shape == (4, 4)
     assert _adaptive_law(adaptive=()).adaptive_components == ()
 
 
@@ -140,7 +141,7 @@ def test_rd3_snapshot_freezes_the_whole_adaptation_and_reduces_to_the_baseline()
     assert {n for p in c.parameter_components for n in p} < set(frozen)
     nominal = snapshot_margins(sc, c, {})[0]
     assert nominal.label == "nominal" and np.max(nominal.closed_loop_eigs.real) < 0
-    d = build_design(sc, "rd3")
+    d = build_design(sc.replace(controller=()), "rd3")   # fixed gains: the 10 deg design
     ref = return_difference_margins(observer_loop(d.plant.A, d.plant.B, d.plant.C, d.K, d.L))
     np.testing.assert_allclose(nominal.margins.gm_db, ref.gm_db, atol=1e-3)
     assert nominal.margins.pm_deg == pytest.approx(ref.pm_deg, abs=1e-3)

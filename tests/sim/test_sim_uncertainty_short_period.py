@@ -30,7 +30,7 @@ def _damping(lam: complex) -> float:
 
 
 def test_injected_uncertainty_removes_short_period_damping_on_printed_5_31():
-    unc = load_scenario("fig5-1a").uncertainty
+    unc = load_scenario("fig5-1a-injected").uncertainty
     Lam, ThT = np.asarray(unc.Lambda, float), np.asarray(unc.Theta, float)
     P = corrected_5_31()
     names = list(P.state_names)
@@ -52,7 +52,7 @@ def test_injected_uncertainty_removes_short_period_damping_on_printed_5_31():
 def test_injected_uncertainty_removes_short_period_damping_on_the_simulator_plant():
     """The same on the simulator's plant (nonlinear VFA linearized at the reference trim,
     true first-order actuators): nominal pair as printed, injected pair nearly undamped."""
-    sc = load_scenario("fig5-1a")
+    sc = load_scenario("fig5-1a-injected")
     nominal = sc.replace(uncertainty=UncertaintySpec(states=sc.uncertainty.states))
     nom = _short_period(plant_linearization(build_plant(nominal))[0])
     unc = _short_period(plant_linearization(build_plant(sc))[0])
@@ -63,7 +63,7 @@ def test_injected_uncertainty_removes_short_period_damping_on_the_simulator_plan
 
 
 def test_fig5_1a_baseline_frozen_loop_unstable_only_with_the_injection():
-    sc = load_scenario("fig5-1a")
+    sc = load_scenario("fig5-1a-injected")
     ctrl = build_controller(sc, "baseline")
     nominal = sc.replace(uncertainty=UncertaintySpec(states=sc.uncertainty.states))
     ev_unc = snapshot_loop(build_plant(sc), ctrl, ctrl.initial_state(), "unc").closed_loop_eigs
