@@ -29,7 +29,9 @@ COMMAND_MODULES = (
     "vfa.controller.cli",
     "vfa.codegen.cli",
     "vfa.sim.commands",
+    "vfa.sim.analyze",
     "vfa.sim.campaign.cli",
+    "vfa.sim.flex.cli",
 )
 
 #: Exceptions that are user-facing failures (bad input, infeasible trim, violated assumption).

@@ -1,0 +1,99 @@
+"""``vfa flex build`` and ``vfa flex workflow``: the N-panel aircraft from the command line.
+
+``vfa flex build --panels N --out DIR [--V0 34.6] [--h0 66000]``: trim (flat wing, jig
+preloads) and exact linearization of the Vulture-class stand-in with ``N`` panels:
+``DIR/model.json`` (state/input/output names, ``A, B, C, D``, the control-rate and
+-acceleration terms, the trim; :mod:`vfa.model.flex.io`).
+
+``vfa flex workflow --panels N --out DIR [--order 80] [--method truncate|residualize]
+[--no-closed-loop] [--t-final T] [--backend compiled|python] [--campaign L1,L2,...]
+[--workers N] [--no-plots]``: the whole
+workflow of thesis 4.3.2 (:mod:`.workflow`): ``DIR/timing.json``, ``DIR/summary.json``,
+the design record and figures (:mod:`.output`).
+
+Examples
+--------
+>>> import argparse
+>>> p = argparse.ArgumentParser(); sub = p.add_subparsers(dest="command")
+>>> register(sub)
+>>> p.parse_args(["flex", "build", "--panels", "7", "--out", "o"]).panels
+7
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+__all__ = ["register"]
+
+
+def _cmd_build(args: argparse.Namespace) -> int:
+    from vfa.model.flex.io import write_model_json
+
+    from .workflow import build_stage
+
+    m, tp, lin, timing = build_stage(args.panels, args.V0, args.h0)
+    path = write_model_json(Path(args.out) / "model.json", m, tp, lin)
+    print(f"{m.n_x} states, {m.n_u} inputs, {len(m.sensor_names)} outputs; trim residual "
+          f"{tp.residual:.2g}; build {timing['build']:.1f} s, trim {timing['trim']:.1f} s, "
+          f"linearize {timing['linearize']:.1f} s; wrote {path}")
+    return 0
+
+
+def _cmd_workflow(args: argparse.Namespace) -> int:
+    from .campaign import lambda_grid
+    from .output import write_workflow
+    from .workflow import WorkflowConfig, run_workflow
+
+    opts = {"backend": args.backend}
+    if args.t_final is not None:
+        opts["t_final"] = float(args.t_final)
+    lambdas = lambda_grid(args.campaign) if args.campaign else ()
+    cfg = WorkflowConfig(n_panels=args.panels, order=args.order, method=args.method,
+                         closed_loop=not args.no_closed_loop, closed_loop_options=opts,
+                         campaign_lambdas=lambdas, campaign_workers=args.workers)
+    res = run_workflow(cfg)
+    paths = write_workflow(res, args.out, plots=not args.no_plots)
+    s = res.summary()
+    print(json.dumps({"sizes": s["sizes"], "reduced_order": s["reduction"]["reduced_order"],
+                      "outputs": s["selection"]["outputs"],
+                      "certified": s["design"]["certified"],
+                      "timing_s": {k: round(v, 2) for k, v in res.timing.items()}}))
+    print(f"wrote {len(paths)} files to {args.out}")
+    return 0
+
+
+def _positive_odd(text: str) -> int:
+    n = int(text)
+    if n < 7 or n % 2 != 1:
+        raise argparse.ArgumentTypeError(f"--panels must be an odd number >= 7, got {n}")
+    return n
+
+
+def register(sub) -> None:
+    """Add ``vfa flex {build, workflow}`` to the dispatcher's sub-parsers."""
+    p = sub.add_parser("flex", help="the N-panel (Vulture-class) aircraft and its workflow")
+    fsub = p.add_subparsers(dest="flex_command", metavar="FLEX_COMMAND")
+    fsub.required = True
+    b = fsub.add_parser("build", help="trim + exact linearization -> DIR/model.json")
+    b.add_argument("--panels", type=_positive_odd, required=True)
+    b.add_argument("--V0", type=float, default=34.6, help="airspeed, ft/s (default 34.6)")
+    b.add_argument("--h0", type=float, default=66_000.0, help="altitude, ft (default 66000)")
+    b.add_argument("--out", required=True)
+    b.set_defaults(func=_cmd_build)
+    w = fsub.add_parser("workflow", help="reduction, outputs, design, analysis, closed loop")
+    w.add_argument("--panels", type=_positive_odd, required=True)
+    w.add_argument("--order", type=int, default=80,
+                   help="reduced order incl. the unstable part (default 80, the thesis')")
+    w.add_argument("--method", choices=("truncate", "residualize"), default="truncate")
+    w.add_argument("--no-closed-loop", action="store_true", help="skip stage 6")
+    w.add_argument("--t-final", dest="t_final", default=None, help="closed-loop runs, s")
+    w.add_argument("--backend", choices=("compiled", "python"), default="compiled")
+    w.add_argument("--campaign", default=None, metavar="L1,L2,...",
+                   help="Lambda* values of a Dask campaign on the uncertain case")
+    w.add_argument("--workers", type=int, default=2, help="campaign Dask workers (0: none)")
+    w.add_argument("--no-plots", action="store_true")
+    w.add_argument("--out", required=True)
+    w.set_defaults(func=_cmd_workflow)
