@@ -87,14 +87,14 @@ def lambda_campaign(res, lambdas: Sequence[float], kinds: Sequence[str] = ("base
     scheduler : str, optional
         Address of an existing Dask scheduler (instead of the embedded cluster).
     build_dir : path, optional
-        Where the libraries are compiled.
+        Where the libraries are compiled (default: :mod:`vfa.sim.compiled`'s, so the
+        libraries of the closed-loop stage are found there and reused).
 
     Returns
     -------
     dict
         JSON-ready ``{"lambdas", "runs": [{"lambda_star", "kind", **tracking_metrics}]}``.
     """
-    build_dir = build_dir or tempfile.mkdtemp(prefix="vfa-flex-campaign-")
     with tempfile.TemporaryDirectory(prefix="vfa-flex-") as tmp:
         pf = Path(tmp) / "plant_reduced.json"
         write_json_atomic(pf, res.design.plant.to_dict())

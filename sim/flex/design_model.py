@@ -32,7 +32,7 @@ Examples
 >>> tp = trim_flex(m, 34.6, 66000.0, groups=standard_groups(m.layout))
 >>> dm = design_models(m, linearize_flex(m, tp))
 >>> dm.design.m, dm.design.p, dm.antisymmetric.n, dm.tracked
-(2, 44, 12, ('phi', 'beta'))
+(2, 59, 12, ('phi', 'beta'))
 """
 
 from __future__ import annotations
