@@ -23,16 +23,20 @@ import sys
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
-#: Modules that contribute sub-commands, in data-path order.
-COMMAND_MODULES = (
-    "vfa.model.cli",
-    "vfa.controller.cli",
-    "vfa.codegen.cli",
-    "vfa.sim.commands",
-    "vfa.sim.analyze",
-    "vfa.sim.campaign.cli",
-    "vfa.sim.flex.cli",
-)
+#: Modules that contribute sub-commands, in data-path order, with the sub-commands each
+#: registers (``tests/sim/test_sim_cli.py`` checks the names against ``register``): ``vfa
+#: COMMAND ...`` imports only the module of COMMAND, so ``vfa sim`` does not load
+#: python-control through the design commands (issue 17, start-up).
+COMMANDS: dict[str, tuple[str, ...]] = {
+    "vfa.model.cli": ("trim-grid", "plot-trim"),
+    "vfa.controller.cli": ("design", "tables"),
+    "vfa.codegen.cli": (),
+    "vfa.sim.commands": ("sim", "demo", "sweep", "codegen"),
+    "vfa.sim.analyze": ("analyze",),
+    "vfa.sim.campaign.cli": ("campaign",),
+    "vfa.sim.flex.cli": ("flex",),
+}
+COMMAND_MODULES = tuple(COMMANDS)
 
 #: Exceptions that are user-facing failures (bad input, infeasible trim, violated assumption).
 USER_ERRORS: tuple[type[BaseException], ...] = (ValueError, RuntimeError, OSError, KeyError)
@@ -80,15 +84,24 @@ def check_time_options(args: argparse.Namespace) -> None:
             raise ValueError(f"{flag} must be {what}, got {shown!r}")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """Return the top-level parser with every layer's sub-commands registered."""
+def _modules_for(argv: list[str] | None) -> tuple[str, ...]:
+    """The command modules to load for ``argv``: the one owning its first word when that is
+    a known sub-command, every module otherwise (``--help``, a typo: argparse then lists or
+    refuses the choices as usual)."""
+    owners = tuple(m for m, names in COMMANDS.items() if argv and argv[0] in names)
+    return owners or COMMAND_MODULES
+
+
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """Return the top-level parser with the sub-commands ``argv`` needs registered (all of
+    them without ``argv``)."""
     parser = argparse.ArgumentParser(
         prog="vfa",
         description="Adaptive output-feedback control of very flexible aircraft (Qu 2016).",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
-    for name in COMMAND_MODULES:
+    for name in (_modules_for(argv) if argv is not None else COMMAND_MODULES):
         try:
             module = importlib.import_module(name)
         except ModuleNotFoundError as exc:  # a layer not yet built contributes nothing
@@ -101,7 +114,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the ``vfa`` command line and return the process exit code."""
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(argv)
     args = parser.parse_args(argv)
     try:
         check_time_options(args)

@@ -107,3 +107,33 @@ def test_bad_campaign_t_final_is_a_named_error(tmp_path, capsys, value):
     assert err.startswith("vfa campaign: error: --t-final must be a positive finite number "
                           "of seconds"), err
     assert not (tmp_path / "c").exists()
+
+
+def test_command_table_matches_what_the_modules_register():
+    """``vfa.sim.cli.COMMANDS`` (which module a sub-command loads) equals what each module's
+    ``register`` adds; ``vfa sim ...`` loads only vfa.sim.commands (no python-control)."""
+    import argparse
+    import importlib
+    import subprocess
+    import sys
+
+    from vfa.sim.cli import COMMANDS, _modules_for
+
+    for name, commands in COMMANDS.items():
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError:
+            assert commands == (), name               # a layer without commands yet
+            continue
+        sub = argparse.ArgumentParser().add_subparsers()
+        module.register(sub)
+        assert tuple(sub.choices) == commands, name
+    assert _modules_for(["sim", "fig6-1b"]) == ("vfa.sim.commands",)
+    assert _modules_for(["--help"]) == tuple(COMMANDS)
+    assert _modules_for(["nope"]) == tuple(COMMANDS)
+    code = ("import sys\nfrom vfa.sim.cli import build_parser\n"
+            "build_parser(['sim', 'fig6-1b', '--controller', 'rd3'])\n"
+            "print('control' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out[-1] == "False"
