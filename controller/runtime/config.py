@@ -177,41 +177,16 @@ def config_options(cfg) -> dict:
 
 
 @dataclass(frozen=True)
-class RDrConfig(_Common):
+class RDrConfig(RD3Config):
     """General relative-degree-``r`` law (7.8)-(7.17) (:mod:`.rdr`): the fields of
-    :class:`RD3Config` plus ``full_esy``.
+    :class:`RD3Config` (``mu_xi, mu_nu``: None = (6.84) from the design when it has it, else
+    0, ``rdr.py`` choice d; ``ey0_leak`` for ``r = 3`` only) plus ``full_esy``.
 
     Attributes
     ----------
-    gamma_omega, gamma_phi : float
-        :math:`\\Gamma = \\gamma I` for :math:`\\Omega'` and :math:`\\Phi'` (6.86).
-    mu_xi, mu_nu : float or None
-        Tuner normalisations (6.83) (``r >= 3``); None = (6.84) from the design when it has
-        it, else 0 (``rdr.py`` choice d).
-    known_wz_zero : bool
-        As :class:`RD3Config` (the full-state ``Psi_{r-1}, Psi_r`` rows on ``w_z`` held).
-    ey0_leak : float
-        As :class:`RD3Config` (``r = 3`` only).
     full_esy : bool
         :math:`e_{sy} = R^{-1}Se_y` with all ``p`` rows (rd2's printed form) instead of the
         first ``m`` (rd3 choice 6).
     """
 
-    gamma_omega: float = THESIS_GAMMA
-    gamma_phi: float = THESIS_GAMMA
-    mu_xi: float | None = None
-    mu_nu: float | None = None
-    known_wz_zero: bool = False
-    ey0_leak: float = 0.0
     full_esy: bool = False
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        if self.gamma_omega < 0 or self.gamma_phi < 0:
-            raise ValueError("adaptation gains must be >= 0")
-        if self.ey0_leak < 0:
-            raise ValueError(f"e_y0 leak must be >= 0, got {self.ey0_leak}")
-        for k in ("mu_xi", "mu_nu"):
-            v = getattr(self, k)
-            if v is not None and v < 0:
-                raise ValueError(f"tuner {k} must be >= 0, got {v}")

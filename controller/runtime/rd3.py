@@ -175,11 +175,15 @@ def rd3_layout(n: int, m: int, d: int, n_p: int, held: tuple[str, ...] = ()) -> 
     ])
 
 
-def tuner_mu(schedule: GainSchedule, cfg: RD3Config) -> dict[str, float]:
+def tuner_mu(schedule: GainSchedule, cfg: RD3Config, missing: str = "raise"
+             ) -> dict[str, float]:
     """``mu_xi, mu_nu`` of the law: the configured values, or (6.84) from the design points
     (the largest over the schedule) scaled to the law's adaptation gains (choice 11):
     :math:`\\mu \\propto 1/\\delta \\propto \\gamma` in (6.84), and the design evaluated it
-    at its own ``gamma``."""
+    at its own ``gamma``. A design without a finite (6.84) value raises (``missing =
+    "raise"``) or gives 0 (``"zero"``: the general rd-r law, ``rdr.py`` choice d)."""
+    if missing not in ("raise", "zero"):
+        raise ValueError(f"missing must be 'raise' or 'zero', got {missing!r}")
     out = {}
     for key, gamma in (("mu_xi", cfg.gamma_omega), ("mu_nu", cfg.gamma_phi)):
         given = getattr(cfg, key)
@@ -189,14 +193,18 @@ def tuner_mu(schedule: GainSchedule, cfg: RD3Config) -> dict[str, float]:
         if not cfg.adapt or gamma == 0.0:
             out[key] = 0.0
             continue
-        vals = []
-        for p in schedule.points:
-            ex = p.extras or {}
-            if ex.get(key) is None or not ex.get("gamma"):
-                raise ValueError(f"(6.84): the design has no {key} / gamma to scale; give "
-                                 f"{key} explicitly")
-            vals.append(float(ex[key]) * gamma / float(ex["gamma"]))
+        exs = [p.extras or {} for p in schedule.points]
+        if any(ex.get(key) is None or not ex.get("gamma") for ex in exs):
+            if missing == "zero":
+                out[key] = 0.0
+                continue
+            raise ValueError(f"(6.84): the design has no {key} / gamma to scale; give "
+                             f"{key} explicitly")
+        vals = [float(ex[key]) * gamma / float(ex["gamma"]) for ex in exs]
         if not all(np.isfinite(vals)):
+            if missing == "zero":
+                out[key] = 0.0
+                continue
             raise ValueError(f"(6.84): {key} is infinite (lambda_Q <= 0 in (6.85) at some "
                              "design point); give it explicitly")
         out[key] = max(vals)

@@ -101,6 +101,7 @@ from .config import RDrConfig, config_options
 from .gains import LawMatrices, law_matrices_from_record  # noqa: F401  (doctest)
 from .law import ExponentialGroup, Law, LawSymbols
 from .names import law_names
+from .rd3 import _constant_filter, tuner_mu
 from .schedule import GainSchedule
 
 __all__ = ["rdr_law", "make_rdr_builder", "rdr_layout", "rdr_integrator_formula",
@@ -439,33 +440,6 @@ def _check_structure(ref: LawMatrices, r: int) -> None:
         raise ValueError("B_z must vanish on the x_p rows")
 
 
-def tuner_mu_r(schedule: GainSchedule, cfg: RDrConfig) -> dict[str, float]:
-    """``mu_xi, mu_nu``: configured, else (6.84) from the design scaled to the law's gains
-    (as :func:`.rd3.tuner_mu`) when every design point carries it, else 0 (choice d)."""
-    out = {}
-    for key, gamma in (("mu_xi", cfg.gamma_omega), ("mu_nu", cfg.gamma_phi)):
-        given = getattr(cfg, key)
-        if given is not None:
-            out[key] = float(given)
-            continue
-        vals = []
-        for p in schedule.points:
-            ex = p.extras or {}
-            if ex.get(key) is None or not ex.get("gamma"):
-                vals = []
-                break
-            vals.append(float(ex[key]) * gamma / float(ex["gamma"]))
-        ok = cfg.adapt and gamma > 0 and vals and all(np.isfinite(vals))
-        out[key] = max(vals) if ok else 0.0
-    return out
-
-
-def _constant_filter(schedule: GainSchedule):
-    ref = tuple(float(c) for c in schedule.reference.coeffs)
-    same = all(tuple(float(c) for c in p.coeffs) == ref for p in schedule.points)
-    return ref if same else None
-
-
 def rdr_law(schedule: GainSchedule, config: RDrConfig | None = None, names=None,
             Omega0=None, Phi0=None, *, r: int | None = None) -> Law:
     """The relative-degree-``r`` law (module docstring); ``r`` defaults to the design's
@@ -480,7 +454,7 @@ def rdr_law(schedule: GainSchedule, config: RDrConfig | None = None, names=None,
         raise ValueError(f"ey0_leak is defined for r = 3 only (choice c), got r = {r}")
     n, m, p, d, n_p = ref.n, ref.m, ref.p, ref.d, ref.n_p
     n_e = _n_e(ref, cfg)
-    mu = tuner_mu_r(schedule, cfg) if _tuned(r) else {"mu_xi": 0.0, "mu_nu": 0.0}
+    mu = tuner_mu(schedule, cfg, missing="zero") if _tuned(r) else {"mu_xi": 0.0, "mu_nu": 0.0}
     held = tuple(h for h, k in (("g_Omega", "mu_xi"), ("g_Phi", "mu_nu")) if mu[k] > 0)
     constant = _constant_filter(schedule)
     if _tuned(r) and constant is None:
