@@ -14,6 +14,10 @@
   complete when the run reaches the next command change, or - after the last change -
   when the run lasts ``SETTLE_WINDOW`` (10 s) beyond it (so its settled window lies entirely
   after the step). The initial hold ``[0, first change)`` is no command segment.
+* ``integral_abs_error`` per channel: :math:`\\int_0^{t_{end}} |z - z_{cmd}|\\,dt` over the
+  logged samples (trapezoid rule; deg s, ft/s^2 s), ``null`` for a diverged run. It does not
+  depend on the 5 % label; the campaign report compares it with the baseline's on the same
+  sample (:mod:`vfa.sim.campaign.relative`).
 * ``tracking_rms`` per channel over the whole run, ``max_surface_rate_deg_s`` per actuator,
   ``max_abs_parameter``, ``wall_time_s`` and ``wall_per_sim_second``.
 
@@ -38,8 +42,8 @@ import numpy as np
 from .reference import CommandSignal
 from .simulate import SimResult
 
-__all__ = ["compute_metrics", "settled_errors", "unjudged_reason", "SUCCESS_FRACTION",
-           "SETTLE_WINDOW"]
+__all__ = ["compute_metrics", "integral_abs_error", "settled_errors", "unjudged_reason",
+           "SUCCESS_FRACTION", "SETTLE_WINDOW"]
 
 SUCCESS_FRACTION = 0.05
 SETTLE_WINDOW = 10.0
@@ -73,6 +77,26 @@ def settled_errors(t: np.ndarray, z_cmd: np.ndarray, z: np.ndarray, change_times
             continue
         worst = np.maximum(worst, err[sel].mean(axis=0))
     return worst
+
+
+def integral_abs_error(t: np.ndarray, z_cmd: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """Per channel :math:`\\int |z - z_{cmd}|\\,dt` over the samples (trapezoid rule).
+
+    Parameters
+    ----------
+    t : ndarray (N,)
+    z_cmd, z : ndarray (N, d)
+
+    Examples
+    --------
+    >>> t = np.linspace(0.0, 10.0, 11)
+    >>> integral_abs_error(t, np.zeros((11, 1)), np.full((11, 1), -0.5)).tolist()
+    [5.0]
+    """
+    err = np.abs(np.asarray(z) - np.asarray(z_cmd))
+    if err.shape[0] < 2:
+        return np.zeros(err.shape[1])
+    return np.trapezoid(err, np.asarray(t), axis=0)
 
 
 def unjudged_reason(change_times: np.ndarray, t_end: float,
@@ -140,6 +164,7 @@ def compute_metrics(res: SimResult) -> dict[str, Any]:
     zc = {ch: _to_report_units(ch, res.z_cmd[:, i]) for i, ch in enumerate(channels)}
     if res.diverged:
         out["settled_error"] = None
+        out["integral_abs_error"] = None
         out["success"] = False
         t_div = res.t_diverged if res.t_diverged is not None else res.t_end
         out["success_reason"] = (f"diverged at t = {t_div:g} s"
@@ -148,6 +173,8 @@ def compute_metrics(res: SimResult) -> dict[str, Any]:
         Z = np.column_stack([z[ch] for ch in channels])
         ZC = np.column_stack([zc[ch] for ch in channels])
         se = settled_errors(res.t, ZC, Z, change, res.t_end)
+        iae = integral_abs_error(res.t, ZC, Z)
+        out["integral_abs_error"] = {ch: float(v) for ch, v in zip(channels, iae, strict=True)}
         out["settled_error"] = {ch: float(v) for ch, v in zip(channels, se, strict=True)}
         bad = []
         for ch, v in zip(channels, se, strict=True):

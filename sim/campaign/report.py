@@ -20,7 +20,9 @@ the samples judged for both on which one succeeds and the other fails (all contr
 the same samples). For each spec region (``[regions.*]``) the success rate inside the box is
 compared with the thesis' reported outcome: ``agrees`` is true when the Wilson interval lies
 on the thesis' side of 1/2, false when it lies on the other side, and ``null`` (undecided)
-otherwise.
+otherwise. ``relative_iae`` compares each controller's integral of ``|e|`` per channel with
+the baseline's on the same sample (:mod:`.relative`), a measure that does not depend on the
+5 % label.
 
 ``meta`` holds the spec, the code version and ``content_hash`` = sha256 of the canonical JSON
 of the summary without ``meta.content_hash``.
@@ -46,6 +48,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+from .relative import relative_iae
 from .results import BASE_COLUMNS, JUDGED, code_version, finite, row_outcome, spec_meta
 from .spec import CampaignSpec, sha256_of
 from .stats import percentiles, wilson_interval
@@ -189,6 +192,7 @@ def summarize(spec: CampaignSpec, rows: list[dict], *, runner: str,
                            "runs": infra},
         "not_judged": _not_judged(rows),
         "paired": paired,
+        "relative_iae": relative_iae(rows, ctrls),
         "regions": regions,
         "worst_runs": worst_all,
         "columns": sorted({k for r in rows for k in r if k not in BASE_COLUMNS}),
@@ -271,6 +275,7 @@ def markdown(summary: dict) -> str:
             f"{d.get('n_not_judged', 0)} | {d.get('n_infra', 0)} | {st} | "
             f"{'-' if p50 is None else f'{p50:.3g}'} | {'-' if p95 is None else f'{p95:.3g}'} |"
         )
+    lines += _relative_lines(summary.get("relative_iae") or {})
     if summary.get("regions"):
         lines += ["", "## Thesis cases (regions)", "",
                   "| region | controller | judged | rate | Wilson 95% | thesis | agrees |",
@@ -311,6 +316,32 @@ def markdown(summary: dict) -> str:
             lines.append(f"| {n} | {why} |")
     lines += ["", f"content hash (summary.json): `{meta.get('content_hash', '')}`", ""]
     return "\n".join(lines)
+
+
+def _ratio(x: float | None) -> str:
+    return "-" if x is None else f"{x:.3g}"
+
+
+def _relative_lines(rel: dict) -> list[str]:
+    """The ``relative_iae`` table (one row per controller and channel)."""
+    if not rel:
+        return []
+    lines = ["", "## Integral of |e| relative to the baseline (same sample)", "",
+             "ratio = integral of |z - z_cmd| dt over the run, controller / baseline, on the "
+             "pairs where both stayed in the envelope; *better* also counts the samples where "
+             "only the baseline left it.", "",
+             "| controller | channel | pairs | both bounded | ratio p5 | p50 | p95 | better | "
+             "worse | only baseline diverged | only controller diverged | both diverged |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for c, per in rel.items():
+        for ch, d in per.items():
+            q = d["ratio"]
+            lines.append(
+                f"| {c} | {ch} | {d['n_pairs']} | {d['n_bounded']} | {_ratio(q.get('p5'))} | "
+                f"{_ratio(q.get('p50'))} | {_ratio(q.get('p95'))} | {d['better']} | "
+                f"{d['worse']} | {d['only_reference_diverged']} | "
+                f"{d['only_controller_diverged']} | {d['both_diverged']} |")
+    return lines
 
 
 def write_markdown(summary: dict, out_dir: Path) -> Path:

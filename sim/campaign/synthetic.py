@@ -73,6 +73,7 @@ def run(scenario: str, params: dict, controller: str, backend: str, context: dic
         "settled_error": settled if not diverged else float("inf"),
         "success": (not diverged) and settled < 0.1,
         "tracking_rms": float(np.sqrt(np.mean(err_hist**2))),
+        "integral_abs_error": None if diverged else {"y": float(np.abs(err_hist).sum() * dt)},
         "max_surface_rate": float(abs(dd)),
         "max_abs_parameter": float(abs(xi)),
         "wall_time": time.perf_counter() - t0,

@@ -164,3 +164,42 @@ def test_rows_flatten_per_channel_metrics():
                                            "runs": 5, "seed": 0}}), rows, runner=SYN)
     assert s["controllers"]["rd3"]["settled_error_rel"]["n"] == 1
     assert s["worst_runs"][0]["run"] == 4  # diverged before unsuccessful
+
+
+def test_relative_iae_pairs_samples_and_counts_divergence_apart():
+    """Ratios are per sample (paired), diverged runs never enter a ratio, infra is left out."""
+    from vfa.sim.campaign.relative import relative_iae
+
+    def row(run, c, status="ok", **iae):
+        return {"run": run, "controller": c, "status": status,
+                **{f"integral_abs_error.{k}": v for k, v in iae.items()}}
+
+    rows = [row(0, "baseline", az=2.0, eta_deg=10.0), row(0, "rd3", az=1.0, eta_deg=30.0),
+            row(1, "baseline", az=4.0, eta_deg=5.0), row(1, "rd3", az=4.0, eta_deg=1.0),
+            row(2, "baseline", "diverged"), row(2, "rd3", az=9.0, eta_deg=9.0),
+            row(3, "baseline", az=1.0, eta_deg=1.0), row(3, "rd3", "diverged"),
+            row(4, "baseline", "diverged"), row(4, "rd3", "diverged"),
+            row(5, "baseline", "error"), row(5, "rd3", az=1.0, eta_deg=1.0)]
+    rel = relative_iae(rows, ["baseline", "rd3"])
+    az, eta = rel["rd3"]["az"], rel["rd3"]["eta_deg"]
+    assert az["n_pairs"] == 5 and az["n_bounded"] == 2          # sample 5: infra, left out
+    assert az["ratio"]["p50"] == pytest.approx(0.75)            # median of 0.5 and 1.0
+    assert eta["ratio"]["p5"] == pytest.approx(0.2 + 0.05 * (3.0 - 0.2))
+    assert (az["only_reference_diverged"], az["only_controller_diverged"],
+            az["both_diverged"]) == (1, 1, 1)
+    assert (az["better"], az["worse"]) == (2, 1)                 # 0.5 and sample 2 / sample 3
+    assert (eta["better"], eta["worse"]) == (2, 2)
+    assert relative_iae(rows, ["rd1", "rd3"]) == {}              # no baseline, no measure
+
+
+def test_summary_reports_relative_iae_from_real_rows(campaign):
+    """The summary carries the measure for every non-baseline controller, on every channel
+    the runs report, and report.md shows it."""
+    from vfa.sim.campaign.report import markdown
+
+    spec, recs = campaign[0], campaign[1]
+    s = summarize(spec, records_to_rows(recs), runner=SYN)
+    assert set(s["relative_iae"]) == {"rd1", "rd3"}
+    assert set(s["relative_iae"]["rd3"]) == {"y"}
+    assert s["relative_iae"]["rd3"]["y"]["n_bounded"] > 0
+    assert "## Integral of |e| relative to the baseline" in markdown(s)

@@ -56,3 +56,17 @@ def test_run_that_ends_before_the_first_command_segment_is_not_judged(tmp_path, 
     assert m["success_reason"].startswith("run ends at 20 s before the first command segment "
                                           "is complete (first command step at 230 s")
     assert json.loads(capsys.readouterr().out.splitlines()[0])["success"] is None
+
+
+def test_integral_abs_error_is_the_exact_integral_of_a_sampled_ramp_and_step():
+    """|e| = |t - 5| on [0, 10] integrates to 25 exactly (piecewise linear: trapezoid exact);
+    the second channel holds |e| = 0.3 after t = 4 (a kink on a sample): 0.3 * 6."""
+    from vfa.sim.metrics import integral_abs_error
+
+    t = np.linspace(0.0, 10.0, 101)
+    zc = np.zeros((t.size, 2))
+    z = np.column_stack([t - 5.0, np.where(t >= 4.0, -0.3, 0.0)])
+    z[:, 1] = np.where(t >= 4.0, -0.3, (t - 3.9) * -3.0 * (t > 3.9))
+    iae = integral_abs_error(t, zc, z)
+    assert abs(iae[0] - 25.0) < 1e-12
+    assert abs(iae[1] - (0.3 * 6.0 + 0.5 * 0.1 * 0.3)) < 1e-12
