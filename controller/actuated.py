@@ -7,7 +7,26 @@ exact Jacobian (:func:`actuator_chain`), the linear actuators of the design plan
 The relative degree of a plant of the class (2.2) grows with the actuator model in front of
 its input: none (relative degree one, chapter 4), first order ((5.2): ``delta' = (u -
 delta)/tau``, relative degree two), second order ((6.45): ``delta'' = omega_n^2 (u - delta)
-- 2 zeta omega_n delta'``, relative degree three). :func:`with_actuators` puts ``m`` identical
+- 2 zeta omega_n delta'``, relative degree three), third order (relative degree four,
+chapter 7's "higher order actuator dynamics", (7.1)): the first-order lag (5.2) in series
+with the second-order actuator (6.45),
+
+.. math::
+
+    \\dot\\delta_c = (u - \\delta_c)/\\tau,\\qquad
+    \\ddot\\delta = \\omega_n^2(\\delta_c - \\delta) - 2\\zeta\\omega_n\\dot\\delta,\\qquad
+    \\frac{\\delta}{u}(s) = \\frac{\\omega_n^2}{(\\tau s + 1)(s^2 + 2\\zeta\\omega_n s +
+    \\omega_n^2)},
+
+states ``[delta; delta_dot; delta_c]`` (``delta_c``: the lagged command, e.g. a servo valve
+or command filter in front of the surface actuator). The thesis gives no third-order model
+(Section 7.1 names the class, Appendices D/E build the relative-degree-3 variants "with some
+slight modifications"); the series connection is our choice: it is the (5.2) and (6.45)
+actuators of chapters 5 and 6 chained, reduces to (6.45) as ``tau -> 0``, keeps the rate
+limit on the surface rate ``delta_dot`` and the magnitude limit on the command, and puts
+``B`` in the ``delta_c`` rows, ``AB`` in ``delta_dot``, ``A^2 B`` in ``delta`` and ``A^3 B``
+in the airframe (the structure (7.1) / Assumption 7.5 asks for). The orders, their names and
+run parameters are one registry, :data:`ACTUATOR_KINDS`. :func:`with_actuators` puts ``m`` identical
 actuators in front of ``B_p``; the tracked output's direct term ``D_pz delta`` becomes a
 state term; the uncertainty path ``B_1`` (through which ``Lambda*, Theta*`` enter) stays the
 plant input. :func:`actuated_plant` adds the integral errors of Step 4.2 and returns the
@@ -34,13 +53,78 @@ import numpy as np
 from .errors import PlantError
 from .plant import Plant, as_matrix, augment_integral_error
 
-__all__ = ["ActuatorModel", "actuator_chain", "with_actuators", "actuated_plant",
-           "ACTUATOR_ORDERS", "ORDERS"]
+__all__ = ["ActuatorKind", "ActuatorModel", "actuator_chain", "with_actuators",
+           "actuated_plant", "actuator_params", "ACTUATOR_KINDS", "ACTUATOR_ORDERS", "ORDERS",
+           "ORDER_OF_NAME", "NOMINAL_PARAMS"]
 
+
+@dataclass(frozen=True)
+class ActuatorKind:
+    """One actuator order of the registry :data:`ACTUATOR_KINDS`.
+
+    Attributes
+    ----------
+    order : int
+        Number of states per channel; the plant's relative degree is ``order + 1``.
+    name : str
+        ``"none"``, ``"first"``, ... (the design plants' ``actuator=`` values).
+    params : tuple of str
+        Run parameters of the dynamics, in the order of the simulator's parameter blocks.
+    equation : str
+        The model (module docstring), for messages and docs.
+    """
+
+    order: int
+    name: str
+    params: tuple[str, ...]
+    equation: str
+
+
+#: The one registry of actuator orders (order -> kind); every list of orders derives from it.
+ACTUATOR_KINDS: dict[int, ActuatorKind] = {k.order: k for k in (
+    ActuatorKind(0, "none", (), "delta = u"),
+    ActuatorKind(1, "first", ("tau",), "(5.2): delta' = (u - delta)/tau"),
+    ActuatorKind(2, "second", ("omega_n", "zeta"),
+                 "(6.45): delta'' = omega_n^2 (u - delta) - 2 zeta omega_n delta'"),
+    ActuatorKind(3, "third", ("tau", "omega_n", "zeta"),
+                 "(5.2) in series with (6.45): delta_c' = (u - delta_c)/tau, "
+                 "delta'' = omega_n^2 (delta_c - delta) - 2 zeta omega_n delta'"),
+)}
 #: Actuator models (order -> name).
-ACTUATOR_ORDERS = {0: "none", 1: "first", 2: "second"}
+ACTUATOR_ORDERS = {o: k.name for o, k in ACTUATOR_KINDS.items()}
 #: Supported actuator orders.
-ORDERS = tuple(ACTUATOR_ORDERS)
+ORDERS = tuple(ACTUATOR_KINDS)
+#: Order of each name (``"second"`` -> 2).
+ORDER_OF_NAME = {k.name: o for o, k in ACTUATOR_KINDS.items()}
+#: Nominal (design) actuator constants of the VFA: (5.31) tau = 1 s, (6.89) omega_n = 1 rad/s,
+#: zeta = 0.7; the third-order model uses all three.
+NOMINAL_PARAMS = {"tau": 1.0, "omega_n": 1.0, "zeta": 0.7}
+
+
+def actuator_params(order: int, **values: float) -> dict[str, float]:
+    """The run parameters of actuator ``order``, from ``values`` (the rest nominal).
+
+    Raises :class:`~vfa.controller.errors.PlantError` for an unknown order, an unknown
+    parameter name or a constant that is not positive.
+
+    Examples
+    --------
+    >>> actuator_params(3, tau=0.5)
+    {'tau': 0.5, 'omega_n': 1.0, 'zeta': 0.7}
+    >>> actuator_params(2, omega_n=2.0, zeta=0.5)
+    {'omega_n': 2.0, 'zeta': 0.5}
+    """
+    if order not in ACTUATOR_KINDS:
+        raise PlantError(f"actuator order must be one of {ORDERS}, got {order}")
+    unknown = sorted(set(values) - set(NOMINAL_PARAMS))
+    if unknown:
+        raise PlantError(f"unknown actuator parameter(s) {unknown} (known: "
+                         f"{list(NOMINAL_PARAMS)})")
+    out = {p: float(values.get(p, NOMINAL_PARAMS[p])) for p in ACTUATOR_KINDS[order].params}
+    bad = {p: v for p, v in out.items() if not (v > 0 and math.isfinite(v))}
+    if bad:
+        raise PlantError(f"actuator constants must be positive and finite, got {bad}")
+    return out
 
 
 @dataclass(frozen=True)
@@ -51,7 +135,8 @@ class ActuatorModel:
     ----------
     m : int
         Number of channels.
-    order : {0, 1, 2}
+    order : {0, 1, 2, 3}
+        A key of :data:`ACTUATOR_KINDS`.
     max_deflection : float
         Magnitude limit on the absolute deflection (rad); ``inf`` = none.
     max_rate : float
@@ -73,15 +158,13 @@ class ActuatorModel:
         return self.m * self.order
 
     def state_names(self) -> tuple[str, ...]:
-        """``delta_i`` (order >= 1) and ``delta_dot_i`` (order 2)."""
-        names = tuple(f"delta_{i}" for i in range(self.m)) if self.order >= 1 else ()
-        if self.order == 2:
-            names += tuple(f"delta_dot_{i}" for i in range(self.m))
-        return names
+        """``delta_i`` (order >= 1), ``delta_dot_i`` (order >= 2), ``delta_c_i`` (order 3)."""
+        blocks = ("delta", "delta_dot", "delta_c")[: self.order]
+        return tuple(f"{b}_{i}" for b in blocks for i in range(self.m))
 
     def param_blocks(self) -> list[tuple[str, int]]:
-        """Run-parameter blocks of the dynamics."""
-        return {0: [], 1: [("tau", 1)], 2: [("omega_n", 1), ("zeta", 1)]}[self.order]
+        """Run-parameter blocks of the dynamics (:attr:`ActuatorKind.params`)."""
+        return [(p, 1) for p in ACTUATOR_KINDS[self.order].params]
 
     def structure(self) -> dict:
         """JSON-ready structure (codegen cache key)."""
@@ -111,9 +194,13 @@ class ActuatorModel:
         d = xa[: self.m]
         if self.order == 1:
             return self._sat_rate((uc - d) / par["tau"])
-        v = xa[self.m:]
+        v = xa[self.m: 2 * self.m]
         w = par["omega_n"]
-        return ca.vertcat(self._sat_rate(v), w * w * (uc - d) - 2.0 * par["zeta"] * w * v)
+        if self.order == 2:
+            return ca.vertcat(self._sat_rate(v), w * w * (uc - d) - 2.0 * par["zeta"] * w * v)
+        c = xa[2 * self.m:]          # order 3: the lagged command in front of (6.45)
+        return ca.vertcat(self._sat_rate(v), w * w * (c - d) - 2.0 * par["zeta"] * w * v,
+                          (uc - c) / par["tau"])
 
     def rate(self, xa, u_c, trim, par):
         """The deflection rate ``delta_dot`` (zero for order 0)."""
@@ -126,26 +213,23 @@ def _num(v: float):
     return v if math.isfinite(v) else None
 
 
-
-def _num(v: float):
-    return v if math.isfinite(v) else None
-
-
-
 def actuator_chain(m: int, order: int, tau: float = 1.0, omega_n: float = 1.0,
                    zeta: float = 0.7) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(A_a, B_a, C_a)`` of ``m`` identical unlimited actuators (``delta = C_a x_a``):
-    the exact Jacobians of :class:`ActuatorModel`, states ``[delta]`` (order 1) or
-    ``[delta; delta']`` (order 2).
+    the exact Jacobians of :class:`ActuatorModel`, states ``[delta]`` (order 1),
+    ``[delta; delta']`` (order 2) or ``[delta; delta'; delta_c]`` (order 3).
 
     Examples
     --------
     >>> Aa, Ba, Ca = actuator_chain(1, 2, omega_n=2.0, zeta=0.5)
     >>> Aa.tolist(), Ba.ravel().tolist()
     ([[0.0, 1.0], [-4.0, -2.0]], [0.0, 4.0])
+    >>> Aa, Ba, Ca = actuator_chain(1, 3, tau=0.5, omega_n=2.0, zeta=0.5)
+    >>> Aa.tolist(), Ba.ravel().tolist()
+    ([[0.0, 1.0, 0.0], [-4.0, -2.0, 4.0], [0.0, 0.0, -2.0]], [0.0, 0.0, 2.0])
     """
-    if order not in (1, 2):
-        raise PlantError(f"actuator order must be 1 or 2 (0 = none), got {order}")
+    if order not in ORDERS or order == 0:
+        raise PlantError(f"actuator order must be one of {ORDERS[1:]} (0 = none), got {order}")
     if not (tau > 0 and omega_n > 0 and zeta > 0):
         raise PlantError(f"actuator constants must be positive, got tau={tau}, "
                          f"omega_n={omega_n}, zeta={zeta}")
@@ -161,7 +245,8 @@ def actuator_chain(m: int, order: int, tau: float = 1.0, omega_n: float = 1.0,
 
 def with_actuators(Ap: Any, Bp: Any, Cpz: Any, Dpz: Any, order: int, **params: float):
     """Actuators in front of ``(A_p, B_p)``: ``(A, B, C_z, D_z, B_1)`` of the state
-    ``[x_p; x_a]`` ((5.2)-(5.3), (6.45)-(6.46)); ``order = 0`` returns the plant unchanged.
+    ``[x_p; x_a]`` ((5.2)-(5.3), (6.45)-(6.46), order 3: module docstring); ``order = 0``
+    returns the plant unchanged.
 
     ``B_1`` is the uncertainty path (the plant input rows), ``D_z = 0`` (the direct term
     ``D_pz delta`` is a state term now).

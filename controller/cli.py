@@ -1,7 +1,8 @@
 """``vfa design`` and ``vfa tables`` (the controller layer's sub-commands).
 
 ``vfa design METHOD --plant PLANT.json [--param NAME=VALUE ...] --out OUT.json``
-    METHOD in ``lqr, rd1, obltr, rd2, rd3, rd`` (``rd`` needs ``--param r=N``).
+    METHOD in ``lqr, rd1, obltr, rd2, rd3, rd, rd4 ... rd9`` (the design registry
+    :data:`~vfa.controller.designs.DESIGNS`; ``rd`` needs ``--param r=N``, ``rdN`` fixes it).
     PLANT.json: ``"A", "B"`` (the control path: ``B``, ``B_2`` or ``B_3``), ``"C"`` and
     optionally ``"B1", "Bz", "Cz", "Dz", "Theta", "Lambda"`` (D1's
     :class:`~vfa.controller.plant.Plant` format). Parameters: ``Q`` and ``R`` (diagonal as
@@ -46,14 +47,15 @@ from typing import Any
 import numpy as np
 
 from .design_summary import design_summary
-from .designs import design_from_dict
+from .designs import DESIGNS, design_from_dict
 from .errors import DesignError, PlantError
 from .plant import Plant, to_jsonable
 from .tables import code_version, content_hash, write_json_atomic, write_tables
 
 __all__ = ["METHODS", "PARAM_NAMES", "parse_params", "run_design", "register"]
 
-METHODS = ("lqr", "rd1", "obltr", "rd2", "rd3", "rd")
+#: ``vfa design`` choices: the design registry (``.tables`` has registered rd2, rd3, rd, rd4-rd9).
+METHODS = tuple(DESIGNS)
 #: name -> kind: "vector" (scalar or comma list), "scalar", "int", "string";
 #: ``output_scaling`` takes ``rows`` or a comma list of output weights.
 PARAM_NAMES = {
@@ -129,8 +131,6 @@ def run_design(method: str, plant: Plant, params: dict[str, Any]) -> dict[str, A
 
     Raises :class:`DesignError` for an unknown method and for a parameter the method does
     not use (the design names it and lists what it accepts)."""
-    from .designs import DESIGNS  # registry incl. rd2/rd3/rd (registered by .tables)
-
     if method not in DESIGNS:
         raise DesignError(f"unknown design method {method!r} (known: {', '.join(sorted(DESIGNS))})")
     if method != "rd" and "r" in params:

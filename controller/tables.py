@@ -13,7 +13,11 @@ weights of :func:`bryson_weights` (explicit ``params`` override them per design)
 reasons and the numbers are in ``controller/NOTES.md``, "Table designs for simulation".
 The plant of each point is :func:`~vfa.controller.vfa_plant.plant_from_trim_point` with
 no actuator (rd1), first-order ``tau = 1 s`` (rd2), second-order ``1 rad/s, zeta 0.7``
-(rd3). ``content_hash`` is the sha256 of the canonical JSON of ``points``.
+(rd3), and, for ``rd4`` (not in the default :data:`TABLE_DESIGNS`; ``vfa tables --designs
+rd1,rd2,rd3,rd4``), the third-order chain of both (``tau = 1 s``, ``1 rad/s``, ``0.7``):
+the actuator of relative degree ``r`` is ``ACTUATORS[r]``
+(:data:`~vfa.controller.actuated.ACTUATOR_KINDS`). ``content_hash`` is the sha256 of the
+canonical JSON of ``points``.
 
 Examples
 --------
@@ -35,6 +39,7 @@ from vfa.model.grid import read_trim_grid_document
 from vfa.model.provenance import canonical_json, content_hash, write_json_atomic
 from vfa.model.provenance import code_version as _code_version
 
+from .actuated import NOMINAL_PARAMS, ORDER_OF_NAME, actuator_params
 from .designs import DESIGNS
 from .errors import DesignError
 from .plant import to_jsonable
@@ -76,6 +81,14 @@ TABLE_PARAMS: dict[str, dict[str, Any]] = {
     "rd2": {"a": 0.2, "output_scaling": "rows", "eps_rule": "min_certified",
             "eps_margin": 2.0, "margins": True, "bryson_max": BRYSON_MAX_RD2},
     "rd3": {"a": 1.0, "output_scaling": "rows", "eps_rule": "min_certified",
+            "eps_margin": 1.1, "margins": True},
+    # rd4 (general law, design_rd with r = 4) on the third-order actuators: the rd3 rules
+    # with the filter (0.5 s + 1)^3. The rd3 filter's (s + 1)^3 puts its zeros on the lag
+    # pole -1/tau = -1 of the nominal actuator, and then the bounded-real Riccati of the
+    # certificate has no solution at any eps (measured: also (s + 1)(s^2 + s + 1)); a = 0.5:
+    # certified, eps = 56.9, fastest observer pole -95.8 rad/s, baseline margins
+    # [-15.3, 9.8] dB, 39.5 deg at eta0 = 10 deg of (2.12) (sim/NOTES.md section 17).
+    "rd4": {"a": 0.5, "output_scaling": "rows", "eps_rule": "min_certified",
             "eps_margin": 1.1, "margins": True},
 }
 
@@ -123,7 +136,7 @@ def design_point(point: Mapping[str, Any], designs: Sequence[str] = TABLE_DESIGN
     design is not certified.
     """
     params = params or {}
-    act = {"tau": 1.0, "omega_n": 1.0, "zeta": 0.7, **(actuator or {})}
+    act = {**NOMINAL_PARAMS, **(actuator or {})}
     out: dict[str, Any] = {}
     for name in designs:
         r = int(name[2:]) if name.startswith("rd") and name[2:].isdigit() else None
@@ -132,9 +145,8 @@ def design_point(point: Mapping[str, Any], designs: Sequence[str] = TABLE_DESIGN
         kind = ACTUATORS.get(r)
         if kind is None:
             raise DesignError(f"no VFA actuator model for relative degree {r}")
-        kw = {"tau": act["tau"]} if kind == "first" else (
-            {"omega_n": act["omega_n"], "zeta": act["zeta"]} if kind == "second" else {})
-        plant = plant_from_trim_point(dict(point), kind, **kw)
+        plant = plant_from_trim_point(dict(point), kind,
+                                      **actuator_params(ORDER_OF_NAME[kind], **act))
         rec = DESIGNS[name](plant, **table_params(name, plant, params.get(name)))
         spr = getattr(rec, "spr", None)
         if spr is None or not spr.certified:
@@ -144,6 +156,12 @@ def design_point(point: Mapping[str, Any], designs: Sequence[str] = TABLE_DESIGN
                 f"{getattr(spr, 'reason', 'no certificate')}")
         out[name] = rec
     return out
+
+
+def _actuator_label(design: str) -> str:
+    """``"none"``, ``"first order"``, ... : the nominal actuator of table design ``rdN``."""
+    kind = ACTUATORS.get(int(design[2:])) if design[2:].isdigit() else None
+    return "none" if kind in (None, "none") else f"{kind} order"
 
 
 def build_tables(grid: Mapping[str, Any], designs: Sequence[str] = TABLE_DESIGNS,
@@ -173,10 +191,8 @@ def build_tables(grid: Mapping[str, Any], designs: Sequence[str] = TABLE_DESIGNS
                    "lqr_weights": {"rule": "Bryson: Q_ii = 1/x_max^2, R = 1/u_max^2 I",
                                    "maxima": {k: dict(TABLE_PARAMS.get(k, {}).get(
                                        "bryson_max", BRYSON_MAX)) for k in designs}},
-                   "actuators": {"rd1": "none", "rd2": "first order",
-                                 "rd3": "second order"},
-                   "actuator_params": {"tau": 1.0, "omega_n": 1.0, "zeta": 0.7,
-                                       **(actuator or {})},
+                   "actuators": {k: _actuator_label(k) for k in designs},
+                   "actuator_params": {**NOMINAL_PARAMS, **(actuator or {})},
                    "inputs": {"u_e": "d_ao", "u_a": "d_ec"},
                    "outputs": ["q", "w_eta", "w_Az"]},
         "grid_content_hash": (grid.get("meta") or {}).get("content_hash"),

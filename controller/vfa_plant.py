@@ -14,9 +14,11 @@ of Section 5.4 / 6.4:
 * measured :math:`y = [q, w_\\eta, w_{A_z}]`;
 * actuators: none (relative degree one, chapter 4), first order
   :math:`\\dot\\delta = -\\delta/\\tau + u/\\tau` (5.2)-(5.3), ``tau = 1 s`` (relative degree
-  two), or second order :math:`\\ddot\\delta = -\\omega_n^2 \\delta - 2\\zeta\\omega_n
+  two), second order :math:`\\ddot\\delta = -\\omega_n^2 \\delta - 2\\zeta\\omega_n
   \\dot\\delta + \\omega_n^2 u` (6.45)-(6.46), ``omega_n = 1 rad/s``, ``zeta = 0.7``
-  (relative degree three).
+  (relative degree three), or third order: the lag (5.2) in series with (6.45) (our model,
+  :mod:`.actuated`; nominal ``tau = 1 s``, ``1 rad/s``, ``0.7``; relative degree four,
+  chapter 7). The models are the registry :data:`~.actuated.ACTUATOR_KINDS`.
 
 Corrections to the printed (5.31) / (6.89) (see ``controller/NOTES.md``):
 
@@ -43,7 +45,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .actuated import with_actuators
+from .actuated import ACTUATOR_KINDS, ORDER_OF_NAME, actuator_params, with_actuators
 from .errors import PlantError
 from .plant import Plant, as_matrix, augment_integral_error
 
@@ -62,7 +64,7 @@ __all__ = [
     "PRINTED_6_89_A",
 ]
 
-Actuator = Literal["none", "first", "second"]
+Actuator = Literal["none", "first", "second", "third"]
 
 #: States of the h-less linearization (rows/cols of ``A6``).
 PLANT_STATES = ("V", "alpha", "theta", "q", "eta", "etadot")
@@ -70,8 +72,8 @@ PLANT_STATES = ("V", "alpha", "theta", "q", "eta", "etadot")
 TRIM_INPUTS = ("T", "d_ac", "d_ao", "d_ec", "d_eo")
 #: Design inputs: (command name, surface it drives).
 DESIGN_INPUTS = (("u_e", "d_ao"), ("u_a", "d_ec"))
-#: Actuator model per relative degree.
-ACTUATORS = {1: "none", 2: "first", 3: "second"}
+#: Actuator model per relative degree (``order + 1`` -> name, from the registry).
+ACTUATORS = {o + 1: k.name for o, k in ACTUATOR_KINDS.items()}
 
 # (2.12) as printed: states V, alpha, theta, q, eta, etadot; inputs (delta_e, delta_a)
 # = (d_ao, d_ec). The V row of B is shifted by one column in the thesis (it holds the
@@ -183,10 +185,11 @@ def vfa_design_plant(A6: Any, B6: Any, V0: float, actuator: Actuator = "none", t
         Input columns ``(d_ao, d_ec)``.
     V0 : float
         Trim airspeed, scales the linear ``A_z``.
-    actuator : {"none", "first", "second"}
-        Actuator model: relative degree 1, 2 or 3 plant.
+    actuator : {"none", "first", "second", "third"}
+        Actuator model (:data:`~.actuated.ACTUATOR_KINDS`): relative degree 1, 2, 3 or 4.
     tau : float
-        First-order actuator time constant (s), (5.2) with ``c = 1/tau``.
+        First-order actuator time constant (s), (5.2) with ``c = 1/tau``; the lag of the
+        third-order model.
     omega_n, zeta : float
         Second-order actuator natural frequency (rad/s) and damping (6.45).
     name : str
@@ -206,24 +209,23 @@ def vfa_design_plant(A6: Any, B6: Any, V0: float, actuator: Actuator = "none", t
     >>> P = vfa_design_plant(*thesis_2_12(), V0=30.0, actuator="second")
     >>> P.n, P.m, P.p
     (12, 2, 3)
+    >>> vfa_design_plant(*thesis_2_12(), V0=30.0, actuator="third").state_names[6:12]
+    ('d_ao', 'd_ec', 'd_ao_dot', 'd_ec_dot', 'd_ao_c', 'd_ec_c')
     """
     A6 = as_matrix(A6, "A6", (6, 6))
     B6 = as_matrix(B6, "B6", (6, 2))
-    if actuator not in ("none", "first", "second"):
-        raise PlantError(f"unknown actuator model {actuator!r} (none, first, second)")
+    if actuator not in ORDER_OF_NAME:
+        raise PlantError(f"unknown actuator model {actuator!r} ({', '.join(ORDER_OF_NAME)})")
     if tau <= 0 or omega_n <= 0 or zeta <= 0:
         raise PlantError("actuator parameters tau, omega_n, zeta must be positive")
     m = 2
     Cz_p, Dz_p = _tracked_outputs(A6, B6, V0, az)
     iq = PLANT_STATES.index("q")
     Cp = np.eye(6)[iq : iq + 1]                                        # y_p = q
-    if actuator == "none":
-        Ap, Bp, Cpz, Dpz, names, B1_p = A6, B6, Cz_p, Dz_p, PLANT_STATES, B6
-    elif actuator == "first":
-        Ap, Bp, Cpz, Dpz, names, B1_p = _first_order_actuators(A6, B6, Cz_p, Dz_p, tau)
-    else:
-        Ap, Bp, Cpz, Dpz, names, B1_p = _second_order_actuators(A6, B6, Cz_p, Dz_p, omega_n,
-                                                                zeta)
+    order = ORDER_OF_NAME[actuator]
+    Ap, Bp, Cpz, Dpz, names, B1_p = _actuators(
+        A6, B6, Cz_p, Dz_p, order,
+        **actuator_params(order, tau=tau, omega_n=omega_n, zeta=zeta))
     Cp_full = np.hstack([Cp, np.zeros((1, Ap.shape[0] - 6))])
     base = augment_integral_error(Ap, Bp, Cp_full, Cpz, Dpz)           # (4.4), Step 5.2 / 6.2
     B1 = np.vstack([B1_p, Dz_p])
@@ -255,40 +257,29 @@ def _tracked_outputs(A6: np.ndarray, B6: np.ndarray, V0: float,
     return Cz_p, Dz_p
 
 
-def _first_order_actuators(A6, B6, Cz_p, Dz_p, tau: float):
-    """(5.2)-(5.3): ``delta' = -delta / tau + u / tau`` in front of ``B6`` (relative degree
-    two, :func:`~.actuated.with_actuators`); the surfaces ``d_ao, d_ec`` become states,
-    ``A_z``'s feedthrough a state term.
+def _actuators(A6, B6, Cz_p, Dz_p, order: int, **params: float):
+    """Actuators of ``order`` in front of ``B6`` (:func:`~.actuated.with_actuators`): order 1
+    is (5.2)-(5.3) (relative degree two), order 2 (6.45)-(6.46) (relative degree three; the
+    corrected rows 7-10 of (6.89)), order 3 the lag + (6.45) chain (relative degree four);
+    the surfaces ``d_ao, d_ec`` become states (then their rates ``*_dot`` and the lagged
+    commands ``*_c``), ``A_z``'s feedthrough a state term. Order 0 returns the airframe.
 
-    Returns ``(A, B_2, Cz, Dz, state names, B1 rows)``.
+    Returns ``(A, B_r, Cz, Dz, state names, B1 rows)``.
 
     Examples
     --------
-    >>> Ap, Bp, *_ = _first_order_actuators(*thesis_2_12(), np.zeros((2, 6)), np.eye(2), 2.0)
+    >>> Ap, Bp, *_ = _actuators(*thesis_2_12(), np.zeros((2, 6)), np.eye(2), 1, tau=2.0)
     >>> Ap.shape, Bp[-2:].tolist()
     ((8, 8), [[0.5, 0.0], [0.0, 0.5]])
-    """
-    surf = tuple(s for _, s in DESIGN_INPUTS)
-    Ap, Bp, Cpz, Dpz, B1 = with_actuators(A6, B6, Cz_p, Dz_p, 1, tau=tau)
-    return Ap, Bp, Cpz, Dpz, PLANT_STATES + surf, B1
-
-
-def _second_order_actuators(A6, B6, Cz_p, Dz_p, omega_n: float, zeta: float):
-    """(6.45)-(6.46): ``delta'' = -omega_n^2 delta - 2 zeta omega_n delta' + omega_n^2 u``
-    in front of ``B6`` (relative degree three; the corrected rows 7-10 of (6.89)).
-
-    Returns ``(A, B_3, Cz, Dz, state names, B1 rows)``.
-
-    Examples
-    --------
-    >>> Ap, Bp, *_ = _second_order_actuators(*thesis_2_12(), np.zeros((2, 6)), np.eye(2),
-    ...                                      1.0, 0.7)
+    >>> Ap, Bp, *_ = _actuators(*thesis_2_12(), np.zeros((2, 6)), np.eye(2), 2,
+    ...                         omega_n=1.0, zeta=0.7)
     >>> Ap.shape, float(Ap[-1, -1])
     ((10, 10), -1.4)
     """
     surf = tuple(s for _, s in DESIGN_INPUTS)
-    Ap, Bp, Cpz, Dpz, B1 = with_actuators(A6, B6, Cz_p, Dz_p, 2, omega_n=omega_n, zeta=zeta)
-    return Ap, Bp, Cpz, Dpz, PLANT_STATES + surf + tuple(f"{s}_dot" for s in surf), B1
+    Ap, Bp, Cpz, Dpz, B1 = with_actuators(A6, B6, Cz_p, Dz_p, order, **params)
+    suffixes = ("", "_dot", "_c")[:order]
+    return (Ap, Bp, Cpz, Dpz, PLANT_STATES + tuple(s + x for x in suffixes for s in surf), B1)
 
 
 def plant_from_trim_point(
@@ -305,7 +296,7 @@ def plant_from_trim_point(
     point : dict
         One trim point: keys ``"A6"``, ``"B6"``, ``"x0"``, ``"eta0_deg"``,
         ``"etadot0_deg_s"``.
-    actuator : {"none", "first", "second"}
+    actuator : {"none", "first", "second", "third"}
     **kwargs
         Passed to :func:`vfa_design_plant` (``tau``, ``omega_n``, ``zeta``).
 

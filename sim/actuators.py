@@ -1,5 +1,5 @@
 """The scenario's true actuators: structure and run parameters of the one actuator model
-(:class:`vfa.controller.actuated.ActuatorModel`, order 0, 1 or 2, optional limits).
+(:class:`vfa.controller.actuated.ActuatorModel`, order 0, 1, 2 or 3, optional limits).
 
 The design models assume nominal actuators ((5.2)/(5.31): first order, 1 s; (6.89), corrected
 reading: second order, 1 rad/s, 0.7); the simulated plant uses the scenario's *true* values,
@@ -10,10 +10,13 @@ applies to the absolute command ``delta_0 + u_c``:
 * order 0 (no actuator dynamics, e.g. a linear plant whose file already models them):
   ``delta = sat_m(u_c)``, no states, logged rate 0;
 * order 1: ``delta_dot = sat_r((sat_m(u_c) - delta) / tau)``;
-* order 2: ``delta_dot = sat_r(v)``, ``v_dot = omega_n^2 (sat_m(u_c) - delta) - 2 zeta omega_n v``.
+* order 2: ``delta_dot = sat_r(v)``, ``v_dot = omega_n^2 (sat_m(u_c) - delta) - 2 zeta omega_n v``;
+* order 3: ``delta_dot = sat_r(v)``, ``v_dot = omega_n^2 (c - delta) - 2 zeta omega_n v``,
+  ``c_dot = (sat_m(u_c) - c) / tau`` (the lagged command ``c`` in front of order 2).
 
-The time constants are run parameters (block ``tau`` or ``omega_n, zeta`` of ``p``), so one
-compiled library serves every actuator of the same order and limits.
+The time constants are run parameters (the blocks ``ACTUATOR_KINDS[order].params`` of ``p``:
+``tau``; ``omega_n, zeta``; ``tau, omega_n, zeta``), so one compiled library serves every
+actuator of the same order and limits.
 
 Examples
 --------
@@ -25,7 +28,7 @@ from __future__ import annotations
 
 import math
 
-from vfa.controller.actuated import ActuatorModel
+from vfa.controller.actuated import ACTUATOR_KINDS, ActuatorModel
 
 from .scenario import ActuatorSpec
 
@@ -48,6 +51,7 @@ def actuator_parameters(spec: ActuatorSpec) -> dict[str, float]:
     --------
     >>> actuator_parameters(ActuatorSpec(order=2, omega_n=2.0, zeta=0.5))
     {'omega_n': 2.0, 'zeta': 0.5}
+    >>> actuator_parameters(ActuatorSpec(order=3, tau=0.5))
+    {'tau': 0.5, 'omega_n': 1.0, 'zeta': 0.7}
     """
-    return {0: {}, 1: {"tau": spec.tau}, 2: {"omega_n": spec.omega_n, "zeta": spec.zeta}}[
-        spec.order]
+    return {p: float(getattr(spec, p)) for p in ACTUATOR_KINDS[spec.order].params}

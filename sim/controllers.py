@@ -10,7 +10,8 @@
   (``tables.json`` of ``vfa tables``): ``rdN`` on the design plant with the actuator model of
   relative degree ``N`` (rd1: "pretends the actuator dynamics is not present", rd2: first
   order 1 s, rd3: second order 1 rad/s, 0.7); ``baseline`` is the observer-based controller
-  of the scenario's chapter (actuator order 1: the rd2 design; 2: rd3; 0: rd1).
+  of the scenario's chapter (actuator order ``k``: the ``rd{k+1}`` design - 0: rd1, 1: rd2,
+  2: rd3, 3: rd4 on the third-order actuators of ``vfa.controller.actuated``).
 
 Gains: fixed at the reference trim, or (``[controller] gains = "scheduled"``, the thesis'
 "We schedule the control parameters using real-time eta measurements", the default of the
@@ -32,6 +33,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+from vfa.controller.actuated import ORDERS
 from vfa.controller.designs import DESIGNS
 from vfa.controller.runtime import KINDS, Law, make_controller
 from vfa.controller.runtime.schedule import GainSchedule
@@ -59,8 +61,8 @@ THESIS_KINDS = ("baseline", "rd1", "rd2", "rd3")
 RD3_SIM_OPTIONS: dict[str, Any] = {}
 #: ``[controller] gains`` values: fixed at the reference trim, or scheduled on measured eta.
 GAINS = ("fixed", "scheduled")
-#: Design of the VFA baseline per true actuator order.
-_VFA_BASELINE = {0: "rd1", 1: "rd2", 2: "rd3"}
+#: Design of the VFA baseline per true actuator order (the one of relative degree order + 1).
+_VFA_BASELINE = {o: f"rd{o + 1}" for o in ORDERS}
 
 
 def design_for(kind: str, actuator_order: int, plant_kind: str) -> str:

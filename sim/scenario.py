@@ -26,7 +26,8 @@ Schema (all angles in the files are in degrees, as the thesis plots them)::
                                                     the envelope; "_deg": given in degrees)
     [uncertainty] Lambda = [[..]]  Theta = [[..]]   (rows = inputs, cols = Theta_states)
               Theta_states = ["V", "alpha", "theta", "q", "eta", "etadot"]  (linear: all)
-    [actuators] order = 0 | 1 | 2; tau = 1.0 | omega_n = 1.0, zeta = 0.7 (rad/s, -)
+    [actuators] order = 0 | 1 | 2 | 3; tau = 1.0 | omega_n = 1.0, zeta = 0.7 (rad/s, -)
+              (order 3: all three, the lag tau in series with omega_n, zeta)
               max_deflection_deg, max_rate_deg_s   (optional saturation)
     [envelope] alpha_deg = [-30, 30]; q = [-1, 1, "rad/s"]   (linear plant: limits on the
                                                     states + offsets; VFA: fixed)
@@ -62,6 +63,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from vfa.controller.actuated import ACTUATOR_KINDS, ORDERS
 from vfa.controller.errors import PlantError
 from vfa.controller.plant import Plant, load_plant_file, tracked_names
 from vfa.controller.runtime import KINDS
@@ -154,7 +156,8 @@ class UncertaintySpec:
 
 @dataclass(frozen=True)
 class ActuatorSpec:
-    """True actuator dynamics (first order ``tau``, or second order ``omega_n, zeta``)."""
+    """True actuator dynamics (first order ``tau``, second order ``omega_n, zeta``, third order
+    all three: :data:`vfa.controller.actuated.ACTUATOR_KINDS`)."""
 
     order: int = 1
     tau: float = 1.0
@@ -551,12 +554,11 @@ def _check_time(sc: Scenario, where: str) -> None:
 
 def _check_actuators(sc: Scenario, where: str) -> None:
     a = sc.actuators
-    if a.order not in (0, 1, 2):
-        raise ScenarioError(f"{where}: [actuators].order must be 0, 1 or 2, got {a.order}")
-    if a.order == 1 and not a.tau > 0:
-        raise ScenarioError(f"{where}: [actuators].tau must be > 0")
-    if a.order == 2 and not (a.omega_n > 0 and a.zeta > 0):
-        raise ScenarioError(f"{where}: [actuators].omega_n and zeta must be > 0")
+    if a.order not in ACTUATOR_KINDS:
+        raise ScenarioError(f"{where}: [actuators].order must be one of {ORDERS}, got {a.order}")
+    bad = [p for p in ACTUATOR_KINDS[a.order].params if not getattr(a, p) > 0]
+    if bad:
+        raise ScenarioError(f"{where}: [actuators].{' and '.join(bad)} must be > 0")
     for lim in ("max_deflection_deg", "max_rate_deg_s"):
         v = getattr(a, lim)
         if v is not None and not v > 0:

@@ -32,6 +32,7 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
+from vfa.controller.actuated import NOMINAL_PARAMS, ORDERS
 from vfa.controller.analysis import ControllerSS
 from vfa.controller.margins import LoopGain, return_difference_margins
 from vfa.controller.runtime import Law
@@ -48,9 +49,8 @@ __all__ = ["Snapshot", "plant_linearization", "frozen_components", "controller_l
 NOMINAL_ACTUATORS = {
     ("linear", 0): ActuatorSpec(order=0),
     ("linear", 1): ActuatorSpec(order=1, tau=0.1),
-    ("nonlinear", 0): ActuatorSpec(order=0),
-    ("nonlinear", 1): ActuatorSpec(order=1, tau=1.0),
-    ("nonlinear", 2): ActuatorSpec(order=2, omega_n=1.0, zeta=0.7),
+    # the VFA's design actuators (tables): every order with the nominal constants
+    **{("nonlinear", o): ActuatorSpec(order=o, **NOMINAL_PARAMS) for o in ORDERS},
 }
 
 

@@ -158,8 +158,11 @@ def test_actuator_model_structure():
     assert ActuatorModel(m=2, order=2).state_names() == ("delta_0", "delta_1", "delta_dot_0",
                                                          "delta_dot_1")
     assert ActuatorModel(m=1, order=0).param_blocks() == []
+    assert ActuatorModel(m=1, order=3).state_names() == ("delta_0", "delta_dot_0", "delta_c_0")
+    assert ActuatorModel(m=1, order=3).param_blocks() == [("tau", 1), ("omega_n", 1),
+                                                          ("zeta", 1)]
     with pytest.raises(ValueError, match="order must be one of"):
-        ActuatorModel(m=1, order=3)
+        ActuatorModel(m=1, order=4)
 
 
 def test_linear_plant_is_4_44_with_actuator():
