@@ -47,6 +47,17 @@ def fig6():
 
 
 @pytest.fixture(scope="session")
+def vfa_rd4():
+    """Scenario vfa-rd4 (third-order actuators; commands from 5 s on: :func:`early_commands`)
+    and its plant."""
+    from vfa.sim.plant import build_plant
+    from vfa.sim.scenario import load_scenario
+
+    sc = early_commands(load_scenario("vfa-rd4"))
+    return sc, build_plant(sc)
+
+
+@pytest.fixture(scope="session")
 def designs(fig6):
     """The design record every kind uses on fig6-1b (``vfa.sim.controllers.build_design``)."""
     from vfa.sim.controllers import build_design

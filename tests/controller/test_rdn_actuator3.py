@@ -177,3 +177,63 @@ def test_design_point_and_cli_choice():
     rec = design_point(pt, ("rd4",))["rd4"]
     assert rec.plant.n == 14 and rec.spr.certified
     assert {"rd3", "rd4", "rd"} <= set(METHODS)
+
+
+def _vfa_rd4_rest(z_cmd):
+    """rd4 (table parameters) on the (2.12) design plant with third-order actuators, plant =
+    model, at the steady state of the nominal loop for a constant command: ``e_y = 0``,
+    filters at rest, tuners and parameters nominal. Returns ``(design, plant, x*, rest)``
+    (``rest(law)``: that controller state for a law of this design)."""
+    from oracles.linear_loop import LinearPlant
+
+    P = vfa_design_plant(*thesis_2_12(), V0=30.0, actuator="third")
+    d = DESIGNS["rd4"](P, **table_params("rd4", P))
+    n, k, a0 = P.n, P.Bz.shape[1], d.coeffs[-1]
+    x = -np.linalg.solve(P.A - P.B @ d.K, P.Bz @ z_cmd)          # (A - BK) x + Bz z_cmd = 0
+
+    def rest(law):
+        s = law.unpack(law.initial_state())
+        N = s["chi_x"].shape[0]
+        s["x_m"], s["w_z"] = x, x[n - k:]
+        s["chi_x"] = np.vstack([x / a0, np.zeros((N - 1, n))])     # pi(s) chi = w at rest
+        s["chi_u"] = np.vstack([-d.K @ x / a0, np.zeros((N - 1, P.m))])
+        s["chi_xa"] = np.vstack([x[:6] / a0, np.zeros((N - 1, 6))])  # xi_a = x_mp (z_l = 0)
+        return law.pack(s)
+
+    return d, LinearPlant.from_augmented(P.A, P.B, P.C, k), x, rest
+
+
+def test_vfa_rd4_adaptive_loop_unstable_at_the_commanded_equilibrium():
+    """The mechanism of the vfa-rd4 divergence (sim/NOTES.md section 17): at the equilibrium
+    of the nominal loop for eta +1 deg, A_z +0.5 ft/s^2 (e_y = 0, so every adaptive rate is
+    0 and the frozen loop is the certified baseline), the rd4 loop with adaptation on and
+    the tuner without normalisation (mu = 0: design_rd does not compute (6.84)) linearises
+    to an unstable system at the scenario's gamma = 10 (measured +0.665 1/s) and to a
+    marginal one (zero eigenvalues of the parameter directions; measured 2.4e-7) at
+    gamma = 1; holding the Psi rows on the integral errors at their true value 0
+    (``known_wz_zero``, rd3 choice 13) removes it at gamma = 10 (measured 1.3e-7): the
+    integral-error states carry > 99 % of the regressor, the rd3 mechanism of
+    test_rt_rd3.py::test_rd3_high_gain_instability_removed_by_known_wz_zero."""
+    from oracles.adapter import timed
+    from oracles.linear_loop import closed_loop_jacobian
+    from vfa.controller.runtime import make_controller
+
+    z_cmd = np.array([np.radians(1.0), 0.5])
+    d, plant, x, rest = _vfa_rd4_rest(z_cmd)
+    k = 2                                                        # w_eta, w_Az: the last states
+    assert x[-k:] @ x[-k:] > 0.99 * (x @ x)
+    x_p = x[:-k]
+    y = plant.measure(x_p, None)
+    worst = {}
+    for label, opts in (("gamma10", {"gamma": 10.0}), ("gamma1", {"gamma": 1.0}),
+                        ("wz0", {"gamma": 10.0, "known_wz_zero": True})):
+        law = make_controller("rd4", d, mu_xi=0.0, mu_nu=0.0, **opts)
+        xc = rest(law)
+        u, xc_dot = law.evaluate(xc, y, z_cmd, 0.0)
+        assert np.abs(xc_dot).max() < 1e-12                         # really at rest
+        assert np.allclose(u, -d.K @ x, rtol=1e-12, atol=1e-15)
+        J = closed_loop_jacobian(timed(law), plant, z_cmd=z_cmd, x0=x_p, xc0=xc)
+        worst[label] = float(np.linalg.eigvals(J).real.max())
+    assert worst["gamma10"] > 0.5
+    assert worst["gamma1"] < 1e-6
+    assert worst["wz0"] < 1e-6
