@@ -87,7 +87,7 @@ TABLE_PARAMS: dict[str, dict[str, Any]] = {
     # pole -1/tau = -1 of the nominal actuator, and then the bounded-real Riccati of the
     # certificate has no solution at any eps (measured: also (s + 1)(s^2 + s + 1)); a = 0.5:
     # certified, eps = 56.9, fastest observer pole -95.8 rad/s, baseline margins
-    # [-15.3, 9.8] dB, 39.5 deg at eta0 = 10 deg of (2.12) (sim/NOTES.md section 17).
+    # [-15.3, 9.8] dB, 39.5 deg at eta0 = 10 deg of (2.12) (sim/NOTES.md section 15).
     "rd4": {"a": 0.5, "output_scaling": "rows", "eps_rule": "min_certified",
             "eps_margin": 1.1, "margins": True},
 }

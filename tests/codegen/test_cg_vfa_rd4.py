@@ -4,7 +4,7 @@ with the general law ``rd4`` on both backends: the compiled record equals the Py
 
 The window: the scenario with its commands moved to start at 5 s (``conftest.vfa_rd4``) and
 40 s long. The full run leaves the envelope 60 s after the first dihedral step
-(sim/NOTES.md section 17), so 35 s after the step the loop is still inside it and every
+(sim/NOTES.md section 15), so 35 s after the step the loop is still inside it and every
 signal and parameter moves; nothing special to r = 4 is used (the scenario's own design,
 schedule and options, as ``vfa sim vfa-rd4 --controller rd4``).
 """

@@ -204,7 +204,7 @@ def _vfa_rd4_rest(z_cmd):
 
 
 def test_vfa_rd4_adaptive_loop_unstable_at_the_commanded_equilibrium():
-    """The mechanism of the vfa-rd4 divergence (sim/NOTES.md section 17): at the equilibrium
+    """The mechanism of the vfa-rd4 divergence (sim/NOTES.md section 15): at the equilibrium
     of the nominal loop for eta +1 deg, A_z +0.5 ft/s^2 (e_y = 0, so every adaptive rate is
     0 and the frozen loop is the certified baseline), the rd4 loop with adaptation on and
     the tuner without normalisation (mu = 0: design_rd does not compute (6.84)) linearises

@@ -12,10 +12,13 @@ degree 4) under the fig6-1 rules.
 
 The outcomes of the full 3120 s runs (rd4 and rd3 leave the envelope ~60 s after the first
 dihedral step, the baseline succeeds) take minutes and are documented in sim/NOTES.md
-section 17, not asserted here.
+section 15, not asserted here.
 """
 
 from __future__ import annotations
+
+import dataclasses
+import warnings
 
 import numpy as np
 from vfa.controller.actuated import actuator_chain
@@ -29,7 +32,7 @@ from vfa.sim.profile_rule import (
     segment_length,
 )
 from vfa.sim.scenario import load_scenario, scenario_names
-from vfa.sim.snapshot import plant_linearization
+from vfa.sim.snapshot import plant_linearization, snapshot_loop
 
 
 def test_vfa_rd4_validates_and_follows_the_fig6_1_rules():
@@ -88,3 +91,30 @@ def test_vfa_rd4_baseline_is_rd4_with_adaptation_off():
     ub, _ = base.evaluate(base.initial_state(), y, z, np.radians(10.0))
     ur, _ = rd4.evaluate(rd4.initial_state(), y, z, np.radians(10.0))
     assert np.allclose(ub, ur, rtol=1e-12, atol=1e-15)
+
+
+def _max_re(sc, law, eta0_deg: float) -> tuple[float, float]:
+    """(largest real part, |imaginary part| there) of ``law``'s frozen initial loop on the
+    true plant linearized at the trim of ``eta0_deg`` (as test_sim_label_mechanisms)."""
+    plant = build_plant(sc.replace(plant=dataclasses.replace(sc.plant, eta0_deg=eta0_deg)))
+    ev = snapshot_loop(plant, law, law.initial_state(), "t=0", margins=False).closed_loop_eigs
+    ev = ev[np.abs(ev) > 1e-9]
+    i = int(np.argmax(ev.real))
+    return float(ev[i].real), abs(float(ev[i].imag))
+
+
+def test_vfa_rd4_initial_loops_per_commanded_dihedral():
+    """Frozen initial loops on the third-order truth (measured, 1/s @ rad/s): the rd4 design's
+    baseline (= rd4's initial loop) -0.032, -0.032, -0.032 at 10, 11, 12 deg; rd3's (its
+    design lacks the 1 s lag) -0.032, -0.011 @ 1.78, +0.017 @ 1.80: rd3 starts from a loop
+    that is unstable at 12 deg and lightly damped at 11 deg."""
+    sc = load_scenario("vfa-rd4")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        laws = {k: build_controller(sc, k) for k in ("baseline", "rd3")}
+    base = [_max_re(sc, laws["baseline"], e)[0] for e in (10.0, 11.0, 12.0)]
+    assert all(-0.034 < v < -0.030 for v in base), base
+    rd3 = [_max_re(sc, laws["rd3"], e) for e in (10.0, 11.0, 12.0)]
+    assert -0.034 < rd3[0][0] < -0.030
+    assert -0.013 < rd3[1][0] < -0.009 and abs(rd3[1][1] - 1.78) < 0.01
+    assert 0.015 < rd3[2][0] < 0.019 and abs(rd3[2][1] - 1.80) < 0.01
