@@ -227,7 +227,8 @@ def _lib_entry(lib) -> dict:
 def _codegen_design(args: argparse.Namespace, out: Path) -> int:
     """``vfa codegen --design D.json``: the controller-only library of a design record."""
     record = load_design(args.design)
-    kind = args.controller or (record.kind if record.kind in CONTROLLER_KINDS else "baseline")
+    own = getattr(record, "kind", None) or getattr(record, "name", None)  # RdDesign: name
+    kind = args.controller or (own if own in CONTROLLER_KINDS else "baseline")
     if kind not in CONTROLLER_KINDS:
         raise ValueError(f"unknown controller kind {kind!r}; choose from {list(CONTROLLER_KINDS)}")
     law = make_controller(kind, record)

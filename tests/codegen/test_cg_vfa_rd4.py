@@ -53,3 +53,42 @@ def test_vfa_rd4_compiled_equals_python(vfa_rd4, build_dir):
     assert np.abs(dp).max() > 1e-4
     assert _rel(dp, dc) <= TOL, _rel(dp, dc)
     assert rp.z[-1, 0] - rp.z[0, 0] > np.radians(0.2)   # eta (rad) moves up (0.44 deg at 40 s)
+
+
+def test_vfa_rd4_design_and_codegen_cli(tmp_path):
+    """``vfa design rd4 --plant P4.json`` (the (2.12) plant with third-order actuators) then
+    ``vfa codegen --design D.json --out DIR`` without ``--controller``: the record's own kind
+    (an ``RdDesign`` names it ``name``, not ``kind``) gives a clean controller-only rd4
+    library that computes the record's law."""
+    import json
+
+    from vfa.codegen import toolchain
+    from vfa.codegen.wrapper import CompiledController
+    from vfa.controller.designs import load_design
+    from vfa.controller.runtime import make_controller
+    from vfa.controller.vfa_plant import thesis_2_12, vfa_design_plant
+    from vfa.sim.cli import main
+
+    plant = tmp_path / "P4.json"
+    plant.write_text(json.dumps(vfa_design_plant(*thesis_2_12(), V0=30.0,
+                                                 actuator="third").to_dict()))
+    design = tmp_path / "D.json"
+    assert main(["design", "rd4", "--plant", str(plant), "--param", "a=0.5",
+                 "--param", "output_scaling=rows", "--param", "eps_rule=min_certified",
+                 "--out", str(design), "--quiet"]) == 0
+    out = tmp_path / "lib"
+    assert main(["codegen", "--design", str(design), "--out", str(out)]) == 0
+    (directory,) = out.glob("rd4-*")
+    man = json.loads((directory / "manifest.json").read_text())
+    assert man["controller_prefix"] == "vfa_rd4" and man["hygiene"] == "clean"
+    assert toolchain.hygiene_violations(directory / "lib" / man["shared"]) == []
+    law = make_controller("rd4", load_design(design))
+    ctrl = CompiledController(directory / "lib" / man["shared"], man["controller_prefix"],
+                              h=1e-4)
+    rng = np.random.default_rng(3)
+    xc = law.xc0 + 0.01 * rng.standard_normal(law.n_xc)
+    y, z = 0.01 * rng.standard_normal(3), 0.01 * rng.standard_normal(2)
+    xd, u = ctrl.rhs(xc, y, z, [0.17])
+    u_ref, xd_ref = law.evaluate(xc, y, z, 0.17)
+    assert np.allclose(xd, xd_ref, rtol=1e-12, atol=1e-15)
+    assert np.allclose(u, u_ref, rtol=1e-12, atol=1e-15)
