@@ -92,3 +92,23 @@ def test_vfa_rd4_design_and_codegen_cli(tmp_path):
     u_ref, xd_ref = law.evaluate(xc, y, z, 0.17)
     assert np.allclose(xd, xd_ref, rtol=1e-12, atol=1e-15)
     assert np.allclose(u, u_ref, rtol=1e-12, atol=1e-15)
+
+
+def test_vfa_rd4_full_run_leaves_the_envelope_after_the_first_dihedral_step(build_dir):
+    """The shipped run ``vfa sim vfa-rd4 --controller rd4 --backend compiled`` (same library
+    as above: the commands are run inputs): the pitch rate leaves the envelope at 299.9 s,
+    60 s after the 11 deg command; 10 s before that the parameters are within 0.004 of
+    nominal (the frozen loop is the baseline, which succeeds): the adaptive loop's instability
+    at the commanded equilibrium (gamma = 10, mu = 0; sim/NOTES.md section 15,
+    tests/controller/test_rdn_actuator3.py). ~10 s once the library is built."""
+    from vfa.sim.scenario import load_scenario
+
+    sc = load_scenario("vfa-rd4")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = simulate(sc, build_controller(sc, "rd4"), backend="compiled", build_dir=build_dir)
+    assert res.diverged and res.reason.startswith("|q| = 1.0")
+    assert 299.8 < res.t_end < 300.0
+    early = res.t <= res.t_end - 10.0
+    assert np.abs(res.params[early] - res.params[0]).max() < 0.005
+    assert np.abs(res.params - res.params[0]).max() > 1.0           # then they run away
