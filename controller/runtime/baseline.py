@@ -32,6 +32,7 @@ from vfa.model.layout import Layout
 
 from .law import Law, LawSymbols
 from .names import law_names
+from .products import product
 from .schedule import GainSchedule
 
 __all__ = ["baseline_law", "observer_rhs_4_8"]
@@ -39,8 +40,8 @@ __all__ = ["baseline_law", "observer_rhs_4_8"]
 
 def observer_rhs_4_8(M: dict, x_m, u_bl, z_cmd, e_y):
     """:math:`\\dot x_m = A x_m + B u_{bl} + B_z z_{cmd} + L e_y` (4.8)."""
-    return (ca.mtimes(M["A"], x_m) + ca.mtimes(M["B"], u_bl) + ca.mtimes(M["Bz"], z_cmd)
-            + ca.mtimes(M["L"], e_y))
+    return (product(M["A"], x_m) + product(M["B"], u_bl) + product(M["Bz"], z_cmd)
+            + product(M["L"], e_y))
 
 
 def baseline_law(schedule: GainSchedule, config=None, names=None) -> Law:
@@ -51,8 +52,8 @@ def baseline_law(schedule: GainSchedule, config=None, names=None) -> Law:
     sym = LawSymbols(Layout.of([("w_z", ref.d), ("x_m", ref.n)]), ref.p, ref.d)
     M = schedule.at(sym.sched)
     x_m, w_z = sym.part("x_m"), sym.part("w_z")
-    u_bl = -ca.mtimes(M["K"], x_m)                                             # (4.7)
-    e_y = ca.vertcat(sym.y_p, w_z) - ca.mtimes(M["C"], x_m)
+    u_bl = -product(M["K"], x_m)                                               # (4.7)
+    e_y = ca.vertcat(sym.y_p, w_z) - product(M["C"], x_m)
     rates = {"w_z": sym.z - sym.zcmd, "x_m": observer_rhs_4_8(M, x_m, u_bl, sym.zcmd, e_y)}
     return sym.law("baseline", rates, u_bl, xc0=sym.layout.pack({}, fill_zero=True),
                    scheduled=schedule.scheduled, schedule_hash=schedule.content_hash(),

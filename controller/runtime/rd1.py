@@ -38,6 +38,7 @@ from .baseline import observer_rhs_4_8
 from .config import RD1Config, config_options
 from .law import Law, LawSymbols
 from .names import law_names
+from .products import product
 from .schedule import GainSchedule
 
 __all__ = ["rd1_law"]
@@ -57,10 +58,10 @@ def rd1_law(schedule: GainSchedule, config: RD1Config | None = None, names=None,
     M = schedule.at(sym.sched)
     x_m, w_z = sym.part("x_m"), sym.part("w_z")
     Th, Lam = sym.part("Theta"), sym.part("Lambda")
-    u_bl = -ca.mtimes(M["K"], x_m)                                             # (4.7)
+    u_bl = -product(M["K"], x_m)                                               # (4.7)
     phi = x_m[:n_phi]                                                          # (4.9)
     u = ca.mtimes(Lam.T, u_bl) - ca.mtimes(Th.T, phi)                          # (4.6), (4.9)
-    e_y = ca.vertcat(sym.y_p, w_z) - ca.mtimes(M["C"], x_m)
+    e_y = ca.vertcat(sym.y_p, w_z) - product(M["C"], x_m)
     v = ca.mtimes(M["S"][:m, :], e_y)                                          # S_1 e_y
     sgn = sign_matrix(cfg, m)
     rates = {

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 import scipy.linalg as sla
+from vfa.controller.runtime.products import product
 
 from .modal import ModalForm
 
@@ -140,7 +141,7 @@ def _apply(g: ETDGroups, key: str, v):
         out.append((g.pair_idx, cr * x1 - ci * x2))
         out.append((g.pair_idx + 1, cr * x2 + ci * x1))
     if g.dense_idx.size:
-        out.append((g.dense_idx, ca.mtimes(ca.DM(g.dense_c[key]), v[g.dense_idx.tolist()])))
+        out.append((g.dense_idx, product(ca.DM(g.dense_c[key]), v[g.dense_idx.tolist()])))
     return out
 
 
@@ -174,7 +175,7 @@ def etd_step(rhs_N: ca.Function, n_x: int, g: ETDGroups) -> ca.Function:
         out = ca.SX.zeros(n_x)
         parts = [(idx, val) for idx, val in _lin_modes(g, v)]
         if dense:
-            parts.append((g.dense_idx, ca.mtimes(Ld, v[dense])))
+            parts.append((g.dense_idx, product(Ld, v[dense])))
         for idx, val in parts:
             out[idx.tolist()] = val
         return out
@@ -182,7 +183,7 @@ def etd_step(rhs_N: ca.Function, n_x: int, g: ETDGroups) -> ca.Function:
     def N(v, r):
         f = rhs_N(v, r, n, p)
         if dense:
-            f[dense] = f[dense] - ca.mtimes(Ld, v[dense])
+            f[dense] = f[dense] - product(Ld, v[dense])
         return f
 
     h = g.h

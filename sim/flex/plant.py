@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
+from vfa.controller.runtime.products import product
 from vfa.model.flex import FlexModel
 from vfa.sim.envelope import Envelope
 from vfa.sim.plant import PlantModel
@@ -96,7 +97,7 @@ class FullOrderPlant(PlantModel):
         return []
 
     def _mv(self, key: str, v):
-        return ca.mtimes(ca.DM(self.mats[key]), v)
+        return product(ca.DM(self.mats[key]), v)
 
     def deviation(self, x, par, name: str):
         return self._mv("theta_rows", x[: self.modal.V.shape[0]])[self.theta_states.index(name)]
