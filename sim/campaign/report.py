@@ -142,21 +142,8 @@ def summarize(spec: CampaignSpec, rows: list[dict], *, runner: str,
         d["infra_failures"] = _infra_list(rs)
         d["not_judged"] = _not_judged(rs)
         per[c] = d
-    success = {(r["run"], r["controller"]): row_outcome(r) == "success" for r in rows
-               if row_outcome(r) in JUDGED}
-    samples = sorted({r["run"] for r in rows})
-    paired = {}
     ctrls = list(spec.controllers)
-    for i, a in enumerate(ctrls):
-        for b in ctrls[i + 1:]:
-            both = [s for s in samples if (s, a) in success and (s, b) in success]
-            paired[f"{a}|{b}"] = {
-                "n": len(both),
-                f"only_{a}": sum(success[(s, a)] and not success[(s, b)] for s in both),
-                f"only_{b}": sum(success[(s, b)] and not success[(s, a)] for s in both),
-                "both": sum(success[(s, a)] and success[(s, b)] for s in both),
-                "neither": sum(not success[(s, a)] and not success[(s, b)] for s in both),
-            }
+    paired = paired_outcomes(rows, ctrls)
     regions = {}
     for reg in spec.regions:
         inside = [r for r in rows if reg.contains(_param_columns(spec, r))]
@@ -176,6 +163,7 @@ def summarize(spec: CampaignSpec, rows: list[dict], *, runner: str,
             cr["thesis"] = exp
             cr["agrees"] = agrees
             rd["controllers"][c] = cr
+        rd["paired"] = paired_outcomes(inside, ctrls)
         regions[reg.name] = rd
     worst_all = worst_rows(spec, rows, 10)
     infra = _infra_list(rows)
@@ -209,6 +197,34 @@ def summarize(spec: CampaignSpec, rows: list[dict], *, runner: str,
     payload = json.loads(json.dumps(summary, default=str))
     summary["meta"]["content_hash"] = sha256_of(payload)
     return summary
+
+
+def paired_outcomes(rows: list[dict], ctrls: list[str]) -> dict:
+    """For each pair ``a|b`` of controllers, over the samples judged for both: how many only
+    ``a``, only ``b``, both or neither succeed (all controllers see the same samples).
+
+    Examples
+    --------
+    >>> rows = [{"run": 0, "controller": "baseline", "status": "ok", "success": False},
+    ...         {"run": 0, "controller": "rd3", "status": "ok", "success": True}]
+    >>> paired_outcomes(rows, ["baseline", "rd3"])["baseline|rd3"]
+    {'n': 1, 'only_baseline': 0, 'only_rd3': 1, 'both': 0, 'neither': 0}
+    """
+    success = {(r["run"], r["controller"]): row_outcome(r) == "success" for r in rows
+               if row_outcome(r) in JUDGED}
+    samples = sorted({r["run"] for r in rows})
+    out = {}
+    for i, a in enumerate(ctrls):
+        for b in ctrls[i + 1:]:
+            both = [s for s in samples if (s, a) in success and (s, b) in success]
+            out[f"{a}|{b}"] = {
+                "n": len(both),
+                f"only_{a}": sum(success[(s, a)] and not success[(s, b)] for s in both),
+                f"only_{b}": sum(success[(s, b)] and not success[(s, a)] for s in both),
+                "both": sum(success[(s, a)] and success[(s, b)] for s in both),
+                "neither": sum(not success[(s, a)] and not success[(s, b)] for s in both),
+            }
+    return out
 
 
 def _clean(x: Any) -> Any:
@@ -275,6 +291,7 @@ def markdown(summary: dict) -> str:
             f"{d.get('n_not_judged', 0)} | {d.get('n_infra', 0)} | {st} | "
             f"{'-' if p50 is None else f'{p50:.3g}'} | {'-' if p95 is None else f'{p95:.3g}'} |"
         )
+    lines += _rescue_lines(summary)
     lines += _relative_lines(summary.get("relative_iae") or {})
     if summary.get("regions"):
         lines += ["", "## Thesis cases (regions)", "",
@@ -316,6 +333,33 @@ def markdown(summary: dict) -> str:
             lines.append(f"| {n} | {why} |")
     lines += ["", f"content hash (summary.json): `{meta.get('content_hash', '')}`", ""]
     return "\n".join(lines)
+
+
+def _rescue(paired: dict, ref: str = "baseline") -> list[tuple[str, int, int]]:
+    """``(controller, k, n)``: on the ``n`` samples judged for both where ``ref`` fails,
+    ``controller`` succeeds ``k`` times."""
+    out = []
+    for key, d in paired.items():
+        a, b = key.split("|")
+        if a == ref:
+            out.append((b, d[f"only_{b}"], d[f"only_{b}"] + d["neither"]))
+    return out
+
+
+def _rescue_lines(summary: dict) -> list[str]:
+    """Where the baseline fails, how often each other controller succeeds (whole campaign
+    and per region)."""
+    rows = [("all samples", c, k, n) for c, k, n in _rescue(summary.get("paired") or {})]
+    for name, r in (summary.get("regions") or {}).items():
+        rows += [(name, c, k, n) for c, k, n in _rescue(r.get("paired") or {})]
+    if not rows:
+        return []
+    lines = ["", "## Where the baseline fails", "",
+             "| samples | controller | succeeds | of baseline failures | rate |",
+             "|---|---|---|---|---|"]
+    for where, c, k, n in rows:
+        lines.append(f"| {where} | {c} | {k} | {n} | {_pct(k / n) if n else '-'} |")
+    return lines
 
 
 def _ratio(x: float | None) -> str:

@@ -203,3 +203,23 @@ def test_summary_reports_relative_iae_from_real_rows(campaign):
     assert set(s["relative_iae"]["rd3"]) == {"y"}
     assert s["relative_iae"]["rd3"]["y"]["n_bounded"] > 0
     assert "## Integral of |e| relative to the baseline" in markdown(s)
+
+
+def test_rescue_rate_per_region_counts_only_samples_inside(campaign):
+    """Per region, the paired outcomes are over the samples inside the box only, and the
+    report's "where the baseline fails" row is only_rd3 / (only_rd3 + neither)."""
+    from vfa.sim.campaign.report import markdown
+
+    spec, recs = campaign[0], campaign[1]
+    rows = records_to_rows(recs)
+    s = summarize(spec, rows, runner=SYN)
+    judged = {(r["run"], r["controller"]): r["outcome"] == "success" for r in rows
+              if r["outcome"] in ("success", "failure")}
+    inside = {r["run"] for r in rows if r["actuator.omega_n"] >= 1.5}
+    pairs = [i for i in inside if (i, "baseline") in judged and (i, "rd3") in judged]
+    fails = [i for i in pairs if not judged[(i, "baseline")]]
+    rescued = sum(judged[(i, "rd3")] for i in fails)
+    d = s["regions"]["fast"]["paired"]["baseline|rd3"]
+    assert d["n"] == len(pairs) and d["only_rd3"] + d["neither"] == len(fails)
+    assert d["only_rd3"] == rescued
+    assert f"| fast | rd3 | {rescued} | {len(fails)} |" in markdown(s)
