@@ -9,7 +9,7 @@ STAMP  := $(VENV)/.installed
 export OPENBLAS_NUM_THREADS ?= 1
 export OMP_NUM_THREADS ?= 1
 
-.PHONY: install demo test lint trim-grid tables codegen bench reproduce clean
+.PHONY: install demo test lint trim-grid tables codegen bench reproduce campaigns clean
 
 install: $(STAMP)
 
@@ -43,6 +43,12 @@ bench: $(STAMP)
 # full-length thesis scenarios (slow: 30-60 min), regenerates sim/RESULTS.md
 reproduce: $(STAMP)
 	$(PY) -m vfa.sim.reproduce --out $(OUT)/reproduce
+
+# the two issue-13 Monte Carlo campaigns (1000 samples x 3 controllers each, 2990 s runs:
+# ~70 min each on 2 idle cores; resumable, rerun to continue), reports in $(OUT)/campaign-*
+campaigns: $(STAMP)
+	$(VFA) campaign campaigns/actuators.toml --out $(OUT)/campaign-actuators
+	$(VFA) campaign campaigns/actuators_first_order.toml --out $(OUT)/campaign-first-order
 
 clean:
 	rm -rf build $(OUT) .pytest_cache .ruff_cache .hypothesis
