@@ -44,11 +44,9 @@ from .c_demo import build_c_demo
 from .closed_loop import closed_loop
 from .compiled import loop_library
 from .controllers import CONTROLLER_KINDS, THESIS_KINDS, build_controller, build_design
-from .demo import demo
 from .metrics import compute_metrics
 from .output import atomic_write, write_run
 from .plant import build_plant
-from .plots import plot_run, plot_sweep
 from .progress import terminal_progress
 from .scenario import load_scenario
 from .simulate import simulate
@@ -180,6 +178,8 @@ def run_sim(args: argparse.Namespace) -> int:
              "controller_options": opts}
     paths = write_run(res, metrics, out, extra_meta=extra)
     if args.plot:
+        from .plots import plot_run  # matplotlib only when a figure is drawn (issue 17)
+
         plot_run([res], out)
     summary = {k: metrics[k] for k in ("scenario", "controller", "diverged", "success",
                                        "settled_error")}
@@ -241,6 +241,8 @@ def _codegen_design(args: argparse.Namespace, out: Path) -> int:
 
 def run_demo(args: argparse.Namespace) -> int:
     """Implementation of ``vfa demo`` (see :mod:`vfa.sim.demo`)."""
+    from .demo import demo  # imports matplotlib (plots): only for this command
+
     demo(Path(args.out), t_final=args.t_final, quick=args.quick, backend=args.backend,
          build_dir=args.build_dir)
     return 0
@@ -283,6 +285,8 @@ def run_sweep_cmd(args: argparse.Namespace) -> int:
            "points": rows, "wall_time_s": wall}
     out = Path(args.out)
     write_json_atomic(out / "sweep.json", doc)
+    from .plots import plot_sweep
+
     plot_sweep(pts, out / "mmstd.png", title=f"{sc.name}: {args.controller}, MMSTD (Fig. 6-7)")
     left = sum(p.diverged for p in pts)
     print(f"wrote {out / 'sweep.json'} and {out / 'mmstd.png'} ({len(pts)} runs in "

@@ -137,3 +137,17 @@ def test_command_table_matches_what_the_modules_register():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout.split()
     assert out[-1] == "False"
+
+
+def test_sim_command_module_does_not_import_matplotlib():
+    """`vfa sim` without --plot never loads matplotlib (0.45 s of start-up, issue 17): the
+    command module imports the plotting modules only where a figure is drawn."""
+    import subprocess
+    import sys
+
+    code = ("import sys, vfa.sim.commands; "
+            "print(sorted(m for m in ('matplotlib', 'vfa.sim.plots', 'vfa.sim.demo') "
+            "if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, check=True)
+    assert out.stdout.strip() == "[]", out.stdout
