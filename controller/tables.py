@@ -43,10 +43,12 @@ from .actuated import NOMINAL_PARAMS, ORDER_OF_NAME, actuator_params
 from .designs import DESIGNS
 from .errors import DesignError
 from .plant import to_jsonable
+from .sensors import DEFAULT_SENSOR_OUTPUTS, NOMINAL_SENSOR_PARAMS
 from .vfa_plant import ACTUATORS, plant_from_trim_point
 
 __all__ = ["design_point", "build_tables", "write_tables", "canonical_json", "content_hash",
-           "code_version", "TABLE_DESIGNS", "TABLE_PARAMS", "BRYSON_MAX", "BRYSON_MAX_RD2",
+           "code_version", "TABLE_DESIGNS", "TABLE_PARAMS", "SENSOR_TABLE_PARAMS", "BRYSON_MAX",
+           "BRYSON_MAX_RD2",
            "bryson_weights",
            "table_params"]
 
@@ -93,6 +95,14 @@ TABLE_PARAMS: dict[str, dict[str, Any]] = {
 }
 
 
+#: What a design adds to :data:`TABLE_PARAMS` on a design plant with sensors (``design_point``
+#: ``sensor=``). rd4 on second-order actuators + the first-order sensor lag: Case II's
+#: ``squaring_lqr = "auto"`` skips (C.20) (A~22* is Hurwitz) and leaves a transmission zero
+#: at 0 (-1.2e-14, refused by Lemma 4.2's check); with (C.20) applied the zeros are stable and
+#: the design certifies (eps 211.8 at eta0 = 10 deg of (2.12); sim/NOTES.md section 15.1).
+SENSOR_TABLE_PARAMS: dict[str, dict[str, Any]] = {"rd4": {"squaring_lqr": True}}
+
+
 def bryson_weights(state_names: Sequence[str], m: int,
                    maxima: Mapping[str, float] = BRYSON_MAX) -> tuple[list[float], float]:
     """``(diag Q, R)`` by Bryson's rule from :data:`BRYSON_MAX` (by state name).
@@ -129,25 +139,40 @@ def code_version() -> dict[str, str]:
 # --------------------------------------------------------------------------------------
 def design_point(point: Mapping[str, Any], designs: Sequence[str] = TABLE_DESIGNS,
                  params: Mapping[str, Mapping[str, Any]] | None = None,
-                 actuator: Mapping[str, Any] | None = None) -> dict[str, Any]:
+                 actuator: Mapping[str, Any] | None = None,
+                 sensor: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """All designs of one grid point: ``{"rd1": record, ...}`` (records, not dicts).
+
+    ``sensor``: ``{"order": s, "tau": ..., "outputs": [...]}`` (:mod:`.sensors`; default
+    none): every design ``rdN`` is then built on the actuator of relative degree ``N - s``
+    with the sensors, and with :data:`SENSOR_TABLE_PARAMS` on top of its table parameters.
 
     Raises (naming the assumption) when a plant violates its design's assumptions or a
     design is not certified.
     """
     params = params or {}
     act = {**NOMINAL_PARAMS, **(actuator or {})}
+    sen = dict(sensor or {})
+    s_order = int(sen.pop("order", 0))
+    sen_kw = ({"sensor": s_order, "tau_s": float(sen.pop("tau", NOMINAL_SENSOR_PARAMS["tau"])),
+               "sensor_outputs": tuple(sen.pop("outputs", DEFAULT_SENSOR_OUTPUTS))}
+              if s_order else {})
+    if sen:
+        raise DesignError(f"unknown sensor key(s) {sorted(sen)} (order, tau, outputs)")
     out: dict[str, Any] = {}
     for name in designs:
         r = int(name[2:]) if name.startswith("rd") and name[2:].isdigit() else None
         if r is None:
             raise DesignError(f"table design {name!r} must be rdN")
-        kind = ACTUATORS.get(r)
+        kind = ACTUATORS.get(r - s_order)
         if kind is None:
-            raise DesignError(f"no VFA actuator model for relative degree {r}")
+            raise DesignError(f"no VFA actuator model for relative degree {r}"
+                              + (f" with sensor order {s_order}" if s_order else ""))
         plant = plant_from_trim_point(dict(point), kind,
-                                      **actuator_params(ORDER_OF_NAME[kind], **act))
-        rec = DESIGNS[name](plant, **table_params(name, plant, params.get(name)))
+                                      **actuator_params(ORDER_OF_NAME[kind], **act), **sen_kw)
+        extra = {**(SENSOR_TABLE_PARAMS.get(name, {}) if s_order else {}),
+                 **dict(params.get(name) or {})}
+        rec = DESIGNS[name](plant, **table_params(name, plant, extra))
         spr = getattr(rec, "spr", None)
         if spr is None or not spr.certified:
             raise DesignError(

@@ -41,6 +41,7 @@ Examples
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any, Literal
 
 import numpy as np
@@ -48,6 +49,17 @@ import numpy as np
 from .actuated import ACTUATOR_KINDS, ORDER_OF_NAME, actuator_params, with_actuators
 from .errors import PlantError
 from .plant import Plant, as_matrix, augment_integral_error
+from .sensors import (
+    DEFAULT_SENSOR_OUTPUTS,
+    NOMINAL_SENSOR_PARAMS,
+    SENSOR_KINDS,
+    SENSOR_ORDERS,
+    SensorModel,
+    check_sensor_outputs,
+    sensor_chain,
+    sensor_params,
+    with_sensors,
+)
 
 __all__ = [
     "PLANT_STATES",
@@ -174,7 +186,9 @@ def linear_az(A6: Any, B6: Any, V0: float) -> tuple[np.ndarray, np.ndarray]:
 
 def vfa_design_plant(A6: Any, B6: Any, V0: float, actuator: Actuator = "none", tau: float = 1.0,
                      omega_n: float = 1.0, zeta: float = 0.7, name: str = "",
-                     az: tuple[Any, Any] | None = None) -> Plant:
+                     az: tuple[Any, Any] | None = None, sensor: int = 0,
+                     tau_s: float = NOMINAL_SENSOR_PARAMS["tau"],
+                     sensor_outputs: Sequence[str] = DEFAULT_SENSOR_OUTPUTS) -> Plant:
     """Augmented design plant (4.43)-form / (5.31) / (6.89), corrected (module docstring).
 
     Parameters
@@ -196,6 +210,17 @@ def vfa_design_plant(A6: Any, B6: Any, V0: float, actuator: Actuator = "none", t
         Label.
     az : (Cz_Az, Dz_Az), optional
         The linear ``A_z`` row (1 x 6, 1 x 2); default :func:`linear_az`.
+    sensor : int
+        Sensor order (:data:`~.sensors.SENSOR_KINDS`): 0 none (the thesis' plants, built
+        exactly as before), 1 a first-order lag ``tau_s`` on each measured ``q, eta, A_z``
+        (states ``<y>_s`` after the actuators; ``w_z`` integrates the sensed ``z``,
+        :mod:`.sensors`): with second-order actuators relative degree 4.
+    tau_s : float
+        Sensor time constant (s).
+    sensor_outputs : sequence of str
+        The lagged outputs among ``q, eta, A_z`` (default ``q, A_z``: the rows whose
+        relative degree the lag must raise; at most ``m`` identical lags, see
+        :func:`~.sensors.check_sensor_outputs`).
 
     Returns
     -------
@@ -211,6 +236,8 @@ def vfa_design_plant(A6: Any, B6: Any, V0: float, actuator: Actuator = "none", t
     (12, 2, 3)
     >>> vfa_design_plant(*thesis_2_12(), V0=30.0, actuator="third").state_names[6:12]
     ('d_ao', 'd_ec', 'd_ao_dot', 'd_ec_dot', 'd_ao_c', 'd_ec_c')
+    >>> vfa_design_plant(*thesis_2_12(), V0=30.0, actuator="second", sensor=1).state_names[10:]
+    ('q_s', 'Az_s', 'w_eta', 'w_Az')
     """
     A6 = as_matrix(A6, "A6", (6, 6))
     B6 = as_matrix(B6, "B6", (6, 2))
@@ -227,6 +254,11 @@ def vfa_design_plant(A6: Any, B6: Any, V0: float, actuator: Actuator = "none", t
         A6, B6, Cz_p, Dz_p, order,
         **actuator_params(order, tau=tau, omega_n=omega_n, zeta=zeta))
     Cp_full = np.hstack([Cp, np.zeros((1, Ap.shape[0] - 6))])
+    if sensor:
+        return _with_sensor_states(Ap, Bp, Cp_full, Cpz, Dpz, names, B1_p, Dz_p, sensor,
+                                   tau_s, tuple(sensor_outputs),
+                                   name or f"3-wing VFA design plant, actuator={actuator}, "
+                                   f"sensor order {sensor}")
     base = augment_integral_error(Ap, Bp, Cp_full, Cpz, Dpz)           # (4.4), Step 5.2 / 6.2
     B1 = np.vstack([B1_p, Dz_p])
     return Plant(
@@ -242,6 +274,38 @@ def vfa_design_plant(A6: Any, B6: Any, V0: float, actuator: Actuator = "none", t
         output_names=("q", "w_eta", "w_Az"),
         name=name or f"3-wing VFA design plant, actuator={actuator}",
     )
+
+
+def _with_sensor_states(Ap, Bp, Cp_full, Cpz, Dpz, names, B1_p, Dz_p, sensor: int,
+                        tau_s: float, outputs: tuple[str, ...], name: str) -> Plant:
+    """The design plant with sensors (:func:`~.sensors.with_sensors`) on the measured
+    ``outputs`` of ``y = [q; eta; A_z]``: states ``[x_p; x_a; <y>_s; w_z]``, the law sees
+    ``y_s`` where a sensor is (``w_z`` integrates the sensed ``z``), the uncertainty path
+    ``B1`` is the airframe input and, through ``A_z``'s surface term, its sensor row."""
+    if sensor not in SENSOR_KINDS or sensor == 0:
+        raise PlantError(f"sensor order must be one of {SENSOR_ORDERS[1:]}, got {sensor}")
+    ys = ("q", "eta", "Az")
+    check_sensor_outputs(outputs, ys, Bp.shape[1])
+    m, n1 = Bp.shape[1], Ap.shape[0]
+    Cy, Dy = np.vstack([Cp_full, Cpz]), np.vstack([np.zeros((1, m)), Dpz])
+    D1 = np.vstack([np.zeros((1, m)), Dz_p])                  # direct term of the uncertainty
+    rows = [ys.index(y) for y in outputs]
+    par = sensor_params(sensor, tau=tau_s)
+    A2, B2, Cs = with_sensors(Ap, Bp, Cy[rows], Dy[rows], sensor, **par)
+    ns = A2.shape[0] - n1
+    seen = np.hstack([Cy, np.zeros((3, ns))])                 # what the law measures
+    Dseen, D1seen = Dy.copy(), D1.copy()
+    for k, i in enumerate(rows):
+        seen[i], Dseen[i], D1seen[i] = Cs[k], 0.0, 0.0
+    base = augment_integral_error(A2, B2, seen[:1], seen[1:], Dseen[1:])
+    _, Bs, _ = sensor_chain(len(rows), sensor, **par)
+    B1 = np.vstack([B1_p, Bs @ D1[rows], D1seen[1:]])
+    sens = SensorModel(sensor, tuple(outputs)).state_names()
+    out_names = tuple(f"{y}_s" if y in outputs else y for y in ys)
+    return Plant(A=base.A, B=base.B, C=base.C, B1=B1, Bz=base.Bz, Cz=base.Cz,
+                 Dz=Dseen[1:], state_names=names + sens + ("w_eta", "w_Az"),
+                 input_names=tuple(u for u, _ in DESIGN_INPUTS),
+                 output_names=(out_names[0], "w_eta", "w_Az"), name=name)
 
 
 def _tracked_outputs(A6: np.ndarray, B6: np.ndarray, V0: float,
@@ -298,7 +362,8 @@ def plant_from_trim_point(
         ``"etadot0_deg_s"``.
     actuator : {"none", "first", "second", "third"}
     **kwargs
-        Passed to :func:`vfa_design_plant` (``tau``, ``omega_n``, ``zeta``).
+        Passed to :func:`vfa_design_plant` (``tau``, ``omega_n``, ``zeta``, ``sensor``,
+        ``tau_s``).
 
     Examples
     --------
@@ -328,6 +393,7 @@ def plant_from_trim_point(
     label = (
         f"3-wing VFA eta0={point.get('eta0_deg')} deg, "
         f"etadot0={point.get('etadot0_deg_s')} deg/s, actuator={actuator}"
+        + (f", sensor order {kwargs['sensor']}" if kwargs.get("sensor") else "")
     )
     return vfa_design_plant(point["A6"], B6, V0, actuator=actuator, name=label, az=az, **kwargs)
 

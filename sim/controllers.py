@@ -11,7 +11,12 @@
   relative degree ``N`` (rd1: "pretends the actuator dynamics is not present", rd2: first
   order 1 s, rd3: second order 1 rad/s, 0.7); ``baseline`` is the observer-based controller
   of the scenario's chapter (actuator order ``k``: the ``rd{k+1}`` design - 0: rd1, 1: rd2,
-  2: rd3, 3: rd4 on the third-order actuators of ``vfa.controller.actuated``).
+  2: rd3, 3: rd4 on the third-order actuators of ``vfa.controller.actuated``). With sensor
+  dynamics of order ``s`` (``[sensors]``, ``vfa.controller.sensors``) the baseline is
+  ``rd{k+1+s}``, and the design of that relative degree (only that one) is built on the
+  actuators of order ``k`` with the scenario's sensor model (nominal time constant); the
+  lower ``rdN`` keep their sensor-free design plants (rd3 on a second-order-actuator +
+  sensor scenario is (6.89), which lacks the lag).
 
 Gains: fixed at the reference trim, or (``[controller] gains = "scheduled"``, the thesis'
 "We schedule the control parameters using real-time eta measurements", the default of the
@@ -38,6 +43,7 @@ from vfa.controller.designs import DESIGNS
 from vfa.controller.runtime import KINDS, Law, make_controller
 from vfa.controller.runtime.schedule import GainSchedule
 from vfa.controller.schedule import load_tables
+from vfa.controller.sensors import NOMINAL_SENSOR_PARAMS
 from vfa.controller.tables import design_point
 from vfa.model import build_model
 from vfa.model.grid import DEFAULT_ETA0_DEG
@@ -45,7 +51,8 @@ from vfa.model.grid import DEFAULT_ETA0_DEG
 from .plant import load_plant_file, reference_trim
 from .scenario import Scenario
 
-__all__ = ["CONTROLLER_KINDS", "THESIS_KINDS", "GAINS", "design_for", "build_design",
+__all__ = ["CONTROLLER_KINDS", "THESIS_KINDS", "GAINS", "design_for", "design_sensor",
+           "build_design",
            "schedule_from_tables", "schedule_from_model", "gains_mode", "build_controller",
            "RD3_SIM_OPTIONS"]
 
@@ -65,14 +72,33 @@ GAINS = ("fixed", "scheduled")
 _VFA_BASELINE = {o: f"rd{o + 1}" for o in ORDERS}
 
 
-def design_for(kind: str, actuator_order: int, plant_kind: str) -> str:
-    """The design controller ``kind`` uses on a scenario (see the module docstring)."""
+def design_for(kind: str, actuator_order: int, plant_kind: str, sensor_order: int = 0) -> str:
+    """The design controller ``kind`` uses on a scenario (see the module docstring).
+
+    Examples
+    --------
+    >>> design_for("baseline", actuator_order=2, plant_kind="nonlinear", sensor_order=1)
+    'rd4'
+    """
     if kind not in KINDS:
         raise ValueError(f"unknown controller {kind!r}; choose one of {list(KINDS)}")
     r = KINDS[kind].relative_degree
     if r is not None:
         return f"rd{r}"
-    return _VFA_BASELINE[actuator_order] if plant_kind == "nonlinear" else "rd1"
+    if plant_kind != "nonlinear":
+        return "rd1"
+    return f"rd{int(_VFA_BASELINE[actuator_order][2:]) + sensor_order}"
+
+
+def design_sensor(sc: Scenario, dname: str) -> dict[str, Any] | None:
+    """The sensor model design ``dname`` is built with on ``sc`` (module docstring): the
+    scenario's sensors with their nominal time constant for the design whose relative degree
+    is the truth's, else none."""
+    s = sc.sensors
+    if not s.order or dname != design_for("baseline", sc.actuators.order, sc.plant.kind,
+                                          s.order):
+        return None
+    return {"order": s.order, "tau": NOMINAL_SENSOR_PARAMS["tau"], "outputs": list(s.outputs)}
 
 
 def _vfa_point(sc: Scenario, model: Any | None, eta0_deg: float | None = None,
@@ -102,11 +128,14 @@ def schedule_from_model(sc: Scenario, dname: str, model: Any | None = None) -> G
     """Design ``dname`` at eta0 = :data:`~vfa.model.grid.DEFAULT_ETA0_DEG` (etadot0 = 0) of
     the scenario's model variant, as a schedule in the measured dihedral (rad); built once
     per process."""
-    key = (sc.plant.variant, dname, DEFAULT_ETA0_DEG)
+    sensor = design_sensor(sc, dname)
+    key = (sc.plant.variant, dname, DEFAULT_ETA0_DEG) + (
+        (repr(sorted(sensor.items())),) if sensor else ())
     if key not in _SCHEDULES:
         m = model if model is not None else build_model(sc.plant.variant)
         _SCHEDULES[key] = GainSchedule.from_pairs(
-            [(math.radians(e), design_point(_vfa_point(sc, m, e, 0.0), (dname,))[dname])
+            [(math.radians(e), design_point(_vfa_point(sc, m, e, 0.0), (dname,),
+                                            sensor=sensor)[dname])
              for e in DEFAULT_ETA0_DEG])
     return _SCHEDULES[key]
 
@@ -114,18 +143,21 @@ def schedule_from_model(sc: Scenario, dname: str, model: Any | None = None) -> G
 def build_design(sc: Scenario, kind: str, *, tables: str | Path | None = None,
                  model: Any | None = None) -> Any:
     """The design record (or gain schedule) controller ``kind`` uses on scenario ``sc``."""
-    dname = design_for(kind, sc.actuators.order, sc.plant.kind)
+    dname = design_for(kind, sc.actuators.order, sc.plant.kind, sc.sensors.order)
     if sc.plant.kind == "linear":
         if tables is not None:
             raise ValueError("--tables schedules the VFA's gains; a linear plant has one design")
         params = sc.design_params.get(dname, {})
         return DESIGNS[dname](load_plant_file(sc), **params)
     if tables is not None:
+        if design_sensor(sc, dname) is not None:
+            raise ValueError(f"--tables: the tables' {dname} has no sensor model; scenario "
+                             f"{sc.name!r} schedules its own {dname} (drop --tables)")
         return schedule_from_tables(tables, dname)
     if gains_mode(sc) == "scheduled":
         return schedule_from_model(sc, dname, model)
     # the same per-point design as `vfa tables` (nominal actuators tau = 1 s / 1 rad/s, 0.7)
-    return design_point(_vfa_point(sc, model), (dname,))[dname]
+    return design_point(_vfa_point(sc, model), (dname,), sensor=design_sensor(sc, dname))[dname]
 
 
 def schedule_from_tables(path: str | Path, dname: str) -> GainSchedule:

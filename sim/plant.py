@@ -20,6 +20,11 @@ Two plant kinds (``[plant] kind``):
   ``y = [C_p x_p; z]``, ``z = C_pz x_p + D_pz s``, in deviation variables. (4.44) is the
   shipped file ``controller/plant_data/thesis_4_43.json`` with the scenario's Lambda*, Theta*.
 
+Sensors (``[sensors]``, nonlinear VFA; :mod:`vfa.controller.sensors`): order 1 puts a
+first-order lag on the named measured outputs; the sensor states ``<y>_s`` are plant-side
+states integrated with the plant (after the actuator states), the law sees them (then noise
+and sines are added), the tracked ``z`` of the metrics stays the true output.
+
 Everything that varies between scenarios of one structure (trim, Lambda*, Theta*, actuator
 constants, the A_z row, envelope limits) is a run parameter, so the compiled backend reuses
 one library; what changes the expression graph is the :meth:`PlantModel.structure`.
@@ -49,6 +54,7 @@ import numpy as np
 from vfa.controller.actuated import ActuatorModel
 from vfa.controller.plant import Plant, tracked_names
 from vfa.controller.plant import load_plant_file as load_plant
+from vfa.controller.sensors import SensorModel, sensor_params
 from vfa.model import (
     DISTURBANCE_NAMES,
     INPUT_NAMES,
@@ -93,17 +99,22 @@ class PlantModel:
     actuator: ActuatorModel
     theta_states: tuple[str, ...]
     envelope: Envelope
+    #: The true sensors (:class:`SensorModel`; order 0 = none, the default).
+    sensor: SensorModel = SensorModel()
 
     # -- layouts --------------------------------------------------------------------------
     @property
     def state_names(self) -> tuple[str, ...]:
-        """Plant states followed by the actuator states."""
-        return tuple(self.plant_states) + self.actuator.state_names()
+        """Plant states followed by the actuator states (and the sensor states)."""
+        return tuple(self.plant_states) + self.actuator.state_names() + self.sensor.state_names()
 
     @property
     def state_layout(self) -> Layout:
-        """Plant-side states: plant ``x``, actuators ``xa``."""
-        return Layout.of([("x", len(self.plant_states)), ("xa", self.actuator.n_states)])
+        """Plant-side states: plant ``x``, actuators ``xa`` (sensors ``xs`` when present)."""
+        blocks = [("x", len(self.plant_states)), ("xa", self.actuator.n_states)]
+        if self.sensor.n_states:
+            blocks.append(("xs", self.sensor.n_states))
+        return Layout.of(blocks)
 
     @property
     def exo_layout(self) -> Layout:
@@ -122,11 +133,14 @@ class PlantModel:
         k = len(self.envelope.names)
         return Layout.of([*self._plant_params(), ("Lambda", (self.m, self.m)),
                           ("ThetaT", (self.m, len(self.theta_states))),
-                          *self.actuator.param_blocks(), ("env_lo", k), ("env_hi", k)])
+                          *self.actuator.param_blocks(), *self.sensor.param_blocks(),
+                          ("env_lo", k), ("env_hi", k)])
 
     def structure(self) -> dict:
-        """What is compiled into the expression graph (the codegen cache key)."""
-        return {**self._structure(), "actuator": self.actuator.structure(),
+        """What is compiled into the expression graph (the codegen cache key; ``sensor``
+        only when there are sensor dynamics)."""
+        sen = {"sensor": self.sensor.structure()} if self.sensor.order else {}
+        return {**self._structure(), "actuator": self.actuator.structure(), **sen,
                 "theta_states": list(self.theta_states), "envelope": list(self.envelope.names)}
 
     # -- the equations ----------------------------------------------------------------------
@@ -145,11 +159,26 @@ class PlantModel:
         dx = ca.vertcat(*[self.deviation(x, par, s) for s in self.theta_states])
         return ca.mtimes(par["Lambda"], delta + ca.mtimes(par["ThetaT"], dx))
 
+    def _sensed(self, X: dict, y_true):
+        """What the sensors deliver for the true outputs ``y_true`` (the sensor states on
+        the lagged outputs, ``y_true`` elsewhere)."""
+        if not self.sensor.n_states:
+            return y_true
+        rows = {y: k for k, y in enumerate(self.sensor.outputs)}
+        out = self.sensor.output(X["xs"], y_true)
+        return ca.vertcat(*[out[rows[y]] if y in rows else y_true[i]
+                            for i, y in enumerate(self.y_names)])
+
+    def _sensor_input(self, y_true):
+        """The true outputs the sensors see (rows ``sensor.outputs`` of ``y_true``)."""
+        return ca.vertcat(*[y_true[self.y_names.index(y)] for y in self.sensor.outputs])
+
     def measurements(self, X: dict, u, exo: dict, noise: dict, par: dict) -> dict:
-        """``y`` (measured), ``y_true``, ``z_true``, ``sched``, ``surf`` at one stage."""
+        """``y`` (measured: through the sensors, then noise and sine), ``y_true``, ``z_true``
+        (the true tracked outputs), ``sched``, ``surf`` at one stage."""
         eff = self.effective(X, u, exo, noise, par)
         y_true = self.outputs(X, eff, exo, par)
-        y = y_true + noise["noise_out"] + exo["sine_out"]
+        y = self._sensed(X, y_true) + noise["noise_out"] + exo["sine_out"]
         iz = [self.y_names.index(z) for z in self.z_names]
         return {"y": y, "y_true": y_true, "z_true": y_true[iz], "sched": self.schedule(y, par),
                 "surf": self.surfaces(eff, par)}
@@ -161,6 +190,9 @@ class PlantModel:
         xa = X["xa"]
         xdot = ca.vertcat(self.dynamics(X["x"], eff, exo, par),
                           self.actuator.rhs(xa, u_c, self.trim(par), par))
+        if self.sensor.n_states:
+            y_true = self.outputs(X, eff, exo, par)
+            xdot = ca.vertcat(xdot, self.sensor.rhs(X["xs"], self._sensor_input(y_true), par))
         return xdot, self.actuator.rate(xa, u_c, self.trim(par), par)
 
     def trim(self, par: dict):
@@ -186,6 +218,7 @@ class VFAPlantModel(PlantModel):
     disturbance_names: tuple[str, ...] = tuple(DISTURBANCE_NAMES)
     output_is_angle: tuple[bool, ...] = (True, True, False)
     input_is_angle: bool = True
+    sensor: SensorModel = SensorModel()
 
     def _structure(self) -> dict:
         return {"plant": "nonlinear", "variant": self.variant, "surfaces": list(self.surfaces_),
@@ -325,7 +358,9 @@ def plant_model(sc: Scenario) -> PlantModel:
                              theta_states=tuple(sc.uncertainty.states),
                              az_output=sc.plant.az_output,
                              actuator=actuator_model(sc.actuators, 2),
-                             envelope=envelope_for(sc, STATE_NAMES))
+                             envelope=envelope_for(sc, STATE_NAMES),
+                             sensor=SensorModel(sc.sensors.order, tuple(sc.sensors.outputs))
+                             if sc.sensors.order else SensorModel())
     P = load_plant_file(sc)
     return _linear_model(sc, P, actuator_model(sc.actuators, P.m))
 
@@ -380,7 +415,10 @@ def plant_parameters(pm: PlantModel, sc: Scenario, tp=None, lin=None) -> np.ndar
         lam = lam[0, 0] * np.eye(pm.m)
     theta = (np.zeros((pm.m, len(pm.theta_states))) if u.Theta is None
              else np.array(u.Theta, dtype=float))
-    vals = {"Lambda": lam, "ThetaT": theta, **actuator_parameters(sc.actuators),
+    sen = ({f"sensor_{k}": v for k, v in
+            sensor_params(sc.sensors.order, tau=sc.sensors.tau).items()}
+           if pm.sensor.n_states else {})
+    vals = {"Lambda": lam, "ThetaT": theta, **actuator_parameters(sc.actuators), **sen,
             "env_lo": pm.envelope.lo, "env_hi": pm.envelope.hi}
     if isinstance(pm, VFAPlantModel):
         vals.update(x0=tp.x0, u0=tp.u0, Az_C=np.ravel(lin.Az_C), Az_D=np.ravel(lin.Az_D),
@@ -402,7 +440,7 @@ class SimPlant:
     p : ndarray
         Run parameters of the scenario.
     x0 : ndarray
-        Initial (reference trim) plant + actuator state.
+        Initial (reference trim) plant + actuator (+ sensor) state.
     meta : dict
         Reference trim and plant description (JSON-ready).
     """
@@ -423,7 +461,7 @@ class SimPlant:
 
     @property
     def n_x(self) -> int:
-        """Plant + actuator states."""
+        """Plant + actuator (+ sensor) states."""
         return len(self.model.state_names)
 
     @property
@@ -535,5 +573,6 @@ def build_plant(sc: Scenario, model: Any | None = None) -> SimPlant:
     meta.update(structure=pm.structure(), eta0_deg=sc.plant.eta0_deg,
                 uncertainty={"Lambda": sc.uncertainty.Lambda, "Theta": sc.uncertainty.Theta,
                              "states": list(pm.theta_states)})
-    return SimPlant(model=pm, p=p, x0=np.concatenate([x0, np.zeros(pm.actuator.n_states)]),
+    return SimPlant(model=pm, p=p, x0=np.concatenate([x0, np.zeros(pm.actuator.n_states),
+                                                      np.zeros(pm.sensor.n_states)]),
                     meta=meta)

@@ -29,6 +29,8 @@ Schema (all angles in the files are in degrees, as the thesis plots them)::
     [actuators] order = 0 | 1 | 2 | 3; tau = 1.0 | omega_n = 1.0, zeta = 0.7 (rad/s, -)
               (order 3: all three, the lag tau in series with omega_n, zeta)
               max_deflection_deg, max_rate_deg_s   (optional saturation)
+    [sensors]   order = 0 | 1; tau = 0.1 (s); outputs = ["q", "Az"]   (first-order lag on the
+              measured outputs the law sees, vfa.controller.sensors; default order 0 = none)
     [envelope] alpha_deg = [-30, 30]; q = [-1, 1, "rad/s"]   (linear plant: limits on the
                                                     states + offsets; VFA: fixed)
     [commands] shaping_tau = 1.0                    (first-order command prefilter, s; 0 = raw)
@@ -67,12 +69,20 @@ from vfa.controller.actuated import ACTUATOR_KINDS, ORDERS
 from vfa.controller.errors import PlantError
 from vfa.controller.plant import Plant, load_plant_file, tracked_names
 from vfa.controller.runtime import KINDS
+from vfa.controller.sensors import (
+    DEFAULT_SENSOR_OUTPUTS,
+    NOMINAL_SENSOR_PARAMS,
+    SENSOR_KINDS,
+    SENSOR_ORDERS,
+    check_sensor_outputs,
+)
 
 __all__ = [
     "ScenarioError",
     "PlantSpec",
     "UncertaintySpec",
     "ActuatorSpec",
+    "SensorSpec",
     "CommandChannel",
     "CommandSpec",
     "NoiseSpec",
@@ -92,6 +102,8 @@ DEFAULT_DT = 0.005
 PLANT_KINDS = ("nonlinear", "linear")
 #: Command channels of the nonlinear VFA (a linear plant's are its tracked outputs).
 VFA_TRACKED = ("eta_deg", "az")
+#: Measured outputs of the nonlinear VFA (what ``[sensors].outputs`` names).
+VFA_OUTPUTS = ("q", "eta", "Az")
 THETA_STATES_DEFAULT = ("V", "alpha", "theta", "q", "eta", "etadot")
 
 
@@ -168,6 +180,17 @@ class ActuatorSpec:
 
 
 @dataclass(frozen=True)
+class SensorSpec:
+    """True sensor dynamics (:data:`vfa.controller.sensors.SENSOR_KINDS`): order 0 none
+    (every scenario without a ``[sensors]`` table), 1 a first-order lag ``tau`` on the
+    measured ``outputs``."""
+
+    order: int = 0
+    tau: float = NOMINAL_SENSOR_PARAMS["tau"]
+    outputs: tuple[str, ...] = DEFAULT_SENSOR_OUTPUTS
+
+
+@dataclass(frozen=True)
 class CommandChannel:
     """Piecewise-constant command: ``initial`` then ``value`` from each step time on."""
 
@@ -235,6 +258,7 @@ class Scenario:
     seed: int = 1
     uncertainty: UncertaintySpec = field(default_factory=UncertaintySpec)
     actuators: ActuatorSpec = field(default_factory=ActuatorSpec)
+    sensors: SensorSpec = field(default_factory=SensorSpec)
     noise: NoiseSpec = field(default_factory=NoiseSpec)
     sine: SineSpec = field(default_factory=SineSpec)
     gusts: tuple[GustSpec, ...] = ()
@@ -275,8 +299,12 @@ class Scenario:
         return _validated(dataclasses.replace(self, **changes))
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain nested dict (for ``meta``), tuples as lists."""
-        return _plain(dataclasses.asdict(self))
+        """Plain nested dict (for ``meta``), tuples as lists (no ``sensors`` entry without
+        sensor dynamics: the records of the scenarios before sensors are unchanged)."""
+        d = dataclasses.asdict(self)
+        if self.sensors.order == 0:
+            del d["sensors"]
+        return _plain(d)
 
 
 def _thaw(v: Any) -> Any:
@@ -356,6 +384,7 @@ def _matrix(val: Any, key: str) -> tuple[tuple[float, ...], ...]:
 TOP_KEYS = {
     "name": str, "description": str, "figure": str, "t_final": NUM, "dt": NUM,
     "log_dt": NUM, "seed": int, "plant": dict, "uncertainty": dict, "actuators": dict,
+    "sensors": dict,
     "commands": dict, "noise": dict, "sine": dict, "gusts": list, "envelope": dict,
     "controller": dict, "design": dict, "sweep": dict, "thesis": dict,
 }
@@ -388,6 +417,7 @@ def parse_scenario(data: dict[str, Any], source: str = "<dict>",
             top.get("actuators", {}), "actuators",
             {"order": int, "tau": NUM, "omega_n": NUM, "zeta": NUM,
              "max_deflection_deg": NUM, "max_rate_deg_s": NUM})),
+        sensors=_parse_sensors(top.get("sensors", {})),
         noise=NoiseSpec(**_take(top.get("noise", {}), "noise",
                                 {"input_std": NUM, "output_std": NUM, "unit": str})),
         sine=SineSpec(**_take(top.get("sine", {}), "sine",
@@ -404,6 +434,16 @@ def parse_scenario(data: dict[str, Any], source: str = "<dict>",
         source=source,
     )
     return _validated(sc)
+
+
+def _parse_sensors(d: dict[str, Any]) -> SensorSpec:
+    t = _take(d, "sensors", {"order": int, "tau": NUM, "outputs": list})
+    if "outputs" in t:
+        if not all(isinstance(y, str) for y in t["outputs"]):
+            raise ScenarioError(f"[sensors].outputs must be a list of output names, got "
+                                f"{t['outputs']!r}")
+        t["outputs"] = tuple(t["outputs"])
+    return SensorSpec(**t)
 
 
 def _deg_keys(d: dict[str, Any], where: str) -> tuple[tuple[str, float], ...]:
@@ -493,7 +533,7 @@ def _frozen_items(d: dict[str, Any]) -> tuple[tuple[str, Any], ...]:
 def _validated(sc: Scenario) -> Scenario:
     """Check cross-field conditions; raise ScenarioError naming the violated condition."""
     where = f"scenario {sc.name!r}"
-    for check in (_check_plant, _check_time, _check_actuators, _check_uncertainty,
+    for check in (_check_plant, _check_time, _check_actuators, _check_sensors, _check_uncertainty,
                   _check_commands, _check_signals):
         check(sc, where)
     return sc
@@ -563,6 +603,24 @@ def _check_actuators(sc: Scenario, where: str) -> None:
         v = getattr(a, lim)
         if v is not None and not v > 0:
             raise ScenarioError(f"{where}: [actuators].{lim} must be > 0")
+
+
+def _check_sensors(sc: Scenario, where: str) -> None:
+    s = sc.sensors
+    if s.order not in SENSOR_KINDS:
+        raise ScenarioError(f"{where}: [sensors].order must be one of {SENSOR_ORDERS}, "
+                            f"got {s.order}")
+    if s.order == 0:
+        return
+    if not (s.tau > 0 and math.isfinite(s.tau)):
+        raise ScenarioError(f"{where}: [sensors].tau must be > 0 and finite, got {s.tau}")
+    if sc.plant.kind != "nonlinear":
+        raise ScenarioError(f"{where}: [sensors] is a model of the nonlinear VFA's measurements; "
+                            "a linear plant's PLANT.json carries its own sensor states")
+    try:
+        check_sensor_outputs(s.outputs, VFA_OUTPUTS, _plant_m(sc))
+    except PlantError as exc:
+        raise ScenarioError(f"{where}: [sensors].outputs: {exc}") from None
 
 
 def _check_uncertainty(sc: Scenario, where: str) -> None:

@@ -36,6 +36,7 @@ from vfa.controller.actuated import NOMINAL_PARAMS, ORDERS
 from vfa.controller.analysis import ControllerSS
 from vfa.controller.margins import LoopGain, return_difference_margins
 from vfa.controller.runtime import Law
+from vfa.controller.sensors import NOMINAL_SENSOR_PARAMS
 from vfa.model.sxlock import sx_locked
 
 from .plant import SimPlant, build_plant
@@ -169,10 +170,11 @@ def snapshot_loop(plant: SimPlant, law: Law, xc: np.ndarray, label: str,
 
 
 def nominal_scenario(sc: Scenario) -> Scenario:
-    """The scenario on the design plant: no uncertainty, nominal actuators."""
+    """The scenario on the design plant: no uncertainty, nominal actuators and sensors."""
     act = NOMINAL_ACTUATORS[(sc.plant.kind, sc.actuators.order)]
+    sen = dataclasses.replace(sc.sensors, tau=NOMINAL_SENSOR_PARAMS["tau"])
     return sc.replace(uncertainty=UncertaintySpec(states=sc.uncertainty.states),
-                      actuators=dataclasses.replace(act))
+                      actuators=dataclasses.replace(act), sensors=sen)
 
 
 def snapshot_margins(sc: Scenario, controller: Law, xcs: dict[str, np.ndarray],
