@@ -56,7 +56,7 @@ from .filters import high_order_tuner, rd_filters
 from .plant import Plant, to_jsonable
 from .rd_general import RD_PARAMS, RdDesign, design_rd, eps_bound_terms, f_operator, spectral_norm
 
-__all__ = ["bound_6_56", "tuner_gains", "design_rd3", "DEFAULTS_RD3"]
+__all__ = ["bound_6_56", "tuner_gains", "tuner_step", "design_rd3", "DEFAULTS_RD3"]
 
 #: Section 6.4 values (eps = 10 printed there is *not* the default: see the module doc).
 DEFAULTS_RD3 = {"a": 1.0, "Lambda_max": 2.0, "Psi_max": 30.0, "gamma": 1.0}
@@ -102,8 +102,16 @@ def bound_6_56(*, A: Any, Br: Any, C: Any, coeffs: Any, Bbar1: Any, B_s1: Any, p
 
 
 def tuner_gains(tuner: dict[str, np.ndarray], S: np.ndarray, C: np.ndarray, n: int, m: int,
-                lambda_Q: float, Lambda_max: float, gamma: float) -> dict[str, float]:
+                lambda_Q: float, Lambda_max: float, gamma: float, r: int = 3
+                ) -> dict[str, float]:
     """(6.84): ``delta_xi, mu_xi, delta_nu, mu_nu`` (``inf`` when ``lambda_Q <= 0``).
+
+    ``r = 3`` is (6.84) as printed: the factors ``m + 3n`` and ``3m`` are the dimensions of
+    the regressors ``xi_bar`` and ``nu`` of (6.86). For ``r >= 4`` the thesis omits the
+    stability analysis ("highly similar to Lemma 6.2", Section 7.1), so no (6.84) is
+    printed; ours (a choice, not the thesis') is the same expression with the dimensions of
+    the chapter-7 regressors, ``m + r n`` and ``r m``, and the order-``(r - 1)`` tuner's
+    ``A_H, B_H, C_H`` - the only (6.84) that reduces to the printed one at ``r = 3``.
 
     Examples
     --------
@@ -122,13 +130,13 @@ def tuner_gains(tuner: dict[str, np.ndarray], S: np.ndarray, C: np.ndarray, n: i
     if not lambda_Q > 0:
         mu_xi = mu_nu = math.inf
     else:
-        mu_xi = 4.0 * (m + 3 * n) * nSC**2 * nC**2 / (n * lambda_Q * d_xi)
-        mu_nu = 4.0 * 3 * m * nSC**2 * nC**2 / (n * lambda_Q * d_nu)
+        mu_xi = 4.0 * (m + r * n) * nSC**2 * nC**2 / (n * lambda_Q * d_xi)
+        mu_nu = 4.0 * r * m * nSC**2 * nC**2 / (n * lambda_Q * d_nu)
     return {"delta_xi": d_xi, "mu_xi": mu_xi, "delta_nu": d_nu, "mu_nu": mu_nu,
             "lambda_Q": lambda_Q, "P_H_norm": spectral_norm(P_H)}
 
 
-def _tuner_step(d: RdDesign, Lambda_max: float, gamma: float, mu_xi: float | None,
+def tuner_step(d: RdDesign, Lambda_max: float, gamma: float, mu_xi: float | None,
                 mu_nu: float | None) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     """Step 6.6: the high-order tuner (6.80)-(6.82) and its gains (6.84), with
     ``lambda_Q`` the smallest eigenvalue of the certificate's
@@ -139,9 +147,10 @@ def _tuner_step(d: RdDesign, Lambda_max: float, gamma: float, mu_xi: float | Non
     Qc = -(Acl.T @ d.P + d.P @ Acl)
     lam_Q = float(np.min(np.linalg.eigvalsh(0.5 * (Qc + Qc.T))))
     tuner = high_order_tuner(d.coeffs, plant.m)
+    r = len(d.coeffs)
     gains: dict[str, Any] = tuner_gains(tuner, d.S, plant.C, plant.n, plant.m, lam_Q,
-                                        Lambda_max, gamma)
-    gains["mu_rule"] = "(6.84)"
+                                        Lambda_max, gamma, r=r)
+    gains["mu_rule"] = "(6.84)" if r == 3 else f"(6.84) extended to r = {r} (tuner_gains)"
     if mu_xi is not None or mu_nu is not None:
         for k, v in (("mu_xi", mu_xi), ("mu_nu", mu_nu)):
             if v is not None:
@@ -190,7 +199,7 @@ def design_rd3(plant: Plant, *, a: Any = None, Lambda_max: float = 2.0, Psi_max:
     d = design_rd(plant, 3, a=a, eps_bound_fn=bound, name="rd3", **params)  # Steps 6.1-6.5
     n, m, p = plant.n, plant.m, plant.p
     A, B3 = plant.A, plant.B
-    tuner, gains = _tuner_step(d, Lambda_max, gamma, mu_xi, mu_nu)            # Step 6.6
+    tuner, gains = tuner_step(d, Lambda_max, gamma, mu_xi, mu_nu)             # Step 6.6
     Bb3 = np.hstack([B3, d.B_s1])
     F3 = {f"F_3^{i}": list(f_operator(A, B3, d.coeffs, i)) for i in (2, 3)}
     F3bar = {f"Fbar_3^{i}": list(f_operator(A, Bb3, d.coeffs, i)) for i in (2, 3)}

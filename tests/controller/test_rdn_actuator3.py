@@ -237,3 +237,35 @@ def test_vfa_rd4_adaptive_loop_unstable_at_the_commanded_equilibrium():
     assert worst["gamma10"] > 0.5
     assert worst["gamma1"] < 1e-6
     assert worst["wz0"] < 1e-6
+
+
+def test_formal_6_84_extension_does_not_stabilise_the_vfa_rd4_equilibrium():
+    """The thesis prints (6.84) for r = 3 only (chapter 7 omits the stability analysis).
+    Its formal extension (``tuner_gains(r=4)``: the regressor dimensions m + 4n, 4m and the
+    order-3 tuner) gives mu ~1e5-1e6 on the (2.12) rd4 design; with it, held g = 1 + mu |xi|^2
+    sampled at the equilibrium of the previous test (g_Omega ~ 2.7e7), the loop linearises
+    to a *more* unstable system than with mu = 0 (measured +25.8 1/s at gamma = 10 vs
+    +0.665): the normalisation does not rescue rd4 on vfa-rd4 (sim/NOTES.md section 15.2)."""
+    from oracles.adapter import timed
+    from oracles.linear_loop import closed_loop_jacobian
+    from vfa.controller.rd3 import tuner_gains, tuner_step
+    from vfa.controller.runtime import make_controller
+
+    z_cmd = np.array([np.radians(1.0), 0.5])
+    d, plant, x, rest = _vfa_rd4_rest(z_cmd)
+    tuner, gains = tuner_step(d, 2.0, 1.0, None, None)
+    n, m = d.plant.n, d.plant.m
+    g3 = tuner_gains(tuner, d.S, d.plant.C, n, m, gains["lambda_Q"], 2.0, 1.0, r=3)
+    assert gains["mu_xi"] / g3["mu_xi"] == pytest.approx((m + 4 * n) / (m + 3 * n), rel=1e-12)
+    assert gains["mu_nu"] / g3["mu_nu"] == pytest.approx(4.0 / 3.0, rel=1e-12)
+    gamma = 10.0
+    law = make_controller("rd4", d, gamma=gamma, mu_xi=gamma * gains["mu_xi"],
+                          mu_nu=gamma * gains["mu_nu"])
+    assert law.held_components == ("g_Omega", "g_Phi")
+    xc = np.array(law.sample(rest(law))).ravel()               # g held at its sampled value
+    assert law.unpack(xc)["g_Omega"] > 1e6
+    y = plant.measure(x[:-2], None)
+    u, xc_dot = law.evaluate(xc, y, z_cmd, 0.0)
+    assert np.abs(xc_dot).max() < 1e-12
+    J = closed_loop_jacobian(timed(law), plant, z_cmd=z_cmd, x0=x[:-2], xc0=xc)
+    assert float(np.linalg.eigvals(J).real.max()) > 1.0
