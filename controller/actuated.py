@@ -114,16 +114,23 @@ def actuator_params(order: int, **values: float) -> dict[str, float]:
     >>> actuator_params(2, omega_n=2.0, zeta=0.5)
     {'omega_n': 2.0, 'zeta': 0.5}
     """
-    if order not in ACTUATOR_KINDS:
-        raise PlantError(f"actuator order must be one of {ORDERS}, got {order}")
-    unknown = sorted(set(values) - set(NOMINAL_PARAMS))
+    return kind_params("actuator", order, values, ACTUATOR_KINDS, NOMINAL_PARAMS)
+
+
+def kind_params(what: str, order: int, values: dict, kinds: dict, nominal: dict
+                ) -> dict[str, float]:
+    """The parameters of ``kinds[order]`` from ``values``, the rest ``nominal``; refuses an
+    unknown order, an unknown name and a constant that is not positive and finite (the one
+    check of :func:`actuator_params` and :func:`~.sensors.sensor_params`)."""
+    if order not in kinds:
+        raise PlantError(f"{what} order must be one of {tuple(kinds)}, got {order}")
+    unknown = sorted(set(values) - set(nominal))
     if unknown:
-        raise PlantError(f"unknown actuator parameter(s) {unknown} (known: "
-                         f"{list(NOMINAL_PARAMS)})")
-    out = {p: float(values.get(p, NOMINAL_PARAMS[p])) for p in ACTUATOR_KINDS[order].params}
+        raise PlantError(f"unknown {what} parameter(s) {unknown} (known: {list(nominal)})")
+    out = {p: float(values.get(p, nominal[p])) for p in kinds[order].params}
     bad = {p: v for p, v in out.items() if not (v > 0 and math.isfinite(v))}
     if bad:
-        raise PlantError(f"actuator constants must be positive and finite, got {bad}")
+        raise PlantError(f"{what} constants must be positive and finite, got {bad}")
     return out
 
 

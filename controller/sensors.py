@@ -40,12 +40,12 @@ Examples
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
+from .actuated import kind_params
 from .errors import PlantError
 
 __all__ = ["SensorKind", "SensorModel", "SENSOR_KINDS", "SENSOR_ORDERS",
@@ -123,17 +123,7 @@ def sensor_params(order: int, **values: float) -> dict[str, float]:
     >>> sensor_params(0)
     {}
     """
-    if order not in SENSOR_KINDS:
-        raise PlantError(f"sensor order must be one of {SENSOR_ORDERS}, got {order}")
-    unknown = sorted(set(values) - set(NOMINAL_SENSOR_PARAMS))
-    if unknown:
-        raise PlantError(f"unknown sensor parameter(s) {unknown} (known: "
-                         f"{list(NOMINAL_SENSOR_PARAMS)})")
-    out = {p: float(values.get(p, NOMINAL_SENSOR_PARAMS[p])) for p in SENSOR_KINDS[order].params}
-    bad = {p: v for p, v in out.items() if not (v > 0 and math.isfinite(v))}
-    if bad:
-        raise PlantError(f"sensor constants must be positive and finite, got {bad}")
-    return out
+    return kind_params("sensor", order, values, SENSOR_KINDS, NOMINAL_SENSOR_PARAMS)
 
 
 @dataclass(frozen=True)

@@ -14,15 +14,11 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
+from oracles.compare import assert_records_agree, rel
 from vfa.sim.controllers import build_controller
 from vfa.sim.simulate import simulate
 
 TOL = 1e-9
-ARRAYS = ("t", "x", "u", "y", "z", "z_cmd", "params", "delta", "delta_rate", "surf")
-
-
-def _rel(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.abs(a - b).max() / max(np.abs(a).max(), 1e-300))
 
 
 def test_vfa_rd4_compiled_equals_python(vfa_rd4, build_dir):
@@ -39,19 +35,11 @@ def test_vfa_rd4_compiled_equals_python(vfa_rd4, build_dir):
         rp = simulate(sc, law, plant=plant)
         rc = simulate(sc, law, plant=plant, backend="compiled", build_dir=build_dir)
     assert law.name.startswith("rd4")
-    assert not rp.diverged and not rc.diverged, (rp.reason, rc.reason)
-    assert rp.n_steps == rc.n_steps and rp.t[-1] == rc.t[-1] == sc.t_final
-    for name in ARRAYS:
-        a, b = getattr(rp, name), getattr(rc, name)
-        assert a.shape == b.shape, name
-        if a.size:
-            assert np.all(np.isfinite(a)), name
-            assert _rel(a, b) <= TOL, (name, _rel(a, b))
-    for name in ("xc0", "x_final", "xc_final"):
-        assert _rel(getattr(rp, name), getattr(rc, name)) <= TOL, name
+    assert_records_agree(rp, rc, TOL, ends=("xc0", "x_final", "xc_final"))
+    assert rp.t[-1] == sc.t_final
     dp, dc = rp.params - rp.params[0], rc.params - rc.params[0]
     assert np.abs(dp).max() > 1e-4
-    assert _rel(dp, dc) <= TOL, _rel(dp, dc)
+    assert rel(dp, dc) <= TOL, rel(dp, dc)
     assert rp.z[-1, 0] - rp.z[0, 0] > np.radians(0.2)   # eta (rad) moves up (0.44 deg at 40 s)
 
 

@@ -11,6 +11,7 @@ import warnings
 
 import numpy as np
 import pytest
+from oracles.compare import assert_records_agree, rel
 from vfa.sim.controllers import build_controller
 from vfa.sim.plant import build_plant
 from vfa.sim.scenario import load_scenario
@@ -19,11 +20,6 @@ from vfa.sim.simulate import simulate
 from .conftest import early_commands
 
 TOL = 1e-9
-ARRAYS = ("t", "x", "u", "y", "z", "z_cmd", "params", "delta", "delta_rate", "surf")
-
-
-def _rel(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.abs(a - b).max() / max(np.abs(a).max(), 1e-300))
 
 
 @pytest.mark.parametrize("kind", ["rd3", "baseline"])
@@ -36,16 +32,8 @@ def test_vfa_rd4_sensor_compiled_equals_python(kind, build_dir):
         law = build_controller(sc, kind)
         rp = simulate(sc, law, plant=plant)
         rc = simulate(sc, law, plant=plant, backend="compiled", build_dir=build_dir)
-    assert not rp.diverged and not rc.diverged, (rp.reason, rc.reason)
-    assert rp.n_steps == rc.n_steps and rp.t[-1] == rc.t[-1] == sc.t_final
-    for name in ARRAYS:
-        a, b = getattr(rp, name), getattr(rc, name)
-        assert a.shape == b.shape, name
-        if a.size:
-            assert np.all(np.isfinite(a)), name
-            assert _rel(a, b) <= TOL, (name, _rel(a, b))
-    for name in ("x_final", "xc_final"):
-        assert _rel(getattr(rp, name), getattr(rc, name)) <= TOL, name
+    assert_records_agree(rp, rc, TOL)
+    assert rp.t[-1] == sc.t_final
     iq, iqs = plant.state_names.index("q"), plant.state_names.index("q_s")
     lag = np.abs(rp.x[:, iqs] - (rp.x[:, iq] - plant.x0[iq])).max()
     assert lag > 1e-7                                  # the law sees the lagged q, not q
@@ -54,4 +42,4 @@ def test_vfa_rd4_sensor_compiled_equals_python(kind, build_dir):
     if kind == "rd3":
         dp, dc = rp.params - rp.params[0], rc.params - rc.params[0]
         assert np.abs(dp).max() > 1e-6
-        assert _rel(dp, dc) <= TOL, _rel(dp, dc)
+        assert rel(dp, dc) <= TOL, rel(dp, dc)
