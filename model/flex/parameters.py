@@ -33,6 +33,11 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
+from vfa.model.parameters import VFAParameters
+
+#: The 3-wing model's strip-aerodynamics constants: the panel defaults below are these.
+_AERO = VFAParameters()
+
 __all__ = ["FlexParameters", "three_wing_parameters", "vulture_parameters",
            "WING_MOMENT_AXES", "TAIL_VELOCITIES", "spread_panels"]
 
@@ -117,13 +122,13 @@ class FlexParameters:
     n_panels: int = 345
     span: float = 400.0
     chord: float = 8.0
-    CL_alpha: float = 2.0 * math.pi
-    CL_delta: float = 2.0
-    CM_0: float = 0.025
-    CM_delta: float = -0.25
-    CM_alpha: float = 0.0
-    CD_0: float = 0.007
-    k_D: float = 0.07
+    CL_alpha: float = _AERO.CL_alpha
+    CL_delta: float = _AERO.CL_delta
+    CM_0: float = _AERO.CM_0
+    CM_delta: float = _AERO.CM_delta
+    CM_alpha: float = _AERO.CM_alpha
+    CD_0: float = _AERO.CD_0
+    k_D: float = _AERO.k_D
     wing_weight: float = 200.0
     kxx2: float | None = None
     kyy2: float | None = None
