@@ -32,9 +32,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 #: Flags every generated translation unit is compiled with (warnings are errors).
+#: ``-fvect-cost-model=dynamic``: gcc 12's ``-O2`` vectorizes only loops that need no
+#: run-time alias check or epilogue ("very-cheap"), which leaves out every loop of CasADi's
+#: looped products (:mod:`vfa.controller.runtime.products`, length 82 at 700 plant states):
+#: an 82 x 82 product 3.2 -> 1.6 us, the 700-state closed loop 1.39x faster; no
+#: reassociation, so results are bitwise the same.
 CFLAGS: tuple[str, ...] = (
     "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Wno-unused-parameter", "-Werror",
-    "-O2", "-fPIC", "-fno-math-errno", "-ffp-contract=off",
+    "-O2", "-fvect-cost-model=dynamic", "-fPIC", "-fno-math-errno", "-ffp-contract=off",
 )
 #: ``-march`` level added to simulation builds when the running CPU has all of its features
 #: (measured on Zen 3: the rd3 closed-loop step 28 % faster, bitwise the same results, since

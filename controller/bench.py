@@ -9,9 +9,10 @@ per-design share and how many designs certified (the build fails if any is not).
 (:func:`vfa_like_plant`: the rigid 4-state block plus lightly damped flexible modes,
 ``p = 12`` outputs, 2 inputs), fits the exponent of ``t ~ n^k`` over the largest three
 sizes, and measures the same rd1 designs with the margins' frequency responses by one
-dense solve per frequency (:func:`~vfa.controller.margins.freqresp_dense`, the code before
-issue 17) in the same run: their time ratio, whether the certificates are identical and
-the largest relative difference of the margins. ``VFA_BENCH_LARGE=1`` adds n = 320, 640.
+dense solve per frequency (:func:`~vfa.controller.margins.freqresp_dense`, grids and
+points: the margin code before issue 17) in the same run: their time ratio, whether the
+certificates are identical and the largest relative difference of the margins.
+``VFA_BENCH_LARGE=1`` adds n = 320, 640.
 
 Examples
 --------
@@ -124,12 +125,14 @@ def scaling(sizes=None) -> list[tuple[str, float, str]]:
             ts.append(t)
             rows.append((f"design {method} n={n} p=12 (certified={rec.spr.certified})", t, "s"))
             if method == "rd1" and n in BASELINE_SIZES:
-                fast = _margins.LoopGain._response
+                fast, cond = _margins.LoopGain._response, _margins.MODAL_MAX_COND
                 _margins.LoopGain._response = _dense_response
+                _margins.MODAL_MAX_COND = 0.0  # no modal search grids either
                 try:
                     t0, rec0 = _timed(method, vfa_like_plant(n, order=order))
                 finally:
                     _margins.LoopGain._response = fast
+                    _margins.MODAL_MAX_COND = cond
                 a, b = _margin_values(rec0), _margin_values(rec)
                 diff = max((abs(a[k] - b[k]) / max(abs(a[k]), 1e-300) for k in a
                             if np.isfinite(a[k]) and a[k] != b[k]), default=0.0)

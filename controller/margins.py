@@ -32,7 +32,7 @@ from functools import cached_property
 from typing import Any
 
 import numpy as np
-from scipy.linalg import rsf2csf, schur, solve_triangular
+from scipy.linalg import lapack, rsf2csf, schur, solve_triangular
 from scipy.optimize import brentq, minimize_scalar
 
 from .plant import from_jsonable_float, to_jsonable
@@ -57,6 +57,11 @@ __all__ = [
 _BLOCK = 64
 #: Complex right-hand-side entries per frequency chunk of :meth:`LoopGain.freqresp`.
 _CHUNK = 2 ** 22
+#: Largest eigenvector condition number (LAPACK's 1-norm estimate) for which a search grid
+#: is evaluated in modal coordinates (:attr:`LoopGain.modal`): its forward error is
+#: ``~cond * 1e-16`` relative, far below what places a minimum or a crossing; every reported
+#: number is a refined Schur point value either way.
+MODAL_MAX_COND = 1e6
 #: Smallest diagonal block kept separate by :func:`cascade_blocks` (smaller ones merge).
 _MIN_CASCADE = 32
 
@@ -197,6 +202,41 @@ class SchurCascade:
         return out
 
 
+@dataclass(frozen=True)
+class ModalResponse:
+    """``C (sI - A)^-1 B = CV (sI - Lambda)^-1 V^-1 B`` for a diagonalisable ``A = V Lambda
+    V^-1``: ``O(n p m)`` per point instead of the Schur solve's ``O(n^2 m)``."""
+
+    CV: np.ndarray
+    lam: np.ndarray
+    WB: np.ndarray
+
+    @classmethod
+    def of(cls, A: np.ndarray, B: np.ndarray, C: np.ndarray,
+           max_cond: float | None = None) -> ModalResponse | None:
+        """The modal form, or None when ``A``'s eigenvectors are worse conditioned than
+        ``max_cond`` (default :data:`MODAL_MAX_COND`; or singular: a defective ``A``)."""
+        max_cond = MODAL_MAX_COND if max_cond is None else max_cond
+        lam, V = np.linalg.eig(A)
+        lu, piv, info = lapack.zgetrf(V.astype(complex))
+        if info != 0:
+            return None
+        rcond, _ = lapack.zgecon(lu, np.linalg.norm(V, 1), norm="1")
+        if not rcond * max_cond > 1.0:
+            return None
+        WB, _ = lapack.zgetrs(lu, piv, B.astype(complex))
+        return cls(C @ V, lam, WB)
+
+    def transfer(self, s: np.ndarray) -> np.ndarray:
+        """``C (s_k I - A)^-1 B`` stacked ``(len(s), p, m)``."""
+        out = np.empty((len(s), self.CV.shape[0], self.WB.shape[1]), dtype=complex)
+        step = max(1, _CHUNK // max(1, self.lam.size))
+        for k0 in range(0, len(s), step):
+            R = 1.0 / (s[k0:k0 + step, None] - self.lam[None, :])
+            out[k0:k0 + step] = np.einsum("pk,sk,km->spm", self.CV, R, self.WB, optimize=True)
+        return out
+
+
 def freqresp_dense(loop: LoopGain, omega: np.ndarray) -> np.ndarray:
     """``L(j omega)`` by one dense complex solve per frequency (the reference the Schur
     path of :meth:`LoopGain.freqresp` replaced; kept for tests and ``make bench``).
@@ -249,9 +289,24 @@ class LoopGain:
         G = self.factors.transfer(self.B, self.C, 1j * omega, refine=refine)
         return G + self.D[None]
 
+    @cached_property
+    def modal(self) -> ModalResponse | None:
+        """The modal form behind the search grids (:func:`_grid_response`), or None when
+        ``A`` is not well enough diagonalisable (:data:`MODAL_MAX_COND`)."""
+        if self.A.shape[0] == 0:
+            return None
+        with np.errstate(all="ignore"):
+            return ModalResponse.of(self.A, self.B, self.C)
+
+    @cached_property
+    def _poles(self) -> np.ndarray:
+        out = np.linalg.eigvals(self.A) if self.A.size else np.zeros(0, complex)
+        out.setflags(write=False)
+        return out
+
     def poles(self) -> np.ndarray:
-        """Eigenvalues of ``A``."""
-        return np.linalg.eigvals(self.A)
+        """Eigenvalues of ``A`` (computed once per loop)."""
+        return self._poles
 
 
 def lqr_loop(A, B, K) -> LoopGain:
@@ -298,7 +353,7 @@ def default_omega(loop: LoopGain, n: int = 600, per_mode: int = 41) -> np.ndarra
     True
     """
     m = loop.B.shape[1]
-    ol = np.linalg.eigvals(loop.A) if loop.A.size else np.zeros(0, complex)
+    ol = loop.poles()
     try:
         cl = np.linalg.eigvals(loop.A - loop.B @ np.linalg.solve(np.eye(m) + loop.D, loop.C)) \
             if loop.A.size else np.zeros(0, complex)
@@ -338,10 +393,13 @@ def _smin_stack(X: np.ndarray) -> np.ndarray:
 
 
 def _grid_response(loop: LoopGain, omega: np.ndarray) -> np.ndarray:
-    """``L(j omega)`` on a search grid: the Schur solve without refinement (its values only
-    place the minima and crossings; every reported number is a refined point value) unless
-    a subclass has its own :meth:`LoopGain.freqresp`."""
+    """``L(j omega)`` on a search grid: in modal coordinates when ``A`` is well
+    diagonalisable (:attr:`LoopGain.modal`), else the Schur solve without refinement (its
+    values only place the minima and crossings; every reported number is a refined point
+    value), unless a subclass has its own :meth:`LoopGain.freqresp`."""
     if type(loop).freqresp is LoopGain.freqresp:
+        if loop.modal is not None:
+            return loop.modal.transfer(1j * np.asarray(omega, dtype=float)) + loop.D[None]
         return loop._response(omega, refine=False)
     return loop.freqresp(omega)
 

@@ -59,6 +59,7 @@ __all__ = [
     "null_pair",
     "rinv_4_21",
     "lyapunov_PI",
+    "ZeroDynamicsLyapunov",
     "h_4_23",
     "eps_bound",
     "qi_minimising_eps_bound",
@@ -126,22 +127,62 @@ def rinv_4_21(Abar, Bbar, Cbar, eps: float) -> np.ndarray:
     return R + eps * np.eye(R.shape[0])
 
 
+@dataclass(frozen=True, eq=False)
+class ZeroDynamicsLyapunov:
+    """(4.24) for any ``Q_I`` of one ``Z = N Abar M``: Hurwitz check and real Schur form of
+    ``Z^T`` once, then per ``Q_I`` the rest of Bartels-Stewart exactly as
+    :func:`scipy.linalg.solve_continuous_lyapunov` does it (same LAPACK calls in the same
+    order, so the same bits) - the ``Q_I`` search of :func:`qi_minimising_eps_bound` solves
+    (4.24) ~70 times on one ``Z``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> zl = ZeroDynamicsLyapunov.of(np.diag([-1.0, -2.0]), np.eye(2), np.eye(2))
+    >>> zl.solve(2.0).round(3).tolist()
+    [[1.0, 0.0], [0.0, 0.5]]
+    """
+
+    Z: np.ndarray
+    r: np.ndarray
+    u: np.ndarray
+
+    @classmethod
+    def of(cls, Abar, M, N) -> ZeroDynamicsLyapunov:
+        """Raises :class:`DesignError` when ``N Abar M`` is not Hurwitz (then ``P_I`` is not
+        positive definite - e.g. when the shift of Abar violates (4.18))."""
+        Z = np.atleast_2d(np.asarray(N @ Abar @ M, dtype=float))
+        k = Z.shape[0]
+        ez = np.linalg.eigvals(Z)
+        if k and not np.all(ez.real < 0):
+            raise DesignError(
+                f"(4.24): zero dynamics N Abar M not Hurwitz (max Re = {max(ez.real):.4g}); "
+                "the shift of Abar must satisfy (4.18)"
+            )
+        r, u = sla.schur(Z.T, output="real") if k else (Z.T, Z.T)
+        return cls(Z, r, u)
+
+    def solve(self, QI) -> np.ndarray:
+        """``P_I`` of (4.24) (symmetrised)."""
+        k = self.Z.shape[0]
+        q = -weight_matrix(QI, k, "QI")
+        if k == 0:
+            return np.zeros((0, 0))
+        f = self.u.conj().T.dot(q.dot(self.u))
+        y, scale, info = sla.lapack.dtrsyl(self.r, self.r, f, tranb="T")
+        if info < 0:
+            raise DesignError(f"(4.24): LAPACK dtrsyl failed (argument {-info})")
+        y *= scale
+        P = self.u.dot(y).dot(self.u.conj().T)
+        return 0.5 * (P + P.T)
+
+
 def lyapunov_PI(Abar, M, N, QI) -> np.ndarray:
-    """(4.24): ``P_I (N Abar M) + (N Abar M)^T P_I = -Q_I``.
+    """(4.24): ``P_I (N Abar M) + (N Abar M)^T P_I = -Q_I`` (:class:`ZeroDynamicsLyapunov`).
 
     Raises :class:`DesignError` when ``N Abar M`` is not Hurwitz (then ``P_I`` is not
     positive definite - e.g. when the shift of Abar violates (4.18))."""
-    Z = N @ Abar @ M
-    k = Z.shape[0]
-    QIm = weight_matrix(QI, k, "QI")
-    ez = np.linalg.eigvals(Z)
-    if k and not np.all(ez.real < 0):
-        raise DesignError(
-            f"(4.24): zero dynamics N Abar M not Hurwitz (max Re = {max(ez.real):.4g}); "
-            "the shift of Abar must satisfy (4.18)"
-        )
-    P = sla.solve_continuous_lyapunov(Z.T, -QIm)
-    return 0.5 * (P + P.T)
+    return ZeroDynamicsLyapunov.of(Abar, M, N).solve(QI)
 
 
 def h_4_23(Abar, Bbar, Cbar, M, N, PI) -> np.ndarray:
@@ -163,14 +204,19 @@ class EpsBound:
         return max(self.eps1, self.eps2)
 
 
-def eps_bound(Abar_R, Abar_P, Bbar, Cbar, M, N, QI) -> EpsBound:
+def eps_bound(Abar_R, Abar_P, Bbar, Cbar, M, N, QI,
+              lyapunov: ZeroDynamicsLyapunov | None = None,
+              PI: np.ndarray | None = None) -> EpsBound:
     """(4.22) with ``eps1`` from ``Abar_R`` (the Abar of (4.21)) and ``eps2`` from
-    ``H``, ``P_I`` built with ``Abar_P`` ((4.23)-(4.24)); ``QI`` scalar."""
+    ``H``, ``P_I`` built with ``Abar_P`` ((4.23)-(4.24)); ``QI`` scalar (``lyapunov``: the
+    factorised (4.24) of ``Abar_P``, ``M``, ``N`` when known; ``PI``: its solution for this
+    ``QI`` when known)."""
     CB = Cbar @ Bbar
     CBi = np.linalg.inv(CB)
     CAB = Cbar @ Abar_R @ Bbar
     e1 = float(np.max(np.linalg.eigvals(-CBi @ (CAB.T + CAB) @ CBi).real))
-    PI = lyapunov_PI(Abar_P, M, N, QI)
+    if PI is None:
+        PI = (lyapunov or ZeroDynamicsLyapunov.of(Abar_P, M, N)).solve(QI)
     H = h_4_23(Abar_P, Bbar, Cbar, M, N, PI)
     k = M.shape[1]
     QIm = weight_matrix(QI, k, "QI")
@@ -180,17 +226,29 @@ def eps_bound(Abar_R, Abar_P, Bbar, Cbar, M, N, QI) -> EpsBound:
 
 
 def qi_minimising_eps_bound(Abar_R, Abar_P, Bbar, Cbar, M, N) -> EpsBound:
-    """The scalar ``Q_I = q I`` that minimises ``eps_bar`` of (4.22) (1-D search in log q)."""
+    """The scalar ``Q_I = q I`` that minimises ``eps_bar`` of (4.22) (1-D search in log q;
+    (4.24) factorised once).
+
+    The 57-point grid that brackets the minimum uses ``P_I(q I) = q P_I(I)`` ((4.24) is
+    linear in ``Q_I``: one Lyapunov solve for the grid); the bounded refinement and the
+    returned bound solve (4.24) at each of their ``q``."""
+    lyap = ZeroDynamicsLyapunov.of(Abar_P, M, N)
+    P1 = lyap.solve(1.0)
+
     def f(lq: float) -> float:
-        return eps_bound(Abar_R, Abar_P, Bbar, Cbar, M, N, float(np.exp(lq))).eps_bar
+        return eps_bound(Abar_R, Abar_P, Bbar, Cbar, M, N, float(np.exp(lq)), lyap).eps_bar
+
+    def f_grid(lq: float) -> float:
+        q = float(np.exp(lq))
+        return eps_bound(Abar_R, Abar_P, Bbar, Cbar, M, N, q, PI=q * P1).eps_bar
 
     grid = np.linspace(np.log(1e-6), np.log(1e8), 57)
-    vals = [f(g) for g in grid]
+    vals = [f_grid(g) for g in grid]
     i = int(np.argmin(vals))
     lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
     res = minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": 1e-6})
-    q = float(np.exp(res.x)) if res.fun <= vals[i] else float(np.exp(grid[i]))
-    return eps_bound(Abar_R, Abar_P, Bbar, Cbar, M, N, q)
+    q = float(np.exp(res.x)) if res.fun <= f(grid[i]) else float(np.exp(grid[i]))
+    return eps_bound(Abar_R, Abar_P, Bbar, Cbar, M, N, q, lyap)
 
 
 def kyp_P(Bbar, Cbar, N, PI) -> np.ndarray:

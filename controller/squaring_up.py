@@ -184,7 +184,7 @@ def _verify(A, Bbar, C, D, zeros_c, case: str, margin: float) -> np.ndarray:
 
 
 def _check_detectable(Ac: np.ndarray, Ec: np.ndarray, case: str) -> None:
-    bad = [lam for lam in uncontrollable_modes(Ac.T, Ec.T) if lam.real >= 0]
+    bad = uncontrollable_modes(Ac.T, Ec.T, unstable_only=True)
     if bad:
         raise AssumptionError(
             "4.2",

@@ -35,6 +35,16 @@ Held states and exponential groups (rd3 with a normalised tuner, :mod:`.tuner`)
 integrates that linear part exactly (:func:`vfa.model.integrate.etdrk4`). A caller that
 integrates ``rhs`` itself must call ``sample`` at the start of every step.
 
+Linear part (fixed-gain observer laws)
+--------------------------------------
+A :class:`LinearPart` declares that the rate of one component is ``A @ component + (the
+rest)`` with a constant ``A`` (baseline and rd1 without a schedule: the observer (4.8) is
+``A_o x_m + B_z z_cmd + L [y_p; w_z]``, ``A_o = A - B K - L C``). ``rhs_rest`` is ``rhs``
+without that term, built from the rest's own expression (not as ``rhs - A x``, which would
+cost the product it saves and cancel digits); :meth:`Law.rest_law` is the law with
+``rhs_rest`` as its ``rhs``, for an integrator that adds ``A x`` itself (the flex closed
+loop's exponential step, :mod:`vfa.sim.flex.exponential`).
+
 Examples
 --------
 >>> import casadi as ca, numpy as np
@@ -49,6 +59,7 @@ Examples
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import threading
@@ -63,7 +74,7 @@ from vfa.model.fastcall import FastFunction
 from vfa.model.layout import Layout
 from vfa.model.sxlock import SX_LOCK
 
-__all__ = ["Law", "LawSymbols", "ExponentialGroup", "RHS_INPUTS", "RHS_OUTPUTS"]
+__all__ = ["Law", "LawSymbols", "ExponentialGroup", "LinearPart", "RHS_INPUTS", "RHS_OUTPUTS"]
 
 #: Named inputs and outputs of every law's ``rhs`` Function.
 RHS_INPUTS = ("xc", "y", "zcmd", "sched")
@@ -93,6 +104,26 @@ class ExponentialGroup:
         """JSON-ready form (part of the law's digest)."""
         return {"components": list(self.components), "A": np.asarray(self.A).tolist(),
                 "rate": self.rate}
+
+
+@dataclass(frozen=True, eq=False)
+class LinearPart:
+    """``d component / dt = A @ component + (the rest)``, ``A`` constant (module docstring).
+
+    Parameters
+    ----------
+    component : str
+        A vector state component.
+    A : (k, k) array
+        The constant matrix (``k`` the component's size).
+    """
+
+    component: str
+    A: Any
+
+    def to_json(self) -> dict:
+        """JSON-ready form (part of the law's digest)."""
+        return {"component": self.component, "A": np.asarray(self.A).tolist()}
 
 
 @dataclass(frozen=True, eq=False)
@@ -127,6 +158,10 @@ class Law:
         ``xc -> xc``: the held components updated from the state (None: nothing held).
     exponential : tuple of ExponentialGroup
         Linear parts the closed loop integrates exactly.
+    linear : LinearPart or None
+        A constant linear part of one component's rate (module docstring).
+    rhs_rest : casadi.Function or None
+        ``rhs`` without ``linear`` (same signature); given exactly when ``linear`` is.
     config : object
         The frozen law configuration (adaptation gains, projection, ...), or None.
     options : dict
@@ -149,6 +184,8 @@ class Law:
     held_components: tuple[str, ...] = ()
     sample: ca.Function | None = None
     exponential: tuple[ExponentialGroup, ...] = ()
+    linear: LinearPart | None = None
+    rhs_rest: ca.Function | None = None
     config: Any = None
     options: Mapping[str, Any] = field(default_factory=dict)
     schedule_hash: str = ""
@@ -183,6 +220,7 @@ class Law:
                                  f"{list(self.layout.names)}")
         object.__setattr__(self, "exponential", tuple(self.exponential))
         self._check_sampling()
+        self._check_linear()
         object.__setattr__(self, "_param_idx", [
             [self.layout.indices([n]) for n in ((p,) if isinstance(p, str) else p)]
             for p in params])
@@ -220,6 +258,38 @@ class Law:
                 raise ValueError(f"exponential group rate {grp.rate!r} must be a held "
                                  "one-entry component")
 
+    def _check_linear(self) -> None:
+        """``linear`` and ``rhs_rest`` come together; ``A`` fits its component; ``rhs_rest``
+        has ``rhs``'s signature."""
+        if (self.linear is None) != (self.rhs_rest is None):
+            raise ValueError("a law's linear part and its rhs_rest come together")
+        if self.linear is None:
+            return
+        sizes = self.layout.sizes()
+        k = sizes.get(self.linear.component)
+        A = np.asarray(self.linear.A, dtype=float)
+        if k is None or A.shape != (k, k):
+            raise ValueError(f"linear part {self.linear.component!r}: needs an existing "
+                             f"component and a (k, k) matrix, got {A.shape}")
+        r = self.rhs_rest
+        if (tuple(r.name_in()) != RHS_INPUTS or tuple(r.name_out()) != RHS_OUTPUTS
+                or any(r.sparsity_in(i) != self.rhs.sparsity_in(i) for i in range(4))):
+            raise ValueError("law rhs_rest must have the signature of rhs")
+
+    def rest_law(self) -> Law:
+        """This law with ``rhs_rest`` as its ``rhs`` and no linear part: for an integrator
+        that adds ``linear.A @ component`` itself (its ``kind`` gets ``-rest``).
+
+        Raises
+        ------
+        ValueError
+            The law declares no linear part.
+        """
+        if self.linear is None:
+            raise ValueError(f"law {self.name!r} declares no linear part")
+        return dataclasses.replace(self, kind=f"{self.kind}-rest", rhs=self.rhs_rest,
+                                   linear=None, rhs_rest=None)
+
     def __getstate__(self) -> dict:
         state = dict(self.__dict__)
         state.pop("_local", None)  # per-thread evaluators are rebuilt on use
@@ -249,6 +319,8 @@ class Law:
             if self.sample is not None:
                 h.update(self.sample.serialize().encode())
         h.update(json.dumps([g.to_json() for g in self.exponential]).encode())
+        if self.linear is not None:
+            h.update(json.dumps(self.linear.to_json()).encode())
         return h.hexdigest()
 
     @property
@@ -360,8 +432,16 @@ class LawSymbols:
         return ca.Function(name, [self.xc], [out], ["xc"], ["xc_held"])
 
     def law(self, kind: str, rates: Mapping[str, Any], u, *, xc0, names: Sequence[str],
-            z_names: Sequence[str], u_names: Sequence[str], **kw) -> Law:
-        """The :class:`Law` with these rates and output (``names`` are the ``y_names``)."""
+            z_names: Sequence[str], u_names: Sequence[str],
+            linear: tuple[LinearPart, Any] | None = None, **kw) -> Law:
+        """The :class:`Law` with these rates and output (``names`` are the ``y_names``;
+        ``linear``: a :class:`LinearPart` and the expression of the rest of its
+        component's rate)."""
+        extra = {}
+        if linear is not None:
+            part, rest = linear
+            extra = {"linear": part, "rhs_rest": self.rhs(
+                f"{kind}_rhs_rest", {**rates, part.component: rest}, u)}
         return Law(kind=kind, rhs=self.rhs(f"{kind}_rhs", rates, u), layout=self.layout,
                    xc0=np.asarray(xc0, dtype=float), y_names=tuple(names),
-                   z_names=tuple(z_names), u_names=tuple(u_names), **kw)
+                   z_names=tuple(z_names), u_names=tuple(u_names), **extra, **kw)

@@ -31,9 +31,11 @@ __all__ = ["LOOPED_MIN_NONZEROS", "product"]
 
 #: Constant matrices with at least this many nonzeros are multiplied by a looped call.
 LOOPED_MIN_NONZEROS = 1024
-#: Matrices with at least this many rows loop over columns (:func:`_column_sum`); wide ones
-#: (an output map of a few rows over hundreds of states) use ``casadi_mtimes``.
-COLUMN_SUM_MIN_ROWS = 32
+#: Matrices with at least this many rows loop over columns (:func:`_column_sum`); wider ones
+#: (an output map of a few rows over hundreds of states) use ``casadi_mtimes``. Measured on
+#: Zen 3 (gcc 12, ``-O2 -fvect-cost-model=dynamic``), ``M v`` over 697 columns: 2 rows
+#: 1.3 us ``casadi_mtimes`` vs 2.1 us column loop, 11 rows 8.1 vs 2.2 us.
+COLUMN_SUM_MIN_ROWS = 8
 
 _CALLS: dict[tuple, ca.Function] = {}
 

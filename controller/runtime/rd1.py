@@ -34,7 +34,7 @@ import numpy as np
 from vfa.model.layout import Layout
 
 from .adaptation import parameter_rate, sign_matrix
-from .baseline import observer_rhs_4_8
+from .baseline import observer_linear_part, observer_rhs_4_8
 from .config import RD1Config, config_options
 from .law import Law, LawSymbols
 from .names import law_names
@@ -78,5 +78,6 @@ def rd1_law(schedule: GainSchedule, config: RD1Config | None = None, names=None,
                    schedule_hash=schedule.content_hash(),
                    parameter_components=("Theta", "Lambda"),
                    adaptive_components=("Theta", "Lambda"), config=cfg,
+                   linear=observer_linear_part(schedule, sym),
                    options=config_options(cfg), **law_names(ref, names))
 

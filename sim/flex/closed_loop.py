@@ -81,18 +81,19 @@ def sim_plant(pm: FullOrderPlant, lam: float, theta_t, x0_phys: np.ndarray | Non
     return SimPlant(model=pm, p=p, x0=x0, meta={"plant": "flex full-order evaluation model"})
 
 
-def build_loop(pm: FullOrderPlant, law, design, dt: float):
-    """The closed loop of ``pm`` and ``law`` with the exponential step for ``dt``."""
+def build_loop(pm: FullOrderPlant, law, dt: float):
+    """The closed loop of ``pm`` and ``law`` with the exponential step for ``dt`` (the law's
+    :class:`~vfa.controller.runtime.law.LinearPart`, its observer ``A_o``, is the dense
+    group)."""
+    if law.sample is not None or law.exponential or law.linear is None:
+        raise ValueError(f"law {law.name!r} has held or exponential components or no constant "
+                         "linear observer part; the flex step supports fixed-gain baseline "
+                         "and rd1 laws")
     cl = closed_loop(pm, law)
-    cl_N = closed_loop(dataclasses.replace(pm, modal_linear=False), law)
-    if law.sample is not None or law.exponential:
-        raise ValueError(f"law {law.name!r} has held or exponential components; the flex step "
-                         "supports laws without them (baseline, rd1)")
+    cl_N = closed_loop(dataclasses.replace(pm, modal_linear=False), law.rest_law())
     nx = len(pm.plant_states) + pm.actuator.n_states
-    xm = nx + law.layout.indices(["x_m"])
-    P = design.plant
-    A_o = P.A - P.B @ design.K - design.L_rho @ P.C
-    groups = ETDGroups.build(pm.modal, 0, xm, A_o, dt)
+    xm = nx + law.layout.indices([law.linear.component])
+    groups = ETDGroups.build(pm.modal, 0, xm, np.asarray(law.linear.A, dtype=float), dt)
     return dataclasses.replace(cl, step=etd_step(cl_N.rhs, cl.state_layout.size, groups)), \
         groups
 
@@ -156,7 +157,7 @@ def prepare_case(res, kind: str, case: str, t_final: float, dt: float,
         plant_file = Path(tempfile.mkdtemp(prefix="vfa-flex-")) / "plant_reduced.json"
         write_json_atomic(plant_file, d.plant.to_dict())
     sc = flex_scenario(plant_file, t_final, dt)
-    cl, groups = build_loop(pm, law, d, dt)
+    cl, groups = build_loop(pm, law, dt)
     ri = run_inputs(sc, plant, law)
     check_h(groups, ri.h)
     return PreparedCase(scenario=sc, law=law, plant=plant, loop=cl, inputs=ri, plant_model=pm)

@@ -16,7 +16,10 @@ stage), with two kinds of linear part ``L``:
 Everything else (actuators, integral errors, adaptive parameters, ignorable states) is
 classical RK4. The phi-function coefficients are computed for one step ``h`` and compiled
 in; :func:`etd_step` records ``h`` and :func:`check_h` refuses any other. ``N = f - L x`` is
-evaluated without forming ``L x`` on the plant (the plant model has ``modal_linear=False``).
+evaluated without forming ``L x``: the plant model has ``modal_linear=False`` and the law
+gives its observer's rate without ``A_o x_m`` (:meth:`vfa.controller.runtime.law.Law.rest_law`;
+``A_o x_m`` computed and subtracted again would cost two dense products per stage and cancel
+digits).
 
 Examples
 --------
@@ -161,8 +164,8 @@ def _combine(g: ETDGroups, base, terms):
 def etd_step(rhs_N: ca.Function, n_x: int, g: ETDGroups) -> ca.Function:
     """``step(X, r0, rh, r1, n, p, h) -> (X_next, k1)`` of the module docstring.
 
-    ``rhs_N(X, r, n, p)`` is the closed-loop derivative without the plant's modal linear
-    part; the observer's ``L x_m`` is subtracted here; ``k1`` is the full derivative at
+    ``rhs_N(X, r, n, p)`` is the closed-loop derivative without the linear part of any
+    group (the plant's modes and the observer's ``L x_m``); ``k1`` is the full derivative at
     ``X`` (the simulator's divergence check)."""
     nr, nn, npar = (rhs_N.size1_in(i) for i in (1, 2, 3))
     X = ca.SX.sym("X", n_x)
@@ -181,10 +184,7 @@ def etd_step(rhs_N: ca.Function, n_x: int, g: ETDGroups) -> ca.Function:
         return out
 
     def N(v, r):
-        f = rhs_N(v, r, n, p)
-        if dense:
-            f[dense] = f[dense] - product(Ld, v[dense])
-        return f
+        return rhs_N(v, r, n, p)
 
     h = g.h
     k1 = N(X, r0)

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import hashlib
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import casadi as ca
 import numpy as np
@@ -37,10 +38,15 @@ from .actuators import ChannelActuators
 from .design_model import DesignModels
 from .modal import IGNORABLE, ModalForm, modal_form
 
-__all__ = ["FullOrderPlant", "full_order_plant_model", "SHAPE_STATES", "tip_height_rows",
-           "parabolic_dihedral"]
+__all__ = ["FullOrderPlant", "full_order_plant_model", "SHAPE_STATES", "CORE_MAPS",
+           "tip_height_rows", "parabolic_dihedral"]
 
 SHAPE_STATES = ("dihedral_sym", "dihedral_anti")
+#: The maps of ``xi`` every stage evaluates, multiplied as one stacked matrix: a few rows
+#: each over hundreds of modes, one row-by-row product of all of them reads ``xi`` once and
+#: is tall enough for the column loop of :mod:`vfa.controller.runtime.products` (at 700
+#: states about 3x faster than four separate products).
+CORE_MAPS = ("Cy", "Cz", "theta_rows", "Aic")
 
 
 def tip_height_rows(m: FlexModel) -> np.ndarray:
@@ -99,12 +105,26 @@ class FullOrderPlant(PlantModel):
     def _mv(self, key: str, v):
         return product(ca.DM(self.mats[key]), v)
 
+    @cached_property
+    def _core_stack(self) -> tuple[ca.DM, dict]:
+        rows = np.cumsum([0] + [self.mats[k].shape[0] for k in CORE_MAPS])
+        return (ca.DM(np.vstack([self.mats[k] for k in CORE_MAPS])),
+                {k: (int(a), int(b)) for k, a, b in zip(CORE_MAPS, rows[:-1], rows[1:],
+                                                        strict=True)})
+
+    def _core(self, key: str, xi):
+        """``mats[key] @ xi`` for a map of :data:`CORE_MAPS` (its rows of the stacked
+        product; the stage's several calls are one after common subexpressions)."""
+        W, rows = self._core_stack
+        a, b = rows[key]
+        return product(W, xi)[a:b]
+
     def deviation(self, x, par, name: str):
-        return self._mv("theta_rows", x[: self.modal.V.shape[0]])[self.theta_states.index(name)]
+        return self._core("theta_rows", x[: self.modal.V.shape[0]])[self.theta_states.index(name)]
 
     def outputs(self, X: dict, eff, exo: dict, par: dict):
         xi = X["x"][: self.modal.V.shape[0]]
-        return ca.vertcat(self._mv("Cy", xi), self._mv("Cz", xi) + self._mv("Dz", eff))
+        return ca.vertcat(self._core("Cy", xi), self._core("Cz", xi) + self._mv("Dz", eff))
 
     def _modal_part(self, xi):
         out = ca.SX.zeros(xi.numel())
@@ -124,7 +144,7 @@ class FullOrderPlant(PlantModel):
         dxi = self._mv("Bm", eff) + self._mv("B1m", rate) + self._mv("B2m", acc)
         if self.modal_linear:
             dxi = dxi + self._modal_part(xi)
-        dign = self._mv("Aic", xi) + self._mv("Aii", ign)
+        dign = self._core("Aic", xi) + self._mv("Aii", ign)
         return ca.vertcat(dxi, dign)
 
     def dynamics(self, x, eff, exo: dict, par: dict):

@@ -34,7 +34,7 @@ def test_product_equals_mtimes_and_is_a_call_only_above_the_threshold():
     """Below the threshold an SX product; above it a call (column loops for tall matrices,
     ``casadi_mtimes`` for wide ones, :data:`COLUMN_SUM_MIN_ROWS`); the same numbers."""
     rng = np.random.default_rng(0)
-    for shape in ((20, 40), (40, 40), (8, 200)):   # 800 < threshold <= 1600 nonzeros
+    for shape in ((20, 40), (40, 40), (12, 120), (4, 400)):   # 800 < threshold <= 1440
         v = ca.SX.sym("v", shape[1])
         x = rng.standard_normal(shape[1])
         M = rng.standard_normal(shape)
@@ -43,7 +43,7 @@ def test_product_equals_mtimes_and_is_a_call_only_above_the_threshold():
         got = np.array(f(x)).ravel()
         assert np.abs(got - M @ x).max() <= 1e-14 * np.abs(M).sum(axis=1).max() * 4
         assert (f.n_instructions() < 2 * sum(shape)) == (M.size >= LOOPED_MIN_NONZEROS)
-    assert COLUMN_SUM_MIN_ROWS > 8
+    assert 4 < COLUMN_SUM_MIN_ROWS <= 12  # (12, 120) loops over columns, (4, 400) does not
     s = ca.SX.sym("s")             # a scheduled (non-constant) matrix stays an SX product
     v = ca.SX.sym("v", 40)
     Ms = ca.SX(ca.DM(rng.standard_normal((40, 40)))) * s

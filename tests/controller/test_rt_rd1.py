@@ -140,3 +140,59 @@ def test_rd1_integrator_counts(design):
     # regressor="x" (the form of (4.44)): Theta over all of x_m
     cx = make_controller("rd1", design, regressor="x")
     assert cx.shapes["Theta"] == (n, m) and cx.n_xc == d + n + n * m + m * m
+
+
+@pytest.mark.parametrize("kind", ["baseline", "rd1"])
+def test_observer_linear_part_plus_rest_is_the_law(design, kind):
+    """(4.8) = A_o x_m + B_z z_cmd + L [y_p; w_z] with A_o = A - B K - L_rho C: the law's
+    declared linear part plus its ``rest_law`` is the law, at random points, in every
+    component and in u (the flex exponential step relies on it)."""
+    law = make_controller(kind, design)
+    P = design.plant
+    assert np.allclose(law.linear.A, P.A - P.B @ design.K - design.L_rho @ P.C, rtol=1e-14,
+                       atol=0.0)
+    rest = law.rest_law()
+    assert rest.linear is None and rest.kind == f"{kind}-rest"
+    i = law.layout.indices([law.linear.component])
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        xc, y = rng.normal(size=law.n_xc), rng.normal(size=len(law.y_names))
+        z = rng.normal(size=len(law.z_names))
+        u, f = law.evaluate(xc, y, z, 0.0)
+        u_r, f_rest = rest.evaluate(xc, y, z, 0.0)
+        f_r = f_rest.copy()
+        f_r[i] += law.linear.A @ xc[i]
+        assert np.array_equal(u, u_r)
+        assert np.abs(f - f_r).max() <= 1e-13 * np.abs(f).max()
+        # the rest does not depend on x_m through the observer: no 82 x 82 products left
+        xc2 = xc.copy()
+        xc2[i] += 1.0
+        assert np.array_equal(rest.evaluate(xc2, y, z, 0.0)[1][i], f_rest[i])
+
+
+def test_scheduled_law_declares_no_linear_part(design):
+    law = make_controller("rd1", [(0.17, design), (0.19, design)])
+    assert law.scheduled and law.linear is None
+    with pytest.raises(ValueError, match="declares no linear part"):
+        law.rest_law()
+
+
+def test_linear_part_is_checked_against_the_law():
+    import casadi as ca
+    from vfa.controller.runtime.law import LawSymbols, LinearPart
+    from vfa.model.layout import Layout
+
+    sym = LawSymbols(Layout.of([("w_z", 1), ("x_m", 2)]), p=2, d=1)
+    x_m = sym.part("x_m")
+    kw = dict(xc0=np.zeros(3), names=("q", "z"), z_names=("z",), u_names=("u",))
+    rates = {"w_z": sym.y[1:] - sym.zcmd, "x_m": -x_m + sym.y[0]}
+    law = sym.law("demo", rates, -x_m[:1], linear=(LinearPart("x_m", -np.eye(2)),
+                                                   ca.vertcat(sym.y[0], sym.y[0])), **kw)
+    assert law.rest_law().derivative([0.0, 1.0, 2.0], [3.0, 0.0], [0.0], 0.0).tolist() == \
+        [0.0, 3.0, 3.0]
+    with pytest.raises(ValueError, match=r"needs an existing component and a \(k, k\) matrix"):
+        sym.law("demo", rates, -x_m[:1], linear=(LinearPart("x_m", np.eye(3)), x_m), **kw)
+    with pytest.raises(ValueError, match="come together"):
+        type(law)(**{**{f: getattr(law, f) for f in ("kind", "rhs", "layout", "xc0", "y_names",
+                                                        "z_names", "u_names")},
+                     "linear": law.linear})

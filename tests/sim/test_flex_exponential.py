@@ -62,7 +62,7 @@ def test_dense_group_is_exact_and_the_step_size_is_checked():
     h = 0.02
     g = ETDGroups.build(modal_form(np.zeros((0, 0)), ()), 0, np.arange(3), A, h)
     X, r, n, p = ca.SX.sym("X", 3), ca.SX.sym("r", 1), ca.SX.sym("n", 1), ca.SX.sym("p", 1)
-    rhs_N = ca.Function("N", [X, r, n, p], [ca.mtimes(ca.DM(A), X)])
+    rhs_N = ca.Function("N", [X, r, n, p], [0 * X])  # the dense group's rest: none
     xn = np.array(etd_step(rhs_N, 3, g)([1.0, 1.0, 1.0], 0, 0, 0, 0, 0, h)[0]).ravel()
     assert np.abs(xn - sla.expm(A * h) @ np.ones(3)).max() <= 1e-12
     check_h(g, h)
