@@ -158,11 +158,11 @@ def pbh_sigma_min(A, B, lams) -> np.ndarray:
     singular values are those of ``X = [H - conj(lambda) I; (Q^T B)^T]`` (``(n + m) x n``):
     Givens rotations (``n - 1``, batched over the eigenvalues) make its Hessenberg part
     triangular, LAPACK's triangular-pentagonal QR (``ztpqrt``) takes in the ``m`` rows of
-    ``B``, giving ``R``, and inverse iteration on ``R^H R`` (two triangular
-    solves per sweep) gives its smallest singular value; a batch of eigenvalues is swept
-    together. Any eigenvalue whose iteration has not settled to rounding after
-    :data:`_PBH_MAX_SWEEPS` sweeps (or meets an exactly singular ``R``) gets a dense SVD.
-    Agrees with the SVD of ``[A - lambda I, B]`` to rounding (``~1e-16 ||[A, B]||``).
+    ``B``, giving ``R``, and subspace inverse iteration on ``R^H R`` (triangular solves,
+    :func:`_smallest_singular_value`) gives its smallest singular value. Any eigenvalue
+    whose iteration has not settled to rounding after :data:`_PBH_MAX_SWEEPS` sweeps (or
+    meets an exactly singular ``R``) gets a dense SVD. Agrees with the SVD of
+    ``[A - lambda I, B]`` to rounding (``~1e-16 ||[A, B]||``).
 
     Examples
     --------
