@@ -23,6 +23,7 @@ import warnings
 
 import numpy as np
 import pytest
+from oracles.compare import rel as _rel
 from oracles.factory import make_oracle
 from oracles.loop import oracle_simulate
 from vfa.sim.simulate import simulate
@@ -36,11 +37,6 @@ ARRAYS = ("t", "x", "u", "y", "z", "z_cmd", "z_cmd_raw", "params", "delta", "del
 COMMON = ("t", "x", "u", "y", "z", "params", "delta_rate", "surf")
 END_STATES = ("xc0", "x_final", "xc_final")  # snapshots use them
 TOL = 1e-9
-
-
-def _rel(a: np.ndarray, b: np.ndarray) -> float:
-    """max |a - b| relative to max |a|."""
-    return float(np.abs(a - b).max() / max(np.abs(a).max(), 1e-300))
 
 
 def _names(ra, rb) -> list[str]:

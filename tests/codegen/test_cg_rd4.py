@@ -20,6 +20,7 @@ import json
 import warnings
 
 import numpy as np
+from oracles.compare import rel as _rel
 from vfa.controller.plant_families import actuated_family
 from vfa.sim.controllers import build_controller, build_design
 from vfa.sim.plant import build_plant
@@ -48,10 +49,6 @@ output_std = 0.01
 unit = "rad"
 """
 TOL = 1e-9
-
-
-def _rel(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.abs(a - b).max() / max(np.abs(a).max(), 1e-300))
 
 
 def test_rd4_compiled_equals_python_on_a_stable_adaptive_loop(tmp_path):
