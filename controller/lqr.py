@@ -22,10 +22,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import scipy.linalg as sla
 
 from .errors import DesignError
 from .plant import Plant, as_matrix, to_jsonable
+from .riccati import care
 
 __all__ = ["weight_matrix", "lqr_gain", "kalman_gain", "LQRDesign", "design_lqr", "ltr_observer"]
 
@@ -75,7 +75,7 @@ def lqr_gain(A, B, Q, R) -> tuple[np.ndarray, np.ndarray]:
     if np.min(np.linalg.eigvalsh(Qm)) < -1e-12 * max(1.0, np.linalg.norm(Qm)):
         raise DesignError("LQR weight Q must be positive semidefinite")
     try:
-        X = sla.solve_continuous_are(A, B, Qm, Rm)
+        X = care(A, B, Qm, Rm)
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise DesignError(f"LQR Riccati equation has no stabilising solution: {exc}") from None
     K = np.linalg.solve(Rm, B.T @ X)

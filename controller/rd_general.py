@@ -90,6 +90,7 @@ from .certificates import SPRCertificate, check_spr
 from .errors import AssumptionError, DesignError
 from .lqr import lqr_gain, weight_matrix
 from .plant import Plant, to_jsonable
+from .riccati import care
 from .spr import kyp_P, lyapunov_PI, mixing_matrix, null_pair, rinv_4_21
 from .squaring_up import SquaringUp, square_up_case2
 
@@ -594,7 +595,7 @@ def certificate_P(pc: KypPieces, eps: float, QI: Any = None, A: Any = None,
         for e in range(-3, 13):
             Qd = Cr.T @ Cr + base * 10.0 ** (-e) * np.eye(k)
             try:
-                Wc = sla.solve_continuous_are(Ar, Bg, Qd, -np.eye(Bg.shape[1]))
+                Wc = care(Ar, Bg, Qd, -np.eye(Bg.shape[1]))
             except (np.linalg.LinAlgError, ValueError):
                 continue
             Wc = 0.5 * (Wc + Wc.T)
