@@ -15,7 +15,7 @@ which brings the residual back to QZ's level (n = 322 LQR: 4.0e-14 relative to t
 QZ 4.8e-14; 4.3x faster). A stable subspace of the wrong dimension (eigenvalues of ``H`` on
 the imaginary axis) means no stabilising solution: ``LinAlgError``, as scipy raises in
 those cases (checked on the rd3 certificate search). A singular ``U_11`` or a refined
-residual above :data:`RESIDUAL_RTOL` falls back to scipy.
+residual above :data:`RESIDUAL_RTOL`, or a near-singular Newton step, falls back to scipy.
 
 Examples
 --------
@@ -26,6 +26,8 @@ Examples
 """
 
 from __future__ import annotations
+
+import warnings
 
 import numpy as np
 import scipy.linalg as sla
@@ -65,7 +67,11 @@ def _schur_newton(A, B, Q, R) -> np.ndarray | None:
         return None
     X = 0.5 * (X + X.T)
     res, _ = _residual(A, G, Q, X)
-    D = sla.solve_continuous_lyapunov((A - G @ X).T, -res)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RuntimeWarning)
+        D = sla.solve_continuous_lyapunov((A - G @ X).T, -res)
+    if caught:  # near-singular Newton operator (closed-loop eigenvalues near the axis)
+        return None
     X = X + 0.5 * (D + D.T)
     _, rel = _residual(A, G, Q, X)
     if not np.all(np.isfinite(X)) or rel > RESIDUAL_RTOL:
