@@ -204,19 +204,17 @@ class EpsBound:
         return max(self.eps1, self.eps2)
 
 
-def eps_bound(Abar_R, Abar_P, Bbar, Cbar, M, N, QI,
-              lyapunov: ZeroDynamicsLyapunov | None = None,
-              PI: np.ndarray | None = None) -> EpsBound:
+def eps_bound(Abar_R, Abar_P, Bbar, Cbar, M, N, QI, PI: np.ndarray | None = None
+              ) -> EpsBound:
     """(4.22) with ``eps1`` from ``Abar_R`` (the Abar of (4.21)) and ``eps2`` from
-    ``H``, ``P_I`` built with ``Abar_P`` ((4.23)-(4.24)); ``QI`` scalar (``lyapunov``: the
-    factorised (4.24) of ``Abar_P``, ``M``, ``N`` when known; ``PI``: its solution for this
-    ``QI`` when known)."""
+    ``H``, ``P_I`` built with ``Abar_P`` ((4.23)-(4.24)); ``QI`` scalar (``PI``: the
+    solution of (4.24) for this ``QI`` when known)."""
     CB = Cbar @ Bbar
     CBi = np.linalg.inv(CB)
     CAB = Cbar @ Abar_R @ Bbar
     e1 = float(np.max(np.linalg.eigvals(-CBi @ (CAB.T + CAB) @ CBi).real))
     if PI is None:
-        PI = (lyapunov or ZeroDynamicsLyapunov.of(Abar_P, M, N)).solve(QI)
+        PI = lyapunov_PI(Abar_P, M, N, QI)
     H = h_4_23(Abar_P, Bbar, Cbar, M, N, PI)
     k = M.shape[1]
     QIm = weight_matrix(QI, k, "QI")
@@ -235,8 +233,11 @@ def qi_minimising_eps_bound(Abar_R, Abar_P, Bbar, Cbar, M, N) -> EpsBound:
     lyap = ZeroDynamicsLyapunov.of(Abar_P, M, N)
     P1 = lyap.solve(1.0)
 
+    def bound(q: float) -> EpsBound:
+        return eps_bound(Abar_R, Abar_P, Bbar, Cbar, M, N, q, PI=lyap.solve(q))
+
     def f(lq: float) -> float:
-        return eps_bound(Abar_R, Abar_P, Bbar, Cbar, M, N, float(np.exp(lq)), lyap).eps_bar
+        return bound(float(np.exp(lq))).eps_bar
 
     def f_grid(lq: float) -> float:
         q = float(np.exp(lq))
@@ -248,7 +249,7 @@ def qi_minimising_eps_bound(Abar_R, Abar_P, Bbar, Cbar, M, N) -> EpsBound:
     lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
     res = minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": 1e-6})
     q = float(np.exp(res.x)) if res.fun <= f(grid[i]) else float(np.exp(grid[i]))
-    return eps_bound(Abar_R, Abar_P, Bbar, Cbar, M, N, q, lyap)
+    return bound(q)
 
 
 def kyp_P(Bbar, Cbar, N, PI) -> np.ndarray:

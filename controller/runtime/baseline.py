@@ -45,11 +45,11 @@ def observer_rhs_4_8(M: dict, x_m, u_bl, z_cmd, e_y):
             + product(M["L"], e_y))
 
 
-def observer_linear_part(schedule: GainSchedule, sym: LawSymbols):
+def observer_linear_part(schedule: GainSchedule, M: dict, sym: LawSymbols):
     """(4.8) split for a fixed-gain law: ``(LinearPart("x_m", A_o), rest)`` with
     :math:`A_o = A - B K - L C` and the rest :math:`B_z z_{cmd} + L [y_p; w_z]` (since
     :math:`u_{bl} = -K x_m` and :math:`e_y = [y_p; w_z] - C x_m`); ``None`` for a scheduled
-    law (its ``A_o`` is not constant).
+    law (its ``A_o`` is not constant). ``M``: the law's matrices (``schedule.at(sym.sched)``).
 
     Examples
     --------
@@ -59,7 +59,8 @@ def observer_linear_part(schedule: GainSchedule, sym: LawSymbols):
     ...                 C=np.eye(2), Bz=np.array([[0.0], [-1.0]]), K=np.ones((1, 2)),
     ...                 L=np.eye(2), d=1)
     >>> sym = LawSymbols(Layout.of([("w_z", 1), ("x_m", 2)]), p=2, d=1)
-    >>> part, rest = observer_linear_part(GainSchedule.fixed(M), sym)
+    >>> S = GainSchedule.fixed(M)
+    >>> part, rest = observer_linear_part(S, S.at(sym.sched), sym)
     >>> part.A.tolist()
     [[-3.0, -1.0], [1.0, -1.0]]
     """
@@ -67,7 +68,6 @@ def observer_linear_part(schedule: GainSchedule, sym: LawSymbols):
         return None
     R = schedule.reference
     A_o = np.asarray(R.A) - np.asarray(R.B) @ np.asarray(R.K) - np.asarray(R.L) @ np.asarray(R.C)
-    M = schedule.at(sym.sched)
     rest = product(M["Bz"], sym.zcmd) + product(M["L"], ca.vertcat(sym.y_p, sym.part("w_z")))
     return LinearPart("x_m", A_o), rest
 
@@ -85,4 +85,4 @@ def baseline_law(schedule: GainSchedule, config=None, names=None) -> Law:
     rates = {"w_z": sym.z - sym.zcmd, "x_m": observer_rhs_4_8(M, x_m, u_bl, sym.zcmd, e_y)}
     return sym.law("baseline", rates, u_bl, xc0=sym.layout.pack({}, fill_zero=True),
                    scheduled=schedule.scheduled, schedule_hash=schedule.content_hash(),
-                   linear=observer_linear_part(schedule, sym), **law_names(ref, names))
+                   linear=observer_linear_part(schedule, M, sym), **law_names(ref, names))

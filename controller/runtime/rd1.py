@@ -78,6 +78,6 @@ def rd1_law(schedule: GainSchedule, config: RD1Config | None = None, names=None,
                    schedule_hash=schedule.content_hash(),
                    parameter_components=("Theta", "Lambda"),
                    adaptive_components=("Theta", "Lambda"), config=cfg,
-                   linear=observer_linear_part(schedule, sym),
+                   linear=observer_linear_part(schedule, M, sym),
                    options=config_options(cfg), **law_names(ref, names))
 

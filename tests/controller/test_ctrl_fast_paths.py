@@ -31,7 +31,8 @@ def _naive_pbh(A, B):
 def test_pbh_margins_equal_one_svd_per_eigenvalue(n, m, seed):
     rng = np.random.default_rng(seed)
     A, B = rng.normal(size=(n, n)), rng.normal(size=(n, m))
-    B[: n // 2] = 0.0 if seed % 3 == 0 else B[: n // 2]  # sometimes nearly uncontrollable
+    if seed % 3 == 0:
+        B[: n // 2] = 0.0  # some modes uncontrollable
     ref = _naive_pbh(A, B)
     got = pbh_margins(A, B)
     assert len(got) == len(ref)
@@ -152,15 +153,18 @@ def test_qi_search_with_the_linear_grid_equals_the_exact_grid(monkeypatch):
         got = fast(*a)
         lyap = ZeroDynamicsLyapunov.of(a[1], a[4], a[5])
 
+        def exact(q):
+            return spr.eps_bound(*a, q, PI=lyap.solve(q))
+
         def f(lq):
-            return spr.eps_bound(*a, float(np.exp(lq)), lyap).eps_bar
+            return exact(float(np.exp(lq))).eps_bar
         grid = np.linspace(np.log(1e-6), np.log(1e8), 57)
         vals = [f(g) for g in grid]
         i = int(np.argmin(vals))
         res = minimize_scalar(f, bounds=(grid[max(i - 1, 0)], grid[min(i + 1, 56)]),
                               method="bounded", options={"xatol": 1e-6})
         q = float(np.exp(res.x)) if res.fun <= vals[i] else float(np.exp(grid[i]))
-        seen.append((got.QI, got.eps_bar, spr.eps_bound(*a, q, lyap)))
+        seen.append((got.QI, got.eps_bar, exact(q)))
         return got
 
     monkeypatch.setattr(spr, "qi_minimising_eps_bound", both)
