@@ -258,12 +258,18 @@ CLOSED_LOOP_DRIVER_C = """\
 #define @P@_IP_ENV_LO @IP_ENV_LO@
 #define @P@_IP_ENV_HI @IP_ENV_HI@
 
+/* 1 if every v[i] is finite (isfinite() element by element): a branch-free scan of the
+ * exponent bits (all ones: inf or NaN) that gcc vectorizes - 610 doubles per rd3 step. */
+typedef char @P@_real_is_binary64[sizeof(casadi_real) == 8 ? 1 : -1];
 static int @P@_finite(const casadi_real *v, long n) {
+  const unsigned long long exponent = 0x7ff0000000000000ULL;
+  unsigned long long bad = 0, bits;
   long i;
   for (i = 0; i < n; ++i) {
-    if (!isfinite(v[i])) return 0;
+    memcpy(&bits, &v[i], sizeof bits);
+    bad |= (unsigned long long)((bits & exponent) == exponent);
   }
-  return 1;
+  return bad == 0;
 }
 
 unsigned long @P@_work_size(void) { return (unsigned long)sizeof(@P@_work); }

@@ -37,9 +37,16 @@ from pathlib import Path
 #: looped products (:mod:`vfa.controller.runtime.products`, length 82 at 700 plant states):
 #: an 82 x 82 product 3.2 -> 1.6 us, the 700-state closed loop 1.39x faster; no
 #: reassociation, so results are bitwise the same.
+#: ``-fno-semantic-interposition``: CasADi emits its helpers (``casadi_sq``, ``casadi_fmax``,
+#: ...) as external functions; with ``-fPIC`` gcc must assume a shared-library user could
+#: interpose them and calls each one (211 helper calls per rd3 closed-loop step, every
+#: vector register spilled around each) instead of inlining ``x*x``; with the flag they are
+#: inlined (62 remain as direct libm ``fmax``/``fmin`` calls): the fig6-1b loops 11-21 %
+#: faster (rd3 6.63 -> 5.92 us per step), bitwise the same results.
 CFLAGS: tuple[str, ...] = (
     "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Wno-unused-parameter", "-Werror",
-    "-O2", "-fvect-cost-model=dynamic", "-fPIC", "-fno-math-errno", "-ffp-contract=off",
+    "-O2", "-fvect-cost-model=dynamic", "-fPIC", "-fno-semantic-interposition",
+    "-fno-math-errno", "-ffp-contract=off",
 )
 #: ``-march`` level added to simulation builds when the running CPU has all of its features
 #: (measured on Zen 3: the rd3 closed-loop step 28 % faster, bitwise the same results, since

@@ -8,11 +8,11 @@ calls of one closed-loop RK4 step and the achieved arithmetic rate, the scalar-F
 that step (``flops / (4 flop/cycle x clock)``: two FMA pipes, every mul+add pair fused; the
 clock is /proc/cpuinfo's, no boost) and the measured time over it; the 600 s fig6-1b rd3
 run in C. Start-up of ``vfa sim fig6-1b --controller rd3 --backend compiled --t-final 1``
-(wall time of the whole command, best of 3) with the interpreter's own start-up and the
-import of numpy + scipy.linalg + casadi, and of python-control, measured in the same run
-as baselines; the whole 600 s command. :mod:`.peers`: CasADi, scipy and CVODES on the same
-fig6-1b rd3 loop, cost ratio and trajectory error against ours. Speed is reported, never
-asserted.
+(wall time of the whole command, best of 3, bytecode caching on) with the interpreter's own
+start-up and the import of numpy + scipy.linalg + casadi, and of python-control, measured
+in the same run as baselines; the whole 600 s command. :mod:`.peers`: CasADi, scipy and
+CVODES on the same fig6-1b rd3 loop, cost ratio and trajectory error against ours. Speed
+is reported, never asserted.
 
 Examples
 --------
@@ -23,6 +23,7 @@ Examples
 from __future__ import annotations
 
 import collections
+import os
 import subprocess
 import sys
 import tempfile
@@ -72,10 +73,13 @@ def op_mix(f) -> dict[str, int]:
 
 
 def _wall(cmd: list[str], repeat: int = 3) -> float:
+    # as on a user's machine: bytecode cached (a sandbox may set PYTHONDONTWRITEBYTECODE,
+    # which recompiles every vfa module on every start, +0.2 s)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     best = np.inf
     for _ in range(repeat):
         t0 = time.perf_counter()
-        res = subprocess.run(cmd, capture_output=True, text=True)
+        res = subprocess.run(cmd, capture_output=True, text=True, env=env)
         t = time.perf_counter() - t0
         if res.returncode != 0:
             raise RuntimeError(f"{' '.join(cmd)} failed: {res.stderr.strip()[-200:]}")
@@ -156,7 +160,8 @@ def run(kinds=KINDS, scenario: str = "fig6-1b", build_dir=None) -> list[tuple[st
             rows.append((f"{kind}: (the compiled run left the envelope at "
                          f"{res_c.t_diverged} s)", res_c.t_diverged, "s"))
         if kind == "rd3":
-            cpu600, r600 = _cpu(sc, law, plant, backend="compiled", build_dir=build_dir)
+            cpu600, r600 = _cpu(sc, law, plant, backend="compiled", t_final=600.0,
+                                build_dir=build_dir)
             label = "rd3: 600 s fig6-1b CPU time (C, one core)"
             if r600.diverged:
                 label += f" [diverged at {r600.t_diverged} s]"

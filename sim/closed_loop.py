@@ -36,6 +36,7 @@ from vfa.model.integrate import LinearGroup, etdrk4
 from vfa.model.layout import Layout
 from vfa.model.sxlock import sx_locked
 
+from . import step_cache
 from .plant import PlantModel
 
 __all__ = ["ClosedLoop", "closed_loop", "AlgebraicLoopError"]
@@ -121,14 +122,16 @@ _CACHE_SIZE = 16
 
 
 @sx_locked
-def closed_loop(pm: PlantModel, law: Law) -> ClosedLoop:
+def closed_loop(pm: PlantModel, law: Law, cache_dir=None) -> ClosedLoop:
     """The closed loop of plant structure ``pm`` and ``law`` (module docstring); built once
-    per process for each plant structure and law content."""
+    per process for each plant structure and law content. With ``cache_dir`` (the compiled
+    backend passes its build directory) the integration step is read from, or written to,
+    the disk cache of :mod:`vfa.sim.step_cache` (the same Function, without building it)."""
     _check_names(pm, law)
     key = (pm, law.digest, law.feedthrough)
     cl = _CACHE.get(key)
     if cl is None:
-        cl = _CACHE[key] = _assemble(pm, law)
+        cl = _CACHE[key] = _assemble(pm, law, cache_dir)
         while len(_CACHE) > _CACHE_SIZE:
             _CACHE.popitem(last=False)
     else:
@@ -139,7 +142,7 @@ def closed_loop(pm: PlantModel, law: Law) -> ClosedLoop:
     return cl
 
 
-def _assemble(pm: PlantModel, law: Law) -> ClosedLoop:
+def _assemble(pm: PlantModel, law: Law, cache_dir=None) -> ClosedLoop:
     """Build the Functions of the closed loop."""
     X_lay = Layout.of([*pm.state_layout.blocks, ("xc", law.n_xc)])
     X = ca.SX.sym("X", X_lay.size)
@@ -159,8 +162,21 @@ def _assemble(pm: PlantModel, law: Law) -> ClosedLoop:
                                   sig["surf"], sig["sched"], env_expr)], ["X", "r", "n", "p"],
                       ["sig"])
     env = ca.Function("cl_env", [X, p], [env_expr], ["X", "p"], ["env"])
-    return ClosedLoop(plant=pm, law=law, rhs=rhs, step=_step(rhs, law, X_lay), log=log,
-                      env=env, state_layout=X_lay, log_layout=log_lay)
+    return ClosedLoop(plant=pm, law=law, rhs=rhs, step=_cached_step(rhs, law, X_lay, cache_dir),
+                      log=log, env=env, state_layout=X_lay, log_layout=log_lay)
+
+
+def _cached_step(rhs: ca.Function, law: Law, X_lay: Layout, cache_dir) -> ca.Function:
+    """:func:`_step`, through the disk cache when ``cache_dir`` is given."""
+    if cache_dir is None:
+        return _step(rhs, law, X_lay)
+    key = step_cache.step_key(rhs, law.sample, [g.to_json() for g in law.exponential],
+                              {"X": X_lay.to_json(), "xc": law.layout.to_json()})
+    step = step_cache.load(cache_dir, key)
+    if step is None:
+        step = _step(rhs, law, X_lay)
+        step_cache.store(cache_dir, key, step)
+    return step
 
 
 def _step(rhs: ca.Function, law: Law, X_lay: Layout) -> ca.Function:

@@ -203,7 +203,7 @@ def run_codegen(args: argparse.Namespace) -> int:
     built, laws = {}, {}
     for kind in kinds:
         law = build_controller(sc, kind, tables=args.tables)
-        lib = loop_library(closed_loop(plant.model, law), out, force=args.force)
+        lib = loop_library(closed_loop(plant.model, law, cache_dir=out), out, force=args.force)
         built[kind], laws[kind] = lib, law
         m = lib.manifest
         print(f"codegen {kind}: {lib.directory} (n_xc = {m['controller_sizes']['NXC']}, "

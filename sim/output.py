@@ -5,6 +5,9 @@ failing command leaves no partial output. ``meta`` carries the scenario configur
 seed, the code version (``vfa`` version and ``git describe``), the sha256 of the trajectory
 arrays and the content hash (sha256 of the canonical JSON of the payload, i.e. everything
 but ``meta``; timing fields are excluded from the hash so identical runs hash identically).
+``trajectory.npz`` is stored uncompressed (``np.savez``): deflating the logged doubles saves
+~22 % of the file and cost 2.1 s of the 9.4 s default fig6-1b rd3 command (12 ms stored;
+issue 17).
 
 Examples
 --------
@@ -96,6 +99,11 @@ def atomic_write(path: Path, write) -> None:
         raise
 
 
+def _save_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    with open(path, "wb") as fh:
+        np.savez(fh, **arrays)
+
+
 def write_run(res: SimResult, metrics: dict[str, Any], out_dir: Path,
               extra_meta: dict[str, Any] | None = None) -> dict[str, Path]:
     """Write ``metrics.json`` and ``trajectory.npz`` into ``out_dir``; returns the paths."""
@@ -106,6 +114,6 @@ def write_run(res: SimResult, metrics: dict[str, Any], out_dir: Path,
     doc = dict(payload)
     doc["meta"] = to_jsonable(make_meta(res, payload, arrays, extra_meta))
     mpath, tpath = out_dir / "metrics.json", out_dir / "trajectory.npz"
-    atomic_write(tpath, lambda p: np.savez_compressed(open(p, "wb"), **arrays))
+    atomic_write(tpath, lambda p: _save_npz(p, arrays))
     atomic_write(mpath, lambda p: p.write_text(json.dumps(doc, indent=2, sort_keys=True)))
     return {"metrics": mpath, "trajectory": tpath}

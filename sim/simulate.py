@@ -36,7 +36,7 @@ import numpy as np
 from vfa.model.fastcall import FastFunction
 
 from .closed_loop import ClosedLoop, closed_loop
-from .compiled import run_compiled_loop
+from .compiled import DEFAULT_BUILD_DIR, run_compiled_loop
 from .plant import SimPlant, build_plant
 from .run_inputs import RunInputs, RunOutput, run_inputs
 from .scenario import Scenario, ScenarioError
@@ -174,7 +174,8 @@ def simulate(scenario: Scenario, law: Any, *, backend: str = "python",
     if check_dt:
         check_step_size(sc, law, p, hint="use dt <= {dt_ok} s (simulate(..., dt=...)) or "
                         "check_dt=False")
-    cl = closed_loop(p.model, law)
+    build_dir = (build_dir or DEFAULT_BUILD_DIR) if backend == "compiled" else None
+    cl = closed_loop(p.model, law, cache_dir=build_dir)
     inputs = run_inputs(sc, p, law, x0)
     if backend == "compiled":
         out = run_compiled_loop(cl, inputs, build_dir)

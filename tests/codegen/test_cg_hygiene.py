@@ -87,6 +87,25 @@ def test_cg_closed_loop_rejects_nonfinite(libraries):
         loop.run(x0, p, r, noise, float("nan"), n, 1)
 
 
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_cg_closed_loop_finite_scan_every_position(libraries, bad):
+    """The driver's branch-free (vectorized) finiteness scan finds a non-finite value at any
+    position of x0 (vector body, remainder, first, last) and lets every finite double through
+    (largest, smallest subnormal, negative zero)."""
+    lib = libraries["rd3"]
+    loop = CompiledClosedLoop(lib.shared, lib.closed_loop_prefix)
+    r, noise = np.zeros((1, loop.nr)), np.zeros((1, loop.nn))
+    p = np.zeros(loop.np)
+    for i in sorted({0, 1, 3, 4, loop.nx // 2, loop.nx - 2, loop.nx - 1}):
+        x0 = np.zeros(loop.nx)
+        x0[i] = bad
+        with pytest.raises(CompiledError, match="NONFINITE_INPUT"):
+            loop.run(x0, p, r, noise, 0.005, 0, 1)
+    for v in (np.finfo(float).max, -np.finfo(float).max, 5e-324, -0.0):
+        out = loop.run(np.full(loop.nx, v), p, r, noise, 0.005, 0, 1)
+        assert out["n_logged"] == 1
+
+
 def test_cg_hygiene_check_detects_violations(tmp_path):
     """The nm/size checks do flag a static counter and an allocator call."""
     src = tmp_path / "bad.c"

@@ -1,0 +1,97 @@
+"""The disk cache of the closed loop's step (``vfa.sim.step_cache``): a cached step is the
+built step (same serialized text, so the same numbers and the same compiled-library key),
+an entry that does not verify is rebuilt, and the key follows every input it hashes."""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+
+import numpy as np
+import pytest
+from vfa.sim import closed_loop as cl_mod
+from vfa.sim import step_cache
+from vfa.sim.closed_loop import closed_loop
+from vfa.sim.controllers import build_controller
+from vfa.sim.plant import build_plant
+from vfa.sim.scenario import load_scenario
+
+
+@pytest.fixture(scope="module")
+def rd3():
+    sc = load_scenario("fig6-1b")
+    return sc, build_plant(sc), build_controller(sc, "rd3")
+
+
+@pytest.fixture
+def counted_builds(monkeypatch):
+    """Empty in-process cache; counts the step builds."""
+    monkeypatch.setattr(cl_mod, "_CACHE", OrderedDict())
+    built, real = [], cl_mod._step
+
+    def step(*a):
+        built.append(1)
+        return real(*a)
+
+    monkeypatch.setattr(cl_mod, "_step", step)
+    return built
+
+
+def _fresh(plant, law, cache_dir=None):
+    cl_mod._CACHE.clear()
+    return closed_loop(plant.model, law, cache_dir=cache_dir)
+
+
+def test_cached_step_is_the_built_step(rd3, tmp_path, counted_builds):
+    _, plant, law = rd3
+    plain = _fresh(plant, law)
+    first = _fresh(plant, law, tmp_path)
+    assert len(counted_builds) == 2
+    assert len(list((tmp_path / step_cache.SUBDIR).glob("*.casadi"))) == 1
+    second = _fresh(plant, law, tmp_path)
+    assert len(counted_builds) == 2, "the step was built again despite the cache entry"
+    assert second.step.serialize() == first.step.serialize() == plain.step.serialize()
+    assert second.digests == plain.digests  # the compiled library's key
+    rng = np.random.default_rng(0)
+    args = [rng.normal(size=plain.step.size1_in(i)) * 1e-2 for i in range(6)] + [0.005]
+    for a, b in zip(plain.step(*args), second.step(*args), strict=True):
+        assert np.array_equal(np.asarray(a), np.asarray(b))
+
+
+@pytest.mark.parametrize("damage", ["body", "digest", "truncate"])
+def test_an_entry_that_does_not_verify_is_rebuilt(rd3, tmp_path, counted_builds, damage):
+    _, plant, law = rd3
+    good = _fresh(plant, law, tmp_path)
+    (entry,) = (tmp_path / step_cache.SUBDIR).glob("*.casadi")
+    text = entry.read_text()
+    digest, body = text.split("\n", 1)
+    entry.write_text({"body": digest + "\n" + body.replace("a", "b", 1),
+                      "digest": "0" * 64 + "\n" + body,
+                      "truncate": text[: len(text) // 2]}[damage])
+    again = _fresh(plant, law, tmp_path)
+    assert len(counted_builds) == 2
+    assert again.step.serialize() == good.step.serialize()
+    assert step_cache.load(tmp_path, entry.stem) is not None  # rewritten
+
+
+def test_key_follows_its_inputs(rd3, monkeypatch):
+    sc, plant, law = rd3
+    cl = closed_loop(plant.model, law)
+    groups = [g.to_json() for g in law.exponential]
+    lay = {"X": cl.state_layout.to_json(), "xc": law.layout.to_json()}
+    key = step_cache.step_key(cl.rhs, law.sample, groups, lay)
+    assert key == step_cache.step_key(cl.rhs, law.sample, groups, lay)
+    other = closed_loop(plant.model, build_controller(sc, "rd3", sigma=0.01))
+    assert step_cache.step_key(other.rhs, law.sample, groups, lay) != key
+    assert step_cache.step_key(cl.rhs, None, groups, lay) != key
+    assert step_cache.step_key(cl.rhs, law.sample, groups[:-1], lay) != key
+    assert step_cache.step_key(cl.rhs, law.sample, groups, {**lay, "xc": []}) != key
+    real = step_cache._source_texts
+    monkeypatch.setattr(step_cache, "_source_texts",
+                        lambda: [*real(), ("vfa.model:integrate.py", b"# edited")])
+    assert step_cache.step_key(cl.rhs, law.sample, groups, lay) != key
+
+
+def test_sources_cover_the_step_builders():
+    names = {n for n, _ in step_cache._source_texts()}
+    assert {"vfa.sim.closed_loop:closed_loop.py", "vfa.model:integrate.py",
+            "vfa.model:phi_functions.py", "vfa.model:layout.py"} <= names
