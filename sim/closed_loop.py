@@ -137,8 +137,12 @@ def closed_loop(pm: PlantModel, law: Law, cache_dir=None) -> ClosedLoop:
     else:
         _CACHE.move_to_end(key)
         if cl.law is not law:  # same equations, this law's names, xc0 and parameters
+            base = cl
             cl = ClosedLoop(plant=pm, law=law, rhs=cl.rhs, step=cl.step, log=cl.log,
                             env=cl.env, state_layout=cl.state_layout, log_layout=cl.log_layout)
+            # the same Functions: their digests (2.9 MB serialized for rd3, 40 ms, the
+            # library key) computed once, not once per campaign run
+            cl.__dict__["digests"] = base.digests
     return cl
 
 

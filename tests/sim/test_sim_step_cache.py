@@ -1,9 +1,12 @@
 """The disk cache of the closed loop's step (``vfa.sim.step_cache``): a cached step is the
 built step (same serialized text, so the same numbers and the same compiled-library key),
-an entry that does not verify is rebuilt, and the key follows every input it hashes."""
+an entry that does not verify is rebuilt, and the key follows every input it hashes. And
+the in-process reuse of a closed loop for another law object with the same equations (a
+campaign run) reuses the Functions' digests instead of serializing them again."""
 
 from __future__ import annotations
 
+import hashlib
 from collections import OrderedDict
 
 import numpy as np
@@ -95,3 +98,16 @@ def test_sources_cover_the_step_builders():
     names = {n for n, _ in step_cache._source_texts()}
     assert {"vfa.sim.closed_loop:closed_loop.py", "vfa.model:integrate.py",
             "vfa.model:phi_functions.py", "vfa.model:layout.py"} <= names
+
+
+def test_reused_loop_reuses_the_digests(rd3, monkeypatch):
+    sc, plant, _ = rd3
+    monkeypatch.setattr(cl_mod, "_CACHE", OrderedDict())
+    first = closed_loop(plant.model, build_controller(sc, "rd3"))
+    law2 = build_controller(sc, "rd3")  # another object, the same equations
+    second = closed_loop(plant.model, law2)
+    third = closed_loop(plant.model, build_controller(sc, "rd3"))
+    assert second.law is law2 and second.step is first.step
+    assert second.digests is third.digests  # computed once
+    assert second.digests == {k: hashlib.sha256(getattr(second, k).serialize().encode())
+                              .hexdigest() for k in ("step", "rhs", "log", "env")}
