@@ -28,6 +28,7 @@ import hashlib
 from collections import OrderedDict
 from dataclasses import dataclass
 from functools import cached_property
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -122,7 +123,7 @@ _CACHE_SIZE = 16
 
 
 @sx_locked
-def closed_loop(pm: PlantModel, law: Law, cache_dir=None) -> ClosedLoop:
+def closed_loop(pm: PlantModel, law: Law, cache_dir: str | Path | None = None) -> ClosedLoop:
     """The closed loop of plant structure ``pm`` and ``law`` (module docstring); built once
     per process for each plant structure and law content. With ``cache_dir`` (the compiled
     backend passes its build directory) the integration step is read from, or written to,
@@ -146,7 +147,7 @@ def closed_loop(pm: PlantModel, law: Law, cache_dir=None) -> ClosedLoop:
     return cl
 
 
-def _assemble(pm: PlantModel, law: Law, cache_dir=None) -> ClosedLoop:
+def _assemble(pm: PlantModel, law: Law, cache_dir: str | Path | None = None) -> ClosedLoop:
     """Build the Functions of the closed loop."""
     X_lay = Layout.of([*pm.state_layout.blocks, ("xc", law.n_xc)])
     X = ca.SX.sym("X", X_lay.size)
@@ -170,7 +171,8 @@ def _assemble(pm: PlantModel, law: Law, cache_dir=None) -> ClosedLoop:
                       log=log, env=env, state_layout=X_lay, log_layout=log_lay)
 
 
-def _cached_step(rhs: ca.Function, law: Law, X_lay: Layout, cache_dir) -> ca.Function:
+def _cached_step(rhs: ca.Function, law: Law, X_lay: Layout,
+                 cache_dir: str | Path | None) -> ca.Function:
     """:func:`_step`, through the disk cache when ``cache_dir`` is given."""
     if cache_dir is None:
         return _step(rhs, law, X_lay)

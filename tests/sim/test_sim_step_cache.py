@@ -111,3 +111,10 @@ def test_reused_loop_reuses_the_digests(rd3, monkeypatch):
     assert second.digests is third.digests  # computed once
     assert second.digests == {k: hashlib.sha256(getattr(second, k).serialize().encode())
                               .hexdigest() for k in ("step", "rhs", "log", "env")}
+
+
+def test_docstring_example():
+    import doctest
+
+    result = doctest.testmod(step_cache, optionflags=doctest.ELLIPSIS)
+    assert result.failed == 0 and result.attempted > 0
