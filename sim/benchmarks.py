@@ -96,6 +96,7 @@ def startup_rows() -> list[tuple[str, float, str]]:
         args = ["sim", "fig6-1b", "--controller", "rd3", "--backend", "compiled", "--out", td]
         t_interp = _wall([py, "-c", "pass"])
         t_base = _wall([py, "-c", "import numpy, scipy.linalg, casadi"])
+        t_need = _wall([py, "-c", "import numpy, scipy.linalg, scipy.optimize, casadi"])
         t_ctrl = _wall([py, "-c", "import control"])
         t_help = _wall([*vfa, "--help"])
         t1 = _wall([*vfa, *args, "--t-final", "1"])
@@ -103,6 +104,8 @@ def startup_rows() -> list[tuple[str, float, str]]:
     return [
         ("start-up: python -c pass", t_interp, "s"),
         ("start-up: import numpy, scipy.linalg, casadi", t_base, "s"),
+        ("start-up: + scipy.optimize (margins, SPR searches): what vfa sim imports", t_need,
+         "s"),
         ("start-up: import control (python-control; pulls scipy.signal, matplotlib)",
          t_ctrl, "s"),
         ("start-up: vfa --help (every command module imported)", t_help, "s"),
