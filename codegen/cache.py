@@ -35,12 +35,13 @@ from . import toolchain
 SOURCE_PACKAGES: tuple[str, ...] = ("vfa.codegen",)
 
 
-def source_hash() -> str:
-    """sha256 over the ``*.py`` sources of :data:`SOURCE_PACKAGES` (sorted by name)."""
+def source_hash(packages: tuple[str, ...] = SOURCE_PACKAGES) -> str:
+    """sha256 over the ``*.py`` sources (top level) of ``packages`` (default
+    :data:`SOURCE_PACKAGES`), sorted by name."""
     import importlib
 
     digest = {}
-    for pkg in SOURCE_PACKAGES:
+    for pkg in packages:
         base = Path(importlib.import_module(pkg).__file__).resolve().parent
         for f in sorted(base.glob("*.py")):
             digest[f"{pkg}/{f.name}"] = f.read_text()

@@ -9,8 +9,9 @@ that step (``flops / (4 flop/cycle x clock)``: two FMA pipes, every mul+add pair
 clock is /proc/cpuinfo's, no boost) and the measured time over it; the 600 s fig6-1b rd3
 run in C. Start-up of ``vfa sim fig6-1b --controller rd3 --backend compiled --t-final 1``
 (wall time of the whole command, best of 3, bytecode caching on) with the interpreter's own
-start-up and the import of numpy + scipy.linalg + casadi, and of python-control, measured
-in the same run as baselines; the whole 600 s command. :mod:`.peers`: CasADi, scipy and
+start-up and the import of numpy + scipy.linalg + casadi (+ scipy.optimize: all that
+``vfa sim`` imports from outside), and of python-control, measured in the same run as
+baselines; the whole 600 s command. :mod:`.peers`: CasADi, scipy and
 CVODES on the same fig6-1b rd3 loop, cost ratio and trajectory error against ours. Speed
 is reported, never asserted.
 

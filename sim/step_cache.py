@@ -7,10 +7,12 @@ common-subexpression elimination) takes 0.62 s of the 2.0 s of ``vfa sim fig6-1b
 text (so the compiled library's key, computed from that text, is unchanged). The step is a
 pure function of what the key hashes: the serialized closed-loop right-hand side, the law's
 ``sample`` Function, its exponential groups and state layout, the closed-loop state layout,
-the source text of the modules that build the step (``vfa.sim.closed_loop`` and every module
-of ``vfa.model``), and the CasADi and numpy versions. Entries are written atomically; an
-entry that does not deserialize, or whose text does not hash to its recorded digest, is
-rebuilt, never used.
+the source text of the packages that build the step (:data:`SOURCE_PACKAGES`: ``vfa.sim``
+holds ``closed_loop.py``, ``vfa.model`` the integrators, phi functions and layouts; the
+codegen cache's :func:`~vfa.codegen.cache.source_hash`), and the CasADi and numpy versions.
+An entry is a JSON file with the serialized text and its content hash in ``meta``
+(:mod:`vfa.model.provenance`, written atomically); one that does not parse, verify or
+deserialize is rebuilt, never used.
 
 Examples
 --------
@@ -25,31 +27,29 @@ Examples
 from __future__ import annotations
 
 import hashlib
-import importlib
 import json
 import os
-import tempfile
-from collections.abc import Iterable
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
+from vfa.codegen.cache import source_hash
+from vfa.model.provenance import (
+    ProvenanceError,
+    content_hash,
+    read_json,
+    verify_content_hash,
+    write_json_atomic,
+)
 
-__all__ = ["step_key", "load", "store", "SOURCE_MODULES", "SUBDIR"]
+__all__ = ["step_key", "load", "store", "SOURCE_PACKAGES", "SUBDIR"]
 
-#: Modules whose source text determines the step (``vfa.model`` as a whole: the integrators,
-#: phi functions and layouts live there).
-SOURCE_MODULES: tuple[str, ...] = ("vfa.sim.closed_loop", "vfa.model")
+#: Packages whose source text determines the step.
+SOURCE_PACKAGES: tuple[str, ...] = ("vfa.sim", "vfa.model")
 #: Folder of the entries inside the cache directory.
 SUBDIR = "closed-loop-steps"
-
-
-def _source_texts() -> Iterable[tuple[str, bytes]]:
-    for name in SOURCE_MODULES:
-        path = Path(importlib.import_module(name).__file__).resolve()
-        files = sorted(path.parent.rglob("*.py")) if path.name == "__init__.py" else [path]
-        for f in files:
-            yield f"{name}:{f.relative_to(path.parent)}", f.read_bytes()
+#: What an entry is called in error messages.
+_WHAT = "closed-loop step cache entry"
 
 
 def step_key(rhs: ca.Function, sample: ca.Function | None, exponential: list[dict],
@@ -58,43 +58,30 @@ def step_key(rhs: ca.Function, sample: ca.Function | None, exponential: list[dic
     h = hashlib.sha256()
     for part in (rhs.serialize(), "" if sample is None else sample.serialize(),
                  json.dumps(exponential, sort_keys=True), json.dumps(layouts, sort_keys=True),
-                 ca.__version__, np.__version__):
+                 ca.__version__, np.__version__, source_hash(SOURCE_PACKAGES)):
         h.update(part.encode())
         h.update(b"\0")
-    for name, text in _source_texts():
-        h.update(name.encode())
-        h.update(hashlib.sha256(text).digest())
     return h.hexdigest()
 
 
 def _path(cache_dir: str | os.PathLike, key: str) -> Path:
-    return Path(cache_dir) / SUBDIR / f"{key}.casadi"
+    return Path(cache_dir) / SUBDIR / f"{key}.json"
 
 
 def load(cache_dir: str | os.PathLike, key: str) -> ca.Function | None:
     """The cached Function of ``key``, or None (absent, unreadable or not verifying)."""
+    path = _path(cache_dir, key)
     try:
-        digest, text = _path(cache_dir, key).read_text().split("\n", 1)
-    except (OSError, ValueError):
-        return None
-    if hashlib.sha256(text.encode()).hexdigest() != digest:
-        return None
-    try:
+        doc = read_json(path, _WHAT)
+        text = doc["function"]
+        verify_content_hash(doc.get("meta"), text, path, _WHAT)
         return ca.Function.deserialize(text)
-    except RuntimeError:
+    except (ProvenanceError, KeyError, TypeError, AttributeError, RuntimeError):
         return None
 
 
 def store(cache_dir: str | os.PathLike, key: str, f: ca.Function) -> None:
-    """Write ``f`` under ``key`` (first line: sha256 of the serialized text), atomically."""
-    path = _path(cache_dir, key)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    """Write ``f`` under ``key`` (the serialized text and its content hash), atomically."""
     text = f.serialize()
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{key[:12]}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(hashlib.sha256(text.encode()).hexdigest() + "\n" + text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_json_atomic(_path(cache_dir, key),
+                      {"meta": {"content_hash": content_hash(text)}, "function": text})

@@ -7,6 +7,7 @@ campaign run) reuses the Functions' digests instead of serializing them again.""
 from __future__ import annotations
 
 import hashlib
+import json
 from collections import OrderedDict
 
 import numpy as np
@@ -49,7 +50,7 @@ def test_cached_step_is_the_built_step(rd3, tmp_path, counted_builds):
     plain = _fresh(plant, law)
     first = _fresh(plant, law, tmp_path)
     assert len(counted_builds) == 2
-    assert len(list((tmp_path / step_cache.SUBDIR).glob("*.casadi"))) == 1
+    assert len(list((tmp_path / step_cache.SUBDIR).glob("*.json"))) == 1
     second = _fresh(plant, law, tmp_path)
     assert len(counted_builds) == 2, "the step was built again despite the cache entry"
     assert second.step.serialize() == first.step.serialize() == plain.step.serialize()
@@ -64,12 +65,14 @@ def test_cached_step_is_the_built_step(rd3, tmp_path, counted_builds):
 def test_an_entry_that_does_not_verify_is_rebuilt(rd3, tmp_path, counted_builds, damage):
     _, plant, law = rd3
     good = _fresh(plant, law, tmp_path)
-    (entry,) = (tmp_path / step_cache.SUBDIR).glob("*.casadi")
+    (entry,) = (tmp_path / step_cache.SUBDIR).glob("*.json")
     text = entry.read_text()
-    digest, body = text.split("\n", 1)
-    entry.write_text({"body": digest + "\n" + body.replace("a", "b", 1),
-                      "digest": "0" * 64 + "\n" + body,
-                      "truncate": text[: len(text) // 2]}[damage])
+    doc = json.loads(text)
+    if damage == "body":  # still a valid serialization alphabet, no longer the hashed text
+        doc["function"] = doc["function"].replace("a", "b", 1)
+    elif damage == "digest":
+        doc["meta"]["content_hash"] = "sha256:" + "0" * 64
+    entry.write_text(text[: len(text) // 2] if damage == "truncate" else json.dumps(doc))
     again = _fresh(plant, law, tmp_path)
     assert len(counted_builds) == 2
     assert again.step.serialize() == good.step.serialize()
@@ -88,16 +91,18 @@ def test_key_follows_its_inputs(rd3, monkeypatch):
     assert step_cache.step_key(cl.rhs, None, groups, lay) != key
     assert step_cache.step_key(cl.rhs, law.sample, groups[:-1], lay) != key
     assert step_cache.step_key(cl.rhs, law.sample, groups, {**lay, "xc": []}) != key
-    real = step_cache._source_texts
-    monkeypatch.setattr(step_cache, "_source_texts",
-                        lambda: [*real(), ("vfa.model:integrate.py", b"# edited")])
+    monkeypatch.setattr(step_cache, "source_hash", lambda pkgs: "sha256:edited")
     assert step_cache.step_key(cl.rhs, law.sample, groups, lay) != key
 
 
 def test_sources_cover_the_step_builders():
-    names = {n for n, _ in step_cache._source_texts()}
-    assert {"vfa.sim.closed_loop:closed_loop.py", "vfa.model:integrate.py",
-            "vfa.model:phi_functions.py", "vfa.model:layout.py"} <= names
+    """The modules that turn (rhs, law parts) into the step sit at the top level of the
+    hashed packages (``source_hash`` reads each package's top-level ``*.py``)."""
+    from vfa.model import integrate, layout, phi_functions
+
+    for mod in (cl_mod, integrate, phi_functions, layout):
+        pkg, _, name = mod.__name__.rpartition(".")
+        assert pkg in step_cache.SOURCE_PACKAGES and "." not in name
 
 
 def test_reused_loop_reuses_the_digests(rd3, monkeypatch):
