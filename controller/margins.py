@@ -28,12 +28,12 @@ Examples
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
 from typing import Any
 
 import numpy as np
 from scipy.linalg import lapack, rsf2csf, schur, solve_triangular
 from scipy.optimize import brentq, minimize_scalar
+from vfa.model.lazy import lazy_property
 
 from .plant import from_jsonable_float, to_jsonable
 
@@ -269,7 +269,7 @@ class LoopGain:
     C: np.ndarray
     D: np.ndarray
 
-    @cached_property
+    @lazy_property
     def factors(self) -> SchurCascade:
         """The Schur factorisation behind :meth:`freqresp` (computed once per loop)."""
         return SchurCascade.of(self.A)
@@ -289,7 +289,7 @@ class LoopGain:
         G = self.factors.transfer(self.B, self.C, 1j * omega, refine=refine)
         return G + self.D[None]
 
-    @cached_property
+    @lazy_property
     def modal(self) -> ModalResponse | None:
         """The modal form behind the search grids (:func:`_grid_response`), or None when
         ``A`` is not well enough diagonalisable (:data:`MODAL_MAX_COND`)."""
@@ -298,7 +298,7 @@ class LoopGain:
         with np.errstate(all="ignore"):
             return ModalResponse.of(self.A, self.B, self.C)
 
-    @cached_property
+    @lazy_property
     def _poles(self) -> np.ndarray:
         out = np.linalg.eigvals(self.A) if self.A.size else np.zeros(0, complex)
         out.setflags(write=False)

@@ -21,10 +21,11 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
-from functools import cached_property
 
 import casadi as ca
 import numpy as np
+
+from .lazy import lazy_property
 
 __all__ = ["Layout"]
 
@@ -56,7 +57,7 @@ class Layout:
         return Layout(tuple(blocks))
 
     # -- geometry ---------------------------------------------------------------------
-    @cached_property
+    @lazy_property
     def _slices(self) -> dict[str, slice]:
         out, pos = {}, 0
         for n, s in self.blocks:

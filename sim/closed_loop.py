@@ -27,7 +27,6 @@ from __future__ import annotations
 import hashlib
 from collections import OrderedDict
 from dataclasses import dataclass
-from functools import cached_property
 from pathlib import Path
 
 import casadi as ca
@@ -35,6 +34,7 @@ import numpy as np
 from vfa.controller.runtime import Law
 from vfa.model.integrate import LinearGroup, etdrk4
 from vfa.model.layout import Layout
+from vfa.model.lazy import lazy_property
 from vfa.model.sxlock import sx_locked
 
 from . import step_cache
@@ -67,7 +67,7 @@ class ClosedLoop:
                 "n": pm.noise_layout.to_json(), "p": pm.param_layout.to_json(),
                 "log": self.log_layout.to_json(), "xc": self.law.layout.to_json()}
 
-    @cached_property
+    @lazy_property
     @sx_locked
     def digests(self) -> dict[str, str]:
         """sha256 of each serialized Function (the compiled library's cache key)."""

@@ -46,7 +46,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from functools import cache, cached_property
+from functools import cache
 from typing import Any
 
 import casadi as ca
@@ -64,6 +64,7 @@ from vfa.model import (
     trim,
 )
 from vfa.model.layout import Layout
+from vfa.model.lazy import lazy_property
 from vfa.model.sxlock import sx_locked
 
 from .actuators import actuator_model, actuator_parameters
@@ -127,7 +128,7 @@ class PlantModel:
         """Signals held over each step (white noise)."""
         return Layout.of([("noise_in", self.m), ("noise_out", len(self.y_names))])
 
-    @cached_property
+    @lazy_property
     def param_layout(self) -> Layout:
         """Run parameters: the plant's, the uncertainty, the actuators, the envelope."""
         k = len(self.envelope.names)
@@ -512,7 +513,7 @@ class SimPlant:
         return float(self.g(self.x0, np.zeros(self.n_d))[3])
 
     # -- numeric functions of the one symbolic definition -----------------------------------
-    @cached_property
+    @lazy_property
     @sx_locked
     def _functions(self):
         pm = self.model

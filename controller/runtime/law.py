@@ -65,13 +65,13 @@ import json
 import threading
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from functools import cached_property
 from typing import Any
 
 import casadi as ca
 import numpy as np
 from vfa.model.fastcall import FastFunction
 from vfa.model.layout import Layout
+from vfa.model.lazy import lazy_property
 from vfa.model.sxlock import SX_LOCK
 
 __all__ = ["Law", "LawSymbols", "ExponentialGroup", "LinearPart", "RHS_INPUTS", "RHS_OUTPUTS"]
@@ -310,7 +310,7 @@ class Law:
         """Controller state dimension (integrators of the flight computer)."""
         return self.layout.size
 
-    @cached_property
+    @lazy_property
     def digest(self) -> str:
         """sha256 of the serialized ``rhs``, ``sample`` and exponential groups (identifies
         the law's equations, gains and step)."""

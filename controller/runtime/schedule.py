@@ -31,11 +31,11 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from functools import cached_property
 from typing import Any
 
 import casadi as ca
 import numpy as np
+from vfa.model.lazy import lazy_property
 from vfa.model.provenance import content_hash
 
 from .gains import LAW_ARRAYS, LawMatrices, law_matrices_from_dict, law_matrices_from_record
@@ -189,7 +189,7 @@ class GainSchedule:
         """Representative design point (dimensions, names, bounds)."""
         return self.points[0]
 
-    @cached_property
+    @lazy_property
     def tables(self) -> dict[str, np.ndarray]:
         """Name -> values stacked along the grid (``coeffs`` as a row vector)."""
         out = {}
@@ -212,7 +212,7 @@ class GainSchedule:
         w = hat_weights(sched, np.asarray(self.grid))
         return {k: interpolate_table(w, v) for k, v in self.tables.items()}
 
-    @cached_property
+    @lazy_property
     def _numeric(self) -> ca.Function:
         s = ca.SX.sym("sched")
         vals = self.at(s)

@@ -27,10 +27,10 @@ Examples
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import cached_property
 
 import casadi as ca
 import numpy as np
+from vfa.model.lazy import lazy_property
 from vfa.model.sxlock import sx_locked
 
 from .equations import state_names, symbolic_equations
@@ -102,7 +102,7 @@ class FlexModel:
         """Position of state ``name``."""
         return self.state_names.index(name)
 
-    @cached_property
+    @lazy_property
     def _rev(self) -> ReverseJacobian:
         return ReverseJacobian(self.dyn, batch=16)
 

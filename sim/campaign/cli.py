@@ -27,7 +27,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "Run (or resume) a Monte Carlo campaign: every controller of the spec simulates "
             "every sampled run. Results: DIR/runs.parquet, DIR/runs.csv, DIR/summary.json, "
             "plots; DIR/journal.jsonl makes an interrupted campaign resumable (rerun the "
-            "same command)."
+            "same command, or add --resume). Exit status: 0 finished, 2 refused (bad spec, "
+            "directory of another campaign), 3 stalled (--stall-timeout), 130 interrupted."
         ),
     )
     p.add_argument("spec", help="campaign spec TOML (e.g. campaigns/actuators.toml)")
@@ -50,6 +51,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="resume a campaign although the vfa code changed since it started "
                         "(earlier runs are kept as they are); without it such a resume is "
                         "refused")
+    p.add_argument("--stall-timeout", type=float, default=None, dest="stall_timeout",
+                   help="stop when no run has finished for this many seconds while runs are "
+                        "in flight (frozen or lost workers); the runs in flight are named and "
+                        "the journal keeps every finished run (default: 2 x --timeout + 60)")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the campaign already in --out (refused if there is none); "
+                        "rerunning the same command without it resumes too")
     p.add_argument("--no-plots", action="store_true", help="skip the plots")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--runner", default=None, help=argparse.SUPPRESS)  # tests: module:function
@@ -68,11 +76,14 @@ def main(args: argparse.Namespace) -> int:
         out = run_campaign(spec, args.out, workers=args.workers, scheduler=args.scheduler,
                            progress=not args.quiet, runner=args.runner or DEFAULT_RUNNER,
                            write_plots=not args.no_plots,
-                           allow_code_change=getattr(args, "allow_code_change", False))
+                           allow_code_change=getattr(args, "allow_code_change", False),
+                           stall_timeout=args.stall_timeout, resume=args.resume)
     except KeyboardInterrupt:  # before the runs started or while writing the results
         print(f"vfa campaign: interrupted (Ctrl-C); every finished run is in "
               f"{args.out}/journal.jsonl; rerun the same command to resume", file=sys.stderr)
         return 130
+    if out.stalled:
+        return 3
     if out.interrupted:
         return 130
     print(f"campaign {spec.name}: {out.n_total} runs ({out.n_new} new, {out.n_skipped} "

@@ -63,7 +63,8 @@ from .journal import Journal, load_journal
 from .progress import Progress
 from .spec import CampaignSpec
 
-__all__ = ["DEFAULT_RUNNER", "CampaignOutcome", "ShipFiles", "plan_jobs", "run_campaign"]
+__all__ = ["DEFAULT_RUNNER", "CampaignOutcome", "ShipFiles", "default_stall_timeout", "plan_jobs",
+           "run_campaign"]
 
 #: The real simulator (scenario + controller + backend, see :mod:`.adapter`).
 DEFAULT_RUNNER = "vfa.sim.campaign.adapter:run"
@@ -85,6 +86,9 @@ class CampaignOutcome:
     records: tuple[dict, ...] = field(default=(), repr=False)
     #: attempts resubmitted after an infrastructure failure (this session)
     n_retries: int = 0
+    #: ``(run, controller)`` of the runs in flight when the campaign stopped because no run
+    #: finished for ``stall_timeout`` seconds (empty: it did not stall)
+    stalled: tuple[tuple[int, str], ...] = ()
     #: perf_counter times of the first and last new record (steady-state rate)
     first_result_at: float | None = None
     last_result_at: float | None = None
@@ -342,14 +346,17 @@ class _Session:
     arrivals: list[float] = field(default_factory=list)
     n_retries: int = 0
     n_cancelled: int = 0
+    stalled: tuple[tuple[int, str], ...] = ()
+    n_not_started: int = 0
 
 
 def _execute_jobs(jobs: list[Job], workers: int | None, scheduler: str | None, prep: Any,
                   journal_path: Path, session: _Session, bar: Progress | None,
-                  stop_after: int | None, stop: SigintFlag) -> bool:
+                  stop_after: int | None, stop: SigintFlag, stall_timeout: float) -> bool:
     """Run ``jobs`` with one task in flight per worker thread, journal every record as it
     arrives, resubmit infrastructure failures below the attempt bound; return True when
-    interrupted.
+    interrupted (Ctrl-C, ``stop_after``, or no record for ``stall_timeout`` seconds while
+    runs are in flight: ``session.stalled`` names them).
 
     At most one task per worker thread is submitted at a time (refilled as records arrive),
     so a worker never holds a queued run besides the one it executes: a dying worker takes
@@ -380,12 +387,18 @@ def _execute_jobs(jobs: list[Job], workers: int | None, scheduler: str | None, p
                     ac.add(fut)
 
             refill()
+            last_record = time.monotonic()
             while True:
                 if stop.is_set():
                     interrupted = True
                     break
                 if not ac.has_ready():
                     if not futures and not pending:
+                        break
+                    if futures and time.monotonic() - last_record > stall_timeout:
+                        session.stalled = tuple(sorted(j.key for j in futures.values()))
+                        session.n_not_started = len(pending)
+                        interrupted = True
                         break
                     _wait_for_result(ac, stop)
                     refill()  # the window may have grown (workers joined the scheduler)
@@ -395,6 +408,7 @@ def _execute_jobs(jobs: list[Job], workers: int | None, scheduler: str | None, p
                 # deterministic; only the stateful test fault hooks could tell)
                 fut, res = next(ac)
                 job = futures.pop(fut)
+                last_record = time.monotonic()
                 if isinstance(res, dict) and res.get("run") == job.run:
                     rec = res
                 else:
@@ -464,7 +478,8 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, workers: int | None
                  runner: str = DEFAULT_RUNNER, stop_after: int | None = None,
                  write_plots: bool = True, resimulate_worst: int = 3,
                  stream: TextIO | None = None, allow_code_change: bool = False,
-                 stop: SigintFlag | None = None) -> CampaignOutcome:
+                 stop: SigintFlag | None = None, stall_timeout: float | None = None,
+                 resume: bool = False) -> CampaignOutcome:
     """Run (or resume) ``spec`` writing into ``out_dir`` (see the module docstring).
 
     Parameters
@@ -493,6 +508,14 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, workers: int | None
         Resume a directory whose only changed input is the code version (else refused).
     stop : SigintFlag, optional
         A flag that stops the campaign when set (default: installed here on SIGINT).
+    stall_timeout : float, optional
+        Stop when runs are in flight and none has finished for this many seconds (workers
+        frozen, a scheduler that lost them): one line names the runs in flight and how to
+        resume; every finished run stays in the journal. Default
+        :func:`default_stall_timeout` of the spec's per-run ``timeout``.
+    resume : bool
+        Require ``out_dir`` to hold this campaign already (``--resume``); without it an
+        existing directory of the same campaign is resumed too, a new one is started.
 
     Raises
     ------
@@ -509,8 +532,14 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, workers: int | None
         raise CampaignError("--workers applies to the embedded cluster, not to --scheduler")
     if workers is not None and workers < 1:
         raise CampaignError(f"--workers must be >= 1 (got {workers})")
+    stall = default_stall_timeout(spec.timeout) if stall_timeout is None else stall_timeout
+    if not (stall > 0 and stall < float("inf")):
+        raise CampaignError(f"--stall-timeout must be a finite number > 0 [s] (got {stall})")
     t0 = time.perf_counter()
     out = Path(out_dir)
+    if resume and not (out / "campaign.json").is_file():
+        raise CampaignError(f"--resume: {out} holds no campaign to resume (no campaign.json); "
+                            "drop --resume to start it")
     from .adapter import prepare_backend
 
     # everything that can refuse the spec runs before the directory is touched
@@ -550,7 +579,7 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, workers: int | None
             stop = SigintFlag() if own else stop
             try:
                 interrupted = _execute_jobs(jobs, workers, scheduler, prep, journal_path,
-                                            session, bar, stop_after, stop)
+                                            session, bar, stop_after, stop, stall)
             except KeyboardInterrupt:  # second Ctrl-C: the cluster is closed on the way out
                 interrupted = True
             finally:
@@ -563,12 +592,15 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, workers: int | None
         if interrupted:
             n_rec = len([k for k, r in all_records.items()
                          if k in wanted and is_final(r, eff.max_attempts)])
-            why = "stopped" if stop_after is not None and not (stop and stop.is_set()) \
-                else "interrupted (Ctrl-C)"
-            print(f"vfa campaign: {why} after {len(session.new_records)} new runs"
-                  f" ({session.n_cancelled} in progress cancelled, redone on resume); "
-                  f"{n_rec} of {total} recorded in {journal_path}; rerun the same command "
-                  "to resume", file=stream)
+            if session.stalled:
+                print(stall_message(session, stall, n_rec, total, journal_path), file=stream)
+            else:
+                why = "stopped" if stop_after is not None and not (stop and stop.is_set()) \
+                    else "interrupted (Ctrl-C)"
+                print(f"vfa campaign: {why} after {len(session.new_records)} new runs"
+                      f" ({session.n_cancelled} in progress cancelled, redone on resume); "
+                      f"{n_rec} of {total} recorded in {journal_path}; rerun the same command "
+                      "(or add --resume) to resume", file=stream)
         else:
             recs = [all_records[(i, c)] for i in range(eff.runs) for c in eff.controllers]
             files = results_mod.write_all(out, eff, recs, runner=runner,
@@ -581,8 +613,31 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, workers: int | None
         wall_time=time.perf_counter() - t0, files=files, records=tuple(session.new_records),
         first_result_at=session.arrivals[0] if session.arrivals else None,
         last_result_at=session.arrivals[-1] if session.arrivals else None,
-        n_retries=session.n_retries,
+        n_retries=session.n_retries, stalled=session.stalled,
     )
+
+
+def default_stall_timeout(run_timeout: float) -> float:
+    """Seconds without a finished run after which a campaign is stalled: the hard bound of
+    one run (a run stuck in C ends its worker after ``2 x timeout + 5`` s, see
+    :mod:`.watchdog`) plus 55 s for the nanny to replace the worker.
+
+    Examples
+    --------
+    >>> default_stall_timeout(300.0)
+    660.0
+    """
+    return 2.0 * float(run_timeout) + 60.0
+
+
+def stall_message(session: _Session, stall: float, n_rec: int, total: int,
+                  journal_path: Path) -> str:
+    """The one line printed when a campaign stalls (names the runs in flight)."""
+    names = ", ".join(f"{c} run {i}" for i, c in session.stalled)
+    later = f", {session.n_not_started} not started" if session.n_not_started else ""
+    return (f"vfa campaign: stalled: no run finished for {stall:g} s; in flight: {names}"
+            f"{later}; {n_rec} of {total} recorded in {journal_path}; check the workers, then "
+            f"resume with the same command plus --resume (--out {journal_path.parent})")
 
 
 def _execute(job: Job) -> dict:

@@ -25,12 +25,12 @@ from __future__ import annotations
 
 import hashlib
 from dataclasses import dataclass, field
-from functools import cached_property
 
 import casadi as ca
 import numpy as np
 from vfa.controller.runtime.products import product
 from vfa.model.flex import FlexModel
+from vfa.model.lazy import lazy_property
 from vfa.sim.envelope import Envelope
 from vfa.sim.plant import PlantModel
 
@@ -105,7 +105,7 @@ class FullOrderPlant(PlantModel):
     def _mv(self, key: str, v):
         return product(ca.DM(self.mats[key]), v)
 
-    @cached_property
+    @lazy_property
     def _core_stack(self) -> tuple[ca.DM, dict]:
         rows = np.cumsum([0] + [self.mats[k].shape[0] for k in CORE_MAPS])
         return (ca.DM(np.vstack([self.mats[k] for k in CORE_MAPS])),
