@@ -86,15 +86,19 @@ def dask_processes(tmp: Path, threads: list[int]):
 
 
 def _real_spec(runs: int = 4):
-    """Three controllers of fig6-1b (second-order actuators) on sampled actuators: the real
-    simulator, compiled backend, runs that pass the first command step."""
+    """Three controllers of fig6-1b (second-order actuators) on sampled actuators and
+    effectiveness, the real simulator, compiled backend; the dihedral command starts away
+    from the trim, so every run is a transient in which all three laws act (and adapt)."""
     return parse_spec({
         "campaign": {"scenario": "fig6-1b", "controllers": ["baseline", "rd1", "rd3"],
                      "runs": runs, "seed": 11, "backend": "compiled", "t_final": 25.0,
                      "timeout": 120.0},
         "parameters": {"actuator": {
             "omega_n": {"dist": "log-uniform", "low": 0.6, "high": 3.0},
-            "zeta": {"dist": "uniform", "low": 0.5, "high": 2.0}}}})
+            "zeta": {"dist": "uniform", "low": 0.5, "high": 2.0}},
+            "lambda_scale": {"dist": "uniform", "low": 0.4, "high": 1.0},
+            "commands": {"eta_deg": {"initial": {"dist": "uniform", "low": 10.5,
+                                                 "high": 11.5}}}}})
 
 
 @pytest.fixture(scope="module")
