@@ -1,5 +1,6 @@
-"""Campaign benchmark: throughput with 1 and 2 workers, the 1000 x 600 s rd3 campaign, and
-the 40-run determinism check (1 vs 2 workers, interrupted + resumed).
+"""Campaign benchmark: throughput with 1 and 2 workers, the 1000 x 600 s rd3 campaign, the
+40-run determinism check (1 vs 2 workers, interrupted + resumed) and threaded workers on an
+external scheduler (1, 2, 4 threads and 2 x 2, each twice, against the LocalCluster).
 
 ``run()`` returns ``(label, value, unit)`` rows for ``make bench`` (``sim/bench.py``).
 Environment knobs: ``VFA_BENCH_CAMPAIGN_RUNS`` (default 1000) for the big campaign,
@@ -20,10 +21,11 @@ import time
 from pathlib import Path
 
 from .execute import run_campaign
+from .external import dask_processes
 from .journal import read_journal
 from .spec import load_spec
 
-__all__ = ["determinism_check", "run", "throughput"]
+__all__ = ["determinism_check", "run", "threaded_workers", "throughput"]
 
 _VOLATILE = {"wall_time", "worker", "run_wall_time", "wall_time_s", "wall_per_sim_second"}
 
@@ -101,6 +103,39 @@ def throughput(runs: int, t_final: float, workers: int, controllers=("rd3",),
             "median_t_end": t_end[len(t_end) // 2] if t_end else 0.0}
 
 
+#: Threads per worker process of the external-scheduler configurations.
+THREAD_CONFIGS = ((1,), (2,), (4,), (2, 2))
+
+
+def threaded_workers(runs: int = 60, t_final: float = 60.0,
+                     configs: tuple[tuple[int, ...], ...] = THREAD_CONFIGS
+                     ) -> list[tuple[str, float, str]]:
+    """The default campaign (``runs`` samples x its controllers) on the process LocalCluster
+    (2 single-threaded workers), then twice on ``dask scheduler`` + ``dask worker`` processes
+    with each thread configuration: wall times and whether every per-run record equals the
+    LocalCluster's."""
+    spec = _spec(runs, t_final)
+    tag = f"campaign {runs} x {len(spec.controllers)} controllers x {t_final:g} s"
+    rows: list[tuple[str, float, str]] = []
+    with tempfile.TemporaryDirectory() as d:
+        ref = run_campaign(spec, Path(d) / "local", workers=2, progress=False,
+                           write_plots=False, stream=io.StringIO())
+        want = _stable(read_journal(ref.out_dir / "journal.jsonl"))
+        rows.append((f"{tag}: LocalCluster 2 processes, wall", ref.wall_time, "s"))
+        for threads in configs:
+            name = " + ".join(f"{n} thr" for n in threads)
+            with dask_processes(Path(d) / f"dask-{len(rows)}", list(threads)) as (addr, _):
+                for attempt in (1, 2):
+                    out = run_campaign(spec, Path(d) / f"t{len(rows)}", scheduler=addr,
+                                       progress=False, write_plots=False, stream=io.StringIO())
+                    same = _stable(read_journal(out.out_dir / "journal.jsonl")) == want
+                    rows.append((f"{tag}: scheduler, workers {name}, run {attempt}: wall",
+                                 out.wall_time, "s"))
+                    rows.append((f"{tag}: scheduler, workers {name}, run {attempt}: records "
+                                 "equal to LocalCluster", float(same and not out.stalled), "bool"))
+    return rows
+
+
 def run() -> list[tuple[str, float, str]]:
     """Benchmark rows (see the module docstring)."""
     rows: list[tuple[str, float, str]] = []
@@ -140,11 +175,15 @@ def run() -> list[tuple[str, float, str]]:
                  "identical 1 vs 2 workers", float(det["identical_1_vs_2_workers"]), "bool"))
     rows.append(("campaign 40-sample check: identical after interrupt + resume",
                  float(det["identical_after_resume"]), "bool"))
+    rows += threaded_workers()
     if a["note"]:
         rows.append((f"campaign backend note: {a['note'][:60]}", 0.0, "-"))
     return rows
 
 
 if __name__ == "__main__":
-    for label, value, unit in run():
+    import sys
+
+    rows = threaded_workers() if sys.argv[1:] == ["--threads"] else run()
+    for label, value, unit in rows:
         print(f"  {label:<70s} {value:12.4g} {unit}")

@@ -12,20 +12,16 @@ processes (``dask scheduler`` / ``dask worker`` subprocesses), with threaded wor
 
 from __future__ import annotations
 
-import contextlib
 import io
-import json
 import os
 import signal
-import subprocess
-import sys
 import threading
 import time
-from pathlib import Path
 
 import pytest
 from vfa.sim.campaign.errors import CampaignError
 from vfa.sim.campaign.execute import run_campaign
+from vfa.sim.campaign.external import dask_processes
 from vfa.sim.campaign.journal import read_journal
 from vfa.sim.campaign.spec import parse_spec
 
@@ -41,48 +37,6 @@ def _stable(records: dict) -> dict:
         r["metrics"] = {a: b for a, b in r.get("metrics", {}).items() if a not in VOLATILE}
         out[k] = r
     return out
-
-
-@contextlib.contextmanager
-def dask_processes(tmp: Path, threads: list[int]):
-    """A ``dask scheduler`` and one ``dask worker`` process per entry of ``threads`` (its
-    thread count); yields the scheduler address and the worker processes' pids."""
-    from distributed import Client
-
-    tmp.mkdir(parents=True, exist_ok=True)
-    sched_file = tmp / "scheduler.json"
-    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
-           "DASK_DISTRIBUTED__WORKER__DAEMON": "False"}
-    procs = [subprocess.Popen(
-        [sys.executable, "-m", "distributed.cli.dask_scheduler", "--scheduler-file",
-         str(sched_file), "--host", "127.0.0.1", "--port", "0", "--no-dashboard"],
-        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
-    try:
-        deadline = time.monotonic() + 60
-        while not sched_file.exists() and time.monotonic() < deadline:
-            time.sleep(0.1)
-        for i, n in enumerate(threads):
-            procs.append(subprocess.Popen(
-                [sys.executable, "-m", "distributed.cli.dask_worker", "--scheduler-file",
-                 str(sched_file), "--nthreads", str(n), "--nworkers", "1",
-                 "--no-dashboard", "--local-directory", str(tmp / f"w{i}"), "--name", f"w{i}"],
-                env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
-        address = json.loads(sched_file.read_text())["address"]
-        with Client(address, timeout="30s") as c:
-            c.wait_for_workers(len(threads), timeout=90)
-            pids = sorted(c.run(os.getpid).values())
-        yield address, pids
-    finally:
-        for p in reversed(procs):
-            with contextlib.suppress(OSError):
-                os.kill(p.pid, signal.SIGCONT)
-            p.terminate()
-        for p in procs:
-            try:
-                p.wait(10)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait(5)
 
 
 def _real_spec(runs: int = 4):
