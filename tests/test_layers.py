@@ -63,3 +63,13 @@ def test_the_check_sees_a_violation(tmp_path):
     found = list(_imports(fake / "bad.py", "codegen", tmp_path))
     assert (1, "sim", False) in found and (5, "model", True) in found
     assert (2, "sim", False) in found
+
+
+def test_the_import_linter_contract_states_the_same_layers():
+    """``make lint`` runs import-linter on the contract in pyproject.toml: the same order."""
+    import tomllib
+
+    conf = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["importlinter"]
+    (layers,) = [c["layers"] for c in conf["contracts"] if c["type"] == "layers"]
+    assert layers == [f"vfa.{name}" for name in reversed(LAYERS)]
+    assert sorted(conf["root_packages"]) == sorted(f"vfa.{name}" for name in LAYERS)
