@@ -31,10 +31,8 @@ design lqr does not use parameter 'rho' (it is an rd1 parameter); lqr accepts: Q
 
 from __future__ import annotations
 
-import difflib
 import inspect
-import re
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from vfa.model.provenance import ProvenanceError, read_json, verify_content_hash
@@ -43,6 +41,13 @@ from .errors import DesignError
 from .filters import high_order_tuner, rd_filters
 from .lqr import LQRDesign, design_lqr
 from .obltr import OBLTRDesign, design_obltr
+from .options import (
+    DESIGN_PARAMS,
+    merge_params,
+    reject_unused,
+    signature_params,
+    unused_parameters_error,
+)
 from .plant import Plant, to_jsonable
 from .rd2 import design_rd2
 from .rd3 import design_rd3
@@ -60,28 +65,6 @@ def design_rd1(plant: Plant, **params: Any) -> RD1Design:
     return design_spr(plant, **params)
 
 
-def signature_params(func: Callable[..., Any], exclude: Iterable[str] = ()) -> tuple[str, ...]:
-    """The keyword parameters of a design function, in signature order (``plant``, ``*args``,
-    ``**kwargs`` and ``exclude`` left out).
-
-    Examples
-    --------
-    >>> signature_params(design_lqr)
-    ('Q', 'R', 'margins')
-    """
-    skip = {"plant", *exclude}
-    kinds = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
-    return tuple(p.name for p in inspect.signature(func).parameters.values()
-                 if p.kind in kinds and p.name not in skip)
-
-
-def _merge(*groups: Iterable[str]) -> tuple[str, ...]:
-    out: list[str] = []
-    for g in groups:
-        out.extend(k for k in g if k not in out)
-    return tuple(out)
-
-
 #: name -> design function ``f(plant, **params) -> record``.
 DESIGNS: dict[str, Callable[..., Any]] = {
     "lqr": design_lqr,
@@ -89,15 +72,8 @@ DESIGNS: dict[str, Callable[..., Any]] = {
     "obltr": design_obltr,
 }
 
-#: name -> the parameters the design accepts (every other keyword is refused); ``None``
-#: for a user design registered without a parameter list whose signature takes ``**kw``.
-#: ``rd`` lists only ``r``: with ``r=N`` it accepts ``r`` and the parameters of ``rdN``
-#: (:func:`accepted_params`).
-DESIGN_PARAMS: dict[str, tuple[str, ...] | None] = {
-    "lqr": signature_params(design_lqr),
-    "rd1": signature_params(design_spr),
-    "obltr": signature_params(design_obltr),
-}
+for _name, _func in (("lqr", design_lqr), ("rd1", design_spr), ("obltr", design_obltr)):
+    DESIGN_PARAMS[_name] = signature_params(_func)
 
 #: record ``kind`` -> record class (with ``from_dict``).
 RECORDS: dict[str, type] = {"lqr": LQRDesign, "rd1": RD1Design, "obltr": OBLTRDesign}
@@ -137,77 +113,8 @@ def accepted_params(name: str, r: int | None = None) -> tuple[str, ...]:
     if name == "rd":
         if r is None:
             return ("r",)
-        return _merge(("r",), DESIGN_PARAMS.get(f"rd{int(r)}") or RD_PARAMS)
+        return merge_params(("r",), DESIGN_PARAMS.get(f"rd{int(r)}") or RD_PARAMS)
     return DESIGN_PARAMS.get(name) or ()
-
-
-def _rd_index(name: str) -> int | None:
-    mt = re.fullmatch(r"rd(\d+)", name)
-    return int(mt.group(1)) if mt else None
-
-
-def _join_designs(names: Sequence[str]) -> str:
-    """``rd2, rd3, rd4-rd9`` (runs of three or more consecutive ``rdN``, N >= 4, collapsed)."""
-    out: list[str] = []
-    run: list[str] = []
-
-    def flush() -> None:
-        out.extend([f"{run[0]}-{run[-1]}"] if len(run) >= 3 else run)
-        run.clear()
-
-    for n in names:
-        k = _rd_index(n)
-        if k is not None and k >= 4 and run and _rd_index(run[-1]) == k - 1:
-            run.append(n)
-            continue
-        flush()
-        (run if k is not None and k >= 4 else out).append(n)
-    flush()
-    return ", ".join(out)
-
-
-def _owners(param: str, design: str) -> list[str]:
-    return [n for n, ps in DESIGN_PARAMS.items() if n != design and ps and param in ps]
-
-
-def _why(param: str, design: str, accepted: Sequence[str]) -> str:
-    owners = _owners(param, design)
-    if len(owners) == 1:
-        art = "an" if owners[0][:1].lower() in "aefhilmnorsx" else "a"
-        return f"it is {art} {owners[0]} parameter"
-    if owners:
-        return f"it is a parameter of {_join_designs(owners)}"
-    lower = {a.lower(): a for a in accepted}
-    close = difflib.get_close_matches(param.lower(), list(lower), n=1)
-    return "no design has it" + (f"; did you mean {lower[close[0]]!r}?" if close else "")
-
-
-def unused_parameters_error(design: str, unknown: Iterable[str],
-                            accepted: Sequence[str] | None = None) -> DesignError:
-    """The :class:`DesignError` for parameters ``unknown`` that design ``design`` does not
-    use: names each parameter, who uses it (or the closest accepted name), and what
-    ``design`` accepts (default :data:`DESIGN_PARAMS` ``[design]``).
-
-    Examples
-    --------
-    >>> print(unused_parameters_error("rd1", ["rhoo"], ("Q", "R", "rho")))
-    design rd1 does not use parameter 'rhoo' (no design has it; did you mean 'rho'?); \
-rd1 accepts: Q, R, rho
-    """
-    acc = tuple(accepted_params(design) if accepted is None else accepted)
-    items = [f"{k!r} ({_why(k, design, acc)})" for k in sorted(unknown)]
-    noun = "parameter" if len(items) == 1 else "parameters"
-    return DesignError(f"design {design} does not use {noun} {', '.join(items)}; "
-                       f"{design} accepts: {', '.join(acc)}")
-
-
-def reject_unused(design: str, unknown: Iterable[str],
-                  accepted: Sequence[str] | None = None) -> None:
-    """Raise :func:`unused_parameters_error` when ``unknown`` is not empty (the check every
-    design function runs first, before any computation)."""
-    unknown = list(unknown)
-    if unknown:
-        raise unused_parameters_error(design, unknown, accepted)
 
 
 def load_design(path: Any) -> Any:
@@ -293,8 +200,8 @@ def _design_fixed_r(r: int) -> Callable[..., Any]:
     return design
 
 
-register("rd2", design_rd2, RdDesign, params=_merge(signature_params(design_rd2), RD_PARAMS))
-register("rd3", design_rd3, RdDesign, params=_merge(signature_params(design_rd3), RD_PARAMS))
+register("rd2", design_rd2, RdDesign, params=merge_params(signature_params(design_rd2), RD_PARAMS))
+register("rd3", design_rd3, RdDesign, params=merge_params(signature_params(design_rd3), RD_PARAMS))
 register("rd", design_rd_any, params=("r",))
 # records of general r have kind "rd4", "rd5", ...: rebuilt by RdDesign as well
 for _r in range(4, 10):

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from .errors import DesignError
+from .options import reject_unused
 from .plant import Plant, as_matrix, to_jsonable
 from .riccati import care
 
@@ -175,8 +176,6 @@ def design_lqr(plant: Plant, Q: Any = 1.0, R: Any = 1.0, margins: bool = True,
     101.1
     """
     if unknown:
-        from .designs import reject_unused
-
         reject_unused("lqr", unknown)
     K, X = lqr_gain(plant.A, plant.B, Q, R)
     mg = None

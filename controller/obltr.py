@@ -43,8 +43,9 @@ from .assumptions import check_rd1_assumptions
 from .certificates import SPRCertificate, check_spr
 from .errors import DesignError
 from .lqr import LQRDesign, design_lqr, weight_matrix
+from .options import reject_unused
 from .plant import Plant, to_jsonable
-from .spr import null_pair
+from .spr_blocks import null_pair
 from .squaring_up import SquaringUp, square_up, squaring_up_from_dict
 
 __all__ = ["OBLTRDesign", "design_obltr", "obltr_gain", "kyp_certificate_search", "min_trace_P0"]
@@ -411,8 +412,6 @@ def design_obltr(plant: Plant, Q: Any = 1.0, R: Any = 1.0, v: float = 1e-3, Qv0:
     Any other keyword raises :class:`DesignError` naming it.
     """
     if unknown:
-        from .designs import reject_unused
-
         reject_unused("obltr", unknown)
     if check_assumptions:
         check_rd1_assumptions(plant)

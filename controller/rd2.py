@@ -47,6 +47,7 @@ import scipy.linalg as sla
 
 from .errors import DesignError
 from .filters import rd_filters
+from .options import reject_unused
 from .plant import Plant
 from .rd_general import RD_PARAMS, RdDesign, design_rd, eps_bound_terms, spectral_norm
 
@@ -136,8 +137,6 @@ def design_rd2(plant: Plant, *, a: Any = None, Lambda_max: float = 2.0, Psi_max:
     """
     unknown = [k for k in params if k not in RD_PARAMS]
     if unknown:
-        from .designs import reject_unused
-
         reject_unused("rd2", unknown)
     if not (Psi_max > 0 and Lambda_max > 0):
         raise DesignError("Psi_max and Lambda_max must be positive")

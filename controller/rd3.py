@@ -53,6 +53,7 @@ import scipy.linalg as sla
 
 from .errors import DesignError
 from .filters import high_order_tuner, rd_filters
+from .options import reject_unused
 from .plant import Plant, to_jsonable
 from .rd_general import RD_PARAMS, RdDesign, design_rd, eps_bound_terms, f_operator, spectral_norm
 
@@ -187,8 +188,6 @@ def design_rd3(plant: Plant, *, a: Any = None, Lambda_max: float = 2.0, Psi_max:
     """
     unknown = [k for k in params if k not in RD_PARAMS]
     if unknown:
-        from .designs import reject_unused
-
         reject_unused("rd3", unknown)
     if not (Psi_max > 0 and Lambda_max > 0 and gamma > 0):
         raise DesignError("Psi_max, Lambda_max and gamma must be positive")

@@ -89,9 +89,10 @@ from .assumptions import (
 from .certificates import SPRCertificate, check_spr
 from .errors import AssumptionError, DesignError
 from .lqr import lqr_gain, weight_matrix
+from .options import reject_unused
 from .plant import Plant, to_jsonable
 from .riccati import care
-from .spr import kyp_P, lyapunov_PI, mixing_matrix, null_pair, rinv_4_21
+from .spr_blocks import kyp_P, lyapunov_PI, mixing_matrix, null_pair, rinv_4_21
 from .squaring_up import SquaringUp, square_up_case2
 
 __all__ = [
@@ -963,8 +964,6 @@ def design_rd(plant: Plant, r: int, *, a: Any = None, Q: Any = 1.0, R: Any = 1.0
     ('rd2', True, (10, 3))
     """
     if unknown:
-        from .designs import reject_unused
-
         reject_unused(name or f"design_rd (r={r})", unknown, RD_PARAMS)
     r = int(r)
     if r < 2:

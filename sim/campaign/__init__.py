@@ -17,7 +17,8 @@ Modules (one idea each):
   parent stops promptly
 - :mod:`~vfa.sim.campaign.results`, :mod:`~vfa.sim.campaign.report`,
   :mod:`~vfa.sim.campaign.plots`, :mod:`~vfa.sim.campaign.stats` - Parquet/CSV table,
-  summary.json / report.md, plots, Wilson interval
+  summary.json / report.md, plots, Wilson interval; :mod:`~vfa.sim.campaign.write` - the
+  write step calling them in order (results does not call report or plots)
 - :mod:`~vfa.sim.campaign.cli` - ``vfa campaign``; :mod:`~vfa.sim.campaign.bench` - benchmark
 - :mod:`~vfa.sim.campaign.synthetic` - a cheap stand-in runner for the mechanics tests
 """

@@ -61,7 +61,9 @@ from .interrupt import SigintFlag, sigint_immune_spawning
 from .job import INFRA_STATUSES, Job
 from .journal import Journal, load_journal
 from .progress import Progress
+from .results import spec_meta
 from .spec import CampaignSpec
+from .write import write_all
 
 __all__ = ["DEFAULT_RUNNER", "CampaignOutcome", "ShipFiles", "default_stall_timeout", "plan_jobs",
            "run_campaign"]
@@ -525,8 +527,6 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, workers: int | None
     CampaignSpecError, StepSizeError
         The spec does not fit its scenario, or its ``dt`` exceeds the RK4 limit.
     """
-    from . import results as results_mod
-
     stream = stream if stream is not None else sys.stderr
     if scheduler and workers is not None:
         raise CampaignError("--workers applies to the embedded cluster, not to --scheduler")
@@ -549,7 +549,7 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, workers: int | None
         inputs = campaign_inputs(eff, runner)
         identity = identity_of(inputs)
         resumed, accepted, note = open_campaign_dir(
-            out, identity, inputs, results_mod.spec_meta(eff, runner),
+            out, identity, inputs, spec_meta(eff, runner),
             allow_code_change=allow_code_change)
         if prep.note:
             print(f"vfa campaign: {prep.note}", file=stream)
@@ -603,7 +603,7 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, workers: int | None
                       "(or add --resume) to resume", file=stream)
         else:
             recs = [all_records[(i, c)] for i in range(eff.runs) for c in eff.controllers]
-            files = results_mod.write_all(out, eff, recs, runner=runner,
+            files = write_all(out, eff, recs, runner=runner,
                                           backend_note=prep.note, write_plots=write_plots,
                                           resimulate_worst=resimulate_worst, stream=stream,
                                           context=prep.context)

@@ -56,16 +56,19 @@ import fcntl
 import hashlib
 import json
 import os
+import subprocess
 from functools import lru_cache
 from importlib import resources
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
 from .errors import CampaignError
 from .spec import CampaignSpec, sha256_of
 
-__all__ = ["CODE_PACKAGES", "DirectoryLock", "campaign_inputs", "describe_changes",
-           "identity_of", "open_campaign_dir", "scenario_file", "source_sha256"]
+__all__ = ["CODE_PACKAGES", "DirectoryLock", "campaign_identity", "campaign_inputs",
+           "code_version", "describe_changes", "identity_of", "open_campaign_dir",
+           "scenario_file", "source_sha256"]
 
 #: Packages whose ``*.py`` text makes the code version (``source_sha256``).
 CODE_PACKAGES = ("vfa.model", "vfa.controller", "vfa.controller.runtime", "vfa.codegen",
@@ -130,6 +133,35 @@ def _sha(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
+def code_version() -> dict[str, str]:
+    """The code version of a campaign.
+
+    ``vfa`` (package version), ``source_sha256`` (sha256 over the text of every ``*.py``
+    file of the vfa packages, :func:`source_sha256`) - these two are the code
+    part of the campaign identity - and ``git`` (``git describe --always --dirty --tags``,
+    informational, when the source is a git work tree).
+    """
+    try:
+        v = version("vfa")
+    except PackageNotFoundError:  # pragma: no cover
+        v = "unknown"
+    out = {"vfa": v, "source_sha256": source_sha256()}
+    root = Path(__file__).resolve().parents[2]
+    try:
+        desc = subprocess.run(["git", "describe", "--always", "--dirty", "--tags"], cwd=root,
+                              capture_output=True, text=True, timeout=10)
+        if desc.returncode == 0 and desc.stdout.strip():
+            out["git"] = desc.stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return out
+
+
+def campaign_identity(spec: CampaignSpec, runner: str) -> str:
+    """Identity of a results directory: :meth:`CampaignSpec.identity` plus the runner."""
+    return sha256_of({"spec": spec.identity(), "runner": runner})
+
+
 def campaign_inputs(spec: CampaignSpec, runner: str, code: dict | None = None) -> dict:
     """The hashed inputs of a campaign (see the module docstring).
 
@@ -140,10 +172,8 @@ def campaign_inputs(spec: CampaignSpec, runner: str, code: dict | None = None) -
     runner : str
         ``"module:function"`` of the runs.
     code : dict, optional
-        The code version (default: :func:`.results.code_version`).
+        The code version (default: :func:`code_version`).
     """
-    from .results import campaign_identity, code_version
-
     sf = scenario_file(spec.scenario)
     cv = code if code is not None else code_version()
     return {

@@ -29,6 +29,8 @@ from typing import Any, TextIO
 
 import numpy as np
 
+from .report import severity_key
+from .results import JUDGED, row_outcome
 from .spec import CampaignSpec
 from .watchdog import call_with_timeout
 
@@ -103,8 +105,6 @@ def success_map(out_dir: Path, spec: CampaignSpec, rows: list[dict], nbins: int 
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from .results import JUDGED, row_outcome
 
     rows = [r for r in rows if row_outcome(r) in JUDGED]
     names = [n for n in spec.parameter_names if n != "noise.seed"]
@@ -222,8 +222,6 @@ def worst_trajectories(out_dir: Path, spec: CampaignSpec, rows: list[dict], runn
                        context: dict | None = None) -> str | None:
     """Re-simulate the ``k`` worst failing runs with logging; write ``worst_runs.png``."""
     from .adapter import DEFAULT_RUNNER, trajectory
-    from .report import severity_key
-    from .results import row_outcome
 
     if runner != DEFAULT_RUNNER or k <= 0:
         return None

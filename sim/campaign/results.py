@@ -32,11 +32,12 @@ from __future__ import annotations
 import json
 import math
 import os
-import subprocess
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any
 
-from .spec import CampaignSpec, sha256_of
+from .identity import campaign_identity, code_version
+from .job import INFRA_STATUSES
+from .spec import CampaignSpec
 
 __all__ = [
     "BASE_COLUMNS",
@@ -47,7 +48,6 @@ __all__ = [
     "code_version",
     "records_to_rows",
     "spec_meta",
-    "write_all",
     "write_table",
 ]
 
@@ -69,8 +69,6 @@ def outcome(status: str, success: Any) -> str:
     >>> outcome("worker_died", None)
     'infra'
     """
-    from .job import INFRA_STATUSES
-
     if status in INFRA_STATUSES:
         return "infra"
     if status == "diverged":
@@ -85,44 +83,11 @@ def row_outcome(row: dict) -> str:
     return row.get("outcome") or outcome(row["status"], row.get("success"))
 
 
-def code_version() -> dict[str, str]:
-    """The code version of a campaign.
-
-    ``vfa`` (package version), ``source_sha256`` (sha256 over the text of every ``*.py``
-    file of the vfa packages, :func:`.identity.source_sha256`) - these two are the code
-    part of the campaign identity - and ``git`` (``git describe --always --dirty --tags``,
-    informational, when the source is a git work tree).
-    """
-    from importlib.metadata import PackageNotFoundError, version
-
-    from .identity import source_sha256
-
-    try:
-        v = version("vfa")
-    except PackageNotFoundError:  # pragma: no cover
-        v = "unknown"
-    out = {"vfa": v, "source_sha256": source_sha256()}
-    root = Path(__file__).resolve().parents[2]
-    try:
-        desc = subprocess.run(["git", "describe", "--always", "--dirty", "--tags"], cwd=root,
-                              capture_output=True, text=True, timeout=10)
-        if desc.returncode == 0 and desc.stdout.strip():
-            out["git"] = desc.stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        pass
-    return out
-
-
 def spec_meta(spec: CampaignSpec, runner: str) -> dict:
     """The spec as recorded in ``campaign.json`` and the summary meta."""
     d = spec.to_dict()
     d["runner"] = runner
     return d
-
-
-def campaign_identity(spec: CampaignSpec, runner: str) -> str:
-    """Identity of a results directory: :meth:`CampaignSpec.identity` plus the runner."""
-    return sha256_of({"spec": spec.identity(), "runner": runner})
 
 
 def _cell(v: Any) -> Any:
@@ -263,26 +228,6 @@ def write_table(rows: list[dict], out_dir: Path) -> tuple[Path, Path]:
     _atomic(pq_path, lambda p: pq.write_table(table, p))
     _atomic(csv_path, lambda p: pacsv.write_csv(table, p))
     return pq_path, csv_path
-
-
-def write_all(out_dir: Path, spec: CampaignSpec, records: list[dict], *, runner: str,
-              backend_note: str = "", write_plots: bool = True, resimulate_worst: int = 3,
-              stream: TextIO | None = None, context: dict | None = None) -> tuple[str, ...]:
-    """Write the table, ``summary.json`` and (optionally) the plots; return the file names."""
-    from . import report
-
-    rows = records_to_rows(records)
-    files = [p.name for p in write_table(rows, out_dir)]
-    summary = report.summarize(spec, rows, runner=runner, backend_note=backend_note)
-    files.append(report.write_summary(summary, out_dir).name)
-    files.append(report.write_markdown(summary, out_dir).name)
-    if write_plots:
-        from . import plots
-
-        files += plots.write_plots(out_dir, spec, rows, runner=runner,
-                                   resimulate_worst=resimulate_worst, stream=stream,
-                                   context=context)
-    return tuple(files)
 
 
 def finite(v: Any) -> bool:

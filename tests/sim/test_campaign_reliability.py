@@ -249,13 +249,13 @@ def test_one_campaign_per_directory(tmp_path):
 
 
 def test_a_code_change_is_refused_unless_allowed(tmp_path, monkeypatch):
-    from vfa.sim.campaign import results
+    from vfa.sim.campaign import identity
 
     out = tmp_path / "o"
     _run(_spec(), out)
     old_id = json.loads((out / "campaign.json").read_text())["identity"]
-    real = results.code_version()
-    monkeypatch.setattr(results, "code_version",
+    real = identity.code_version()
+    monkeypatch.setattr(identity, "code_version",
                         lambda: {**real, "source_sha256": "0" * 64})
     with pytest.raises(CampaignError, match=r"the code changed since the campaign started "
                                             r".*--allow-code-change"):
@@ -365,7 +365,7 @@ def test_in_session_retry_of_a_timeout(tmp_path):
 
 
 def test_not_judged_runs_count_neither_way(tmp_path):
-    from vfa.sim.campaign.results import write_all
+    from vfa.sim.campaign.write import write_all
 
     spec = parse_spec({"campaign": {"scenario": "none", "controllers": ["rd3"], "runs": 4,
                                     "seed": 0}})

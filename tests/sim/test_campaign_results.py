@@ -10,9 +10,10 @@ import pyarrow.parquet as pq
 import pytest
 from vfa.sim.campaign.job import Job, execute_job
 from vfa.sim.campaign.report import summarize
-from vfa.sim.campaign.results import records_to_rows, write_all
+from vfa.sim.campaign.results import records_to_rows
 from vfa.sim.campaign.spec import parse_spec, sha256_of
 from vfa.sim.campaign.stats import wilson_interval
+from vfa.sim.campaign.write import write_all
 
 SYN = "vfa.sim.campaign.synthetic:run"
 

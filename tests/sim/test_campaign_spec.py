@@ -26,7 +26,7 @@ def _spec(params=None, **camp):
 
 MODULES = ["distributions", "spec", "stats", "journal", "progress", "results", "report",
            "overrides", "watchdog", "plots", "cli", "job", "synthetic", "adapter", "identity",
-           "interrupt"]
+           "interrupt", "write"]
 
 
 @pytest.mark.parametrize("name", MODULES)
