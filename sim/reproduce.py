@@ -4,10 +4,13 @@
 [--tables PATH] [--no-snapshot] [--no-half-step] [--no-sweep]`` runs every (scenario,
 controller) pair the thesis reports on, compares "success" with the thesis' statement and
 writes the markdown tables: the thesis cases, the injected stress family
-(``*-injected``, not the thesis' setup), the Fig. 6-1b rd3 snapshot margins at t = 0, mid-run
-and the end against nominal (Fig. 6-5) and the Fig. 6-7 sweep with and without sigma. Every
-run is repeated at ``dt / 2`` (column "dt/2"): a label that changes with the step is a
-numerical artefact, not a result. Full runs take minutes; CI tests use short runs.
+(``*-injected``, not the thesis' setup), the snapshot margins at t = 0, mid-run and the end
+against nominal of fig5-1b rd2 (Fig. 5-3) and fig6-1b rd3 (Fig. 6-5), the spectrum of
+delta_a of every fig6-1b run (Fig. 6-3) and the Fig. 6-7 sweep with and without sigma. The
+file's header names the machine, the date of the runs and the code version
+(:mod:`vfa.sim.generated_header`). Every run is repeated at ``dt / 2`` (column "dt/2"): a
+label that changes with the step is a numerical artefact, not a result. Full runs take
+minutes; CI tests use short runs.
 
 Examples
 --------
@@ -20,23 +23,28 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from itertools import pairwise
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from vfa.controller.plant import to_jsonable
 from vfa.controller.runtime import KINDS
 
 from .controllers import build_controller
+from .generated_header import header, machine, today
 from .metrics import compute_metrics
 from .output import write_run
 from .plant import build_plant
 from .scenario import load_scenario
 from .simulate import simulate
 from .snapshot import snapshot_margins
+from .spectrum import band_rms, uniform_prefix
 from .stepsize import auto_dt, closed_loop_step_limit
 from .sweep import run_sweep
 
-__all__ = ["CASES", "INJECTED_CASES", "reproduce", "main"]
+__all__ = ["CASES", "INJECTED_CASES", "SNAPSHOTS", "SPECTRUM", "reproduce", "to_markdown",
+           "main"]
 
 #: (scenario, controllers) of the acceptance table.
 CASES = (
@@ -47,11 +55,18 @@ CASES = (
     ("fig5-1b", ("baseline", "rd1", "rd2")),
     ("fig5-1c", ("baseline", "rd1", "rd2")),
     ("fig6-1a", ("baseline", "rd1", "rd3")),
-    ("fig6-1b", ("baseline", "rd1", "rd3")),
+    ("fig6-1b", ("baseline", "rd1", "rd2", "rd3")),   # rd2: the comparison of Fig. 6-3
     ("fig6-1c", ("baseline", "rd1", "rd3")),
 )
 #: The stress family (injected Lambda*, Theta_p* on the nonlinear model; not the thesis').
-INJECTED_CASES = tuple((f"{n}-injected", k) for n, k in CASES if n.startswith(("fig5", "fig6")))
+INJECTED_CASES = tuple((f"{n}-injected", tuple(k for k in ks if (n, k) != ("fig6-1b", "rd2")))
+                       for n, ks in CASES if n.startswith(("fig5", "fig6")))
+#: (scenario, controller) -> thesis figure of its frozen-parameter snapshots.
+SNAPSHOTS = {("fig5-1b", "rd2"): "5-3", ("fig6-1b", "rd3"): "6-5"}
+#: Fig. 6-3: the spectrum of delta_a of every run of this scenario, in these bands (Hz):
+#: below the command steps' prefilter corner (~0.08 Hz: following the commands), up to the
+#: thesis' 5 Hz, above.
+SPECTRUM = ("fig6-1b", "delta_a", (0.0, 0.1, 5.0, float("inf")))
 
 
 def _three_snapshots(res: Any, ctrl: Any) -> list[Any]:
@@ -71,6 +86,27 @@ def sweep_rows(backend: str = "compiled") -> list[dict[str, Any]]:
     return [{"omega": p.frequency_rad_s, "sigma": p.sigma, "diverged": p.diverged,
              "mmstd_eta_deg": p.mmstd_eta_deg, "mmstd_delta_a_deg": p.mmstd_delta_a_deg}
             for p in pts]
+
+
+def spectrum_row(res: Any) -> dict[str, Any]:
+    """Fig. 6-3 for one run: the RMS of the aileron deflection delta_a (deg) carried by each
+    band of :data:`SPECTRUM` over the logged run (a run that stopped: its uniformly logged
+    part).
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> t = np.arange(0.0, 100.0, 0.05)
+    >>> d = np.radians(np.c_[0 * t, 2.0 * np.sin(2 * np.pi * 1.0 * t)])
+    >>> res = SimpleNamespace(t=t, delta=d, plant=SimpleNamespace(u_names=("u_e", "u_a")))
+    >>> [round(v, 6) for v in spectrum_row(res)["rms_deg"]]
+    [0.0, 1.414214, 0.0]
+    """
+    _, signal, edges = SPECTRUM
+    j = list(res.plant.u_names).index("u_a")
+    t, x = uniform_prefix(res.t, np.degrees(res.delta[:, j]))
+    return {"signal": signal, "bands_hz": list(edges), "t_logged": float(t[-1] - t[0]),
+            "rms_deg": [band_rms(t, x, lo, hi) for lo, hi in pairwise(edges)]}
 
 
 def _gamma_of(law: Any) -> float | None:
@@ -98,6 +134,7 @@ def reproduce(out: Path | None = None, t_final: float | None = None,
     as the Python backend).
     """
     rows = []
+    host, date = machine(), today()
     for name, run_kinds in CASES + INJECTED_CASES:
         if cases and name not in cases:
             continue
@@ -111,7 +148,8 @@ def reproduce(out: Path | None = None, t_final: float | None = None,
                 continue
             t0 = time.perf_counter()
             row: dict[str, Any] = {"scenario": name, "controller": kind,
-                                   "thesis": expected.get(kind)}
+                                   "thesis": expected.get(kind), "measured": date,
+                                   "machine": host}
             try:
                 ctrl = build_controller(sc, kind, tables=tables)
                 limit = closed_loop_step_limit(sc, ctrl, plant)
@@ -142,8 +180,10 @@ def reproduce(out: Path | None = None, t_final: float | None = None,
                                                     dt=run_sc.dt / 2, check_dt=False))
                     row["half_step"] = {k: half[k] for k in ("success", "diverged_time",
                                                              "settled_error")}
-                if snapshot and name == "fig6-1b" and kind == "rd3" and not res.diverged:
+                if snapshot and (name, kind) in SNAPSHOTS and not res.diverged:
                     row["snapshot"] = [s.summary() for s in _three_snapshots(res, ctrl)]
+                if name == SPECTRUM[0]:
+                    row["spectrum"] = spectrum_row(res)
                 if out is not None:
                     write_run(res, met, Path(out) / f"{name}_{kind}")
             except (RuntimeError, ValueError) as exc:
@@ -194,14 +234,32 @@ def _case_table(rows: list[dict[str, Any]]) -> list[str]:
     return lines
 
 
-def to_markdown(rows: list[dict[str, Any]], sweep: list[dict[str, Any]] | None = None) -> str:
-    """The RESULTS.md tables."""
+def to_markdown(rows: list[dict[str, Any]], sweep: list[dict[str, Any]] | None = None,
+                code: str | None = None) -> str:
+    """The RESULTS.md tables, under a header naming the machine(s) and date(s) of the runs
+    (the rows' ``measured`` and ``machine``) and the code version (default: this source's).
+
+    Examples
+    --------
+    >>> m = {"cpu": "CPU X", "cores": 2, "load": 1.0, "python": "3.11.7"}
+    >>> row = {"scenario": "fig4-5a", "controller": "rd1", "thesis": True, "success": True,
+    ...        "diverged": False, "settled_error": {"Az": 5.7e-05}, "gamma": 1000.0,
+    ...        "t_end": 210.0, "dt": 0.005, "wall_s": 1.2, "measured": "2026-01-02",
+    ...        "machine": m}
+    >>> text = to_markdown([row], code="v1")
+    >>> print(text.splitlines()[2][:88])
+    Generated by `make reproduce` (do not edit by hand). Measured 2026-01-02 (UTC) on CPU X,
+    >>> print(text.splitlines()[-1])
+    | fig4-5a | rd1 | success | success | yes | no | Az 5.7e-05 | 1000 | 210 | 0.005 | - | 1 |
+    """
     thesis = [r for r in rows if not r["scenario"].endswith("-injected")]
     injected = [r for r in rows if r["scenario"].endswith("-injected")]
     lines = [
-        "# Simulator results: thesis outcomes (seed 1)",
+        header("Simulator results: thesis outcomes (seed 1)", "make reproduce",
+               measured=[r["measured"] for r in rows if r.get("measured")],
+               machines=[r["machine"] for r in rows if r.get("machine")], code=code),
         "",
-        "Generated by `python -m vfa.sim.reproduce` (do not edit by hand). success = not "
+        "success = not "
         "diverged and every settled error (mean |z - z_cmd| over the last 10 s of each "
         "command segment) <= 5 % of the smallest command step (eta 1 deg, A_z 0.5 or 1 "
         "ft/s^2). The rules behind every quantity (LQR weights, adaptation gain, command "
@@ -221,12 +279,13 @@ def to_markdown(rows: list[dict[str, Any]], sweep: list[dict[str, Any]] | None =
     if injected:
         lines += ["", "## Stress family: injected Lambda*, Theta_p* (not the thesis' setup)", "",
                   "The Lambda*, Theta_p* printed after (5.31)/(6.89) added on top of the "
-                  "nonlinear model (the decision of issue 13: the text says the "
-                  "linearization at etadot0 = 0.2 deg/s *can be approximated* with them; they "
-                  "are ~35 % of ||A_p|| and leave an almost undamped short period). Same "
-                  "rules, same profile.", "", *_case_table(injected)]
+                  "nonlinear model (the text says the linearization at etadot0 = 0.2 deg/s "
+                  "*can be approximated* with them; they are ~35 % of ||A_p|| and leave an "
+                  "almost undamped short period; the thesis' scenarios are run without "
+                  "them). Same rules, same profile.", "", *_case_table(injected)]
     for r in (r for r in rows if "snapshot" in r):
-        lines += ["", f"## Snapshot margins, {r['scenario']} {r['controller']} (Fig. 6-5)", "",
+        fig = SNAPSHOTS.get((r["scenario"], r["controller"]), "?")
+        lines += ["", f"## Snapshot margins, {r['scenario']} {r['controller']} (Fig. {fig})", "",
                   "| snapshot | stable | max Re(eig) (1/s) | GM (dB) | PM (deg) | r_S | r_T |",
                   "|---|---|---|---|---|---|---|"]
         for s in r["snapshot"]:
@@ -234,6 +293,23 @@ def to_markdown(rows: list[dict[str, Any]], sweep: list[dict[str, Any]] | None =
                          f"[{s['gm_db'][0]:.1f}, "
                          f"{s['gm_db'][1]:.1f}] | {s['pm_deg']:.1f} | {s['r_S']:.3f} | "
                          f"{s['r_T']:.3f} |")
+    spectra = [r for r in rows if "spectrum" in r]
+    if spectra:
+        sp = spectra[0]["spectrum"]
+        e = sp["bands_hz"]
+        bands = [f"{lo:g}-{hi:g} Hz" if hi != float("inf") else f">= {lo:g} Hz"
+                 for lo, hi in pairwise(e)]
+        lines += ["", f"## Spectrum of {sp['signal']}, {spectra[0]['scenario']} (Fig. 6-3)", "",
+                  f"RMS (deg) of the {sp['signal']} deflection carried by each band (Parseval on "
+                  "the logged run, mean removed; a run that stopped: its logged part). Below "
+                  "0.1 Hz: following the filtered command steps. The thesis: rd3 needs more "
+                  "effort than rd2 below 5 Hz.", "",
+                  "| controller | logged (s) | " + " | ".join(bands) + " |",
+                  "|---|---|" + "---|" * len(bands)]
+        for r in spectra:
+            s = r["spectrum"]
+            lines.append(f"| {r['controller']} | {s['t_logged']:g} | "
+                         + " | ".join(f"{v:.3g}" for v in s["rms_deg"]) + " |")
     if sweep:
         lines += ["", "## Fig. 6-7 sweep: rd3 on fig6-6, MMSTD (10 s window)", "",
                   "| omega (rad/s) | sigma | diverged | MMSTD eta (deg) | MMSTD delta_a (deg) |",

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["amplitude_spectrum", "uniform_prefix"]
+__all__ = ["amplitude_spectrum", "band_rms", "uniform_prefix"]
 
 
 def uniform_prefix(t: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -70,3 +70,29 @@ def amplitude_spectrum(t: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.nda
     amp = np.abs(X) / w.sum()
     amp[1:] *= 2.0
     return np.fft.rfftfreq(x.size, d=float(dt.mean())), amp
+
+
+def band_rms(t: np.ndarray, x: np.ndarray, f_lo: float, f_hi: float) -> float:
+    """RMS of the mean-removed ``x(t)`` carried by the frequencies ``f_lo <= f < f_hi`` (Hz).
+
+    Parseval on the unwindowed FFT: the bands partition the variance, so
+    ``band_rms(t, x, 0, inf)`` is the standard deviation of ``x`` (Fig. 6-3's "effort in the
+    low frequency range, less than 5 Hz" is ``band_rms(t, x, 0, 5)``). Same sampling
+    requirements as :func:`amplitude_spectrum`.
+
+    Examples
+    --------
+    >>> t = np.arange(0, 100, 0.05); x = 0.3 * np.sin(2 * np.pi * 0.5 * t) + 0.1 * np.sin(
+    ...     2 * np.pi * 7.0 * t)
+    >>> round(band_rms(t, x, 0, 5), 12), round(band_rms(t, x, 5, np.inf), 12)
+    (0.212132034356, 0.070710678119)
+    >>> bool(np.isclose(band_rms(t, x, 0, np.inf), x.std()))
+    True
+    """
+    f, _ = amplitude_spectrum(t, x)        # validates the sampling
+    x = np.asarray(x, dtype=float)
+    n = x.size
+    power = np.abs(np.fft.rfft(x - x.mean())) ** 2 / n**2
+    power[1:(n + 1) // 2] *= 2.0           # one-sided: every bin but 0 and Nyquist twice
+    band = (f >= f_lo) & (f < f_hi)
+    return float(np.sqrt(power[band].sum()))

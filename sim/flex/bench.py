@@ -128,8 +128,9 @@ def format_table(table: list[dict]) -> list[str]:
 def run(panels: Sequence[int] | None = None, build_dir=None,
         sim_seconds: float = 20.0) -> list[tuple[str, float, str]]:
     """``(label, value, unit)`` rows (the ``make bench`` convention of :mod:`vfa.sim.bench`):
-    every size's stage times and real-time factor, then the exponents."""
-    panels = tuple(panels or DEFAULT_PANELS)
+    every size's stage times and real-time factor, then the exponents (default sizes:
+    :data:`DEFAULT_PANELS`, or ``VFA_FLEX_BENCH_PANELS`` when set)."""
+    panels = tuple(panels or _panels(parse_args([])))
     build_dir = build_dir or tempfile.mkdtemp(prefix="vfa-flex-bench-")
     table = [measure(N, build_dir, sim_seconds) for N in panels]
     return _rows(table)
