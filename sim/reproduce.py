@@ -32,7 +32,7 @@ from vfa.controller.plant import to_jsonable
 from vfa.controller.runtime import KINDS
 
 from .controllers import build_controller
-from .generated_header import header, machine, today
+from .generated_header import code_label, header, machine, today
 from .metrics import compute_metrics
 from .output import write_run
 from .plant import build_plant
@@ -134,7 +134,7 @@ def reproduce(out: Path | None = None, t_final: float | None = None,
     as the Python backend).
     """
     rows = []
-    host, date = machine(), today()
+    host, date, code = machine(), today(), code_label()
     for name, run_kinds in CASES + INJECTED_CASES:
         if cases and name not in cases:
             continue
@@ -149,7 +149,7 @@ def reproduce(out: Path | None = None, t_final: float | None = None,
             t0 = time.perf_counter()
             row: dict[str, Any] = {"scenario": name, "controller": kind,
                                    "thesis": expected.get(kind), "measured": date,
-                                   "machine": host}
+                                   "machine": host, "code": code}
             try:
                 ctrl = build_controller(sc, kind, tables=tables)
                 limit = closed_loop_step_limit(sc, ctrl, plant)
@@ -236,8 +236,9 @@ def _case_table(rows: list[dict[str, Any]]) -> list[str]:
 
 def to_markdown(rows: list[dict[str, Any]], sweep: list[dict[str, Any]] | None = None,
                 code: str | None = None) -> str:
-    """The RESULTS.md tables, under a header naming the machine(s) and date(s) of the runs
-    (the rows' ``measured`` and ``machine``) and the code version (default: this source's).
+    """The RESULTS.md tables, under a header naming the machine(s), date(s) and code
+    version(s) of the runs (the rows' ``measured``, ``machine`` and ``code``; ``code``
+    overrides the last).
 
     Examples
     --------
@@ -257,7 +258,9 @@ def to_markdown(rows: list[dict[str, Any]], sweep: list[dict[str, Any]] | None =
     lines = [
         header("Simulator results: thesis outcomes (seed 1)", "make reproduce",
                measured=[r["measured"] for r in rows if r.get("measured")],
-               machines=[r["machine"] for r in rows if r.get("machine")], code=code),
+               machines=[r["machine"] for r in rows if r.get("machine")],
+               code=code or ", ".join(dict.fromkeys(r["code"] for r in rows if r.get("code")))
+               or None),
         "",
         "success = not "
         "diverged and every settled error (mean |z - z_cmd| over the last 10 s of each "
