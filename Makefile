@@ -37,14 +37,14 @@ codegen: tables
 demo: $(STAMP)
 	$(VFA) demo --out $(OUT)
 
-bench: $(STAMP)
+bench: $(STAMP)  # writes sim/BENCH.md
 	$(PY) -m vfa.sim.bench
 
-# full-length thesis scenarios (slow: 30-60 min), regenerates sim/RESULTS.md
+# full-length thesis scenarios (slow: 30-60 min), writes sim/RESULTS.md
 reproduce: $(STAMP)
 	$(PY) -m vfa.sim.reproduce --out $(OUT)/reproduce
 
-# the two issue-13 Monte Carlo campaigns (1000 samples x 3 controllers each, 2990 s runs:
+# the two Monte Carlo campaigns of sim/campaign/README.md (1000 samples x 3 controllers, 2990 s runs:
 # ~70 min each on 2 idle cores; resumable, rerun to continue), reports in $(OUT)/campaign-*
 campaigns: $(STAMP)
 	$(VFA) campaign campaigns/actuators.toml --out $(OUT)/campaign-actuators

@@ -69,7 +69,7 @@ BRYSON_MAX = {"w_eta": 0.2, "w_Az": 5.0, "other": 30.0, "u": 0.1}
 #: margins stay >= 6 dB / 30 deg at all 25 grid points (worst: [-8.9, 7.0] dB, 32.2 deg).
 #: The speed limit is the non-minimum-phase transmission zero of u -> (eta, A_z):
 #: +0.413 1/s on the model's 10 deg linearization (+0.131 on the printed (2.12)).
-#: rd1 and rd3 keep :data:`BRYSON_MAX` (sim/NOTES.md section 7).
+#: rd1 and rd3 keep :data:`BRYSON_MAX` (controller/NOTES.md "The table parameters").
 BRYSON_MAX_RD2 = {"w_eta": 0.01, "w_Az": 0.5, "other": 30.0, "u": 0.1}
 
 #: Per-design table parameters (``Q`` is filled per plant by :func:`bryson_weights`).
@@ -89,7 +89,8 @@ TABLE_PARAMS: dict[str, dict[str, Any]] = {
     # pole -1/tau = -1 of the nominal actuator, and then the bounded-real Riccati of the
     # certificate has no solution at any eps (measured: also (s + 1)(s^2 + s + 1)); a = 0.5:
     # certified, eps = 56.9, fastest observer pole -95.8 rad/s, baseline margins
-    # [-15.3, 9.8] dB, 39.5 deg at eta0 = 10 deg of (2.12) (sim/NOTES.md section 15).
+    # [-15.3, 9.8] dB, 39.5 deg at eta0 = 10 deg of (2.12) (sim/NOTES.md "Relative degree 4 on
+    # the VFA").
     "rd4": {"a": 0.5, "output_scaling": "rows", "eps_rule": "min_certified",
             "eps_margin": 1.1, "margins": True},
 }
@@ -99,7 +100,8 @@ TABLE_PARAMS: dict[str, dict[str, Any]] = {
 #: ``sensor=``). rd4 on second-order actuators + the first-order sensor lag: Case II's
 #: ``squaring_lqr = "auto"`` skips (C.20) (A~22* is Hurwitz) and leaves a transmission zero
 #: at 0 (-1.2e-14, refused by Lemma 4.2's check); with (C.20) applied the zeros are stable and
-#: the design certifies (eps 211.8 at eta0 = 10 deg of (2.12); sim/NOTES.md section 15.1).
+#: the design certifies (eps 211.8 at eta0 = 10 deg of (2.12); sim/NOTES.md "Second-order
+#: actuators with a first-order sensor lag").
 SENSOR_TABLE_PARAMS: dict[str, dict[str, Any]] = {"rd4": {"squaring_lqr": True}}
 
 

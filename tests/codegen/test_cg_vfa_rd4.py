@@ -4,7 +4,8 @@ with the general law ``rd4`` on both backends: the compiled record equals the Py
 
 The window: the scenario with its commands moved to start at 5 s (``conftest.vfa_rd4``) and
 40 s long. The full run leaves the envelope 60 s after the first dihedral step
-(sim/NOTES.md section 15), so 35 s after the step the loop is still inside it and every
+(sim/NOTES.md "Relative degree 4 on the VFA"), so 35 s after the step the loop is still inside it
+and every
 signal and parameter moves; nothing special to r = 4 is used (the scenario's own design,
 schedule and options, as ``vfa sim vfa-rd4 --controller rd4``).
 """
@@ -87,7 +88,7 @@ def test_vfa_rd4_full_run_leaves_the_envelope_after_the_first_dihedral_step(buil
     as above: the commands are run inputs): the pitch rate leaves the envelope at 299.9 s,
     60 s after the 11 deg command; 10 s before that the parameters are within 0.004 of
     nominal (the frozen loop is the baseline, which succeeds): the adaptive loop's instability
-    at the commanded equilibrium (gamma = 10, mu = 0; sim/NOTES.md section 15,
+    at the commanded equilibrium (gamma = 10, mu = 0; sim/NOTES.md "Relative degree 4 on the VFA",
     tests/controller/test_rdn_actuator3.py). ~10 s once the library is built."""
     from vfa.sim.scenario import load_scenario
 

@@ -1,7 +1,8 @@
 """The shipped ``vfa-rd4-sensor`` scenario (second-order actuators + a first-order sensor lag
 on ``q``, ``A_z``) on both backends: the compiled record equals the Python one to 1e-9 on a
 40 s window after an early dihedral step, for the adaptive rd3 law (the rd4 law refuses the
-plant, sim/NOTES.md section 15.1) and the baseline. The sensor states are plant-side states
+plant, sim/NOTES.md "Second-order actuators with a first-order sensor lag") and the baseline. The
+sensor states are plant-side states
 of the one CasADi plant Function: nothing in the generated C is special to the sensor.
 """
 

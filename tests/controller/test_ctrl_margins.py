@@ -145,7 +145,7 @@ def _integrator_plus_light_resonance(zeta: float = 0.005, w0: float = 6.8) -> Lo
 
 def test_default_grid_finds_a_narrow_dip_next_to_a_near_zero_pole():
     # a pole at -1e-15 used to start the grid at 1e-17 rad/s (28 points per decade) and the
-    # 0.03 rad/s wide dip at 6.8 rad/s was stepped over (sim/NOTES.md section 11)
+    # 0.03 rad/s wide dip at 6.8 rad/s was stepped over (sim/NOTES.md "The injected stress family")
     lg = _integrator_plus_light_resonance()
     mg = return_difference_margins(lg)
     w = np.unique(np.concatenate([np.logspace(-4, 4, 100001), np.linspace(6.0, 7.6, 400001)]))

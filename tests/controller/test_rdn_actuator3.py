@@ -204,7 +204,8 @@ def _vfa_rd4_rest(z_cmd):
 
 
 def test_vfa_rd4_adaptive_loop_unstable_at_the_commanded_equilibrium():
-    """The mechanism of the vfa-rd4 divergence (sim/NOTES.md section 15): at the equilibrium
+    """The mechanism of the vfa-rd4 divergence (sim/NOTES.md "Relative degree 4 on the VFA"): at
+    the equilibrium
     of the nominal loop for eta +1 deg, A_z +0.5 ft/s^2 (e_y = 0, so every adaptive rate is
     0 and the frozen loop is the certified baseline), the rd4 loop with adaptation on and
     the tuner without normalisation (mu = 0: design_rd does not compute (6.84)) linearises
@@ -245,7 +246,8 @@ def test_formal_6_84_extension_does_not_stabilise_the_vfa_rd4_equilibrium():
     order-3 tuner) gives mu ~1e5-1e6 on the (2.12) rd4 design; with it, held g = 1 + mu |xi|^2
     sampled at the equilibrium of the previous test (g_Omega ~ 2.7e7), the loop linearises
     to a *more* unstable system than with mu = 0 (measured +25.8 1/s at gamma = 10 vs
-    +0.665): the normalisation does not rescue rd4 on vfa-rd4 (sim/NOTES.md section 15.2)."""
+    +0.665): the normalisation does not rescue rd4 on vfa-rd4 (sim/NOTES.md "Relative degree 4 on
+    the VFA")."""
     from oracles.adapter import timed
     from oracles.linear_loop import closed_loop_jacobian
     from vfa.controller.rd3 import tuner_gains, tuner_step

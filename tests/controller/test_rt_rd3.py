@@ -446,7 +446,8 @@ def test_rd3_vfa_ideal_parameters_follow_the_crm_but_leave_no_margin():
     """The rd3 VFA design (10 deg) on its own plant with fig6-1b's injected Lambda*, Theta_p*
     (nominal actuator): matched exactly in the coordinates w_u = Lambda* delta (6.46), so the
     ideal parameters of (6.71)/(6.72) exist - with them the plant follows the CRM to
-    round-off, and their frozen loop has almost no margin (sim/NOTES.md section 13: why the
+    round-off, and their frozen loop has almost no margin (sim/NOTES.md "rd3 on fig6-1b and the
+    ideal controller": why the
     fig6-1b end-of-run snapshot cannot come back to nominal)."""
     from vfa.sim.controllers import build_design
     from vfa.sim.scenario import load_scenario

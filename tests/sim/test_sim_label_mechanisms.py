@@ -1,4 +1,5 @@
-"""Why some chapter 5/6 labels differ from the thesis (issue 13, sim/NOTES.md section 14):
+"""Why some chapter 5/6 labels differ from the thesis (sim/NOTES.md "Chapter 5 labels", "Chapter
+6 labels"):
 the frozen loop of each law at its initial parameters, on the true plant (the nonlinear
 model with the scenario's actuators) linearized at the trim of each commanded dihedral.
 

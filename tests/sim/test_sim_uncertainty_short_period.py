@@ -1,4 +1,5 @@
-"""Why the chapter-5 baseline leaves the envelope on fig5-1a (sim/NOTES.md section 11).
+"""Why the chapter-5 baseline leaves the envelope on fig5-1a (sim/NOTES.md "The injected stress
+family").
 
 The injected Lambda*, Theta_p* (text after (5.31), applied after the actuators as in
 ``vfa.sim.plant``: ``Lambda* (delta + Theta_p*^T (x_p - x_p0))``) turn the short-period

@@ -13,7 +13,8 @@ under the fig6-1 rules; the ``[sensors]`` option of the scenario schema.
   without the lag, and the rd4 law refuses the plant (Assumption 7.5 structure: ``A^2 B``
   reaches the airframe).
 
-The full 2990 s outcomes are in sim/NOTES.md section 15.1, not asserted here.
+The full 2990 s outcomes are in sim/NOTES.md "Second-order actuators with a first-order sensor
+lag", not asserted here.
 """
 
 from __future__ import annotations
