@@ -49,17 +49,17 @@ def _cell(text: str) -> str:
     return str(text).replace("|", "\\|")
 
 
-def to_markdown(sections: Sequence[tuple[str, Rows]], wall_s: float, *, measured: str,
+def to_markdown(sections: Sequence[tuple[str, Rows]], wall_s: float | None, *, measured: str,
                 host: dict[str, Any], code: str | None = None) -> str:
     """``BENCH.md``: the header, then one table ``| figure | value | unit |`` per benchmark
-    module, in the order they ran."""
+    module, in the order they ran (``wall_s``: the whole run's wall time, if known)."""
     lines = [header("Benchmarks (`make bench`)", "make bench", measured=[measured],
                     machines=[host], code=code), "",
              "Speeds are CPU or wall times of this run; every ratio (compiled / Python, time "
              "over the scalar-FMA bound, peers / ours) compares two figures measured back to "
              "back in it, and is the figure to compare across machines and loads. What "
-             "limits each figure and which goals it meets: sim/NOTES.md \"Performance\". "
-             f"Whole run: {wall_s:.0f} s.", ""]
+             "limits each figure and which goals it meets: sim/NOTES.md \"Performance\"."
+             + ("" if wall_s is None else f" Whole run: {wall_s:.0f} s."), ""]
     for name, rows in sections:
         lines += [f"## {name}", "", "| figure | value | unit |", "|---|---|---|"]
         lines += [f"| {_cell(label)} | {value:.4g} | {_cell(unit)} |"
