@@ -300,8 +300,8 @@ def to_markdown(rows: list[dict[str, Any]], sweep: list[dict[str, Any]] | None =
     if spectra:
         sp = spectra[0]["spectrum"]
         e = sp["bands_hz"]
-        bands = [f"{lo:g}-{hi:g} Hz" if hi != float("inf") else f">= {lo:g} Hz"
-                 for lo, hi in pairwise(e)]
+        bands = [f">= {lo:g} Hz" if hi is None or hi == float("inf") else f"{lo:g}-{hi:g} Hz"
+                 for lo, hi in pairwise(e)]   # an open top is None after a JSON dump
         lines += ["", f"## Spectrum of {sp['signal']}, {spectra[0]['scenario']} (Fig. 6-3)", "",
                   f"RMS (deg) of the {sp['signal']} deflection carried by each band (Parseval on "
                   "the logged run, mean removed; a run that stopped: its logged part). Below "
@@ -321,6 +321,25 @@ def to_markdown(rows: list[dict[str, Any]], sweep: list[dict[str, Any]] | None =
             lines.append(f"| {p['omega']:g} | {p['sigma']:g} | {p['diverged']} | "
                          f"{p['mmstd_eta_deg']:.3g} | {p['mmstd_delta_a_deg']:.3g} |")
     return "\n".join(lines) + "\n"
+
+
+def _table_order(row: dict[str, Any]) -> tuple[int, int]:
+    """Where a row stands in the tables: the order of :data:`CASES` (scenario, then
+    controller), unknown ones last.
+
+    Examples
+    --------
+    >>> rows = [{"scenario": "fig6-1b", "controller": "rd3"},
+    ...         {"scenario": "fig6-1b", "controller": "rd2"}, {"scenario": "fig4-5a",
+    ...         "controller": "rd1"}]
+    >>> [(r["scenario"], r["controller"]) for r in sorted(rows, key=_table_order)]
+    [('fig4-5a', 'rd1'), ('fig6-1b', 'rd2'), ('fig6-1b', 'rd3')]
+    """
+    for i, (name, kinds) in enumerate(CASES + INJECTED_CASES):
+        if name == row["scenario"]:
+            k = row["controller"]
+            return i, kinds.index(k) if k in kinds else len(kinds)
+    return len(CASES + INJECTED_CASES), 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -351,8 +370,7 @@ def main(argv: list[str] | None = None) -> int:
     if a.merge is not None:
         merged = {(r["scenario"], r["controller"]): r
                   for f in a.merge for r in json.loads(Path(f).read_text())}
-        order = {n: i for i, (n, _) in enumerate(CASES + INJECTED_CASES)}
-        rows = sorted(merged.values(), key=lambda r: order.get(r["scenario"], 99))
+        rows = sorted(merged.values(), key=_table_order)
         sweep = json.loads(Path(a.sweep_json).read_text()) if a.sweep_json else None
         Path(a.results).write_text(to_markdown(rows, sweep))
         print(f"wrote {a.results}")

@@ -4,11 +4,13 @@ and the code version of the runs."""
 
 from __future__ import annotations
 
+import json
 import sys
 import types
 
 import numpy as np
 import pytest
+from vfa.controller.plant import to_jsonable
 from vfa.sim import bench, reproduce
 from vfa.sim.generated_header import code_label, header, machine, today
 from vfa.sim.spectrum import band_rms
@@ -52,6 +54,9 @@ def test_results_markdown_has_the_figure_sections_and_the_runs_provenance():
     assert "| controller | logged (s) | 0-0.1 Hz | 0.1-5 Hz | >= 5 Hz |" in text
     assert "| rd3 | 2990 | 3.5 | 0.0071 | 5.7e-06 |" in text
     assert "## Stress family" in text and "| fig6-1b-injected | rd3 |" in text
+    # `--merge` reads the rows back from their JSON dump (the open band edge becomes null)
+    dumped = json.loads(json.dumps(to_jsonable(rows)))
+    assert reproduce.to_markdown(dumped) == text
 
 
 def test_make_reproduce_writes_results_md(tmp_path):
