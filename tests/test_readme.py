@@ -11,8 +11,8 @@ code spans that start with ``vfa``, in document order. Each is one of:
   ``analyze sweep`` and ``codegen`` of the gain tables (minutes, or the output of one of
   those): checked as a synopsis; ``make demo`` / ``make test`` / ``make reproduce`` / ``make
   bench`` are not run here (``make test`` is CI itself);
-* a **template** - ``<case>``/``<kind>``: run once for every ``run/<case>_<kind>`` another
-  command of the README reads;
+* a **template** - ``<case>``/``<kind>``: an example once for every ``run/<case>_<kind>``
+  another command of the README reads;
 * an **example** - run as written in one scratch directory, in README order (later commands
   read what earlier ones wrote), made short by three rules: ``vfa sim`` gets ``--t-final 2``,
   ``--backend compiled`` becomes ``--backend python`` (the backends run the same CasADi
@@ -88,8 +88,16 @@ def _kind(cmd: str) -> str:
     return "example"
 
 
+def _instances(template: str, commands: list[str]) -> list[str]:
+    """The template run once for every ``run/<case>_<kind>`` one of ``commands`` reads."""
+    runs = sorted({w for c in commands for w in c.split() if RUN_DIR.match(w)})
+    return [template.replace("<case>", RUN_DIR.match(r).group(1))
+            .replace("<kind>", RUN_DIR.match(r).group(2)) for r in runs]
+
+
 COMMANDS_IN_README = _commands(README.read_text(encoding="utf-8"))
-EXAMPLES = [c for c in COMMANDS_IN_README if _kind(c) in ("example", "template")]
+EXAMPLES = [job for c in COMMANDS_IN_README if _kind(c) in ("example", "template")
+            for job in (_instances(c, COMMANDS_IN_README) if _kind(c) == "template" else [c])]
 SYNOPSES = [c for c in COMMANDS_IN_README if _kind(c) in ("synopsis", "expensive")]
 
 
@@ -141,7 +149,11 @@ def test_the_readme_has_examples_of_every_kind():
     """The parser is not vacuous: the walk, the thesis-figure setup and the synopses of the
     command table are all found and classified."""
     assert "vfa design rd1 --plant P.json --out D.json" in EXAMPLES
-    assert any(_kind(c) == "template" for c in EXAMPLES)
+    template = [c for c in COMMANDS_IN_README if _kind(c) == "template"]
+    assert template and _instances(template[0], COMMANDS_IN_README), \
+        "a template without a command that reads its output"
+    assert ("vfa sim fig6-1b --controller rd3 --backend compiled --out run/fig6-1b_rd3"
+            in EXAMPLES)
     assert any(c.startswith("vfa analyze snapshot run/") for c in EXAMPLES)
     assert "vfa sweep --out sw" in SYNOPSES and "vfa demo --out DIR" in SYNOPSES
     assert _kind("vfa CMD: error: ...") == "other"
@@ -152,16 +164,8 @@ def test_the_readme_has_examples_of_every_kind():
 
 @pytest.mark.parametrize("cmd", EXAMPLES)
 def test_readme_example_runs(cmd, workdir):
-    if _kind(cmd) == "template":
-        runs = sorted({w for c in COMMANDS_IN_README for w in c.split() if RUN_DIR.match(w)})
-        assert runs, "a template without a command that reads its output"
-        jobs = [cmd.replace("<case>", RUN_DIR.match(r).group(1))
-                   .replace("<kind>", RUN_DIR.match(r).group(2)) for r in runs]
-    else:
-        jobs = [cmd]
-    for job in jobs:
-        res = _vfa(_short(job), workdir)
-        assert res.returncode == 0, f"{job}\n{res.stderr[-2000:]}"
+    res = _vfa(_short(cmd), workdir)
+    assert res.returncode == 0, f"{cmd}\n{res.stderr[-2000:]}"
 
 
 @pytest.mark.parametrize("cmd", SYNOPSES)
