@@ -35,6 +35,7 @@ COMMANDS: dict[str, tuple[str, ...]] = {
     "vfa.sim.analyze": ("analyze",),
     "vfa.sim.campaign.cli": ("campaign",),
     "vfa.sim.flex.cli": ("flex",),
+    "vfa.sim.jsbsim.cli": ("jsbsim",),
 }
 COMMAND_MODULES = tuple(COMMANDS)
 

@@ -1,0 +1,304 @@
+"""Trim and linearize a JSBSim aircraft's bare airframe into the plant record (4.5).
+
+The linear model is the central-difference Jacobian of JSBSim's own state derivatives at the
+trim: for every perturbed state or surface deflection, the flight state is written into
+JSBSim's initial conditions and ``run_ic()`` evaluates every model without a time step (the
+FCS, engine and other hidden states are held at trim); the derivatives are JSBSim's
+``accelerations/{u,v,w}dot``, ``accelerations/{p,q,r}dot``, ``velocities/{phi,theta}dot``, the
+outputs any JSBSim property. States and inputs are JSBSim properties (body velocities and
+rates, Euler angles; the surface positions ``fcs/*-pos-rad`` of :mod:`.fdm`), every signal is
+a deviation from the trim. An axis selects states, inputs and the default measured and
+tracked outputs (:data:`AXES`); tracked outputs may have a direct term (``accelerations/Nz``
+on the elevator), measured ones may not (the class (2.2): ``y = C x``). The tracked outputs'
+integral errors are appended (form (4.5), :func:`vfa.controller.plant.augment_integral_error`,
+or :func:`vfa.controller.actuated.actuated_plant` with a stated actuator order in front).
+
+Examples
+--------
+>>> lin = linearize("f16", 10000.0, 400.0, axis="longitudinal")  # doctest: +SKIP
+>>> lin.plant.state_names  # doctest: +SKIP
+('velocities/u-fps', 'velocities/w-fps', 'velocities/q-rad_sec', 'attitude/theta-rad',
+ 'w_accelerations/Nz')
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from vfa.controller.actuated import actuated_plant
+from vfa.controller.plant import Plant
+from vfa.model.provenance import code_version, content_hash, write_json_atomic
+
+from .fdm import (
+    FDM,
+    JSBSIM_ROOT,
+    STATE_PROPERTIES,
+    JSBSimError,
+    Trim,
+    open_fdm,
+    restore_trim,
+    set_state,
+    set_surfaces,
+    trim_fdm,
+)
+
+__all__ = ["AXES", "Axis", "Linearization", "linearize", "derivatives", "write_plant",
+           "table_ranges", "check_tables", "DERIVATIVE_OF"]
+
+#: JSBSim's derivative property of every flight state.
+DERIVATIVE_OF = {
+    "velocities/u-fps": "accelerations/udot-ft_sec2",
+    "velocities/v-fps": "accelerations/vdot-ft_sec2",
+    "velocities/w-fps": "accelerations/wdot-ft_sec2",
+    "velocities/p-rad_sec": "accelerations/pdot-rad_sec2",
+    "velocities/q-rad_sec": "accelerations/qdot-rad_sec2",
+    "velocities/r-rad_sec": "accelerations/rdot-rad_sec2",
+    "attitude/phi-rad": "velocities/phidot-rad_sec",
+    "attitude/theta-rad": "velocities/thetadot-rad_sec",
+    "attitude/psi-rad": "velocities/psidot-rad_sec",
+    "position/h-sl-ft": "velocities/h-dot-fps",
+}
+#: Central-difference steps (property units) of the states and of the surfaces (rad).
+STEP = {"velocities/u-fps": 0.5, "velocities/v-fps": 0.5, "velocities/w-fps": 0.5,
+        "position/h-sl-ft": 1.0}
+DEFAULT_STEP = 1e-3
+
+
+@dataclass(frozen=True)
+class Axis:
+    """States, surfaces and default outputs of one axis."""
+
+    states: tuple[str, ...]
+    surfaces: tuple[str, ...]
+    measured: tuple[str, ...]
+    tracked: tuple[str, ...]
+
+
+#: The axes of ``vfa jsbsim linearize --axis``.
+AXES = {
+    "longitudinal": Axis(("velocities/u-fps", "velocities/w-fps", "velocities/q-rad_sec",
+                          "attitude/theta-rad"), ("elevator",),
+                         ("velocities/q-rad_sec",), ("accelerations/Nz",)),
+    "lateral": Axis(("velocities/v-fps", "velocities/p-rad_sec", "velocities/r-rad_sec",
+                     "attitude/phi-rad"), ("aileron", "rudder"),
+                    ("velocities/p-rad_sec", "velocities/r-rad_sec"),
+                    ("attitude/phi-rad", "aero/beta-rad")),
+    "full": Axis(("velocities/u-fps", "velocities/v-fps", "velocities/w-fps",
+                  "velocities/p-rad_sec", "velocities/q-rad_sec", "velocities/r-rad_sec",
+                  "attitude/phi-rad", "attitude/theta-rad"), ("elevator", "aileron", "rudder"),
+                 ("velocities/p-rad_sec", "velocities/q-rad_sec", "velocities/r-rad_sec"),
+                 ("accelerations/Nz", "attitude/phi-rad", "aero/beta-rad")),
+}
+#: Table variables whose range bounds the flight condition (outside: refused).
+TABLE_VARIABLES = ("aero/alpha-rad", "aero/alpha-deg", "aero/beta-rad", "velocities/mach")
+
+
+@dataclass(frozen=True, eq=False)
+class Linearization:
+    """A trimmed, linearized bare airframe and its plant record.
+
+    Attributes
+    ----------
+    plant : Plant
+        Augmented form (4.5); names are JSBSim properties (``w_<z>`` the integral errors).
+    trim : Trim
+    axis : str
+    A, B : ndarray
+        Airframe Jacobians (axis states, surfaces).
+    C, D : ndarray
+        Jacobians of the outputs (measured then tracked).
+    states, inputs, measured, tracked : tuple of str
+    config : dict
+        The options it was made with (provenance).
+    """
+
+    plant: Plant
+    trim: Trim
+    axis: str
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    states: tuple[str, ...]
+    inputs: tuple[str, ...]
+    measured: tuple[str, ...]
+    tracked: tuple[str, ...]
+    surfaces: tuple[str, ...]
+    config: dict = field(default_factory=dict)
+
+    def meta(self) -> dict:
+        """``meta`` of PLANT.json: config, code version, the trim and the JSBSim names."""
+        body = {"trim": self.trim.to_json(), "axis": self.axis, "states": list(self.states),
+                "inputs": list(self.inputs), "surfaces": list(self.surfaces),
+                "measured": list(self.measured), "tracked": list(self.tracked)}
+        return {"config": self.config, "code_version": dict(code_version("vfa.sim")),
+                "jsbsim": body}
+
+
+def derivatives(fdm: FDM, trim: Trim, dx: dict, du: dict, outputs: tuple[str, ...]
+                ) -> tuple[dict, dict]:
+    """JSBSim's state derivatives and ``outputs`` at the trim plus the state deviations
+    ``dx`` (property -> value) and surface deviations ``du`` (surface -> rad), no time step."""
+    state = {s: trim.properties[s] + dx.get(s, 0.0) for s in STATE_PROPERTIES}
+    set_state(fdm, state)
+    set_surfaces(fdm, {k: v + du.get(k, 0.0) for k, v in trim.surfaces.items()})
+    fdm.exec.run_ic()
+    return ({s: fdm[d] for s, d in DERIVATIVE_OF.items()}, {y: fdm[y] for y in outputs})
+
+
+def _jacobians(fdm: FDM, trim: Trim, states, surfaces, outputs):
+    n, m, p = len(states), len(surfaces), len(outputs)
+    A, B = np.zeros((n, n)), np.zeros((n, m))
+    C, D = np.zeros((p, n)), np.zeros((p, m))
+    cols = [("x", s, STEP.get(s, DEFAULT_STEP)) for s in states] + \
+        [("u", s, DEFAULT_STEP) for s in surfaces]
+    for j, (kind, name, h) in enumerate(cols):
+        res = []
+        for sign in (1.0, -1.0):
+            dx, du = ({name: sign * h}, {}) if kind == "x" else ({}, {name: sign * h})
+            res.append(derivatives(fdm, trim, dx, du, outputs))
+        fdot = np.array([(res[0][0][s] - res[1][0][s]) / (2 * h) for s in states])
+        ydot = np.array([(res[0][1][y] - res[1][1][y]) / (2 * h) for y in outputs])
+        if kind == "x":
+            A[:, j], C[:, j] = fdot, ydot
+        else:
+            B[:, j - n], D[:, j - n] = fdot, ydot
+    restore_trim(fdm, trim)
+    return A, B, C, D
+
+
+def table_ranges(aircraft: str) -> dict[str, tuple[float, float]]:
+    """Per table variable of :data:`TABLE_VARIABLES`: the widest breakpoint range over the
+    aircraft's aerodynamic tables (a variable no table uses is absent)."""
+    root = ET.parse(JSBSIM_ROOT / "aircraft" / aircraft / f"{aircraft}.xml").getroot()
+    aero = root.find("aerodynamics")
+    out: dict[str, list[float]] = {}
+    for table in (aero.iter("table") if aero is not None else ()):
+        ivars = {(iv.get("lookup") or "row"): (iv.text or "").strip()
+                 for iv in table.findall("independentVar")}
+        for data in table.findall("tableData"):
+            rows = [r.split() for r in (data.text or "").strip().splitlines() if r.split()]
+            if not rows:
+                continue
+            pts = {}
+            if "column" in ivars:
+                pts[ivars["column"]] = [float(v) for v in rows[0]]
+                pts[ivars.get("row", "")] = [float(r[0]) for r in rows[1:]]
+            else:
+                pts[ivars.get("row", "")] = [float(r[0]) for r in rows]
+            if "table" in ivars and data.get("breakPoint") is not None:
+                pts.setdefault(ivars["table"], []).append(float(data.get("breakPoint")))
+            for var, vals in pts.items():
+                if var in TABLE_VARIABLES and vals:
+                    lo, hi = out.get(var, [math.inf, -math.inf])
+                    out[var] = [min(lo, min(vals)), max(hi, max(vals))]
+    return {k: (v[0], v[1]) for k, v in out.items()}
+
+
+def check_tables(trim: Trim) -> None:
+    """Refuse a trim whose alpha, beta or Mach lies outside the aerodynamic tables' range
+    (JSBSim clamps table lookups silently)."""
+    ranges = table_ranges(trim.aircraft)
+    values = {"aero/alpha-rad": trim.properties.get("aero/alpha-rad"),
+              "aero/alpha-deg": trim.properties.get("aero/alpha-deg"),
+              "aero/beta-rad": trim.properties.get("aero/beta-rad"),
+              "velocities/mach": trim.properties.get("velocities/mach")}
+    for var, (lo, hi) in ranges.items():
+        v = values.get(var)
+        if v is not None and not (lo - 1e-9 <= v <= hi + 1e-9):
+            raise JSBSimError(f"{trim.aircraft} at {trim.altitude_ft:g} ft, {trim.speed_kt:g} "
+                              f"kt: flight condition outside the model's tables ({var} = "
+                              f"{v:.4g} not in [{lo:g}, {hi:g}])")
+
+
+def linearize(aircraft: str, altitude_ft: float, speed_kt: float, *, axis: str = "longitudinal",
+              track: tuple[str, ...] | None = None, measure: tuple[str, ...] | None = None,
+              actuator_order: int = 0, actuator_tau: float = 0.05,
+              fdm: FDM | None = None) -> Linearization:
+    """Trim ``aircraft`` at ``altitude_ft`` / ``speed_kt`` (true airspeed) with JSBSim's own
+    trim, linearize the bare airframe of ``axis`` (module docstring) and build the augmented
+    plant with the integral errors of ``track`` (default: the axis' tracked outputs);
+    ``actuator_order`` 1 puts a stated first-order actuator ``actuator_tau`` (s) in front of
+    every surface (relative degree 2). ``fdm``: an open model of the aircraft to use.
+
+    Raises
+    ------
+    JSBSimError
+        Unknown aircraft, axis or property; a trim JSBSim cannot find; a flight condition
+        outside the aerodynamic tables; a measured output with a direct surface term.
+    """
+    if axis not in AXES:
+        raise JSBSimError(f"unknown axis {axis!r}; choose one of {list(AXES)}")
+    if actuator_order not in (0, 1):
+        raise JSBSimError(f"actuator order must be 0 (surfaces as inputs) or 1 (a stated "
+                          f"first-order actuator), got {actuator_order}")
+    ax = AXES[axis]
+    tracked = tuple(track) if track else ax.tracked
+    measured = tuple(measure) if measure else ax.measured
+    if fdm is None:
+        fdm = open_fdm(aircraft)
+    elif fdm.aircraft != aircraft:
+        raise JSBSimError(f"the open model is {fdm.aircraft!r}, not {aircraft!r}")
+    outputs = measured + tracked
+    bad = [y for y in outputs if not fdm.has_property(y)]
+    if bad:
+        raise JSBSimError(f"{aircraft} has no propert(y/ies) {bad}")
+    if len(set(tracked)) != len(tracked) or set(tracked) & set(measured):
+        raise JSBSimError(f"tracked outputs {list(tracked)} must be distinct and not measured "
+                          f"ones {list(measured)} (the tracked outputs are measured already)")
+    surfaces = tuple(fdm.surface(s).name for s in ax.surfaces)
+    trim = trim_fdm(fdm, altitude_ft, speed_kt)
+    check_tables(trim)
+    A, B, C, D = _jacobians(fdm, trim, ax.states, surfaces, outputs)
+    pm = len(measured)
+    scale = np.maximum(np.abs(C[:pm]).max(axis=1, keepdims=True), 1e-12)
+    direct = np.abs(D[:pm]) / scale
+    if pm and direct.max() > 1e-6:
+        i, j = np.unravel_index(int(direct.argmax()), direct.shape)
+        raise JSBSimError(f"measured output {measured[i]} depends directly on the "
+                          f"{surfaces[j]} (D = {D[i, j]:.3g}): the class (2.2) needs y = C x; "
+                          "track it instead (--track)")
+    inputs = tuple(fdm.surface(s).prop for s in surfaces)
+    Dz = D[pm:]
+    Dz = np.where(np.abs(Dz) > 1e-9 * max(np.abs(Dz).max(), 1e-300), Dz, 0.0)
+    config = {"aircraft": aircraft, "altitude_ft": float(altitude_ft),
+              "speed_kt": float(speed_kt), "axis": axis, "track": list(tracked),
+              "measure": list(measured), "actuator_order": actuator_order,
+              "actuator_tau": float(actuator_tau) if actuator_order else None,
+              "rate_hz": 1.0 / fdm.dt}
+    plant = actuated_plant(A, B, C[:pm], C[pm:], Dz, order=actuator_order,
+                           tau=actuator_tau, state_names=ax.states, input_names=inputs,
+                           output_names=measured, tracked_names=tracked,
+                           name=f"JSBSim {aircraft} bare airframe, {axis}, {altitude_ft:g} ft, "
+                                f"{speed_kt:g} kt TAS")
+    if actuator_order:
+        names = ax.states + tuple(f"vfa/{s}-actuator" for s in surfaces) + \
+            tuple(f"w_{z}" for z in tracked)
+        plant = Plant(**{**plant.__dict__, "state_names": names})
+    return Linearization(plant=plant, trim=trim, axis=axis, A=A, B=B, C=C, D=D,
+                         states=ax.states, inputs=inputs, measured=measured, tracked=tracked,
+                         surfaces=surfaces, config=config)
+
+
+def write_plant(lin: Linearization, out: str | Path) -> Path:
+    """``out/PLANT.json``: the plant record with ``meta`` (config, code version, trim, JSBSim
+    names, content hash of the plant)."""
+    body = lin.plant.to_dict()
+    meta = lin.meta()
+    meta["content_hash"] = content_hash(body)
+    path = Path(out) / "PLANT.json"
+    write_json_atomic(path, {**body, "meta": meta})
+    return path
+
+
+def plant_meta(doc: dict[str, Any]) -> dict[str, Any]:
+    """The ``meta.jsbsim`` part of a PLANT.json written by :func:`write_plant`."""
+    try:
+        return doc["meta"]["jsbsim"]
+    except (KeyError, TypeError):
+        raise JSBSimError("not a JSBSim PLANT.json (no meta.jsbsim)") from None
