@@ -44,6 +44,8 @@ from .c_demo import build_c_demo
 from .closed_loop import closed_loop
 from .compiled import loop_library
 from .controllers import CONTROLLER_KINDS, THESIS_KINDS, build_controller, build_design
+from .jsbsim.output import run_jsbsim_sim
+from .jsbsim.scenario import is_jsbsim_scenario
 from .metrics import compute_metrics
 from .output import atomic_write, write_run
 from .plant import build_plant
@@ -145,6 +147,8 @@ def _law(sc, args, opts):
 
 def run_sim(args: argparse.Namespace) -> int:
     """Implementation of ``vfa sim``."""
+    if is_jsbsim_scenario(args.scenario):        # [plant] kind = "jsbsim" (vfa.sim.jsbsim)
+        return run_jsbsim_sim(args)
     sc = load_scenario(args.scenario)
     changes = {k: v for k, v in (("t_final", args.t_final), ("seed", args.seed))
                if v is not None}

@@ -83,7 +83,7 @@ class Axis:
 AXES = {
     "longitudinal": Axis(("velocities/u-fps", "velocities/w-fps", "velocities/q-rad_sec",
                           "attitude/theta-rad"), ("elevator",),
-                         ("velocities/q-rad_sec",), ("accelerations/Nz",)),
+                         ("velocities/q-rad_sec",), ("attitude/theta-rad",)),
     "lateral": Axis(("velocities/v-fps", "velocities/p-rad_sec", "velocities/r-rad_sec",
                      "attitude/phi-rad"), ("aileron", "rudder"),
                     ("velocities/p-rad_sec", "velocities/r-rad_sec"),
@@ -92,7 +92,7 @@ AXES = {
                   "velocities/p-rad_sec", "velocities/q-rad_sec", "velocities/r-rad_sec",
                   "attitude/phi-rad", "attitude/theta-rad"), ("elevator", "aileron", "rudder"),
                  ("velocities/p-rad_sec", "velocities/q-rad_sec", "velocities/r-rad_sec"),
-                 ("accelerations/Nz", "attitude/phi-rad", "aero/beta-rad")),
+                 ("attitude/theta-rad", "attitude/phi-rad", "aero/beta-rad")),
 }
 #: Table variables whose range bounds the flight condition (outside: refused).
 TABLE_VARIABLES = ("aero/alpha-rad", "aero/alpha-deg", "aero/beta-rad", "velocities/mach")

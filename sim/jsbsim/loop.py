@@ -1,0 +1,304 @@
+"""JSBSim flies the truth, the generated controller is stepped between JSBSim steps.
+
+At every step ``k`` (``t_k = k dt``, ``dt = 1 / rate_hz``, JSBSim's own integration step):
+
+1. the measurements ``y_k`` (JSBSim properties: measured then tracked outputs, deviations
+   from the trim, plus the scenario's sensor bias and seeded white noise) and the shaped
+   commands ``z_cmd(t_k)`` are formed;
+2. the controller returns ``u_k`` and advances its state by one RK4 step with its inputs held
+   (the law's one CasADi step Function, :class:`vfa.codegen.generate.ControllerUnit`): the
+   Python backend evaluates it in CasADi's virtual machine, the compiled backend is the
+   generated C library (``vfa.codegen``) of the same Function;
+3. the surface commands ``trim + u_k`` pass the true actuators (order 0, or the first-order lag
+   integrated exactly), the magnitude limit and the failures (effectiveness ``scale`` applied
+   to the deflection, a surface stuck at a value) and are written to the bare airframe;
+4. JSBSim runs one step (``FGFDMExec.run``); the envelope (absolute JSBSim properties) is
+   checked, a violation or a non-finite signal stops the run.
+
+Failures reach JSBSim through its own properties: the added mass (:mod:`.fdm`'s ``vfa-added``
+point mass: ``inertia/pointmass-weight-lbs[i]``, ``inertia/pointmass-location-X-inches[i]``)
+and JSBSim's Milspec turbulence (``atmosphere/turb-type = 3``, ``atmosphere/turbulence/
+milspec/severity``, ``.../windspeed_at_20ft_AGL-fps``; seeded by ``atmosphere/randomseed``).
+Laws that sample held states once per step (rd3's normalised tuner) need the simulator's
+closed-loop step and are refused here.
+
+Examples
+--------
+>>> sc = load_jsbsim_scenario("jsbsim-f16-pitch").replace(t_final=2.0)  # doctest: +SKIP
+>>> run = run_jsbsim(sc, "rd1", backend="compiled")                     # doctest: +SKIP
+>>> run.diverged                                                         # doctest: +SKIP
+False
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from vfa.codegen.build import build_library
+from vfa.codegen.generate import ControllerUnit
+from vfa.codegen.wrapper import CompiledController
+from vfa.controller.designs import DESIGNS
+from vfa.controller.runtime import KINDS, Law, make_controller
+from vfa.model.fastcall import FastFunction
+from vfa.sim.reference import CommandSignal
+
+from .fdm import FDM, JSBSimError, open_fdm, restore_trim
+from .linearize import Linearization, linearize
+from .scenario import JSBSimScenario
+
+__all__ = ["JSBSimRun", "run_jsbsim", "build_jsbsim_law", "scenario_linearization",
+           "PythonStepper", "CompiledStepper", "BACKENDS"]
+
+BACKENDS = ("python", "compiled")
+KT_TO_FPS = 1.6878098571011957
+
+
+@dataclass(frozen=True, eq=False)
+class JSBSimRun:
+    """A logged JSBSim closed-loop run (arrays sampled every ``log_dt``)."""
+
+    scenario: JSBSimScenario
+    controller: str
+    backend: str
+    t: np.ndarray
+    y: np.ndarray
+    z: np.ndarray
+    z_cmd: np.ndarray
+    z_cmd_raw: np.ndarray
+    u: np.ndarray
+    surface: np.ndarray
+    params: np.ndarray
+    env: np.ndarray
+    xc_final: np.ndarray
+    diverged: bool
+    reason: str
+    t_end: float
+    wall_time: float
+    jsbsim_time: float
+    n_steps: int
+    lin: Linearization
+    names: dict = field(default_factory=dict)
+
+
+class PythonStepper:
+    """The law's RK4 step Function evaluated by CasADi's virtual machine."""
+
+    def __init__(self, law: Law, dt: float):
+        self.unit = ControllerUnit.from_law(f"vfa_{law.kind}", law)
+        self.fun = FastFunction(self.unit.step)
+        self.xc = law.initial_state()
+        self.h = np.array([dt])
+        self.s = np.zeros(1)
+
+    def step(self, y: np.ndarray, zcmd: np.ndarray) -> np.ndarray:
+        """``u`` at the current state; the state advances one step."""
+        xn, u = self.fun(self.xc, y, zcmd, self.s, self.h)
+        self.xc = xn.copy()
+        return u
+
+
+class CompiledStepper:
+    """The generated C library of the same step (``vfa.codegen``)."""
+
+    def __init__(self, law: Law, dt: float, build_dir: str | Path):
+        lib = build_library(law.kind, law, None, build_dir)
+        self.ctrl = CompiledController(lib.shared, lib.controller_prefix, h=dt)
+        self.ctrl.reset(law.initial_state())
+        self.s = np.zeros(1)
+        self.library = str(lib.shared)
+
+    @property
+    def xc(self) -> np.ndarray:
+        """The controller state."""
+        return self.ctrl.xc
+
+    def step(self, y: np.ndarray, zcmd: np.ndarray) -> np.ndarray:
+        """``u`` at the current state; the state advances one step."""
+        return self.ctrl.step(y, zcmd, self.s)
+
+
+def scenario_linearization(sc: JSBSimScenario, fdm: FDM) -> Linearization:
+    """The scenario's trim and design plant (same aircraft, condition, axis, outputs and
+    stated actuator as the run)."""
+    return linearize(sc.aircraft, sc.altitude_ft, sc.speed_kt, axis=sc.axis,
+                     track=sc.track, measure=sc.measure, actuator_order=sc.actuator_order,
+                     actuator_tau=sc.actuator_tau, fdm=fdm)
+
+
+def build_jsbsim_law(sc: JSBSimScenario, kind: str, lin: Linearization,
+                     design: Any | None = None, **opts: Any) -> Law:
+    """Law ``kind`` designed on the scenario's plant (``design``: a record to use as is);
+    the baseline is the observer controller of the design of the plant's relative degree."""
+    if kind not in KINDS:
+        raise ValueError(f"unknown controller {kind!r}; choose one of {list(KINDS)}")
+    r = KINDS[kind].relative_degree
+    dname = f"rd{r}" if r is not None else f"rd{sc.actuator_order + 1}"
+    if design is None:
+        params = dict(sc.design).get(dname, {})
+        design = DESIGNS[dname](lin.plant, **dict(params))
+    options = {**dict(sc.controller), **opts}
+    if KINDS[kind].config is None:
+        options = {}
+    else:
+        own = options.pop(f"gamma_{kind}", None)
+        options = {k: v for k, v in options.items() if not k.startswith("gamma_")}
+        if own is not None and "gamma" not in opts:
+            options["gamma"] = float(own)
+    if kind == "baseline":
+        options["table_design"] = dname
+    law = make_controller(kind, design, **options)
+    if law.sample is not None or law.exponential:
+        raise ValueError(f"law {kind!r} samples held states once per step (its normalised "
+                         "tuner): it needs the simulator's closed-loop step, not the "
+                         "controller step JSBSim runs; use rd1, rd2 or the baseline")
+    want = lin.measured + lin.tracked
+    if tuple(law.y_names) != want and len(law.y_names) != len(want):
+        raise ValueError(f"law measures {law.y_names}, the scenario provides {want}")
+    return law
+
+
+def _apply_mass(fdm: FDM, sc: JSBSimScenario) -> None:
+    i = fdm.added_mass
+    w = fdm["inertia/weight-lbs"]
+    x_cg = fdm["inertia/cg-x-in"]
+    x = x_cg + sc.mass_shift_in * (w + sc.mass_lb) / sc.mass_lb
+    fdm[f"inertia/pointmass-location-X-inches[{i}]"] = x
+    fdm[f"inertia/pointmass-location-Y-inches[{i}]"] = fdm["inertia/cg-y-in"]
+    fdm[f"inertia/pointmass-location-Z-inches[{i}]"] = fdm["inertia/cg-z-in"]
+    fdm[f"inertia/pointmass-weight-lbs[{i}]"] = sc.mass_lb
+
+
+def _turbulence(fdm: FDM, sc: JSBSimScenario) -> None:
+    if not sc.turbulence_severity:
+        return
+    fdm["atmosphere/randomseed"] = float(sc.seed)
+    fdm["atmosphere/turb-type"] = 3.0
+    fdm["atmosphere/turbulence/milspec/severity"] = float(sc.turbulence_severity)
+    fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = \
+        sc.turbulence_w20_kt * KT_TO_FPS
+
+
+def run_jsbsim(sc: JSBSimScenario, kind: str, *, backend: str = "python",
+               design: Any | None = None, build_dir: str | Path = "build/codegen",
+               fdm: FDM | None = None, **opts: Any) -> JSBSimRun:
+    """Fly ``sc`` with law ``kind`` on ``backend`` (module docstring)."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    fdm = fdm or open_fdm(sc.aircraft, sc.rate_hz)
+    if abs(fdm.dt - sc.dt) > 1e-15:
+        raise JSBSimError(f"the open model runs at {1 / fdm.dt:g} Hz, the scenario at "
+                          f"{sc.rate_hz:g} Hz")
+    lin = scenario_linearization(sc, fdm)
+    law = build_jsbsim_law(sc, kind, lin, design, **opts)
+    surfaces = [fdm.surface(s) for s in lin.surfaces]
+    for f in sc.failures:
+        fdm.surface(f.surface)
+        if f.surface not in lin.surfaces:
+            raise JSBSimError(f"failure on {f.surface}: the {lin.axis} axis flies "
+                              f"{list(lin.surfaces)}")
+    outputs = lin.measured + lin.tracked
+    bad = [k for k, _ in sc.sensor_bias + sc.sensor_noise if k not in outputs]
+    bad += [k for k, _, _ in sc.envelope if not fdm.has_property(k)]
+    if bad:
+        raise JSBSimError(f"sensor/envelope names {bad} are not outputs {list(outputs)} or "
+                          f"properties of {sc.aircraft}")
+    stepper = PythonStepper(law, sc.dt) if backend == "python" else \
+        CompiledStepper(law, sc.dt, build_dir)
+    restore_trim(fdm, lin.trim)
+    _turbulence(fdm, sc)
+    trim = lin.trim
+    y0 = np.array([fdm[p] for p in outputs])           # the trim's outputs
+    n_steps = int(round(sc.t_final / sc.dt))
+    every = max(1, int(round(sc.log_dt / sc.dt)))
+    tgrid = np.arange(n_steps + 1) * sc.dt
+    cmd = CommandSignal.from_spec(sc.commands, lin.tracked, eta0_deg=0.0)
+    zc_all, zraw_all = cmd(tgrid), cmd.raw(tgrid)
+    rng = np.random.default_rng(sc.seed)
+    bias = np.zeros(len(outputs))
+    std = np.zeros(len(outputs))
+    for k, v in sc.sensor_bias:
+        bias[outputs.index(k)] = v
+    for k, v in sc.sensor_noise:
+        std[outputs.index(k)] = v
+    noise = rng.standard_normal((n_steps + 1, len(outputs))) * std
+    m = len(surfaces)
+    trim_u = np.array([trim.surfaces[s.name] for s in surfaces])
+    scale = np.ones(m)
+    stuck = np.full(m, np.nan)
+    events = sorted(sc.failures, key=lambda f: f.start)
+    lim = math.radians(sc.max_deflection_deg)
+    a = 1.0 - math.exp(-sc.dt / sc.actuator_tau) if sc.actuator_order else 1.0
+    delta = trim_u.copy()
+    env_names = [k for k, _, _ in sc.envelope]
+    env_lo = np.array([lo for _, lo, _ in sc.envelope])
+    env_hi = np.array([hi for _, _, hi in sc.envelope])
+    cmds = [s.command for s in surfaces]
+    ex = fdm.exec
+    rows: list[tuple] = []
+    diverged, reason, t_end = False, "", sc.t_final
+    mass_done = sc.mass_lb <= 0
+    w0, js = time.perf_counter(), 0.0
+    for k in range(n_steps + 1):
+        t = k * sc.dt
+        if not mass_done and t >= sc.mass_start - 1e-12:
+            _apply_mass(fdm, sc)
+            mass_done = True
+        while events and events[0].start <= t + 1e-12:
+            f = events.pop(0)
+            j = lin.surfaces.index(f.surface)
+            if f.kind == "effectiveness":
+                scale[j] = f.value
+            else:
+                stuck[j] = math.radians(f.value)
+        raw = np.array([fdm[p] for p in outputs])
+        y = raw - y0 + bias + noise[k]
+        envv = np.array([fdm[p] for p in env_names])
+        if not np.all(np.isfinite(raw)):
+            diverged, reason, t_end = True, f"non-finite JSBSim output at t = {t:.3f} s", t
+        elif envv.size and (np.any(envv < env_lo) or np.any(envv > env_hi)):
+            i = int(np.argmax((envv < env_lo) | (envv > env_hi)))
+            diverged, t_end = True, t
+            reason = (f"left the envelope at t = {t:.3f} s: {env_names[i]} = {envv[i]:.4g} "
+                      f"outside [{env_lo[i]:g}, {env_hi[i]:g}]")
+        try:
+            u = stepper.step(y, zc_all[k]) if not diverged else np.zeros(m)
+        except Exception as exc:  # noqa: BLE001 - the C status becomes the stop reason
+            diverged, reason, t_end = True, f"controller stopped at t = {t:.3f} s: {exc}", t
+            u = np.zeros(m)
+        ucmd = trim_u + u
+        if math.isfinite(lim):
+            ucmd = np.clip(ucmd, -lim, lim)
+        delta = delta + a * (ucmd - delta)
+        applied = np.where(np.isnan(stuck), scale * delta, stuck)
+        if k % every == 0 or diverged or k == n_steps:
+            rows.append((t, y, raw[len(lin.measured):] - y0[len(lin.measured):], zc_all[k],
+                         zraw_all[k], np.array(u, dtype=float), applied,
+                         law.adaptive_parameters(stepper.xc), envv))
+        if diverged or k == n_steps:
+            break
+        if not np.all(np.isfinite(applied)):
+            diverged, reason, t_end = True, f"non-finite control at t = {t:.3f} s", t
+            break
+        for p, v in zip(cmds, applied, strict=True):
+            fdm[p] = v
+        j0 = time.perf_counter()
+        ex.run()
+        js += time.perf_counter() - j0
+    wall = time.perf_counter() - w0
+    cols = list(zip(*rows, strict=True))
+    arr = [np.array(c, dtype=float) for c in cols]
+    names = {"y": list(outputs), "z": list(lin.tracked), "u": list(lin.inputs),
+             "surfaces": list(lin.surfaces), "env": env_names}
+    if backend == "compiled":
+        names["library"] = stepper.library
+    return JSBSimRun(scenario=sc, controller=law.name, backend=backend, t=arr[0], y=arr[1],
+                     z=arr[2], z_cmd=arr[3], z_cmd_raw=arr[4], u=arr[5], surface=arr[6],
+                     params=arr[7].reshape(len(rows), -1), env=arr[8].reshape(len(rows), -1),
+                     xc_final=np.array(stepper.xc, dtype=float).copy(), diverged=diverged,
+                     reason=reason, t_end=float(t_end), wall_time=wall, jsbsim_time=js,
+                     n_steps=k, lin=lin, names=names)
