@@ -1,0 +1,183 @@
+"""JSBSim plants (issue 28): linearization against JSBSim's own run, design, closed loop on
+both backends, failures, bad inputs."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import scipy.linalg as sl
+
+pytest.importorskip("jsbsim")
+
+from vfa.controller.designs import DESIGNS  # noqa: E402
+from vfa.controller.plant import load_plant_file  # noqa: E402
+from vfa.controller.runtime import make_controller  # noqa: E402
+from vfa.sim.cli import main  # noqa: E402
+from vfa.sim.jsbsim.fdm import (  # noqa: E402
+    STATE_PROPERTIES,
+    JSBSimError,
+    Trim,
+    open_fdm,
+    restore_trim,
+    set_state,
+    set_surfaces,
+)
+from vfa.sim.jsbsim.linearize import check_tables, linearize  # noqa: E402
+from vfa.sim.jsbsim.loop import run_jsbsim  # noqa: E402
+from vfa.sim.jsbsim.output import jsbsim_metrics  # noqa: E402
+from vfa.sim.jsbsim.scenario import Failure, load_jsbsim_scenario  # noqa: E402
+from vfa.sim.scenario import CommandChannel, CommandSpec  # noqa: E402
+
+#: Reference magnitudes that make the columns of the discrete maps dimensionless.
+REF = {"velocities/u-fps": 10.0, "velocities/v-fps": 10.0, "velocities/w-fps": 10.0,
+       "velocities/p-rad_sec": 0.1, "velocities/q-rad_sec": 0.1, "velocities/r-rad_sec": 0.1,
+       "attitude/phi-rad": 0.1, "attitude/theta-rad": 0.1}
+H_STATE = {"velocities/u-fps": 0.5, "velocities/v-fps": 0.5, "velocities/w-fps": 0.5}
+
+
+def _run_fd(fdm, lin, T):
+    """Our own central differences of JSBSim's *run*: perturb one state or surface at the
+    trim, integrate T seconds with JSBSim, difference the end states."""
+    tr, cols = lin.trim, []
+    for kind, name in [("x", s) for s in lin.states] + [("u", s) for s in lin.surfaces]:
+        h = H_STATE.get(name, 2e-3)
+        ends = []
+        for sign in (1.0, -1.0):
+            restore_trim(fdm, tr)
+            st = {s: tr.properties[s] for s in STATE_PROPERTIES}
+            if kind == "x":
+                st[name] += sign * h
+            set_state(fdm, st)
+            set_surfaces(fdm, {k: v + (sign * h if kind == "u" and k == name else 0.0)
+                               for k, v in tr.surfaces.items()})
+            fdm.exec.run_ic()
+            for _ in range(round(T / fdm.dt)):
+                fdm.exec.run()
+            ends.append(np.array([fdm[s] for s in lin.states]))
+        cols.append((ends[0] - ends[1]) / (2 * h))
+    M = np.array(cols).T
+    n = len(lin.states)
+    return M[:, :n], M[:, n:]
+
+
+@pytest.mark.parametrize("axis", ["longitudinal", "lateral"])
+def test_f16_linear_model_matches_jsbsim_run_to_1_percent(axis):
+    """expm of the linear model over 0.05 s equals the central differences of JSBSim's run
+    (Richardson-extrapolated over 600 / 1200 Hz to remove JSBSim's O(dt) integration error),
+    column by column, to 1 %."""
+    T = 0.05
+    maps = []
+    for rate in (600.0, 1200.0):
+        fdm = open_fdm("f16", rate)
+        lin = linearize("f16", 10000.0, 400.0, axis=axis, fdm=fdm)
+        maps.append(_run_fd(fdm, lin, T))
+    Phi = 2 * maps[1][0] - maps[0][0]
+    Gam = 2 * maps[1][1] - maps[0][1]
+    n, m = lin.A.shape[0], lin.B.shape[1]
+    E = sl.expm(np.block([[lin.A, lin.B], [np.zeros((m, n + m))]]) * T)
+    s = np.array([REF[x] for x in lin.states])
+    scale_u = 0.1
+    ours = np.hstack([(E[:n, :n] - np.eye(n)) * s, E[:n, n:] * scale_u]) / s[:, None]
+    run = np.hstack([(Phi - np.eye(n)) * s, Gam * scale_u]) / s[:, None]
+    rel = np.linalg.norm(run - ours, axis=0) / np.linalg.norm(ours, axis=0)
+    assert rel.max() < 0.01, dict(zip(lin.states + lin.surfaces, rel.round(4), strict=True))
+    # and the model is not trivially small: the elevator moves q by > 0.1 rad/s per rad
+    assert np.abs(lin.B).max() > 1.0
+
+
+def test_linearize_cli_writes_plant_that_designs(tmp_path, capsys):
+    out = tmp_path / "f16"
+    rc = main(["jsbsim", "linearize", "--aircraft", "f16", "--altitude-ft", "10000",
+               "--speed-kt", "400", "--out", str(out)])
+    assert rc == 0
+    doc = json.loads((out / "PLANT.json").read_text())
+    P = load_plant_file(out / "PLANT.json")
+    assert P.state_names == ("velocities/u-fps", "velocities/w-fps", "velocities/q-rad_sec",
+                             "attitude/theta-rad", "w_attitude/theta-rad")
+    assert P.input_names == ("fcs/elevator-pos-rad",)
+    trim = doc["meta"]["jsbsim"]["trim"]
+    assert set(STATE_PROPERTIES) <= set(trim["properties"])
+    assert abs(trim["properties"]["velocities/vt-fps"] - 400 * 1.6878098571) < 0.5
+    rc = main(["design", "rd1", "--plant", str(out / "PLANT.json"), "--out",
+               str(tmp_path / "D.json"), "--quiet"])
+    assert rc == 0 and (tmp_path / "D.json").is_file()
+
+
+def test_lateral_mimo_and_actuated_designs():
+    lin = linearize("f16", 10000.0, 400.0, axis="lateral")
+    assert lin.plant.m == 2 and lin.plant.input_names == ("fcs/aileron-pos-rad",
+                                                          "fcs/rudder-pos-rad")
+    assert DESIGNS["rd1"](lin.plant).kind == "rd1"
+    lin1 = linearize("f16", 10000.0, 400.0, actuator_order=1, actuator_tau=0.05)
+    assert lin1.plant.state_names[4] == "vfa/elevator-actuator"
+    assert make_controller("rd2", DESIGNS["rd2"](lin1.plant)).u_names == lin1.inputs
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--aircraft", "f17", "--altitude-ft", "10000", "--speed-kt", "400"], "unknown JSBSim"),
+    (["--aircraft", "f16", "--altitude-ft", "10000", "--speed-kt", "40"], "trimmable"),
+    (["--aircraft", "f16", "--altitude-ft", "10000", "--speed-kt", "400", "--measure",
+      "accelerations/Nz"], "depends directly"),
+])
+def test_linearize_bad_inputs_exit_2_write_nothing(tmp_path, capsys, argv, words):
+    out = tmp_path / "o"
+    rc = main(["jsbsim", "linearize", *argv, "--out", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and words in err and len(err.splitlines()) == 1
+    assert not out.exists()
+
+
+def test_out_of_table_condition_refused():
+    tr = Trim("f16", 10000.0, 400.0, {"aero/alpha-rad": 0.9, "velocities/mach": 0.6}, {})
+    with pytest.raises(JSBSimError, match="outside the model's tables"):
+        check_tables(tr)
+    check_tables(Trim("f16", 10000.0, 400.0, {"aero/alpha-rad": 0.02, "velocities/mach": 0.6},
+                      {}))
+
+
+def _one_step(sc, t_final):
+    """``sc`` with its first command step only (one complete segment in ``t_final``)."""
+    (z, ch), = sc.commands.channels
+    cmd = CommandSpec(((z, CommandChannel(ch.initial, ch.steps[:1])),), sc.commands.shaping_tau)
+    return sc.replace(t_final=t_final, commands=cmd)
+
+
+def test_closed_loop_30s_both_backends_equal_and_track(tmp_path):
+    sc = _one_step(load_jsbsim_scenario("jsbsim-f16-pitch"), 30.0)
+    runs = {b: run_jsbsim(sc, "rd1", backend=b, build_dir=tmp_path)
+            for b in ("python", "compiled")}
+    py, c = runs["python"], runs["compiled"]
+    assert not py.diverged and not c.diverged
+    # the same step Function in CasADi's VM and in C (-ffp-contract=off): equal to round-off
+    assert np.max(np.abs(py.u - c.u)) <= 1e-12
+    assert np.max(np.abs(py.z - c.z)) <= 1e-12
+    m = jsbsim_metrics(c)
+    assert m["success"], m["settled_error"]
+
+
+def test_effectiveness_loss_changes_the_surface_use(tmp_path):
+    sc = _one_step(load_jsbsim_scenario("jsbsim-f16-pitch"), 22.0)
+    nominal = run_jsbsim(sc, "baseline")
+    lossy = run_jsbsim(sc.replace(failures=(Failure("effectiveness", "elevator", 0.5, 0.0),)),
+                       "baseline")
+    assert not lossy.diverged
+    trim = nominal.lin.trim.surfaces["elevator"]
+    # the surface JSBSim sees is half the commanded deflection ...
+    assert np.allclose(lossy.surface[:, 0], 0.5 * (trim + lossy.u[:, 0]), atol=1e-12)
+    # ... and the integral action doubles the command to fly the same deflection
+    k = np.searchsorted(lossy.t, 20.0)
+    assert abs(lossy.z[k, 0] - lossy.z_cmd[k, 0]) < 0.05 * 0.0349
+    assert abs(lossy.surface[k, 0] - nominal.surface[k, 0]) < 2e-3
+    assert abs(lossy.u[k, 0] - nominal.u[k, 0]) > 0.5 * abs(trim)
+
+
+def test_vfa_sim_on_jsbsim_scenario_writes_run(tmp_path, capsys):
+    out = tmp_path / "run"
+    rc = main(["sim", "jsbsim-f16-pitch", "--controller", "baseline", "--t-final", "3",
+               "--out", str(out)])
+    assert rc == 0
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc["meta"]["config"]["scenario"]["aircraft"] == "f16"
+    assert (out / "trajectory.npz").is_file()
