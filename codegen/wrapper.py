@@ -216,6 +216,20 @@ class CompiledController:
         _check(rc, f"{self.prefix}_ctrl_step")
         return self.u
 
+    def bound_step(self):
+        """``(y, z_cmd, sched, step)``: this instance's input buffers (fill them in place) and
+        a ``step()`` that advances the state with them and returns the status, pointers
+        computed once (a loop that calls the controller every few microseconds; the buffers
+        are the instance's own, fixed in size, checked here)."""
+        self._buffers()
+        ptrs = [_ptr(a) for a in (self._xc, self._y, self._z, self._s)]
+        u, work, h, fn = _ptr(self._u), self._work.ctypes.data, C.c_double(self.h), self._step
+
+        def step() -> int:
+            return fn(ptrs[0], ptrs[1], ptrs[2], ptrs[3], h, u, work)
+
+        return self._y, self._z, self._s, step
+
     def rhs(self, xc, y, z_cmd, sched) -> tuple[np.ndarray, np.ndarray]:
         """Continuous right-hand side ``(xc_dot, u)`` at an arbitrary state (copies)."""
         self._load(y, z_cmd, sched)

@@ -79,6 +79,7 @@ class JSBSimRun:
     reason: str
     t_end: float
     wall_time: float
+    cpu_time: float
     jsbsim_time: float
     n_steps: int
     lin: Linearization
@@ -86,40 +87,44 @@ class JSBSimRun:
 
 
 class PythonStepper:
-    """The law's RK4 step Function evaluated by CasADi's virtual machine."""
+    """The law's RK4 step Function evaluated by CasADi's virtual machine: fill :attr:`y`,
+    :attr:`z`, call :meth:`step` (status 0), read :attr:`u`."""
 
     def __init__(self, law: Law, dt: float):
         self.unit = ControllerUnit.from_law(f"vfa_{law.kind}", law)
         self.fun = FastFunction(self.unit.step)
-        self.xc = law.initial_state()
-        self.h = np.array([dt])
-        self.s = np.zeros(1)
+        xc, self.y, self.z, _, h = self.fun.inputs
+        xc[:] = law.initial_state()
+        h[:] = dt
+        self._next, self.u = self.fun.outputs
 
-    def step(self, y: np.ndarray, zcmd: np.ndarray) -> np.ndarray:
-        """``u`` at the current state; the state advances one step."""
-        xn, u = self.fun(self.xc, y, zcmd, self.s, self.h)
-        self.xc = xn.copy()
-        return u
+    @property
+    def xc(self) -> np.ndarray:
+        """The controller state."""
+        return self.fun.inputs[0]
+
+    def step(self) -> int:
+        """``u`` at the current state (into :attr:`u`); the state advances one step."""
+        self.fun.evaluate()
+        self.fun.inputs[0][:] = self._next
+        return 0 if np.isfinite(self._next).all() else 1
 
 
 class CompiledStepper:
-    """The generated C library of the same step (``vfa.codegen``)."""
+    """The generated C library of the same step (``vfa.codegen``), same interface."""
 
     def __init__(self, law: Law, dt: float, build_dir: str | Path):
         lib = build_library(law.kind, law, None, build_dir)
         self.ctrl = CompiledController(lib.shared, lib.controller_prefix, h=dt)
         self.ctrl.reset(law.initial_state())
-        self.s = np.zeros(1)
+        self.y, self.z, _, self.step = self.ctrl.bound_step()
+        self.u = self.ctrl.u
         self.library = str(lib.shared)
 
     @property
     def xc(self) -> np.ndarray:
         """The controller state."""
         return self.ctrl.xc
-
-    def step(self, y: np.ndarray, zcmd: np.ndarray) -> np.ndarray:
-        """``u`` at the current state; the state advances one step."""
-        return self.ctrl.step(y, zcmd, self.s)
 
 
 def scenario_linearization(sc: JSBSimScenario, fdm: FDM) -> Linearization:
@@ -212,37 +217,43 @@ def run_jsbsim(sc: JSBSimScenario, kind: str, *, backend: str = "python",
     restore_trim(fdm, lin.trim)
     _turbulence(fdm, sc)
     trim = lin.trim
-    y0 = np.array([fdm[p] for p in outputs])           # the trim's outputs
+    node = fdm.exec.get_property_manager().get_node
+    out_nodes = [node(p) for p in outputs]
+    y0 = np.array([nd.get_double_value() for nd in out_nodes])      # the trim's outputs
     n_steps = int(round(sc.t_final / sc.dt))
     every = max(1, int(round(sc.log_dt / sc.dt)))
     tgrid = np.arange(n_steps + 1) * sc.dt
     cmd = CommandSignal.from_spec(sc.commands, lin.tracked, eta0_deg=0.0)
     zc_all, zraw_all = cmd(tgrid), cmd.raw(tgrid)
     rng = np.random.default_rng(sc.seed)
-    bias = np.zeros(len(outputs))
+    offset = -y0
     std = np.zeros(len(outputs))
     for k, v in sc.sensor_bias:
-        bias[outputs.index(k)] = v
+        offset[outputs.index(k)] += v
     for k, v in sc.sensor_noise:
         std[outputs.index(k)] = v
-    noise = rng.standard_normal((n_steps + 1, len(outputs))) * std
+    offsets = rng.standard_normal((n_steps + 1, len(outputs))) * std + offset
     m = len(surfaces)
-    trim_u = np.array([trim.surfaces[s.name] for s in surfaces])
-    scale = np.ones(m)
-    stuck = np.full(m, np.nan)
+    trim_u = [trim.surfaces[s.name] for s in surfaces]
+    scale = [1.0] * m
+    stuck: list[float | None] = [None] * m
     events = sorted(sc.failures, key=lambda f: f.start)
     lim = math.radians(sc.max_deflection_deg)
     a = 1.0 - math.exp(-sc.dt / sc.actuator_tau) if sc.actuator_order else 1.0
-    delta = trim_u.copy()
+    delta = list(trim_u)
+    applied = list(trim_u)
     env_names = [k for k, _, _ in sc.envelope]
-    env_lo = np.array([lo for _, lo, _ in sc.envelope])
-    env_hi = np.array([hi for _, _, hi in sc.envelope])
-    cmds = [s.command for s in surfaces]
-    ex = fdm.exec
+    env = [(node(k), lo, hi) for k, lo, hi in sc.envelope]
+    cmd_nodes = [node(s.command) for s in surfaces]
+    run_step = fdm.exec.run
+    ybuf, zbuf, ubuf, step = stepper.y, stepper.z, stepper.u, stepper.step
+    raw = np.zeros(len(outputs))
     rows: list[tuple] = []
     diverged, reason, t_end = False, "", sc.t_final
     mass_done = sc.mass_lb <= 0
-    w0, js = time.perf_counter(), 0.0
+    pm = len(lin.measured)
+    w0, c0, js = time.perf_counter(), time.process_time(), 0.0
+    k = 0
     for k in range(n_steps + 1):
         t = k * sc.dt
         if not mass_done and t >= sc.mass_start - 1e-12:
@@ -255,41 +266,47 @@ def run_jsbsim(sc: JSBSimScenario, kind: str, *, backend: str = "python",
                 scale[j] = f.value
             else:
                 stuck[j] = math.radians(f.value)
-        raw = np.array([fdm[p] for p in outputs])
-        y = raw - y0 + bias + noise[k]
-        envv = np.array([fdm[p] for p in env_names])
-        if not np.all(np.isfinite(raw)):
+        for i, nd in enumerate(out_nodes):
+            raw[i] = nd.get_double_value()
+        np.add(raw, offsets[k], out=ybuf)
+        zbuf[:] = zc_all[k]
+        if not math.isfinite(float(raw.sum())):
             diverged, reason, t_end = True, f"non-finite JSBSim output at t = {t:.3f} s", t
-        elif envv.size and (np.any(envv < env_lo) or np.any(envv > env_hi)):
-            i = int(np.argmax((envv < env_lo) | (envv > env_hi)))
+        for i, (nd, lo, hi) in enumerate(env):
+            v = nd.get_double_value()
+            if not lo <= v <= hi:
+                diverged, t_end = True, t
+                reason = (f"left the envelope at t = {t:.3f} s: {env_names[i]} = {v:.4g} "
+                          f"outside [{lo:g}, {hi:g}]")
+                break
+        if not diverged and step() != 0:
             diverged, t_end = True, t
-            reason = (f"left the envelope at t = {t:.3f} s: {env_names[i]} = {envv[i]:.4g} "
-                      f"outside [{env_lo[i]:g}, {env_hi[i]:g}]")
-        try:
-            u = stepper.step(y, zc_all[k]) if not diverged else np.zeros(m)
-        except Exception as exc:  # noqa: BLE001 - the C status becomes the stop reason
-            diverged, reason, t_end = True, f"controller stopped at t = {t:.3f} s: {exc}", t
-            u = np.zeros(m)
-        ucmd = trim_u + u
-        if math.isfinite(lim):
-            ucmd = np.clip(ucmd, -lim, lim)
-        delta = delta + a * (ucmd - delta)
-        applied = np.where(np.isnan(stuck), scale * delta, stuck)
+            reason = f"controller stopped at t = {t:.3f} s: non-finite controller state"
+        if not diverged:
+            for j in range(m):
+                uc = trim_u[j] + ubuf[j]
+                if uc > lim:
+                    uc = lim
+                elif uc < -lim:
+                    uc = -lim
+                delta[j] += a * (uc - delta[j])
+                applied[j] = scale[j] * delta[j] if stuck[j] is None else stuck[j]
         if k % every == 0 or diverged or k == n_steps:
-            rows.append((t, y, raw[len(lin.measured):] - y0[len(lin.measured):], zc_all[k],
-                         zraw_all[k], np.array(u, dtype=float), applied,
-                         law.adaptive_parameters(stepper.xc), envv))
+            rows.append((t, ybuf.copy(), raw[pm:] - y0[pm:], zc_all[k], zraw_all[k],
+                         ubuf.copy() if not diverged else np.full(m, np.nan), list(applied),
+                         law.adaptive_parameters(stepper.xc),
+                         [nd.get_double_value() for nd, _, _ in env]))
         if diverged or k == n_steps:
             break
-        if not np.all(np.isfinite(applied)):
+        if not all(math.isfinite(v) for v in applied):
             diverged, reason, t_end = True, f"non-finite control at t = {t:.3f} s", t
             break
-        for p, v in zip(cmds, applied, strict=True):
-            fdm[p] = v
+        for nd, v in zip(cmd_nodes, applied, strict=True):
+            nd.set_double_value(v)
         j0 = time.perf_counter()
-        ex.run()
+        run_step()
         js += time.perf_counter() - j0
-    wall = time.perf_counter() - w0
+    wall, cpu = time.perf_counter() - w0, time.process_time() - c0
     cols = list(zip(*rows, strict=True))
     arr = [np.array(c, dtype=float) for c in cols]
     names = {"y": list(outputs), "z": list(lin.tracked), "u": list(lin.inputs),
@@ -300,5 +317,6 @@ def run_jsbsim(sc: JSBSimScenario, kind: str, *, backend: str = "python",
                      z=arr[2], z_cmd=arr[3], z_cmd_raw=arr[4], u=arr[5], surface=arr[6],
                      params=arr[7].reshape(len(rows), -1), env=arr[8].reshape(len(rows), -1),
                      xc_final=np.array(stepper.xc, dtype=float).copy(), diverged=diverged,
-                     reason=reason, t_end=float(t_end), wall_time=wall, jsbsim_time=js,
+                     reason=reason, t_end=float(t_end), wall_time=wall, cpu_time=cpu,
+                     jsbsim_time=js,
                      n_steps=k, lin=lin, names=names)

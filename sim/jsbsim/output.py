@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from vfa.controller.designs import load_design
 from vfa.model.provenance import code_version, content_hash, write_json_atomic
 from vfa.sim.metrics import SUCCESS_FRACTION, integral_abs_error, settled_errors
 
@@ -60,6 +61,8 @@ def jsbsim_metrics(run: JSBSimRun) -> dict[str, Any]:
     out["rms_surface_rate_deg_s"] = dict(zip(run.names["surfaces"], np.degrees(
         np.sqrt(np.mean(rate ** 2, axis=0))).tolist(), strict=True))
     out["wall_time_s"] = run.wall_time
+    out["cpu_time_s"] = run.cpu_time
+    out["real_time_factor_cpu"] = run.t_end / run.cpu_time if run.cpu_time > 0 else None
     out["jsbsim_time_s"] = run.jsbsim_time
     out["real_time_factor"] = run.t_end / run.wall_time if run.wall_time > 0 else None
     out["jsbsim_real_time_factor"] = run.t_end / run.jsbsim_time if run.jsbsim_time > 0 \
@@ -124,11 +127,7 @@ def run_jsbsim_sim(args: argparse.Namespace) -> int:
     if changes:
         sc = sc.replace(**changes)
     opts = {k: v for k, v in (("sigma", args.sigma), ("gamma", args.gamma)) if v is not None}
-    design = None
-    if args.design:
-        from vfa.controller.designs import load_design
-
-        design = load_design(args.design)
+    design = load_design(args.design) if args.design else None
     run = run_jsbsim(sc, args.controller, backend=args.backend, design=design,
                      build_dir=args.build_dir, **opts)
     metrics = jsbsim_metrics(run)
