@@ -32,6 +32,7 @@ False
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -43,6 +44,7 @@ from vfa.codegen.build import build_library
 from vfa.codegen.generate import ControllerUnit
 from vfa.codegen.wrapper import CompiledController
 from vfa.controller.designs import DESIGNS
+from vfa.controller.plant import Plant
 from vfa.controller.runtime import KINDS, Law, make_controller
 from vfa.model.fastcall import FastFunction
 from vfa.sim.reference import CommandSignal
@@ -52,6 +54,7 @@ from .linearize import Linearization, linearize
 from .scenario import JSBSimScenario
 
 __all__ = ["JSBSimRun", "run_jsbsim", "build_jsbsim_law", "scenario_linearization",
+           "true_linearization",
            "PythonStepper", "CompiledStepper", "BACKENDS"]
 
 BACKENDS = ("python", "compiled")
@@ -135,6 +138,32 @@ def scenario_linearization(sc: JSBSimScenario, fdm: FDM) -> Linearization:
                      actuator_tau=sc.actuator_tau, fdm=fdm)
 
 
+def true_linearization(sc: JSBSimScenario) -> Linearization:
+    """The plant the failures make (the clairvoyant's design plant): trimmed and linearized
+    with the added mass in place, the surface columns of ``B`` and ``D_z`` scaled by the
+    effectiveness failures. Refused for failures a linear plant cannot state (a stuck
+    surface, a failure after t = 0) and for effectiveness behind a stated actuator."""
+    late = [f for f in sc.failures if f.start > 0] + \
+        ([sc] if sc.mass_lb > 0 and sc.mass_start > 0 else [])
+    if late or any(f.kind == "stuck" for f in sc.failures):
+        raise ValueError("clairvoyant: the true plant is one linear plant only for failures "
+                         "present from t = 0 that scale a surface or add mass")
+    if sc.actuator_order and sc.failures:
+        raise ValueError("clairvoyant: effectiveness behind a stated actuator is not modelled")
+    fdm = open_fdm(sc.aircraft, sc.rate_hz)
+    if sc.mass_lb > 0:
+        fdm.exec.run_ic()
+        _apply_mass(fdm, sc)
+    lin = scenario_linearization(sc, fdm)
+    lam = np.ones(len(lin.surfaces))
+    for f in sc.failures:
+        lam[lin.surfaces.index(f.surface)] *= f.value
+    P = lin.plant
+    plant = Plant(**{**P.__dict__, "B": P.B * lam, "Dz": None if P.Dz is None else P.Dz * lam,
+                     "name": P.name + " (true plant of the failures)"})
+    return dataclasses.replace(lin, plant=plant, B=lin.B * lam, D=lin.D * lam)
+
+
 def build_jsbsim_law(sc: JSBSimScenario, kind: str, lin: Linearization,
                      design: Any | None = None, **opts: Any) -> Law:
     """Law ``kind`` designed on the scenario's plant (``design``: a record to use as is);
@@ -190,16 +219,24 @@ def _turbulence(fdm: FDM, sc: JSBSimScenario) -> None:
 
 def run_jsbsim(sc: JSBSimScenario, kind: str, *, backend: str = "python",
                design: Any | None = None, build_dir: str | Path = "build/codegen",
-               fdm: FDM | None = None, **opts: Any) -> JSBSimRun:
-    """Fly ``sc`` with law ``kind`` on ``backend`` (module docstring)."""
+               clairvoyant: bool = False, **opts: Any) -> JSBSimRun:
+    """Fly ``sc`` with law ``kind`` on ``backend`` (module docstring). Every run opens its
+    own JSBSim model (a model that has flown and is re-trimmed starts its trim from other FCS
+    states and lands on a slightly different trim: runs would not be bit-reproducible).
+    ``clairvoyant``: the baseline designed on the *true* plant (:func:`true_linearization`),
+    flown from the same nominal trim."""
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
-    fdm = fdm or open_fdm(sc.aircraft, sc.rate_hz)
-    if abs(fdm.dt - sc.dt) > 1e-15:
-        raise JSBSimError(f"the open model runs at {1 / fdm.dt:g} Hz, the scenario at "
-                          f"{sc.rate_hz:g} Hz")
+    if clairvoyant and (kind != "baseline" or design is not None):
+        raise ValueError("the clairvoyant is the baseline designed on the true plant "
+                         "(kind 'baseline', no --design)")
+    fdm = open_fdm(sc.aircraft, sc.rate_hz)
     lin = scenario_linearization(sc, fdm)
-    law = build_jsbsim_law(sc, kind, lin, design, **opts)
+    if clairvoyant:
+        true = true_linearization(sc)
+        law = build_jsbsim_law(sc, kind, true, None, **opts)
+    else:
+        law = build_jsbsim_law(sc, kind, lin, design, **opts)
     surfaces = [fdm.surface(s) for s in lin.surfaces]
     for f in sc.failures:
         fdm.surface(f.surface)
@@ -313,7 +350,8 @@ def run_jsbsim(sc: JSBSimScenario, kind: str, *, backend: str = "python",
              "surfaces": list(lin.surfaces), "env": env_names}
     if backend == "compiled":
         names["library"] = stepper.library
-    return JSBSimRun(scenario=sc, controller=law.name, backend=backend, t=arr[0], y=arr[1],
+    return JSBSimRun(scenario=sc, controller="clairvoyant" if clairvoyant else law.name,
+                     backend=backend, t=arr[0], y=arr[1],
                      z=arr[2], z_cmd=arr[3], z_cmd_raw=arr[4], u=arr[5], surface=arr[6],
                      params=arr[7].reshape(len(rows), -1), env=arr[8].reshape(len(rows), -1),
                      xc_final=np.array(stepper.xc, dtype=float).copy(), diverged=diverged,
