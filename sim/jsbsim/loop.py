@@ -202,7 +202,8 @@ def _apply_mass(fdm: FDM, sc: JSBSimScenario) -> None:
     x_cg = fdm["inertia/cg-x-in"]
     x = x_cg + sc.mass_shift_in * (w + sc.mass_lb) / sc.mass_lb
     fdm[f"inertia/pointmass-location-X-inches[{i}]"] = x
-    fdm[f"inertia/pointmass-location-Y-inches[{i}]"] = fdm["inertia/cg-y-in"]
+    fdm[f"inertia/pointmass-location-Y-inches[{i}]"] = fdm["inertia/cg-y-in"] + \
+        sc.mass_shift_y_in * (w + sc.mass_lb) / sc.mass_lb
     fdm[f"inertia/pointmass-location-Z-inches[{i}]"] = fdm["inertia/cg-z-in"]
     fdm[f"inertia/pointmass-weight-lbs[{i}]"] = sc.mass_lb
 

@@ -46,7 +46,10 @@ def jsbsim_metrics(run: JSBSimRun) -> dict[str, Any]:
     if run.diverged:
         out["settled_error"], out["success"], out["integral_abs_error"] = None, False, None
     else:
-        se = settled_errors(run.t, run.z_cmd, run.z, changes, run.t_end)
+        # the initial hold [0, first change) is no command segment (vfa.sim.metrics' rule):
+        # a failure present from t = 0 acts there before any command
+        keep = run.t >= (changes[0] if changes.size else 0.0) - 1e-9
+        se = settled_errors(run.t[keep], run.z_cmd[keep], run.z[keep], changes, run.t_end)
         out["settled_error"] = dict(zip(names, se.tolist(), strict=True))
         out["success"] = bool(all(steps[z] is None or e <= SUCCESS_FRACTION * steps[z]
                                   for z, e in out["settled_error"].items()))

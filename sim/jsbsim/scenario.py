@@ -16,8 +16,8 @@ units; envelope limits are absolute)::
     [[failures.effectiveness]] surface = "elevator"; scale = 0.5; start = 0.0
     [[failures.stuck]]         surface = "aileron"; value_deg = 2.0; start = 5.0
     [failures.mass]  weight_lb = 1000.0; shift_in = 5.0   (point mass placed so that the CG
-                     moves shift_in aft, +x of JSBSim's structural frame; shift_in = 0: added
-                     at the CG); start = 0.0
+                     moves shift_in aft, +x of JSBSim's structural frame, and shift_y_in to
+                     the right; 0: added at the CG); start = 0.0
     [sensors.bias]   "velocities/q-rad_sec" = 0.005
     [sensors.noise]  "velocities/q-rad_sec" = 0.001        (white, std per step, seeded)
     [turbulence]     severity = 3; windspeed_20ft_kt = 30.0   (JSBSim's Milspec model, turb-type 3)
@@ -88,6 +88,7 @@ class JSBSimScenario:
     failures: tuple[Failure, ...] = ()
     mass_lb: float = 0.0
     mass_shift_in: float = 0.0
+    mass_shift_y_in: float = 0.0
     mass_start: float = 0.0
     sensor_bias: tuple[tuple[str, float], ...] = ()
     sensor_noise: tuple[tuple[str, float], ...] = ()
@@ -165,11 +166,13 @@ def _failures(d: Any) -> tuple[tuple[Failure, ...], dict]:
                 raise ScenarioError(f"[[failures.effectiveness]].scale must be in [0, 2], got "
                                     f"{val}")
             out.append(Failure(kind, row["surface"], val, _num(row, "start", kind, 0.0)))
-    mass = _table(d.get("mass", {}), "failures.mass", {"weight_lb", "shift_in", "start"})
+    mass = _table(d.get("mass", {}), "failures.mass", {"weight_lb", "shift_in", "shift_y_in",
+                                                        "start"})
     m = {}
     if mass:
         m = {"mass_lb": _num(mass, "weight_lb", "failures.mass"),
              "mass_shift_in": _num(mass, "shift_in", "failures.mass", 0.0),
+             "mass_shift_y_in": _num(mass, "shift_y_in", "failures.mass", 0.0),
              "mass_start": _num(mass, "start", "failures.mass", 0.0)}
         if m["mass_lb"] <= 0:
             raise ScenarioError("[failures.mass].weight_lb must be > 0")
