@@ -181,3 +181,36 @@ def test_vfa_sim_on_jsbsim_scenario_writes_run(tmp_path, capsys):
     doc = json.loads((out / "metrics.json").read_text())
     assert doc["meta"]["config"]["scenario"]["aircraft"] == "f16"
     assert (out / "trajectory.npz").is_file()
+
+
+def test_shipped_scenarios_parse_and_bad_keys_are_refused():
+    from vfa.sim.jsbsim.scenario import jsbsim_scenario_names, parse_jsbsim_scenario
+    from vfa.sim.scenario import ScenarioError
+
+    names = jsbsim_scenario_names()
+    assert {"jsbsim-f16-pitch", "jsbsim-f16-pitch-high", "jsbsim-c172p-pitch",
+            "jsbsim-f16-lateral"} <= set(names)
+    for n in names:
+        assert load_jsbsim_scenario(n).rate_hz == 120.0
+    base = {"name": "x", "t_final": 1.0, "commands": {},
+            "plant": {"kind": "jsbsim", "aircraft": "f16", "altitude_ft": 1e4, "speed_kt": 400}}
+    parse_jsbsim_scenario(base)
+    for bad, words in (({"plant": {**base["plant"], "axis": "yaw"}}, "axis"),
+                       ({"failures": {"effectiveness": [{"surface": "elevator",
+                                                         "scale": 3.0}]}}, "scale"),
+                       ({"turbulence": {"severity": 3, "gust": 1}}, "unknown")):
+        with pytest.raises(ScenarioError, match=words):
+            parse_jsbsim_scenario({**base, **bad})
+
+
+def test_clairvoyant_plant_is_the_failed_one():
+    from vfa.sim.jsbsim.loop import true_linearization
+
+    sc = load_jsbsim_scenario("jsbsim-f16-pitch").replace(
+        failures=(Failure("effectiveness", "elevator", 0.5, 0.0),))
+    nominal = linearize("f16", 10000.0, 400.0)
+    true = true_linearization(sc)
+    assert np.allclose(true.plant.B, 0.5 * nominal.plant.B, rtol=1e-6, atol=1e-9)
+    assert np.allclose(true.plant.A, nominal.plant.A, rtol=1e-6, atol=1e-9)
+    with pytest.raises(ValueError, match="t = 0"):
+        true_linearization(sc.replace(failures=(Failure("stuck", "elevator", 1.0, 5.0),)))
