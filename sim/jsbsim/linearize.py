@@ -18,7 +18,7 @@ Examples
 >>> lin = linearize("f16", 10000.0, 400.0, axis="longitudinal")  # doctest: +SKIP
 >>> lin.plant.state_names  # doctest: +SKIP
 ('velocities/u-fps', 'velocities/w-fps', 'velocities/q-rad_sec', 'attitude/theta-rad',
- 'w_accelerations/Nz')
+ 'w_attitude/theta-rad')
 """
 
 from __future__ import annotations

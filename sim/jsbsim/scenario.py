@@ -5,12 +5,12 @@ units; envelope limits are absolute)::
 
     name = "jsbsim-f16-pitch"; description = "..."; t_final = 30.0; seed = 1; log_dt = 0.05
     [plant]      kind = "jsbsim"; aircraft = "f16"; altitude_ft = 10000.0; speed_kt = 400.0
-                 axis = "longitudinal"; track = ["accelerations/Nz"]; measure = [...]
+                 axis = "longitudinal"; track = ["attitude/theta-rad"]; measure = [...]
                  rate_hz = 120.0            (JSBSim and controller rate)
     [actuators]  order = 0 | 1; tau = 0.05 (s); max_deflection_deg = 25.0   (our actuator in
                  front of the surface properties; order 1 is the design's stated lag)
     [commands]   shaping_tau = 0.5
-      [commands."accelerations/Nz"] initial = 0.0; steps = [[2.0, 1.0], ...]
+      [commands."attitude/theta-rad"] initial = 0.0; steps = [[2.0, 0.0349], ...]
     [envelope]   "aero/alpha-deg" = [-10.0, 25.0]          (run stops outside)
     [design.<kind>] ...; [controller] gamma = ...          (as for linear plants)
     [[failures.effectiveness]] surface = "elevator"; scale = 0.5; start = 0.0
@@ -26,7 +26,7 @@ Examples
 --------
 >>> sc = load_jsbsim_scenario("jsbsim-f16-pitch")
 >>> sc.aircraft, sc.rate_hz, sc.tracked
-('f16', 120.0, ('accelerations/Nz',))
+('f16', 120.0, ('attitude/theta-rad',))
 """
 
 from __future__ import annotations

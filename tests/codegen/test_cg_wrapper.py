@@ -99,3 +99,19 @@ def test_cg_threads_each_own_instance_bit_identical(fig6, controllers, libraries
         assert np.array_equal(xf, results[0][1])
     assert np.array_equal(results[0][0][:, : plant.n_x], ref.x)
     assert np.array_equal(results[0][1][: plant.n_x], ref.x_final)
+
+
+def test_cg_bound_step_equals_checked_step(libraries, controllers):
+    """``bound_step`` (pointers computed once, the instance's own input buffers) advances the
+    state exactly as the checked ``step`` does, bit for bit."""
+    lib, law = libraries["rd1"], controllers["rd1"]
+    checked = CompiledController(lib.shared, lib.controller_prefix, h=1e-6)
+    bound = CompiledController(lib.shared, lib.controller_prefix, h=1e-6)
+    y_buf, z_buf, s_buf, step = bound.bound_step()
+    for k in range(50):
+        y, z, s = _inputs(law, k)
+        u_ref = checked.step(y, z, s).copy()
+        y_buf[:], z_buf[:], s_buf[:] = y, z, s
+        assert step() == 0
+        assert np.array_equal(bound.u, u_ref)
+        assert np.array_equal(bound.xc, checked.xc)

@@ -214,3 +214,12 @@ def test_clairvoyant_plant_is_the_failed_one():
     assert np.allclose(true.plant.A, nominal.plant.A, rtol=1e-6, atol=1e-9)
     with pytest.raises(ValueError, match="t = 0"):
         true_linearization(sc.replace(failures=(Failure("stuck", "elevator", 1.0, 5.0),)))
+
+
+def test_jsbsim_doctests():
+    import doctest
+
+    from vfa.sim.jsbsim import cli, scenario
+
+    for mod in (scenario, cli):
+        assert doctest.testmod(mod, optionflags=doctest.ELLIPSIS).failed == 0
