@@ -247,6 +247,7 @@ class FDM:
             raise JSBSimError(f"JSBSim rate must be a positive number of Hz, got {rate_hz}")
         self.aircraft = aircraft
         root, self.surfaces = _patched_root(aircraft)
+        jsbsim.set_logger(LOGGER)      # (again: a process may have installed another one)
         try:
             self.exec = jsbsim.FGFDMExec(str(root), None)
             self.exec.set_debug_level(0)
