@@ -2,7 +2,7 @@
 (registered by ``sim/cli.py``).
 
 ``vfa sim SCENARIO --controller KIND [--backend python|compiled] [--design D.json]
-[--t-final T] [--seed N] [--dt DT] [--tables PATH] [--plot] [--snapshot] --out DIR``
+[--t-final T] [--seed N] [--dt DT] [--tables PATH] [--plot] [--snapshot] [--out DIR]``
 writes ``DIR/metrics.json`` and ``DIR/trajectory.npz`` (and PNG figures with ``--plot``);
 on a terminal it shows the simulated time and rate on stderr (:mod:`vfa.sim.progress`).
 
@@ -87,7 +87,8 @@ def register(subparsers: Any) -> None:
                    help="run even when dt exceeds the RK4 limit of the closed loop at t = 0")
     p.add_argument("--build-dir", default="build/codegen",
                    help="cache of the generated libraries (--backend compiled)")
-    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--out", default=None,
+                   help="output directory (default out/<scenario>-<controller>)")
     p.set_defaults(func=run_sim)
 
     d = subparsers.add_parser(
@@ -147,6 +148,8 @@ def _law(sc, args, opts):
 
 def run_sim(args: argparse.Namespace) -> int:
     """Implementation of ``vfa sim``."""
+    if args.out is None:
+        args.out = str(Path("out") / f"{Path(args.scenario).stem}-{args.controller}")
     if is_jsbsim_scenario(args.scenario):        # [plant] kind = "jsbsim" (vfa.sim.jsbsim)
         return run_jsbsim_sim(args)
     sc = load_scenario(args.scenario)

@@ -139,6 +139,6 @@ def run_jsbsim_sim(args: argparse.Namespace) -> int:
     if args.plot:
         plot_jsbsim_run(run, args.out)
     print(json.dumps({k: metrics[k] for k in ("scenario", "controller", "diverged", "success",
-                                              "settled_error", "real_time_factor")}))
+                                              "settled_error", "real_time_factor_cpu")}))
     print(f"wrote {paths['metrics']} and {paths['trajectory']}")
     return 0

@@ -173,10 +173,10 @@ def test_effectiveness_loss_changes_the_surface_use(tmp_path):
     assert abs(lossy.u[k, 0] - nominal.u[k, 0]) > 0.5 * abs(trim)
 
 
-def test_vfa_sim_on_jsbsim_scenario_writes_run(tmp_path, capsys):
-    out = tmp_path / "run"
-    rc = main(["sim", "jsbsim-f16-pitch", "--controller", "baseline", "--t-final", "3",
-               "--out", str(out)])
+def test_vfa_sim_on_jsbsim_scenario_writes_run(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)                 # the default --out: out/<scenario>-<kind>
+    out = tmp_path / "out" / "jsbsim-f16-pitch-baseline"
+    rc = main(["sim", "jsbsim-f16-pitch", "--controller", "baseline", "--t-final", "3"])
     assert rc == 0
     doc = json.loads((out / "metrics.json").read_text())
     assert doc["meta"]["config"]["scenario"]["aircraft"] == "f16"
