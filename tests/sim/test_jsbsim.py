@@ -189,6 +189,7 @@ def test_shipped_scenarios_parse_and_bad_keys_are_refused():
 
     names = jsbsim_scenario_names()
     assert {"jsbsim-f16-pitch", "jsbsim-f16-pitch-high", "jsbsim-c172p-pitch",
+            "jsbsim-f16-pitch-actuated",
             "jsbsim-f16-lateral"} <= set(names)
     for n in names:
         assert load_jsbsim_scenario(n).rate_hz == 120.0
@@ -223,3 +224,15 @@ def test_jsbsim_doctests():
 
     for mod in (scenario, cli):
         assert doctest.testmod(mod, optionflags=doctest.ELLIPSIS).failed == 0
+
+
+def test_rd2_flies_the_stated_actuator_variant(tmp_path):
+    sc = _one_step(load_jsbsim_scenario("jsbsim-f16-pitch-actuated"), 22.0)
+    assert sc.actuator_order == 1
+    run = run_jsbsim(sc, "rd2", backend="compiled", build_dir=tmp_path)
+    m = jsbsim_metrics(run)
+    assert m["success"], m["settled_error"]
+    # the first-order lag sits between the command and the surface
+    trim = run.lin.trim.surfaces["elevator"]
+    k = np.searchsorted(run.t, 2.5)
+    assert abs(run.surface[k, 0] - (trim + run.u[k, 0])) > 1e-6
