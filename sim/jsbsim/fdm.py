@@ -131,6 +131,16 @@ class Trim:
     properties: dict
     surfaces: dict
 
+    @classmethod
+    def from_json(cls, d: dict) -> Trim:
+        """Inverse of :meth:`to_json` (restart from a PLANT.json's ``meta.jsbsim.trim``)."""
+        try:
+            return cls(str(d["aircraft"]), float(d["altitude_ft"]), float(d["speed_kt"]),
+                       {k: float(v) for k, v in d["properties"].items()},
+                       {k: float(v) for k, v in d["surfaces"].items()})
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise JSBSimError(f"not a JSBSim trim record ({exc})") from None
+
     def to_json(self) -> dict:
         """JSON-ready form (PLANT.json ``meta.jsbsim.trim``)."""
         return {"aircraft": self.aircraft, "altitude_ft": self.altitude_ft,
@@ -353,6 +363,7 @@ def restore_trim(fdm: FDM, trim: Trim) -> None:
     set_state(fdm, {s: p[s] for s in STATE_PROPERTIES}, lat_lon=(p["position/lat-geod-rad"],
                                                                  p["position/long-gc-rad"]))
     set_surfaces(fdm, trim.surfaces)
+    fdm["propulsion/set-running"] = -1
     fdm.exec.run_ic()
 
 

@@ -100,6 +100,13 @@ def test_linearize_cli_writes_plant_that_designs(tmp_path, capsys):
     trim = doc["meta"]["jsbsim"]["trim"]
     assert set(STATE_PROPERTIES) <= set(trim["properties"])
     assert abs(trim["properties"]["velocities/vt-fps"] - 400 * 1.6878098571) < 0.5
+    # the trim in the file restarts JSBSim at the equilibrium (a fresh model, no JSBSim trim)
+    fdm = open_fdm("f16")
+    restore_trim(fdm, Trim.from_json(trim))
+    assert abs(fdm["accelerations/qdot-rad_sec2"]) < 1e-6
+    assert abs(fdm["accelerations/udot-ft_sec2"]) < 1e-2
+    assert abs(fdm["accelerations/wdot-ft_sec2"]) < 1e-2
+    assert abs(fdm["fcs/elevator-pos-rad"] - trim["surfaces"]["elevator"]) < 1e-15
     rc = main(["design", "rd1", "--plant", str(out / "PLANT.json"), "--out",
                str(tmp_path / "D.json"), "--quiet"])
     assert rc == 0 and (tmp_path / "D.json").is_file()
