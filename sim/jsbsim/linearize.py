@@ -27,7 +27,6 @@ import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from vfa.controller.actuated import actuated_plant
@@ -295,10 +294,3 @@ def write_plant(lin: Linearization, out: str | Path) -> Path:
     write_json_atomic(path, {**body, "meta": meta})
     return path
 
-
-def plant_meta(doc: dict[str, Any]) -> dict[str, Any]:
-    """The ``meta.jsbsim`` part of a PLANT.json written by :func:`write_plant`."""
-    try:
-        return doc["meta"]["jsbsim"]
-    except (KeyError, TypeError):
-        raise JSBSimError("not a JSBSim PLANT.json (no meta.jsbsim)") from None

@@ -191,7 +191,7 @@ def build_jsbsim_law(sc: JSBSimScenario, kind: str, lin: Linearization,
                          "tuner): it needs the simulator's closed-loop step, not the "
                          "controller step JSBSim runs; use rd1, rd2 or the baseline")
     want = lin.measured + lin.tracked
-    if tuple(law.y_names) != want and len(law.y_names) != len(want):
+    if len(law.y_names) != len(want):
         raise ValueError(f"law measures {law.y_names}, the scenario provides {want}")
     return law
 

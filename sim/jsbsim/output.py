@@ -127,6 +127,10 @@ def run_jsbsim_sim(args: argparse.Namespace) -> int:
                if v is not None}
     if args.dt is not None:
         raise ValueError("--dt: a JSBSim scenario runs at its [plant] rate_hz")
+    for flag, value in (("--tables", args.tables), ("--snapshot", args.snapshot),
+                        ("--no-dt-check", args.no_dt_check)):
+        if value:
+            raise ValueError(f"{flag} does not apply to a JSBSim scenario ({sc.name})")
     if changes:
         sc = sc.replace(**changes)
     opts = {k: v for k, v in (("sigma", args.sigma), ("gamma", args.gamma)) if v is not None}

@@ -243,3 +243,33 @@ def test_rd2_flies_the_stated_actuator_variant(tmp_path):
     trim = run.lin.trim.surfaces["elevator"]
     k = np.searchsorted(run.t, 2.5)
     assert abs(run.surface[k, 0] - (trim + run.u[k, 0])) > 1e-6
+
+
+def test_stuck_surface_sensor_bias_noise_and_turbulence():
+    base = load_jsbsim_scenario("jsbsim-f16-pitch").replace(
+        t_final=3.0, log_dt=1.0 / 120.0, failures=(Failure("stuck", "elevator", -2.0, 1.0),),
+        sensor_bias=(("velocities/q-rad_sec", 0.01),),
+        sensor_noise=(("attitude/theta-rad", 1e-3),))
+    a = run_jsbsim(base, "baseline")
+    assert not a.diverged
+    after = a.t >= 1.0 - 1e-9
+    assert np.all(a.surface[after, 0] == np.radians(-2.0))
+    assert np.any(a.surface[~after, 0] != np.radians(-2.0))
+    # at t = 0 JSBSim is at the trim: the measurements are the bias and the seeded noise
+    noise0 = np.random.default_rng(base.seed).standard_normal(2)[1] * 1e-3
+    assert a.y[0, 0] == pytest.approx(0.01, abs=1e-12)
+    assert a.y[0, 1] == pytest.approx(noise0, abs=1e-12)
+    again = run_jsbsim(base, "baseline")
+    assert np.array_equal(a.y, again.y)               # reproducible from config + seed
+    turb = run_jsbsim(base.replace(turbulence_severity=3, turbulence_w20_kt=30.0), "baseline")
+    assert np.max(np.abs(turb.z - a.z)) > 1e-5         # JSBSim's turbulence moves the airframe
+
+
+def test_vfa_sim_refuses_options_that_do_not_apply(tmp_path, capsys):
+    rc = main(["sim", "jsbsim-f16-pitch", "--controller", "rd1", "--snapshot",
+               "--out", str(tmp_path / "o")])
+    assert rc == 2 and "--snapshot" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+    rc = main(["sim", "jsbsim-f16-pitch", "--controller", "rd3", "--t-final", "1",
+               "--out", str(tmp_path / "o")])
+    assert rc == 2 and not (tmp_path / "o").exists()
