@@ -1,10 +1,10 @@
 """``vfa jsbsim linearize``: trim + bare-airframe linearization of a JSBSim aircraft.
 
 ``vfa jsbsim linearize --aircraft f16 --altitude-ft 10000 --speed-kt 400 [--axis
-longitudinal|lateral|full] [--track NAME ...] [--measure NAME ...] [--actuator-order 0|1
---actuator-tau S] --out DIR`` writes ``DIR/PLANT.json`` (:mod:`.linearize`); every failure
-(unknown aircraft or property, trim failure, a condition outside the tables) is a one-line
-error, exit 2, and nothing is written.
+longitudinal|lateral|full] [--track NAME ...] [--measure NAME ...] [--actuator-order 0|1|2
+--actuator-tau S --actuator-omega-n W --actuator-zeta Z] --out DIR`` writes ``DIR/PLANT.json``
+(:mod:`.linearize`); every failure (unknown aircraft or property, trim failure, a condition
+outside the tables) is a one-line error, exit 2, and nothing is written.
 
 Examples
 --------
@@ -45,9 +45,13 @@ def register(subparsers: Any) -> None:
     p.add_argument("--measure", nargs="+", default=None, metavar="NAME",
                    help="measured outputs y_p (JSBSim properties without a direct surface "
                         "term)")
-    p.add_argument("--actuator-order", type=int, default=0, choices=(0, 1),
-                   help="0: surfaces are the inputs; 1: a stated first-order actuator")
-    p.add_argument("--actuator-tau", type=float, default=0.05, help="actuator lag (s)")
+    p.add_argument("--actuator-order", type=int, default=0, choices=(0, 1, 2),
+                   help="0: surfaces are the inputs; 1, 2: a stated first- or second-order "
+                        "actuator (relative degree 2, 3: rd2, rd3)")
+    p.add_argument("--actuator-tau", type=float, default=0.05, help="order 1: lag (s)")
+    p.add_argument("--actuator-omega-n", type=float, default=30.0,
+                   help="order 2: natural frequency (rad/s)")
+    p.add_argument("--actuator-zeta", type=float, default=0.7, help="order 2: damping")
     p.add_argument("--out", required=True, help="output directory (writes PLANT.json)")
     p.set_defaults(func=run_linearize)
 
@@ -56,7 +60,8 @@ def run_linearize(args: argparse.Namespace) -> int:
     """Implementation of ``vfa jsbsim linearize``."""
     lin = linearize(args.aircraft, args.altitude_ft, args.speed_kt, axis=args.axis,
                     track=tuple(args.track or ()), measure=tuple(args.measure or ()),
-                    actuator_order=args.actuator_order, actuator_tau=args.actuator_tau)
+                    actuator_order=args.actuator_order, actuator_tau=args.actuator_tau,
+                    actuator_omega_n=args.actuator_omega_n, actuator_zeta=args.actuator_zeta)
     path = write_plant(lin, args.out)
     t = lin.trim.properties
     eig = np.linalg.eigvals(lin.A)

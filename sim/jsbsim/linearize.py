@@ -218,12 +218,14 @@ def check_tables(trim: Trim) -> None:
 def linearize(aircraft: str, altitude_ft: float, speed_kt: float, *, axis: str = "longitudinal",
               track: tuple[str, ...] | None = None, measure: tuple[str, ...] | None = None,
               actuator_order: int = 0, actuator_tau: float = 0.05,
+              actuator_omega_n: float = 30.0, actuator_zeta: float = 0.7,
               fdm: FDM | None = None) -> Linearization:
     """Trim ``aircraft`` at ``altitude_ft`` / ``speed_kt`` (true airspeed) with JSBSim's own
     trim, linearize the bare airframe of ``axis`` (module docstring) and build the augmented
     plant with the integral errors of ``track`` (default: the axis' tracked outputs);
     ``actuator_order`` 1 puts a stated first-order actuator ``actuator_tau`` (s) in front of
-    every surface (relative degree 2). ``fdm``: an open model of the aircraft to use.
+    every surface (relative degree 2), 2 a second-order one ``actuator_omega_n`` (rad/s),
+    ``actuator_zeta`` (relative degree 3, (6.45)). ``fdm``: an open model of the aircraft.
 
     Raises
     ------
@@ -233,9 +235,9 @@ def linearize(aircraft: str, altitude_ft: float, speed_kt: float, *, axis: str =
     """
     if axis not in AXES:
         raise JSBSimError(f"unknown axis {axis!r}; choose one of {list(AXES)}")
-    if actuator_order not in (0, 1):
-        raise JSBSimError(f"actuator order must be 0 (surfaces as inputs) or 1 (a stated "
-                          f"first-order actuator), got {actuator_order}")
+    if actuator_order not in (0, 1, 2):
+        raise JSBSimError(f"actuator order must be 0 (surfaces as inputs), 1 or 2 (a stated "
+                          f"first- or second-order actuator), got {actuator_order}")
     ax = AXES[axis]
     tracked = tuple(track) if track else ax.tracked
     measured = tuple(measure) if measure else ax.measured
@@ -268,15 +270,20 @@ def linearize(aircraft: str, altitude_ft: float, speed_kt: float, *, axis: str =
     config = {"aircraft": aircraft, "altitude_ft": float(altitude_ft),
               "speed_kt": float(speed_kt), "axis": axis, "track": list(tracked),
               "measure": list(measured), "actuator_order": actuator_order,
-              "actuator_tau": float(actuator_tau) if actuator_order else None,
+              "actuator": {1: {"tau": float(actuator_tau)},
+                           2: {"omega_n": float(actuator_omega_n),
+                               "zeta": float(actuator_zeta)}}.get(actuator_order),
               "rate_hz": 1.0 / fdm.dt}
+    params = {1: {"tau": actuator_tau},
+              2: {"omega_n": actuator_omega_n, "zeta": actuator_zeta}}.get(actuator_order, {})
     plant = actuated_plant(A, B, C[:pm], C[pm:], Dz, order=actuator_order,
-                           tau=actuator_tau, state_names=ax.states, input_names=inputs,
+                           **params, state_names=ax.states, input_names=inputs,
                            output_names=measured, tracked_names=tracked,
                            name=f"JSBSim {aircraft} bare airframe, {axis}, {altitude_ft:g} ft, "
                                 f"{speed_kt:g} kt TAS")
     if actuator_order:
-        names = ax.states + tuple(f"vfa/{s}-actuator" for s in surfaces) + \
+        blocks = ("actuator", "actuator-rate")[:actuator_order]
+        names = ax.states + tuple(f"vfa/{s}-{b}" for b in blocks for s in surfaces) + \
             tuple(f"w_{z}" for z in tracked)
         plant = Plant(**{**plant.__dict__, "state_names": names})
     return Linearization(plant=plant, trim=trim, axis=axis, A=A, B=B, C=C, D=D,

@@ -120,6 +120,12 @@ def test_lateral_mimo_and_actuated_designs():
     lin1 = linearize("f16", 10000.0, 400.0, actuator_order=1, actuator_tau=0.05)
     assert lin1.plant.state_names[4] == "vfa/elevator-actuator"
     assert make_controller("rd2", DESIGNS["rd2"](lin1.plant)).u_names == lin1.inputs
+    lin2 = linearize("f16", 10000.0, 400.0, actuator_order=2, actuator_omega_n=30.0)
+    assert lin2.plant.state_names[4:6] == ("vfa/elevator-actuator", "vfa/elevator-actuator-rate")
+    with pytest.raises(ValueError, match="relative degree"):
+        DESIGNS["rd2"](lin2.plant)                 # relative degree 3: rd3's plant
+    d3 = DESIGNS["rd3"](lin2.plant)   # a record (not certified with the default parameters)
+    assert np.asarray(d3.K).shape == (1, lin2.plant.n)
 
 
 @pytest.mark.parametrize("argv, words", [
