@@ -2,7 +2,7 @@
 (registered by ``sim/cli.py``).
 
 ``vfa sim SCENARIO --controller KIND [--backend python|compiled] [--design D.json]
-[--t-final T] [--seed N] [--dt DT] [--tables PATH] [--plot] [--snapshot] --out DIR``
+[--t-final T] [--seed N] [--dt DT] [--tables PATH] [--plot] [--snapshot] [--out DIR]``
 writes ``DIR/metrics.json`` and ``DIR/trajectory.npz`` (and PNG figures with ``--plot``);
 on a terminal it shows the simulated time and rate on stderr (:mod:`vfa.sim.progress`).
 
@@ -44,6 +44,8 @@ from .c_demo import build_c_demo
 from .closed_loop import closed_loop
 from .compiled import loop_library
 from .controllers import CONTROLLER_KINDS, THESIS_KINDS, build_controller, build_design
+from .jsbsim.output import run_jsbsim_sim
+from .jsbsim.scenario import is_jsbsim_scenario
 from .metrics import compute_metrics
 from .output import atomic_write, write_run
 from .plant import build_plant
@@ -85,7 +87,8 @@ def register(subparsers: Any) -> None:
                    help="run even when dt exceeds the RK4 limit of the closed loop at t = 0")
     p.add_argument("--build-dir", default="build/codegen",
                    help="cache of the generated libraries (--backend compiled)")
-    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--out", default=None,
+                   help="output directory (default out/<scenario>-<controller>)")
     p.set_defaults(func=run_sim)
 
     d = subparsers.add_parser(
@@ -145,6 +148,10 @@ def _law(sc, args, opts):
 
 def run_sim(args: argparse.Namespace) -> int:
     """Implementation of ``vfa sim``."""
+    if args.out is None:
+        args.out = str(Path("out") / f"{Path(args.scenario).stem}-{args.controller}")
+    if is_jsbsim_scenario(args.scenario):        # [plant] kind = "jsbsim" (vfa.sim.jsbsim)
+        return run_jsbsim_sim(args)
     sc = load_scenario(args.scenario)
     changes = {k: v for k, v in (("t_final", args.t_final), ("seed", args.seed))
                if v is not None}
