@@ -276,8 +276,8 @@ def vulture_parameters(n_panels: int = 345, **changes) -> FlexParameters:
     ((-10, -5, -4, 4, 5, 10), (-10, -9, -7))
     """
     M = (n_panels - 1) // 2
-    if n_panels < 7 or n_panels % 2 != 1:
-        raise ValueError(f"the Vulture stand-in needs an odd n_panels >= 7, got {n_panels}")
+    if n_panels < 3 or n_panels % 2 != 1:
+        raise ValueError(f"the Vulture stand-in needs an odd n_panels >= 3, got {n_panels}")
     s = 400.0 / n_panels
     EI, c_EI = 4.0e6, 100.0
     quarter = max(1, round(M / 2.5))

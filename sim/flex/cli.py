@@ -1,7 +1,10 @@
 """``vfa flex build`` and ``vfa flex workflow``: the N-panel aircraft from the command line.
 
-``vfa flex build --panels N --out DIR [--V0 34.6] [--h0 66000]``: trim (flat wing, jig
-preloads) and exact linearization of the Vulture-class stand-in with ``N`` panels:
+``vfa flex build --panels N --out DIR [--airframe vulture|three-wing] [--V0 V] [--h0 H]
+[--eta0-deg E]``: trim and exact linearization of the Vulture-class stand-in with ``N``
+(odd, >= 3) panels (flat wing, jig preloads; 34.6 ft/s at 66,000 ft), or of the 3-wing VFA
+in 3-panel form (``--airframe three-wing --panels 3``: the 3-wing model's trim rule, hinges
+held at ``--eta0-deg``, 30 ft/s at 40,000 ft; symmetric part = ``vfa.model``'s 3-wing model):
 ``DIR/model.json`` (state/input/output names, ``A, B, C, D``, the control-rate and
 -acceleration terms, the trim; :mod:`vfa.model.flex.io`).
 
@@ -24,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
 
 __all__ = ["register"]
@@ -34,7 +38,8 @@ def _cmd_build(args: argparse.Namespace) -> int:
 
     from .workflow import build_stage
 
-    m, tp, lin, timing = build_stage(args.panels, args.V0, args.h0)
+    m, tp, lin, timing = build_stage(args.panels, args.V0, args.h0, airframe=args.airframe,
+                                     eta0=math.radians(args.eta0_deg))
     path = write_model_json(Path(args.out) / "model.json", m, tp, lin)
     print(f"{m.n_x} states, {m.n_u} inputs, {len(m.sensor_names)} outputs; trim residual "
           f"{tp.residual:.2g}; build {timing['build']:.1f} s, trim {timing['trim']:.1f} s, "
@@ -67,8 +72,8 @@ def _cmd_workflow(args: argparse.Namespace) -> int:
 
 def _positive_odd(text: str) -> int:
     n = int(text)
-    if n < 7 or n % 2 != 1:
-        raise argparse.ArgumentTypeError(f"--panels must be an odd number >= 7, got {n}")
+    if n < 3 or n % 2 != 1:
+        raise argparse.ArgumentTypeError(f"--panels must be an odd number >= 3, got {n}")
     return n
 
 
@@ -79,8 +84,14 @@ def register(sub) -> None:
     fsub.required = True
     b = fsub.add_parser("build", help="trim + exact linearization -> DIR/model.json")
     b.add_argument("--panels", type=_positive_odd, required=True)
-    b.add_argument("--V0", type=float, default=34.6, help="airspeed, ft/s (default 34.6)")
-    b.add_argument("--h0", type=float, default=66_000.0, help="altitude, ft (default 66000)")
+    b.add_argument("--airframe", choices=("vulture", "three-wing"), default="vulture",
+                   help="the Vulture-class stand-in (default) or the 3-wing VFA (3 panels)")
+    b.add_argument("--V0", type=float, default=None,
+                   help="airspeed, ft/s (default 34.6 vulture, 30 three-wing)")
+    b.add_argument("--h0", type=float, default=None,
+                   help="altitude, ft (default 66000 vulture, 40000 three-wing)")
+    b.add_argument("--eta0-deg", dest="eta0_deg", type=float, default=10.0,
+                   help="three-wing: held dihedral, deg (default 10)")
     b.add_argument("--out", required=True)
     b.set_defaults(func=_cmd_build)
     w = fsub.add_parser("workflow", help="reduction, outputs, design, analysis, closed loop")

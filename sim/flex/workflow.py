@@ -38,6 +38,7 @@ Examples
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -56,15 +57,18 @@ from vfa.model.flex import (
     build_flex_model,
     linearize_flex,
     standard_groups,
+    three_wing_parameters,
     trim_flex,
     vulture_parameters,
 )
+from vfa.model.flex.three_wing import three_wing_trim
 from vfa.model.provenance import code_version
 
 from .analysis import FullOrderLoop, default_grid, full_order_loop, poles_zeros, sigma_comparison
 from .design_model import DesignModels, candidate_outputs, design_models, sensor_model
 
-__all__ = ["WorkflowConfig", "WorkflowResult", "run_workflow", "build_stage", "STAGES"]
+__all__ = ["WorkflowConfig", "WorkflowResult", "run_workflow", "build_stage", "STAGES",
+           "AIRFRAMES"]
 
 STAGES = ("model", "reduction", "selection", "design", "certificate", "analysis",
           "closed_loop", "campaign")
@@ -202,15 +206,33 @@ def _timed(timing: dict, stage: str):
     timing[stage] = timing.get(stage, 0.0) + time.perf_counter() - t0
 
 
-def build_stage(n_panels: int, V0: float = 34.6, h0: float = 66_000.0,
+#: The airframes of :func:`build_stage`: their parameters and default flight condition
+#: ``(V0 ft/s, h0 ft)``. ``three-wing`` is the 3-wing VFA of :mod:`vfa.model` in 3-panel form,
+#: trimmed by the 3-wing model's rule (:func:`vfa.model.flex.three_wing.three_wing_trim`).
+AIRFRAMES = {"vulture": (34.6, 66_000.0), "three-wing": (30.0, 40_000.0)}
+
+
+def build_stage(n_panels: int, V0: float | None = None, h0: float | None = None,
+                airframe: str = "vulture", eta0: float = math.radians(10.0),
                 **changes) -> tuple[FlexModel, FlexTrim, FlexLinearization, dict]:
     """Stage 1 (model, trim, linearization) with its timing (``build``, ``trim``,
-    ``linearize``)."""
+    ``linearize``); ``V0, h0`` default to the airframe's (:data:`AIRFRAMES`), ``eta0`` (rad)
+    is the held dihedral of the ``three-wing`` trim."""
+    if airframe not in AIRFRAMES:
+        raise ValueError(f"unknown airframe {airframe!r}; choose one of {sorted(AIRFRAMES)}")
+    V0 = AIRFRAMES[airframe][0] if V0 is None else V0
+    h0 = AIRFRAMES[airframe][1] if h0 is None else h0
+    if airframe == "three-wing" and n_panels != 3:
+        raise ValueError(f"the three-wing airframe is the 3-panel model: use --panels 3, got "
+                         f"{n_panels}")
     timing: dict = {}
     with _timed(timing, "build"):
-        m = build_flex_model(vulture_parameters(n_panels, **changes))
+        params = (three_wing_parameters() if airframe == "three-wing"
+                  else vulture_parameters(n_panels))
+        m = build_flex_model(dataclasses.replace(params, **changes) if changes else params)
     with _timed(timing, "trim"):
-        tp = trim_flex(m, V0, h0, groups=standard_groups(m.layout), free=("alpha", "T", "de"))
+        tp = (three_wing_trim(m, eta0, V0, h0) if airframe == "three-wing" else
+              trim_flex(m, V0, h0, groups=standard_groups(m.layout), free=("alpha", "T", "de")))
     with _timed(timing, "linearize"):
         lin = linearize_flex(m, tp)
     return m, tp, lin, timing
