@@ -32,16 +32,47 @@ from vfa.controller.actuated import ACTUATOR_KINDS, ActuatorModel
 
 from .scenario import ActuatorSpec
 
-__all__ = ["actuator_model", "actuator_parameters"]
+__all__ = ["actuator_model", "actuator_parameters", "actuator_record"]
+
+
+def _limit(plain: float | None, deg: float | None) -> float:
+    """A limit in the input's units: ``plain`` as given, ``deg`` (angle inputs in rad only,
+    checked by the scenario) converted; none: infinite."""
+    if plain is not None:
+        return float(plain)
+    return math.radians(deg) if deg is not None else math.inf
 
 
 def actuator_model(spec: ActuatorSpec, m: int) -> ActuatorModel:
-    """The structure of a scenario's ``[actuators]`` table (limits in deg, deg/s)."""
-    return ActuatorModel(
-        m=m, order=spec.order,
-        max_deflection=math.radians(spec.max_deflection_deg) if spec.max_deflection_deg
-        else math.inf,
-        max_rate=math.radians(spec.max_rate_deg_s) if spec.max_rate_deg_s else math.inf)
+    """The structure of a scenario's ``[actuators]`` table (limits ``max_deflection``,
+    ``max_rate`` in the inputs' units, or ``max_deflection_deg``, ``max_rate_deg_s`` for
+    inputs that are angles in rad).
+
+    Examples
+    --------
+    >>> actuator_model(ActuatorSpec(order=1, max_deflection=2.5), 1).max_deflection
+    2.5
+    >>> round(actuator_model(ActuatorSpec(order=1, max_deflection_deg=10.0), 1).max_deflection, 6)
+    0.174533
+    """
+    return ActuatorModel(m=m, order=spec.order,
+                         max_deflection=_limit(spec.max_deflection, spec.max_deflection_deg),
+                         max_rate=_limit(spec.max_rate, spec.max_rate_deg_s))
+
+
+def actuator_record(spec: ActuatorSpec) -> dict:
+    """What ``metrics.json`` records of the simulated actuators: order, kind, dynamics
+    parameters and limits as the scenario gave them.
+
+    Examples
+    --------
+    >>> actuator_record(ActuatorSpec(order=0))
+    {'order': 0, 'kind': 'none', 'params': {}, 'limits': {}}
+    """
+    limits = {k: getattr(spec, k) for k in ("max_deflection", "max_rate", "max_deflection_deg",
+                                            "max_rate_deg_s") if getattr(spec, k) is not None}
+    return {"order": spec.order, "kind": ACTUATOR_KINDS[spec.order].name,
+            "params": actuator_parameters(spec), "limits": limits}
 
 
 def actuator_parameters(spec: ActuatorSpec) -> dict[str, float]:

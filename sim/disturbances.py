@@ -9,7 +9,8 @@
 * Gusts: ``a (1 - cos(2 pi (t - t0) / T)) / 2`` on the model's air-mass velocity inputs.
 
 Units: the scenario's ``unit = "deg"`` scales the amplitudes of angle-valued channels
-(surfaces, q, eta) by pi/180; ``A_z`` channels are in ft/s^2 either way.
+(surfaces, q, eta; a linear plant's ``angle_inputs``/``angle_outputs``) by pi/180; ``A_z``
+channels and other non-angle channels are in their own units either way.
 
 Examples
 --------
@@ -96,17 +97,21 @@ def disturbances_from_spec(
     m: int,
     output_is_angle: tuple[bool, ...],
     disturbance_names: tuple[str, ...] = (),
+    input_is_angle: tuple[bool, ...] | None = None,
 ) -> Disturbances:
     """Build :class:`Disturbances` from the scenario tables.
 
     Parameters
     ----------
     m : int
-        Number of actuator command channels (all angles).
+        Number of actuator command channels.
     output_is_angle : tuple of bool
         Per measured output, whether it is angle-valued (rad or rad/s).
     disturbance_names : tuple of str
         Names of the model's disturbance inputs (gust channels).
+    input_is_angle : tuple of bool, optional
+        Per command channel, whether it is an angle in rad (default: all, the VFA's
+        surfaces); ``unit = "deg"`` scales only these.
 
     Examples
     --------
@@ -115,7 +120,8 @@ def disturbances_from_spec(
     >>> round(float(d.input_std[0]), 6), d.output_std.tolist()
     (0.017453, [0.0, 0.0])
     """
-    in_mask = np.ones(m, dtype=bool)
+    in_mask = (np.ones(m, dtype=bool) if input_is_angle is None
+               else np.array(input_is_angle, dtype=bool).reshape(m))
     out_mask = np.array(output_is_angle, dtype=bool)
     p = out_mask.size
     in_noise = noise.input_std * _scale(noise.unit, in_mask)

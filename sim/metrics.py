@@ -18,7 +18,11 @@
   logged samples (trapezoid rule; deg s, ft/s^2 s), ``null`` for a diverged run. It does not
   depend on the 5 % label; the campaign report compares it with the baseline's on the same
   sample (:mod:`vfa.sim.campaign.relative`).
-* ``tracking_rms`` per channel over the whole run, ``max_surface_rate_deg_s`` per actuator,
+* ``tracking_rms`` per channel over the whole run; ``max_input_deflection``,
+  ``max_input_rate`` per input in its own units, ``max_surface_deflection_deg``,
+  ``max_surface_rate_deg_s`` for the inputs that are angles (:func:`input_extremes`);
+  ``actuators``: the simulated actuators (order, kind, parameters, limits; a scenario
+  without an ``[actuators]`` table gets :data:`vfa.sim.scenario.DEFAULT_ACTUATORS`);
   ``max_abs_parameter``, ``wall_time_s`` and ``wall_per_sim_second``.
 
 A run that diverged reports ``settled_error = null`` (no settled segments).
@@ -39,11 +43,12 @@ from typing import Any
 
 import numpy as np
 
+from .actuators import actuator_record
 from .reference import CommandSignal
 from .simulate import SimResult
 
-__all__ = ["compute_metrics", "integral_abs_error", "settled_errors", "unjudged_reason",
-           "SUCCESS_FRACTION", "SETTLE_WINDOW"]
+__all__ = ["compute_metrics", "input_extremes", "integral_abs_error", "settled_errors",
+           "unjudged_reason", "SUCCESS_FRACTION", "SETTLE_WINDOW"]
 
 SUCCESS_FRACTION = 0.05
 SETTLE_WINDOW = 10.0
@@ -139,6 +144,23 @@ def unjudged_reason(change_times: np.ndarray, t_end: float,
             f"command step at {cs[0]:g} s, segment complete at {ends[0]:g} s{last})")
 
 
+def input_extremes(res: SimResult) -> dict[str, dict[str, float | None]]:
+    """Largest ``|delta|`` and ``|delta_rate|`` per input: ``max_input_deflection``,
+    ``max_input_rate`` in each input's units (and per second), every input;
+    ``max_surface_deflection_deg``, ``max_surface_rate_deg_s`` in deg, deg/s, the inputs that
+    are angles in rad only (every VFA surface; a linear plant's ``[plant] angle_inputs``)."""
+    names, angle = res.plant.u_names, res.plant.input_is_angle
+    out: dict[str, dict[str, float | None]] = {}
+    for key, arr in (("deflection", res.delta), ("rate", res.delta_rate)):
+        peak = [float(np.abs(arr[:, i]).max()) if arr.shape[0] else None
+                for i in range(len(names))]
+        deg_key = "max_surface_deflection_deg" if key == "deflection" else "max_surface_rate_deg_s"
+        out[f"max_input_{key}"] = dict(zip(names, peak, strict=True))
+        out[deg_key] = {n: (None if v is None else math.degrees(v))
+                        for n, v, a in zip(names, peak, angle, strict=True) if a}
+    return out
+
+
 def compute_metrics(res: SimResult) -> dict[str, Any]:
     """All metrics of a run as a JSON-ready dict (see the module docstring)."""
     sc = res.scenario
@@ -200,15 +222,8 @@ def compute_metrics(res: SimResult) -> dict[str, Any]:
         ch: float(np.sqrt(np.mean((z[ch] - zc[ch]) ** 2))) if res.t.size else None
         for ch in channels
     }
-    rate = np.degrees(np.abs(res.delta_rate)) if res.delta_rate.size else np.zeros((0, 0))
-    out["max_surface_rate_deg_s"] = {
-        name: float(rate[:, i].max()) if rate.shape[0] else None
-        for i, name in enumerate(res.plant.u_names)
-    }
-    out["max_surface_deflection_deg"] = {
-        name: float(np.degrees(np.abs(res.delta[:, i])).max()) if res.delta.shape[0] else None
-        for i, name in enumerate(res.plant.u_names)
-    }
+    out.update(input_extremes(res))
+    out["actuators"] = actuator_record(sc.actuators)
     out["max_abs_parameter"] = (float(np.abs(res.params).max())
                                 if res.params.size else None)
     out["wall_time_s"] = float(res.wall_time)

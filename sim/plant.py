@@ -291,7 +291,7 @@ class LinearPlantModel(PlantModel):
     actuator: ActuatorModel
     envelope: Envelope
     output_is_angle: tuple[bool, ...] = ()
-    input_is_angle: bool = True
+    input_is_angle: tuple[bool, ...] = ()
     sched_state: str | None = None
 
     @property
@@ -398,12 +398,14 @@ def _linear_model(sc: Scenario, P: Plant, act: ActuatorModel) -> LinearPlantMode
         raise ScenarioError(f"[uncertainty].Theta_states {missing} are not plant states "
                             f"{list(states)}")
     angle = set(sc.plant.angle_outputs)
+    u_names = tuple(P.input_names or [f"u{i}" for i in range(P.m)])
     return LinearPlantModel(
         A=_tup(P.A[:n, :n]), B=_tup(P.B[:n]), Cy=_tup(P.C[:p, :n]), Cz=_tup(P.Cz[:, :n]),
         Dz=_tup(Dz), plant_states=states, y_names=y_names, z_names=z_names,
-        u_names=tuple(P.input_names or [f"u{i}" for i in range(P.m)]), theta_states=theta,
+        u_names=u_names, theta_states=theta,
         actuator=act, envelope=envelope_for(sc, states),
-        output_is_angle=tuple(s in angle for s in y_names))
+        output_is_angle=tuple(s in angle for s in y_names),
+        input_is_angle=tuple(u in sc.plant.angle_inputs for u in u_names))
 
 
 def plant_parameters(pm: PlantModel, sc: Scenario, tp=None, lin=None) -> np.ndarray:
@@ -491,6 +493,13 @@ class SimPlant:
     @property
     def output_is_angle(self) -> tuple[bool, ...]:
         return self.model.output_is_angle
+
+    @property
+    def input_is_angle(self) -> tuple[bool, ...]:
+        """Per input, whether it is an angle in rad (the VFA's surfaces; a linear plant's
+        ``[plant] angle_inputs``)."""
+        a = self.model.input_is_angle
+        return tuple(a) if isinstance(a, tuple) else (bool(a),) * self.m
 
     @property
     def disturbance_names(self) -> tuple[str, ...]:

@@ -89,7 +89,7 @@ def run_inputs(sc: Scenario, plant: SimPlant, law, x0=None) -> RunInputs:
     n_steps = int(round(sc.t_final / h))
     every = int(round(sc.log_dt / h))
     dist = disturbances_from_spec(sc.noise, sc.sine, sc.gusts, plant.m, plant.output_is_angle,
-                                  plant.disturbance_names)
+                                  plant.disturbance_names, plant.input_is_angle)
     cmd = CommandSignal.from_spec(sc.commands, sc.tracked, sc.plant.eta0_deg)
     w_in, w_out = dist.noise_table(n_steps + 1, sc.seed)
     nz = plant.model.noise_layout

@@ -22,13 +22,20 @@ Schema (all angles in the files are in degrees, as the thesis plots them)::
               file = "PLANT.json"                  (linear plant: augmented form (4.5), path
                                                     relative to the scenario file)
               angle_outputs = ["q"]                (linear plant: outputs in rad or rad/s)
+              angle_inputs = ["delta_e"]           (linear plant: inputs in rad; default none)
               offsets = {alpha_deg = 8.4426}       (linear plant: trim values of states, for
                                                     the envelope; "_deg": given in degrees)
     [uncertainty] Lambda = [[..]]  Theta = [[..]]   (rows = inputs, cols = Theta_states)
               Theta_states = ["V", "alpha", "theta", "q", "eta", "etadot"]  (linear: all)
     [actuators] order = 0 | 1 | 2 | 3; tau = 1.0 | omega_n = 1.0, zeta = 0.7 (rad/s, -)
               (order 3: all three, the lag tau in series with omega_n, zeta)
-              max_deflection_deg, max_rate_deg_s   (optional saturation)
+              max_deflection, max_rate             (optional saturation, in each input's
+                                                    units and units/s)
+              max_deflection_deg, max_rate_deg_s   (the same in deg, deg/s: only where every
+                                                    input is an angle in rad - the VFA, or a
+                                                    linear plant's angle_inputs)
+              (table absent: linear plant none (order 0), VFA order 1, tau = 1 s;
+               DEFAULT_ACTUATORS)
     [sensors]   order = 0 | 1; tau = 0.1 (s); outputs = ["q", "Az"]   (first-order lag on the
               measured outputs the law sees, vfa.controller.sensors; default order 0 = none)
     [envelope] alpha_deg = [-30, 30]; q = [-1, 1, "rad/s"]   (linear plant: limits on the
@@ -132,6 +139,9 @@ class PlantSpec:
     angle_outputs : tuple of str
         Linear plant: measured outputs in rad or rad/s (the ``deg`` unit of noise and
         sinusoids applies to them).
+    angle_inputs : tuple of str
+        Linear plant: inputs in rad (the ``deg`` unit of noise, sinusoids and actuator limits
+        applies to them; the others are in their own units either way).
     offsets : tuple of (str, float)
         Linear plant: trim values of states (plant units) added for the envelope check.
     """
@@ -144,6 +154,7 @@ class PlantSpec:
     surfaces: tuple[str, ...] = ("d_ao", "d_ec")
     file: str = ""
     angle_outputs: tuple[str, ...] = ()
+    angle_inputs: tuple[str, ...] = ()
     offsets_: tuple[tuple[str, float], ...] = ()
 
     @property
@@ -177,6 +188,14 @@ class ActuatorSpec:
     zeta: float = 0.7
     max_deflection_deg: float | None = None
     max_rate_deg_s: float | None = None
+    max_deflection: float | None = None
+    max_rate: float | None = None
+
+
+#: The actuators of a scenario without an ``[actuators]`` table, by plant kind: a linear
+#: plant's file is the whole plant (no actuator in front); the VFA's surfaces have the nominal
+#: first-order 1 s actuators of the thesis' design models ((5.2)/(5.31)).
+DEFAULT_ACTUATORS = {"linear": ActuatorSpec(order=0), "nonlinear": ActuatorSpec(order=1, tau=1.0)}
 
 
 @dataclass(frozen=True)
@@ -413,10 +432,7 @@ def parse_scenario(data: dict[str, Any], source: str = "<dict>",
         description=top.get("description", ""), figure=top.get("figure", ""),
         dt=float(top.get("dt", DEFAULT_DT)), log_dt=float(top.get("log_dt", 0.05)),
         seed=int(top.get("seed", 1)), uncertainty=_parse_uncertainty(top, plant),
-        actuators=ActuatorSpec(**_take(
-            top.get("actuators", {}), "actuators",
-            {"order": int, "tau": NUM, "omega_n": NUM, "zeta": NUM,
-             "max_deflection_deg": NUM, "max_rate_deg_s": NUM})),
+        actuators=_parse_actuators(top.get("actuators"), plant.kind),
         sensors=_parse_sensors(top.get("sensors", {})),
         noise=NoiseSpec(**_take(top.get("noise", {}), "noise",
                                 {"input_std": NUM, "output_std": NUM, "unit": str})),
@@ -434,6 +450,24 @@ def parse_scenario(data: dict[str, Any], source: str = "<dict>",
         source=source,
     )
     return _validated(sc)
+
+
+def _parse_actuators(d: dict[str, Any] | None, plant_kind: str) -> ActuatorSpec:
+    """The ``[actuators]`` table; absent: none for a linear plant (its file is the whole
+    plant, order 0), the thesis' nominal first-order 1 s actuators for the VFA
+    (:data:`DEFAULT_ACTUATORS`). ``metrics.json`` records the simulated actuators either way.
+
+    Examples
+    --------
+    >>> _parse_actuators(None, "linear").order, _parse_actuators(None, "nonlinear").tau
+    (0, 1.0)
+    """
+    if d is None:
+        return DEFAULT_ACTUATORS.get(plant_kind, ActuatorSpec())
+    return ActuatorSpec(**_take(d, "actuators",
+                                {"order": int, "tau": NUM, "omega_n": NUM, "zeta": NUM,
+                                 "max_deflection_deg": NUM, "max_rate_deg_s": NUM,
+                                 "max_deflection": NUM, "max_rate": NUM}))
 
 
 def _parse_sensors(d: dict[str, Any]) -> SensorSpec:
@@ -462,11 +496,13 @@ def _deg_keys(d: dict[str, Any], where: str) -> tuple[tuple[str, float], ...]:
 def _parse_plant(d: dict[str, Any], base_dir: Path) -> PlantSpec:
     plant_d = _take(d, "plant", {"kind": str, "variant": str, "eta0_deg": NUM,
                                  "etadot0_deg_s": NUM, "az_output": str, "surfaces": list,
-                                 "file": str, "angle_outputs": list, "offsets": dict})
+                                 "file": str, "angle_outputs": list, "angle_inputs": list,
+                                 "offsets": dict})
     if "surfaces" in plant_d:
         plant_d["surfaces"] = tuple(str(s) for s in plant_d["surfaces"])
-    if "angle_outputs" in plant_d:
-        plant_d["angle_outputs"] = tuple(str(s) for s in plant_d["angle_outputs"])
+    for key in ("angle_outputs", "angle_inputs"):
+        if key in plant_d:
+            plant_d[key] = tuple(str(s) for s in plant_d[key])
     if "offsets" in plant_d:
         plant_d["offsets_"] = _deg_keys(plant_d.pop("offsets"), "[plant].offsets")
     if "file" in plant_d:
@@ -553,9 +589,10 @@ def _check_plant(sc: Scenario, where: str) -> None:
     if pl.kind == "nonlinear":
         if len(pl.surfaces) != 2:
             raise ScenarioError(f"{where}: [plant].surfaces must name 2 model inputs (u_e, u_a)")
-        if pl.file or pl.angle_outputs or pl.offsets_ or sc.envelope:
-            raise ScenarioError(f"{where}: [plant].file, angle_outputs, offsets and [envelope] "
-                                "are for linear plants (the VFA's envelope is fixed)")
+        if pl.file or pl.angle_outputs or pl.angle_inputs or pl.offsets_ or sc.envelope:
+            raise ScenarioError(f"{where}: [plant].file, angle_outputs, angle_inputs, offsets "
+                                "and [envelope] are for linear plants (the VFA's envelope is "
+                                "fixed, its inputs are surface angles)")
         return
     if not pl.file:
         raise ScenarioError(f"{where}: a linear plant needs [plant].file = \"PLANT.json\"")
@@ -577,6 +614,19 @@ def _check_plant(sc: Scenario, where: str) -> None:
         if name not in tuple(outs[: plant.p - len(sc.tracked)]) + sc.tracked:
             raise ScenarioError(f"{where}: [plant].angle_outputs: {name!r} is not a measured "
                                 "output of the plant")
+    inputs = tuple(plant.input_names or (f"u{i}" for i in range(plant.m)))
+    for name in pl.angle_inputs:
+        if name not in inputs:
+            raise ScenarioError(f"{where}: [plant].angle_inputs: {name!r} is not a plant input "
+                                f"{list(inputs)}")
+    not_angles = [u for u in inputs if u not in pl.angle_inputs]
+    a = sc.actuators
+    for lim, plain in (("max_deflection_deg", "max_deflection"), ("max_rate_deg_s", "max_rate")):
+        if getattr(a, lim) is not None and not_angles:
+            raise ScenarioError(
+                f"{where}: [actuators].{lim}: input(s) {not_angles} of {Path(pl.file).name} "
+                f"are not angles in rad; give the limit as [actuators].{plain} in the inputs' "
+                "own units, or declare them in [plant].angle_inputs")
 
 
 def _check_time(sc: Scenario, where: str) -> None:
@@ -599,10 +649,14 @@ def _check_actuators(sc: Scenario, where: str) -> None:
     bad = [p for p in ACTUATOR_KINDS[a.order].params if not getattr(a, p) > 0]
     if bad:
         raise ScenarioError(f"{where}: [actuators].{' and '.join(bad)} must be > 0")
-    for lim in ("max_deflection_deg", "max_rate_deg_s"):
+    for lim in ("max_deflection_deg", "max_rate_deg_s", "max_deflection", "max_rate"):
         v = getattr(a, lim)
         if v is not None and not v > 0:
             raise ScenarioError(f"{where}: [actuators].{lim} must be > 0")
+    for plain, deg in (("max_deflection", "max_deflection_deg"), ("max_rate", "max_rate_deg_s")):
+        if getattr(a, plain) is not None and getattr(a, deg) is not None:
+            raise ScenarioError(f"{where}: [actuators] gives both {plain} and {deg}: one limit, "
+                                "one unit")
 
 
 def _check_sensors(sc: Scenario, where: str) -> None:

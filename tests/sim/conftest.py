@@ -140,6 +140,7 @@ kind = "linear"
 file = "{file}"
 eta0_deg = 3.0
 angle_outputs = ["y1"]
+angle_inputs = ["u1", "u2"]
 offsets = {{ x1_deg = 5.0, x2 = 0.5 }}
 [envelope]
 x1_deg = [-10.0, 20.0]
