@@ -19,11 +19,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .dynamics import INPUT_NAMES, X  # noqa: E402
+from .figure_fit import fit_texts  # noqa: E402
 from .grid import TrimGridFile  # noqa: E402
 
 
 def _save(fig, path: Path) -> Path:
     tmp = path.with_name("." + path.name + ".tmp.png")
+    fit_texts(fig)
     fig.savefig(tmp, dpi=120)
     plt.close(fig)
     os.replace(tmp, path)

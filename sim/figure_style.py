@@ -7,7 +7,8 @@
 * **Legends.** :func:`legend` adds one legend to a panel that has labelled artists.
 * **Lines.** :data:`RUN_STYLES`: runs drawn over each other differ in colour, dash and width
   (the first is widest, so a later trace never hides it).
-* **Saving.** :func:`save` writes a PNG and closes the figure.
+* **Saving.** :func:`save` fits every text inside the figure (wrapping titles, e.g. the
+  tracking figure's verdict lines), writes a PNG and closes the figure.
 
 Examples
 --------
@@ -27,9 +28,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
+from vfa.model.figure_fit import fit_texts  # noqa: E402
 
 __all__ = ["thesis_figure", "figure_stem", "legend", "save", "RUN_STYLES", "run_style",
-           "controller_label", "plt"]
+           "controller_label", "plt", "fit_texts"]
 
 #: Per figure kind: the scenario's figure family -> the thesis figure of that kind.
 _COUNTERPARTS = {
@@ -92,9 +94,12 @@ def legend(ax: Axes, **kwargs) -> None:
 
 
 def save(fig: Figure, path: str | Path, dpi: int = 110) -> Path:
-    """Write ``fig`` as PNG to ``path`` (parents created) and close it."""
+    """Write ``fig`` as PNG to ``path`` (parents created) and close it; every title, label
+    and legend is made to fit inside the figure first (:func:`vfa.model.figure_fit.fit_texts`:
+    wrapped, the axes moved below a grown suptitle)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    fit_texts(fig)
     fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path

@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 import numpy as np
+from vfa.model.figure_fit import fit_texts
 
 from .spec import CampaignSpec
 from .watchdog import call_with_timeout
@@ -77,6 +78,7 @@ def _is_log(spec: CampaignSpec, name: str) -> bool:
 
 def _save(fig: Any, path: Path) -> None:
     tmp = path.with_name(path.stem + ".tmp" + path.suffix)
+    fit_texts(fig)
     fig.savefig(tmp, dpi=110)
     os.replace(tmp, path)
 

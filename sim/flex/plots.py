@@ -17,6 +17,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from vfa.model.figure_fit import fit_texts  # noqa: E402
 
 __all__ = ["FIGURES", "plot_workflow"]
 
@@ -40,6 +41,7 @@ def _sigma(res, path: Path) -> Path:
                                               f"{res.reduction.reduced.n} states")
     ax.legend(fontsize=8)
     fig.tight_layout()
+    fit_texts(fig)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
@@ -55,6 +57,7 @@ def _pz(res, path: Path) -> Path:
            title=r"Fig. 4-8: $\{A - L_\rho C, \bar B, S_1 C\}$ (zoom)")
     ax.legend(fontsize=8)
     fig.tight_layout()
+    fit_texts(fig)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
@@ -72,6 +75,7 @@ def _gang(res, path: Path) -> Path:
     axs[0, 0].legend(fontsize=7)
     fig.suptitle("Fig. 4-9: gang of six (max singular value, dB)")
     fig.tight_layout()
+    fit_texts(fig)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
@@ -97,6 +101,7 @@ def _btt(res, path: Path) -> Path:
     axs[0, 0].legend(fontsize=7)
     fig.suptitle("Figs. 4-10/4-11: bank-to-turn on the full-order model")
     fig.tight_layout()
+    fit_texts(fig)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
