@@ -17,7 +17,8 @@ import time
 
 from .flex import bench as flex_bench
 
-BENCH_MODULES = ("vfa.model.bench", "vfa.controller.bench", "vfa.sim.benchmarks")
+BENCH_MODULES = ("vfa.model.bench", "vfa.controller.bench", "vfa.sim.benchmarks",
+                 "vfa.sim.memory_bench")
 #: Behind ``--campaign``.
 CAMPAIGN_MODULES = ("vfa.sim.campaign.bench",)
 

@@ -20,12 +20,16 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
 from vfa.codegen.build import BuiltLibrary, build_library
 from vfa.codegen.generate import LoopFunctions
 from vfa.codegen.wrapper import CompiledClosedLoop
 
 from .closed_loop import ClosedLoop
 from .run_inputs import RunInputs, RunOutput
+
+#: ``why`` of a run stopped for a non-finite state or derivative (the C driver's code).
+VFA_RUN_NONFINITE = 2
 
 __all__ = ["DEFAULT_BUILD_DIR", "loop_functions", "loop_library", "run_compiled_loop"]
 
@@ -63,12 +67,28 @@ def _loop_for(lib: BuiltLibrary) -> CompiledClosedLoop:
 
 
 def run_compiled_loop(cl: ClosedLoop, ri: RunInputs, build_dir=None) -> RunOutput:
-    """Run the prepared inputs ``ri`` in the compiled library of ``cl``."""
+    """Run the prepared inputs ``ri`` in the compiled library of ``cl``, one call per input
+    window (:meth:`RunInputs.windows`, whole logging intervals): each call starts from the
+    state the previous one ended at and its first log row, the previous call's last one, is
+    dropped; a call that ends at its window's end for a non-finite right-hand side there
+    (the C driver checks ``rhs`` at its last step, the whole run checks the next ``step``'s
+    first stage) hands over to the next window, which checks that step itself."""
     lib = loop_library(cl, build_dir)
     loop = _loop_for(lib)
     c0, t0 = time.process_time(), time.perf_counter()
-    out = loop.run(ri.x0, ri.p, ri.r, ri.noise, ri.h, ri.n_steps, ri.every)
+    x, rows, k_end, why = ri.x0, [], 0, 0
+    for k0, n_w, r, noise in ri.windows():
+        out = loop.run(x, ri.p, r, noise, ri.h, n_w, ri.every)
+        log = out["log"][: out["n_logged"]]
+        rows.append(log if k0 == 0 else log[1:])
+        rows[-1] = rows[-1].copy()
+        x, k_end, why = out["x_final"].copy(), k0 + out["k_end"], out["why"]
+        if (why == VFA_RUN_NONFINITE and out["k_end"] == n_w and k_end < ri.n_steps
+                and np.all(np.isfinite(x))):
+            why = 0  # hand over: the next window takes this step and decides
+        elif why:
+            break
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    return RunOutput(log=out["log"][: out["n_logged"]].copy(), k_end=out["k_end"],
-                     why=out["why"], x_final=out["x_final"].copy(), cpu_time=cpu,
-                     wall_time=wall, extra={"library": str(lib.shared), "build_key": lib.key})
+    return RunOutput(log=np.concatenate(rows), k_end=k_end, why=why, x_final=x,
+                     cpu_time=cpu, wall_time=wall,
+                     extra={"library": str(lib.shared), "build_key": lib.key})

@@ -1,8 +1,9 @@
 """Exogenous signals of a run: seeded white noise, sinusoids, 1-cosine gusts.
 
 * White noise on the actuator commands and on the measurements: drawn from
-  ``numpy.random.default_rng(seed)`` once per fixed RK4 step (held over the step), all
-  steps pre-drawn at the start (inputs first, then outputs), so a run is bit-for-bit
+  ``numpy.random.default_rng(seed)`` once per fixed RK4 step (held over the step), in the
+  order of one table of all steps' inputs, then one of their outputs (:class:`NoiseStream`
+  reads them a window at a time), so a run is bit-for-bit
   reproducible for a given (seed, dt, t_final) and another seed gives another run. The std
   is per sample (the noise PSD therefore scales with dt; say so when comparing runs).
 * Sinusoids ``a sin(omega t)`` on all input and/or output channels (Figs. 6-6, 6-7).
@@ -30,7 +31,7 @@ import numpy as np
 
 from .scenario import GustSpec, NoiseSpec, SineSpec
 
-__all__ = ["Disturbances", "disturbances_from_spec"]
+__all__ = ["Disturbances", "NoiseStream", "disturbances_from_spec"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -65,12 +66,13 @@ class Disturbances:
         return bool(np.any(self.sine_input) or np.any(self.sine_output))
 
     def noise_table(self, n_steps: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
-        """Pre-drawn noise ``(n_steps, m)`` and ``(n_steps, p)``, one sample per step."""
-        rng = np.random.default_rng(seed)
-        m, p = self.input_std.size, self.output_std.size
-        w_in = rng.standard_normal((n_steps, m)) * self.input_std
-        w_out = rng.standard_normal((n_steps, p)) * self.output_std
-        return w_in, w_out
+        """Noise ``(n_steps, m)`` and ``(n_steps, p)``, one sample per step (the whole
+        :meth:`noise_stream`)."""
+        return self.noise_stream(n_steps, seed).rows(n_steps)
+
+    def noise_stream(self, n_steps: int, seed: int) -> NoiseStream:
+        """The noise of ``n_steps`` steps, read a few rows at a time (:class:`NoiseStream`)."""
+        return NoiseStream(self.input_std, self.output_std, n_steps, seed)
 
     def sine(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Sinusoidal input and output disturbances at time ``t``."""
@@ -84,6 +86,41 @@ class Disturbances:
             if t0 <= t <= t0 + dur:
                 out[idx] += 0.5 * amp * (1.0 - math.cos(2.0 * math.pi * (t - t0) / dur))
         return out
+
+
+class NoiseStream:
+    """The white noise of a run, row after row: the ``n_steps x m`` input samples of
+    ``default_rng(seed)`` and then its ``n_steps x p`` output samples, as if drawn in one
+    table each (the generator draws normals one after another whatever the block sizes; the
+    output generator starts after the ``n_steps m`` input draws, skipped in blocks).
+
+    Examples
+    --------
+    >>> s = NoiseStream(np.ones(1), np.ones(2), 5, seed=3)
+    >>> a = np.vstack([s.rows(2)[1], s.rows(3)[1]])
+    >>> d = Disturbances(input_std=np.ones(1), output_std=np.ones(2))
+    >>> bool(np.array_equal(a, d.noise_table(5, seed=3)[1]))
+    True
+    """
+
+    _SKIP_BLOCK = 1 << 16
+
+    def __init__(self, input_std: np.ndarray, output_std: np.ndarray, n_steps: int,
+                 seed: int):
+        self.input_std, self.output_std = input_std, output_std
+        self._in = np.random.default_rng(seed)
+        self._out = np.random.default_rng(seed)
+        left = int(n_steps) * input_std.size
+        while left > 0:
+            k = min(left, self._SKIP_BLOCK)
+            self._out.standard_normal(k)
+            left -= k
+
+    def rows(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """The next ``k`` rows: input noise ``(k, m)`` and output noise ``(k, p)``."""
+        w_in = self._in.standard_normal((k, self.input_std.size)) * self.input_std
+        w_out = self._out.standard_normal((k, self.output_std.size)) * self.output_std
+        return w_in, w_out
 
 
 def _scale(unit: str, angle_mask: np.ndarray) -> np.ndarray:

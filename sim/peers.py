@@ -43,7 +43,7 @@ from .closed_loop import closed_loop
 from .compiled import run_compiled_loop
 from .controllers import build_controller
 from .plant import build_plant
-from .run_inputs import RunInputs, run_inputs, stage_times
+from .run_inputs import run_inputs, stage_times
 from .scenario import load_scenario
 from .simulate import apply_overrides
 
@@ -73,7 +73,7 @@ def _mapaccum(cl, ri, jit: bool) -> tuple[np.ndarray, float]:
     opts = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"],
                                                                "verbose": False}} if jit else {}
     f = ca.Function("interval", [X0, R0, RH, R1, NZ, P, H], [Xs[:, -1]], opts)
-    r, nz = ri.r, ri.noise
+    r, nz = ri.whole()
     x = ri.x0.copy()
     out = [x.copy()]
     c0 = time.process_time()
@@ -126,13 +126,6 @@ def _cvodes(cl, ri, rtol: float) -> tuple[np.ndarray, float]:
     return np.array(out), time.process_time() - c0
 
 
-def _window(ri, x0: np.ndarray, k0: int, n: int) -> RunInputs:
-    """The inputs of steps ``k0 .. k0 + n`` of ``ri``, starting from ``x0``."""
-    return RunInputs(scenario=ri.scenario, h=ri.h, n_steps=n, every=ri.every, x0=x0, p=ri.p,
-                     r=ri.r[2 * k0:2 * (k0 + n) + 1], noise=ri.noise[k0:k0 + n + 1],
-                     cmd=ri.cmd, dist=ri.dist)
-
-
 def peer_rows(scenario: str = "fig6-1b", kind: str = "rd3", t_start: float = 229.0,
               t_window: float = 10.0, build_dir=None) -> list[tuple[str, float, str]]:
     """Cost (CPU s, and the ratio to ours measured in the same call) and trajectory error
@@ -151,8 +144,8 @@ def peer_rows(scenario: str = "fig6-1b", kind: str = "rd3", t_start: float = 229
     n = ri_all.n_steps - k0
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        head = run_compiled_loop(cl, _window(ri_all, ri_all.x0, 0, k0), build_dir)
-    ri = _window(ri_all, head.x_final.copy(), k0, n)
+        head = run_compiled_loop(cl, ri_all.window(ri_all.x0, 0, k0), build_dir)
+    ri = ri_all.window(head.x_final.copy(), k0, n)
     outs = [run_compiled_loop(cl, ri, build_dir) for _ in range(3)]
     best = min(outs, key=lambda o: o.cpu_time)
     ours = cl.log_layout.unpack(best.log)["X"]

@@ -189,32 +189,40 @@ def simulate(scenario: Scenario, law: Any, *, backend: str = "python",
 def run_python_loop(cl: ClosedLoop, ri: RunInputs,
                     progress: Callable[[float, float], None] | None = None) -> RunOutput:
     """The fixed-step loop of the module docstring, in Python around CasADi's evaluation
-    (``progress(t, t_final)`` every ~1 % of the steps when given)."""
+    (``progress(t, t_final)`` every ~1 % of the steps when given), over the input windows
+    of :meth:`RunInputs.windows` (step ``k`` reads row ``k - k0`` of its window)."""
     step, log, env = FastFunction(cl.step), FastFunction(cl.log), FastFunction(cl.env)
+    rhs = FastFunction(cl.rhs)
     lo, hi = _limits(cl, ri.p)
     x, p, h, n = ri.x0.copy(), ri.p, ri.h, ri.n_steps
-    rows, why, k = [], 0, 0
+    rows, why, k, done = [], 0, 0, False
     every = max(1, n // 100)
     c0, t0 = time.process_time(), time.perf_counter()
-    while True:
-        if progress is not None and k % every == 0 and 0 < k < n:
-            progress(k * h, n * h)
-        e = env(x, p)[0]
-        stop = 1 if (e.size and not (np.all(lo <= e) and np.all(e <= hi))) else 0
-        if not stop:
-            if k < n:
-                xn, k1 = step(x, ri.r[2 * k], ri.r[2 * k + 1], ri.r[2 * k + 2], ri.noise[k], p, h)
-            else:
-                k1 = FastFunction(cl.rhs)(x, ri.r[2 * k], ri.noise[k], p)[0]
-            if not (np.all(np.isfinite(k1)) and np.all(np.isfinite(x))):
-                stop = 2
-        if k % ri.every == 0 or stop:
-            rows.append(log(x, ri.r[2 * k], ri.noise[k], p)[0].copy())
-        if stop or k >= n:
-            why = stop
+    for k0, n_w, r, noise in ri.windows():
+        while True:
+            if progress is not None and k % every == 0 and 0 < k < n:
+                progress(k * h, n * h)
+            j = k - k0
+            e = env(x, p)[0]
+            stop = 1 if (e.size and not (np.all(lo <= e) and np.all(e <= hi))) else 0
+            if not stop:
+                if k < n:
+                    xn, k1 = step(x, r[2 * j], r[2 * j + 1], r[2 * j + 2], noise[j], p, h)
+                else:
+                    k1 = rhs(x, r[2 * j], noise[j], p)[0]
+                if not (np.all(np.isfinite(k1)) and np.all(np.isfinite(x))):
+                    stop = 2
+            if k % ri.every == 0 or stop:
+                rows.append(log(x, r[2 * j], noise[j], p)[0].copy())
+            if stop or k >= n:
+                why, done = stop, True
+                break
+            x[:] = xn
+            k += 1
+            if k == k0 + n_w and k < n:  # the next window starts at this step
+                break
+        if done:
             break
-        x[:] = xn
-        k += 1
     return RunOutput(log=np.array(rows), k_end=k, why=why, x_final=x,
                      cpu_time=time.process_time() - c0, wall_time=time.perf_counter() - t0)
 

@@ -107,7 +107,7 @@ def lambda_campaign(res, lambdas: Sequence[float], kinds: Sequence[str] = ("base
         for lam in lambdas:
             plant, ri = _inputs_for(cases[k], res, float(lam), tip_ft)
             jobs.append((k, float(lam), plant, ri))
-    args = [(str(libs[k].shared), libs[k].closed_loop_prefix, ri.x0, ri.p, ri.r, ri.noise,
+    args = [(str(libs[k].shared), libs[k].closed_loop_prefix, ri.x0, ri.p, *ri.whole(),
              ri.h, ri.n_steps, ri.every) for k, _, _, ri in jobs]
     outs = _execute(args, workers, scheduler)
     runs = []
