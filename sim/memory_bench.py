@@ -7,9 +7,9 @@ of the linear (4.43) plant (``fig4-5a``, nominal: the baseline tracks) with the 
 law at ``dt = 1.17e-5 s`` (the step of a default rd4 design with its -1.2e5 rad/s observer
 pole): 2.56e8 steps, logged every 4274 steps (0.05 s, 59,800 rows); and the same run for
 1 s (the interpreter, libraries and the build: the floor). It reports the peak resident
-set size (``ru_maxrss``) of both, the steps and log rows, and the CPU time of the long run. The linear plant keeps the 2.56e8
-steps to a few minutes; what the memory depends on (input windows, log rows) is the same
-for any plant.
+set size (``ru_maxrss``) of both, the steps and log rows, and the CPU time of the long run.
+The linear plant keeps the 2.56e8 steps to a few minutes; what the memory depends on (input
+windows, log rows) is the same for any plant.
 
 ``python -m vfa.sim.memory_bench [--t-final 2990] [--dt 1.17e-5] [--scenario fig4-5a]
 [--controller baseline]`` runs one case in this process and prints its JSON line.
