@@ -108,6 +108,7 @@ class RunInputs:
     cmd: CommandSignal
     dist: Disturbances
     tables: InputTables
+    _whole: list = field(default_factory=list, repr=False)
 
     def windows(self, size: int | None = None):
         """``(k0, n, r, noise)`` windows of the run (:class:`InputTables`), ``size`` steps
@@ -120,8 +121,10 @@ class RunInputs:
         """The whole run's tables ``r (2 n + 1, nr)`` and ``noise (n + 1, nn)`` (one window)."""
         if isinstance(self.tables, FixedTables):
             return self.tables.r, self.tables.noise
-        (_, _, r, noise), = self.tables.windows(self.n_steps, max(self.n_steps, 1))
-        return r, noise
+        if not self._whole:  # computed once (the backends never ask for them)
+            (_, _, r, noise), = self.tables.windows(self.n_steps, max(self.n_steps, 1))
+            self._whole.extend((r, noise))
+        return self._whole[0], self._whole[1]
 
     @property
     def r(self) -> np.ndarray:
