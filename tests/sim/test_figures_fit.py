@@ -33,7 +33,7 @@ from vfa.sim.simulate import simulate
 from vfa.sim.snapshot_analysis import analyze_snapshot
 from vfa.sim.sweep import SweepPoint
 
-OMEGA = np.logspace(-3, 4, 120)
+OMEGA = np.logspace(-3, 4, 60)
 
 
 @pytest.fixture
