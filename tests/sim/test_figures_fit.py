@@ -73,7 +73,7 @@ def test_run_figures_fit(saved, tmp_path):
     _assert_inside(saved, 8)
 
 
-def test_frequency_and_snapshot_figures_fit(saved, tmp_path):
+def test_frequency_figures_fit(saved, tmp_path):
     rd1 = design_rd1(thesis_plant_4_44(), Q=[1, 1, 0.01, 0.01, 0.01], R=10, eps=10,
                      shift=0.2, pshift=0.0, QI=80, rho=5)
     a = analyze_design(rd1, omega=OMEGA)
@@ -81,6 +81,10 @@ def test_frequency_and_snapshot_figures_fit(saved, tmp_path):
                       ("spr", spr_phase_figure(a)), ("pz", pole_zero_figure(a)),
                       ("spr_unc", spr_phase_figure(a, uncertain=True))):
         save(fig, tmp_path / f"{name}.png")
+    _assert_inside(saved, 5)
+
+
+def test_snapshot_figures_fit(saved, tmp_path):
     sc = load_scenario("fig4-5b")
     law, plant = build_controller(sc, "rd1"), build_plant(sc)
     x1 = law.pack({**law.unpack(law.initial_state()), "Lambda": [[3.0]]})
@@ -89,7 +93,7 @@ def test_frequency_and_snapshot_figures_fit(saved, tmp_path):
     save(snapshots_figure(snaps, "4-6b", "fig4-5b, rd1"), tmp_path / "snaps.png")
     if any(s.vz is not None for s in snaps):
         save(vz_figure(snaps, "fig4-5b, rd1"), tmp_path / "vz.png")
-    _assert_inside(saved, 6)
+    _assert_inside(saved, 1)
 
 
 def test_campaign_and_trim_grid_figures_fit(saved, tmp_path):
