@@ -80,8 +80,7 @@ def run_compiled_loop(cl: ClosedLoop, ri: RunInputs, build_dir=None) -> RunOutpu
     for k0, n_w, r, noise in ri.windows():
         out = loop.run(x, ri.p, r, noise, ri.h, n_w, ri.every)
         log = out["log"][: out["n_logged"]]
-        rows.append(log if k0 == 0 else log[1:])
-        rows[-1] = rows[-1].copy()
+        rows.append((log if k0 == 0 else log[1:]).copy())  # the buffer is reused
         x, k_end, why = out["x_final"].copy(), k0 + out["k_end"], out["why"]
         if (why == VFA_RUN_NONFINITE and out["k_end"] == n_w and k_end < ri.n_steps
                 and np.all(np.isfinite(x))):
