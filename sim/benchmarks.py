@@ -96,6 +96,7 @@ def startup_rows() -> list[tuple[str, float, str]]:
     with tempfile.TemporaryDirectory() as td:
         args = ["sim", "fig6-1b", "--controller", "rd3", "--backend", "compiled", "--out", td]
         t_interp = _wall([py, "-c", "pass"])
+        t_bare = _wall([py, "-c", "import numpy, casadi"])
         t_base = _wall([py, "-c", "import numpy, scipy.linalg, casadi"])
         t_need = _wall([py, "-c", "import numpy, scipy.linalg, scipy.optimize, casadi"])
         t_ctrl = _wall([py, "-c", "import control"])
@@ -104,6 +105,7 @@ def startup_rows() -> list[tuple[str, float, str]]:
         t600 = _wall([*vfa, *args, "--t-final", "600"], repeat=1)
     return [
         ("start-up: python -c pass", t_interp, "s"),
+        ("start-up: import numpy, casadi (issue 30's floor)", t_bare, "s"),
         ("start-up: import numpy, scipy.linalg, casadi", t_base, "s"),
         ("start-up: + scipy.optimize (margins, SPR searches): what vfa sim imports", t_need,
          "s"),
@@ -112,6 +114,7 @@ def startup_rows() -> list[tuple[str, float, str]]:
         ("start-up: vfa --help (every command module imported)", t_help, "s"),
         ("start-up: vfa sim fig6-1b rd3 compiled --t-final 1", t1, "s"),
         ("start-up: that / import numpy+scipy+casadi (same run)", t1 / t_base, "x"),
+        ("start-up: that / import numpy+casadi (same run; goal <= 3x)", t1 / t_bare, "x"),
         ("start-up: vfa sim fig6-1b rd3 compiled --t-final 600 (whole command)", t600, "s"),
     ]
 

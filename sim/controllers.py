@@ -44,7 +44,7 @@ from vfa.controller.runtime import KINDS, Law, make_controller
 from vfa.controller.runtime.schedule import GainSchedule
 from vfa.controller.schedule import load_tables
 from vfa.controller.sensors import NOMINAL_SENSOR_PARAMS
-from vfa.controller.tables import design_point
+from vfa.controller.tables import TABLE_PARAMS, design_point
 from vfa.model import build_model
 from vfa.model.grid import DEFAULT_ETA0_DEG
 
@@ -54,7 +54,7 @@ from .scenario import Scenario
 __all__ = ["CONTROLLER_KINDS", "THESIS_KINDS", "GAINS", "design_for", "design_sensor",
            "build_design",
            "schedule_from_tables", "schedule_from_model", "gains_mode", "build_controller",
-           "RD3_SIM_OPTIONS"]
+           "RD3_SIM_OPTIONS", "SIM_DESIGN_OVERRIDES", "sim_design_params"]
 
 #: The registered controller kinds (CLI choices).
 CONTROLLER_KINDS = tuple(KINDS)
@@ -68,6 +68,10 @@ THESIS_KINDS = ("baseline", "rd1", "rd2", "rd3")
 RD3_SIM_OPTIONS: dict[str, Any] = {}
 #: ``[controller] gains`` values: fixed at the reference trim, or scheduled on measured eta.
 GAINS = ("fixed", "scheduled")
+#: What the simulator's VFA designs change in the tables' parameters: no baseline
+#: input-loop margins (C.48) in a record's ``extras`` (a fifth of an rd3 design's time; no
+#: run reads them, and every gain is the same: ``tests/sim/test_sim_designs.py``).
+SIM_DESIGN_OVERRIDES: dict[str, Any] = {"margins": False}
 #: Design of the VFA baseline per true actuator order (the one of relative degree order + 1).
 _VFA_BASELINE = {o: f"rd{o + 1}" for o in ORDERS}
 
@@ -110,6 +114,13 @@ def _vfa_point(sc: Scenario, model: Any | None, eta0_deg: float | None = None,
     return {"A6": lin.A6, "B6": lin.B6, "x0": tp.x0, "eta0_deg": eta, "etadot0_deg_s": etad}
 
 
+def sim_design_params(dname: str) -> dict[str, dict[str, Any]]:
+    """``design_point``'s ``params`` for design ``dname`` in a run: the tables' own with
+    :data:`SIM_DESIGN_OVERRIDES` where they set those keys."""
+    own = TABLE_PARAMS.get(dname, {})
+    return {dname: {k: v for k, v in SIM_DESIGN_OVERRIDES.items() if k in own}}
+
+
 def gains_mode(sc: Scenario) -> str:
     """``[controller] gains`` of ``sc`` (default ``"fixed"``), checked against :data:`GAINS`."""
     mode = sc.controller_options.get("gains", "fixed")
@@ -135,6 +146,7 @@ def schedule_from_model(sc: Scenario, dname: str, model: Any | None = None) -> G
         m = model if model is not None else build_model(sc.plant.variant)
         _SCHEDULES[key] = GainSchedule.from_pairs(
             [(math.radians(e), design_point(_vfa_point(sc, m, e, 0.0), (dname,),
+                                            params=sim_design_params(dname),
                                             sensor=sensor)[dname])
              for e in DEFAULT_ETA0_DEG])
     return _SCHEDULES[key]
@@ -157,7 +169,8 @@ def build_design(sc: Scenario, kind: str, *, tables: str | Path | None = None,
     if gains_mode(sc) == "scheduled":
         return schedule_from_model(sc, dname, model)
     # the same per-point design as `vfa tables` (nominal actuators tau = 1 s / 1 rad/s, 0.7)
-    return design_point(_vfa_point(sc, model), (dname,), sensor=design_sensor(sc, dname))[dname]
+    return design_point(_vfa_point(sc, model), (dname,), params=sim_design_params(dname),
+                        sensor=design_sensor(sc, dname))[dname]
 
 
 def schedule_from_tables(path: str | Path, dname: str) -> GainSchedule:
