@@ -543,18 +543,82 @@ def min_certifiable_eps(pc: KypPieces, W: np.ndarray | None = None, rtol: float 
         return e
     lo = pc.eps_gamma_min()
     hi = max(abs(lo), 1.0) * 2.0 if lo > 0 else 1.0
-    while not certificate_exists(pc, hi)[0]:
-        lo, hi = hi, hi * 4.0
+    g_lo = math.inf
+    ok, g_hi = certificate_exists(pc, hi)
+    while not ok:
+        lo, hi, g_lo = hi, hi * 4.0, g_hi
         if hi > eps_max:
             raise DesignError(f"no eps <= {eps_max:g} admits an SPR certificate")
+        ok, g_hi = certificate_exists(pc, hi)
+    return _threshold_search(pc, lo, hi, g_lo, g_hi, rtol)
+
+
+def _log_norm(g: float) -> float:
+    return math.log(g) if 0 < g < math.inf else (math.inf if g > 0 else -math.inf)
+
+
+def _threshold_search(pc: KypPieces, lo: float, hi: float, g_lo: float, g_hi: float,
+                      rtol: float) -> float:
+    """Shrink ``[lo, hi]`` (``hi`` certified by :func:`certificate_exists` with norm
+    ``g_hi < 1``, ``lo`` not, norm ``g_lo``, ``inf`` if unknown) to ``hi - lo <= rtol hi``
+    and return ``hi``.
+
+    Every decision is the exact test, as in a bisection; only the points differ: the
+    inverse quadratic interpolation of ``log gamma(eps) = 0`` over ``log eps`` (arithmetic
+    for ``lo <= 0``) through the three latest points with finite norms (the secant through
+    two when it leaves the bracket), regula falsi on the bracket's ends when that
+    leaves the bracket, the midpoint while an end's norm is infinite; each point kept
+    ``rtol hi / 3`` inside the bracket, and once a step moves the estimate by less than
+    ``30 rtol`` the pair ``estimate +- rtol hi / 3`` closes it (5-8 norms where the
+    bisection takes ~20)."""
+    geo = lo > 0
+
+    def x_of(e: float) -> float:
+        return math.log(e) if geo else e
+
+    def e_of(x: float) -> float:
+        return math.exp(x) if geo else x
+
+    def secant(a: tuple[float, float], b: tuple[float, float]) -> float:
+        (xa, fa), (xb, fb) = a, b
+        return xb - fb * (xb - xa) / (fb - fa) if fb != fa else math.nan
+
+    def inverse_quadratic(a, b, c) -> float:
+        (xa, fa), (xb, fb), (xc, fc) = a, b, c
+        if len({fa, fb, fc}) < 3:
+            return math.nan
+        return (xa * fb * fc / ((fa - fb) * (fa - fc)) + xb * fa * fc / ((fb - fa) * (fb - fc))
+                + xc * fa * fb / ((fc - fa) * (fc - fb)))
+
+    f_lo, f_hi = _log_norm(g_lo), _log_norm(g_hi)
+    pts = [(x_of(e), f) for e, f in ((lo, f_lo), (hi, f_hi)) if math.isfinite(f)]
+    last = math.nan
     for _ in range(200):
         if hi - lo <= rtol * hi:
             break
-        mid = 0.5 * (lo + hi) if lo <= 0 else math.sqrt(lo * hi)
-        if certificate_exists(pc, mid)[0]:
-            hi = mid
-        else:
-            lo = mid
+        x_lo, x_hi = x_of(lo), x_of(hi)
+        d = rtol * hi / 3.0
+        x = inverse_quadratic(*pts[-3:]) if len(pts) >= 3 else math.nan
+        if not x_of(lo + d) < x < x_of(hi - d):
+            x = secant(pts[-2], pts[-1]) if len(pts) >= 2 else math.nan
+        if not x_of(lo + d) < x < x_of(hi - d):
+            x = (secant((x_lo, f_lo), (x_hi, f_hi))
+                 if math.isfinite(f_lo) and math.isfinite(f_hi) else 0.5 * (x_lo + x_hi))
+        e = min(max(e_of(x), lo + d), hi - d)
+        close = abs(e - last) < 30.0 * rtol * hi
+        last = e
+        for t in ((e + d, e - d) if close else (e,)):
+            if not lo < t < hi:
+                continue
+            ok, g = certificate_exists(pc, t)
+            f = _log_norm(g)
+            if math.isfinite(f):
+                pts.append((x_of(t), f))
+            if ok:
+                hi, f_hi = t, f
+            else:
+                lo, f_lo = t, f
+                break                   # every point below a refused one is refused
     return hi
 
 

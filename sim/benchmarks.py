@@ -105,7 +105,7 @@ def startup_rows() -> list[tuple[str, float, str]]:
         t600 = _wall([*vfa, *args, "--t-final", "600"], repeat=1)
     return [
         ("start-up: python -c pass", t_interp, "s"),
-        ("start-up: import numpy, casadi (issue 30's floor)", t_bare, "s"),
+        ("start-up: import numpy, casadi (floor of the start-up goal)", t_bare, "s"),
         ("start-up: import numpy, scipy.linalg, casadi", t_base, "s"),
         ("start-up: + scipy.optimize (margins, SPR searches): what vfa sim imports", t_need,
          "s"),
