@@ -33,8 +33,9 @@ from typing import Any
 
 import numpy as np
 from scipy.linalg import lapack, rsf2csf, schur, solve_triangular
-from scipy.optimize import brentq, minimize_scalar
+from scipy.optimize import minimize_scalar
 
+from .crossings import batched_roots
 from .plant import from_jsonable_float, to_jsonable
 
 __all__ = [
@@ -458,47 +459,36 @@ class ClassicalMargins:
                    from_jsonable_float(d.get("w_pc"), np.nan), d.get("method", "siso"))
 
 
-def _crossing(fun, lw: np.ndarray, i: int) -> float | None:
-    """Root of ``fun`` (log-frequency) in the grid interval ``[lw[i], lw[i+1]]`` where the
-    search grid changed sign. The grid and the refined point values differ by rounding: when
-    the point values do not bracket there (a sign decided by ~1e-10 at a grid point), the
-    interval is widened by one grid point on either side; no bracket -> None."""
-    last = len(lw) - 1
-    for a, b in ((i, i + 1), (max(i - 1, 0), i + 1), (i, min(i + 2, last))):
-        try:
-            return brentq(fun, lw[a], lw[b], xtol=1e-13)
-        except ValueError:
-            continue
-    return None
-
-
 def _siso_margins(loop: LoopGain, omega: np.ndarray,
                   grid: np.ndarray | None = None) -> ClassicalMargins:
     """Crossovers of a SISO loop from its frequency response on ``omega`` (``grid``, when
-    given: that response, shape ``(len(omega),)``), refined by Brent's method in
-    log-frequency. Phase crossovers: ``Im L = 0`` with ``Re L < 0`` (also at ``omega = 0``
-    when ``L(0)`` is finite, real and negative)."""
-    def Lj(w: float) -> complex:
-        return complex(loop.freqresp(np.array([w]))[0, 0, 0])
+    given: that response, shape ``(len(omega),)``), refined in log-frequency on refined
+    point values, all crossings of a kind together (:func:`~.crossings.batched_roots`;
+    where the point values do not bracket a grid sign change, the interval is widened by
+    one grid point on either side, and a crossing without a bracket is dropped). Phase
+    crossovers: ``Im L = 0`` with ``Re L < 0`` (also at ``omega = 0`` when ``L(0)`` is
+    finite, real and negative)."""
+    def L_at(w: np.ndarray) -> np.ndarray:
+        return loop.freqresp(np.asarray(w, dtype=float))[:, 0, 0]
+
+    def log_mag(x: np.ndarray) -> np.ndarray:
+        return np.log(np.abs(L_at(np.exp(x))) + 1e-300)
+
+    def imag(x: np.ndarray) -> np.ndarray:
+        return L_at(np.exp(x)).imag
 
     omega = np.asarray(omega, dtype=float)
     Lw = _grid_response(loop, omega)[:, 0, 0] if grid is None else grid
     lw = np.log(omega)
     mag = np.log(np.abs(Lw) + 1e-300)
-    gcs: list[float] = []
-    for i in np.nonzero(np.sign(mag[:-1]) != np.sign(mag[1:]))[0]:
-        x = _crossing(lambda x: np.log(abs(Lj(np.exp(x))) + 1e-300), lw, int(i))
-        if x is not None:
-            gcs.append(float(np.exp(x)))
-    pcs: list[tuple[float, float]] = []
+    idx = np.nonzero(np.sign(mag[:-1]) != np.sign(mag[1:]))[0]
+    gcs = [float(np.exp(x)) for x in batched_roots(log_mag, lw, idx) if x is not None]
     im = Lw.imag
-    for i in np.nonzero(np.sign(im[:-1]) != np.sign(im[1:]))[0]:
-        x = _crossing(lambda x: Lj(np.exp(x)).imag, lw, int(i))
-        if x is None:
-            continue
-        val = Lj(float(np.exp(x)))
-        if val.real < 0:
-            pcs.append((float(np.exp(x)), -1.0 / val.real))
+    idx = np.nonzero(np.sign(im[:-1]) != np.sign(im[1:]))[0]
+    w_pcs = np.array([float(np.exp(x)) for x in batched_roots(imag, lw, idx) if x is not None])
+    pcs: list[tuple[float, float]] = [
+        (float(w), -1.0 / val.real) for w, val in zip(w_pcs, L_at(w_pcs), strict=True)
+        if val.real < 0]
     poles = loop.poles()
     scale = max(1.0, float(np.max(np.abs(poles)))) if poles.size else 1.0
     if not (poles.size and np.min(np.abs(poles)) < 1e-9 * scale):
@@ -512,7 +502,7 @@ def _siso_margins(loop: LoopGain, omega: np.ndarray,
     gm_lo = 20 * np.log10(max(dn)[0]) if dn else -np.inf
     w_pc = (min(up)[1] if up else (max(dn)[1] if dn else float("nan")))
     if gcs:
-        pms = [abs(180.0 + np.degrees(np.angle(Lj(w)))) for w in gcs]
+        pms = [abs(180.0 + np.degrees(np.angle(v))) for v in L_at(np.array(gcs))]
         pms = [min(p, 360.0 - p) for p in pms]
         k = int(np.argmin(pms))
         pm_deg, w_gc = float(pms[k]), float(gcs[k])
@@ -539,6 +529,23 @@ def _channel_grid(Lw: np.ndarray, i: int) -> np.ndarray:
     return Lw[:, i, i] - (Lw[:, [i]][:, :, o] @ X)[:, 0, 0]
 
 
+@dataclass(frozen=True, eq=False)
+class _ChannelLoop(LoopGain):
+    """The loop-at-a-time loop of input ``channel`` of a ``D = 0`` loop ``parent`` (the
+    other inputs closed: ``A - B_o C_o``), its point values from the parent's refined
+    response by the formula of :func:`_channel_grid` - the parent's one Schur form serves
+    every channel (no ``2n`` Schur form per channel)."""
+
+    parent: LoopGain | None = None
+    channel: int = 0
+
+    def freqresp(self, omega: np.ndarray) -> np.ndarray:
+        """``L_i(j omega)`` stacked, shape ``(len(omega), 1, 1)``."""
+        assert self.parent is not None
+        with np.errstate(all="ignore"):
+            return _channel_grid(self.parent.freqresp(omega), self.channel)[:, None, None]
+
+
 def _classical(loop: LoopGain, omega: np.ndarray, Lw: np.ndarray | None) -> ClassicalMargins:
     """:func:`classical_margins` on ``omega``; ``Lw``: the loop's grid response if known."""
     m = loop.B.shape[1]
@@ -551,7 +558,8 @@ def _classical(loop: LoopGain, omega: np.ndarray, Lw: np.ndarray | None) -> Clas
     for i in range(m):
         others = [j for j in range(m) if j != i]
         Ai = loop.A - loop.B[:, others] @ loop.C[others, :]
-        li = LoopGain(Ai, loop.B[:, [i]], loop.C[[i], :], np.zeros((1, 1)))
+        li = (_ChannelLoop(Ai, loop.B[:, [i]], loop.C[[i], :], np.zeros((1, 1)), loop, i)
+              if shared else LoopGain(Ai, loop.B[:, [i]], loop.C[[i], :], np.zeros((1, 1))))
         grid = None
         if shared:
             with np.errstate(all="ignore"):

@@ -1,0 +1,126 @@
+"""Classical margins with all crossovers refined together (``vfa.controller.crossings``) and
+the loop-at-a-time channels evaluated from the full loop's Schur form: the same crossovers
+and margins as one Brent search per crossover on each channel's own state-space loop."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+from vfa.controller import margins as M
+from vfa.controller.bench import vfa_like_plant
+from vfa.controller.crossings import batched_roots
+from vfa.controller.designs import DESIGNS
+from vfa.controller.vfa_plant import corrected_6_89
+
+
+def _reference_siso(loop: M.LoopGain, omega: np.ndarray) -> M.ClassicalMargins:
+    """The per-crossover Brent refinement (module docstring), on a state-space SISO loop."""
+    def Lj(w):
+        return complex(loop.freqresp(np.array([w]))[0, 0, 0])
+
+    def crossing(fun, lw, i):
+        last = len(lw) - 1
+        for a, b in ((i, i + 1), (max(i - 1, 0), i + 1), (i, min(i + 2, last))):
+            try:
+                return brentq(fun, lw[a], lw[b], xtol=1e-13)
+            except ValueError:
+                continue
+        return None
+
+    Lw = loop.freqresp(omega)[:, 0, 0]
+    lw = np.log(omega)
+    mag = np.log(np.abs(Lw) + 1e-300)
+    gcs = [math.exp(x) for i in np.nonzero(np.sign(mag[:-1]) != np.sign(mag[1:]))[0]
+           if (x := crossing(lambda x: np.log(abs(Lj(np.exp(x))) + 1e-300), lw, int(i)))
+           is not None]
+    pcs = []
+    for i in np.nonzero(np.sign(Lw.imag[:-1]) != np.sign(Lw.imag[1:]))[0]:
+        x = crossing(lambda x: Lj(np.exp(x)).imag, lw, int(i))
+        if x is not None and Lj(math.exp(x)).real < 0:
+            pcs.append((math.exp(x), -1.0 / Lj(math.exp(x)).real))
+    up = [g for _, g in pcs if g > 1]
+    dn = [g for _, g in pcs if 0 < g < 1]
+    pms = [abs(180.0 + np.degrees(np.angle(Lj(w)))) for w in gcs]
+    pm = min((min(p, 360.0 - p) for p in pms), default=math.inf)
+    return (20 * np.log10(max(dn)) if dn else -math.inf,
+            20 * np.log10(min(up)) if up else math.inf, pm, sorted(gcs), sorted(w for w, _ in pcs))
+
+
+def _reference_channels(loop: M.LoopGain, omega: np.ndarray):
+    out = []
+    m = loop.B.shape[1]
+    for i in range(m):
+        o = [j for j in range(m) if j != i]
+        Ai = loop.A - loop.B[:, o] @ loop.C[o, :]
+        out.append(_reference_siso(M.LoopGain(Ai, loop.B[:, [i]], loop.C[[i], :],
+                                              np.zeros((1, 1))), omega))
+    return out
+
+
+def _loops():
+    rd1 = DESIGNS["rd1"](vfa_like_plant(20), margins=False)
+    P = rd1.plant
+    rd3 = DESIGNS["rd3"](corrected_6_89())
+    Q = rd3.plant
+    return {"rd1 vfa-like n=20 observer loop": M.observer_loop(P.A, P.B, P.C, rd1.lqr.K,
+                                                               rd1.L_rho),
+            "rd1 vfa-like n=20 LQR loop": M.lqr_loop(P.A, P.B, rd1.lqr.K),
+            "rd3 (6.89) observer loop": M.observer_loop(Q.A, Q.B, Q.C, rd3.K, rd3.L)}
+
+
+LOOPS = _loops()
+
+
+@pytest.mark.parametrize("name", sorted(LOOPS))
+def test_channel_margins_equal_the_per_crossover_brent_searches(name):
+    loop = LOOPS[name]
+    omega = M.default_omega(loop)
+    Lw = M._grid_response(loop, omega)
+    for i, ref in enumerate(_reference_channels(loop, omega)):
+        o = [j for j in range(loop.B.shape[1]) if j != i]
+        Ai = loop.A - loop.B[:, o] @ loop.C[o, :]
+        li = M._ChannelLoop(Ai, loop.B[:, [i]], loop.C[[i], :], np.zeros((1, 1)), loop, i)
+        got = M._siso_margins(li, omega, M._channel_grid(Lw, i))
+        lo, hi, pm, gcs, pcs = ref
+        for a, b in ((got.gm_db[0], lo), (got.gm_db[1], hi), (got.pm_deg, pm)):
+            assert a == b or abs(a - b) <= 1e-9 * abs(b), (name, i, a, b)
+        assert len(gcs) >= 1 and len(pcs) >= 1
+        if math.isfinite(got.pm_deg):
+            assert any(abs(got.w_gc - w) <= 1e-9 * w for w in gcs)
+
+
+@pytest.mark.parametrize("name", sorted(LOOPS))
+def test_loop_at_a_time_margins_are_the_worst_reference_channel(name):
+    loop = LOOPS[name]
+    cm = M.classical_margins(loop)
+    refs = _reference_channels(loop, M.default_omega(loop))
+    lo = max(r[0] for r in refs)
+    hi = min(r[1] for r in refs)
+    pm = min(r[2] for r in refs)
+    for a, b in ((cm.gm_db[0], lo), (cm.gm_db[1], hi), (cm.pm_deg, pm)):
+        assert a == b or abs(a - b) <= 1e-9 * abs(b)
+
+
+def test_batched_roots_agree_with_brent_and_widen_like_it():
+    rng = np.random.default_rng(4)
+    c = rng.normal(size=6)
+
+    def f(x):
+        x = np.asarray(x, dtype=float)
+        return np.sin(3 * x) + 0.3 * np.cos(7 * x + c[0]) + 0.1 * c[1]
+
+    grid = np.linspace(-3.0, 3.0, 61)
+    v = f(grid)
+    idx = np.nonzero(np.sign(v[:-1]) != np.sign(v[1:]))[0]
+    got = batched_roots(f, grid, idx)
+    ref = [brentq(lambda x: float(f(x)), grid[i], grid[i + 1], xtol=1e-13) for i in idx]
+    assert len(idx) >= 5
+    assert np.max(np.abs(np.array(got) - np.array(ref))) <= 3e-13
+    # a grid sign change the point values do not confirm: the neighbours' bracket is used
+    shifted = batched_roots(lambda x: f(np.asarray(x) - 0.04), grid, idx)
+    assert all(r is not None and abs(float(f(r - 0.04))) < 1e-10 for r in shifted)
+    # no sign change anywhere near: no root
+    assert batched_roots(lambda x: np.ones_like(np.asarray(x, dtype=float)), grid, [5]) == [None]
