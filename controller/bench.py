@@ -11,8 +11,13 @@ per-design share and how many designs certified (the build fails if any is not).
 sizes, and measures the same rd1 designs with the margins' frequency responses by one
 dense solve per frequency (:func:`~vfa.controller.margins.freqresp_dense`, grids and
 points: the margin code before issue 17) in the same run: their time ratio, whether the
-certificates are identical and the largest relative difference of the margins.
-``VFA_BENCH_LARGE=1`` adds n = 320, 640.
+certificates are identical and the largest relative difference of the margins. At
+:data:`SEARCH_BASELINE_SIZES` it also designs, in the same run, rd3 with the eps search by
+bisection (:func:`bisection_search`, the search before the interpolation-guided one) and
+rd1 with the margins' crossovers refined one Brent search at a time on each channel's own
+state-space loop (:func:`brent_siso_margins`): CPU-time ratios, number of H-infinity norms,
+whether the eps agree to the search's ``rtol`` and the margins to 1e-9.
+``VFA_BENCH_LARGE=1`` adds n = 320 (with those baselines) and 640.
 
 Examples
 --------
@@ -24,6 +29,7 @@ Examples
 from __future__ import annotations
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -32,22 +38,28 @@ import time
 from pathlib import Path
 
 import numpy as np
+from scipy.optimize import brentq
 from vfa.model import build_model, trim_grid
 from vfa.model.grid import write_trim_grid
 
 from . import margins as _margins
+from . import rd_general as _rd
 from .actuated import actuated_plant
 from .designs import DESIGNS
 from .plant import Plant
 from .tables import TABLE_DESIGNS  # noqa: F401  (registers rd2/rd3 in DESIGNS)
 
-__all__ = ["run", "scaling", "vfa_like_plant", "fit_exponent"]
+__all__ = ["run", "scaling", "vfa_like_plant", "fit_exponent", "bisection_search",
+           "brent_siso_margins"]
 
 #: Plant sizes of :func:`scaling` (``VFA_BENCH_LARGE=1``: :data:`LARGE_SIZES` too).
 SIZES = (20, 40, 80, 160)
 LARGE_SIZES = (320, 640)
 #: Sizes at which the dense-solve baseline is measured in the same run.
 BASELINE_SIZES = (20, 40, 80)
+#: Sizes at which the bisection eps search (rd3) and the per-crossover Brent margins (rd1)
+#: are measured in the same run.
+SEARCH_BASELINE_SIZES = (80, 160, 320)
 
 
 def vfa_like_plant(n: int, p: int = 12, m: int = 2, order: int = 0, seed: int = 0) -> Plant:
@@ -109,6 +121,135 @@ def _timed(method: str, P: Plant) -> tuple[float, object]:
     return time.perf_counter() - t0, rec
 
 
+def bisection_search(pc, lo: float, hi: float, g_lo: float, g_hi: float,
+                     rtol: float) -> float:
+    """The eps search by bisection on the exact test (geometric midpoints for ``lo > 0``):
+    the baseline of :func:`~vfa.controller.rd_general._threshold_search` (same signature,
+    same contract)."""
+    while hi - lo > rtol * hi:
+        mid = 0.5 * (lo + hi) if lo <= 0 else math.sqrt(lo * hi)
+        if _rd.certificate_exists(pc, mid)[0]:
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
+def brent_siso_margins(loop, omega, grid=None) -> _margins.ClassicalMargins:
+    """Classical margins of a SISO loop with one Brent search (``xtol = 1e-13`` in log
+    frequency) per crossover on the loop's own point values: the baseline of
+    :func:`~vfa.controller.margins._siso_margins` (same signature and result)."""
+    def Lj(w: float) -> complex:
+        return complex(loop.freqresp(np.array([w]))[0, 0, 0])
+
+    def crossing(fun, lw, i):
+        last = len(lw) - 1
+        for a, b in ((i, i + 1), (max(i - 1, 0), i + 1), (i, min(i + 2, last))):
+            try:
+                return brentq(fun, lw[a], lw[b], xtol=1e-13)
+            except ValueError:
+                continue
+        return None
+
+    omega = np.asarray(omega, dtype=float)
+    Lw = _margins._grid_response(loop, omega)[:, 0, 0] if grid is None else grid
+    lw = np.log(omega)
+    mag = np.log(np.abs(Lw) + 1e-300)
+    gcs = [math.exp(x) for i in np.nonzero(np.sign(mag[:-1]) != np.sign(mag[1:]))[0]
+           if (x := crossing(lambda x: np.log(abs(Lj(np.exp(x))) + 1e-300), lw, int(i)))
+           is not None]
+    pcs = []
+    for i in np.nonzero(np.sign(Lw.imag[:-1]) != np.sign(Lw.imag[1:]))[0]:
+        x = crossing(lambda x: Lj(np.exp(x)).imag, lw, int(i))
+        if x is not None and (v := Lj(math.exp(x))).real < 0:
+            pcs.append((math.exp(x), -1.0 / v.real))
+    poles = loop.poles()
+    scale = max(1.0, float(np.max(np.abs(poles)))) if poles.size else 1.0
+    if not (poles.size and np.min(np.abs(poles)) < 1e-9 * scale):
+        L0 = complex((loop.C @ np.linalg.solve(-loop.A, loop.B) + loop.D)[0, 0]) \
+            if loop.A.size else complex(loop.D[0, 0])
+        if L0.real < 0 and abs(L0.imag) <= 1e-12 * abs(L0):
+            pcs.append((0.0, -1.0 / L0.real))
+    up = [(g, w) for w, g in pcs if g > 1]
+    dn = [(g, w) for w, g in pcs if 0 < g < 1]
+    gm_hi = 20 * np.log10(min(up)[0]) if up else np.inf
+    gm_lo = 20 * np.log10(max(dn)[0]) if dn else -np.inf
+    w_pc = (min(up)[1] if up else (max(dn)[1] if dn else float("nan")))
+    if gcs:
+        pms = [abs(180.0 + np.degrees(np.angle(Lj(w)))) for w in gcs]
+        pms = [min(p, 360.0 - p) for p in pms]
+        k = int(np.argmin(pms))
+        pm_deg, w_gc = float(pms[k]), float(gcs[k])
+    else:
+        pm_deg, w_gc = float("inf"), float("nan")
+    return _margins.ClassicalMargins((float(gm_lo), float(gm_hi)), pm_deg, w_gc, float(w_pc),
+                                     "siso")
+
+
+def _own_loop(A, B, C, D, parent, channel):
+    return _margins.LoopGain(A, B, C, D)
+
+
+def _cpu_design(method: str, P: Plant, patches: dict | None = None) -> tuple[float, object]:
+    """CPU time of one design (all threads of this process) with module attributes
+    ``{(module, name): value}`` swapped in for it."""
+    saved = {k: getattr(k[0], k[1]) for k in patches or {}}
+    for (mod, name), v in (patches or {}).items():
+        setattr(mod, name, v)
+    try:
+        t0 = time.process_time()
+        rec = DESIGNS[method](P)
+        return time.process_time() - t0, rec
+    finally:
+        for (mod, name), v in saved.items():
+            setattr(mod, name, v)
+
+
+def _norm_count(method: str, P: Plant, patches: dict | None = None):
+    """``(cpu_s, record, number of H-infinity norms)`` of one design."""
+    count = [0]
+    hinf = _rd._hinf
+
+    def counted(*a):
+        count[0] += 1
+        return hinf(*a)
+
+    t, rec = _cpu_design(method, P, {**(patches or {}), (_rd, "_hinf"): counted})
+    return t, rec, count[0]
+
+
+def _baseline_rows(method: str, n: int, P: Plant) -> list[tuple[str, float, str]]:
+    """Same-run baseline rows at ``n`` (module docstring)."""
+    if method == "rd3":
+        t_new, rec_new, k_new = _norm_count("rd3", P)
+        t_old, rec_old, k_old = _norm_count("rd3", P, {(_rd, "_threshold_search"):
+                                                       bisection_search})
+        e0, e1 = rec_old.eps_min_certified, rec_new.eps_min_certified
+        return [
+            (f"design rd3 n={n}: bisection eps search (before) / now, CPU, same run",
+             t_old / t_new, "x"),
+            (f"design rd3 n={n}: H-infinity norms now / bisection", float(k_new),
+             f"/ {k_old}"),
+            (f"design rd3 n={n}: |eps_min - bisection's| / eps_min (search rtol 1e-6)",
+             abs(e1 - e0) / abs(e0), "rel"),
+            (f"design rd3 n={n}: certified (now, bisection)",
+             float(rec_new.spr.certified), f"/ {rec_old.spr.certified:d}"),
+        ]
+    t_new, rec_new = _cpu_design("rd1", P)
+    t_old, rec_old = _cpu_design("rd1", P, {(_margins, "_siso_margins"): brent_siso_margins,
+                                            (_margins, "_ChannelLoop"): _own_loop})
+    a, b = _margin_values(rec_old), _margin_values(rec_new)
+    diff = max((abs(a[k] - b[k]) / max(abs(a[k]), 1e-300) for k in a
+                if np.isfinite(a[k]) and a[k] != b[k]), default=0.0)
+    return [
+        (f"design rd1 n={n}: per-crossover Brent margins (before) / now, CPU, same run",
+         t_old / t_new, "x"),
+        (f"design rd1 n={n}: max rel. margin difference vs per-crossover Brent", diff, "rel"),
+        (f"design rd1 n={n}: certificate identical to the Brent-margins design",
+         float(rec_old.spr.to_dict() == rec_new.spr.to_dict()), "bool"),
+    ]
+
+
 def _dense_response(self, omega, refine=True):
     return _margins.freqresp_dense(self, omega)
 
@@ -145,6 +286,8 @@ def scaling(sizes=None) -> list[tuple[str, float, str]]:
                      float(same), "bool"),
                     (f"design rd1 n={n}: max rel. margin difference vs dense solve", diff, "rel"),
                 ]
+            if n in SEARCH_BASELINE_SIZES:
+                rows += _baseline_rows(method, n, vfa_like_plant(n, order=order))
         k = fit_exponent(sizes[-3:], ts[-3:])
         rows.append((f"design {method}: fitted exponent t ~ n^k over n={list(sizes[-3:])}", k,
                      ""))

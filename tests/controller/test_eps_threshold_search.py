@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 import vfa.controller.rd_general as rg
-from vfa.controller.bench import vfa_like_plant
+from vfa.controller.bench import bisection_search, vfa_like_plant
 from vfa.controller.rd2 import design_rd2
 from vfa.controller.rd3 import design_rd3
 from vfa.controller.rd_general import certificate_exists, kyp_pieces, min_certifiable_eps
@@ -21,24 +21,22 @@ RTOL = 1e-6
 
 def _bisection(pc, rtol=RTOL):
     """The bisection the search replaced (same initial bracket), and its number of tests."""
-    n = 0
+    calls = []
+    exact = rg.certificate_exists
 
-    def test(e):
-        nonlocal n
-        n += 1
-        return certificate_exists(pc, e)[0]
+    def counted(pc_, e):
+        calls.append(e)
+        return exact(pc_, e)
 
-    lo = pc.eps_gamma_min()
-    hi = max(abs(lo), 1.0) * 2.0 if lo > 0 else 1.0
-    while not test(hi):
-        lo, hi = hi, hi * 4.0
-    while hi - lo > rtol * hi:
-        mid = 0.5 * (lo + hi) if lo <= 0 else math.sqrt(lo * hi)
-        if test(mid):
-            hi = mid
-        else:
-            lo = mid
-    return hi, n
+    rg.certificate_exists = counted
+    try:
+        lo = pc.eps_gamma_min()
+        hi = max(abs(lo), 1.0) * 2.0 if lo > 0 else 1.0
+        while not counted(pc, hi)[0]:
+            lo, hi = hi, hi * 4.0
+        return bisection_search(pc, lo, hi, math.inf, 0.5, rtol), len(calls)
+    finally:
+        rg.certificate_exists = exact
 
 
 def _pieces(design):

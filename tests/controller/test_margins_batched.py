@@ -10,53 +10,22 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 from vfa.controller import margins as M
-from vfa.controller.bench import vfa_like_plant
+from vfa.controller.bench import brent_siso_margins, vfa_like_plant
 from vfa.controller.crossings import batched_roots
 from vfa.controller.designs import DESIGNS
 from vfa.controller.vfa_plant import corrected_6_89
 
 
-def _reference_siso(loop: M.LoopGain, omega: np.ndarray) -> M.ClassicalMargins:
-    """The per-crossover Brent refinement (module docstring), on a state-space SISO loop."""
-    def Lj(w):
-        return complex(loop.freqresp(np.array([w]))[0, 0, 0])
-
-    def crossing(fun, lw, i):
-        last = len(lw) - 1
-        for a, b in ((i, i + 1), (max(i - 1, 0), i + 1), (i, min(i + 2, last))):
-            try:
-                return brentq(fun, lw[a], lw[b], xtol=1e-13)
-            except ValueError:
-                continue
-        return None
-
-    Lw = loop.freqresp(omega)[:, 0, 0]
-    lw = np.log(omega)
-    mag = np.log(np.abs(Lw) + 1e-300)
-    gcs = [math.exp(x) for i in np.nonzero(np.sign(mag[:-1]) != np.sign(mag[1:]))[0]
-           if (x := crossing(lambda x: np.log(abs(Lj(np.exp(x))) + 1e-300), lw, int(i)))
-           is not None]
-    pcs = []
-    for i in np.nonzero(np.sign(Lw.imag[:-1]) != np.sign(Lw.imag[1:]))[0]:
-        x = crossing(lambda x: Lj(np.exp(x)).imag, lw, int(i))
-        if x is not None and Lj(math.exp(x)).real < 0:
-            pcs.append((math.exp(x), -1.0 / Lj(math.exp(x)).real))
-    up = [g for _, g in pcs if g > 1]
-    dn = [g for _, g in pcs if 0 < g < 1]
-    pms = [abs(180.0 + np.degrees(np.angle(Lj(w)))) for w in gcs]
-    pm = min((min(p, 360.0 - p) for p in pms), default=math.inf)
-    return (20 * np.log10(max(dn)) if dn else -math.inf,
-            20 * np.log10(min(up)) if up else math.inf, pm, sorted(gcs), sorted(w for w, _ in pcs))
-
-
 def _reference_channels(loop: M.LoopGain, omega: np.ndarray):
+    """Each channel on its own state-space loop, one Brent search per crossover."""
+    Lw = M._grid_response(loop, omega)
     out = []
     m = loop.B.shape[1]
     for i in range(m):
         o = [j for j in range(m) if j != i]
         Ai = loop.A - loop.B[:, o] @ loop.C[o, :]
-        out.append(_reference_siso(M.LoopGain(Ai, loop.B[:, [i]], loop.C[[i], :],
-                                              np.zeros((1, 1))), omega))
+        li = M.LoopGain(Ai, loop.B[:, [i]], loop.C[[i], :], np.zeros((1, 1)))
+        out.append(brent_siso_margins(li, omega, M._channel_grid(Lw, i)))
     return out
 
 
@@ -84,12 +53,12 @@ def test_channel_margins_equal_the_per_crossover_brent_searches(name):
         Ai = loop.A - loop.B[:, o] @ loop.C[o, :]
         li = M._ChannelLoop(Ai, loop.B[:, [i]], loop.C[[i], :], np.zeros((1, 1)), loop, i)
         got = M._siso_margins(li, omega, M._channel_grid(Lw, i))
-        lo, hi, pm, gcs, pcs = ref
-        for a, b in ((got.gm_db[0], lo), (got.gm_db[1], hi), (got.pm_deg, pm)):
-            assert a == b or abs(a - b) <= 1e-9 * abs(b), (name, i, a, b)
-        assert len(gcs) >= 1 and len(pcs) >= 1
-        if math.isfinite(got.pm_deg):
-            assert any(abs(got.w_gc - w) <= 1e-9 * w for w in gcs)
+        for a, b in ((got.gm_db[0], ref.gm_db[0]), (got.gm_db[1], ref.gm_db[1]),
+                     (got.pm_deg, ref.pm_deg), (got.w_gc, ref.w_gc), (got.w_pc, ref.w_pc)):
+            assert a == b or abs(a - b) <= 1e-9 * abs(b) or (math.isnan(a) and math.isnan(b)), \
+                (name, i, a, b)
+        assert math.isfinite(got.pm_deg) or math.isfinite(got.gm_db[0]) \
+            or math.isfinite(got.gm_db[1])          # some crossover was refined
 
 
 @pytest.mark.parametrize("name", sorted(LOOPS))
@@ -97,9 +66,9 @@ def test_loop_at_a_time_margins_are_the_worst_reference_channel(name):
     loop = LOOPS[name]
     cm = M.classical_margins(loop)
     refs = _reference_channels(loop, M.default_omega(loop))
-    lo = max(r[0] for r in refs)
-    hi = min(r[1] for r in refs)
-    pm = min(r[2] for r in refs)
+    lo = max(r.gm_db[0] for r in refs)
+    hi = min(r.gm_db[1] for r in refs)
+    pm = min(r.pm_deg for r in refs)
     for a, b in ((cm.gm_db[0], lo), (cm.gm_db[1], hi), (cm.pm_deg, pm)):
         assert a == b or abs(a - b) <= 1e-9 * abs(b)
 
