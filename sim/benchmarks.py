@@ -7,13 +7,15 @@ backend (the same Functions as generated C, the loop in C), their ratio, the flo
 calls of one closed-loop RK4 step and the achieved arithmetic rate, the scalar-FMA bound of
 that step (``flops / (4 flop/cycle x clock)``: two FMA pipes, every mul+add pair fused; the
 clock is /proc/cpuinfo's, no boost) and the measured time over it; the 600 s fig6-1b rd3
-run in C. Start-up of ``vfa sim fig6-1b --controller rd3 --backend compiled --t-final 1``
-(wall time of the whole command, best of 3, bytecode caching on) with the interpreter's own
-start-up and the import of numpy + scipy.linalg + casadi (+ scipy.optimize: all that
-``vfa sim`` imports from outside), and of python-control, measured in the same run as
-baselines; the whole 600 s command. :mod:`.peers`: CasADi, scipy and
-CVODES on the same fig6-1b rd3 loop, cost ratio and trajectory error against ours. Speed
-is reported, never asserted.
+run in C; for rd3 the lane-batched step (:func:`batched_rows`: 4 runs per call, against
+the same emitter on one lane and the vector-FMA bound, same run). Start-up of ``vfa sim
+fig6-1b --controller rd3 --backend compiled --t-final 1`` (wall time of the whole command,
+best of 3, bytecode caching on) with the interpreter's own start-up and the imports of
+numpy + casadi (the floor of the start-up goal), + scipy.linalg, + scipy.optimize (all
+that ``vfa sim`` imports from outside), and of python-control, measured in the same run
+as baselines; the whole 600 s command. :mod:`.peers`: CasADi, scipy and CVODES on the same
+fig6-1b rd3 loop, cost ratio and trajectory error against ours. Speed is reported, never
+asserted.
 
 Examples
 --------
@@ -34,6 +36,7 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
+from vfa.codegen.batched import LANES, BatchedFunction
 from vfa.codegen.generate import operation_count
 
 from .closed_loop import closed_loop
@@ -41,10 +44,11 @@ from .compiled import DEFAULT_BUILD_DIR, loop_library
 from .controllers import build_controller
 from .peers import peer_rows
 from .plant import build_plant
+from .run_inputs import run_inputs
 from .scenario import load_scenario
 from .simulate import simulate
 
-__all__ = ["run", "KINDS", "startup_rows", "clock_hz", "op_mix"]
+__all__ = ["run", "KINDS", "startup_rows", "batched_rows", "clock_hz", "op_mix"]
 
 KINDS = ("baseline", "rd1", "rd2", "rd3")
 #: Scalar flops per cycle of the bound: 2 FMA pipes x (mul + add) (AMD Zen 3, Intel since
@@ -119,6 +123,42 @@ def startup_rows() -> list[tuple[str, float, str]]:
     ]
 
 
+def _per_call(bf: BatchedFunction, inputs, n: int, repeat: int = 3) -> float:
+    """Best CPU time of one call of ``bf`` over ``repeat`` timing loops of ``n`` calls."""
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.process_time()
+        bf.repeat(n, inputs)
+        best = min(best, (time.process_time() - t0) / n)
+    return best
+
+
+def batched_rows(kind: str, sc, law, cl, plant, bound: float, build_dir,
+                 n: int = 5000) -> list[tuple[str, float, str]]:
+    """The lane-batched step (:mod:`vfa.codegen.batched`) of ``cl.step`` against the same
+    emitter on one lane and the vector-FMA bound (``bound / lanes``), same run: CPU time
+    per run-step of ``n`` calls in C (output fed back as the state), the scenario's
+    initial state and inputs of step 0 in every lane."""
+    ri = run_inputs(sc, plant, law)
+    one = [ri.x0, ri.r[0], ri.r[1], ri.r[2], ri.noise[0], ri.p, np.array([ri.h])]
+    rows = []
+    per = {}
+    for lanes in (1, LANES):
+        bf = BatchedFunction(cl.step, Path(build_dir) / "batched", lanes=lanes,
+                             name=f"vfa_batched_{kind}_{lanes}")
+        per[lanes] = _per_call(bf, [np.tile(a, (lanes, 1)) for a in one], n) / lanes
+    vbound = bound / LANES
+    return rows + [
+        (f"{kind}: batched step lanes (double vector width)", float(LANES), "lanes"),
+        (f"{kind}: batched step, time per run-step ({LANES} lanes)", per[LANES] * 1e9, "ns"),
+        (f"{kind}: same emitter, 1 lane, time per step", per[1] * 1e9, "ns"),
+        (f"{kind}: 1 lane / {LANES} lanes per run-step (same run)", per[1] / per[LANES], "x"),
+        (f"{kind}: vector-FMA bound per run-step (scalar bound / {LANES})", vbound * 1e9, "ns"),
+        (f"{kind}: batched per run-step / vector-FMA bound (goal <= 2x)", per[LANES] / vbound,
+         "x"),
+    ]
+
+
 def _cpu(sc, law, plant, repeat: int = 1, **kw) -> tuple[float, object]:
     """Best CPU time of the integration loop over ``repeat`` runs, and the last result."""
     best, res = np.inf, None
@@ -167,6 +207,7 @@ def run(kinds=KINDS, scenario: str = "fig6-1b", build_dir=None) -> list[tuple[st
             rows.append((f"{kind}: (the compiled run left the envelope at "
                          f"{res_c.t_diverged} s)", res_c.t_diverged, "s"))
         if kind == "rd3":
+            rows += batched_rows(kind, sc, law, cl, plant, bound, build_dir)
             cpu600, r600 = _cpu(sc, law, plant, backend="compiled", t_final=600.0,
                                 build_dir=build_dir)
             label = "rd3: 600 s fig6-1b CPU time (C, one core)"
