@@ -134,6 +134,9 @@ class BatchedFunction:
     """A compiled :func:`emit_batched` library: ``bf(inputs)`` with ``inputs[i]`` of shape
     ``(lanes, nnz_in(i))`` returns the outputs as ``(lanes, nnz_out(j))`` arrays.
 
+    The library is built in ``build_dir`` (``lib<name>.so`` next to ``<name>.c``) and reused
+    when the C text there (flags included) is the one this Function emits.
+
     Examples
     --------
     >>> import casadi as ca, tempfile
@@ -152,10 +155,14 @@ class BatchedFunction:
         self.name = name or f"vfa_batched_{f.name()}_{self.lanes}"
         d = Path(build_dir)
         d.mkdir(parents=True, exist_ok=True)
-        src = d / f"{self.name}.c"
-        src.write_text(emit_batched(f, self.name, self.lanes))
-        objs = toolchain.compile_objects([src], d, extra=toolchain.sim_cflags())
-        self.path = toolchain.link_shared(objs, d / f"lib{self.name}.so")
+        src, lib = d / f"{self.name}.c", d / f"lib{self.name}.so"
+        text = emit_batched(f, self.name, self.lanes)
+        flags = "/* cflags: " + " ".join(toolchain.CFLAGS + toolchain.sim_cflags()) + " */\n"
+        if not (lib.exists() and src.exists() and src.read_text() == flags + text):
+            src.write_text(flags + text)   # a library built from other text is rebuilt
+            objs = toolchain.compile_objects([src], d, extra=toolchain.sim_cflags())
+            toolchain.link_shared(objs, lib)
+        self.path = lib
         self._lib = ctypes.CDLL(str(self.path))
         self._fn = getattr(self._lib, self.name)
         self._rep = getattr(self._lib, f"{self.name}_repeat")
