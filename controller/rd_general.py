@@ -45,13 +45,14 @@ inequality :math:`W A_r + A_r^T W + W B_r B_r^T W + C_r^T C_r < 0` has a solutio
 is Hurwitz and :math:`\\|C_r(sI-A_r)^{-1}B_r\\|_\\infty < 1`. Feasibility is monotone in
 ``eps``. The default rule (:func:`choose_eps`): the thesis bound (5.16)/(6.56) when it is
 usable (finite, ``<= EPS_USABLE_MAX`` and certified); otherwise the smallest ``eps`` for
-which a certificate exists, found by bisection on this exact test
-(``eps_rule = "certificate-search"``), times ``eps_margin`` (default 1.1) so the
-certificate is strict (for ``e_min < 1``: ``max(e_min, 0) + 0.1``). ``P`` is then built
-from the stabilising solution of the Riccati *equation* (plus ``delta I``) and checked with D1's
-:func:`~vfa.controller.certificates.check_spr` on :math:`\\{A - LC, \\bar B^1, SC\\}`.
-With ``QI`` given, the thesis' closed form (4.34) with :math:`P_I` from (4.24) is used
-instead (and the search uses that fixed ``P``).
+which a certificate exists, found to relative ``1e-6`` by a bracketing search on this
+exact test (points chosen by interpolating the H-infinity norms of the tests;
+:func:`min_certifiable_eps`) (``eps_rule = "certificate-search"``), times ``eps_margin``
+(default 1.1) so the certificate is strict (for ``e_min < 1``: ``max(e_min, 0) + 0.1``).
+``P`` is then built from the stabilising solution of the Riccati *equation* (plus
+``delta I``) and checked with D1's :func:`~vfa.controller.certificates.check_spr` on
+:math:`\\{A - LC, \\bar B^1, SC\\}`. With ``QI`` given, the thesis' closed form
+(4.34) with :math:`P_I` from (4.24) is used instead (and the search uses that fixed ``P``).
 
 Examples
 --------
@@ -530,8 +531,9 @@ def _fixed_P_min_eps(pc: KypPieces, W: np.ndarray) -> float:
 
 def min_certifiable_eps(pc: KypPieces, W: np.ndarray | None = None, rtol: float = 1e-6,
                         eps_max: float = 1e12) -> float:
-    """The smallest ``eps`` for which a certificate exists (bisection on
-    :func:`certificate_exists`), or - with ``W`` given - for which the fixed
+    """The smallest ``eps`` for which a certificate exists (bracketing search on
+    :func:`certificate_exists`, :func:`_threshold_search`: the returned eps certified, one
+    ``rtol`` below it refused), or - with ``W`` given - for which the fixed
     ``P = Cbar^T (CB)^-1 Cbar + N^T W N`` certifies (closed form).
 
     Raises :class:`DesignError` if none up to ``eps_max``.
