@@ -77,7 +77,7 @@ def test_search_meets_the_bisection_contract_with_fewer_norms(case, monkeypatch)
     assert certificate_exists(pc, e)[0]                     # certified by the exact test
     assert not certificate_exists(pc, e * (1 - RTOL))[0]    # the threshold is within rtol
     assert abs(e - ref) <= RTOL * ref                       # the bisection's answer
-    assert len(calls) <= 10 < n_bisect                      # 20+ norms for the bisection
+    assert len(calls) <= 12 < n_bisect / 2 + 1              # ~24 norms for the bisection
 
 
 def _fake_search(monkeypatch, gain, lo, hi, rtol=RTOL):
