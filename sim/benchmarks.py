@@ -139,7 +139,7 @@ def batched_rows(kind: str, sc, law, cl, plant, bound: float, build_dir,
     emitter on one lane and the vector-FMA bound (``bound / lanes``), same run: CPU time
     per run-step of ``n`` calls in C (output fed back as the state), the scenario's
     initial state and inputs of step 0 in every lane."""
-    ri = run_inputs(sc, plant, law)
+    ri = run_inputs(sc.replace(t_final=1.0), plant, law)  # step 0's inputs only
     one = [ri.x0, ri.r[0], ri.r[1], ri.r[2], ri.noise[0], ri.p, np.array([ri.h])]
     rows = []
     per = {}
