@@ -69,8 +69,8 @@ RD3_SIM_OPTIONS: dict[str, Any] = {}
 #: ``[controller] gains`` values: fixed at the reference trim, or scheduled on measured eta.
 GAINS = ("fixed", "scheduled")
 #: What the simulator's VFA designs change in the tables' parameters: no baseline
-#: input-loop margins (C.48) in a record's ``extras`` (a fifth of an rd3 design's time; no
-#: run reads them, and every gain is the same: ``tests/sim/test_sim_designs.py``).
+#: input-loop margins (C.48) in a record's ``extras`` (~40 % of the rd3 schedule's design
+#: time; no run reads them, and every gain is the same: ``tests/sim/test_sim_designs.py``).
 SIM_DESIGN_OVERRIDES: dict[str, Any] = {"margins": False}
 #: Design of the VFA baseline per true actuator order (the one of relative degree order + 1).
 _VFA_BASELINE = {o: f"rd{o + 1}" for o in ORDERS}
@@ -115,8 +115,9 @@ def _vfa_point(sc: Scenario, model: Any | None, eta0_deg: float | None = None,
 
 
 def sim_design_params(dname: str) -> dict[str, dict[str, Any]]:
-    """``design_point``'s ``params`` for design ``dname`` in a run: the tables' own with
-    :data:`SIM_DESIGN_OVERRIDES` where they set those keys."""
+    """``design_point``'s ``params`` for design ``dname`` in a run: the entries of
+    :data:`SIM_DESIGN_OVERRIDES` whose keys the tables' parameters of ``dname`` set (every
+    other parameter stays the tables')."""
     own = TABLE_PARAMS.get(dname, {})
     return {dname: {k: v for k, v in SIM_DESIGN_OVERRIDES.items() if k in own}}
 
