@@ -16,7 +16,8 @@ design plant ``(A, B, C)``:
 * **gang of six** of both loops (Fig. 4-9, :mod:`~vfa.controller.gang_of_six`; the LQR
   measures the whole state, so its output-side maps are ``n x n``), plus ``So_int``, the
   block of ``S_o`` on the integral errors ``w_z`` (the last ``d`` outputs, (4.4)) that
-  Fig. 4-9 shows ("only the integral loops");
+  Fig. 4-9 shows ("only the integral loops"; left out when the plant file names no ``Bz``,
+  e.g. (4.43) written as ``A, B, C`` with ``w_z`` already inside ``A``);
 * **SPR phase** of the error model ``{A - L C, B, S_1 C}`` (Fig. 4-2; ``m = 1``: the phase,
   which must stay within +-90 deg; ``m > 1``: ``lambda_min(G + G^H)``, which must stay > 0),
   also with ``A + B Lambda* Theta*^T`` when the plant carries its true uncertainty
@@ -313,14 +314,16 @@ def analyze_design(record: Any, compare: tuple[Any, ...] = (),
     ref = np.linalg.svd(Lw["LQR"], compute_uv=False)[:, 0]
     ltr = {k: np.linalg.svd(v - Lw["LQR"], compute_uv=False)[:, 0] / ref
            for k, v in Lw.items() if k != "LQR"}
-    d = 0 if P.Bz is None else P.Bz.shape[1]  # w_z: the last d states and outputs (4.4)
+    # w_z: the last d states and outputs (4.4); a plant file with A, B, C only names none
+    d = 0 if P.Bz is None else P.Bz.shape[1]
     gang = {"lqr": gang_of_six_response(P.A, P.B, np.eye(P.n),
                                         state_feedback_controller(record.K), w,
-                                        blocks={"So_int": range(P.n - d, P.n)})}
+                                        blocks={"So_int": range(P.n - d, P.n)} if d else None)}
     base = baseline_controller(record)
     if base is not None:
         gang["baseline"] = gang_of_six_response(P.A, P.B, P.C, base, w,
-                                                blocks={"So_int": range(P.p - d, P.p)})
+                                                blocks={"So_int": range(P.p - d, P.p)}
+                                                if d else None)
     spr, pz = [], []
     for rec in (record, *compare):
         models = error_models(rec, record_kind(rec))

@@ -34,6 +34,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -42,7 +43,7 @@ from vfa.controller.designs import load_design
 from vfa.controller.plant import to_jsonable
 from vfa.model.provenance import code_version, write_json_atomic
 
-from .figure_style import figure_stem, save, thesis_figure
+from .figure_style import Figure, figure_stem, plt, save, thesis_figure
 from .frequency_figures import (
     gang_of_six_figure,
     loop_gain_figure,
@@ -103,20 +104,38 @@ def _write(out: Path, mode: str, source: Any, figures: list[Path], body: dict) -
     return path
 
 
+def _build_then_save(figures: list[tuple[Callable[[], Figure], Path]]) -> list[Path]:
+    """Build every figure first, then write them: a figure that fails to build leaves no
+    file behind (the built ones are closed and the error propagates)."""
+    built: list[tuple[Figure, Path]] = []
+    try:
+        for make, path in figures:
+            built.append((make(), path))
+    except BaseException:
+        for fig, _ in built:
+            plt.close(fig)
+        raise
+    return [save(fig, path) for fig, path in built]
+
+
 def analyze_design_cmd(args: argparse.Namespace) -> int:
-    """Implementation of ``vfa analyze design``."""
+    """Implementation of ``vfa analyze design`` (everything is computed before the first
+    file is written: a failure writes nothing)."""
     record = load_design(args.design)
     a = analyze_design(record, compare=tuple(load_design(c) for c in args.compare))
     out = Path(args.out)
-    figs = [save(loop_gain_figure(a), out / "fig4-4_loop_gain.png"),
-            save(gang_of_six_figure(a), out / "fig4-9_gang_of_six.png")]
+    todo: list[tuple[Callable[[], Figure], Path]] = [
+        (lambda: loop_gain_figure(a), out / "fig4-4_loop_gain.png"),
+        (lambda: gang_of_six_figure(a), out / "fig4-9_gang_of_six.png")]
     if a.pole_zero:
-        figs.append(save(spr_phase_figure(a), out / "fig4-2_spr_phase.png"))
-        figs.append(save(pole_zero_figure(a), out / "fig4-8_pole_zero.png"))
+        todo += [(lambda: spr_phase_figure(a), out / "fig4-2_spr_phase.png"),
+                 (lambda: pole_zero_figure(a), out / "fig4-8_pole_zero.png")]
     if any(c.label.endswith("uncertain") for c in a.spr):
-        figs.append(save(spr_phase_figure(a, uncertain=True),
-                         out / "fig4-3_spr_phase_uncertain.png"))
-    _write(out, "design", {"design": args.design, "compare": args.compare}, figs, a.to_dict())
+        todo.append((lambda: spr_phase_figure(a, uncertain=True),
+                     out / "fig4-3_spr_phase_uncertain.png"))
+    body = a.to_dict()
+    figs = _build_then_save(todo)
+    _write(out, "design", {"design": args.design, "compare": args.compare}, figs, body)
     return 0
 
 
