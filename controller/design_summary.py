@@ -56,8 +56,8 @@ def _eps_line(record: Any) -> str | None:
     if getattr(record, "eps_rule", None) is not None:  # RdDesign
         bound = record.eps_bound
         shown = "none usable" if not np.isfinite(bound) or bound > 1e12 else f"{bound:.4g}"
-        return (f"  eps = {record.eps:.4g} ({record.eps_rule}; smallest certified "
-                f"{record.eps_min_certified:.4g}; thesis bound {shown})")
+        return (f"  eps = {record.eps:.4g} ({record.eps_rule}; a certificate exists for eps > "
+                f"{record.eps_min_certified:.4g} (bounded-real test); thesis bound {shown})")
     params, bounds = getattr(record, "params", {}) or {}, getattr(record, "bounds", {}) or {}
     if "eps" in params:
         bar = bounds.get("eps_bar")

@@ -113,6 +113,8 @@ __all__ = [
     "min_certifiable_eps",
     "certificate_P",
     "choose_eps",
+    "first_verified_eps",
+    "VERIFY_FACTORS",
     "RdDesign",
     "design_rd",
     "RD_PARAMS",
@@ -625,6 +627,53 @@ def certificate_P(pc: KypPieces, eps: float, QI: Any = None, A: Any = None,
     return last
 
 
+#: Factors over the first candidate eps of the certificate search: a certificate that
+#: exists (bounded-real test) but cannot be built or verified numerically at one eps is
+#: tried further inside the feasible set, up to 100 x.
+VERIFY_FACTORS: tuple[float, ...] = (1.0, 1.5, 2.0, 4.0, 10.0, 30.0, 100.0)
+
+
+def _verifies(certify: Callable[[float], SPRCertificate], e: float) -> tuple[bool, str]:
+    """``(certified, why not)`` of ``certify(e)``; a :class:`DesignError` raised while
+    building the certificate counts as not certified (its message is the reason)."""
+    try:
+        cert = certify(e)
+    except DesignError as exc:
+        return False, str(exc)
+    return bool(cert.certified), cert.reason
+
+
+def first_verified_eps(candidates: Sequence[float],
+                       certify: Callable[[float], SPRCertificate],
+                       what: str) -> tuple[float, int]:
+    """The first of ``candidates`` whose certificate is built and verifies
+    (``certify(e).certified``), and its index: the search reports only a value it checked.
+
+    Raises :class:`DesignError` naming ``what`` (the eps threshold found) and every eps tried
+    with why it failed when none verifies.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace as NS
+    >>> first_verified_eps([1.0, 2.0], lambda e: NS(certified=e > 1.5, reason="no"), "t")
+    (2.0, 1)
+    """
+    tried: list[tuple[list[str], str]] = []     # runs of eps with the same reason
+    for i, e in enumerate(candidates):
+        ok, why = _verifies(certify, e)
+        if ok:
+            return float(e), i
+        why = why.removeprefix(f"eps = {e:g}: ")
+        if tried and tried[-1][1] == why:
+            tried[-1][0].append(f"{e:.4g}")
+        else:
+            tried.append(([f"{e:.4g}"], why))
+    shown = "; ".join(f"{', '.join(es)} ({why})" for es, why in tried)
+    raise DesignError(f"eps search: {what}, but no certificate could be built and verified "
+                      f"at eps = {shown}; change the design (e.g. the filter a, "
+                      "output_scaling) or give eps")
+
+
 def choose_eps(
     pc: KypPieces,
     eps: float | None,
@@ -639,9 +688,13 @@ def choose_eps(
     ``eps`` given: used as is (``"given"``). Else (``rule="bound"``, the thesis' rule) the
     bound (``"bound"``, ``eps = eps_margin * bound``) when finite, ``<= EPS_USABLE_MAX``
     and certified by ``certify``; else (or with ``rule="min_certified"``), with ``e_min``
-    the smallest certifiable eps (``"certificate-search"``),
-    ``eps = max(e_min, 0) + (eps_margin - 1) max(|e_min|, 1)`` (``= eps_margin * e_min``
-    for ``e_min >= 1``; positive as (5.14) requires).
+    the threshold of the bounded-real test (a certificate exists for ``eps > e_min``),
+    ``e0 = max(e_min, 0) + (eps_margin - 1) max(|e_min|, 1)`` (``= eps_margin * e_min``
+    for ``e_min >= 1``; positive as (5.14) requires), or the first of
+    ``e0 x`` :data:`VERIFY_FACTORS` whose certificate ``certify`` builds and verifies
+    (``"certificate-search"``, with ``" (xF for numerical verification)"`` when ``F > 1``).
+    The eps returned by a search is always one ``certify`` verified
+    (:func:`first_verified_eps`; :class:`DesignError` if none).
     """
     if rule not in ("bound", "min_certified"):
         raise DesignError(f"eps_rule must be 'bound' or 'min_certified', got {rule!r}")
@@ -651,11 +704,15 @@ def choose_eps(
     usable = bound is not None and math.isfinite(bound) and 0 < bound <= EPS_USABLE_MAX
     if rule == "bound" and usable:
         e = eps_margin * bound
-        if certify(e).certified:
+        if _verifies(certify, e)[0]:
             return e, "bound", e_min
     # eps > 0 (5.14)/(6.54); strictly inside the feasible set eps > e_min
-    return max(e_min, 0.0) + (eps_margin - 1.0) * max(abs(e_min), 1.0), \
-        "certificate-search", e_min
+    e0 = max(e_min, 0.0) + (eps_margin - 1.0) * max(abs(e_min), 1.0)
+    e, i = first_verified_eps([e0 * f for f in VERIFY_FACTORS], certify,
+                              f"a certificate exists for eps > {e_min:.4g} (bounded-real test)")
+    f = VERIFY_FACTORS[i]
+    return e, "certificate-search" + (f" (x{f:g} for numerical verification)" if i else ""), \
+        e_min
 
 
 # --------------------------------------------------------------------------------------
@@ -873,17 +930,23 @@ def _observer_step(plant: Plant, coeffs: np.ndarray, Bbar1: np.ndarray, B_s1: np
     search (:func:`choose_eps`), then the SPR pair ``S`` (5.13)/(6.53), ``L``
     (5.15)/(6.55) and its certificate ``P``.
 
-    A certificate found by the search but not verified numerically (rounding in
-    ``(A - LC)^T P + P (A - LC)`` at large eps) moves eps further into the feasible set
-    (x1.5 ... x100, recorded in ``rule``).
+    A certificate that exists (bounded-real test) but cannot be built or verified
+    numerically at the first candidate (rounding in ``(A - LC)^T P + P (A - LC)`` at large
+    eps, an ill-conditioned Riccati equation) moves eps further into the feasible set
+    (x1.5 ... x100, recorded in ``rule``); the eps used is always one whose certificate was
+    built and verified (:func:`choose_eps`).
     """
     A, Br, C = plant.A, plant.B, plant.C
     dvec = output_weights(C, Bbar1, output_scaling)
     pc = kyp_pieces(A, Bbar1, C, shift, d=dvec)
     Wfix = None if QI is None else lyapunov_PI(A, pc.M, pc.N, QI)
 
+    built: dict[float, Any] = {}
+
     def build(e: float):
-        return _spr_candidate(A, C, Bbar1, pc, dvec, shift, QI, e)
+        if e not in built:
+            built[e] = _spr_candidate(A, C, Bbar1, pc, dvec, shift, QI, e)
+        return built[e]
 
     bound = math.inf
     bound_info: dict[str, Any] = {}
@@ -894,16 +957,6 @@ def _observer_step(plant: Plant, coeffs: np.ndarray, Bbar1: np.ndarray, B_s1: np
     eps_used, rule, e_min = choose_eps(pc, eps, bound, lambda e: build(e)[-1], eps_margin, Wfix,
                                        rule=eps_rule)
     S, Rinv, L, P, W, method, cert = build(eps_used)
-    if not cert.certified and rule == "certificate-search":
-        # a certificate exists, but at large eps rounding in (A - LC)^T P + P (A - LC) can
-        # swamp its margin: move further into the feasible set until it verifies numerically
-        for f in (1.5, 2.0, 4.0, 10.0, 30.0, 100.0):
-            trial = build(eps_used * f)
-            if trial[-1].certified:
-                eps_used *= f
-                S, Rinv, L, P, W, method, cert = trial
-                rule = f"certificate-search (x{f:g} for numerical verification)"
-                break
     return _RdObserver(dvec=dvec, pieces=pc, S=S, Rinv=Rinv, L=L, P=P, W=W, method=method,
                        cert=cert, eps=eps_used, rule=rule, e_min=e_min, bound=bound,
                        bound_info=bound_info)

@@ -554,10 +554,12 @@ def _eps_step(pair: _NominalPair, eps: float | None, eb: EpsBound, eps_factor: f
     if pair.general:
         from .rd_general import choose_eps
 
-        eps, _, e_min = choose_eps(pair.pieces, None, None, lambda e: None, eps_factor,
-                                   rule="min_certified")
+        # the eps returned is one whose certificate was built and verified
+        eps, how, e_min = choose_eps(pair.pieces, None, None, lambda e: pair.attempt(e)[-1],
+                                     eps_factor, rule="min_certified")
         eps_how = (f"min_certified: {eps_factor:g} x smallest certifiable eps "
-                   f"({e_min:.6g}, bounded-real test)")
+                   f"({e_min:.6g}, bounded-real test)"
+                   + how.removeprefix("certificate-search"))
         p_rule = "bounded-real certificate (all P with P Bbar = Cbar^T)"
     elif eps is None:
         eps = eps_factor * eb.eps_bar if eb.eps_bar > 0 else 1.0
@@ -578,22 +580,14 @@ class _ClosedFormNeverVerifies(Exception):
 def _certify_step(pair: _NominalPair, eps: float, eps_how: str, eps_rule: str):
     """Step 4.5, the nominal pair ``L`` (4.20) at ``eps`` and its verified certificate.
 
-    If it does not verify: the bounded-real pair moves eps into the feasible set (x1.5 ...
-    x10); the closed form bisects for the smallest eps whose certificate verifies (eps not
-    given), raising :class:`_ClosedFormNeverVerifies` if none up to 2^60 x eps does.
+    If it does not verify (the bounded-real pair's eps is already one that verifies,
+    :func:`~vfa.controller.rd_general.choose_eps`): the closed form bisects for the
+    smallest eps whose certificate verifies (eps not given), raising
+    :class:`_ClosedFormNeverVerifies` if none up to 2^60 x eps does.
 
     Returns ``(eps, eps_rule, (R^-1, L, P_I, H, P, certificate))``.
     """
-    trial = pair.attempt(eps)
-    if pair.general and not trial[-1].certified:
-        # a certificate exists at this eps; move into the feasible set until it verifies
-        for f in (1.5, 2.0, 4.0, 10.0):
-            t = pair.attempt(eps * f)
-            if t[-1].certified:
-                eps *= f
-                trial = t
-                eps_how += f" (x{f:g} for numerical verification)"
-                break
+    trial = pair.attempt(eps)   # the bounded-real pair: eps verified by choose_eps
     cert_L = trial[-1]
     if not cert_L.certified and eps_how != "given" and not pair.general:
         lo, hi = eps, eps
