@@ -15,9 +15,15 @@
     does not use is refused (``vfa design: error: design rd2 does not use parameter 'rho'
     (it is an rd1 parameter); rd2 accepts: ...``, exit 2): nothing is silently ignored.
     OUT.json is the design record's ``to_dict()`` plus ``meta`` (config, code version,
-    content hash of the record). On success it prints a one-screen summary
-    (:mod:`~vfa.controller.design_summary`: certified, eps, margins at the plant input,
-    fastest observer pole; ``--quiet`` omits it).
+    content hash of the record, ``usable``: the assessment of
+    :mod:`~vfa.controller.usable`, ``defaults``: what the rule chose). Parameters not given
+    are chosen by :func:`~vfa.controller.usable_defaults.usable_design` (the first usable
+    candidate in a stated order; refused with what to change when none is). A design that
+    is not certified exits 2 with the failed condition and writes nothing, unless
+    ``--allow-uncertified`` (recorded in ``meta.config``). On success it prints a one-screen
+    summary (:mod:`~vfa.controller.design_summary`: certified, eps, margins at the plant
+    input, fastest observer pole; then loop-at-a-time margins, RK4 step and "usable";
+    ``--quiet`` omits it) and warns on stderr when the design is below the usable floor.
 
 ``vfa tables --grid GRID.json --out DIR``
     rd1, rd2, rd3 at every grid point -> ``DIR/tables.json`` (:mod:`~vfa.controller.tables`),
@@ -41,6 +47,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -51,6 +58,8 @@ from .designs import DESIGNS, design_from_dict
 from .errors import DesignError, PlantError
 from .plant import Plant, to_jsonable
 from .tables import code_version, content_hash, write_json_atomic, write_tables
+from .usable import Usability, assess, usable_lines
+from .usable_defaults import usable_design
 
 __all__ = ["METHODS", "PARAM_NAMES", "parse_params", "run_design", "register"]
 
@@ -126,30 +135,67 @@ def load_plant(path: str | Path) -> Plant:
     return Plant.from_dict(d)
 
 
-def run_design(method: str, plant: Plant, params: dict[str, Any]) -> dict[str, Any]:
+def run_design(method: str, plant: Plant, params: dict[str, Any], *,
+               allow_uncertified: bool = False, usable_defaults: bool = False
+               ) -> dict[str, Any]:
     """Run a registered design and return its OUT.json document (with ``meta``).
 
-    Raises :class:`DesignError` for an unknown method and for a parameter the method does
-    not use (the design names it and lists what it accepts)."""
+    ``usable_defaults``: the parameters the user did not give are chosen by
+    :func:`~vfa.controller.usable_defaults.usable_design` (what ``vfa design`` does);
+    ``meta.defaults`` records what it chose. ``meta.usable`` is the assessment against
+    :data:`~vfa.controller.usable.FLOOR` either way.
+
+    Raises :class:`DesignError` for an unknown method, for a parameter the method does
+    not use (the design names it and lists what it accepts), and for a design that is not
+    certified (the failed condition named) unless ``allow_uncertified`` (then recorded in
+    ``meta.config.allow_uncertified``)."""
+    return _design_doc(method, plant, params, allow_uncertified, usable_defaults)[0]
+
+
+def _design_doc(method: str, plant: Plant, params: dict[str, Any], allow_uncertified: bool,
+                usable_defaults: bool) -> tuple[dict[str, Any], Usability, dict[str, Any]]:
+    """:func:`run_design` returning also the assessment and the chosen defaults."""
     if method not in DESIGNS:
         raise DesignError(f"unknown design method {method!r} (known: {', '.join(sorted(DESIGNS))})")
     if method != "rd" and "r" in params:
         raise DesignError("--param r is only for METHOD 'rd'")
-    rec = DESIGNS[method](plant, **params)
+    if usable_defaults:
+        res = usable_design(method, plant, params)
+        rec, usab, chosen = res.record, res.usability, res.chosen
+    else:
+        rec = DESIGNS[method](plant, **params)
+        usab, chosen, res = assess(rec), {}, None
+    if usab.certificate_failure and not allow_uncertified:
+        raise DesignError(f"design {method} is NOT certified ({usab.certificate_failure}); "
+                          "nothing written (--allow-uncertified writes it anyway)")
     body = rec.to_dict()
-    body["meta"] = {"config": {"method": method, "params": to_jsonable(params)},
-                    "code_version": code_version(), "content_hash": content_hash(body)}
-    return body
+    config: dict[str, Any] = {"method": method, "params": to_jsonable(params)}
+    if allow_uncertified:
+        config["allow_uncertified"] = True
+    body["meta"] = {"config": config, "code_version": code_version(),
+                    "content_hash": content_hash(body), "usable": to_jsonable(usab.to_dict())}
+    if res is not None:
+        body["meta"]["defaults"] = to_jsonable(res.to_dict())
+    return body, usab, chosen
 
 
 def _cmd_design(args: argparse.Namespace) -> int:
     params = parse_params(args.param)
     plant = load_plant(args.plant)
-    doc = run_design(args.method, plant, params)
+    doc, usab, chosen = _design_doc(args.method, plant, params, args.allow_uncertified, True)
     doc["meta"]["config"]["plant"] = str(args.plant)
+    lines = design_summary(design_from_dict(doc))
+    if chosen:
+        lines.append("  defaults chosen for a usable design: "
+                     + ", ".join(f"{k} = {v:g}" for k, v in chosen.items())
+                     + " (controller/usable_defaults.py)")
+    lines += usable_lines(usab)
     write_json_atomic(args.out, doc)
     if not args.quiet:
-        print("\n".join([*design_summary(design_from_dict(doc)), f"wrote {args.out}"]))
+        print("\n".join([*lines, f"wrote {args.out}"]))
+    if not usab.usable:
+        print(f"vfa design: warning: design below the usable floor: {'; '.join(usab.shortfalls)}",
+              file=sys.stderr)
     return 0
 
 
@@ -172,6 +218,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--out", required=True, help="OUT.json")
     p.add_argument("--quiet", action="store_true",
                    help="no summary (certificates, eps, margins, fastest observer pole)")
+    p.add_argument("--allow-uncertified", action="store_true",
+                   help="write a design whose SPR/KYP certificate fails (recorded in meta)")
     p.set_defaults(func=_cmd_design)
     t = subparsers.add_parser("tables", help="rd1/rd2/rd3 gain tables over the trim grid")
     t.add_argument("--grid", default="out/trim_grid.json", help="trim_grid.json")

@@ -73,18 +73,22 @@ def _airframe(rng: np.random.Generator, n_p: int, m: int):
 def actuated_family(k: int, seed: int = 0, m: int = 1, n_p: int = 2, omega: float = 4.0,
                     Ap=None, Bp=None, Cp=None, Cpz=None) -> Plant:
     """Design plant (4.5) of an airframe (``n_p`` states, ``m`` inputs, one extra measurement,
-    ``m`` tracked outputs; random from ``seed`` unless given) with order-``k`` actuators:
-    relative degree ``k + 1``; states ``[x_p; actuator blocks; w_z]``, outputs
-    ``[y_p; w_z]``, ``B1 = [B_p; 0; 0]``."""
+    ``m`` tracked outputs; random from ``seed`` unless given) with order-``k`` actuators
+    (``k = 0``: none, the relative-degree-one class of chapter 4): relative degree
+    ``k + 1``; states ``[x_p; actuator blocks; w_z]``, outputs ``[y_p; w_z]``,
+    ``B1 = [B_p; 0; 0]``."""
     rng = np.random.default_rng(seed)
     if Ap is None:
         Ap, Bp, Cp, Cpz = _airframe(rng, n_p, m)
     Ap, Bp, Cp, Cpz = (np.asarray(a, dtype=float) for a in (Ap, Bp, Cp, Cpz))
     n_p, m = Bp.shape
-    Aa, Ba, Ca = actuator_chain_k(m, k, omega)
+    if k == 0:   # no actuator: the airframe itself, relative degree one (chapter 4)
+        Aa, Ba, Ca = np.zeros((0, 0)), np.zeros((0, m)), np.zeros((m, 0))
+    else:
+        Aa, Ba, Ca = actuator_chain_k(m, k, omega)
     na = Aa.shape[0]
     A = np.block([[Ap, Bp @ Ca], [np.zeros((na, n_p)), Aa]])
-    B = np.vstack([np.zeros((n_p, m)), Ba])
+    B = np.vstack([Bp if k == 0 else np.zeros((n_p, m)), Ba])
     Cy = np.hstack([Cp, np.zeros((Cp.shape[0], na))])
     Cz = np.hstack([Cpz, np.zeros((m, na))])
     xs = tuple(f"x{i}" for i in range(n_p)) + tuple(
