@@ -174,7 +174,7 @@ def _design_doc(method: str, plant: Plant, params: dict[str, Any], allow_uncerti
         config["allow_uncertified"] = True
     body["meta"] = {"config": config, "code_version": code_version(),
                     "content_hash": content_hash(body), "usable": to_jsonable(usab.to_dict())}
-    if res is not None:
+    if res is not None and res.tried:     # the rule searched (some parameter not given)
         body["meta"]["defaults"] = to_jsonable(res.to_dict())
     return body, usab, chosen
 

@@ -40,6 +40,7 @@ from typing import Any
 
 import numpy as np
 
+from .designs import DESIGNS
 from .errors import AssumptionError, DesignError
 from .lqr import lqr_gain, weight_matrix
 from .plant import Plant
@@ -122,8 +123,6 @@ def usable_design(method: str, plant: Plant, params: dict[str, Any],
         design itself fails.
     """
     if design is None:
-        from .designs import DESIGNS
-
         design = DESIGNS[method]
     r = relative_degree_of(method, params)
     cands = [{}] if r is None else _candidates(r, params)
