@@ -11,7 +11,8 @@ wins, i.e. the least departure from the thesis' defaults):
 1. ``R = rho I`` with ``Q = I``, ``rho`` in :data:`RHO_ORDER` = 1, 0.1, 0.01, 0.001 (more
    LQR gain: the class's airframes are open-loop unstable, and their LQR loop's
    return-difference margins grow with the gain). A ``rho`` whose **LQR loop** - the loop
-   the observer recovers (LTR) - is itself below the floor is skipped without designing.
+   the observer recovers (LTR) - is itself below the floor is skipped without designing
+   (except the first candidate, the thesis' defaults: its design checks the assumptions).
 2. The observer's free parameter: ``r >= 2`` the filter ``a`` of ``(a s + 1)^(r-1)``
    in :func:`a_order` (the thesis' value, then 0.5, 0.2, 0.1, 0.05: a smaller ``a`` moves
    the relative-degree-one path ``B_r^1`` towards ``B`` and the margins towards the
@@ -132,9 +133,9 @@ def usable_design(method: str, plant: Plant, params: dict[str, Any],
     tried: list[dict[str, Any]] = []
     best: tuple[float, dict[str, Any], Any, Usability] | None = None
     lqr_ok: dict[float, list[str]] = {}
-    for cand in cands:
+    for i, cand in enumerate(cands):
         rho = cand.get("R")
-        if rho is not None:
+        if rho is not None and i > 0:   # the first candidate is designed: Step 4.1 / 5.1 first
             if rho not in lqr_ok:
                 try:
                     K, _ = lqr_gain(plant.A, plant.B, np.eye(plant.n),
