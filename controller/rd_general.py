@@ -560,6 +560,57 @@ def min_certifiable_eps(pc: KypPieces, W: np.ndarray | None = None, rtol: float 
     return hi
 
 
+def _riccati_ok(Ar: np.ndarray, Bg: np.ndarray, Qd: np.ndarray, W: np.ndarray) -> bool:
+    """``W`` finite, positive definite, and solving ``W Ar + Ar^T W + W Bg Bg^T W + Qd = 0``
+    to ``1e-6`` relative."""
+    if not np.all(np.isfinite(W)) or np.min(np.linalg.eigvalsh(W)) <= 0:
+        return False
+    res = Ar.T @ W + W @ Ar + W @ Bg @ Bg.T @ W + Qd
+    return bool(np.linalg.norm(res) <= 1e-6 * max(1.0, np.linalg.norm(Qd)))
+
+
+def _riccati_newton(Ar: np.ndarray, Bg: np.ndarray, Qd: np.ndarray,
+                    maxit: int = 60) -> np.ndarray | None:
+    """Stabilising solution of ``W Ar + Ar^T W + W G W + Qd = 0`` (``G = Bg Bg^T``) by
+    Newton's method from ``W = 0`` (``Ar`` Hurwitz): each step one Lyapunov equation
+    ``(Ar + G W_k)^T W + W (Ar + G W_k) = W_k G W_k - Qd``. Needs no Hamiltonian
+    eigenvectors, so clusters of (nearly defective) eigenvalues and uncontrollable modes of
+    ``(Ar, Bg)`` - e.g. the filter roots of ``(s + 1)^(r-1)`` - do not spoil it. ``None`` if
+    an iterate loses stability or it does not converge."""
+    G = Bg @ Bg.T
+    W = np.zeros_like(Ar)
+    for _ in range(maxit):
+        Ak = Ar + G @ W
+        if np.max(np.linalg.eigvals(Ak).real) >= 0:
+            return None
+        Wn = sla.solve_continuous_lyapunov(Ak.T, W @ G @ W - Qd)
+        Wn = 0.5 * (Wn + Wn.T)
+        if not np.all(np.isfinite(Wn)):
+            return None
+        step = np.linalg.norm(Wn - W) / max(1.0, np.linalg.norm(Wn))
+        W = Wn
+        if step < 1e-13:
+            return W
+    return None
+
+
+def _care_W(Ar: np.ndarray, Bg: np.ndarray, Qd: np.ndarray) -> np.ndarray | None:
+    """The stabilising solution of the bounded-real Riccati equation by ``care`` (the
+    Hamiltonian Schur method), checked by :func:`_riccati_ok`; ``None`` if it fails."""
+    try:
+        W = care(Ar, Bg, Qd, -np.eye(Bg.shape[1]))
+    except (np.linalg.LinAlgError, ValueError):
+        return None
+    W = 0.5 * (W + W.T)
+    return W if _riccati_ok(Ar, Bg, Qd, W) else None
+
+
+def _newton_W(Ar: np.ndarray, Bg: np.ndarray, Qd: np.ndarray) -> np.ndarray | None:
+    """The same by :func:`_riccati_newton`, checked by :func:`_riccati_ok`."""
+    W = _riccati_newton(Ar, Bg, Qd)
+    return W if W is not None and _riccati_ok(Ar, Bg, Qd, W) else None
+
+
 def certificate_P(pc: KypPieces, eps: float, QI: Any = None, A: Any = None,
                   score: Callable[[np.ndarray], float | None] | None = None
                   ) -> tuple[np.ndarray, np.ndarray, str]:
@@ -568,7 +619,8 @@ def certificate_P(pc: KypPieces, eps: float, QI: Any = None, A: Any = None,
     ``QI`` given: the thesis closed form (4.34), ``W = P_I`` of (4.24) with
     :math:`\\bar A = A`. Otherwise ``W`` is the stabilising solution of
     :math:`W A_r + A_r^T W + \\gamma_0^{-2} W B_r B_r^T W + C_r^T C_r + \\delta I = 0`
-    (then the Riccati inequality holds with margin
+    (Hamiltonian Schur, :func:`_care_W`; if no such candidate certifies, Newton's method,
+    :func:`_newton_W`; then the Riccati inequality holds with margin
     :math:`(\\gamma_0^{-2} - 1) W B_r B_r^T W + \\delta I`) for
     :math:`\\gamma_0 \\in \\{\\sqrt{\\|G_r\\|_\\infty}, 1\\}` and ``delta`` from ``1e3`` to
     ``1e-12`` times ``||C_r^T C_r||``; among the candidates with ``W > 0`` the one with the
@@ -591,37 +643,31 @@ def certificate_P(pc: KypPieces, eps: float, QI: Any = None, A: Any = None,
     g = _hinf(Ar, Br_, Cr) if np.max(np.linalg.eigvals(Ar).real) < 0 else math.inf
     gammas = [math.sqrt(g), 1.0] if 0 < g < 1 else [1.0]
     base = max(np.linalg.norm(Cr.T @ Cr, 2), 1e-12)
-    best, best_score, last = None, -math.inf, None
-    for gam in gammas:
-        Bg = Br_ / gam
-        for e in range(-3, 13):
-            Qd = Cr.T @ Cr + base * 10.0 ** (-e) * np.eye(k)
-            try:
-                Wc = care(Ar, Bg, Qd, -np.eye(Bg.shape[1]))
-            except (np.linalg.LinAlgError, ValueError):
-                continue
-            Wc = 0.5 * (Wc + Wc.T)
-            if not np.all(np.isfinite(Wc)):
-                continue
-            res = Ar.T @ Wc + Wc @ Ar + Wc @ Bg @ Bg.T @ Wc + Qd
-            if (np.min(np.linalg.eigvalsh(Wc)) <= 0
-                    or np.linalg.norm(res) > 1e-6 * max(1.0, np.linalg.norm(Qd))):
-                continue
-            P = kyp_P(pc.Bbar1, pc.Cbar, pc.N, Wc)
-            last = (P, Wc, method)
-            sc = 0.0 if score is None else score(P)
-            if sc is None:
-                continue
-            if score is None:
-                return last
-            if sc > best_score:
-                best, best_score = last, sc
-            elif best is not None:
-                break                     # scores are unimodal in delta: past the best
+    last = None
+    for solve in (_care_W, _newton_W):     # Newton only when no Schur candidate certifies
+        best, best_score = None, -math.inf
+        for gam in gammas:
+            Bg = Br_ / gam
+            for e in range(-3, 13):
+                Qd = Cr.T @ Cr + base * 10.0 ** (-e) * np.eye(k)
+                Wc = solve(Ar, Bg, Qd)
+                if Wc is None:
+                    continue
+                P = kyp_P(pc.Bbar1, pc.Cbar, pc.N, Wc)
+                last = (P, Wc, method)
+                sc = 0.0 if score is None else score(P)
+                if sc is None:
+                    continue
+                if score is None:
+                    return last
+                if sc > best_score:
+                    best, best_score = last, sc
+                elif best is not None:
+                    break                 # scores are unimodal in delta: past the best
+            if best is not None:
+                break                     # gamma_0 < 1 gave a certificate
         if best is not None:
-            break                         # gamma_0 < 1 gave a certificate
-    if best is not None:
-        return best
+            return best
     if last is None:
         raise DesignError(f"eps = {eps:g}: bounded-real Riccati equation has no solution")
     return last

@@ -3,18 +3,20 @@
 Before: the search took 1.1 x the bounded-real threshold without building its certificate;
 on the (2.12) VFA plant with third-order actuators (rd4, default filter) the threshold is
 3.389 and the design then died at eps = 3.728 with "bounded-real Riccati equation has no
-solution".
+solution" (the Hamiltonian Schur CARE fails there; a Newton/Lyapunov solver now builds it).
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from vfa.controller.certificates import SPRCertificate
+from vfa.controller.certificates import SPRCertificate, check_spr
 from vfa.controller.errors import DesignError
 from vfa.controller.plant_families import actuated_family
 from vfa.controller.rd_general import (
     VERIFY_FACTORS,
+    _care_W,
+    _newton_W,
     choose_eps,
     design_rd,
     filter_coefficients,
@@ -68,12 +70,24 @@ def test_search_that_verifies_nothing_says_so():
     assert msg.count(",") >= len(VERIFY_FACTORS) - 1      # every eps tried is named
 
 
-def test_vfa_rd4_default_is_refused_with_what_was_checked():
+def test_vfa_rd4_default_certifies_at_the_reported_eps():
+    """The Hamiltonian-Schur CARE fails here for every delta (eigenvalue cluster at the
+    filter roots -1, uncontrollable modes); Newton's method builds the certificate."""
     P = vfa_design_plant(*thesis_2_12(), 30.0, actuator="third")
-    with pytest.raises(DesignError) as ei:
-        design_rd(P, 4)
-    msg = str(ei.value)
-    assert "a certificate exists for eps > 3.389 (bounded-real test)" in msg
-    assert "3.728" in msg and "change the design" in msg
-    d = design_rd(P, 4, a=0.5)           # a filter for which the certificate is built
-    assert d.spr.certified and d.eps >= d.eps_min_certified
+    d = design_rd(P, 4)
+    assert d.eps_rule == "certificate-search"
+    assert d.eps_min_certified == pytest.approx(3.389, abs=1e-3)
+    assert d.eps == pytest.approx(1.1 * d.eps_min_certified, rel=1e-12)
+    again = check_spr(P.A, d.L, P.C, d.Bbar1, d.S, d.P)    # independent re-check
+    assert d.spr.certified and again.certified and again.lyap_max_eig < 0
+
+
+def test_newton_riccati_equals_the_schur_solution():
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(6, 6))
+    A -= (np.max(np.linalg.eigvals(A).real) + 1.0) * np.eye(6)
+    B = 0.3 * rng.normal(size=(6, 2))
+    Q = np.eye(6)
+    W_schur, W_newton = _care_W(A, B, Q), _newton_W(A, B, Q)
+    assert W_schur is not None and W_newton is not None
+    np.testing.assert_allclose(W_newton, W_schur, rtol=1e-8, atol=1e-10)
