@@ -187,7 +187,8 @@ def _cmd_design(args: argparse.Namespace) -> int:
     lines = design_summary(design_from_dict(doc))
     if chosen:
         lines.append("  defaults chosen for a usable design: "
-                     + ", ".join(f"{k} = {v:g}" for k, v in chosen.items())
+                     + ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}"
+                                 for k, v in chosen.items())
                      + " (controller/usable_defaults.py)")
     lines += usable_lines(usab)
     write_json_atomic(args.out, doc)

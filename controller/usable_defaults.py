@@ -8,15 +8,18 @@ about 1 dB / 7 deg. :func:`usable_design` keeps every parameter the user gave an
 the others, in this order (first candidate meeting :data:`~vfa.controller.usable.FLOOR`
 wins, i.e. the least departure from the thesis' defaults):
 
-1. ``R = rho I`` with ``Q = I``, ``rho`` in :data:`RHO_ORDER` = 1, 0.1, 0.01, 0.001 (more
-   LQR gain: the class's airframes are open-loop unstable, and their LQR loop's
-   return-difference margins grow with the gain). A ``rho`` whose **LQR loop** - the loop
-   the observer recovers (LTR) - is itself below the floor is skipped without designing
-   (except the first candidate, the thesis' defaults: its design checks the assumptions).
+1. ``R = rho I`` with ``Q = I``, ``rho`` in :data:`RHO_ORDER` = 1, 10, 0.1, 100, 0.01,
+   0.001 (decades away from the thesis' ``R = I``, the cheaper-control side first at equal
+   distance: slow actuators of high order want a lower-bandwidth ``K``; open-loop unstable
+   airframes want more LQR gain, whose return-difference margins grow with it). A ``rho``
+   whose **LQR loop** - the loop the observer recovers (LTR) - is itself below the floor
+   is skipped without designing (except the first candidate, the thesis' defaults: its
+   design checks the assumptions).
 2. The observer's free parameter: ``r >= 2`` the filter ``a`` of ``(a s + 1)^(r-1)``
-   in :func:`a_order` (the thesis' value, then 0.5, 0.2, 0.1, 0.05: a smaller ``a`` moves
-   the relative-degree-one path ``B_r^1`` towards ``B`` and the margins towards the
-   LQR's, at the price of faster observer poles, which the RK4 item of the floor bounds);
+   in :func:`a_order` (the thesis' value, then 0.5, 0.2, 0.1, 0.05, 0.03, 0.02: a smaller
+   ``a`` moves the relative-degree-one path ``B_r^1`` towards ``B`` and the margins
+   towards the LQR's, at the price of faster observer poles, which the RK4 item of the
+   floor bounds);
    ``r = 1`` the eps rule ``"bound"`` (4.22), then ``"min_certified"``.
 
 Only ``Q``/``R`` (searched when neither is given), ``a`` and ``eps_rule`` (searched when
@@ -30,7 +33,7 @@ Examples
 >>> from vfa.controller.plant_families import actuated_family
 >>> res = usable_design("rd3", actuated_family(2, seed=0), {})
 >>> res.usability.usable, res.chosen
-(True, {'R': 1.0, 'a': 0.1})
+(True, {'R': 1.0, 'a': 0.2})
 """
 
 from __future__ import annotations
@@ -51,7 +54,7 @@ __all__ = ["RHO_ORDER", "A_ORDER", "a_order", "UsableResult", "usable_design",
            "relative_degree_of"]
 
 #: LQR control weights ``R = rho I`` tried, in order (``Q = I``).
-RHO_ORDER: tuple[float, ...] = (1.0, 0.1, 0.01, 0.001)
+RHO_ORDER: tuple[float, ...] = (1.0, 10.0, 0.1, 100.0, 0.01, 0.001)
 #: Filter coefficients ``a`` tried after the thesis' value (``r >= 2``).
 A_ORDER: tuple[float, ...] = (0.5, 0.2, 0.1, 0.05, 0.03, 0.02)
 
@@ -171,7 +174,8 @@ def usable_design(method: str, plant: Plant, params: dict[str, Any],
                           f"{why}); give {', '.join(free)} yourself (a design below the floor "
                           "is written with a warning)")
     _, cand, _, u = best
-    shown = ", ".join(f"{k}={v:g}" for k, v in cand.items())
+    shown = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
+                      for k, v in cand.items()) or "the given parameters"
     raise DesignError(f"design {method}: no default candidate meets {floor.text()} "
                       f"({len(tried)} tried over {', '.join(free)}); closest: {shown} with "
                       f"{'; '.join(u.shortfalls)}; give {', '.join(free)} (or Q) yourself "

@@ -26,7 +26,7 @@ from vfa.controller.actuated import (
     actuator_params,
 )
 from vfa.controller.designs import DESIGNS
-from vfa.controller.errors import DesignError, PlantError
+from vfa.controller.errors import PlantError
 from vfa.controller.plant_families import relative_degree
 from vfa.controller.tables import TABLE_PARAMS, design_point, table_params
 from vfa.controller.vfa_plant import ACTUATORS, PLANT_STATES, thesis_2_12, vfa_design_plant
@@ -149,10 +149,12 @@ def test_lower_orders_unchanged_and_generic_plant():
     assert relative_degree(P) == 4
 
 
-def test_rd4_table_design_is_certified_and_the_rd3_filter_is_not():
+def test_rd4_table_design_is_certified_and_the_rd3_filter_too():
     """The rd4 table parameters certify on (2.12) with nominal third-order actuators
     (eps 56.9, fastest observer pole -95.8 rad/s: NOTES); with the rd3 filter a = 1, i.e.
-    zeros at the lag pole -1, the certificate's bounded-real Riccati has no solution."""
+    zeros at the lag pole -1, the Hamiltonian-Schur solution of the certificate's
+    bounded-real Riccati fails (eigenvalue cluster at -1) and Newton's method builds it:
+    certified at the first eps of the search, 1.1 x the threshold (eps 161, -260.6 rad/s)."""
     P = vfa_design_plant(*thesis_2_12(), V0=30.0, actuator="third")
     rec = DESIGNS["rd4"](P, **table_params("rd4", P))
     assert rec.name == "rd4" and rec.spr.certified
@@ -160,8 +162,10 @@ def test_rd4_table_design_is_certified_and_the_rd3_filter_is_not():
     poles = np.linalg.eigvals(P.A - rec.L @ P.C)
     assert poles.real.max() < 0 and poles.real.min() == pytest.approx(-95.8, abs=0.1)
     assert TABLE_PARAMS["rd4"]["a"] == 0.5
-    with pytest.raises(DesignError, match="bounded-real Riccati equation has no solution"):
-        DESIGNS["rd4"](P, **table_params("rd4", P, {"a": 1.0}))
+    a1 = DESIGNS["rd4"](P, **table_params("rd4", P, {"a": 1.0}))
+    assert a1.spr.certified and a1.eps_rule == "certificate-search"
+    assert a1.eps == pytest.approx(1.1 * a1.eps_min_certified, rel=1e-9)
+    assert np.linalg.eigvals(P.A - a1.L @ P.C).real.min() == pytest.approx(-260.6, abs=0.1)
 
 
 def test_design_point_and_cli_choice():
