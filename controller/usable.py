@@ -25,7 +25,7 @@ Examples
 ...                    shift=0.2, pshift=0.0, QI=80, rho=5)
 >>> u = assess(d)
 >>> u.certified, u.usable, round(u.pm_deg, 1)
-(True, True, 59.2)
+(True, True, 59.5)
 """
 
 from __future__ import annotations
@@ -176,7 +176,6 @@ def usable_lines(u: Usability) -> list[str]:
     """The lines ``vfa design`` prints after the certificate summary: loop-at-a-time
     margins, the RK4 step of the whole baseline loop and the verdict against the floor."""
     lo, hi = u.loop_gm_db
-    return [f"  loop-at-a-time margins (baseline): GM [{lo:.1f}, {hi:.1f}] dB, "
-            f"PM {u.loop_pm_deg:.1f} deg; whole baseline loop: RK4 needs dt <= "
-            f"{u.dt_max:.2g} s",
+    return [f"  loop-at-a-time margins at the plant input: GM [{lo:.1f}, {hi:.1f}] dB, "
+            f"PM {u.loop_pm_deg:.1f} deg; closed loop: RK4 needs dt <= {u.dt_max:.2g} s",
             f"  usable: {'yes' if u.usable else 'NO'} (floor: {u.floor.text()})"]
