@@ -39,7 +39,7 @@ Examples
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -48,10 +48,11 @@ from .designs import DESIGNS
 from .errors import AssumptionError, DesignError
 from .lqr import lqr_gain, weight_matrix
 from .plant import Plant
+from .rd_general import RdDesign
 from .usable import FLOOR, Floor, Usability, assess, loop_assessment
 
 __all__ = ["RHO_ORDER", "A_ORDER", "a_order", "UsableResult", "usable_design",
-           "relative_degree_of"]
+           "relative_degree_of", "with_lqr_weight"]
 
 #: LQR control weights ``R = rho I`` tried, in order (``Q = I``).
 RHO_ORDER: tuple[float, ...] = (1.0, 10.0, 0.1, 100.0, 0.01, 0.001)
@@ -102,6 +103,36 @@ def _candidates(r: int, params: dict[str, Any]) -> list[dict[str, Any]]:
     return [{**({} if rho is None else {"R": rho}), **o} for rho in rhos for o in obs]
 
 
+def _reusable(rec: Any, params: dict[str, Any]) -> bool:
+    """Whether only ``K`` of ``rec`` depends on ``R``: an :class:`RdDesign` (its observer,
+    ``S``, ``L``, ``P``, eps do not involve ``K``) without the K-dependent margins extras."""
+    return isinstance(rec, RdDesign) and not params.get("margins")
+
+
+def _observer_failure(exc: DesignError) -> bool:
+    """A refusal of the observer step (eps search, certificate), which no ``R`` changes."""
+    return str(exc).startswith(("eps search:", "eps = ", "no eps"))
+
+
+def with_lqr_weight(rec: RdDesign, rho: float) -> RdDesign:
+    """``rec`` with ``K`` the LQR gain for ``Q = I``, ``R = rho I`` - what
+    ``design_rd(..., R=rho)`` gives, bit for bit (the observer part does not involve ``K``).
+
+    Examples
+    --------
+    >>> from vfa.controller.plant_families import actuated_family
+    >>> from vfa.controller.designs import DESIGNS
+    >>> P = actuated_family(2, seed=0)
+    >>> a, b = with_lqr_weight(DESIGNS["rd3"](P, a=0.2), 10.0), DESIGNS["rd3"](P, a=0.2, R=10.0)
+    >>> bool(np.array_equal(a.K, b.K)) and a.to_dict() == b.to_dict()
+    True
+    """
+    P = rec.plant
+    Rm = weight_matrix(rho, P.m, "R")
+    K, _ = lqr_gain(P.A, P.B, weight_matrix(1.0, P.n, "Q"), Rm)
+    return replace(rec, K=K, params={**rec.params, "R": Rm.diagonal()})
+
+
 def usable_design(method: str, plant: Plant, params: dict[str, Any],
                   design: Callable[..., Any] | None = None,
                   floor: Floor = FLOOR) -> UsableResult:
@@ -136,6 +167,7 @@ def usable_design(method: str, plant: Plant, params: dict[str, Any],
     tried: list[dict[str, Any]] = []
     best: tuple[float, dict[str, Any], Any, Usability] | None = None
     lqr_ok: dict[float, list[str]] = {}
+    observers: dict[tuple, Any] = {}   # observer part per (a, eps_rule): independent of K
     for i, cand in enumerate(cands):
         rho = cand.get("R")
         if rho is not None and i > 0:   # the first candidate is designed: Step 4.1 / 5.1 first
@@ -151,11 +183,22 @@ def usable_design(method: str, plant: Plant, params: dict[str, Any],
                 tried.append({"params": cand, "usable": False,
                               "shortfalls": [f"LQR loop: {s}" for s in lqr_ok[rho]]})
                 continue
+        obs_key = tuple((k, v) for k, v in cand.items() if k != "R")
         try:
-            rec = design(plant, **params, **cand)
+            if rho is not None and obs_key in observers:
+                rec = observers[obs_key]
+                if isinstance(rec, DesignError):
+                    raise rec
+                rec = with_lqr_weight(rec, rho)
+            else:
+                rec = design(plant, **params, **cand)
+                if rho is not None and _reusable(rec, params):
+                    observers[obs_key] = rec
         except AssumptionError:
             raise
         except DesignError as exc:
+            if rho is not None and _observer_failure(exc):
+                observers[obs_key] = exc
             tried.append({"params": cand, "usable": False, "shortfalls": [str(exc)]})
             continue
         u = assess(rec, floor)

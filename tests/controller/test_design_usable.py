@@ -15,7 +15,7 @@ from vfa.controller.margins import input_loop_margins, observer_loop
 from vfa.controller.plant_families import actuated_family, relative_degree
 from vfa.controller.plants import thesis_plant_4_44
 from vfa.controller.usable import FLOOR, assess
-from vfa.controller.usable_defaults import usable_design
+from vfa.controller.usable_defaults import usable_design, with_lqr_weight
 from vfa.model.integrate import rk4_stability_limit
 from vfa.sim.cli import main
 
@@ -122,3 +122,14 @@ def test_cli_default_design_prints_certified_and_usable(tmp_path, capsys):
     assert "defaults chosen for a usable design" in cap.out and cap.err == ""
     meta = json.loads(out.read_text())["meta"]
     assert meta["usable"]["usable"] is True and meta["defaults"]["chosen"]
+
+
+def test_search_reuses_the_observer_bit_for_bit():
+    """The search designs the observer once per filter and changes only K across R:
+    the record equals the one designed directly with that R."""
+    P = actuated_family(3, seed=0)
+    reused = with_lqr_weight(DESIGNS["rd4"](P, a=0.2), 10.0)
+    direct = DESIGNS["rd4"](P, a=0.2, R=10.0)
+    assert np.array_equal(reused.K, direct.K) and reused.to_dict() == direct.to_dict()
+    # this is the design the rule picks on this plant (R = 10, a = 0.2; controller/README)
+    _check_floor_independently(direct)
