@@ -115,6 +115,8 @@ __all__ = [
     "min_certifiable_eps",
     "certificate_P",
     "choose_eps",
+    "first_verified_eps",
+    "VERIFY_FACTORS",
     "RdDesign",
     "design_rd",
     "RD_PARAMS",
@@ -625,6 +627,57 @@ def _threshold_search(pc: KypPieces, lo: float, hi: float, g_lo: float, g_hi: fl
     return hi
 
 
+def _riccati_ok(Ar: np.ndarray, Bg: np.ndarray, Qd: np.ndarray, W: np.ndarray) -> bool:
+    """``W`` finite, positive definite, and solving ``W Ar + Ar^T W + W Bg Bg^T W + Qd = 0``
+    to ``1e-6`` relative."""
+    if not np.all(np.isfinite(W)) or np.min(np.linalg.eigvalsh(W)) <= 0:
+        return False
+    res = Ar.T @ W + W @ Ar + W @ Bg @ Bg.T @ W + Qd
+    return bool(np.linalg.norm(res) <= 1e-6 * max(1.0, np.linalg.norm(Qd)))
+
+
+def _riccati_newton(Ar: np.ndarray, Bg: np.ndarray, Qd: np.ndarray,
+                    maxit: int = 60) -> np.ndarray | None:
+    """Stabilising solution of ``W Ar + Ar^T W + W G W + Qd = 0`` (``G = Bg Bg^T``) by
+    Newton's method from ``W = 0`` (``Ar`` Hurwitz): each step one Lyapunov equation
+    ``(Ar + G W_k)^T W + W (Ar + G W_k) = W_k G W_k - Qd``. Needs no Hamiltonian
+    eigenvectors, so clusters of (nearly defective) eigenvalues and uncontrollable modes of
+    ``(Ar, Bg)`` - e.g. the filter roots of ``(s + 1)^(r-1)`` - do not spoil it. ``None`` if
+    an iterate loses stability or it does not converge."""
+    G = Bg @ Bg.T
+    W = np.zeros_like(Ar)
+    for _ in range(maxit):
+        Ak = Ar + G @ W
+        if np.max(np.linalg.eigvals(Ak).real) >= 0:
+            return None
+        Wn = sla.solve_continuous_lyapunov(Ak.T, W @ G @ W - Qd)
+        Wn = 0.5 * (Wn + Wn.T)
+        if not np.all(np.isfinite(Wn)):
+            return None
+        step = np.linalg.norm(Wn - W) / max(1.0, np.linalg.norm(Wn))
+        W = Wn
+        if step < 1e-13:
+            return W
+    return None
+
+
+def _care_W(Ar: np.ndarray, Bg: np.ndarray, Qd: np.ndarray) -> np.ndarray | None:
+    """The stabilising solution of the bounded-real Riccati equation by ``care`` (the
+    Hamiltonian Schur method), checked by :func:`_riccati_ok`; ``None`` if it fails."""
+    try:
+        W = care(Ar, Bg, Qd, -np.eye(Bg.shape[1]))
+    except (np.linalg.LinAlgError, ValueError):
+        return None
+    W = 0.5 * (W + W.T)
+    return W if _riccati_ok(Ar, Bg, Qd, W) else None
+
+
+def _newton_W(Ar: np.ndarray, Bg: np.ndarray, Qd: np.ndarray) -> np.ndarray | None:
+    """The same by :func:`_riccati_newton`, checked by :func:`_riccati_ok`."""
+    W = _riccati_newton(Ar, Bg, Qd)
+    return W if W is not None and _riccati_ok(Ar, Bg, Qd, W) else None
+
+
 def certificate_P(pc: KypPieces, eps: float, QI: Any = None, A: Any = None,
                   score: Callable[[np.ndarray], float | None] | None = None
                   ) -> tuple[np.ndarray, np.ndarray, str]:
@@ -633,7 +686,8 @@ def certificate_P(pc: KypPieces, eps: float, QI: Any = None, A: Any = None,
     ``QI`` given: the thesis closed form (4.34), ``W = P_I`` of (4.24) with
     :math:`\\bar A = A`. Otherwise ``W`` is the stabilising solution of
     :math:`W A_r + A_r^T W + \\gamma_0^{-2} W B_r B_r^T W + C_r^T C_r + \\delta I = 0`
-    (then the Riccati inequality holds with margin
+    (Hamiltonian Schur, :func:`_care_W`; if no such candidate certifies, Newton's method,
+    :func:`_newton_W`; then the Riccati inequality holds with margin
     :math:`(\\gamma_0^{-2} - 1) W B_r B_r^T W + \\delta I`) for
     :math:`\\gamma_0 \\in \\{\\sqrt{\\|G_r\\|_\\infty}, 1\\}` and ``delta`` from ``1e3`` to
     ``1e-12`` times ``||C_r^T C_r||``; among the candidates with ``W > 0`` the one with the
@@ -656,40 +710,81 @@ def certificate_P(pc: KypPieces, eps: float, QI: Any = None, A: Any = None,
     g = _hinf(Ar, Br_, Cr) if np.max(np.linalg.eigvals(Ar).real) < 0 else math.inf
     gammas = [math.sqrt(g), 1.0] if 0 < g < 1 else [1.0]
     base = max(np.linalg.norm(Cr.T @ Cr, 2), 1e-12)
-    best, best_score, last = None, -math.inf, None
-    for gam in gammas:
-        Bg = Br_ / gam
-        for e in range(-3, 13):
-            Qd = Cr.T @ Cr + base * 10.0 ** (-e) * np.eye(k)
-            try:
-                Wc = care(Ar, Bg, Qd, -np.eye(Bg.shape[1]))
-            except (np.linalg.LinAlgError, ValueError):
-                continue
-            Wc = 0.5 * (Wc + Wc.T)
-            if not np.all(np.isfinite(Wc)):
-                continue
-            res = Ar.T @ Wc + Wc @ Ar + Wc @ Bg @ Bg.T @ Wc + Qd
-            if (np.min(np.linalg.eigvalsh(Wc)) <= 0
-                    or np.linalg.norm(res) > 1e-6 * max(1.0, np.linalg.norm(Qd))):
-                continue
-            P = kyp_P(pc.Bbar1, pc.Cbar, pc.N, Wc)
-            last = (P, Wc, method)
-            sc = 0.0 if score is None else score(P)
-            if sc is None:
-                continue
-            if score is None:
-                return last
-            if sc > best_score:
-                best, best_score = last, sc
-            elif best is not None:
-                break                     # scores are unimodal in delta: past the best
+    last = None
+    for solve in (_care_W, _newton_W):     # Newton only when no Schur candidate certifies
+        best, best_score = None, -math.inf
+        for gam in gammas:
+            Bg = Br_ / gam
+            for e in range(-3, 13):
+                Qd = Cr.T @ Cr + base * 10.0 ** (-e) * np.eye(k)
+                Wc = solve(Ar, Bg, Qd)
+                if Wc is None:
+                    continue
+                P = kyp_P(pc.Bbar1, pc.Cbar, pc.N, Wc)
+                last = (P, Wc, method)
+                sc = 0.0 if score is None else score(P)
+                if sc is None:
+                    continue
+                if score is None:
+                    return last
+                if sc > best_score:
+                    best, best_score = last, sc
+                elif best is not None:
+                    break                 # scores are unimodal in delta: past the best
+            if best is not None:
+                break                     # gamma_0 < 1 gave a certificate
         if best is not None:
-            break                         # gamma_0 < 1 gave a certificate
-    if best is not None:
-        return best
+            return best
     if last is None:
         raise DesignError(f"eps = {eps:g}: bounded-real Riccati equation has no solution")
     return last
+
+
+#: Factors over the first candidate eps of the certificate search: a certificate that
+#: exists (bounded-real test) but cannot be built or verified numerically at one eps is
+#: tried further inside the feasible set, up to 100 x.
+VERIFY_FACTORS: tuple[float, ...] = (1.0, 1.5, 2.0, 4.0, 10.0, 30.0, 100.0)
+
+
+def _verifies(certify: Callable[[float], SPRCertificate], e: float) -> tuple[bool, str]:
+    """``(certified, why not)`` of ``certify(e)``; a :class:`DesignError` raised while
+    building the certificate counts as not certified (its message is the reason)."""
+    try:
+        cert = certify(e)
+    except DesignError as exc:
+        return False, str(exc)
+    return bool(cert.certified), cert.reason
+
+
+def first_verified_eps(candidates: Sequence[float],
+                       certify: Callable[[float], SPRCertificate],
+                       what: str) -> tuple[float, int]:
+    """The first of ``candidates`` whose certificate is built and verifies
+    (``certify(e).certified``), and its index: the search reports only a value it checked.
+
+    Raises :class:`DesignError` naming ``what`` (the eps threshold found) and every eps tried
+    with why it failed when none verifies.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace as NS
+    >>> first_verified_eps([1.0, 2.0], lambda e: NS(certified=e > 1.5, reason="no"), "t")
+    (2.0, 1)
+    """
+    tried: list[tuple[list[str], str]] = []     # runs of eps with the same reason
+    for i, e in enumerate(candidates):
+        ok, why = _verifies(certify, e)
+        if ok:
+            return float(e), i
+        why = why.removeprefix(f"eps = {e:g}: ")
+        if tried and tried[-1][1] == why:
+            tried[-1][0].append(f"{e:.4g}")
+        else:
+            tried.append(([f"{e:.4g}"], why))
+    shown = "; ".join(f"{', '.join(es)} ({why})" for es, why in tried)
+    raise DesignError(f"eps search: {what}, but no certificate could be built and verified "
+                      f"at eps = {shown}; change the design (e.g. the filter a, "
+                      "output_scaling) or give eps")
 
 
 def choose_eps(
@@ -706,9 +801,13 @@ def choose_eps(
     ``eps`` given: used as is (``"given"``). Else (``rule="bound"``, the thesis' rule) the
     bound (``"bound"``, ``eps = eps_margin * bound``) when finite, ``<= EPS_USABLE_MAX``
     and certified by ``certify``; else (or with ``rule="min_certified"``), with ``e_min``
-    the smallest certifiable eps (``"certificate-search"``),
-    ``eps = max(e_min, 0) + (eps_margin - 1) max(|e_min|, 1)`` (``= eps_margin * e_min``
-    for ``e_min >= 1``; positive as (5.14) requires).
+    the threshold of the bounded-real test (a certificate exists for ``eps > e_min``),
+    ``e0 = max(e_min, 0) + (eps_margin - 1) max(|e_min|, 1)`` (``= eps_margin * e_min``
+    for ``e_min >= 1``; positive as (5.14) requires), or the first of
+    ``e0 x`` :data:`VERIFY_FACTORS` whose certificate ``certify`` builds and verifies
+    (``"certificate-search"``, with ``" (xF for numerical verification)"`` when ``F > 1``).
+    The eps returned by a search is always one ``certify`` verified
+    (:func:`first_verified_eps`; :class:`DesignError` if none).
     """
     if rule not in ("bound", "min_certified"):
         raise DesignError(f"eps_rule must be 'bound' or 'min_certified', got {rule!r}")
@@ -718,11 +817,15 @@ def choose_eps(
     usable = bound is not None and math.isfinite(bound) and 0 < bound <= EPS_USABLE_MAX
     if rule == "bound" and usable:
         e = eps_margin * bound
-        if certify(e).certified:
+        if _verifies(certify, e)[0]:
             return e, "bound", e_min
     # eps > 0 (5.14)/(6.54); strictly inside the feasible set eps > e_min
-    return max(e_min, 0.0) + (eps_margin - 1.0) * max(abs(e_min), 1.0), \
-        "certificate-search", e_min
+    e0 = max(e_min, 0.0) + (eps_margin - 1.0) * max(abs(e_min), 1.0)
+    e, i = first_verified_eps([e0 * f for f in VERIFY_FACTORS], certify,
+                              f"a certificate exists for eps > {e_min:.4g} (bounded-real test)")
+    f = VERIFY_FACTORS[i]
+    return e, "certificate-search" + (f" (x{f:g} for numerical verification)" if i else ""), \
+        e_min
 
 
 # --------------------------------------------------------------------------------------
@@ -940,17 +1043,23 @@ def _observer_step(plant: Plant, coeffs: np.ndarray, Bbar1: np.ndarray, B_s1: np
     search (:func:`choose_eps`), then the SPR pair ``S`` (5.13)/(6.53), ``L``
     (5.15)/(6.55) and its certificate ``P``.
 
-    A certificate found by the search but not verified numerically (rounding in
-    ``(A - LC)^T P + P (A - LC)`` at large eps) moves eps further into the feasible set
-    (x1.5 ... x100, recorded in ``rule``).
+    A certificate that exists (bounded-real test) but cannot be built or verified
+    numerically at the first candidate (rounding in ``(A - LC)^T P + P (A - LC)`` at large
+    eps, an ill-conditioned Riccati equation) moves eps further into the feasible set
+    (x1.5 ... x100, recorded in ``rule``); the eps used is always one whose certificate was
+    built and verified (:func:`choose_eps`).
     """
     A, Br, C = plant.A, plant.B, plant.C
     dvec = output_weights(C, Bbar1, output_scaling)
     pc = kyp_pieces(A, Bbar1, C, shift, d=dvec)
     Wfix = None if QI is None else lyapunov_PI(A, pc.M, pc.N, QI)
 
+    built: dict[float, Any] = {}
+
     def build(e: float):
-        return _spr_candidate(A, C, Bbar1, pc, dvec, shift, QI, e)
+        if e not in built:
+            built[e] = _spr_candidate(A, C, Bbar1, pc, dvec, shift, QI, e)
+        return built[e]
 
     bound = math.inf
     bound_info: dict[str, Any] = {}
@@ -961,16 +1070,6 @@ def _observer_step(plant: Plant, coeffs: np.ndarray, Bbar1: np.ndarray, B_s1: np
     eps_used, rule, e_min = choose_eps(pc, eps, bound, lambda e: build(e)[-1], eps_margin, Wfix,
                                        rule=eps_rule)
     S, Rinv, L, P, W, method, cert = build(eps_used)
-    if not cert.certified and rule == "certificate-search":
-        # a certificate exists, but at large eps rounding in (A - LC)^T P + P (A - LC) can
-        # swamp its margin: move further into the feasible set until it verifies numerically
-        for f in (1.5, 2.0, 4.0, 10.0, 30.0, 100.0):
-            trial = build(eps_used * f)
-            if trial[-1].certified:
-                eps_used *= f
-                S, Rinv, L, P, W, method, cert = trial
-                rule = f"certificate-search (x{f:g} for numerical verification)"
-                break
     return _RdObserver(dvec=dvec, pieces=pc, S=S, Rinv=Rinv, L=L, P=P, W=W, method=method,
                        cert=cert, eps=eps_used, rule=rule, e_min=e_min, bound=bound,
                        bound_info=bound_info)
