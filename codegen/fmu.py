@@ -103,6 +103,21 @@ def _constants(law: Law) -> list[tuple[str, float, str]]:
     return out
 
 
+def _output_dependencies(law: Law) -> list[list[int]]:
+    """For each entry of ``u``: the positions in ``[y, zcmd, sched]`` it depends on directly
+    (structurally, from the law's expression graph: e.g. the gain schedule in ``sched``)."""
+    with SX_LOCK:
+        rhs = law.rhs
+        ins = [ca.SX.sym(k, rhs.size1_in(i)) for i, k in enumerate(rhs.name_in())]
+        u = rhs(*ins)[1]
+        flat = ca.vertcat(*ins[1:])
+        f = ca.Function("u_of_inputs", [ins[0], flat],
+                        [ca.substitute(u, ca.vertcat(*ins[1:]), flat)])
+        sp = f.sparsity_jac(1, 0)
+    return [sorted(sp.get_col()[k] for k in range(sp.nnz()) if sp.row()[k] == i)
+            for i in range(u.numel())]
+
+
 def fmu_interface(law: Law, h: float, units: Mapping[str, str] | None = None
                   ) -> FmuInterface:
     """Variables of the FMU of ``law`` (module docstring); ``units`` maps signal names
@@ -124,12 +139,11 @@ def fmu_interface(law: Law, h: float, units: Mapping[str, str] | None = None
         vs.append(Variable(f"{grp}.{n}", vr, "input", start=0.0, unit=units.get(n, ""),
                            description=text))
         vr += 1
-    dep_all = tuple(range(1, vr))
-    dep_u = dep_all if law.feedthrough else ()
-    for n in law.u_names:
+    deps = _output_dependencies(law)
+    for i, n in enumerate(law.u_names):
         vs.append(Variable(f"u.{n}", vr, "output", unit=units.get(n, ""),
                            description=f"actuator command {n} (deviation from trim)",
-                           depends_on=dep_u))
+                           depends_on=tuple(1 + j for j in deps[i])))
         vr += 1
     for i, n in enumerate(law.z_names):
         vs.append(Variable(f"e.{n}", vr, "output", unit=units.get(n, ""),

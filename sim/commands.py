@@ -8,7 +8,9 @@ on a terminal it shows the simulated time and rate on stderr (:mod:`vfa.sim.prog
 
 ``vfa codegen --out DIR [--design D.json [--controller KIND]]``: the compiled libraries of
 the scenario's controllers with their closed loops and ``controller_demo``, or (with
-``--design``) the controller-only library of a design record for embedding.
+``--design``) the controller-only library of a design record for embedding; with
+``--fmu OUT.fmu [--fmi 2|3]`` / ``--target T`` the FMU / flight-processor build
+(:mod:`vfa.sim.codegen_export`).
 
 ``vfa demo --out DIR``: trim grid -> gain tables -> Fig. 6-1b (baseline vs rd3) with plots.
 
@@ -40,6 +42,7 @@ from vfa.controller.designs import load_design
 from vfa.controller.runtime import make_controller
 from vfa.model.provenance import code_version, content_hash, write_json_atomic
 
+from . import codegen_export
 from .c_demo import build_c_demo
 from .closed_loop import closed_loop
 from .compiled import loop_library
@@ -134,6 +137,7 @@ def register(subparsers: Any) -> None:
                    help="comma-separated controller kinds")
     c.add_argument("--demo", default="rd3", help="controller kind of controller_demo")
     c.add_argument("--force", action="store_true", help="rebuild even when cached")
+    codegen_export.add_arguments(c)
     c.set_defaults(func=run_codegen)
 
 
@@ -191,6 +195,8 @@ def run_sim(args: argparse.Namespace) -> int:
 def run_codegen(args: argparse.Namespace) -> int:
     """Implementation of ``vfa codegen`` (see :func:`register`)."""
     out = Path(args.out)
+    if codegen_export.wants_export(args):  # --fmu / --target
+        return codegen_export.run_export(args)
     if args.design:
         return _codegen_design(args, out)
     sc = load_scenario(args.scenario)
