@@ -121,7 +121,7 @@ CORE_C = """\
 #define @M@_VR_PAR @VR_P@
 #define @M@_VR_CONST @VR_C@
 #define @M@_TOKEN "@TOKEN@"
-#define @M@_H @H@
+#define @M@_H @H@   /* the controller step (s); the step function gets it as casadi_real */
 
 enum { @M@_INSTANTIATED, @M@_INIT, @M@_STEP, @M@_TERMINATED, @M@_ERROR };
 
@@ -219,13 +219,13 @@ static int @M@_do_step(@M@_inst *m, double t, double H) {
     @M@_log(m, 1, "doStep called outside step mode");
     return 1;
   }
-  n = floor(H / (double)m->h + 0.5);
-  if (!(n >= 1.0) || fabs(n * (double)m->h - H) > 1e-9 * (double)m->h) {
+  n = floor(H / @M@_H + 0.5);
+  if (!(n >= 1.0) || fabs(n * @M@_H - H) > 1e-9 * @M@_H) {
     @M@_log(m, 1, "communication step %.17g is not a whole multiple of the controller's "
-            "fixed step %.17g", H, (double)m->h);
+            "fixed step %.17g", H, @M@_H);
     return 1;
   }
-  if (fabs(t - m->time) > 1e-9 * (double)m->h + 1e-12 * fabs(t)) {
+  if (fabs(t - m->time) > 1e-9 * @M@_H + 1e-12 * fabs(t)) {
     @M@_log(m, 1, "doStep at t = %.17g, but the FMU is at t = %.17g", t, m->time);
     return 1;
   }
@@ -235,7 +235,7 @@ static int @M@_do_step(@M@_inst *m, double t, double H) {
       m->mode = @M@_ERROR;
       return 1;
     }
-    m->time = t + (double)(k + 1) * (double)m->h;
+    m->time = t + (double)(k + 1) * @M@_H;
   }
   m->time = t + H;
   return 0;
