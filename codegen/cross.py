@@ -12,8 +12,8 @@ an allocator) and mutable statics (any symbol or byte in a writable section).
 Targets (:data:`TARGETS`): ``cortex-m7`` (Thumb-2 with the FPv5-D16 double-precision FPU,
 ``-mcpu=cortex_m7+fp_armv8d16``: zig's plain ``cortex_m7`` has no FPU), ``cortex-m4``
 (Thumb-2, FPv4-SP single-precision FPU, ``+vfp4d16sp``: double arithmetic runs in the
-compiler runtime's soft-float ``__aeabi_d*``), ``aarch64`` and ``x86-64`` (musl libm; ``x86-64`` is the reference
-the others are compared with).
+compiler runtime's soft-float ``__aeabi_d*``), ``aarch64`` and ``x86-64`` (musl libm;
+``x86-64`` is the reference the others are compared with).
 
 Examples
 --------

@@ -1,15 +1,17 @@
 """Run the cross-compiled flight controller on an emulated CPU (unicorn) and count its cost.
 
 One idea: a recorded input sequence goes through ``*_fc_step`` on the target's
-instruction set. :func:`build_harness` links a static executable (``zig cc -static``, entry
-``vfa_emu_start``: no C runtime start-up; musl's libm) whose entry calls the controller once per recorded row and
-``write``s ``u`` and the status code; :func:`run_emulated` loads its ``PT_LOAD`` segments
-into unicorn (AArch64; the Cortex-M Thumb-2 code runs in unicorn's ARM mode with thumb
-state on its ``max`` A-profile CPU with the VFP enabled - the M-profile system model with
-its exception vectors is not needed, the step uses no M-only instruction; x86-64), emulates the three Linux system calls the program
-makes (``write``, ``exit``, ``exit_group``), and returns the outputs, the instructions
+instruction set. :func:`build_harness` links a static executable (``zig cc -static``,
+entry ``vfa_emu_start``: no C runtime start-up; musl's libm) that calls the controller
+once per recorded row and ``write``s ``u`` and the status code; :func:`run_emulated` loads
+its ``PT_LOAD`` segments into unicorn (AArch64; the Cortex-M Thumb-2 code runs in
+unicorn's ARM mode with thumb state on its ``max`` A-profile CPU with the VFP enabled -
+the M-profile system model with its exception vectors is not needed, the step uses no
+M-only instruction; x86-64), emulates the Linux system calls the program makes
+(``write``, ``exit``, ``exit_group``), and returns the outputs, the instructions
 executed per step (AArch64: 4-byte instructions; Thumb-2: 2- and 4-byte instructions
-decoded from each basic block once; x86-64: not counted) and the stack the step used
+decoded from each basic block once; x86-64: not counted; the count between two ``write``
+calls, i.e. one step plus the harness's input conversion) and the stack the step used
 (measured: the stack is painted before the run, the lowest overwritten byte against the
 stack pointer at the entry of ``*_fc_step``).
 
@@ -31,7 +33,16 @@ from pathlib import Path
 import numpy as np
 
 from . import toolchain
+from .c_templates import render
 from .cross import TARGETS, zig_cc
+
+try:  # extra "embedded" (make install): only run_emulated needs it
+    import unicorn as U
+    from unicorn import arm64_const as A64
+    from unicorn import arm_const as ARM
+    from unicorn import x86_const as X86
+except ImportError:  # pragma: no cover - reported by run_emulated
+    U = A64 = ARM = X86 = None
 from .elf import ElfFile
 
 __all__ = ["EmulatedRun", "build_harness", "run_emulated", "run_native", "HARNESS_C"]
@@ -42,8 +53,8 @@ _START = {
                '        " bl vfa_emu_main\\n1: b 1b\\n");',
     "arm": '__asm__(".globl vfa_emu_start\\n.thumb_func\\nvfa_emu_start:\\n mov r0, sp\\n"\n'
            '        " bic r0, r0, #7\\n mov sp, r0\\n bl vfa_emu_main\\n1: b 1b\\n");',
-    "x86-64": '__asm__(".globl vfa_emu_start\\nvfa_emu_start:\\n xor %rbp, %rbp\\n and $-16, %rsp\\n"\n'
-              '        " call vfa_emu_main\\n hlt\\n");',
+    "x86-64": '__asm__(".globl vfa_emu_start\\nvfa_emu_start:\\n xor %rbp, %rbp\\n"\n'
+              '        " and $-16, %rsp\\n call vfa_emu_main\\n hlt\\n");',
 }
 
 #: Linux system call of each architecture (number in x8 / r7 / rax).
@@ -104,8 +115,6 @@ def build_harness(report: dict, inputs: np.ndarray, out: str | Path, h: float) -
     """Link the static executable of a cross build (``report`` of
     :func:`~vfa.codegen.cross.cross_build`) that runs ``inputs`` (rows ``[y, zcmd,
     sched]``) with step ``h``; returns the report extended by ``executable``."""
-    from .c_templates import render
-
     tgt = TARGETS[report["target"]]
     inputs = np.ascontiguousarray(inputs, dtype=float)
     if inputs.ndim != 2 or not np.isfinite(inputs).all():
@@ -169,11 +178,9 @@ def _thumb_count(code: bytes) -> int:
 def run_emulated(harness: dict, nu: int, max_instructions: int = 2_000_000_000
                  ) -> EmulatedRun:
     """Emulate the harness executable (module docstring)."""
-    import unicorn as U
-    from unicorn import arm64_const as A64
-    from unicorn import arm_const as ARM
-    from unicorn import x86_const as X86
-
+    if U is None:
+        raise toolchain.ToolchainError("emulated runs need the unicorn wheel (pip install "
+                                       "unicorn; 'make install' installs it)")
     arch = TARGETS[harness["target"]].arch
     elf = ElfFile.read(harness["executable"])
     if arch == "aarch64":

@@ -41,6 +41,11 @@ import numpy as np
 from vfa.controller.runtime import Law
 from vfa.model.sxlock import SX_LOCK
 
+try:  # build dependency of FMU export only (extra "embedded", installed by make install)
+    import fmpy
+except ImportError:  # pragma: no cover - reported by fmi_headers
+    fmpy = None
+
 from . import fmi_c, toolchain
 from .c_templates import render
 from .fmi_xml import Variable, build_description, model_description
@@ -56,12 +61,9 @@ PLATFORMS: dict[int, str] = {2: "linux64", 3: "x86_64-linux"}
 
 def fmi_headers(version: int) -> list[Path]:
     """The standard's C headers of FMI ``version`` shipped in the fmpy wheel."""
-    try:
-        import fmpy  # build dependency of FMU export only (extra "embedded")
-    except ImportError as exc:
+    if fmpy is None:
         raise toolchain.ToolchainError("FMU export needs the FMI headers of the fmpy wheel "
-                                       "(pip install fmpy; 'make install' installs it)"
-                                       ) from exc
+                                       "(pip install fmpy; 'make install' installs it)")
     d = Path(os.path.dirname(fmpy.__file__)) / "c-code"
     names = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
              3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}[version]

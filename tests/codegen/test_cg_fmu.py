@@ -125,7 +125,8 @@ def test_cg_fmu_valid_and_reproduces_compiled_controller(recorded, fmus, build_d
 def test_cg_fmu_rd3_feedthrough_held_step(recorded, controllers, tmp_path):
     """rd3 (feedthrough, held tuner time scales, exponential tuner groups), FMI 3: the
     recorded outputs are out(xc_{k+1}, inputs_k) of the held-input step the compiled
-    simulator integrates (``held_step_functions``, evaluated by CasADi's VM), 5-9 s of the record."""
+    simulator integrates (``held_step_functions``, evaluated by CasADi's VM), 5-9 s of
+    the record."""
     law3 = controllers["rd3"]
     _, h, names, U, _ = recorded
     U = U[round(5.0 / h): round(9.0 / h) + 1]  # 4 s from the first command step
