@@ -35,7 +35,7 @@ from vfa.controller.runtime import Law
 from . import toolchain
 from .elf import SHF_ALLOC, SHF_WRITE, STT_FUNC, ElfFile
 from .flight import write_flight_sources
-from .precision import check_precision
+from .precision import check_precision, check_single_law
 
 __all__ = ["Target", "TARGETS", "CROSS_CFLAGS", "zig_cc", "cross_build", "object_report",
            "stack_bound", "flight_prefix"]
@@ -177,11 +177,15 @@ def object_report(objects: Sequence[Path], entry: str) -> dict:
             "clean": not heap and not mutable and writable == 0}
 
 
-def cross_build(law: Law, target: str, out: str | Path, precision: str = "double") -> dict:
+def cross_build(law: Law, target: str, out: str | Path, precision: str = "double",
+                allow_unvalidated: bool = False) -> dict:
     """Write the flight controller's sources to ``out/src``, compile them for ``target``
-    into ``out/<target>-<precision>/`` and return the report (:func:`object_report`)."""
+    into ``out/<target>-<precision>/`` and return the report (:func:`object_report`);
+    single precision of rd3 only with ``allow_unvalidated``
+    (:func:`~vfa.codegen.precision.check_single_law`)."""
     tgt = target_of(target)
     check_precision(precision)
+    check_single_law(law, precision, allow_unvalidated)
     out = Path(out)
     prefix = flight_prefix(law, precision)
     src = out / f"src-{precision}"

@@ -51,7 +51,7 @@ from .c_templates import render
 from .fmi_xml import Variable, build_description, model_description
 from .generate import CG_OPTIONS, _c_array, _work_sizes
 from .held_step import held_step_functions
-from .precision import check_precision, real_type, to_single
+from .precision import check_precision, check_single_law, real_type, to_single
 
 __all__ = ["FmuInterface", "export_fmu", "fmi_headers", "PLATFORMS", "fmu_interface"]
 
@@ -236,7 +236,8 @@ def write_fmu_sources(law: Law, src: Path, model: str, fmi: int, h: float,
 
 def export_fmu(law: Law, out: str | Path, fmi: int = 2, h: float = 0.005,
                units: Mapping[str, str] | None = None, precision: str = "double",
-               stop_time: float | None = None, description: str = "") -> Path:
+               stop_time: float | None = None, description: str = "",
+               allow_unvalidated: bool = False) -> Path:
     """Write the co-simulation FMU of ``law`` to ``out`` (module docstring).
 
     Parameters
@@ -250,11 +251,14 @@ def export_fmu(law: Law, out: str | Path, fmi: int = 2, h: float = 0.005,
     units : mapping, optional
         Signal name -> unit (:data:`~vfa.codegen.fmi_xml.UNIT_BASES`).
     precision : {"double", "single"}
-        Arithmetic of the controller inside the FMU (the FMI variables are Float64).
+        Arithmetic of the controller inside the FMU (the FMI variables are Float64);
+        single is refused for rd3 (:func:`~vfa.codegen.precision.check_single_law`)
+        unless ``allow_unvalidated``.
     """
     if fmi not in PLATFORMS:
         raise ValueError(f"FMI version {fmi!r} is not exported; choose from {sorted(PLATFORMS)}")
     check_precision(precision)
+    check_single_law(law, precision, allow_unvalidated)
     h = float(h)
     if not (np.isfinite(h) and h > 0):
         raise ValueError(f"controller step h must be finite and > 0, got {h}")

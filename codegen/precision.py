@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import re
 
-__all__ = ["PRECISIONS", "real_type", "to_single", "check_precision"]
+__all__ = ["PRECISIONS", "real_type", "to_single", "check_precision", "check_single_law"]
 
 #: Precision name -> C type of ``casadi_real``.
 PRECISIONS: dict[str, str] = {"double": "double", "single": "float"}
@@ -41,6 +41,19 @@ def check_precision(precision: str) -> str:
     if precision not in PRECISIONS:
         raise ValueError(f"unknown precision {precision!r}; choose from {sorted(PRECISIONS)}")
     return precision
+
+
+def check_single_law(law, precision: str, allow_unvalidated: bool = False) -> None:
+    """Refuse ``precision="single"`` for a law with exponential tuner groups (rd3's
+    (6.80)-(6.86), time scales ~4e6 gamma): replayed on the recorded inputs of the 2990 s
+    fig6-1b run, its float build departs from the double build by 2.0 / 2.6 times the
+    largest |u| (codegen/README.md), and no closed-loop single-precision run validates it.
+    ``allow_unvalidated=True`` builds it anyway (measurements only)."""
+    groups = getattr(law, "exponential", ())
+    if precision == "single" and groups and not allow_unvalidated:
+        raise ValueError(f"single precision is not validated for {law.name}: its tuner groups "
+                         f"({', '.join(g.rate for g in groups)}) depart from double by O(1) "
+                         "over the 2990 s fig6-1b replay (codegen/README.md); use double")
 
 
 def real_type(precision: str) -> str:

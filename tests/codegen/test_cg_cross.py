@@ -109,7 +109,7 @@ def test_cg_emulated_step_equals_x86_64(builds, reference, recorded, target):
             assert np.abs(run.u - u_ref).max() <= 1e-12 * scale
         else:
             assert np.abs(run.u - reference["single"][0]).max() <= 1e-5 * scale
-            assert np.abs(run.u - u_ref).max() <= 1e-4 * scale
+            assert 0 < np.abs(run.u - u_ref).max() <= 1e-4 * scale  # float, not double
         ips = run.instructions_per_step
         assert ips is not None and ips.size == N_STEPS - 1 and ips.min() > 100
         assert run.stack_bytes is not None and 0 < run.stack_bytes < 64 * 1024
@@ -123,3 +123,21 @@ def test_cg_emulator_matches_native_x86_64(builds, reference, recorded):
     law = recorded[0]
     run = run_emulated(builds("x86-64", "double"), len(law.u_names))
     np.testing.assert_array_equal(run.u, reference["double"][0])
+
+
+def test_cg_single_precision_source_is_float(builds):
+    """The single-precision C: casadi_real is float, no double libm call, no unsuffixed
+    floating literal outside comments and preprocessor lines."""
+    import re
+    from pathlib import Path
+
+    from vfa.codegen.precision import LIBM
+
+    rep = builds("aarch64", "single")
+    src = (Path(rep["include"]) / "vfa_rd1_single_cg.c").read_text()
+    assert "#define casadi_real float" in src
+    code = "\n".join(ln for ln in re.sub(r"/\*.*?\*/", "", src, flags=re.S).splitlines()
+                     if not ln.lstrip().startswith("#"))
+    assert not re.search(r"(?<![\w.])(" + "|".join(LIBM) + r")\(", code)
+    assert re.search(r"(?<![\w.])(sinf|cosf|expf|sqrtf|fmaxf|fminf)\(", code)
+    assert not re.search(r"(?<![\w.])\d+\.\d*(?:e[-+]?\d+)?(?![\w.])", code)

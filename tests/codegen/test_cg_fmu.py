@@ -299,7 +299,8 @@ def _reference_first(path, law, U, h):
 
 def test_cg_cli_fmu(tmp_path):
     """``vfa codegen --design D.json --fmu OUT.fmu --fmi 3`` writes a valid FMU of the
-    record's law; a name without .fmu, or --precision without --fmu/--target, exit 2 and
+    record's law, ``vfa codegen --fmu OUT.fmu --controller rd1`` one of the scenario's
+    gain-table law; a name without .fmu, or --precision without --fmu/--target, exit 2 and
     write nothing."""
     from vfa.sim.cli import main
 
@@ -312,7 +313,32 @@ def test_cg_cli_fmu(tmp_path):
     assert md.fmiVersion == "3.0" and md.coSimulation.modelIdentifier == "vfa_rd1"
     assert {v.name for v in md.modelVariables} >= {"y.q", "y.Az", "zcmd.Az", "u.delta_e",
                                                    "e.Az", "sched.eta", "h"}
+    # the VFA gain-table law of the scenario (fig6-1b), step = the scenario's dt
+    tab = tmp_path / "t.fmu"
+    assert main(["codegen", "--fmu", str(tab), "--controller", "rd1"]) == 0
+    assert validate_fmu(str(tab)) == []
+    md = read_model_description(str(tab))
+    assert md.defaultExperiment.stepSize == "0.005" and md.fmiVersion == "2.0"
+    assert {"sched.eta", "u.u_e", "u.u_a", "e.eta", "e.Az", "Lambda0[2,2]"} <= {
+        v.name for v in md.modelVariables}
     bad = tmp_path / "x.zip"
     assert main(["codegen", "--design", str(design), "--fmu", str(bad)]) == 2
     assert main(["codegen", "--precision", "single", "--out", str(tmp_path / "o")]) == 2
     assert not bad.exists() and not (tmp_path / "o").exists()
+
+
+def test_cg_single_precision_refused_for_rd3(controllers, tmp_path):
+    """rd3 in single precision is refused (its float build departs from double by O(1) on
+    the 2990 s fig6-1b replay, codegen/README.md) with a message naming the tuner groups,
+    before anything is written; rd1 single exports and validates."""
+    from vfa.codegen.cross import cross_build
+
+    with pytest.raises(ValueError, match=r"not validated for rd3.*g_Omega"):
+        export_fmu(controllers["rd3"], tmp_path / "r.fmu", precision="single")
+    with pytest.raises(ValueError, match="not validated"):
+        cross_build(controllers["rd3"], "aarch64", tmp_path / "c", "single")
+    assert not list(tmp_path.iterdir())
+    p = export_fmu(controllers["rd1"], tmp_path / "s.fmu", precision="single")
+    assert validate_fmu(str(p)) == []
+    with zipfile.ZipFile(p) as zf:
+        assert "binaries/linux64/vfa_rd1_single.so" in zf.namelist()
