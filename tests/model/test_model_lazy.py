@@ -25,23 +25,28 @@ PRODUCT = ("model", "controller", "codegen", "sim")
 
 
 def _two_threads_finish(prop_factory) -> bool:
-    """Run the interleaving of the module docstring; True when both threads finish."""
+    """Run the interleaving of the module docstring; True when both threads finish.
+
+    A lock of its own stands for SX_LOCK: the control case leaves two threads deadlocked
+    for the life of the process, which must not hold the product's lock.
+    """
+    build_lock = threading.RLock()
 
     class Loop:
         def __init__(self, x: int) -> None:
             self.x = x
 
         @prop_factory
-        @sx_locked
         def digest(self) -> int:
-            return self.x * 7
+            with build_lock:  # like @sx_locked
+                return self.x * 7
 
     a, b = Loop(1), Loop(2)
     b_holds_sx = threading.Event()
     results: dict[str, int] = {}
 
     def thread_b() -> None:
-        with SX_LOCK:  # like closed_loop(): builds, then reads another loop's property
+        with build_lock:  # like closed_loop(): builds, then reads another loop's property
             b_holds_sx.set()
             time.sleep(0.3)  # thread A is now inside a.digest, waiting for SX_LOCK
             results["b"] = b.digest
@@ -60,6 +65,19 @@ def _two_threads_finish(prop_factory) -> bool:
 
 def test_lazy_property_cannot_deadlock_with_the_sx_lock():
     assert _two_threads_finish(lazy_property)
+
+
+def test_the_product_sx_lock_is_free_after_the_lock_tests():
+    """SX_LOCK itself is re-entrant and not held by any leftover thread."""
+    assert SX_LOCK.acquire(timeout=5.0)
+    SX_LOCK.release()
+
+    @sx_locked
+    def build() -> int:
+        with SX_LOCK:
+            return 1
+
+    assert build() == 1
 
 
 @pytest.mark.skipif(sys.version_info >= (3, 12), reason="cached_property has no lock on 3.12+")
