@@ -48,11 +48,13 @@ from vfa.controller.tables import design_point
 from vfa.model import build_model
 from vfa.model.grid import DEFAULT_ETA0_DEG
 
+from .actuators import actuator_parameters
+from .clairvoyant import CLAIRVOYANT, cached_design, true_linear_plant, true_sensor, true_trim_point
 from .plant import load_plant_file, reference_trim
 from .scenario import Scenario
 
 __all__ = ["CONTROLLER_KINDS", "THESIS_KINDS", "GAINS", "design_for", "design_sensor",
-           "build_design",
+           "build_design", "clairvoyant_design",
            "schedule_from_tables", "schedule_from_model", "gains_mode", "build_controller",
            "RD3_SIM_OPTIONS"]
 
@@ -142,7 +144,13 @@ def schedule_from_model(sc: Scenario, dname: str, model: Any | None = None) -> G
 
 def build_design(sc: Scenario, kind: str, *, tables: str | Path | None = None,
                  model: Any | None = None) -> Any:
-    """The design record (or gain schedule) controller ``kind`` uses on scenario ``sc``."""
+    """The design record (or gain schedule) controller ``kind`` uses on scenario ``sc``
+    (``clairvoyant``: :func:`clairvoyant_design`)."""
+    if kind == CLAIRVOYANT:
+        if tables is not None:
+            raise ValueError("--tables: the clairvoyant designs on the run's true plant, not "
+                             "from gain tables")
+        return cached_design(sc, lambda: clairvoyant_design(sc, model))
     dname = design_for(kind, sc.actuators.order, sc.plant.kind, sc.sensors.order)
     if sc.plant.kind == "linear":
         if tables is not None:
@@ -158,6 +166,37 @@ def build_design(sc: Scenario, kind: str, *, tables: str | Path | None = None,
         return schedule_from_model(sc, dname, model)
     # the same per-point design as `vfa tables` (nominal actuators tau = 1 s / 1 rad/s, 0.7)
     return design_point(_vfa_point(sc, model), (dname,), sensor=design_sensor(sc, dname))[dname]
+
+
+def clairvoyant_design(sc: Scenario, model: Any | None = None) -> Any:
+    """The baseline's design (same design, table parameters and rules, fixed or scheduled
+    as the scenario says) on the run's true plant (:mod:`vfa.sim.clairvoyant`): true
+    actuator constants, Lambda*, Theta*, sensor lag; uncached (:func:`build_design` caches
+    it per :func:`~vfa.sim.clairvoyant.true_plant_key`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from vfa.sim.scenario import load_scenario
+    >>> sc = load_scenario("fig4-5b")                  # Lambda* = 0.1
+    >>> bool(np.allclose(clairvoyant_design(sc).plant.B, 0.1 * load_plant_file(sc).B))
+    True
+    """
+    dname = design_for("baseline", sc.actuators.order, sc.plant.kind, sc.sensors.order)
+    if sc.plant.kind == "linear":  # the baseline's rd1 models no actuator: Lambda*, Theta*
+        return DESIGNS[dname](true_linear_plant(load_plant_file(sc), sc),
+                              **sc.design_params.get(dname, {}))
+    act = actuator_parameters(sc.actuators)
+    sensor = true_sensor(sc, design_sensor(sc, dname))
+    m = model if model is not None else build_model(sc.plant.variant)
+
+    def at(eta0: float | None) -> Any:
+        pt = true_trim_point(_vfa_point(sc, m, eta0, None if eta0 is None else 0.0), sc)
+        return design_point(pt, (dname,), actuator=act, sensor=sensor)[dname]
+
+    if gains_mode(sc) == "scheduled":
+        return GainSchedule.from_pairs([(math.radians(e), at(e)) for e in DEFAULT_ETA0_DEG])
+    return at(None)
 
 
 def schedule_from_tables(path: str | Path, dname: str) -> GainSchedule:

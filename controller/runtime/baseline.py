@@ -36,7 +36,7 @@ from .names import law_names
 from .products import product
 from .schedule import GainSchedule
 
-__all__ = ["baseline_law", "observer_rhs_4_8", "observer_linear_part"]
+__all__ = ["baseline_law", "clairvoyant_law", "observer_rhs_4_8", "observer_linear_part"]
 
 
 def observer_rhs_4_8(M: dict, x_m, u_bl, z_cmd, e_y):
@@ -74,8 +74,18 @@ def observer_linear_part(schedule: GainSchedule, M: dict, sym: LawSymbols):
 
 def baseline_law(schedule: GainSchedule, config=None, names=None) -> Law:
     """The baseline controller of the schedule's design points (no options)."""
+    return _observer_law("baseline", schedule, config, names)
+
+
+def clairvoyant_law(schedule: GainSchedule, config=None, names=None) -> Law:
+    """The baseline's law (4.7)-(4.8) under the kind ``clairvoyant``: the reference whose
+    design (``vfa.sim.clairvoyant``) knows the run's true plant; fixed gains, no options."""
+    return _observer_law("clairvoyant", schedule, config, names)
+
+
+def _observer_law(kind: str, schedule: GainSchedule, config, names) -> Law:
     if config is not None:
-        raise ValueError("the baseline controller has no configuration")
+        raise ValueError(f"the {kind} controller has no configuration")
     ref = schedule.reference
     sym = LawSymbols(Layout.of([("w_z", ref.d), ("x_m", ref.n)]), ref.p, ref.d)
     M = schedule.at(sym.sched)
@@ -83,6 +93,6 @@ def baseline_law(schedule: GainSchedule, config=None, names=None) -> Law:
     u_bl = -product(M["K"], x_m)                                               # (4.7)
     e_y = ca.vertcat(sym.y_p, w_z) - product(M["C"], x_m)
     rates = {"w_z": sym.z - sym.zcmd, "x_m": observer_rhs_4_8(M, x_m, u_bl, sym.zcmd, e_y)}
-    return sym.law("baseline", rates, u_bl, xc0=sym.layout.pack({}, fill_zero=True),
+    return sym.law(kind, rates, u_bl, xc0=sym.layout.pack({}, fill_zero=True),
                    scheduled=schedule.scheduled, schedule_hash=schedule.content_hash(),
                    linear=observer_linear_part(schedule, M, sym), **law_names(ref, names))

@@ -96,7 +96,7 @@ def make_controller(kind: str, design_or_tables: Any, **options: Any) -> Law:
     unknown = sorted(set(options) - allowed)
     if unknown:
         raise ValueError(f"unknown {kind} option(s) {unknown}; allowed: {sorted(allowed)}")
-    table_design = options.pop("table_design", "rd1" if kind == "baseline" else kind)
+    table_design = options.pop("table_design", "rd1" if k.relative_degree is None else kind)
     schedule = as_schedule(design_or_tables, table_design)
     names = options.pop("names", None)
     init = {n: np.asarray(options.pop(n), dtype=float) for n in k.initial_values

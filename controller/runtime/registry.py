@@ -9,7 +9,7 @@ controller kinds (factory, CLI choices, simulator, code generation, campaigns) r
 Examples
 --------
 >>> list(KINDS)
-['baseline', 'rd1', 'rd2', 'rd3', 'rd4', 'rd5']
+['baseline', 'rd1', 'rd2', 'rd3', 'rd4', 'rd5', 'clairvoyant']
 >>> KINDS["rd3"].gamma_fields
 ('gamma_omega', 'gamma_phi')
 """
@@ -19,7 +19,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from .baseline import baseline_law
+from .baseline import baseline_law, clairvoyant_law
 from .config import RD1Config, RD2Config, RD3Config, RDrConfig
 from .rd1 import rd1_law
 from .rd2 import rd2_law
@@ -90,3 +90,6 @@ for _r in (4, 5):  # the general law (7.8)-(7.17); any r via make_rdr_builder / 
                           ("gamma_omega", "gamma_phi"), _r,
                           f"relative degree {_r}, general law (7.8)-(7.17), tuners of order "
                           f"{_r - 1}"))
+register_kind(LawKind("clairvoyant", clairvoyant_law, None,
+                      description="the baseline's law and design procedure on the run's true "
+                                  "plant (a reference; designed by vfa.sim.clairvoyant)"))

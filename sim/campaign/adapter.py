@@ -39,6 +39,7 @@ from typing import Any
 
 from vfa.codegen.build import CodegenError
 
+from ..clairvoyant import CLAIRVOYANT, clairvoyant_step, true_plant_key
 from ..closed_loop import closed_loop
 from ..compiled import loop_library
 from ..controllers import build_controller, build_design
@@ -133,7 +134,11 @@ def check_step_sizes(spec: CampaignSpec, controllers: dict[str, Any] | None = No
 def _design_key(sc: Any, kind: str) -> tuple:
     """What a controller design depends on (``vfa.sim.controllers.build_design``): the
     reference trim / plant structure, the actuator *order* (which design the baseline uses) -
-    never the true actuator parameters or uncertainty, which the campaign varies."""
+    never the true actuator parameters or uncertainty, which the campaign varies. The
+    clairvoyant's design depends on exactly those: its key is the run's true plant
+    (:func:`vfa.sim.clairvoyant.true_plant_key`)."""
+    if kind == CLAIRVOYANT:
+        return (kind, true_plant_key(sc))
     return (kind, sc.plant, sc.actuators.order, sc.controller)
 
 
@@ -143,6 +148,8 @@ _DESIGNS: dict[tuple, Any] = {}
 def _design(sc: Any, kind: str) -> Any:
     """The controller design, cached per process (designing is the slow part of a run)."""
 
+    if kind == CLAIRVOYANT:  # one per sampled plant, cached by vfa.sim.clairvoyant
+        return build_design(sc, kind)
     key = _design_key(sc, kind)
     if key not in _DESIGNS:
         _DESIGNS[key] = build_design(sc, kind)
@@ -178,8 +185,8 @@ def prepare_backend(spec: CampaignSpec, runner: str = DEFAULT_RUNNER) -> Backend
         return BackendPrep(backend="python", context=checks)
     probes = [scenario_for(spec.scenario, spec.parameters_of(i))
               for i in range(min(3, spec.runs))]
-    if len({_design_key(sc, c) for sc in probes for c in spec.controllers}) > \
-            len(spec.controllers):
+    fixed = [c for c in spec.controllers if c != CLAIRVOYANT]  # designed per run anyway
+    if len({_design_key(sc, c) for sc in probes for c in fixed}) > len(fixed):
         if not sampled_dt:
             check_step_sizes(spec)
         return BackendPrep(
@@ -229,6 +236,8 @@ def _simulate(sc: Any, controller: str, backend: str, context: dict) -> Any:
     """Simulate with the python or compiled backend; returns the ``SimResult``."""
     ctrl = _build_controller(sc, controller)
     plant = build_plant(sc)
+    if controller == CLAIRVOYANT:  # its observer is the run's own: dt from its design
+        sc = clairvoyant_step(sc, closed_loop_step_limit(sc, ctrl, plant))
     if context.get("check_dt"):  # the spec samples dt: vfa sim's check, per run
 
         limit = closed_loop_step_limit(sc, ctrl, plant)
@@ -236,12 +245,16 @@ def _simulate(sc: Any, controller: str, backend: str, context: dict) -> Any:
             raise StepSizeError(step_size_message(limit, _step_hint(limit, "this run")))
     if backend == "compiled":
         build_dir = _worker_build_dir(context)
-        try:  # workers never compile: only the library the parent built is accepted
-            lib = loop_library(closed_loop(plant.model, ctrl), build_dir, build=False)
+        # workers never compile: only the library the parent built is accepted - except the
+        # clairvoyant's, whose gains are the run's own design (one library per true plant,
+        # content-hashed, so equal sampled plants share it)
+        own = controller == CLAIRVOYANT
+        try:
+            lib = loop_library(closed_loop(plant.model, ctrl), build_dir, build=own)
         except CodegenError as exc:
             raise RuntimeError(f"{exc}; restart the campaign (new --out) to rebuild") from None
         want = Path(context.get("libraries", {}).get(controller, "")).name
-        if want and lib.shared.name != want:
+        if want and not own and lib.shared.name != want:
             raise RuntimeError(
                 f"compiled library {lib.shared.name} is not the one the campaign built "
                 f"({want}): the sources or the design changed during the campaign")

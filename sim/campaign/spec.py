@@ -59,6 +59,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from vfa.controller.runtime import KINDS
+
 from .distributions import Distribution, Fixed, Grid, parse_distribution, run_rng, run_seed
 from .errors import CampaignSpecError
 
@@ -74,8 +76,9 @@ __all__ = [
     "sha256_of",
 ]
 
-#: Controllers a campaign can compare (the ``vfa sim --controller`` choices).
-CONTROLLERS = ("baseline", "rd1", "rd2", "rd3")
+#: Controllers a campaign can compare (the ``vfa sim --controller`` choices: the one
+#: registry of controller kinds, ``clairvoyant`` included).
+CONTROLLERS = tuple(KINDS)
 BACKENDS = ("compiled", "python")
 _CAMPAIGN_KEYS = {"name", "scenario", "controllers", "runs", "seed", "backend", "timeout",
                   "t_final", "noise_seeds", "description", "max_attempts"}

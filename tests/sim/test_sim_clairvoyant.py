@@ -1,0 +1,108 @@
+"""The clairvoyant reference (``vfa.sim.clairvoyant``, kind ``clairvoyant``): the baseline's
+design procedure on the run's true plant."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from vfa.controller.plant import Plant
+from vfa.controller.runtime import KINDS
+from vfa.sim.campaign.overrides import apply_overrides
+from vfa.sim.clairvoyant import true_plant_key
+from vfa.sim.controllers import build_controller, build_design
+from vfa.sim.plant import load_plant_file
+from vfa.sim.scenario import load_scenario
+from vfa.sim.simulate import simulate
+from vfa.sim.stepsize import closed_loop_step_limit
+
+
+def _run(sc, kind):
+    return simulate(sc, build_controller(sc, kind), check_dt=False)
+
+
+def _same_run(a, b):
+    for f in ("t", "x", "u", "y", "z", "delta"):
+        np.testing.assert_allclose(getattr(a, f), getattr(b, f), rtol=1e-12, atol=1e-12)
+
+
+def test_registered_kind_is_the_baseline_law():
+    assert "clairvoyant" in KINDS and KINDS["clairvoyant"].relative_degree is None
+    assert KINDS["clairvoyant"].config is None
+
+
+@pytest.mark.parametrize("name", ["fig6-1a", "fig5-1a"])
+def test_equals_baseline_when_truth_is_the_design_plant(name):
+    """Nominal actuators, no injected uncertainty: the true plant is the design plant, so
+    the clairvoyant's design (through the true-plant path) and run equal the baseline's."""
+    sc = dataclasses.replace(load_scenario(name), t_final=60.0)
+    c, b = build_design(sc, "clairvoyant"), build_design(sc, "baseline")
+    assert len(c.points) == len(b.points) == 5                 # the scheduled designs
+    for pc, pb in zip(c.points, b.points, strict=True):
+        for f in ("A", "B", "C", "Bz", "K", "L"):
+            np.testing.assert_allclose(getattr(pc, f), getattr(pb, f), rtol=1e-12, atol=1e-12)
+    _same_run(_run(sc, "clairvoyant"), _run(sc, "baseline"))
+
+
+def test_equals_baseline_on_the_linear_plant_without_uncertainty():
+    base = load_scenario("fig4-5b")
+    sc = dataclasses.replace(base, t_final=30.0, uncertainty=dataclasses.replace(
+        base.uncertainty, Lambda=None, Theta=None))
+    _same_run(_run(sc, "clairvoyant"), _run(sc, "baseline"))
+
+
+def test_linear_design_plant_is_the_uncertain_plant_4_44():
+    """(4.44): A + B Lambda* Theta*^T, B Lambda*, with Theta* on the named states."""
+    sc = load_scenario("fig4-5b")
+    P = load_plant_file(sc)
+    theta = np.zeros((P.n, P.m))
+    for j, s in enumerate(sc.uncertainty.states):
+        theta[P.state_names.index(s), 0] = sc.uncertainty.Theta[0][j]
+    truth = Plant(A=P.A, B=P.B, C=P.C, Theta=theta, Lambda=np.array([[0.1]]))
+    d = build_design(sc, "clairvoyant")
+    np.testing.assert_allclose(d.plant.A, truth.uncertain_A(), rtol=1e-14, atol=1e-12)
+    np.testing.assert_allclose(d.plant.B, truth.uncertain_B(), rtol=1e-14)
+    assert not np.allclose(build_design(sc, "baseline").plant.B, d.plant.B)
+
+
+def test_vfa_design_sees_true_actuators_and_lambda():
+    """omega_n = 2 rad/s, zeta = 0.5, Lambda*_ue = 0.5 (fixed gains, reference trim): the
+    actuator rows are the true ones, the surfaces enter the airframe (and A_z) through
+    Lambda*, and the airframe block is the baseline's."""
+    sc = apply_overrides(load_scenario("fig6-1a"), {"actuator.omega_n": 2.0,
+                                                    "actuator.zeta": 0.5, "lambda.u_e": 0.5})
+    sc = dataclasses.replace(sc, controller=(("gamma", 10.0),))       # fixed gains
+    d, b = build_design(sc, "clairvoyant").plant, build_design(sc, "baseline").plant
+    ix = {s: i for i, s in enumerate(d.state_names)}
+    assert d.state_names == b.state_names
+    act = [ix["d_ao"], ix["d_ec"]]
+    air = [ix[s] for s in ("V", "alpha", "theta", "q", "eta", "etadot", "w_Az")]
+    rate = [ix["d_ao_dot"], ix["d_ec_dot"]]
+    np.testing.assert_allclose(d.A[np.ix_(rate, act)], -4.0 * np.eye(2))   # -omega_n^2
+    np.testing.assert_allclose(d.A[np.ix_(rate, rate)], -2.0 * np.eye(2))  # -2 zeta omega_n
+    np.testing.assert_allclose(d.B[rate], 4.0 * np.eye(2))
+    np.testing.assert_allclose(d.A[np.ix_(air, act)],
+                               b.A[np.ix_(air, act)] @ np.diag([0.5, 1.0]), rtol=1e-14)
+    np.testing.assert_array_equal(d.A[np.ix_(air, air)], b.A[np.ix_(air, air)])
+
+
+def test_design_cache_key_is_the_true_plant():
+    sc = load_scenario("fig6-1a")
+    same = apply_overrides(sc, {"actuator.omega_n": 1.0})
+    other = apply_overrides(sc, {"actuator.omega_n": 1.5})
+    lam = apply_overrides(sc, {"lambda.u_a": 0.7})
+    assert true_plant_key(sc) == true_plant_key(same)
+    assert len({true_plant_key(s) for s in (sc, other, lam)}) == 3
+    assert build_design(same, "clairvoyant") is build_design(sc, "clairvoyant")
+
+
+def test_recovers_the_fig6_1b_case_the_baseline_loses():
+    """Fig. 6-1b (omega_n = 2 rad/s, zeta = 0.5): the baseline designed for 1 rad/s, 0.7
+    leaves the envelope within 400 s; the same procedure on the true actuators does not."""
+    sc = dataclasses.replace(load_scenario("fig6-1b"), t_final=400.0)
+    assert _run(sc, "baseline").diverged
+    law = build_controller(sc, "clairvoyant")
+    dt = 0.8 * closed_loop_step_limit(sc, law)["rk4_dt_max"]
+    res = simulate(dataclasses.replace(sc, dt=min(sc.dt, dt)), law, backend="compiled")
+    assert not res.diverged
