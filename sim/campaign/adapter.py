@@ -43,6 +43,7 @@ from ..clairvoyant import CLAIRVOYANT, clairvoyant_step, true_plant_key
 from ..closed_loop import closed_loop
 from ..compiled import loop_library
 from ..controllers import build_controller, build_design
+from ..law_assumptions import failed_assumption
 from ..metrics import compute_metrics
 from ..plant import build_plant
 from ..scenario import ScenarioError, load_scenario
@@ -265,11 +266,15 @@ def _simulate(sc: Any, controller: str, backend: str, context: dict) -> Any:
 
 def run(scenario: str, params: dict, controller: str, backend: str, context: dict) -> dict:
     """Simulate one run with the vfa simulator; return its metrics.json dict
-    (``vfa.sim.metrics.compute_metrics``) plus ``backend``."""
+    (``vfa.sim.metrics.compute_metrics``) plus ``backend`` and ``assumptions`` (``{"failed":
+    ...}``, :func:`vfa.sim.law_assumptions.failed_assumption`)."""
 
     sc = scenario_for(scenario, params)
     metrics = compute_metrics(_simulate(sc, controller, backend, context))
     metrics["backend"] = backend
+    # the law's structural assumption that fails on this run's true plant (the payoff
+    # report counts such runs apart, vfa.sim.campaign.payoff)
+    metrics["assumptions"] = {"failed": failed_assumption(sc, controller)}
     return metrics
 
 

@@ -293,8 +293,11 @@ def write_plots(out_dir: Path, spec: CampaignSpec, rows: list[dict], *, runner: 
                 resimulate_worst: int = 3, stream: TextIO | None = None,
                 context: dict | None = None) -> list[str]:
     """Write all plots; return the file names written."""
+    from .payoff_plot import payoff_map
+
     out = []
-    for name in (success_map(out_dir, spec, rows), settled_error_hist(out_dir, spec, rows),
+    for name in (success_map(out_dir, spec, rows), payoff_map(out_dir, spec, rows),
+                 settled_error_hist(out_dir, spec, rows),
                  worst_trajectories(out_dir, spec, rows, runner, resimulate_worst, stream,
                                     context)):
         if name:

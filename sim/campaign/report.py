@@ -22,7 +22,9 @@ compared with the thesis' reported outcome: ``agrees`` is true when the Wilson i
 on the thesis' side of 1/2, false when it lies on the other side, and ``null`` (undecided)
 otherwise. ``relative_iae`` compares each controller's integral of ``|e|`` per channel with
 the baseline's on the same sample (:mod:`.relative`), a measure that does not depend on the
-5 % label.
+5 % label. ``payoff`` is :func:`~.payoff.payoff`: per adaptive law success, harm, rescue
+of the recoverable baseline failures, tracking cost against the clairvoyant, and the runs
+outside the law's assumptions counted apart.
 
 ``meta`` holds the spec, the code version and ``content_hash`` = sha256 of the canonical JSON
 of the summary without ``meta.content_hash``.
@@ -48,6 +50,8 @@ import os
 from pathlib import Path
 from typing import Any
 
+from .payoff import payoff
+from .payoff_report import payoff_lines
 from .relative import relative_iae
 from .results import BASE_COLUMNS, JUDGED, code_version, finite, row_outcome, spec_meta
 from .spec import CampaignSpec, sha256_of
@@ -181,6 +185,7 @@ def summarize(spec: CampaignSpec, rows: list[dict], *, runner: str,
         "not_judged": _not_judged(rows),
         "paired": paired,
         "relative_iae": relative_iae(rows, ctrls),
+        "payoff": payoff(rows, ctrls),
         "regions": regions,
         "worst_runs": worst_all,
         "columns": sorted({k for r in rows for k in r if k not in BASE_COLUMNS}),
@@ -291,6 +296,7 @@ def markdown(summary: dict) -> str:
             f"{d.get('n_not_judged', 0)} | {d.get('n_infra', 0)} | {st} | "
             f"{'-' if p50 is None else f'{p50:.3g}'} | {'-' if p95 is None else f'{p95:.3g}'} |"
         )
+    lines += payoff_lines(summary.get("payoff") or {})
     lines += _rescue_lines(summary)
     lines += _relative_lines(summary.get("relative_iae") or {})
     if summary.get("regions"):

@@ -270,12 +270,16 @@ def write_all(out_dir: Path, spec: CampaignSpec, records: list[dict], *, runner:
               stream: TextIO | None = None, context: dict | None = None) -> tuple[str, ...]:
     """Write the table, ``summary.json`` and (optionally) the plots; return the file names."""
     from . import report
+    from .payoff import write_payoff_table
 
     rows = records_to_rows(records)
     files = [p.name for p in write_table(rows, out_dir)]
     summary = report.summarize(spec, rows, runner=runner, backend_note=backend_note)
     files.append(report.write_summary(summary, out_dir).name)
     files.append(report.write_markdown(summary, out_dir).name)
+    pay = write_payoff_table(rows, list(spec.controllers), list(spec.parameter_names), out_dir)
+    if pay is not None:
+        files.append(pay.name)
     if write_plots:
         from . import plots
 

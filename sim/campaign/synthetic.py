@@ -78,3 +78,29 @@ def run(scenario: str, params: dict, controller: str, backend: str, context: dic
         "max_abs_parameter": float(abs(xi)),
         "wall_time": time.perf_counter() - t0,
     }
+
+
+#: :func:`scripted`: the ``actuator.omega_n`` interval on which each controller succeeds,
+#: its integral of ``|e|`` there, and the laws whose assumptions it declares failed.
+SCRIPT = {"baseline": ((0.8, 1.25), 2.0), "clairvoyant": ((0.6, 3.0), 1.0),
+          "rd3": ((0.9, 3.0), 1.2), "rd2": ((0.3, 0.8), 3.0), "rd1": ((0.3, 3.0), 1.0)}
+SCRIPT_OUTSIDE = ("rd1",)
+
+
+def scripted(scenario: str, params: dict, controller: str, backend: str,
+             context: dict) -> dict:
+    """Outcomes known by construction (testing the payoff counting, :mod:`.payoff`): the
+    run succeeds iff ``actuator.omega_n`` lies in the controller's :data:`SCRIPT` interval,
+    diverges otherwise; its ``integral_abs_error.y`` is the controller's constant.
+
+    Examples
+    --------
+    >>> scripted("none", {"actuator.omega_n": 1.0}, "rd2", "python", {})["success"]
+    False
+    """
+    (lo, hi), iae = SCRIPT[controller]
+    ok = lo <= float(params["actuator.omega_n"]) <= hi
+    why = "scripted: outside" if controller in SCRIPT_OUTSIDE else None
+    return {"diverged": not ok, "success": ok, "step_size": 1.0,
+            "settled_error": 0.001 if ok else float("inf"),
+            "integral_abs_error": {"y": iae} if ok else None, "assumptions": {"failed": why}}
