@@ -44,11 +44,17 @@ bench: $(STAMP)
 reproduce: $(STAMP)
 	$(PY) -m vfa.sim.reproduce --out $(OUT)/reproduce
 
-# the two issue-13 Monte Carlo campaigns (1000 samples x 3 controllers each, 2990 s runs:
-# ~70 min each on 2 idle cores; resumable, rerun to continue), reports in $(OUT)/campaign-*
+# the Monte Carlo campaigns (1000 samples each, 2990 s runs, every one with the clairvoyant
+# reference: the two issue-13 families ~70 min each on 2 idle cores before the clairvoyant
+# was added, plus the issue-25 fast first-order and second boxes; resumable, rerun to
+# continue), reports (report.md "Does adaptation pay?", payoff.parquet, payoff_map.png) in
+# $(OUT)/campaign-*
 campaigns: $(STAMP)
 	$(VFA) campaign campaigns/actuators.toml --out $(OUT)/campaign-actuators
 	$(VFA) campaign campaigns/actuators_first_order.toml --out $(OUT)/campaign-first-order
+	$(VFA) campaign campaigns/actuators_fast_first_order.toml --out $(OUT)/campaign-fast-first-order
+	$(VFA) campaign campaigns/actuators_box2.toml --out $(OUT)/campaign-actuators-box2
+	$(VFA) campaign campaigns/actuators_first_order_box2.toml --out $(OUT)/campaign-first-order-box2
 
 clean:
 	rm -rf build $(OUT) .pytest_cache .ruff_cache .hypothesis
