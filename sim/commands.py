@@ -44,6 +44,7 @@ from .c_demo import build_c_demo
 from .closed_loop import closed_loop
 from .compiled import loop_library
 from .controllers import CONTROLLER_KINDS, THESIS_KINDS, build_controller, build_design
+from .ideal_reference import ideal_parameters
 from .metrics import compute_metrics
 from .output import atomic_write, write_run
 from .plant import build_plant
@@ -66,6 +67,10 @@ def register(subparsers: Any) -> None:
                     "trajectory.npz.")
     p.add_argument("scenario", help="scenario name (e.g. fig6-1b) or path to a .toml file")
     p.add_argument("--controller", required=True, choices=CONTROLLER_KINDS)
+    p.add_argument("--ideal", action="store_true",
+                   help="the law at its ideal parameters with adaptation off (gamma = 0), where "
+                        "its matching conditions hold on the true plant (rd1; else an error "
+                        "naming the failing condition)")
     p.add_argument("--backend", default="python", choices=("python", "compiled"))
     p.add_argument("--t-final", type=float, default=None, help="override t_final (s)")
     p.add_argument("--seed", type=int, default=None, help="override the noise seed")
@@ -156,6 +161,14 @@ def run_sim(args: argparse.Namespace) -> int:
         sc = sc.replace(**changes)
     opts = {k: v for k, v in (("sigma", args.sigma), ("gamma", args.gamma)) if v is not None}
     plant = build_plant(sc)
+    ideal = None
+    if getattr(args, "ideal", False):  # the law at its ideal parameters, adaptation off
+        design = (load_design(args.design) if args.design
+                  else build_design(sc, args.controller, tables=args.tables))
+        ideal = ideal_parameters(sc, args.controller, design)
+        if ideal["failed"]:
+            raise ValueError(f"--ideal: {ideal['failed']}")
+        opts.update(gamma=0.0, **ideal["initial"])
     law = _law(sc, args, opts)
     limit = closed_loop_step_limit(sc, law, plant)
     if args.dt == "auto":
@@ -171,6 +184,8 @@ def run_sim(args: argparse.Namespace) -> int:
         progress.finish(res.t_end, sc.t_final)
     metrics = compute_metrics(res)
     metrics["step_limit"] = limit
+    if ideal is not None:
+        metrics["ideal"] = ideal
     if args.snapshot:
         metrics["snapshot"] = [s.summary() for s in snapshots_of_run(res, law)]
     out = Path(args.out)
