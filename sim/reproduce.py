@@ -26,6 +26,7 @@ from typing import Any
 from vfa.controller.plant import to_jsonable
 from vfa.controller.runtime import KINDS
 
+from .campaign.payoff_results import keep_section
 from .controllers import build_controller
 from .metrics import compute_metrics
 from .output import write_run
@@ -275,7 +276,7 @@ def main(argv: list[str] | None = None) -> int:
         order = {n: i for i, (n, _) in enumerate(CASES + INJECTED_CASES)}
         rows = sorted(merged.values(), key=lambda r: order.get(r["scenario"], 99))
         sweep = json.loads(Path(a.sweep_json).read_text()) if a.sweep_json else None
-        Path(a.results).write_text(to_markdown(rows, sweep))
+        _write_results(Path(a.results), to_markdown(rows, sweep))
         print(f"wrote {a.results}")
         return 0
     rows = reproduce(Path(a.out) if a.out else None, a.t_final,
@@ -285,9 +286,15 @@ def main(argv: list[str] | None = None) -> int:
     sweep = None if a.no_sweep else sweep_rows(a.backend)
     if sweep is not None and a.sweep_json:
         Path(a.sweep_json).write_text(json.dumps(sweep, indent=1))
-    Path(a.results).write_text(to_markdown(rows, sweep))
+    _write_results(Path(a.results), to_markdown(rows, sweep))
     print(f"wrote {a.results}")
     return 0
+
+
+def _write_results(path: Path, text: str) -> None:
+    """Write the results file, keeping its generated payoff section
+    (``vfa.sim.campaign.payoff_results``)."""
+    path.write_text(keep_section(path.read_text() if path.is_file() else "", text))
 
 
 if __name__ == "__main__":

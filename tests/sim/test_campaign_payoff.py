@@ -11,6 +11,7 @@ import pytest
 from vfa.sim.campaign.execute import run_campaign
 from vfa.sim.campaign.job import Job, execute_job
 from vfa.sim.campaign.payoff import classify, payoff
+from vfa.sim.campaign.payoff_results import BEGIN, payoff_section, write_section
 from vfa.sim.campaign.results import write_all
 from vfa.sim.campaign.spec import parse_spec
 from vfa.sim.law_assumptions import failed_assumption
@@ -84,7 +85,8 @@ def test_scripted_campaign_writes_the_payoff(tmp_path):
     """Known outcomes through the campaign's own table, summary, Parquet and map
     (``synthetic.scripted``: success iff omega_n lies in the controller's interval)."""
     spec = parse_spec({
-        "campaign": {"scenario": "none", "runs": len(OMEGAS), "seed": 3, "backend": "python",
+        "campaign": {"name": "actuators", "scenario": "none", "runs": len(OMEGAS), "seed": 3,
+                     "backend": "python", "t_final": 100.0,
                      "controllers": ["baseline", "rd3", "rd2", "rd1", "clairvoyant"]},
         "parameters": {"actuator": {"omega_n": {"dist": "grid", "values": OMEGAS}}}})
     recs = [execute_job(Job(run=i, controller=c, params=spec.parameters_of(i),
@@ -108,6 +110,16 @@ def test_scripted_campaign_writes_the_payoff(tmp_path):
     assert got[("rd3", 0.5)] == "lost" and got[("rd1", 1.0)] == "outside"
     md = (tmp_path / "report.md").read_text()
     assert "## Does adaptation pay?" in md and "| rd3 | 5 | 3/5 (60.0%) | 0/1 (0.0%) | 2/3" in md
+    # the RESULTS.md section: named after the shipped spec, so marked reduced (5 of 1000)
+    res = tmp_path / "RESULTS.md"
+    res.write_text("# results\n")
+    write_section(res, payoff_section([tmp_path]))
+    write_section(res, payoff_section([tmp_path]))                   # replaced, not appended
+    text = res.read_text()
+    assert text.count(BEGIN) == 1 and text.startswith("# results")
+    row = next(line for line in text.splitlines() if "| rd3 |" in line)
+    assert "**reduced**: 5 samples of 1000, t_final 100 s (spec 2990 s)" in row
+    assert "| 4 (3) | rd3 | 3/5 (60.0%) | 0/1 (0.0%) | 2/3 (66.7%) | y 1.2/1.2 (3/3) | 0 |" in row
 
 
 def test_law_assumptions_relative_degree():
