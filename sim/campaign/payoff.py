@@ -140,8 +140,8 @@ def payoff(rows: list[dict], controllers: list[str]) -> dict[str, Any]:
     """``{"laws": {law: ...}, "recoverable": ..., "cost_target"}``. Per adaptive law: class
     counts, ``success``, ``harm``, ``rescue`` (each ``{k, n, rate, wilson95}``; ``rescue``
     None without a clairvoyant), ``tracking_cost`` (per channel, against the clairvoyant
-    where both succeed) and ``outside`` (count per failed assumption, successes among
-    them). ``recoverable``: the baseline's failures and how many the clairvoyant recovers
+    where both succeed) and ``outside`` (count per failed assumption - the text before
+    its first ``:`` -, successes among them). ``recoverable``: the baseline's failures and how many the clairvoyant recovers
     (None without a clairvoyant). ``{}`` without a baseline.
 
     Examples
@@ -164,8 +164,9 @@ def payoff(rows: list[dict], controllers: list[str]) -> dict[str, Any]:
         judged = [s for s in inside if s["outcome"] in _JUDGED]
         reasons: dict[str, int] = {}
         for s in mine:
-            if s["outside"]:
-                reasons[s["outside"]] = reasons.get(s["outside"], 0) + 1
+            if s["outside"]:  # by assumption; the run's numbers stay in payoff.parquet
+                why = s["outside"].split(":")[0]
+                reasons[why] = reasons.get(why, 0) + 1
         both = [s["run"] for s in inside if s["outcome"] == "success"
                 and s["clairvoyant"] == "success"]
         by_law[law] = {

@@ -60,7 +60,8 @@ def test_payoff_counts_on_stubbed_outcomes():
     for s in range(6):
         rows += [_row(s, "baseline", b[s], 1.0), _row(s, "clairvoyant", c[s], 2.0),
                  _row(s, "rd3", law[s], 3.0),
-                 _row(s, "rd1", True, 1.0, outside="relative degree" if s < 2 else None)]
+                 _row(s, "rd1", True, 1.0,
+                      outside=f"relative degree 1: lag {s + 1} s" if s < 2 else None)]
     p = payoff(rows, ["baseline", "rd3", "rd1", "clairvoyant"])
     assert p["recoverable"] == {"baseline_failures": 3, "recoverable": 2, "unrecoverable": 1}
     d = p["laws"]["rd3"]
@@ -71,7 +72,7 @@ def test_payoff_counts_on_stubbed_outcomes():
     cost = d["tracking_cost"]["y"]  # law 3.0 / clairvoyant 2.0 on samples 0, 1, 3
     assert cost["n"] == 3 and cost["ratio"]["p50"] == 1.5 and cost["within_target"] == 3
     r1 = p["laws"]["rd1"]
-    assert r1["outside"]["n"] == 2 and r1["outside"]["reasons"] == {"relative degree": 2}
+    assert r1["outside"]["n"] == 2 and r1["outside"]["reasons"] == {"relative degree 1": 2}
     assert r1["harm"]["n"] == 1 and r1["rescue"]["n"] == 2 and r1["rescue"]["k"] == 2
     assert r1["success"]["n"] == 4                       # the two outside never counted in
     assert "baseline" not in p["laws"] and "clairvoyant" not in p["laws"]
