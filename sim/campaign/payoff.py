@@ -141,8 +141,8 @@ def payoff(rows: list[dict], controllers: list[str]) -> dict[str, Any]:
     counts, ``success``, ``harm``, ``rescue`` (each ``{k, n, rate, wilson95}``; ``rescue``
     None without a clairvoyant), ``tracking_cost`` (per channel, against the clairvoyant
     where both succeed) and ``outside`` (count per failed assumption - the text before
-    its first ``:`` -, successes among them). ``recoverable``: the baseline's failures and how many the clairvoyant recovers
-    (None without a clairvoyant). ``{}`` without a baseline.
+    its first ``:`` -, successes among them). ``recoverable``: the baseline's failures and
+    how many the clairvoyant recovers (None without a clairvoyant). ``{}`` without a baseline.
 
     Examples
     --------
