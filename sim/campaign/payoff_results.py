@@ -5,8 +5,9 @@ directories (their ``summary.json``).
 replaces the text between :data:`BEGIN` and :data:`END` in the results file (appends it
 when absent); ``python -m vfa.sim.reproduce`` keeps that section when it rewrites the rest
 (:func:`keep_section`). Each campaign's row says exactly what ran: samples and ``t_final``
-against the shipped spec's (a reduced campaign is marked *reduced*), the code version and
-the summary's content hash.
+against the shipped spec's (a reduced campaign is marked *reduced*), the code versions of
+``campaign.json``'s history (every start and accepted code change) and the summary's
+content hash.
 
 Examples
 --------
@@ -100,11 +101,17 @@ def payoff_section(dirs: list[Path]) -> str:
         reduced = ship is not None and (runs != ship.runs or (
             t_final is not None and ship_t is not None and t_final != ship_t))
         cv = meta.get("code_version", {})
+        code = f"code {cv.get('git', '?')}"
+        cj = Path(d) / "campaign.json"
+        if cj.is_file():  # the code of every start / accepted change (the runs' code)
+            hist = json.loads(cj.read_text()).get("history") or []
+            code = "code " + "; ".join(f"{h.get('event')} {h.get('code', {}).get('git', '?')}"
+                                       for h in hist)
         what = (f"{'**reduced**: ' if reduced else ''}{runs} samples"
                 + (f" of {ship.runs}" if ship is not None else "")
                 + (f", t_final {t_final:g} s" if isinstance(t_final, int | float) else "")
                 + (f" (spec {ship_t:g} s)" if reduced and ship_t is not None else "")
-                + f", {meta.get('backend')}, code {cv.get('git', '?')}, summary "
+                + f", {meta.get('backend')}, {code}, summary "
                 f"`{str(meta.get('content_hash', ''))[:19]}`")
         pay = s.get("payoff") or {}
         rec = pay.get("recoverable") or {}
