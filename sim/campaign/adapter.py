@@ -108,7 +108,9 @@ def _step_hint(limit: dict, where: str) -> str:
 
 
 def check_step_sizes(spec: CampaignSpec, controllers: dict[str, Any] | None = None) -> None:
-    """``vfa sim``'s step-size check for every controller on run 0's scenario.
+    """``vfa sim``'s step-size check for every controller on run 0's scenario (not the
+    clairvoyant: its observer is designed per run, and so is its step,
+    :func:`vfa.sim.clairvoyant.clairvoyant_step`).
 
     Parameters
     ----------
@@ -125,6 +127,8 @@ def check_step_sizes(spec: CampaignSpec, controllers: dict[str, Any] | None = No
     sc = scenario_for(spec.scenario, spec.parameters_of(0))
     plant = build_plant(sc)
     for c in spec.controllers:
+        if c == CLAIRVOYANT:  # its step is its own per run (vfa.sim.clairvoyant_step)
+            continue
         ctrl = (controllers or {}).get(c) or _build_controller(sc, c)
         limit = closed_loop_step_limit(sc, ctrl, plant)
         if limit["dt_over_limit"] > 1.0:

@@ -106,3 +106,22 @@ def test_recovers_the_fig6_1b_case_the_baseline_loses():
     dt = 0.8 * closed_loop_step_limit(sc, law)["rk4_dt_max"]
     res = simulate(dataclasses.replace(sc, dt=min(sc.dt, dt)), law, backend="compiled")
     assert not res.diverged
+
+
+def test_campaign_step_check_leaves_the_clairvoyant_its_own_step():
+    """Fast first-order actuators (tau = 0.1 s): the clairvoyant's observer needs a step
+    below 5 ms; the campaign's run-0 check does not refuse the campaign for it (the other
+    controllers are still checked), and its runs take min(dt, 0.8 x its limit)."""
+    from vfa.sim.campaign.adapter import check_step_sizes
+    from vfa.sim.campaign.spec import parse_spec
+    from vfa.sim.clairvoyant import clairvoyant_step
+
+    spec = parse_spec({"campaign": {"scenario": "fig5-1a", "runs": 1, "seed": 0,
+                                    "controllers": ["baseline", "clairvoyant"],
+                                    "backend": "python"},
+                       "parameters": {"actuator": {"tau": 0.1}}})
+    check_step_sizes(spec)                                        # no StepSizeError
+    sc = apply_overrides(load_scenario("fig5-1a"), {"actuator.tau": 0.1})
+    limit = closed_loop_step_limit(sc, build_controller(sc, "clairvoyant"))
+    assert limit["rk4_dt_max"] < sc.dt
+    assert clairvoyant_step(sc, limit).dt == pytest.approx(0.8 * limit["rk4_dt_max"])
