@@ -48,7 +48,7 @@ from .relative import PREFIX
 from .results import finite, row_outcome
 from .stats import percentiles, wilson_interval
 
-__all__ = ["CLASSES", "COST_TARGET", "REFERENCES", "classify", "payoff", "per_sample",
+__all__ = ["CLASSES", "COST_TARGET", "REFERENCES", "classify", "laws_of", "payoff", "per_sample",
            "write_payoff_table"]
 
 #: The two references (not laws): their runs define harm and recoverability.
