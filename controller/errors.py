@@ -49,7 +49,11 @@ class AssumptionError(ControllerError):
 class DesignError(ControllerError):
     """A design step could not produce a valid result (e.g. squaring-up gave unstable
     transmission zeros, a Riccati equation has no stabilising solution, a requested
-    parameter violates its bound)."""
+    parameter violates its bound). ``retryable = False``: a design is deterministic, so a
+    campaign does not retry a run refused by it (e.g. the clairvoyant's design on a sampled
+    true plant that the design rules cannot certify)."""
+
+    retryable = False
 
 
 class CertificateError(DesignError):

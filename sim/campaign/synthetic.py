@@ -21,6 +21,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from vfa.controller.errors import DesignError
 
 __all__ = ["run"]
 
@@ -91,13 +92,17 @@ def scripted(scenario: str, params: dict, controller: str, backend: str,
              context: dict) -> dict:
     """Outcomes known by construction (testing the payoff counting, :mod:`.payoff`): the
     run succeeds iff ``actuator.omega_n`` lies in the controller's :data:`SCRIPT` interval,
-    diverges otherwise; its ``integral_abs_error.y`` is the controller's constant.
+    diverges otherwise; its ``integral_abs_error.y`` is the controller's constant; with
+    ``script.design_error`` it raises the design refusal
+    (:class:`vfa.controller.errors.DesignError`).
 
     Examples
     --------
     >>> scripted("none", {"actuator.omega_n": 1.0}, "rd2", "python", {})["success"]
     False
     """
+    if params.get("script.design_error"):
+        raise DesignError(f"scripted: no certified design for {controller}")
     (lo, hi), iae = SCRIPT[controller]
     ok = lo <= float(params["actuator.omega_n"]) <= hi
     why = "scripted: outside" if controller in SCRIPT_OUTSIDE else None

@@ -168,3 +168,13 @@ def test_real_campaign_recoverable_and_equal_references(tmp_path):
     assert d["rescue"]["n"] == len(rec)
     assert d["rescue"]["k"] == sum(by[(i, "rd1")]["outcome"] == "success" for i in rec)
     assert d["outside"]["n"] == 0                       # tau = 0.1 s: rd1's assumption holds
+
+
+def test_design_refusal_is_final_not_retried():
+    """A design refused by its rules (the clairvoyant's on a true plant the rules cannot
+    certify) is an error row marked not retryable: a rerun gives the same refusal."""
+    rec = execute_job(Job(run=0, controller="clairvoyant", scenario="none", backend="python",
+                          params={"actuator.omega_n": 1.0, "script.design_error": True},
+                          runner=SCRIPTED))
+    assert rec["status"] == "error" and rec["retryable"] is False
+    assert rec["message"].startswith("DesignError: scripted: no certified design")
