@@ -45,10 +45,10 @@ reproduce: $(STAMP)
 	$(PY) -m vfa.sim.reproduce --out $(OUT)/reproduce
 
 # the Monte Carlo campaigns (1000 samples each, 2990 s runs, every one with the clairvoyant
-# reference: the two issue-13 families ~70 min each on 2 idle cores before the clairvoyant
-# was added, plus the issue-25 fast first-order and second boxes; resumable, rerun to
-# continue), reports (report.md "Does adaptation pay?", payoff.parquet, payoff_map.png) in
-# $(OUT)/campaign-*
+# reference; the two issue-13 families take ~70 min each on 2 idle cores without it, and the
+# clairvoyant measured 2.2-2.6x the time per sample on reduced runs; plus the issue-25 fast
+# first-order and second boxes; resumable, rerun to continue), reports (report.md "Does
+# adaptation pay?", payoff.parquet, payoff_map.png) in $(OUT)/campaign-*
 campaigns: $(STAMP)
 	$(VFA) campaign campaigns/actuators.toml --out $(OUT)/campaign-actuators
 	$(VFA) campaign campaigns/actuators_first_order.toml --out $(OUT)/campaign-first-order
