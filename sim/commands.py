@@ -41,6 +41,7 @@ from vfa.controller.runtime import make_controller
 from vfa.model.provenance import code_version, content_hash, write_json_atomic
 
 from .c_demo import build_c_demo
+from .clairvoyant import CLAIRVOYANT, clairvoyant_step
 from .closed_loop import closed_loop
 from .compiled import loop_library
 from .controllers import CONTROLLER_KINDS, THESIS_KINDS, build_controller, build_design
@@ -173,6 +174,9 @@ def run_sim(args: argparse.Namespace) -> int:
     limit = closed_loop_step_limit(sc, law, plant)
     if args.dt == "auto":
         sc = sc.replace(dt=auto_dt(limit, sc.log_dt))
+        limit = {**limit, "dt": sc.dt, "dt_over_limit": sc.dt / limit["rk4_dt_max"]}
+    elif args.dt is None and args.controller == CLAIRVOYANT:  # its own step (clairvoyant.py)
+        sc = clairvoyant_step(sc, limit)
         limit = {**limit, "dt": sc.dt, "dt_over_limit": sc.dt / limit["rk4_dt_max"]}
     if limit["dt_over_limit"] > 1.0 and not args.no_dt_check:
         raise StepSizeError(step_size_message(limit))

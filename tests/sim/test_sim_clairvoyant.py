@@ -125,3 +125,19 @@ def test_campaign_step_check_leaves_the_clairvoyant_its_own_step():
     limit = closed_loop_step_limit(sc, build_controller(sc, "clairvoyant"))
     assert limit["rk4_dt_max"] < sc.dt
     assert clairvoyant_step(sc, limit).dt == pytest.approx(0.8 * limit["rk4_dt_max"])
+
+
+def test_vfa_sim_runs_the_clairvoyant_at_its_own_step(tmp_path):
+    """fig6-1b: the clairvoyant's observer needs dt < 5 ms; ``vfa sim`` takes min(dt, 0.8 x
+    its limit) instead of refusing (an explicit --dt is still checked)."""
+    import json
+
+    from vfa.sim.cli import main
+
+    out = tmp_path / "run"
+    assert main(["sim", "fig6-1b", "--controller", "clairvoyant", "--t-final", "20",
+                 "--out", str(out)]) == 0
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["dt"] < 0.005 and m["dt"] == pytest.approx(0.8 * m["step_limit"]["rk4_dt_max"])
+    assert main(["sim", "fig6-1b", "--controller", "clairvoyant", "--t-final", "20",
+                 "--dt", "0.005", "--out", str(tmp_path / "x")]) == 2
