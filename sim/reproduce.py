@@ -31,6 +31,7 @@ import numpy as np
 from vfa.controller.plant import to_jsonable
 from vfa.controller.runtime import KINDS
 
+from .campaign.payoff_results import keep_section
 from .controllers import build_controller
 from .generated_header import code_label, header, machine, today
 from .metrics import compute_metrics
@@ -372,7 +373,7 @@ def main(argv: list[str] | None = None) -> int:
                   for f in a.merge for r in json.loads(Path(f).read_text())}
         rows = sorted(merged.values(), key=_table_order)
         sweep = json.loads(Path(a.sweep_json).read_text()) if a.sweep_json else None
-        Path(a.results).write_text(to_markdown(rows, sweep))
+        _write_results(Path(a.results), to_markdown(rows, sweep))
         print(f"wrote {a.results}")
         return 0
     rows = reproduce(Path(a.out) if a.out else None, a.t_final,
@@ -382,9 +383,15 @@ def main(argv: list[str] | None = None) -> int:
     sweep = None if a.no_sweep else sweep_rows(a.backend)
     if sweep is not None and a.sweep_json:
         Path(a.sweep_json).write_text(json.dumps(sweep, indent=1))
-    Path(a.results).write_text(to_markdown(rows, sweep))
+    _write_results(Path(a.results), to_markdown(rows, sweep))
     print(f"wrote {a.results}")
     return 0
+
+
+def _write_results(path: Path, text: str) -> None:
+    """Write the results file, keeping its generated payoff section
+    (``vfa.sim.campaign.payoff_results``)."""
+    path.write_text(keep_section(path.read_text() if path.is_file() else "", text))
 
 
 if __name__ == "__main__":

@@ -35,7 +35,7 @@ from .results import JUDGED, row_outcome
 from .spec import CampaignSpec
 from .watchdog import call_with_timeout
 
-__all__ = ["most_varied", "write_plots"]
+__all__ = ["most_varied", "settled_error_hist", "success_map", "worst_trajectories"]
 
 
 def _numeric(rows: list[dict], col: str) -> np.ndarray:
@@ -287,16 +287,3 @@ def worst_trajectories(out_dir: Path, spec: CampaignSpec, rows: list[dict], runn
     _save(fig, path)
     plt.close(fig)
     return path.name
-
-
-def write_plots(out_dir: Path, spec: CampaignSpec, rows: list[dict], *, runner: str,
-                resimulate_worst: int = 3, stream: TextIO | None = None,
-                context: dict | None = None) -> list[str]:
-    """Write all plots; return the file names written."""
-    out = []
-    for name in (success_map(out_dir, spec, rows), settled_error_hist(out_dir, spec, rows),
-                 worst_trajectories(out_dir, spec, rows, runner, resimulate_worst, stream,
-                                    context)):
-        if name:
-            out.append(name)
-    return out

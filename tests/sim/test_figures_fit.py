@@ -14,7 +14,7 @@ from vfa.model import build_model, trim_grid, write_trim_grid
 from vfa.model.figure_fit import texts_outside
 from vfa.model.grid import load_trim_grid
 from vfa.model.plot import plot_trim_grid
-from vfa.sim.campaign.results import write_all
+from vfa.sim.campaign.write import write_all
 from vfa.sim.controllers import build_controller
 from vfa.sim.figure_style import save
 from vfa.sim.frequency_figures import (
