@@ -12,8 +12,8 @@ from vfa.sim.campaign.execute import run_campaign
 from vfa.sim.campaign.job import Job, execute_job
 from vfa.sim.campaign.payoff import classify, payoff
 from vfa.sim.campaign.payoff_results import BEGIN, payoff_section, write_section
-from vfa.sim.campaign.write import write_all
 from vfa.sim.campaign.spec import parse_spec
+from vfa.sim.campaign.write import write_all
 from vfa.sim.law_assumptions import failed_assumption
 from vfa.sim.scenario import load_scenario
 
