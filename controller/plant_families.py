@@ -30,15 +30,20 @@ Examples
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from math import comb
 from pathlib import Path
 
 import numpy as np
 
+from .actuated import actuated_plant, actuator_params
+from .assumptions import transmission_zeros
+from .errors import PlantError
 from .plant import Plant, augment_integral_error
 
 __all__ = ["actuator_chain_k", "actuated_family", "relative_degree", "matched_truth",
-           "sensor_lag_family", "write_family"]
+           "sensor_lag_family", "write_family", "RandomClassPlant", "random_class_plant",
+           "random_airframe", "RANDOM_DEFAULTS"]
 
 
 def actuator_chain_k(m: int, k: int, omega: float = 4.0):
@@ -152,3 +157,149 @@ def write_family(out: str | Path, ks=(1, 2, 3, 4), seed: int = 0) -> list[Path]:
         f.write_text(json.dumps(actuated_family(k, seed=seed).to_dict(), indent=1))
         files.append(f)
     return files
+
+
+# ------------------------------------------------------------------ random plants of the class
+#: Defaults of the random-plant generator (:func:`random_class_plant`, module docstring).
+RANDOM_DEFAULTS = {"states": 3, "inputs": 2, "outputs": 3, "lambda_low": 0.2,
+                   "lambda_high": 1.0, "theta_std": 0.5, "zero_margin": 0.1}
+
+
+@dataclass(frozen=True)
+class RandomClassPlant:
+    """One sampled plant of the class (2.2) with actuators in front (:func:`random_class_plant`).
+
+    Attributes
+    ----------
+    Ap, Bp, Cp, Cpz : ndarray
+        The airframe ``x_p' = A_p x_p + B_p s``, measured ``y_p = C_p x_p`` (the first ``m``
+        rows are the tracked outputs ``z = C_pz x_p``), no direct term.
+    order : int
+        Actuator order ``r - 1`` (:data:`~vfa.controller.actuated.ACTUATOR_KINDS`).
+    actuator : dict
+        The actuator constants (:func:`~vfa.controller.actuated.actuator_params`).
+    Lambda, Theta : ndarray
+        True ``Lambda*`` (``m x m`` diagonal) and ``Theta*`` (``m x n_p``, on the airframe
+        states): the surfaces see ``s = Lambda* (delta + Theta*^T x_p)``.
+    seed : int
+    """
+
+    Ap: np.ndarray
+    Bp: np.ndarray
+    Cp: np.ndarray
+    Cpz: np.ndarray
+    order: int
+    actuator: dict
+    Lambda: np.ndarray
+    Theta: np.ndarray
+    seed: int
+
+    @property
+    def m(self) -> int:
+        """Inputs."""
+        return self.Bp.shape[1]
+
+    @property
+    def relative_degree(self) -> int:
+        """``r = order + 1``."""
+        return self.order + 1
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """Airframe states ``x0..``."""
+        return tuple(f"x{i}" for i in range(self.Ap.shape[0]))
+
+    def design_plant(self, order: int | None = None) -> Plant:
+        """The augmented design plant (4.5) with actuators of ``order`` (default the true
+        order) in front: :func:`~vfa.controller.actuated.actuated_plant` of the nominal
+        airframe (``Lambda = I, Theta = 0``)."""
+        return self._plant(self.Ap, self.Bp, self.order if order is None else order)
+
+    def true_plant(self) -> Plant:
+        """The same with the true uncertainty folded in: ``A_p + B_p Lambda* Theta*^T``,
+        ``B_p Lambda*`` (what a clairvoyant designer knows)."""
+        BL = self.Bp @ self.Lambda
+        return self._plant(self.Ap + BL @ self.Theta, BL, self.order)
+
+    def _plant(self, Ap, Bp, order: int) -> Plant:
+        p = self.Cp.shape[0]
+        return actuated_plant(Ap, Bp, self.Cp, self.Cpz, order=order,
+                              state_names=self.state_names,
+                              output_names=tuple(f"y{i}" for i in range(p)),
+                              name=f"random plant of the class (2.2), seed {self.seed}, "
+                                   f"r = {order + 1}", **self.actuator)
+
+    def to_dict(self) -> dict:
+        """JSON-ready record (run metadata)."""
+        return {"Ap": self.Ap.tolist(), "Bp": self.Bp.tolist(), "Cp": self.Cp.tolist(),
+                "order": self.order, "actuator": dict(self.actuator),
+                "Lambda": np.diag(self.Lambda).tolist(), "Theta": self.Theta.tolist(),
+                "seed": self.seed}
+
+
+def random_airframe(rng: np.random.Generator, n_p: int, m: int, p: int,
+                    zero_margin: float = RANDOM_DEFAULTS["zero_margin"], max_tries: int = 10_000):
+    """``(A_p, B_p, C_p)`` of a random minimum-phase airframe (distribution: module docstring
+    of :func:`random_class_plant`); the tracked outputs are the first ``m`` rows of ``C_p``."""
+    if not (1 <= m <= p and m <= n_p):
+        raise PlantError(f"random plant: need 1 <= inputs m <= outputs p and m <= states n_p, "
+                         f"got m = {m}, p = {p}, n_p = {n_p}")
+    for _ in range(max_tries):
+        Ap = rng.normal(size=(n_p, n_p)) / np.sqrt(n_p)
+        Ap = Ap - (np.max(np.linalg.eigvals(Ap).real) + rng.uniform(-1.0, 0.3)) * np.eye(n_p)
+        Bp = rng.normal(size=(n_p, m))
+        Cp = rng.normal(size=(p, n_p))
+        CB = Cp[:m] @ Bp
+        if (np.linalg.matrix_rank(CB) < m or np.linalg.cond(CB) > 50
+                or np.max(np.abs(np.linalg.eigvals(Ap))) >= 5):
+            continue
+        z = transmission_zeros(Ap, Bp, Cp[:m])
+        if z.size == 0 or np.max(z.real) <= -zero_margin:
+            return Ap, Bp, Cp
+    raise PlantError(f"random plant: no minimum-phase airframe in {max_tries} draws")
+
+
+def random_class_plant(order: int, seed: int, *, states: int = 3, inputs: int = 2,
+                       outputs: int = 3, lambda_low: float = 0.2, lambda_high: float = 1.0,
+                       theta_std: float = 0.5, zero_margin: float = 0.1,
+                       **actuator: float) -> RandomClassPlant:
+    """A random plant of the class (2.2) with actuators of ``order`` (relative degree
+    ``order + 1``), from ``seed``.
+
+    Distribution (every draw from ``numpy.random.default_rng(seed)``, in this order):
+
+    * airframe: ``A_p = N / sqrt(n_p) - (max Re eig(N / sqrt(n_p)) + c) I`` with ``N``
+      standard normal ``n_p x n_p`` and ``c ~ U[-1, 0.3]`` (the slowest mode between
+      stable at -0.3 and unstable at +1); ``B_p`` (``n_p x m``), ``C_p`` (``p x n_p``)
+      standard normal; accepted when ``C_pz B_p`` (the first ``m`` rows of ``C_p``) has
+      condition number <= 50, every eigenvalue of ``A_p`` has modulus < 5, and the
+      transmission zeros of ``(A_p, B_p, C_pz)`` have real part <= ``-zero_margin``
+      (minimum phase; rejection sampling: the law is the conditional one);
+    * ``Lambda* = diag(U[lambda_low, lambda_high])`` per input;
+    * ``Theta*`` (``m x n_p``) normal with standard deviation ``theta_std`` (matched: it
+      enters through the airframe's input path).
+
+    ``actuator``: the constants of the actuators of ``order``
+    (:func:`~vfa.controller.actuated.actuator_params`, the rest nominal); they are known to
+    the designer (the class's uncertainty is ``Lambda*, Theta*``).
+
+    Examples
+    --------
+    >>> rp = random_class_plant(2, seed=4, omega_n=3.0)
+    >>> P = rp.design_plant()
+    >>> relative_degree(P), P.m, rp.Lambda.shape
+    (3, 2, (2, 2))
+    """
+    if not 0.0 < lambda_low <= lambda_high:
+        raise PlantError(f"random plant: need 0 < lambda_low <= lambda_high, got "
+                         f"[{lambda_low}, {lambda_high}]")
+    params = actuator_params(order, **actuator) if order else {}
+    if order == 0 and actuator:
+        raise PlantError(f"random plant: order 0 (no actuators) takes no actuator constants, "
+                         f"got {sorted(actuator)}")
+    rng = np.random.default_rng(seed)
+    Ap, Bp, Cp = random_airframe(rng, states, inputs, outputs, zero_margin)
+    lam = np.diag(rng.uniform(lambda_low, lambda_high, size=inputs))
+    theta = rng.normal(scale=theta_std, size=(inputs, states))
+    return RandomClassPlant(Ap=Ap, Bp=Bp, Cp=Cp, Cpz=Cp[:inputs].copy(), order=order,
+                            actuator=params, Lambda=lam, Theta=theta, seed=int(seed))

@@ -5,6 +5,9 @@
   design on the scenario's PLANT.json with the parameters of its ``[design.<kind>]`` table
   (the design function's documented defaults without one). ``baseline`` is the
   observer-based controller of the plant's own design (rd1: the L_rho observer).
+* Random plant (``[plant] kind = "random"``, :mod:`.random_plant`): ``rdN`` on the airframe
+  with the true actuators (``N = r``) or without (``N = 1``); ``baseline`` is the
+  observer-based controller of the ``rd{r}`` design.
 * Nonlinear VFA, Figs. 5-1 / 6-1: the design plant (5.31)/(6.89) of the reference trim with
   the tables' parameters (``vfa.controller.tables.design_point``), or a gain schedule
   (``tables.json`` of ``vfa tables``): ``rdN`` on the design plant with the actuator model of
@@ -49,6 +52,7 @@ from vfa.model import build_model
 from vfa.model.grid import DEFAULT_ETA0_DEG
 
 from .plant import load_plant_file, reference_trim
+from .random_plant import random_design_plant
 from .scenario import Scenario
 
 __all__ = ["CONTROLLER_KINDS", "THESIS_KINDS", "GAINS", "design_for", "design_sensor",
@@ -85,7 +89,7 @@ def design_for(kind: str, actuator_order: int, plant_kind: str, sensor_order: in
     r = KINDS[kind].relative_degree
     if r is not None:
         return f"rd{r}"
-    if plant_kind != "nonlinear":
+    if plant_kind == "linear":
         return "rd1"
     return f"rd{int(_VFA_BASELINE[actuator_order][2:]) + sensor_order}"
 
@@ -144,6 +148,10 @@ def build_design(sc: Scenario, kind: str, *, tables: str | Path | None = None,
                  model: Any | None = None) -> Any:
     """The design record (or gain schedule) controller ``kind`` uses on scenario ``sc``."""
     dname = design_for(kind, sc.actuators.order, sc.plant.kind, sc.sensors.order)
+    if sc.plant.kind == "random":
+        if tables is not None:
+            raise ValueError("--tables schedules the VFA's gains; a random plant has one design")
+        return DESIGNS[dname](random_design_plant(sc, dname), **sc.design_params.get(dname, {}))
     if sc.plant.kind == "linear":
         if tables is not None:
             raise ValueError("--tables schedules the VFA's gains; a linear plant has one design")

@@ -19,6 +19,9 @@ Two plant kinds (``[plant] kind``):
   controller integrates): ``x_p' = A_p x_p + B_p s``, ``s = Lambda* (delta + Theta*^T x_p)``,
   ``y = [C_p x_p; z]``, ``z = C_pz x_p + D_pz s``, in deviation variables. (4.44) is the
   shipped file ``controller/plant_data/thesis_4_43.json`` with the scenario's Lambda*, Theta*.
+* ``"random"``: a random plant of the class (2.2) (:mod:`.random_plant`), simulated as the
+  ``"linear"`` kind: its airframe with the scenario's true actuators in front and the draw's
+  true Lambda*, Theta* (unless ``[uncertainty]`` gives them).
 
 Sensors (``[sensors]``, nonlinear VFA; :mod:`vfa.controller.sensors`): order 1 puts a
 first-order lag on the named measured outputs; the sensor states ``<y>_s`` are plant-side
@@ -68,6 +71,7 @@ from vfa.model.sxlock import sx_locked
 
 from .actuators import actuator_model, actuator_parameters
 from .envelope import Envelope, envelope_for
+from .random_plant import random_plant, true_uncertainty
 from .scenario import Scenario, ScenarioError
 
 __all__ = ["PlantModel", "VFAPlantModel", "LinearPlantModel", "SimPlant", "build_plant",
@@ -361,7 +365,8 @@ def plant_model(sc: Scenario) -> PlantModel:
                              envelope=envelope_for(sc, STATE_NAMES),
                              sensor=SensorModel(sc.sensors.order, tuple(sc.sensors.outputs))
                              if sc.sensors.order else SensorModel())
-    P = load_plant_file(sc)
+    P = random_plant(sc).design_plant(order=0) if sc.plant.kind == "random" else \
+        load_plant_file(sc)
     return _linear_model(sc, P, actuator_model(sc.actuators, P.m))
 
 
@@ -409,12 +414,11 @@ def _linear_model(sc: Scenario, P: Plant, act: ActuatorModel) -> LinearPlantMode
 def plant_parameters(pm: PlantModel, sc: Scenario, tp=None, lin=None) -> np.ndarray:
     """Numeric run-parameter vector ``p`` of scenario ``sc`` for the structure ``pm``
     (``tp, lin``: the reference trim and linearization of a nonlinear plant)."""
-    u = sc.uncertainty
-    lam = np.eye(pm.m) if u.Lambda is None else np.array(u.Lambda, dtype=float)
+    lam, theta = true_uncertainty(sc)
+    lam = np.eye(pm.m) if lam is None else lam
     if lam.shape == (1, 1) and pm.m > 1:
         lam = lam[0, 0] * np.eye(pm.m)
-    theta = (np.zeros((pm.m, len(pm.theta_states))) if u.Theta is None
-             else np.array(u.Theta, dtype=float))
+    theta = np.zeros((pm.m, len(pm.theta_states))) if theta is None else theta
     sen = ({f"sensor_{k}": v for k, v in
             sensor_params(sc.sensors.order, tau=sc.sensors.tau).items()}
            if pm.sensor.n_states else {})
@@ -569,6 +573,9 @@ def build_plant(sc: Scenario, model: Any | None = None) -> SimPlant:
         x0 = np.zeros(len(pm.plant_states))
         meta = {"plant": f"linear plant {sc.plant.file}", "A": pm.A, "B": pm.B, "Cy": pm.Cy,
                 "Cz": pm.Cz, "Dz": pm.Dz}
+        if sc.plant.kind == "random":
+            meta.update(plant=f"random plant of the class (2.2), seed {sc.plant.seed}",
+                        random_plant=random_plant(sc).to_dict())
         p = plant_parameters(pm, sc)
     meta.update(structure=pm.structure(), eta0_deg=sc.plant.eta0_deg,
                 uncertainty={"Lambda": sc.uncertainty.Lambda, "Theta": sc.uncertainty.Theta,

@@ -16,7 +16,7 @@ Schema (all angles in the files are in degrees, as the thesis plots them)::
     dt = 0.005                          # s, RK4 step (optional, default DEFAULT_DT)
     log_dt = 0.05                       # s, logging interval (multiple of dt)
     seed = 1
-    [plant]   kind = "nonlinear" | "linear"; eta0_deg = 10.0
+    [plant]   kind = "nonlinear" | "linear" | "random"; eta0_deg = 10.0
               variant = "thesis"; az_output = "linear" | "nonlinear"      (nonlinear plant)
               surfaces = ["d_ao", "d_ec"]          (model inputs driven by u_e, u_a)
               file = "PLANT.json"                  (linear plant: augmented form (4.5), path
@@ -24,6 +24,14 @@ Schema (all angles in the files are in degrees, as the thesis plots them)::
               angle_outputs = ["q"]                (linear plant: outputs in rad or rad/s)
               offsets = {alpha_deg = 8.4426}       (linear plant: trim values of states, for
                                                     the envelope; "_deg": given in degrees)
+              seed = 0; states = 4; inputs = 2; outputs = 3
+                                                   (random plant of the class (2.2), drawn by
+                                                    vfa.controller.plant_families.
+                                                    random_class_plant with the [actuators]
+                                                    in front: relative degree order + 1;
+                                                    true Lambda*, Theta* drawn with it unless
+                                                    [uncertainty] gives them; tracked outputs
+                                                    z0.. = the first `inputs` measurements)
     [uncertainty] Lambda = [[..]]  Theta = [[..]]   (rows = inputs, cols = Theta_states)
               Theta_states = ["V", "alpha", "theta", "q", "eta", "etadot"]  (linear: all)
     [actuators] order = 0 | 1 | 2 | 3; tau = 1.0 | omega_n = 1.0, zeta = 0.7 (rad/s, -)
@@ -94,12 +102,15 @@ __all__ = [
     "parse_scenario",
     "DEFAULT_DT",
     "PLANT_KINDS",
+    "LINEAR_KINDS",
 ]
 
 #: Default RK4 step (s). The stiffest closed-loop modes measured on the linearizations of the
 #: rd1..rd3 designs are reported in ``sim/README.md``; RK4 is stable for |lambda dt| < 2.78.
 DEFAULT_DT = 0.005
-PLANT_KINDS = ("nonlinear", "linear")
+PLANT_KINDS = ("nonlinear", "linear", "random")
+#: Plant kinds simulated as a linear plant of the class (2.2) in deviation variables.
+LINEAR_KINDS = ("linear", "random")
 #: Command channels of the nonlinear VFA (a linear plant's are its tracked outputs).
 VFA_TRACKED = ("eta_deg", "az")
 #: Measured outputs of the nonlinear VFA (what ``[sensors].outputs`` names).
@@ -134,6 +145,9 @@ class PlantSpec:
         sinusoids applies to them).
     offsets : tuple of (str, float)
         Linear plant: trim values of states (plant units) added for the envelope check.
+    seed, states, inputs, outputs : int
+        Random plant: the generator's seed and sizes ``n_p, m, p``
+        (:func:`vfa.controller.plant_families.random_class_plant`).
     """
 
     kind: str = "nonlinear"
@@ -145,6 +159,10 @@ class PlantSpec:
     file: str = ""
     angle_outputs: tuple[str, ...] = ()
     offsets_: tuple[tuple[str, float], ...] = ()
+    seed: int = 0
+    states: int = 4
+    inputs: int = 2
+    outputs: int = 3
 
     @property
     def offsets(self) -> dict[str, float]:
@@ -274,6 +292,8 @@ class Scenario:
         """Command channels: ``eta_deg``, ``az`` (VFA) or a linear plant's tracked outputs."""
         if self.plant.kind == "nonlinear":
             return VFA_TRACKED
+        if self.plant.kind == "random":
+            return tuple(f"z{i}" for i in range(self.plant.inputs))
         try:
             return tracked_names(_plant_file(self.plant.file))
         except PlantError as exc:
@@ -462,7 +482,8 @@ def _deg_keys(d: dict[str, Any], where: str) -> tuple[tuple[str, float], ...]:
 def _parse_plant(d: dict[str, Any], base_dir: Path) -> PlantSpec:
     plant_d = _take(d, "plant", {"kind": str, "variant": str, "eta0_deg": NUM,
                                  "etadot0_deg_s": NUM, "az_output": str, "surfaces": list,
-                                 "file": str, "angle_outputs": list, "offsets": dict})
+                                 "file": str, "angle_outputs": list, "offsets": dict,
+                                 "seed": int, "states": int, "inputs": int, "outputs": int})
     if "surfaces" in plant_d:
         plant_d["surfaces"] = tuple(str(s) for s in plant_d["surfaces"])
     if "angle_outputs" in plant_d:
@@ -540,7 +561,33 @@ def _validated(sc: Scenario) -> Scenario:
 
 
 def _plant_m(sc: Scenario) -> int:
+    if sc.plant.kind == "random":
+        return sc.plant.inputs
     return 2 if sc.plant.kind == "nonlinear" else _plant_file(sc.plant.file).m
+
+
+def _plant_states(sc: Scenario) -> tuple[str, ...]:
+    """The simulated plant states of a linear or random plant (not the integral errors)."""
+    if sc.plant.kind == "random":
+        return tuple(f"x{i}" for i in range(sc.plant.states))
+    plant = _plant_file(sc.plant.file)
+    return tuple(plant.state_names or (f"x{i}" for i in range(plant.n)))[
+        : plant.n - len(sc.tracked)]
+
+
+def _check_random(sc: Scenario, where: str) -> None:
+    pl = sc.plant
+    if pl.file:
+        raise ScenarioError(f"{where}: a random plant is drawn from [plant].seed and its sizes; "
+                            "[plant].file is for linear plants")
+    if pl.seed < 0:
+        raise ScenarioError(f"{where}: [plant].seed must be >= 0, got {pl.seed}")
+    if not 1 <= pl.inputs <= pl.outputs:
+        raise ScenarioError(f"{where}: [plant] needs 1 <= inputs <= outputs (p >= m), got "
+                            f"inputs = {pl.inputs}, outputs = {pl.outputs}")
+    if not pl.inputs <= pl.states:
+        raise ScenarioError(f"{where}: [plant] needs inputs <= states, got inputs = "
+                            f"{pl.inputs}, states = {pl.states}")
 
 
 def _check_plant(sc: Scenario, where: str) -> None:
@@ -557,11 +604,11 @@ def _check_plant(sc: Scenario, where: str) -> None:
             raise ScenarioError(f"{where}: [plant].file, angle_outputs, offsets and [envelope] "
                                 "are for linear plants (the VFA's envelope is fixed)")
         return
-    if not pl.file:
+    if pl.kind == "random":
+        _check_random(sc, where)
+    elif not pl.file:
         raise ScenarioError(f"{where}: a linear plant needs [plant].file = \"PLANT.json\"")
-    plant = _plant_file(pl.file)
-    d = len(sc.tracked)
-    states = tuple(plant.state_names or (f"x{i}" for i in range(plant.n)))[: plant.n - d]
+    states = _plant_states(sc)
     for name, _ in pl.offsets_:
         if name not in states:
             raise ScenarioError(f"{where}: [plant].offsets: {name!r} is not a simulated plant "
@@ -572,9 +619,10 @@ def _check_plant(sc: Scenario, where: str) -> None:
         if name not in states:
             raise ScenarioError(f"{where}: [envelope].{key}: {name!r} is not a simulated plant "
                                 f"state {list(states)}")
-    outs = plant.output_names or ()
+    outs = (tuple(f"y{i}" for i in range(pl.outputs)) if pl.kind == "random" else
+            tuple((p := _plant_file(pl.file)).output_names or ())[: p.p - len(sc.tracked)])
     for name in pl.angle_outputs:
-        if name not in tuple(outs[: plant.p - len(sc.tracked)]) + sc.tracked:
+        if name not in outs + sc.tracked:
             raise ScenarioError(f"{where}: [plant].angle_outputs: {name!r} is not a measured "
                                 "output of the plant")
 
@@ -630,8 +678,7 @@ def _check_uncertainty(sc: Scenario, where: str) -> None:
         if shape != (m, m) and not (shape == (1, 1) and m > 1):  # scalar: lambda I
             raise ScenarioError(f"{where}: [uncertainty].Lambda must be {m} x {m}, got {shape}")
     if u.Theta is not None:
-        states = u.states or tuple((_plant_file(sc.plant.file).state_names or ())[
-            : _plant_file(sc.plant.file).n - len(sc.tracked)])
+        states = u.states or _plant_states(sc)
         shape = (len(u.Theta), len(u.Theta[0]))
         if shape != (m, len(states)):
             raise ScenarioError(

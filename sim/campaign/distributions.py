@@ -46,6 +46,7 @@ __all__ = [
     "Grid",
     "LogUniform",
     "Normal",
+    "Seed",
     "Uniform",
     "name_key",
     "parse_distribution",
@@ -141,6 +142,27 @@ class Fixed(Distribution):
 
     def describe(self) -> dict:
         return {"dist": "fixed", "value": self.value}
+
+
+@dataclass(frozen=True)
+class Seed(Distribution):
+    """A fresh non-negative 31-bit integer per run (e.g. ``plant.seed``: a new random plant
+    per run), from the parameter's own generator like every draw.
+
+    Examples
+    --------
+    >>> s = Seed().sample(run_rng(7, 3, "plant.seed"))
+    >>> isinstance(s, int), 0 <= s < 2**31
+    (True, True)
+    """
+
+    kind = "seed"
+
+    def sample(self, rng: np.random.Generator) -> int:
+        return int(rng.integers(0, 2**31))
+
+    def describe(self) -> dict:
+        return {"dist": "seed"}
 
 
 @dataclass(frozen=True)
@@ -267,7 +289,8 @@ def parse_distribution(value: Any, where: str) -> Distribution:
         ``{dist = "uniform", low = .., high = ..}``, ``{dist = "normal", mean, std[, low,
         high]}``, ``{dist = "log-uniform", low, high}``, ``{dist = "choice", values[,
         weights]}``, ``{dist = "grid", values}`` or ``{dist = "grid", low, high, num[,
-        scale = "linear" | "log"]}``; anything else is a fixed value.
+        scale = "linear" | "log"]}``, ``{dist = "seed"}`` (an integer seed per run); anything
+        else is a fixed value.
     where : str
         Location for error messages, e.g. ``"parameters.actuator.zeta"``.
 
@@ -282,6 +305,9 @@ def parse_distribution(value: Any, where: str) -> Distribution:
     if not isinstance(value, dict) or "dist" not in value:
         return Fixed(value)
     kind = value["dist"]
+    if kind == "seed":
+        _check_keys(value, {"dist"}, where)
+        return Seed()
     if kind == "uniform":
         _check_keys(value, {"dist", "low", "high"}, where)
         lo, hi = _number(value, "low", where), _number(value, "high", where)
@@ -345,5 +371,6 @@ def parse_distribution(value: Any, where: str) -> Distribution:
             pts = np.linspace(lo, hi, num)
         return Grid(tuple(float(round(p, 12)) for p in pts), log=scale == "log")
     raise CampaignSpecError(
-        f"{where}: unknown dist {kind!r}; use uniform, normal, log-uniform, choice or grid"
+        f"{where}: unknown dist {kind!r}; use uniform, normal, log-uniform, choice, grid "
+        "or seed"
     )

@@ -8,7 +8,10 @@ Campaign parameter names (the spec's dotted keys) and what they change:
 ``actuator.zeta``              second-order damping ratio [-]
 ``actuator.order``             1 or 2 (``actuator.max_rate_deg_s`` etc. likewise)
 ``lambda.<channel>``           diagonal entry of :math:`\\Lambda^*` for channel ``u_e`` /
-                               ``u_a`` (nonlinear plant) or ``u`` (linear plant)
+                               ``u_a`` (nonlinear plant), ``u`` (linear plant) or ``u0``,
+                               ``u1``, ... (random plant; the draw's Lambda* otherwise)
+``plant.seed``                 the random plant's seed (a ``{dist = "seed"}`` parameter
+                               draws a new plant per run)
 ``lambda_scale.<channel>``     multiplies that channel's row of :math:`\\Lambda^*`
 ``lambda_scale``               multiplies all of :math:`\\Lambda^*`
 ``theta_scale``                multiplies :math:`\\Theta_p^*` (all entries)
@@ -41,6 +44,7 @@ import dataclasses
 import math
 from typing import Any
 
+from ..random_plant import true_uncertainty
 from .errors import CampaignSpecError
 
 __all__ = ["KNOWN_PREFIXES", "apply_overrides", "channel_names"]
@@ -58,12 +62,16 @@ def channel_names(sc: Any) -> tuple[str, ...]:
     >>> channel_names(load_scenario("fig6-1a")), channel_names(load_scenario("fig4-5b"))
     (('u_e', 'u_a'), ('u',))
     """
+    if sc.plant.kind == "random":
+        return tuple(f"u{i}" for i in range(sc.plant.inputs))
     return ("u_e", "u_a") if sc.plant.kind == "nonlinear" else ("u",)
 
 
 def _lambda_matrix(sc: Any) -> list[list[float]]:
     m = len(channel_names(sc))
     lam = sc.uncertainty.Lambda
+    if lam is None and sc.plant.kind == "random":  # the draw's Lambda*
+        lam = true_uncertainty(sc)[0].tolist()
     if lam is None:
         return [[1.0 if i == j else 0.0 for j in range(m)] for i in range(m)]
     if len(lam) == 1 and len(lam[0]) == 1 and m > 1:
@@ -193,6 +201,8 @@ def apply_overrides(sc: Any, params: dict[str, Any]) -> Any:
             out.uncertainty, Lambda=tuple(tuple(r) for r in lam)))
     if theta_scale is not None:
         th = out.uncertainty.Theta
+        if th is None and out.plant.kind == "random":  # the draw's Theta*
+            th = true_uncertainty(out)[1].tolist()
         if th is None:
             raise CampaignSpecError(
                 "parameter 'theta_scale': the base scenario has no [uncertainty].Theta to scale"
