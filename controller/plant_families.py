@@ -215,11 +215,14 @@ class RandomClassPlant:
         airframe (``Lambda = I, Theta = 0``)."""
         return self._plant(self.Ap, self.Bp, self.order if order is None else order)
 
-    def true_plant(self) -> Plant:
-        """The same with the true uncertainty folded in: ``A_p + B_p Lambda* Theta*^T``,
-        ``B_p Lambda*`` (what a clairvoyant designer knows)."""
-        BL = self.Bp @ self.Lambda
-        return self._plant(self.Ap + BL @ self.Theta, BL, self.order)
+    def true_plant(self, Lambda=None, Theta=None) -> Plant:
+        """The same with the true uncertainty folded in: ``A_p + B_p Lambda* Theta*``,
+        ``B_p Lambda*`` (what a clairvoyant designer knows; ``Lambda, Theta``: other values
+        than the draw's)."""
+        lam = self.Lambda if Lambda is None else np.asarray(Lambda, dtype=float)
+        theta = self.Theta if Theta is None else np.asarray(Theta, dtype=float)
+        BL = self.Bp @ lam
+        return self._plant(self.Ap + BL @ theta, BL, self.order)
 
     def _plant(self, Ap, Bp, order: int) -> Plant:
         p = self.Cp.shape[0]

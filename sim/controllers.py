@@ -54,7 +54,7 @@ from vfa.model.grid import DEFAULT_ETA0_DEG
 from .actuators import actuator_parameters
 from .clairvoyant import CLAIRVOYANT, cached_design, true_linear_plant, true_sensor, true_trim_point
 from .plant import load_plant_file, reference_trim
-from .random_plant import random_design_plant
+from .random_plant import random_design_plant, random_plant, true_uncertainty
 from .scenario import Scenario
 
 __all__ = ["CONTROLLER_KINDS", "THESIS_KINDS", "GAINS", "design_for", "design_sensor",
@@ -191,6 +191,9 @@ def clairvoyant_design(sc: Scenario, model: Any | None = None) -> Any:
     True
     """
     dname = design_for("baseline", sc.actuators.order, sc.plant.kind, sc.sensors.order)
+    if sc.plant.kind == "random":  # the baseline's rd-r on the draw with the true Lambda*, Theta*
+        return DESIGNS[dname](random_plant(sc).true_plant(*true_uncertainty(sc)),
+                              **sc.design_params.get(dname, {}))
     if sc.plant.kind == "linear":  # the baseline's rd1 models no actuator: Lambda*, Theta*
         return DESIGNS[dname](true_linear_plant(load_plant_file(sc), sc),
                               **sc.design_params.get(dname, {}))

@@ -8,7 +8,9 @@ designs take from it.
   table's when it gives them, else the draw's;
 * :func:`random_design_plant`: the design plant (4.5) of controller design ``rdN``: the
   airframe with the true (known) actuators for ``N = r``, the bare airframe for ``N = 1``
-  (rd1 "pretends the actuator dynamics is not present", as on the VFA).
+  (rd1 "pretends the actuator dynamics is not present", as on the VFA);
+* :func:`vfa.sim.random_step.random_plant_step`: the RK4 step of each run (its own designs,
+  its own stiffest closed-loop mode), with the floor of a usable design.
 
 Examples
 --------
@@ -78,3 +80,4 @@ def random_design_plant(sc: Scenario, design: str) -> Plant:
     raise DesignError(f"design {design!r} on a random plant of relative degree "
                       f"{rp.relative_degree}: its design plant is the airframe with the true "
                       f"actuators (rd{rp.relative_degree}) or without them (rd1)")
+

@@ -17,7 +17,8 @@
   scenario, and refuses the campaign with the same :class:`~vfa.sim.stepsize.StepSizeError`
   (CLI exit 2). When the spec samples ``dt`` the check runs per run instead, in the worker:
   a run whose ``dt`` is too large becomes an ``error`` record naming the limit (not
-  retried).
+  retried). A random plant (``[plant] kind = "random"``) has its own designs in every run:
+  each run's step is :func:`~vfa.sim.random_step.random_plant_step` instead.
 
 Examples
 --------
@@ -45,6 +46,7 @@ from ..compiled import loop_library
 from ..controllers import build_controller, build_design
 from ..metrics import compute_metrics
 from ..plant import build_plant
+from ..random_step import random_plant_step
 from ..scenario import ScenarioError, load_scenario
 from ..simulate import simulate
 from ..stepsize import StepSizeError, closed_loop_step_limit, step_size_message
@@ -122,6 +124,8 @@ def check_step_sizes(spec: CampaignSpec, controllers: dict[str, Any] | None = No
     """
 
     sc = scenario_for(spec.scenario, spec.parameters_of(0))
+    if sc.plant.kind == "random":  # a plant and designs per run: the step is per run
+        return
     plant = build_plant(sc)
     for c in spec.controllers:
         ctrl = (controllers or {}).get(c) or _build_controller(sc, c)
@@ -139,6 +143,8 @@ def _design_key(sc: Any, kind: str) -> tuple:
     (:func:`vfa.sim.clairvoyant.true_plant_key`)."""
     if kind == CLAIRVOYANT:
         return (kind, true_plant_key(sc))
+    if sc.plant.kind == "random":  # the designer knows a random plant's actuator constants
+        return (kind, sc.plant, sc.actuators, sc.controller)
     return (kind, sc.plant, sc.actuators.order, sc.controller)
 
 
@@ -238,6 +244,8 @@ def _simulate(sc: Any, controller: str, backend: str, context: dict) -> Any:
     plant = build_plant(sc)
     if controller == CLAIRVOYANT:  # its observer is the run's own: dt from its design
         sc = clairvoyant_step(sc, closed_loop_step_limit(sc, ctrl, plant))
+    elif sc.plant.kind == "random":  # every design is the run's own (vfa.sim.random_plant)
+        sc = random_plant_step(sc, closed_loop_step_limit(sc, ctrl, plant))
     if context.get("check_dt"):  # the spec samples dt: vfa sim's check, per run
 
         limit = closed_loop_step_limit(sc, ctrl, plant)

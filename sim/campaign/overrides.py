@@ -93,6 +93,9 @@ def _set_path(obj: Any, path: list[str], value: Any, full: str) -> Any:
         cur = getattr(obj, head)
         if isinstance(cur, float) and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
+        if (isinstance(cur, int) and not isinstance(cur, bool) and isinstance(value, float)
+                and value.is_integer()):  # an integer read back from a table (e.g. plant.seed)
+            value = int(value)
         return dataclasses.replace(obj, **{head: value})
     return dataclasses.replace(obj, **{head: _set_path(getattr(obj, head), path[1:], value, full)})
 
