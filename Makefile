@@ -45,10 +45,14 @@ reproduce: $(STAMP)
 	$(PY) -m vfa.sim.reproduce --out $(OUT)/reproduce
 
 # the two issue-13 Monte Carlo campaigns (1000 samples x 3 controllers each, 2990 s runs:
-# ~70 min each on 2 idle cores; resumable, rerun to continue), reports in $(OUT)/campaign-*
+# ~70 min each on 2 idle cores) and the four random-plant campaigns of relative degree
+# 1-4 (500 plants x 3 controllers, 120 s runs, python backend: a plant per run;
+# resumable, rerun to continue), reports in $(OUT)/campaign-*
 campaigns: $(STAMP)
 	$(VFA) campaign campaigns/actuators.toml --out $(OUT)/campaign-actuators
 	$(VFA) campaign campaigns/actuators_first_order.toml --out $(OUT)/campaign-first-order
+	for r in 1 2 3 4; do $(VFA) campaign campaigns/random_r$$r.toml \
+	    --out $(OUT)/campaign-random-r$$r || exit 1; done
 
 clean:
 	rm -rf build $(OUT) .pytest_cache .ruff_cache .hypothesis

@@ -43,7 +43,7 @@ from .plant import Plant, augment_integral_error
 
 __all__ = ["actuator_chain_k", "actuated_family", "relative_degree", "matched_truth",
            "sensor_lag_family", "write_family", "RandomClassPlant", "random_class_plant",
-           "random_airframe", "RANDOM_DEFAULTS"]
+           "random_airframe"]
 
 
 def actuator_chain_k(m: int, k: int, omega: float = 4.0):
@@ -160,11 +160,6 @@ def write_family(out: str | Path, ks=(1, 2, 3, 4), seed: int = 0) -> list[Path]:
 
 
 # ------------------------------------------------------------------ random plants of the class
-#: Defaults of the random-plant generator (:func:`random_class_plant`, module docstring).
-RANDOM_DEFAULTS = {"states": 3, "inputs": 2, "outputs": 3, "lambda_low": 0.2,
-                   "lambda_high": 1.0, "theta_std": 0.5, "zero_margin": 0.1}
-
-
 @dataclass(frozen=True)
 class RandomClassPlant:
     """One sampled plant of the class (2.2) with actuators in front (:func:`random_class_plant`).
@@ -241,7 +236,7 @@ class RandomClassPlant:
 
 
 def random_airframe(rng: np.random.Generator, n_p: int, m: int, p: int,
-                    zero_margin: float = RANDOM_DEFAULTS["zero_margin"], max_tries: int = 10_000):
+                    zero_margin: float = 0.1, max_tries: int = 10_000):
     """``(A_p, B_p, C_p)`` of a random minimum-phase airframe (distribution: module docstring
     of :func:`random_class_plant`); the tracked outputs are the first ``m`` rows of ``C_p``."""
     if not (1 <= m <= p and m <= n_p):
@@ -262,7 +257,7 @@ def random_airframe(rng: np.random.Generator, n_p: int, m: int, p: int,
     raise PlantError(f"random plant: no minimum-phase airframe in {max_tries} draws")
 
 
-def random_class_plant(order: int, seed: int, *, states: int = 3, inputs: int = 2,
+def random_class_plant(order: int, seed: int, *, states: int = 4, inputs: int = 2,
                        outputs: int = 3, lambda_low: float = 0.2, lambda_high: float = 1.0,
                        theta_std: float = 0.5, zero_margin: float = 0.1,
                        **actuator: float) -> RandomClassPlant:
