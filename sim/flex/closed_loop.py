@@ -140,19 +140,22 @@ def case_plant(res, pm: FullOrderPlant, case: str, lam_star: float = 1.5,
 def prepare_case(res, kind: str, case: str, t_final: float, dt: float,
                  lam_star: float = 1.5, tip_ft: float = 10.0,
                  plant_file: Path | None = None,
-                 pm: FullOrderPlant | None = None) -> PreparedCase:
+                 pm: FullOrderPlant | None = None, design=None,
+                 law_options: dict | None = None) -> PreparedCase:
     """One run's pieces: ``kind`` in ``baseline, rd1``; ``case`` in ``nominal, uncertain``
     (``pm``: the plant model to use; built from ``res`` when omitted. Build it once per
     workflow: its modal form is an eigendecomposition whose last bits may differ between
-    calls, and any difference is a different library).
+    calls, and any difference is a different library). ``design``: another design than
+    ``res.design`` (e.g. the clairvoyant's); ``law_options``: added to the law's options
+    (e.g. ``gamma``).
     """
-    d = res.design
+    d = res.design if design is None else design
     if pm is None:
         pm = full_order_plant_model(res.model, res.models, res.selection.names,
                                     thesis_actuators())
     plant = case_plant(res, pm, case, lam_star, tip_ft)
     opts = {} if kind == "baseline" else {"projection": {"Theta": 10.0, "Lambda": 10.0}}
-    law = make_controller(kind, d, **opts)
+    law = make_controller(kind, d, **opts, **(law_options or {}))
     if plant_file is None:
         plant_file = Path(tempfile.mkdtemp(prefix="vfa-flex-")) / "plant_reduced.json"
         write_json_atomic(plant_file, d.plant.to_dict())

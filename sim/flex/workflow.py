@@ -64,7 +64,8 @@ from vfa.model.provenance import code_version
 from .analysis import FullOrderLoop, default_grid, full_order_loop, poles_zeros, sigma_comparison
 from .design_model import DesignModels, candidate_outputs, design_models, sensor_model
 
-__all__ = ["WorkflowConfig", "WorkflowResult", "run_workflow", "build_stage", "STAGES"]
+__all__ = ["WorkflowConfig", "WorkflowResult", "run_workflow", "build_stage", "STAGES",
+           "design_rule"]
 
 STAGES = ("model", "reduction", "selection", "design", "certificate", "analysis",
           "closed_loop", "campaign")
@@ -214,6 +215,13 @@ def build_stage(n_panels: int, V0: float = 34.6, h0: float = 66_000.0,
     with _timed(timing, "linearize"):
         lin = linearize_flex(m, tp)
     return m, tp, lin, timing
+
+
+def design_rule(P, cfg: WorkflowConfig) -> RD1Design:
+    """The workflow's design of plant ``P``: rd1 with the thesis' numbers (stage 4), the
+    thesis' eps when it certifies, else the smallest certifiable eps."""
+    d = _design(P, cfg, eps=cfg.eps)
+    return d if d.spr.certified else _design(P, cfg, eps_rule="min_certified")
 
 
 def _design(P, cfg: WorkflowConfig, **rule) -> RD1Design:
