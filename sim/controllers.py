@@ -6,8 +6,10 @@
   (the design function's documented defaults without one). ``baseline`` is the
   observer-based controller of the plant's own design (rd1: the L_rho observer).
 * Random plant (``[plant] kind = "random"``, :mod:`.random_plant`): ``rdN`` on the airframe
-  with the true actuators (``N = r``) or without (``N = 1``); ``baseline`` is the
-  observer-based controller of the ``rd{r}`` design.
+  with the true actuators (``N = r``) or without (``N = 1``), with the defaults of ``vfa
+  design rdN`` (the first usable design, :func:`vfa.controller.usable_defaults.usable_design`;
+  the scenario's ``[design.rdN]`` parameters kept); ``baseline`` is the observer-based
+  controller of the ``rd{r}`` design.
 * Nonlinear VFA, Figs. 5-1 / 6-1: the design plant (5.31)/(6.89) of the reference trim with
   the tables' parameters (``vfa.controller.tables.design_point``), or a gain schedule
   (``tables.json`` of ``vfa tables``): ``rdN`` on the design plant with the actuator model of
@@ -48,6 +50,7 @@ from vfa.controller.runtime.schedule import GainSchedule
 from vfa.controller.schedule import load_tables
 from vfa.controller.sensors import NOMINAL_SENSOR_PARAMS
 from vfa.controller.tables import design_point
+from vfa.controller.usable_defaults import usable_design
 from vfa.model import build_model
 from vfa.model.grid import DEFAULT_ETA0_DEG
 
@@ -159,7 +162,8 @@ def build_design(sc: Scenario, kind: str, *, tables: str | Path | None = None,
     if sc.plant.kind == "random":
         if tables is not None:
             raise ValueError("--tables schedules the VFA's gains; a random plant has one design")
-        return DESIGNS[dname](random_design_plant(sc, dname), **sc.design_params.get(dname, {}))
+        return usable_design(dname, random_design_plant(sc, dname),
+                             sc.design_params.get(dname, {})).record
     if sc.plant.kind == "linear":
         if tables is not None:
             raise ValueError("--tables schedules the VFA's gains; a linear plant has one design")
@@ -192,8 +196,8 @@ def clairvoyant_design(sc: Scenario, model: Any | None = None) -> Any:
     """
     dname = design_for("baseline", sc.actuators.order, sc.plant.kind, sc.sensors.order)
     if sc.plant.kind == "random":  # the baseline's rd-r on the draw with the true Lambda*, Theta*
-        return DESIGNS[dname](random_plant(sc).true_plant(*true_uncertainty(sc)),
-                              **sc.design_params.get(dname, {}))
+        return usable_design(dname, random_plant(sc).true_plant(*true_uncertainty(sc)),
+                             sc.design_params.get(dname, {})).record
     if sc.plant.kind == "linear":  # the baseline's rd1 models no actuator: Lambda*, Theta*
         return DESIGNS[dname](true_linear_plant(load_plant_file(sc), sc),
                               **sc.design_params.get(dname, {}))

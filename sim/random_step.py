@@ -10,13 +10,15 @@ Examples
 
 from __future__ import annotations
 
+from vfa.controller.usable import FLOOR
+
 from .scenario import Scenario
 from .stepsize import StepSizeError, step_size_message
 
 __all__ = ["random_plant_step", "DT_FLOOR", "STEP_FRACTION"]
 
-#: Smallest RK4 step of a run on a random plant (s): a 1 kHz loop.
-DT_FLOOR = 1e-3
+#: Smallest RK4 step of a run on a random plant (s): the floor of a usable design (1 ms).
+DT_FLOOR = FLOOR.dt_min
 #: A run's step is at most this fraction of its closed loop's RK4 stability limit.
 STEP_FRACTION = 0.8
 
