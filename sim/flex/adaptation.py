@@ -64,7 +64,7 @@ from .plant import full_order_plant_model, parabolic_dihedral  # noqa: E402
 from .workflow import design_rule  # noqa: E402
 
 __all__ = ["Case", "CASES", "LAWS", "GAMMA_RULE", "THESIS_GAMMA", "true_design",
-           "case_plant_of", "adaptation_study", "study_table", "plot_study", "main"]
+           "case_plant_of", "adaptation_study", "study_table", "plot_study", "write_study", "main"]
 
 #: gamma of the Gamma rule (module docstring) and the thesis' Vulture value (4.56).
 GAMMA_RULE, THESIS_GAMMA = 10.0, 0.01
@@ -247,14 +247,21 @@ def main(argv: list[str] | None = None) -> int:
         print(f"vfa flex adaptation: error: {exc}", file=sys.stderr)
         return 2
     study = adaptation_study(res, t_final=a.t_final, backend=a.backend, keep_results=True)
-    out = Path(a.out)
-    out.mkdir(parents=True, exist_ok=True)
-    plot_study(study, out)
-    study.pop("results")
-    write_json_atomic(out / "adaptation.json", study)
-    (out / "adaptation.md").write_text(study_table(study))
+    write_study(study, a.out)
     print(json.dumps(study["options"]))
     return 0
+
+
+def write_study(study: dict, out) -> list[Path]:
+    """``adaptation.json``, ``adaptation.md`` and the figures (a study run with
+    ``keep_results``) in ``out``."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    files = plot_study(study, out)
+    doc = {k: v for k, v in study.items() if k != "results"}
+    files.append(write_json_atomic(out / "adaptation.json", doc))
+    (out / "adaptation.md").write_text(study_table(doc))
+    return [*files, out / "adaptation.md"]
 
 
 if __name__ == "__main__":

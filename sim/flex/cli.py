@@ -7,9 +7,10 @@ preloads) and exact linearization of the Vulture-class stand-in with ``N`` panel
 
 ``vfa flex workflow --panels N --out DIR [--order 80] [--method truncate|residualize]
 [--no-closed-loop] [--t-final T] [--backend compiled|python] [--campaign L1,L2,...]
-[--workers N] [--no-plots]``: the whole
-workflow of thesis 4.3.2 (:mod:`.workflow`): ``DIR/timing.json``, ``DIR/summary.json``,
-the design record and figures (:mod:`.output`).
+[--workers N] [--no-plots] [--adaptation]``: the whole workflow of thesis 4.3.2
+(:mod:`.workflow`): ``DIR/timing.json``, ``DIR/summary.json``, the design record and
+figures (:mod:`.output`); ``--adaptation`` adds the study of :mod:`.adaptation`
+(``DIR/adaptation.json``, ``adaptation.md``, its figures).
 
 Examples
 --------
@@ -56,6 +57,12 @@ def _cmd_workflow(args: argparse.Namespace) -> int:
                          campaign_lambdas=lambdas, campaign_workers=args.workers)
     res = run_workflow(cfg)
     paths = write_workflow(res, args.out, plots=not args.no_plots)
+    if args.adaptation:
+        from .adaptation import adaptation_study, write_study
+
+        paths += write_study(adaptation_study(res, t_final=opts.get("t_final", 80.0),
+                                              backend=args.backend, keep_results=True),
+                             args.out)
     s = res.summary()
     print(json.dumps({"sizes": s["sizes"], "reduced_order": s["reduction"]["reduced_order"],
                       "outputs": s["selection"]["outputs"],
@@ -95,5 +102,9 @@ def register(sub) -> None:
                    help="Lambda* values of a Dask campaign on the uncertain case")
     w.add_argument("--workers", type=int, default=2, help="campaign Dask workers (0: none)")
     w.add_argument("--no-plots", action="store_true")
+    w.add_argument("--adaptation", action="store_true",
+                   help="also the adaptation study (vfa.sim.flex.adaptation): Lambda* outside "
+                        "the baseline's margins, alone and with drift; baseline, clairvoyant, "
+                        "rd1")
     w.add_argument("--out", required=True)
     w.set_defaults(func=_cmd_workflow)

@@ -269,3 +269,21 @@ def test_formal_6_84_extension_does_not_stabilise_the_vfa_rd4_equilibrium():
     assert np.abs(xc_dot).max() < 1e-12
     J = closed_loop_jacobian(timed(law), plant, z_cmd=z_cmd, x0=x[:-2], xc0=xc)
     assert float(np.linalg.eigvals(J).real.max()) > 1.0
+
+
+def test_vfa_rd4_equilibrium_threshold_in_gamma_times_regressor():
+    """The mu = 0 tuner's equilibrium instability of vfa-rd4 sets in between
+    gamma |x*|^2 = 80 and 240 (sim/NOTES.md section 15.3): at eta +1 deg, A_z +0.5 ft/s^2
+    (|x*|^2 = 80.2) gamma = 1 is marginal (the parameter directions' zero eigenvalues) and
+    gamma = 3 unstable (measured +0.147 1/s)."""
+    from oracles.adapter import timed
+    from oracles.linear_loop import closed_loop_jacobian
+    from vfa.controller.runtime import make_controller
+
+    z_cmd = np.array([np.radians(1.0), 0.5])
+    d, plant, x, rest = _vfa_rd4_rest(z_cmd)
+    assert x @ x == pytest.approx(80.2, abs=0.1)
+    law = make_controller("rd4", d, mu_xi=0.0, mu_nu=0.0, gamma=3.0)
+    xc = rest(law)
+    J = closed_loop_jacobian(timed(law), plant, z_cmd=z_cmd, x0=x[:-2], xc0=xc)
+    assert float(np.linalg.eigvals(J).real.max()) > 0.1
