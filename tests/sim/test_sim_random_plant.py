@@ -105,3 +105,21 @@ def test_small_random_campaign(tmp_path):
     assert all(r["metrics"].get("success") is not None for r in recs.values()
                if r["status"] == "ok")
     assert len({r["params"]["plant.seed"] for r in recs.values()}) == 3
+
+
+def test_plant_seed_read_back_as_a_float_is_the_same_plant():
+    """A campaign table (parquet / csv) gives an integer seed back as a float; the override
+    turns it into the same integer (the worst-run re-simulation uses it)."""
+    a, b = _sc(1, seed=123456), apply_overrides(load_scenario("random-class"),
+                                               {"actuator.order": 1, "plant.seed": 123456.0})
+    assert b.plant.seed == 123456 and isinstance(b.plant.seed, int)
+    np.testing.assert_array_equal(random_plant(a).Ap, random_plant(b).Ap)
+
+
+def test_seed_distribution_is_per_run_and_deterministic():
+    spec = parse_spec({"campaign": {"name": "s", "scenario": "random-class", "runs": 5,
+                                    "seed": 3, "controllers": ["baseline"]},
+                       "parameters": {"plant.seed": {"dist": "seed"}}})
+    seeds = [spec.parameters_of(i)["plant.seed"] for i in range(5)]
+    assert seeds == [spec.parameters_of(i)["plant.seed"] for i in range(5)]
+    assert len(set(seeds)) == 5 and all(isinstance(s, int) and s >= 0 for s in seeds)
