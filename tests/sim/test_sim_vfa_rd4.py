@@ -118,3 +118,14 @@ def test_vfa_rd4_initial_loops_per_commanded_dihedral():
     assert -0.034 < rd3[0][0] < -0.030
     assert -0.013 < rd3[1][0] < -0.009 and abs(rd3[1][1] - 1.78) < 0.01
     assert 0.015 < rd3[2][0] < 0.019 and abs(rd3[2][1] - 1.80) < 0.01
+
+
+def test_vfa_rd4_11deg_is_vfa_rd4_inside_the_stable_region():
+    """The variant of sim/NOTES.md section 15.3: vfa-rd4's plant, actuators and rules, the
+    Psi rows on w_z held at 0 (known_wz_zero) and only the 10-11 deg part of the profile."""
+    sc, ref = load_scenario("vfa-rd4-11deg"), load_scenario("vfa-rd4")
+    assert sc.plant == ref.plant and sc.actuators == ref.actuators and sc.dt == ref.dt
+    assert law_options(sc, "rd4") == {"gamma": 10.0, "known_wz_zero": True}
+    eta = [v for _, v in sc.commands.channel("eta_deg").steps]
+    assert max(eta) == 11.0 and sc.t_final == 1200.0
+    assert [list(s) for s in sc.commands.channel("az").steps] == [[480.0, 0.5], [720.0, 0.0]]
