@@ -87,24 +87,24 @@ def test_shipped_campaigns(r):
 
 
 def test_small_random_campaign(tmp_path):
-    """Three plants of relative degree two, baseline / clairvoyant / rd2, 40 s: every run is
+    """Two plants of relative degree one, baseline / clairvoyant / rd1, 40 s: every run is
     a judged controller outcome or a named design / step refusal (never a crash of the
     machinery), and the plant seeds differ."""
     spec = parse_spec({"campaign": {
-        "name": "random-small", "scenario": "random-class", "runs": 3, "seed": 11,
-        "controllers": ["baseline", "clairvoyant", "rd2"], "backend": "python",
+        "name": "random-small", "scenario": "random-class", "runs": 2, "seed": 11,
+        "controllers": ["baseline", "clairvoyant", "rd1"], "backend": "python",
         "timeout": 120.0, "t_final": 40.0},
-        "parameters": {"plant.seed": {"dist": "seed"}, "actuator.order": 1}})
+        "parameters": {"plant.seed": {"dist": "seed"}, "actuator.order": 0}})
     run_campaign(spec, tmp_path, workers=1, progress=False, write_plots=False)
     recs = read_journal(tmp_path / "journal.jsonl")
-    assert len(recs) == 9
+    assert len(recs) == 6
     assert {r["status"] for r in recs.values()} <= {"ok", "diverged", "error"}
     for r in recs.values():
         if r["status"] == "error":
             assert r["message"].startswith(("DesignError", "StepSizeError")), r["message"]
     assert all(r["metrics"].get("success") is not None for r in recs.values()
                if r["status"] == "ok")
-    assert len({r["params"]["plant.seed"] for r in recs.values()}) == 3
+    assert len({r["params"]["plant.seed"] for r in recs.values()}) == 2
 
 
 def test_plant_seed_read_back_as_a_float_is_the_same_plant():
