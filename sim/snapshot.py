@@ -170,7 +170,14 @@ def snapshot_loop(plant: SimPlant, law: Law, xc: np.ndarray, label: str,
 
 
 def nominal_scenario(sc: Scenario) -> Scenario:
-    """The scenario on the design plant: no uncertainty, nominal actuators and sensors."""
+    """The scenario on the design plant: no uncertainty, nominal actuators and sensors (a
+    random plant: its own actuators, which the designer knows, and ``Lambda* = I``,
+    ``Theta* = 0`` instead of the draw's)."""
+    if sc.plant.kind == "random":
+        m, n = sc.plant.inputs, len(sc.uncertainty.states) or sc.plant.states
+        return sc.replace(uncertainty=UncertaintySpec(
+            Lambda=tuple(tuple(float(i == j) for j in range(m)) for i in range(m)),
+            Theta=tuple((0.0,) * n for _ in range(m)), states=sc.uncertainty.states))
     act = NOMINAL_ACTUATORS[(sc.plant.kind, sc.actuators.order)]
     sen = dataclasses.replace(sc.sensors, tau=NOMINAL_SENSOR_PARAMS["tau"])
     return sc.replace(uncertainty=UncertaintySpec(states=sc.uncertainty.states),

@@ -123,3 +123,20 @@ def test_seed_distribution_is_per_run_and_deterministic():
     seeds = [spec.parameters_of(i)["plant.seed"] for i in range(5)]
     assert seeds == [spec.parameters_of(i)["plant.seed"] for i in range(5)]
     assert len(set(seeds)) == 5 and all(isinstance(s, int) and s >= 0 for s in seeds)
+
+
+def test_nominal_scenario_of_a_random_plant_is_its_design_plant():
+    """The snapshots' nominal scenario: the draw's known actuators, Lambda* = I, Theta* = 0
+    (not the draw's uncertainty); its simulated plant is the rd-r design plant."""
+    from vfa.sim.snapshot import nominal_scenario
+
+    sc = nominal_scenario(_sc(2, seed=5))
+    lam, theta = true_uncertainty(sc)
+    np.testing.assert_array_equal(lam, np.eye(2))
+    assert not theta.any() and sc.actuators == _sc(2, seed=5).actuators
+    plant = build_plant(sc)
+    X, U = ca.SX.sym("x", plant.n_x), ca.SX.sym("u", plant.m)
+    J = ca.Function("J", [X, U], [ca.jacobian(plant.f(X, U, ca.DM.zeros(plant.n_d, 1))[0], X)])
+    A = np.array(J(np.zeros(plant.n_x), np.zeros(plant.m)))
+    np.testing.assert_allclose(A, random_plant(sc).design_plant().A[:plant.n_x, :plant.n_x],
+                               atol=1e-12)
