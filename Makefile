@@ -46,14 +46,18 @@ reproduce: $(STAMP)
 	$(PY) -m vfa.sim.reproduce --out $(OUT)/reproduce
 
 # the Monte Carlo campaigns (1000 samples each, 2990 s runs, every one with the clairvoyant
-# reference; resumable, rerun to continue), reports (report.md "Does adaptation pay?",
-# payoff.parquet, payoff_map.png) in $(OUT)/campaign-*; times in sim/campaign/README.md
+# reference) and the four random-plant campaigns of relative degree 1-4 (500 plants x 3
+# controllers, 120 s runs, python backend: a plant per run); resumable, rerun to continue;
+# reports (report.md "Does adaptation pay?", payoff.parquet, payoff_map.png) in
+# $(OUT)/campaign-*; times in sim/campaign/README.md
 campaigns: $(STAMP)
 	$(VFA) campaign campaigns/actuators.toml --out $(OUT)/campaign-actuators
 	$(VFA) campaign campaigns/actuators_first_order.toml --out $(OUT)/campaign-first-order
 	$(VFA) campaign campaigns/actuators_fast_first_order.toml --out $(OUT)/campaign-fast-first-order
 	$(VFA) campaign campaigns/actuators_box2.toml --out $(OUT)/campaign-actuators-box2
 	$(VFA) campaign campaigns/actuators_first_order_box2.toml --out $(OUT)/campaign-first-order-box2
+	for r in 1 2 3 4; do $(VFA) campaign campaigns/random_r$$r.toml \
+	    --out $(OUT)/campaign-random-r$$r || exit 1; done
 
 clean:
 	rm -rf build $(OUT) .pytest_cache .ruff_cache .hypothesis

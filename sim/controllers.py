@@ -5,6 +5,11 @@
   design on the scenario's PLANT.json with the parameters of its ``[design.<kind>]`` table
   (the design function's documented defaults without one). ``baseline`` is the
   observer-based controller of the plant's own design (rd1: the L_rho observer).
+* Random plant (``[plant] kind = "random"``, :mod:`.random_plant`): ``rdN`` on the airframe
+  with the true actuators (``N = r``) or without (``N = 1``), with the defaults of ``vfa
+  design rdN`` (the first usable design, :func:`vfa.controller.usable_defaults.usable_design`;
+  the scenario's ``[design.rdN]`` parameters kept); ``baseline`` is the observer-based
+  controller of the ``rd{r}`` design.
 * Nonlinear VFA, Figs. 5-1 / 6-1: the design plant (5.31)/(6.89) of the reference trim with
   the tables' parameters (``vfa.controller.tables.design_point``), or a gain schedule
   (``tables.json`` of ``vfa tables``): ``rdN`` on the design plant with the actuator model of
@@ -45,12 +50,14 @@ from vfa.controller.runtime.schedule import GainSchedule
 from vfa.controller.schedule import load_tables
 from vfa.controller.sensors import NOMINAL_SENSOR_PARAMS
 from vfa.controller.tables import TABLE_PARAMS, design_point
+from vfa.controller.usable_defaults import usable_design
 from vfa.model import build_model
 from vfa.model.grid import DEFAULT_ETA0_DEG
 
 from .actuators import actuator_parameters
 from .clairvoyant import CLAIRVOYANT, cached_design, true_linear_plant, true_sensor, true_trim_point
 from .plant import load_plant_file, reference_trim
+from .random_plant import random_design_plant, random_plant, true_uncertainty
 from .scenario import Scenario
 
 __all__ = ["CONTROLLER_KINDS", "THESIS_KINDS", "GAINS", "design_for", "design_sensor",
@@ -91,7 +98,7 @@ def design_for(kind: str, actuator_order: int, plant_kind: str, sensor_order: in
     r = KINDS[kind].relative_degree
     if r is not None:
         return f"rd{r}"
-    if plant_kind != "nonlinear":
+    if plant_kind == "linear":
         return "rd1"
     return f"rd{int(_VFA_BASELINE[actuator_order][2:]) + sensor_order}"
 
@@ -165,6 +172,11 @@ def build_design(sc: Scenario, kind: str, *, tables: str | Path | None = None,
                              "from gain tables")
         return cached_design(sc, lambda: clairvoyant_design(sc, model))
     dname = design_for(kind, sc.actuators.order, sc.plant.kind, sc.sensors.order)
+    if sc.plant.kind == "random":
+        if tables is not None:
+            raise ValueError("--tables schedules the VFA's gains; a random plant has one design")
+        return usable_design(dname, random_design_plant(sc, dname),
+                             sc.design_params.get(dname, {})).record
     if sc.plant.kind == "linear":
         if tables is not None:
             raise ValueError("--tables schedules the VFA's gains; a linear plant has one design")
@@ -197,6 +209,9 @@ def clairvoyant_design(sc: Scenario, model: Any | None = None) -> Any:
     True
     """
     dname = design_for("baseline", sc.actuators.order, sc.plant.kind, sc.sensors.order)
+    if sc.plant.kind == "random":  # the baseline's rd-r on the draw with the true Lambda*, Theta*
+        return usable_design(dname, random_plant(sc).true_plant(*true_uncertainty(sc)),
+                             sc.design_params.get(dname, {})).record
     if sc.plant.kind == "linear":  # the baseline's rd1 models no actuator: Lambda*, Theta*
         return DESIGNS[dname](true_linear_plant(load_plant_file(sc), sc),
                               **sc.design_params.get(dname, {}))

@@ -16,7 +16,7 @@ Schema (all angles in the files are in degrees, as the thesis plots them)::
     dt = 0.005                          # s, RK4 step (optional, default DEFAULT_DT)
     log_dt = 0.05                       # s, logging interval (multiple of dt)
     seed = 1
-    [plant]   kind = "nonlinear" | "linear"; eta0_deg = 10.0
+    [plant]   kind = "nonlinear" | "linear" | "random"; eta0_deg = 10.0
               variant = "thesis"; az_output = "linear" | "nonlinear"      (nonlinear plant)
               surfaces = ["d_ao", "d_ec"]          (model inputs driven by u_e, u_a)
               file = "PLANT.json"                  (linear plant: augmented form (4.5), path
@@ -25,6 +25,14 @@ Schema (all angles in the files are in degrees, as the thesis plots them)::
               angle_inputs = ["delta_e"]           (linear plant: inputs in rad; default none)
               offsets = {alpha_deg = 8.4426}       (linear plant: trim values of states, for
                                                     the envelope; "_deg": given in degrees)
+              seed = 0; states = 4; inputs = 2; outputs = 3
+                                                   (random plant of the class (2.2), drawn by
+                                                    vfa.controller.plant_families.
+                                                    random_class_plant with the [actuators]
+                                                    in front: relative degree order + 1;
+                                                    true Lambda*, Theta* drawn with it unless
+                                                    [uncertainty] gives them; tracked outputs
+                                                    z0.. = the first `inputs` measurements)
     [uncertainty] Lambda = [[..]]  Theta = [[..]]   (rows = inputs, cols = Theta_states)
               Theta_states = ["V", "alpha", "theta", "q", "eta", "etadot"]  (linear: all)
     [actuators] order = 0 | 1 | 2 | 3; tau = 1.0 | omega_n = 1.0, zeta = 0.7 (rad/s, -)
@@ -101,12 +109,15 @@ __all__ = [
     "parse_scenario",
     "DEFAULT_DT",
     "PLANT_KINDS",
+    "LINEAR_KINDS",
 ]
 
 #: Default RK4 step (s). The stiffest closed-loop modes measured on the linearizations of the
 #: rd1..rd3 designs are reported in ``sim/README.md``; RK4 is stable for |lambda dt| < 2.78.
 DEFAULT_DT = 0.005
-PLANT_KINDS = ("nonlinear", "linear")
+PLANT_KINDS = ("nonlinear", "linear", "random")
+#: Plant kinds simulated as a linear plant of the class (2.2) in deviation variables.
+LINEAR_KINDS = ("linear", "random")
 #: Command channels of the nonlinear VFA (a linear plant's are its tracked outputs).
 VFA_TRACKED = ("eta_deg", "az")
 #: Measured outputs of the nonlinear VFA (what ``[sensors].outputs`` names).
@@ -144,6 +155,9 @@ class PlantSpec:
         applies to them; the others are in their own units either way).
     offsets : tuple of (str, float)
         Linear plant: trim values of states (plant units) added for the envelope check.
+    seed, states, inputs, outputs : int
+        Random plant: the generator's seed and sizes ``n_p, m, p``
+        (:func:`vfa.controller.plant_families.random_class_plant`).
     """
 
     kind: str = "nonlinear"
@@ -156,6 +170,10 @@ class PlantSpec:
     angle_outputs: tuple[str, ...] = ()
     angle_inputs: tuple[str, ...] = ()
     offsets_: tuple[tuple[str, float], ...] = ()
+    seed: int = 0
+    states: int = 4
+    inputs: int = 2
+    outputs: int = 3
 
     @property
     def offsets(self) -> dict[str, float]:
@@ -293,6 +311,8 @@ class Scenario:
         """Command channels: ``eta_deg``, ``az`` (VFA) or a linear plant's tracked outputs."""
         if self.plant.kind == "nonlinear":
             return VFA_TRACKED
+        if self.plant.kind == "random":
+            return tuple(f"z{i}" for i in range(self.plant.inputs))
         try:
             return tracked_names(_plant_file(self.plant.file))
         except PlantError as exc:
@@ -497,7 +517,8 @@ def _parse_plant(d: dict[str, Any], base_dir: Path) -> PlantSpec:
     plant_d = _take(d, "plant", {"kind": str, "variant": str, "eta0_deg": NUM,
                                  "etadot0_deg_s": NUM, "az_output": str, "surfaces": list,
                                  "file": str, "angle_outputs": list, "angle_inputs": list,
-                                 "offsets": dict})
+                                 "offsets": dict, "seed": int, "states": int, "inputs": int,
+                                 "outputs": int})
     if "surfaces" in plant_d:
         plant_d["surfaces"] = tuple(str(s) for s in plant_d["surfaces"])
     for key in ("angle_outputs", "angle_inputs"):
@@ -576,7 +597,33 @@ def _validated(sc: Scenario) -> Scenario:
 
 
 def _plant_m(sc: Scenario) -> int:
+    if sc.plant.kind == "random":
+        return sc.plant.inputs
     return 2 if sc.plant.kind == "nonlinear" else _plant_file(sc.plant.file).m
+
+
+def _plant_states(sc: Scenario) -> tuple[str, ...]:
+    """The simulated plant states of a linear or random plant (not the integral errors)."""
+    if sc.plant.kind == "random":
+        return tuple(f"x{i}" for i in range(sc.plant.states))
+    plant = _plant_file(sc.plant.file)
+    return tuple(plant.state_names or (f"x{i}" for i in range(plant.n)))[
+        : plant.n - len(sc.tracked)]
+
+
+def _check_random(sc: Scenario, where: str) -> None:
+    pl = sc.plant
+    if pl.file:
+        raise ScenarioError(f"{where}: a random plant is drawn from [plant].seed and its sizes; "
+                            "[plant].file is for linear plants")
+    if pl.seed < 0:
+        raise ScenarioError(f"{where}: [plant].seed must be >= 0, got {pl.seed}")
+    if not 1 <= pl.inputs <= pl.outputs:
+        raise ScenarioError(f"{where}: [plant] needs 1 <= inputs <= outputs (p >= m), got "
+                            f"inputs = {pl.inputs}, outputs = {pl.outputs}")
+    if not pl.inputs <= pl.states:
+        raise ScenarioError(f"{where}: [plant] needs inputs <= states, got inputs = "
+                            f"{pl.inputs}, states = {pl.states}")
 
 
 def _check_plant(sc: Scenario, where: str) -> None:
@@ -594,11 +641,11 @@ def _check_plant(sc: Scenario, where: str) -> None:
                                 "and [envelope] are for linear plants (the VFA's envelope is "
                                 "fixed, its inputs are surface angles)")
         return
-    if not pl.file:
+    if pl.kind == "random":
+        _check_random(sc, where)
+    elif not pl.file:
         raise ScenarioError(f"{where}: a linear plant needs [plant].file = \"PLANT.json\"")
-    plant = _plant_file(pl.file)
-    d = len(sc.tracked)
-    states = tuple(plant.state_names or (f"x{i}" for i in range(plant.n)))[: plant.n - d]
+    states = _plant_states(sc)
     for name, _ in pl.offsets_:
         if name not in states:
             raise ScenarioError(f"{where}: [plant].offsets: {name!r} is not a simulated plant "
@@ -609,9 +656,10 @@ def _check_plant(sc: Scenario, where: str) -> None:
         if name not in states:
             raise ScenarioError(f"{where}: [envelope].{key}: {name!r} is not a simulated plant "
                                 f"state {list(states)}")
-    outs = plant.output_names or ()
+    outs = (tuple(f"y{i}" for i in range(pl.outputs)) if pl.kind == "random" else
+            tuple((p := _plant_file(pl.file)).output_names or ())[: p.p - len(sc.tracked)])
     for name in pl.angle_outputs:
-        if name not in tuple(outs[: plant.p - len(sc.tracked)]) + sc.tracked:
+        if name not in outs + sc.tracked:
             raise ScenarioError(f"{where}: [plant].angle_outputs: {name!r} is not a measured "
                                 "output of the plant")
     inputs = tuple(plant.input_names or (f"u{i}" for i in range(plant.m)))
@@ -684,8 +732,7 @@ def _check_uncertainty(sc: Scenario, where: str) -> None:
         if shape != (m, m) and not (shape == (1, 1) and m > 1):  # scalar: lambda I
             raise ScenarioError(f"{where}: [uncertainty].Lambda must be {m} x {m}, got {shape}")
     if u.Theta is not None:
-        states = u.states or tuple((_plant_file(sc.plant.file).state_names or ())[
-            : _plant_file(sc.plant.file).n - len(sc.tracked)])
+        states = u.states or _plant_states(sc)
         shape = (len(u.Theta), len(u.Theta[0]))
         if shape != (m, len(states)):
             raise ScenarioError(

@@ -68,7 +68,7 @@ from .analysis import FullOrderLoop, default_grid, full_order_loop, poles_zeros,
 from .design_model import DesignModels, candidate_outputs, design_models, sensor_model
 
 __all__ = ["WorkflowConfig", "WorkflowResult", "run_workflow", "build_stage", "STAGES",
-           "AIRFRAMES"]
+           "AIRFRAMES", "design_rule"]
 
 STAGES = ("model", "reduction", "selection", "design", "certificate", "analysis",
           "closed_loop", "campaign")
@@ -236,6 +236,13 @@ def build_stage(n_panels: int, V0: float | None = None, h0: float | None = None,
     with _timed(timing, "linearize"):
         lin = linearize_flex(m, tp)
     return m, tp, lin, timing
+
+
+def design_rule(P, cfg: WorkflowConfig) -> RD1Design:
+    """The workflow's design of plant ``P``: rd1 with the thesis' numbers (stage 4), the
+    thesis' eps when it certifies, else the smallest certifiable eps."""
+    d = _design(P, cfg, eps=cfg.eps)
+    return d if d.spr.certified else _design(P, cfg, eps_rule="min_certified")
 
 
 def _design(P, cfg: WorkflowConfig, **rule) -> RD1Design:
