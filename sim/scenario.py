@@ -662,7 +662,11 @@ def _check_plant(sc: Scenario, where: str) -> None:
         if name not in outs + sc.tracked:
             raise ScenarioError(f"{where}: [plant].angle_outputs: {name!r} is not a measured "
                                 "output of the plant")
-    inputs = tuple(plant.input_names or (f"u{i}" for i in range(plant.m)))
+    if pl.kind == "random":
+        inputs = tuple(f"u{i}" for i in range(pl.inputs))
+    else:
+        pf = _plant_file(pl.file)
+        inputs = tuple(pf.input_names or (f"u{i}" for i in range(pf.m)))
     for name in pl.angle_inputs:
         if name not in inputs:
             raise ScenarioError(f"{where}: [plant].angle_inputs: {name!r} is not a plant input "
