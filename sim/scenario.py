@@ -118,6 +118,9 @@ DEFAULT_DT = 0.005
 PLANT_KINDS = ("nonlinear", "linear", "random")
 #: Plant kinds simulated as a linear plant of the class (2.2) in deviation variables.
 LINEAR_KINDS = ("linear", "random")
+#: Keys of a [design] table: the law kinds with a design of their own (the clairvoyant runs
+#: the baseline's design procedure, so a [design].clairvoyant table would be ignored).
+DESIGN_KINDS = tuple(k for k in KINDS if k != "clairvoyant")
 #: Command channels of the nonlinear VFA (a linear plant's are its tracked outputs).
 VFA_TRACKED = ("eta_deg", "az")
 #: Measured outputs of the nonlinear VFA (what ``[sensors].outputs`` names).
@@ -465,7 +468,7 @@ def parse_scenario(data: dict[str, Any], source: str = "<dict>",
         envelope=_parse_envelope(top.get("envelope", {})),
         controller=_frozen_items(top.get("controller", {})),
         design=_frozen_items(_take(top.get("design", {}), "design",
-                                   dict.fromkeys(KINDS, dict))),
+                                   dict.fromkeys(DESIGN_KINDS, dict))),
         sweep=_frozen_items(top.get("sweep", {})), thesis=_frozen_items(top.get("thesis", {})),
         source=source,
     )
