@@ -54,30 +54,12 @@ from .margins import (
     lqr_loop,
     observer_loop,
 )
+from .observer_gain import observer_gain
 from .plant import Plant, to_jsonable
 from .statespace import default_names
 
 __all__ = ["observer_gain", "record_kind", "baseline_controller", "SPRCurve", "PoleZeroMap",
            "DesignAnalysis", "error_models", "spr_curve", "pole_zero_map", "analyze_design"]
-
-
-def observer_gain(record: Any) -> tuple[np.ndarray, str] | None:
-    """``(L, label)`` of the baseline observer of ``record``: ``L_rho`` (rd1), ``L_v``
-    (obltr), ``L`` (rd2, rd3, rd); None for an LQR record (no observer).
-
-    Examples
-    --------
-    >>> from types import SimpleNamespace
-    >>> observer_gain(SimpleNamespace(kind="lqr", K=np.ones((1, 2)))) is None
-    True
-    """
-    if getattr(record, "L_rho", None) is not None:
-        return np.asarray(record.L_rho, dtype=float), "L_rho"
-    if getattr(record, "L_v", None) is not None:
-        return np.asarray(record.L_v, dtype=float), "L_v"
-    if getattr(record, "L", None) is not None:
-        return np.asarray(record.L, dtype=float), "L"
-    return None
 
 
 def record_kind(record: Any) -> str:

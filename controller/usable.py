@@ -36,8 +36,8 @@ from typing import Any
 import numpy as np
 from vfa.model.integrate import rk4_stability_limit
 
-from .design_analysis import observer_gain
 from .margins import input_loop_margins, lqr_loop, observer_loop
+from .observer_gain import observer_gain
 
 __all__ = ["Floor", "FLOOR", "Usability", "certificates", "certificate_failure", "assess",
            "loop_assessment", "usable_lines"]

@@ -171,7 +171,7 @@ def test_readme_example_runs(cmd, workdir):
 @pytest.mark.parametrize("cmd", SYNOPSES)
 def test_readme_synopsis_matches_the_cli(cmd, tmp_path):
     words = cmd.split()
-    sub = words[1:3] if words[1] in ("analyze", "flex") and len(words) > 2 else words[1:2]
+    sub = words[1:3] if words[1] in ("analyze", "flex", "jsbsim") and len(words) > 2 else words[1:2]
     res = _vfa([*sub, "--help"], tmp_path, timeout=120)
     assert res.returncode == 0, f"{cmd}: {' '.join(sub)} --help failed\n{res.stderr[-2000:]}"
     flags = set(re.findall(r"--[a-z][\w-]*", cmd))

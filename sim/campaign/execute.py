@@ -600,7 +600,7 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, workers: int | None
                 print(f"vfa campaign: {why} after {len(session.new_records)} new runs"
                       f" ({session.n_cancelled} in progress cancelled, redone on resume); "
                       f"{n_rec} of {total} recorded in {journal_path}; rerun the same command "
-                      "(or add --resume) to resume", file=stream)
+                      "to resume (--resume makes it explicit)", file=stream)
         else:
             recs = [all_records[(i, c)] for i in range(eff.runs) for c in eff.controllers]
             files = write_all(out, eff, recs, runner=runner,

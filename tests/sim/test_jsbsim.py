@@ -8,6 +8,7 @@ import json
 import numpy as np
 import pytest
 import scipy.linalg as sl
+from vfa.controller.errors import DesignError
 
 pytest.importorskip("jsbsim")
 
@@ -124,8 +125,10 @@ def test_lateral_mimo_and_actuated_designs():
     assert lin2.plant.state_names[4:6] == ("vfa/elevator-actuator", "vfa/elevator-actuator-rate")
     with pytest.raises(ValueError, match="relative degree"):
         DESIGNS["rd2"](lin2.plant)                 # relative degree 3: rd3's plant
-    d3 = DESIGNS["rd3"](lin2.plant)   # a record (not certified with the default parameters)
-    assert np.asarray(d3.K).shape == (1, lin2.plant.n)
+    # rd3 with the default parameters: no eps whose certificate verifies, so the design
+    # refuses, naming the eps it tried (it never returns an unverified eps)
+    with pytest.raises(DesignError, match="no certificate could be built and verified"):
+        DESIGNS["rd3"](lin2.plant)
 
 
 @pytest.mark.parametrize("argv, words", [
