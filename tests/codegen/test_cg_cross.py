@@ -5,6 +5,7 @@ and stay within the single-precision bound (float); instructions per step counte
 
 from __future__ import annotations
 
+import os
 import warnings
 
 import numpy as np
@@ -36,26 +37,47 @@ def recorded(fig6, controllers, build_dir):
     return law, sc.dt, U
 
 
+#: Emulated in CI: aarch64 and the x86-64 reference. Linking a static harness makes zig
+#: build musl for the target (about a minute per target on a fresh 2-core machine), so the
+#: Cortex-M runs need ``VFA_SLOW=1``; their objects are built and checked in CI either way.
+EMULATED = ("aarch64", "cortex-m7", "cortex-m4") if os.environ.get("VFA_SLOW") else \
+    ("aarch64",)
+
+
 @pytest.fixture(scope="module")
-def builds(recorded, tmp_path_factory):
-    law, h, U = recorded
+def objects(recorded, tmp_path_factory):
+    """The cross build (objects and report, no link) of rd1 for a target and precision."""
+    law = recorded[0]
     d = tmp_path_factory.mktemp("cross")
     cache = {}
 
     def get(target, precision):
         if (target, precision) not in cache:
-            rep = cross_build(law, target, d, precision)
-            cache[target, precision] = build_harness(rep, U, d, h)
+            cache[target, precision] = cross_build(law, target, d, precision)
+        return cache[target, precision]
+    return get
+
+
+@pytest.fixture(scope="module")
+def builds(objects, recorded, tmp_path_factory):
+    """The cross build linked into the static harness that replays the recorded inputs."""
+    _, h, U = recorded
+    d = tmp_path_factory.mktemp("harness")
+    cache = {}
+
+    def get(target, precision):
+        if (target, precision) not in cache:
+            cache[target, precision] = build_harness(objects(target, precision), U, d, h)
         return cache[target, precision]
     return get
 
 
 @pytest.mark.parametrize("target", sorted(TARGETS))
-def test_cg_cross_report(builds, target):
+def test_cg_cross_report(objects, target):
     """Every target: code in .text, nothing in .data/.bss or any writable section, no
     allocator reference, a stack bound along fc_step's call chain; Cortex-M4 (single-
     precision FPU) does double arithmetic in soft-float, Cortex-M7 (FPv5-D16) does not."""
-    rep = builds(target, "double")
+    rep = objects(target, "double")
     assert rep["bytes"][".text"] > 1000 and rep["bytes"][".data"] == rep["bytes"][".bss"] == 0
     assert rep["clean"] and rep["heap_calls"] == [] and rep["mutable_statics"] == []
     assert rep["stack_chain"][0] == "vfa_rd1_fc_step" and rep["stack_bytes"] > 0
@@ -89,7 +111,7 @@ def reference(builds, recorded):
     return {p: run_native(builds("x86-64", p), len(law.u_names)) for p in ("double", "single")}
 
 
-@pytest.mark.parametrize("target", ["aarch64", "cortex-m7", "cortex-m4"])
+@pytest.mark.parametrize("target", EMULATED)
 def test_cg_emulated_step_equals_x86_64(builds, reference, recorded, target):
     """1,000 recorded steps on the emulated CPU: status OK; double (aarch64, Cortex-M7)
     equal to the x86-64 build to 1e-12 of the largest |u| (round-off: another libm may
@@ -125,7 +147,7 @@ def test_cg_emulator_matches_native_x86_64(builds, reference, recorded):
     np.testing.assert_array_equal(run.u, reference["double"][0])
 
 
-def test_cg_single_precision_source_is_float(builds):
+def test_cg_single_precision_source_is_float(objects):
     """The single-precision C: casadi_real is float, no double libm call, no unsuffixed
     floating literal outside comments and preprocessor lines."""
     import re
@@ -133,7 +155,7 @@ def test_cg_single_precision_source_is_float(builds):
 
     from vfa.codegen.precision import LIBM
 
-    rep = builds("aarch64", "single")
+    rep = objects("aarch64", "single")
     src = (Path(rep["include"]) / "vfa_rd1_single_cg.c").read_text()
     assert "#define casadi_real float" in src
     code = "\n".join(ln for ln in re.sub(r"/\*.*?\*/", "", src, flags=re.S).splitlines()

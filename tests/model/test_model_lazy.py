@@ -58,8 +58,9 @@ def _two_threads_finish(prop_factory) -> bool:
     threads = [threading.Thread(target=f, daemon=True) for f in (thread_b, thread_a)]
     for t in threads:
         t.start()
+    deadline = time.monotonic() + 5.0  # the interleaving itself takes 0.3 s
     for t in threads:
-        t.join(10.0)
+        t.join(max(0.0, deadline - time.monotonic()))
     return results == {"a": 7, "b": 14}
 
 

@@ -64,7 +64,14 @@ def reference(tmp_path_factory):
     return _stable(read_journal(out / "journal.jsonl"))
 
 
-@pytest.mark.parametrize("threads", [[1], [2], [4], [2, 2]],
+#: CI runs the configurations with the most threads per process (where a lock-order
+#: inversion shows); ``VFA_SLOW=1`` adds 1 and 2 threads (the same check, ~45 s more), and
+#: ``python -m vfa.sim.campaign.bench --threads`` times all four on a larger campaign.
+_SLOW = pytest.mark.skipif(not os.environ.get("VFA_SLOW"), reason="set VFA_SLOW=1")
+
+
+@pytest.mark.parametrize("threads", [pytest.param([1], marks=_SLOW),
+                                     pytest.param([2], marks=_SLOW), [4], [2, 2]],
                          ids=["1x1", "1x2", "1x4", "2x2"])
 def test_threaded_workers_finish_with_records_equal_to_a_local_cluster(tmp_path, reference,
                                                                        threads):
