@@ -83,13 +83,21 @@ from typing import Any
 from vfa.controller.actuated import ACTUATOR_KINDS, ORDERS
 from vfa.controller.errors import PlantError
 from vfa.controller.plant import Plant, load_plant_file, tracked_names
-from vfa.controller.runtime import KINDS
 from vfa.controller.sensors import (
     DEFAULT_SENSOR_OUTPUTS,
     NOMINAL_SENSOR_PARAMS,
     SENSOR_KINDS,
     SENSOR_ORDERS,
     check_sensor_outputs,
+)
+
+from .scenario_constants import (
+    DEFAULT_DT,
+    LINEAR_KINDS,
+    PLANT_KINDS,
+    THETA_STATES_DEFAULT,
+    VFA_OUTPUTS,
+    VFA_TRACKED,
 )
 
 __all__ = [
@@ -111,21 +119,6 @@ __all__ = [
     "PLANT_KINDS",
     "LINEAR_KINDS",
 ]
-
-#: Default RK4 step (s). The stiffest closed-loop modes measured on the linearizations of the
-#: rd1..rd3 designs are reported in ``sim/README.md``; RK4 is stable for |lambda dt| < 2.78.
-DEFAULT_DT = 0.005
-PLANT_KINDS = ("nonlinear", "linear", "random")
-#: Plant kinds simulated as a linear plant of the class (2.2) in deviation variables.
-LINEAR_KINDS = ("linear", "random")
-#: Keys of a [design] table: the law kinds with a design of their own (the clairvoyant runs
-#: the baseline's design procedure, so a [design].clairvoyant table would be ignored).
-DESIGN_KINDS = tuple(k for k in KINDS if k != "clairvoyant")
-#: Command channels of the nonlinear VFA (a linear plant's are its tracked outputs).
-VFA_TRACKED = ("eta_deg", "az")
-#: Measured outputs of the nonlinear VFA (what ``[sensors].outputs`` names).
-VFA_OUTPUTS = ("q", "eta", "Az")
-THETA_STATES_DEFAULT = ("V", "alpha", "theta", "q", "eta", "etadot")
 
 
 class ScenarioError(ValueError):
@@ -379,59 +372,6 @@ def _plain(x: Any) -> Any:
 
 
 # ---------------------------------------------------------------------------------- parsing
-def _take(d: dict[str, Any], section: str, allowed: dict[str, type | tuple[type, ...]]) -> dict:
-    if not isinstance(d, dict):
-        raise ScenarioError(f"[{section}] must be a table, got {type(d).__name__}")
-    unknown = sorted(set(d) - set(allowed))
-    if unknown:
-        raise ScenarioError(
-            f"[{section}] has unknown key(s) {unknown}; allowed: {sorted(allowed)}"
-        )
-    out = {}
-    for key, val in d.items():
-        want = allowed[key]
-        ok = isinstance(val, want) and not (isinstance(val, bool) and bool not in _tuple(want))
-        if not ok:
-            raise ScenarioError(
-                f"[{section}].{key} must be {_typename(want)}, got {type(val).__name__} {val!r}"
-            )
-        out[key] = float(val) if (want == (int, float) and not isinstance(val, bool)) else val
-    return out
-
-
-def _tuple(t: type | tuple[type, ...]) -> tuple[type, ...]:
-    return t if isinstance(t, tuple) else (t,)
-
-
-def _typename(t: type | tuple[type, ...]) -> str:
-    return " or ".join(x.__name__ for x in _tuple(t))
-
-
-NUM = (int, float)
-
-
-def _matrix(val: Any, key: str) -> tuple[tuple[float, ...], ...]:
-    if isinstance(val, NUM) and not isinstance(val, bool):
-        return ((float(val),),)
-    if not isinstance(val, list) or not val:
-        raise ScenarioError(f"{key} must be a non-empty list of rows (list of lists of numbers)")
-    rows = [r if isinstance(r, list) else [r] for r in val]
-    width = len(rows[0])
-    for r in rows:
-        if len(r) != width or not all(isinstance(v, NUM) and not isinstance(v, bool) for v in r):
-            raise ScenarioError(f"{key} must be a rectangular matrix of numbers, got {val!r}")
-    return tuple(tuple(float(v) for v in r) for r in rows)
-
-
-TOP_KEYS = {
-    "name": str, "description": str, "figure": str, "t_final": NUM, "dt": NUM,
-    "log_dt": NUM, "seed": int, "plant": dict, "uncertainty": dict, "actuators": dict,
-    "sensors": dict,
-    "commands": dict, "noise": dict, "sine": dict, "gusts": list, "envelope": dict,
-    "controller": dict, "design": dict, "sweep": dict, "thesis": dict,
-}
-
-
 def parse_scenario(data: dict[str, Any], source: str = "<dict>",
                    base_dir: str | Path | None = None) -> Scenario:
     """Build a validated :class:`Scenario` from a parsed TOML dict (``base_dir``: where a
@@ -444,31 +384,31 @@ def parse_scenario(data: dict[str, Any], source: str = "<dict>",
     >>> sc.commands.channel("az").steps
     ((1.0, 1.0),)
     """
-    top = _take(data, "top level", TOP_KEYS)
-    for req in ("name", "t_final", "plant", "commands"):
-        if req not in top:
-            raise ScenarioError(f"scenario {source}: required key {req!r} is missing")
+    from .declared_schema import FileSchemaError  # pydantic: loaded when a file is parsed
+    from .scenario_schema import validate_scenario_file
+
+    try:
+        top = validate_scenario_file(data)
+    except FileSchemaError as exc:
+        raise ScenarioError(f"scenario {source}: {exc}") from None
     plant = _parse_plant(top["plant"], Path(base_dir) if base_dir else Path.cwd())
+    commands = dict(top["commands"])
+    shaping = commands.pop("shaping_tau", 0.0)
     sc = Scenario(
-        name=top["name"], t_final=float(top["t_final"]), plant=plant,
-        commands=_parse_commands(top["commands"]),
+        name=top["name"], t_final=top["t_final"], plant=plant,
+        commands=CommandSpec(channels=tuple((k, CommandChannel(**ch))
+                                            for k, ch in commands.items()),
+                             shaping_tau=shaping),
         description=top.get("description", ""), figure=top.get("figure", ""),
-        dt=float(top.get("dt", DEFAULT_DT)), log_dt=float(top.get("log_dt", 0.05)),
-        seed=int(top.get("seed", 1)), uncertainty=_parse_uncertainty(top, plant),
+        dt=top.get("dt", DEFAULT_DT), log_dt=top.get("log_dt", 0.05),
+        seed=top.get("seed", 1), uncertainty=_parse_uncertainty(top, plant),
         actuators=_parse_actuators(top.get("actuators"), plant.kind),
         sensors=_parse_sensors(top.get("sensors", {})),
-        noise=NoiseSpec(**_take(top.get("noise", {}), "noise",
-                                {"input_std": NUM, "output_std": NUM, "unit": str})),
-        sine=SineSpec(**_take(top.get("sine", {}), "sine",
-                              {"amplitude": NUM, "frequency_rad_s": NUM, "inputs": bool,
-                               "outputs": bool, "unit": str})),
-        gusts=tuple(GustSpec(**_take(g, f"gusts[{i}]", {"channel": str, "start": NUM,
-                                                        "duration": NUM, "amplitude": NUM}))
-                    for i, g in enumerate(top.get("gusts", []))),
-        envelope=_parse_envelope(top.get("envelope", {})),
+        noise=NoiseSpec(**top.get("noise", {})), sine=SineSpec(**top.get("sine", {})),
+        gusts=tuple(GustSpec(**g) for g in top.get("gusts", [])),
+        envelope=tuple(top.get("envelope", {}).items()),
         controller=_frozen_items(top.get("controller", {})),
-        design=_frozen_items(_take(top.get("design", {}), "design",
-                                   dict.fromkeys(DESIGN_KINDS, dict))),
+        design=_frozen_items(top.get("design", {})),
         sweep=_frozen_items(top.get("sweep", {})), thesis=_frozen_items(top.get("thesis", {})),
         source=source,
     )
@@ -487,96 +427,33 @@ def _parse_actuators(d: dict[str, Any] | None, plant_kind: str) -> ActuatorSpec:
     """
     if d is None:
         return DEFAULT_ACTUATORS.get(plant_kind, ActuatorSpec())
-    return ActuatorSpec(**_take(d, "actuators",
-                                {"order": int, "tau": NUM, "omega_n": NUM, "zeta": NUM,
-                                 "max_deflection_deg": NUM, "max_rate_deg_s": NUM,
-                                 "max_deflection": NUM, "max_rate": NUM}))
+    return ActuatorSpec(**d)
 
 
 def _parse_sensors(d: dict[str, Any]) -> SensorSpec:
-    t = _take(d, "sensors", {"order": int, "tau": NUM, "outputs": list})
-    if "outputs" in t:
-        if not all(isinstance(y, str) for y in t["outputs"]):
-            raise ScenarioError(f"[sensors].outputs must be a list of output names, got "
-                                f"{t['outputs']!r}")
-        t["outputs"] = tuple(t["outputs"])
-    return SensorSpec(**t)
+    return SensorSpec(**{k: tuple(v) if k == "outputs" else v for k, v in d.items()})
 
 
-def _deg_keys(d: dict[str, Any], where: str) -> tuple[tuple[str, float], ...]:
+def _deg_keys(d: dict[str, float]) -> tuple[tuple[str, float], ...]:
     """``{name: value, name_deg: value}`` -> ``((name, value_in_plant_units), ...)``."""
-    out = []
-    for key, val in d.items():
-        if not isinstance(val, NUM) or isinstance(val, bool):
-            raise ScenarioError(f"{where}.{key} must be a number, got {val!r}")
-        if key.endswith("_deg"):
-            out.append((key[:-4], math.radians(float(val))))
-        else:
-            out.append((key, float(val)))
-    return tuple(out)
+    return tuple((k[:-4], math.radians(v)) if k.endswith("_deg") else (k, v)
+                 for k, v in d.items())
 
 
 def _parse_plant(d: dict[str, Any], base_dir: Path) -> PlantSpec:
-    plant_d = _take(d, "plant", {"kind": str, "variant": str, "eta0_deg": NUM,
-                                 "etadot0_deg_s": NUM, "az_output": str, "surfaces": list,
-                                 "file": str, "angle_outputs": list, "angle_inputs": list,
-                                 "offsets": dict, "seed": int, "states": int, "inputs": int,
-                                 "outputs": int})
-    if "surfaces" in plant_d:
-        plant_d["surfaces"] = tuple(str(s) for s in plant_d["surfaces"])
-    for key in ("angle_outputs", "angle_inputs"):
-        if key in plant_d:
-            plant_d[key] = tuple(str(s) for s in plant_d[key])
+    plant_d = {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
     if "offsets" in plant_d:
-        plant_d["offsets_"] = _deg_keys(plant_d.pop("offsets"), "[plant].offsets")
+        plant_d["offsets_"] = _deg_keys(plant_d.pop("offsets"))
     if "file" in plant_d:
         plant_d["file"] = str((base_dir / plant_d["file"]).resolve())
     return PlantSpec(**plant_d)
 
 
 def _parse_uncertainty(top: dict[str, Any], plant: PlantSpec) -> UncertaintySpec:
-    unc_d = _take(top.get("uncertainty", {}), "uncertainty",
-                  {"Lambda": (list, int, float), "Theta": list, "Theta_states": list})
+    unc_d = top.get("uncertainty", {})
     default_states = THETA_STATES_DEFAULT if plant.kind == "nonlinear" else ()
-    return UncertaintySpec(
-        Lambda=_matrix(unc_d["Lambda"], "[uncertainty].Lambda") if "Lambda" in unc_d else None,
-        Theta=_matrix(unc_d["Theta"], "[uncertainty].Theta") if "Theta" in unc_d else None,
-        states=tuple(str(s) for s in unc_d.get("Theta_states", default_states)),
-    )
-
-
-def _parse_commands(d: dict[str, Any]) -> CommandSpec:
-    cmd_d = dict(d)
-    shaping = cmd_d.pop("shaping_tau", 0.0)
-    if not isinstance(shaping, NUM) or isinstance(shaping, bool):
-        raise ScenarioError("[commands].shaping_tau must be a number (s)")
-    channels = []
-    for key, val in cmd_d.items():
-        ch = _take(val, f"commands.{key}", {"initial": NUM, "steps": list})
-        steps = []
-        for s in ch.get("steps", []):
-            if (not isinstance(s, list) or len(s) != 2
-                    or not all(isinstance(v, NUM) and not isinstance(v, bool) for v in s)):
-                raise ScenarioError(
-                    f"[commands.{key}].steps entries must be [time, value], got {s!r}")
-            steps.append((float(s[0]), float(s[1])))
-        channels.append((key, CommandChannel(initial=float(ch.get("initial", 0.0)),
-                                             steps=tuple(steps))))
-    return CommandSpec(channels=tuple(channels), shaping_tau=float(shaping))
-
-
-def _parse_envelope(d: dict[str, Any]) -> tuple[tuple[str, tuple], ...]:
-    """``name = [lo, hi]`` or ``[lo, hi, "unit"]`` (the unit of the violation message)."""
-    out = []
-    for key, val in d.items():
-        ok = (isinstance(val, list) and len(val) in (2, 3)
-              and all(isinstance(v, NUM) and not isinstance(v, bool) for v in val[:2])
-              and (len(val) == 2 or isinstance(val[2], str)) and val[0] < val[1])
-        if not ok:
-            raise ScenarioError(f"[envelope].{key} must be [lo, hi] or [lo, hi, \"unit\"] with "
-                                f"lo < hi, got {val!r}")
-        out.append((key, (float(val[0]), float(val[1]), *val[2:])))
-    return tuple(out)
+    return UncertaintySpec(Lambda=unc_d.get("Lambda"), Theta=unc_d.get("Theta"),
+                           states=tuple(unc_d.get("Theta_states", default_states)))
 
 
 def _frozen_items(d: dict[str, Any]) -> tuple[tuple[str, Any], ...]:

@@ -141,7 +141,7 @@ def test_plant_file_is_relative_to_the_scenario_file(tmp_path, monkeypatch):
         (_base(design={"lqr": {"R": 1.0}}),
          r"\[design\] has unknown key\(s\) \['lqr'\]; allowed: \['baseline', 'rd1', 'rd2', "
          r"'rd3', 'rd4', 'rd5'\]"),
-        (_base(design={"rd1": 3.0}), r"\[design\].rd1 must be dict"),
+        (_base(design={"rd1": 3.0}), r"\[design\].rd1 must be a table, got float 3.0"),
     ],
 )
 def test_schema_errors_are_clear(data, match):
