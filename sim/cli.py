@@ -33,6 +33,7 @@ COMMANDS: dict[str, tuple[str, ...]] = {
     "vfa.codegen.cli": (),
     "vfa.sim.commands": ("sim", "demo", "sweep", "codegen"),
     "vfa.sim.analyze": ("analyze",),
+    "vfa.sim.scenario_cli": ("scenario",),
     "vfa.sim.campaign.cli": ("campaign",),
     "vfa.sim.flex.cli": ("flex",),
     "vfa.sim.jsbsim.cli": ("jsbsim",),

@@ -6,8 +6,8 @@ The scenario files (:mod:`vfa.sim.scenario_schema`) and the campaign specs
 is a number), unknown keys refused. :func:`one_line` turns a ``ValidationError`` into the one
 line the command line prints, naming the dotted path of every bad key (``[plant].offsets.q
 must be a number, got str 'x'``) and, for an unknown key, the allowed ones and the closest
-(``did you mean 'kind'?``). :class:`SchemaAction` is the ``--schema`` option that prints a
-model's JSON schema (for editors) and exits.
+(``did you mean 'kind'?``). The ``--schema`` option that prints a model's
+JSON schema is :class:`vfa.sim.schema_option.SchemaAction`.
 
 pydantic is imported by the modules that declare the models, and those only when a file is
 parsed (``import vfa.sim.scenario`` does not load it).
@@ -26,7 +26,6 @@ Examples
 
 from __future__ import annotations
 
-import argparse
 import difflib
 import json
 import typing
@@ -35,7 +34,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, ValidationError
 
-__all__ = ["FileSchemaError", "Table", "one_line", "key_path", "SchemaAction", "json_schema_text"]
+__all__ = ["FileSchemaError", "Table", "one_line", "key_path", "json_schema_text"]
 
 
 class FileSchemaError(ValueError):
@@ -58,10 +57,11 @@ _EXPECTED = {
 
 
 def key_path(loc: Sequence[str | int], subtables: Iterable[str] = (), *,
-             table: bool = False) -> str:
+             table: bool = False, dotted: bool = False) -> str:
     """``("plant", "offsets", "q")`` -> ``"[plant].offsets.q"``; a first key in ``subtables``
     keeps its sub-table in the brackets (``[commands.az].steps[0]``); ``()`` -> ``"top level"``;
-``table``: ``loc`` names a table (``("design",)`` -> ``"[design]"``).
+``table``: ``loc`` names a table (``("design",)`` -> ``"[design]"``); ``dotted``: plain
+dotted keys (``campaign.runs``, the campaign specs' spelling).
 
     Examples
     --------
@@ -73,6 +73,8 @@ def key_path(loc: Sequence[str | int], subtables: Iterable[str] = (), *,
     loc = list(loc)
     if not loc:
         return "top level"
+    if dotted:
+        return "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in loc).lstrip(".")
     if len(loc) == 1 and not table:
         return str(loc[0])
     head, rest = [str(loc.pop(0))], loc
@@ -94,7 +96,8 @@ def _value_of(data: Any, loc: Sequence[str | int]) -> Any:
 
 
 def one_line(exc: ValidationError, data: Any, *, model: type[BaseModel] | None = None,
-             prefix: Sequence[str | int] = (), subtables: Iterable[str] = ()) -> str:
+             prefix: Sequence[str | int] = (), subtables: Iterable[str] = (),
+             dotted: bool = False) -> str:
     """The errors of ``exc`` (raised validating ``data``) as one line, ``"; "``-separated.
 
     Parameters
@@ -110,8 +113,14 @@ def one_line(exc: ValidationError, data: Any, *, model: type[BaseModel] | None =
     subtables : iterable of str
         Top-level tables whose keys are themselves tables named in the message
         (``[commands.az]``, ``[design.rd1]``).
+    dotted : bool
+        Name keys ``campaign.runs`` instead of ``[campaign].runs``.
     """
     subtables = tuple(subtables)
+
+    def path_of(loc: Sequence[str | int], table: bool = False) -> str:
+        return key_path(loc, subtables, table=table, dotted=dotted)
+
     messages: list[str] = []
     unknown: dict[tuple, list[str]] = {}
     for err in exc.errors(include_url=False):
@@ -120,12 +129,12 @@ def one_line(exc: ValidationError, data: Any, *, model: type[BaseModel] | None =
             unknown.setdefault(loc[:-1], []).append(str(loc[-1]))
             continue
         full = (*prefix, *loc)
-        path = key_path(full, subtables)
+        path = path_of(full)
         got = err.get("input")
         if err["type"] == "missing":
-            messages.append(f"required key {path!r} is missing" if len(full) == 1 else
-                            f"{key_path(full[:-1], subtables, table=True)}: required key {full[-1]!r} is "
-                            "missing")
+            messages.append(f"{path} is required" if dotted else
+                            f"required key {path!r} is missing" if len(full) == 1 else
+                            f"{path_of(full[:-1], True)}: required key {full[-1]!r} is missing")
         elif err["type"] in _EXPECTED:
             messages.append(f"{path} must be {_EXPECTED[err['type']]}, got "
                             f"{type(got).__name__} {got!r}")
@@ -152,7 +161,7 @@ def one_line(exc: ValidationError, data: Any, *, model: type[BaseModel] | None =
         close = [c[0] for c in close if c]
         if close:
             hint = " (did you mean " + ", ".join(repr(c) for c in close) + "?)"
-        where = key_path((*prefix, *loc), subtables, table=True)
+        where = path_of((*prefix, *loc), True)
         messages.insert(0, f"{where} has unknown key(s) {sorted(keys)}; allowed: "
                            f"{allowed}{hint}")
     return "; ".join(messages)
@@ -194,21 +203,3 @@ def _model_in(annotation: Any) -> type[BaseModel] | None:
 def json_schema_text(model: type[BaseModel]) -> str:
     """The JSON schema of ``model`` (draft 2020-12), indented, for editors."""
     return json.dumps(model.model_json_schema(), indent=2)
-
-
-class SchemaAction(argparse.Action):
-    """``--schema``: print the JSON schema of a file format and exit 0 (like ``--help``, it
-    needs none of the command's required arguments). ``schema`` is a zero-argument callable
-    returning the text, so the models are only built when the option is given."""
-
-    def __init__(self, option_strings: list[str], dest: str, schema: Any = None,
-                 **kwargs: Any) -> None:
-        kwargs.setdefault("nargs", 0)
-        kwargs.setdefault("default", argparse.SUPPRESS)
-        super().__init__(option_strings, dest, **kwargs)
-        self.schema = schema
-
-    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
-                 values: Any, option_string: str | None = None) -> None:
-        print(self.schema())
-        parser.exit(0)

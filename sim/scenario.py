@@ -115,6 +115,7 @@ __all__ = [
     "load_scenario",
     "scenario_names",
     "parse_scenario",
+    "scenario_json_schema",
     "DEFAULT_DT",
     "PLANT_KINDS",
     "LINEAR_KINDS",
@@ -653,6 +654,32 @@ def _check_signals(sc: Scenario, where: str) -> None:
             raise ScenarioError(f"{where}: gust channel must be 'u_g' or 'w_g' with duration > 0")
         if sc.plant.kind != "nonlinear":
             raise ScenarioError(f"{where}: gusts need the nonlinear plant")
+
+
+def scenario_json_schema() -> dict[str, Any]:
+    """The JSON schema of a scenario file, for editors (``vfa scenario --schema``): the
+    declared tables of :mod:`vfa.sim.scenario_schema` with the records' defaults.
+
+    Examples
+    --------
+    >>> s = scenario_json_schema()
+    >>> sorted(s["required"]), s["additionalProperties"]
+    (['commands', 'name', 'plant', 't_final'], False)
+    >>> s["$defs"]["PlantTable"]["properties"]["kind"]["default"]
+    'nonlinear'
+    """
+    from .scenario_schema import json_schema
+
+    def defaults(cls: type) -> dict[str, Any]:
+        return {f.name.rstrip("_"): f.default for f in dataclasses.fields(cls)
+                if f.default is not dataclasses.MISSING}
+
+    return json_schema({"": defaults(Scenario), "plant": defaults(PlantSpec),
+                        "uncertainty": {"Theta_states": THETA_STATES_DEFAULT},
+                        "actuators": defaults(ActuatorSpec), "sensors": defaults(SensorSpec),
+                        "commands": defaults(CommandSpec), "commands.*": defaults(CommandChannel),
+                        "noise": defaults(NoiseSpec), "sine": defaults(SineSpec),
+                        "gusts": defaults(GustSpec)})
 
 
 # ---------------------------------------------------------------------------------- loading

@@ -7,9 +7,10 @@ the keys the file gives; a violation raises
 :class:`~vfa.sim.declared_schema.FileSchemaError` with one line naming the dotted path of
 every bad key (:func:`vfa.sim.scenario.parse_scenario` prefixes the file). What needs more
 than one key or the plant file (the plant's inputs and states, matrix sizes, step times,
-value ranges) is checked on the record by :func:`vfa.sim.scenario.parse_scenario`, which every edited copy
-(``Scenario.replace``, campaign overrides) passes again. The allowed values of those checks
-are written into the JSON schema (``vfa scenario --schema``) from the same constants.
+value ranges) is checked on the record by :func:`vfa.sim.scenario.parse_scenario`, which
+every edited copy (``Scenario.replace``, campaign overrides) passes again. The allowed
+values of those checks are written into the JSON schema (``vfa scenario --schema``) from
+the same constants.
 
 Examples
 --------
@@ -269,3 +270,30 @@ def validate_scenario_file(data: Any) -> dict[str, Any]:
         raise FileSchemaError(one_line(exc, data, model=ScenarioFile,
                                        subtables=SUBTABLES)) from None
     return model.model_dump(exclude_unset=True)
+
+
+def json_schema(defaults: dict[str, Any]) -> dict[str, Any]:
+    """The JSON schema of :class:`ScenarioFile` with each table's defaults filled in.
+
+    Parameters
+    ----------
+    defaults : dict
+        Table name (``""`` for the top level, ``"commands.*"`` for a channel) -> the
+        record's default values (:func:`vfa.sim.scenario.scenario_json_schema` passes the
+        dataclasses' defaults, so they are written once).
+    """
+    schema = ScenarioFile.model_json_schema()
+    defs = schema.get("$defs", {})
+    tables = {"": schema, "plant": defs["PlantTable"], "uncertainty": defs["UncertaintyTable"],
+              "actuators": defs["ActuatorsTable"], "sensors": defs["SensorsTable"],
+              "commands": defs["CommandsTable"], "commands.*": defs["ChannelTable"],
+              "noise": defs["NoiseTable"], "sine": defs["SineTable"],
+              "gusts": defs["GustTable"]}
+    for name, table in tables.items():
+        for key, prop in table.get("properties", {}).items():
+            if prop.get("default", 0) is None:
+                del prop["default"]
+            value = defaults.get(name, {}).get(key)
+            if value is not None:
+                prop["default"] = list(value) if isinstance(value, tuple) else value
+    return schema

@@ -15,7 +15,15 @@ from __future__ import annotations
 import argparse
 import sys
 
+from vfa.sim.schema_option import SchemaAction
+
 __all__ = ["main", "register"]
+
+
+def _spec_schema() -> str:
+    from .spec_schema import spec_json_schema  # pydantic only for --schema
+
+    return spec_json_schema()
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -31,6 +39,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "directory of another campaign), 3 stalled (--stall-timeout), 130 interrupted."
         ),
     )
+    p.add_argument("--schema", action=SchemaAction, schema=_spec_schema,
+                   help="print the JSON schema of a campaign spec and exit")
     p.add_argument("spec", help="campaign spec TOML (e.g. campaigns/actuators.toml)")
     p.add_argument("--out", required=True, help="results directory")
     p.add_argument("--workers", type=int, default=None,

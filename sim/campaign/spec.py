@@ -80,9 +80,6 @@ __all__ = [
 #: registry of controller kinds, ``clairvoyant`` included).
 CONTROLLERS = tuple(KINDS)
 BACKENDS = ("compiled", "python")
-_CAMPAIGN_KEYS = {"name", "scenario", "controllers", "runs", "seed", "backend", "timeout",
-                  "t_final", "noise_seeds", "description", "max_attempts"}
-_FAULT_KEYS = {"raise", "exit_once", "exit_first", "exit_always", "hang", "hang_once"}
 #: Default bound on the attempts of one run that ends in an infrastructure failure.
 DEFAULT_MAX_ATTEMPTS = 3
 
@@ -331,12 +328,6 @@ def _flatten_parameters(tree: dict, prefix: str, out: list) -> None:
             out.append((name, parse_distribution(value, f"parameters.{name}")))
 
 
-def _int_list(v: Any, where: str) -> frozenset[int]:
-    if not isinstance(v, list) or any(isinstance(x, bool) or not isinstance(x, int) for x in v):
-        raise CampaignSpecError(f"{where} must be a list of run indices")
-    return frozenset(v)
-
-
 def parse_spec(data: dict, source: str = "<dict>") -> CampaignSpec:
     """Validate a parsed TOML document and return the :class:`CampaignSpec`.
 
@@ -345,30 +336,20 @@ def parse_spec(data: dict, source: str = "<dict>") -> CampaignSpec:
     CampaignSpecError
         With a message naming the offending key.
     """
+    from ..declared_schema import FileSchemaError  # pydantic: loaded when a spec is parsed
+    from .spec_schema import validate_spec_file
+
     where = source
-    if not isinstance(data, dict):
-        raise CampaignSpecError(f"{where}: spec must be a table")
-    extra = sorted(set(data) - {"campaign", "parameters", "test_faults", "regions"})
-    if extra:
-        raise CampaignSpecError(
-            f"{where}: unknown top-level table(s) {extra}; allowed: campaign, parameters, "
-            "regions, test_faults"
-        )
-    camp = data.get("campaign")
-    if not isinstance(camp, dict):
-        raise CampaignSpecError(f"{where}: missing [campaign] table")
-    bad = sorted(set(camp) - _CAMPAIGN_KEYS)
-    if bad:
-        raise CampaignSpecError(
-            f"{where}: [campaign] unknown key(s) {bad}; allowed: {sorted(_CAMPAIGN_KEYS)}"
-        )
-    scenario = camp.get("scenario")
-    if not isinstance(scenario, str) or not scenario:
+    try:
+        data = validate_spec_file(data)
+    except FileSchemaError as exc:
+        raise CampaignSpecError(f"{where}: {exc}") from None
+    camp = data["campaign"]
+    scenario = camp["scenario"]
+    if not scenario:
         raise CampaignSpecError(f"{where}: campaign.scenario must name the base scenario")
-    ctrls = camp.get("controllers")
-    if isinstance(ctrls, str):
-        ctrls = [ctrls]
-    if not isinstance(ctrls, list) or not ctrls:
+    ctrls = camp["controllers"]
+    if not ctrls:
         raise CampaignSpecError(f"{where}: campaign.controllers must be a non-empty list")
     for c in ctrls:
         if c not in CONTROLLERS:
@@ -377,11 +358,11 @@ def parse_spec(data: dict, source: str = "<dict>") -> CampaignSpec:
             )
     if len(set(ctrls)) != len(ctrls):
         raise CampaignSpecError(f"{where}: campaign.controllers has duplicates")
-    runs = camp.get("runs")
-    if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
+    runs = camp["runs"]
+    if runs < 1:
         raise CampaignSpecError(f"{where}: campaign.runs must be an integer >= 1 (got {runs!r})")
-    seed = camp.get("seed")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+    seed = camp["seed"]
+    if seed < 0:
         raise CampaignSpecError(
             f"{where}: campaign.seed must be a non-negative integer (got {seed!r})"
         )
@@ -389,11 +370,10 @@ def parse_spec(data: dict, source: str = "<dict>") -> CampaignSpec:
     if backend not in BACKENDS:
         raise CampaignSpecError(f"{where}: campaign.backend must be one of {BACKENDS}")
     timeout = camp.get("timeout", 300.0)
-    if isinstance(timeout, bool) or not isinstance(timeout, int | float) \
-            or not (timeout > 0 and math.isfinite(timeout)):
+    if not (timeout > 0 and math.isfinite(timeout)):
         raise CampaignSpecError(f"{where}: campaign.timeout must be a finite number > 0 [s]")
     max_attempts = camp.get("max_attempts", DEFAULT_MAX_ATTEMPTS)
-    if isinstance(max_attempts, bool) or not isinstance(max_attempts, int) or max_attempts < 1:
+    if max_attempts < 1:
         raise CampaignSpecError(
             f"{where}: campaign.max_attempts must be an integer >= 1 (got {max_attempts!r})"
         )
@@ -402,10 +382,7 @@ def parse_spec(data: dict, source: str = "<dict>") -> CampaignSpec:
         raise CampaignSpecError(f"{where}: campaign.noise_seeds must be 'per-run' or 'fixed'")
 
     params: list[tuple[str, Distribution]] = []
-    ptab = data.get("parameters", {})
-    if not isinstance(ptab, dict):
-        raise CampaignSpecError(f"{where}: [parameters] must be a table")
-    _flatten_parameters(ptab, "", params)
+    _flatten_parameters(data.get("parameters", {}), "", params)
     if "t_final" in camp:
         if any(n == "t_final" for n, _ in params):
             raise CampaignSpecError(
@@ -418,20 +395,8 @@ def parse_spec(data: dict, source: str = "<dict>") -> CampaignSpec:
             if isinstance(v, bool) or not isinstance(v, int | float) or not v > 0:
                 raise CampaignSpecError(f"{where}: t_final must be a number > 0 (got {v!r})")
 
-    ft = data.get("test_faults", {})
-    if not isinstance(ft, dict):
-        raise CampaignSpecError(f"{where}: [test_faults] must be a table")
-    bad = sorted(set(ft) - _FAULT_KEYS)
-    if bad:
-        raise CampaignSpecError(f"{where}: [test_faults] unknown key(s) {bad}")
-    faults = Faults(
-        raise_runs=_int_list(ft.get("raise", []), "test_faults.raise"),
-        exit_once=_int_list(ft.get("exit_once", []), "test_faults.exit_once"),
-        exit_always=_int_list(ft.get("exit_always", []), "test_faults.exit_always"),
-        hang=_int_list(ft.get("hang", []), "test_faults.hang"),
-        hang_once=_int_list(ft.get("hang_once", []), "test_faults.hang_once"),
-        exit_first=_int_list(ft.get("exit_first", []), "test_faults.exit_first"),
-    )
+    ft = {k: frozenset(v) for k, v in data.get("test_faults", {}).items()}
+    faults = Faults(**{"raise_runs" if k == "raise" else k: v for k, v in ft.items()})
     regions = _parse_regions(data.get("regions", {}), [n for n, _ in params], list(ctrls),
                              where)
     name = camp.get("name", Path(source).stem if source != "<dict>" else "campaign")
@@ -444,30 +409,22 @@ def parse_spec(data: dict, source: str = "<dict>") -> CampaignSpec:
     )
 
 
-def _parse_regions(tab: Any, names: list[str], ctrls: list[str], where: str
+def _parse_regions(tab: dict, names: list[str], ctrls: list[str], where: str
                    ) -> tuple[Region, ...]:
-    if not isinstance(tab, dict):
-        raise CampaignSpecError(f"{where}: [regions] must be a table of named regions")
     out = []
     for rname, r in tab.items():
         w = f"{where}: regions.{rname}"
-        if not isinstance(r, dict) or set(r) - {"bounds", "thesis", "note"}:
-            raise CampaignSpecError(f"{w}: allowed keys are bounds, thesis, note")
         b = r.get("bounds")
-        if not isinstance(b, dict) or not b:
+        if not b:
             raise CampaignSpecError(f"{w}: bounds must map parameter names to [low, high]")
         bounds = []
         for n, lim in b.items():
             if n not in names:
                 raise CampaignSpecError(f"{w}: bounds name an unknown parameter {n!r}")
-            if (not isinstance(lim, list) or len(lim) != 2
-                    or not all(isinstance(x, int | float) and not isinstance(x, bool)
-                               for x in lim) or not lim[0] <= lim[1]):
+            if len(lim) != 2 or not lim[0] <= lim[1]:
                 raise CampaignSpecError(f"{w}: bounds.{n} must be [low, high] with low <= high")
             bounds.append((n, float(lim[0]), float(lim[1])))
         th = r.get("thesis", {})
-        if not isinstance(th, dict) or any(not isinstance(v, bool) for v in th.values()):
-            raise CampaignSpecError(f"{w}: thesis must map controllers to true/false")
         for c in th:
             if c not in CONTROLLERS:
                 raise CampaignSpecError(f"{w}: thesis names an unknown controller {c!r}")
