@@ -381,30 +381,26 @@ def check_controllable(A, B, assumption: str = "4.1", what: str = "(A, B)") -> A
     >>> check_controllable(np.diag([-1.0, -2.0]), np.array([[1.0], [1.0]])).holds
     True
     """
+    return _pbh_check(A, B, assumption, what, "controllable")
+
+
+def check_observable(A, C, assumption: str = "4.1", what: str = "(A, C)") -> AssumptionCheck:
+    """Observability by the PBH test; raises :class:`AssumptionError` if violated."""
+    return _pbh_check(np.asarray(A).T, np.asarray(C).T, assumption, what, "observable")
+
+
+def _pbh_check(A, B, assumption: str, what: str, word: str) -> AssumptionCheck:
+    """PBH test of ``(A, B)``: ``word`` controllable (or, on ``(A^T, C^T)``, observable)."""
     pbh = pbh_margins(A, B)
     worst = min((s for _, s in pbh), default=1.0)
     bad = [lam for lam, s in pbh if s <= RANK_RTOL]
     if bad:
         raise AssumptionError(
             assumption,
-            f"{what} is not controllable: uncontrollable mode(s) {', '.join(map(_fmt, bad))}",
+            f"{what} is not {word}: un{word} mode(s) {', '.join(map(_fmt, bad))}",
             worst,
         )
-    return AssumptionCheck(assumption, True, f"{what} controllable (PBH margin {worst:.3g})", worst)
-
-
-def check_observable(A, C, assumption: str = "4.1", what: str = "(A, C)") -> AssumptionCheck:
-    """Observability by the PBH test; raises :class:`AssumptionError` if violated."""
-    pbh = pbh_margins(np.asarray(A).T, np.asarray(C).T)
-    worst = min((s for _, s in pbh), default=1.0)
-    bad = [lam for lam, s in pbh if s <= RANK_RTOL]
-    if bad:
-        raise AssumptionError(
-            assumption,
-            f"{what} is not observable: unobservable mode(s) {', '.join(map(_fmt, bad))}",
-            worst,
-        )
-    return AssumptionCheck(assumption, True, f"{what} observable (PBH margin {worst:.3g})", worst)
+    return AssumptionCheck(assumption, True, f"{what} {word} (PBH margin {worst:.3g})", worst)
 
 
 def check_minimum_phase(

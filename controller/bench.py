@@ -138,7 +138,9 @@ def bisection_search(pc, lo: float, hi: float, g_lo: float, g_hi: float,
 def brent_siso_margins(loop, omega, grid=None) -> _margins.ClassicalMargins:
     """Classical margins of a SISO loop with one Brent search (``xtol = 1e-13`` in log
     frequency) per crossover on the loop's own point values: the baseline of
-    :func:`~vfa.controller.margins._siso_margins` (same signature and result)."""
+    :func:`~vfa.controller.margins._siso_margins` (same signature and result). A deliberate
+    copy of that function with the per-crossing search it replaced: the bench times the two
+    against each other, so this one must not call into the batched search."""
     def Lj(w: float) -> complex:
         return complex(loop.freqresp(np.array([w]))[0, 0, 0])
 

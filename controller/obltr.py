@@ -46,7 +46,7 @@ from .lqr import LQRDesign, design_lqr, weight_matrix
 from .options import reject_unused
 from .plant import Plant, to_jsonable
 from .spr_blocks import null_pair
-from .squaring_up import SquaringUp, square_up, squaring_up_from_dict
+from .squaring_up import SquaredInputs, SquaringUp, square_up, squaring_up_from_dict
 
 __all__ = ["OBLTRDesign", "design_obltr", "obltr_gain", "kyp_certificate_search", "min_trace_P0"]
 
@@ -310,7 +310,7 @@ def min_trace_P0(A, L, C, Bbar, S, *,
 
 
 @dataclass(frozen=True, eq=False)
-class OBLTRDesign:
+class OBLTRDesign(SquaredInputs):
     """OBLTR design: ``L_v`` (4.37)/(4.52), ``W``/``W1`` (4.38)-(4.39)/(4.53), ``P_v``."""
 
     plant: Plant
@@ -339,16 +339,6 @@ class OBLTRDesign:
     def W1(self) -> np.ndarray:
         """(4.53)."""
         return self.S1
-
-    @property
-    def Bbar1(self) -> np.ndarray:
-        """``[B, B_s1]``."""
-        return self.squaring.Bbar
-
-    @property
-    def B_s1(self) -> np.ndarray:
-        """Pseudo-inputs."""
-        return self.squaring.B_s1
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (``K, L, L_v, P_v, W, S, S1, W1, P, Bbar1, B_s1, spr, margins``)."""

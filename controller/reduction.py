@@ -43,7 +43,7 @@ import scipy.linalg as sla
 import slycot
 from slycot.exceptions import SlycotResultWarning
 
-from .plant import to_jsonable
+from .plant import StateSpaceDims, to_jsonable
 
 __all__ = ["LinearSystem", "Reduction", "observable_states", "without_unobservable",
            "stable_unstable_split", "minimal",
@@ -55,8 +55,8 @@ METHODS = ("truncate", "residualize")
 
 
 @dataclass(frozen=True, eq=False)
-class LinearSystem:
-    """``x' = A x + B u``, ``y = C x + D u``."""
+class LinearSystem(StateSpaceDims):
+    """``x' = A x + B u``, ``y = C x + D u`` (``n, m, p`` from :class:`StateSpaceDims`)."""
 
     A: np.ndarray
     B: np.ndarray
@@ -75,18 +75,6 @@ class LinearSystem:
             raise ValueError(f"A must be square, got {A.shape}")
         for k, v in (("A", A), ("B", B), ("C", C), ("D", D)):
             object.__setattr__(self, k, v)
-
-    @property
-    def n(self) -> int:
-        return self.A.shape[0]
-
-    @property
-    def m(self) -> int:
-        return self.B.shape[1]
-
-    @property
-    def p(self) -> int:
-        return self.C.shape[0]
 
     def freqresp(self, omega) -> np.ndarray:
         """``G(j w)`` for every ``w`` in ``omega``: shape ``(len(omega), p, m)`` (direct)."""

@@ -46,6 +46,7 @@ from typing import Any
 
 import numpy as np
 
+from . import spr_blocks
 from .assumptions import check_rd1_assumptions
 from .certificates import SPRCertificate, check_spr
 from .errors import DesignError
@@ -55,7 +56,7 @@ from .plant import Plant, from_jsonable_float, to_jsonable
 from .rd_general import certificate_P, choose_eps, kyp_pieces, output_weights
 from .spr_blocks import (
     EpsBound,
-    ZeroDynamicsLyapunov,
+    ZeroDynamicsLyapunov,  # noqa: F401 (re-exported through spr_blocks.__all__)
     eps_bound,
     h_4_23,
     kyp_P,
@@ -68,25 +69,9 @@ from .spr_blocks import (
     rho_star,
     rinv_4_21,
 )
-from .squaring_up import SquaringUp, square_up, squaring_up_from_dict
+from .squaring_up import SquaredInputs, SquaringUp, square_up, squaring_up_from_dict
 
-__all__ = [
-    "mixing_matrix",
-    "null_pair",
-    "rinv_4_21",
-    "lyapunov_PI",
-    "ZeroDynamicsLyapunov",
-    "h_4_23",
-    "eps_bound",
-    "qi_minimising_eps_bound",
-    "kyp_P",
-    "q_tilde",
-    "psi_max",
-    "rho_star",
-    "EpsBound",
-    "RD1Design",
-    "design_spr",
-]
+__all__ = [*spr_blocks.__all__, "RD1Design", "design_spr"]
 
 
 # --------------------------------------------------------------------------------------
@@ -97,7 +82,7 @@ _ARRAYS = ("K", "S", "S1", "Cbar", "Rinv", "L", "L_rho", "P", "P_I", "H", "M", "
 
 
 @dataclass(frozen=True, eq=False)
-class RD1Design:
+class RD1Design(SquaredInputs):
     """Relative-degree-one SPR/LTR design (Steps 4.3-4.6) with its certificates.
 
     Array attributes (thesis notation): ``K`` (4.45), ``S`` (4.47), ``S1`` (4.49),
@@ -139,16 +124,6 @@ class RD1Design:
     def Bbar(self) -> np.ndarray:
         """``[B, B_s1]`` (4.15)."""
         return self.squaring.Bbar
-
-    @property
-    def Bbar1(self) -> np.ndarray:
-        """The squared-up input path of the KYP equality (= ``Bbar`` for rd1)."""
-        return self.squaring.Bbar
-
-    @property
-    def B_s1(self) -> np.ndarray:
-        """Pseudo-input path (4.46)."""
-        return self.squaring.B_s1
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict with keys ``kind, plant, K, S, S1, Rinv, L, L_rho, P, Bbar1,

@@ -53,7 +53,8 @@ from .errors import AssumptionError, DesignError
 from .lqr import lqr_gain
 from .plant import to_jsonable
 
-__all__ = ["SquaringUp", "square_up", "square_up_case1", "square_up_case2", "output_coordinates",
+__all__ = ["SquaringUp", "SquaredInputs", "square_up", "square_up_case1", "square_up_case2",
+           "output_coordinates",
            "sign_normalize"]
 
 
@@ -88,6 +89,23 @@ def output_coordinates(C: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     Tinv = np.hstack([CR, Cperp])
     T = np.vstack([C, Cperp.T])
     return T, Tinv
+
+
+class SquaredInputs:
+    """``Bbar1``, ``B_s1`` of a design record that holds its :class:`SquaringUp` as
+    ``squaring`` (the rd1 and OBLTR records)."""
+
+    squaring: SquaringUp
+
+    @property
+    def Bbar1(self) -> np.ndarray:
+        """``[B, B_s1]`` (4.15)/(4.46): the squared-up input path of the KYP equality."""
+        return self.squaring.Bbar
+
+    @property
+    def B_s1(self) -> np.ndarray:
+        """Pseudo-input path (4.46)."""
+        return self.squaring.B_s1
 
 
 @dataclass(frozen=True, eq=False)

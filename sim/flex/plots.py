@@ -29,6 +29,15 @@ def _db(x):
     return 20 * np.log10(np.maximum(np.asarray(x), 1e-300))
 
 
+def _save(fig, path: Path) -> Path:
+    """Lay out, fit the texts, write ``path`` (110 dpi) and close ``fig``."""
+    fig.tight_layout()
+    fit_texts(fig)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def _sigma(res, path: Path) -> Path:
     s = res.sigma
     fig, ax = plt.subplots(figsize=(7, 4))
@@ -40,11 +49,7 @@ def _sigma(res, path: Path) -> Path:
     ax.set(xlabel="rad/s", ylabel="dB", title=f"Fig. 4-7: {res.reduction.full_order} vs "
                                               f"{res.reduction.reduced.n} states")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fit_texts(fig)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def _pz(res, path: Path) -> Path:
@@ -56,11 +61,7 @@ def _pz(res, path: Path) -> Path:
     ax.set(xlim=(-lim, 0.1 * lim), ylim=(-lim, lim), xlabel="Re", ylabel="Im",
            title=r"Fig. 4-8: $\{A - L_\rho C, \bar B, S_1 C\}$ (zoom)")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fit_texts(fig)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def _gang(res, path: Path) -> Path:
@@ -74,11 +75,7 @@ def _gang(res, path: Path) -> Path:
         ax.grid(True, which="both", lw=0.3)
     axs[0, 0].legend(fontsize=7)
     fig.suptitle("Fig. 4-9: gang of six (max singular value, dB)")
-    fig.tight_layout()
-    fit_texts(fig)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def _btt(res, path: Path) -> Path:
@@ -100,11 +97,7 @@ def _btt(res, path: Path) -> Path:
         ax.grid(True, lw=0.3)
     axs[0, 0].legend(fontsize=7)
     fig.suptitle("Figs. 4-10/4-11: bank-to-turn on the full-order model")
-    fig.tight_layout()
-    fit_texts(fig)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def plot_workflow(res, out: Path) -> list[Path]:

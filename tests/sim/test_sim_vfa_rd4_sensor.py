@@ -52,7 +52,7 @@ def test_sensors_table_validation():
            ({"order": 1, "tau": -0.1}, "tau"), ({"order": 2}, "order must be one of"),
            ({"order": 1, "outputs": ["q", "alpha"]}, "outputs"),
            ({"order": 1, "outputs": ["q", "eta", "Az"]}, "not controllable"),
-           ({"order": 1, "tau": "0.1"}, "must be int or float")]
+           ({"order": 1, "tau": "0.1"}, r"\[sensors\].tau must be a number, got str '0.1'")]
     for table, msg in bad:
         with pytest.raises(ScenarioError, match=msg):
             parse_scenario(_raw(**table))
