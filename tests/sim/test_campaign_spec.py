@@ -26,7 +26,7 @@ def _spec(params=None, **camp):
 
 MODULES = ["distributions", "spec", "stats", "journal", "progress", "results", "report",
            "overrides", "watchdog", "plots", "cli", "job", "synthetic", "adapter", "identity",
-           "interrupt", "write"]
+           "interrupt", "write", "spec_schema"]
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -142,3 +142,14 @@ def test_pydantic_is_loaded_only_when_a_file_is_parsed():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout.split()
     assert out == ["False", "True"]
+
+
+@pytest.mark.parametrize("name", ["declared_schema", "scenario_schema", "scenario_constants",
+                                  "schema_option", "scenario_cli"])
+def test_schema_module_docstring_examples(name):
+    import doctest
+    import importlib
+
+    mod = importlib.import_module(f"vfa.sim.{name}")
+    res = doctest.testmod(mod, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    assert res.attempted > 0 and res.failed == 0
