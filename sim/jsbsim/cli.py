@@ -2,9 +2,10 @@
 
 ``vfa jsbsim linearize --aircraft f16 --altitude-ft 10000 --speed-kt 400 [--axis
 longitudinal|lateral|full] [--track NAME ...] [--measure NAME ...] [--actuator-order 0|1|2
---actuator-tau S --actuator-omega-n W --actuator-zeta Z] --out DIR`` writes ``DIR/PLANT.json``
-(:mod:`.linearize`); every failure (unknown aircraft or property, trim failure, a condition
-outside the tables) is a one-line error, exit 2, and nothing is written.
+--actuator-tau S --actuator-omega-n W --actuator-zeta Z] [--with-fcs] --out DIR`` writes
+``DIR/PLANT.json`` (:mod:`.linearize`); every failure (unknown aircraft or property, trim
+failure, a condition outside the tables, an FCS with a hidden state under ``--with-fcs``) is
+a one-line error, exit 2, and nothing is written.
 
 Examples
 --------
@@ -52,6 +53,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--actuator-omega-n", type=float, default=30.0,
                    help="order 2: natural frequency (rad/s)")
     p.add_argument("--actuator-zeta", type=float, default=0.7, help="order 2: damping")
+    p.add_argument("--with-fcs", action="store_true",
+                   help="keep the aircraft's own FCS in the plant: the inputs are the pilot "
+                        "commands (fcs/elevator-cmd-norm, ...)")
     p.add_argument("--out", required=True, help="output directory (writes PLANT.json)")
     p.set_defaults(func=run_linearize)
 
@@ -61,7 +65,8 @@ def run_linearize(args: argparse.Namespace) -> int:
     lin = linearize(args.aircraft, args.altitude_ft, args.speed_kt, axis=args.axis,
                     track=tuple(args.track or ()), measure=tuple(args.measure or ()),
                     actuator_order=args.actuator_order, actuator_tau=args.actuator_tau,
-                    actuator_omega_n=args.actuator_omega_n, actuator_zeta=args.actuator_zeta)
+                    actuator_omega_n=args.actuator_omega_n, actuator_zeta=args.actuator_zeta,
+                    with_fcs=args.with_fcs)
     path = write_plant(lin, args.out)
     t = lin.trim.properties
     eig = np.linalg.eigvals(lin.A)

@@ -46,8 +46,9 @@ from .fdm import (
     trim_fdm,
 )
 
-__all__ = ["AXES", "Axis", "Linearization", "linearize", "derivatives", "write_plant",
-           "table_ranges", "check_tables", "DERIVATIVE_OF"]
+__all__ = ["AXES", "Axis", "Linearization", "linearize", "derivatives", "set_point",
+           "write_plant", "table_ranges", "check_tables", "fcs_path", "check_fcs_static",
+           "DERIVATIVE_OF", "PILOT_COMMANDS"]
 
 #: JSBSim's derivative property of every flight state.
 DERIVATIVE_OF = {
@@ -66,6 +67,14 @@ DERIVATIVE_OF = {
 STEP = {"velocities/u-fps": 0.5, "velocities/v-fps": 0.5, "velocities/w-fps": 0.5,
         "position/h-sl-ft": 1.0}
 DEFAULT_STEP = 1e-3
+#: The pilot command of every surface (the inputs with ``--with-fcs``, normalised -1..1).
+PILOT_COMMANDS = {"elevator": "fcs/elevator-cmd-norm", "aileron": "fcs/aileron-cmd-norm",
+                  "rudder": "fcs/rudder-cmd-norm"}
+#: Evaluations of the FCS fixed point (:func:`set_point`) before giving up.
+FIXED_POINT_ITERATIONS = 50
+#: FCS components with a state of their own (JSBSim keeps it internally).
+STATEFUL_COMPONENTS = ("lag_filter", "lead_lag_filter", "second_order_filter",
+                       "washout_filter", "integrator", "actuator", "sensor")
 
 
 @dataclass(frozen=True)
@@ -139,18 +148,54 @@ class Linearization:
                 "jsbsim": body}
 
 
-def derivatives(fdm: FDM, trim: Trim, dx: dict, du: dict, outputs: tuple[str, ...]
-                ) -> tuple[dict, dict]:
-    """JSBSim's state derivatives and ``outputs`` at the trim plus the state deviations
-    ``dx`` (property -> value) and surface deviations ``du`` (surface -> rad), no time step."""
+def set_point(fdm: FDM, trim: Trim, dx: dict, du: dict, *, with_fcs: bool = False) -> None:
+    """Put ``fdm`` at the trim plus the state deviations ``dx`` (property -> value) and the
+    input deviations ``du`` and evaluate every model without a time step (``run_ic()``).
+
+    Bare airframe (``with_fcs=False``): ``du`` maps surface names to rad. With the FCS:
+    ``du`` maps the pilot command properties (:data:`PILOT_COMMANDS`) to their deviations,
+    the aircraft's FCS drives the surfaces, and JSBSim's trim status is on during the
+    evaluation so its rate-limited ``kinematic`` components reach their input (JSBSim's trim
+    mode; they are rate limits, no linear state); ``run_ic()`` is repeated until the surfaces
+    stop changing, because the FCS reads the accelerations (``n-pilot-z``) of the previous
+    evaluation (a fixed point, the algebraic loop of the continuous-time model).
+    JSBSim can then be stepped from this point (``fdm.exec.run()``).
+    """
     state = {s: trim.properties[s] + dx.get(s, 0.0) for s in STATE_PROPERTIES}
     set_state(fdm, state)
-    set_surfaces(fdm, {k: v + du.get(k, 0.0) for k, v in trim.surfaces.items()})
-    fdm.exec.run_ic()
+    if not with_fcs:
+        set_surfaces(fdm, {k: v + du.get(k, 0.0) for k, v in trim.surfaces.items()})
+        fdm.exec.run_ic()
+        return
+    fdm["vfa/bare"] = 0.0
+    for cmd in PILOT_COMMANDS.values():
+        if cmd in trim.properties:
+            fdm[cmd] = trim.properties[cmd] + du.get(cmd, 0.0)
+    fdm.exec.set_trim_status(True)
+    try:
+        last = None
+        for _ in range(FIXED_POINT_ITERATIONS):
+            fdm.exec.run_ic()
+            now = [fdm[s.prop] for s in fdm.surfaces]
+            if last is not None and max(abs(a - b) for a, b in zip(now, last, strict=True)) \
+                    <= 1e-15:
+                return
+            last = now
+    finally:
+        fdm.exec.set_trim_status(False)
+    raise JSBSimError(f"{fdm.aircraft} with its FCS: the surfaces did not converge in "
+                      f"{FIXED_POINT_ITERATIONS} evaluations (an algebraic loop through "
+                      "the FCS that does not contract)")
+
+
+def derivatives(fdm: FDM, trim: Trim, dx: dict, du: dict, outputs: tuple[str, ...], *,
+                with_fcs: bool = False) -> tuple[dict, dict]:
+    """JSBSim's state derivatives and ``outputs`` at the point of :func:`set_point`."""
+    set_point(fdm, trim, dx, du, with_fcs=with_fcs)
     return ({s: fdm[d] for s, d in DERIVATIVE_OF.items()}, {y: fdm[y] for y in outputs})
 
 
-def _jacobians(fdm: FDM, trim: Trim, states, surfaces, outputs):
+def _jacobians(fdm: FDM, trim: Trim, states, surfaces, outputs, with_fcs=False):
     n, m, p = len(states), len(surfaces), len(outputs)
     A, B = np.zeros((n, n)), np.zeros((n, m))
     C, D = np.zeros((p, n)), np.zeros((p, m))
@@ -160,7 +205,7 @@ def _jacobians(fdm: FDM, trim: Trim, states, surfaces, outputs):
         res = []
         for sign in (1.0, -1.0):
             dx, du = ({name: sign * h}, {}) if kind == "x" else ({}, {name: sign * h})
-            res.append(derivatives(fdm, trim, dx, du, outputs))
+            res.append(derivatives(fdm, trim, dx, du, outputs, with_fcs=with_fcs))
         fdot = np.array([(res[0][0][s] - res[1][0][s]) / (2 * h) for s in states])
         ydot = np.array([(res[0][1][y] - res[1][1][y]) / (2 * h) for y in outputs])
         if kind == "x":
@@ -215,29 +260,119 @@ def check_tables(trim: Trim) -> None:
                               f"{v:.4g} not in [{lo:g}, {hi:g}])")
 
 
+def _fcs_property(comp: ET.Element) -> str:
+    name = comp.get("name", "")
+    return name if "/" in name else "fcs/" + name.strip().lower().replace(" ", "-")
+
+
+def _referenced(comp: ET.Element) -> set[str]:
+    """Every property name ``comp`` reads (inputs, switch values and tests, function and
+    table variables, triggers)."""
+    out = set()
+    for el in comp.iter():
+        words = [el.get("value", "")] + ((el.text or "").split() if el is not comp else [])
+        for w in words:
+            w = w.lstrip("-")
+            if "/" in w:
+                out.add(w)
+    return out
+
+
+def fcs_path(aircraft: str, props: tuple[str, ...]) -> list[ET.Element]:
+    """The FCS components of ``aircraft``'s file that ``props`` (surface positions) depend
+    on, directly or through other components (the aircraft's own file; its ``<system>``
+    files are not read)."""
+    root = ET.parse(JSBSIM_ROOT / "aircraft" / aircraft / f"{aircraft}.xml").getroot()
+    writers: dict[str, list[ET.Element]] = {}
+    for sec in [*root.findall("flight_control"), *root.findall("system"),
+                *root.findall("autopilot")]:
+        for ch in sec.iter("channel"):
+            for comp in ch:
+                targets = {_fcs_property(comp)} | {(o.text or "").strip()
+                                                   for o in comp.findall("output")}
+                for t in targets:
+                    writers.setdefault(t, []).append(comp)
+    seen: list[ET.Element] = []
+    todo = list(props)
+    done: set[str] = set()
+    while todo:
+        prop = todo.pop()
+        if prop in done:
+            continue
+        done.add(prop)
+        for comp in writers.get(prop, []):
+            if comp not in seen:
+                seen.append(comp)
+                todo.extend(_referenced(comp))
+    return seen
+
+
+def check_fcs_static(fdm: FDM, surfaces: tuple[str, ...]) -> None:
+    """Refuse ``--with-fcs`` when an FCS component on the path to ``surfaces`` has a state
+    JSBSim keeps to itself (filters, integrators, lagged actuators or sensors, a PID whose
+    integrator runs at this condition, a PID derivative term): the linear model could not
+    hold it. Rate-limited ``kinematic`` components are rate limits (no linear state); a PID
+    whose trigger is non-zero at the trim holds its integrator (JSBSim's wind-up
+    inhibit)."""
+    props = tuple(p for s in surfaces for p in (fdm.surface(s).prop, fdm.surface(s).mirror)
+                  if p)
+    for comp in fcs_path(fdm.aircraft, props):
+        name = comp.get("name", "?")
+        if comp.tag in STATEFUL_COMPONENTS and (comp.tag != "actuator" or
+                                                comp.find("lag") is not None):
+            raise JSBSimError(f"{fdm.aircraft} --with-fcs: FCS component {name} "
+                              f"({comp.tag}) has a state JSBSim does not expose; use the "
+                              "bare airframe")
+        if comp.tag == "pid":
+            def gain(tag: str, comp: ET.Element = comp) -> float:
+                text = (comp.findtext(tag) or "0").strip()
+                try:
+                    return float(text)
+                except ValueError:                  # a property
+                    sign = -1.0 if text.startswith("-") else 1.0
+                    return sign * fdm[text.lstrip("-")]
+            trig = (comp.findtext("trigger") or "").strip()
+            held = bool(trig) and abs(fdm[trig.lstrip("-")]) >= 1e-6
+            if gain("kd") != 0.0:
+                raise JSBSimError(f"{fdm.aircraft} --with-fcs: PID {name} has a derivative "
+                                  f"term (kd = {gain('kd'):g}) evaluated from the previous "
+                                  "frame, no state of the linear model; use the bare airframe")
+            if gain("ki") != 0.0 and not held:
+                raise JSBSimError(f"{fdm.aircraft} --with-fcs: PID {name} integrates at this "
+                                  f"condition (ki = {gain('ki'):g}, trigger {trig or 'none'} "
+                                  "= 0); its integrator is not modelled")
+
+
 def linearize(aircraft: str, altitude_ft: float, speed_kt: float, *, axis: str = "longitudinal",
               track: tuple[str, ...] | None = None, measure: tuple[str, ...] | None = None,
               actuator_order: int = 0, actuator_tau: float = 0.05,
               actuator_omega_n: float = 30.0, actuator_zeta: float = 0.7,
-              fdm: FDM | None = None) -> Linearization:
+              with_fcs: bool = False, fdm: FDM | None = None) -> Linearization:
     """Trim ``aircraft`` at ``altitude_ft`` / ``speed_kt`` (true airspeed) with JSBSim's own
     trim, linearize the bare airframe of ``axis`` (module docstring) and build the augmented
     plant with the integral errors of ``track`` (default: the axis' tracked outputs);
     ``actuator_order`` 1 puts a stated first-order actuator ``actuator_tau`` (s) in front of
     every surface (relative degree 2), 2 a second-order one ``actuator_omega_n`` (rad/s),
-    ``actuator_zeta`` (relative degree 3, (6.45)). ``fdm``: an open model of the aircraft.
+    ``actuator_zeta`` (relative degree 3, (6.45)). ``with_fcs``: the aircraft's FCS stays
+    in the plant, the inputs are the pilot commands (:data:`PILOT_COMMANDS`), every FCS
+    component on the surfaces' path must be static at the trim (:func:`check_fcs_static`).
+    ``fdm``: an open model of the aircraft.
 
     Raises
     ------
     JSBSimError
         Unknown aircraft, axis or property; a trim JSBSim cannot find; a flight condition
-        outside the aerodynamic tables; a measured output with a direct surface term.
+        outside the aerodynamic tables; a measured output with a direct surface term; an
+        FCS with a hidden state (``with_fcs``).
     """
     if axis not in AXES:
         raise JSBSimError(f"unknown axis {axis!r}; choose one of {list(AXES)}")
     if actuator_order not in (0, 1, 2):
         raise JSBSimError(f"actuator order must be 0 (surfaces as inputs), 1 or 2 (a stated "
                           f"first- or second-order actuator), got {actuator_order}")
+    if with_fcs and actuator_order:
+        raise JSBSimError("--with-fcs keeps the aircraft's own actuators (its FCS); a stated "
+                          "actuator order applies to the bare airframe only")
     ax = AXES[axis]
     tracked = tuple(track) if track else ax.tracked
     measured = tuple(measure) if measure else ax.measured
@@ -255,21 +390,30 @@ def linearize(aircraft: str, altitude_ft: float, speed_kt: float, *, axis: str =
     surfaces = tuple(fdm.surface(s).name for s in ax.surfaces)
     trim = trim_fdm(fdm, altitude_ft, speed_kt)
     check_tables(trim)
-    A, B, C, D = _jacobians(fdm, trim, ax.states, surfaces, outputs)
+    columns = surfaces
+    if with_fcs:
+        columns = tuple(PILOT_COMMANDS[s] for s in surfaces)
+        missing = [c for c in columns if c not in trim.properties]
+        if missing:
+            raise JSBSimError(f"{aircraft} --with-fcs: no pilot command propert(y/ies) "
+                              f"{missing}")
+        check_fcs_static(fdm, surfaces)
+    A, B, C, D = _jacobians(fdm, trim, ax.states, columns, outputs, with_fcs)
     pm = len(measured)
     scale = np.maximum(np.abs(C[:pm]).max(axis=1, keepdims=True), 1e-12)
     direct = np.abs(D[:pm]) / scale
     if pm and direct.max() > 1e-6:
         i, j = np.unravel_index(int(direct.argmax()), direct.shape)
         raise JSBSimError(f"measured output {measured[i]} depends directly on the "
-                          f"{surfaces[j]} (D = {D[i, j]:.3g}): the class (2.2) needs y = C x; "
+                          f"{columns[j]} (D = {D[i, j]:.3g}): the class (2.2) needs y = C x; "
                           "track it instead (--track)")
-    inputs = tuple(fdm.surface(s).prop for s in surfaces)
+    inputs = columns if with_fcs else tuple(fdm.surface(s).prop for s in surfaces)
     Dz = D[pm:]
     Dz = np.where(np.abs(Dz) > 1e-9 * max(np.abs(Dz).max(), 1e-300), Dz, 0.0)
     config = {"aircraft": aircraft, "altitude_ft": float(altitude_ft),
               "speed_kt": float(speed_kt), "axis": axis, "track": list(tracked),
-              "measure": list(measured), "actuator_order": actuator_order,
+              "measure": list(measured), "with_fcs": bool(with_fcs),
+              "actuator_order": actuator_order,
               "actuator": {1: {"tau": float(actuator_tau)},
                            2: {"omega_n": float(actuator_omega_n),
                                "zeta": float(actuator_zeta)}}.get(actuator_order),
@@ -279,7 +423,9 @@ def linearize(aircraft: str, altitude_ft: float, speed_kt: float, *, axis: str =
     plant = actuated_plant(A, B, C[:pm], C[pm:], Dz, order=actuator_order,
                            **params, state_names=ax.states, input_names=inputs,
                            output_names=measured, tracked_names=tracked,
-                           name=f"JSBSim {aircraft} bare airframe, {axis}, {altitude_ft:g} ft, "
+                           name=f"JSBSim {aircraft} "
+                                f"{'with its FCS' if with_fcs else 'bare airframe'}, "
+                                f"{axis}, {altitude_ft:g} ft, "
                                 f"{speed_kt:g} kt TAS")
     if actuator_order:
         blocks = ("actuator", "actuator-rate")[:actuator_order]

@@ -22,10 +22,8 @@ from vfa.sim.jsbsim.fdm import (  # noqa: E402
     Trim,
     open_fdm,
     restore_trim,
-    set_state,
-    set_surfaces,
 )
-from vfa.sim.jsbsim.linearize import check_tables, linearize  # noqa: E402
+from vfa.sim.jsbsim.linearize import check_tables, linearize, set_point  # noqa: E402
 from vfa.sim.jsbsim.loop import run_jsbsim  # noqa: E402
 from vfa.sim.jsbsim.output import jsbsim_metrics  # noqa: E402
 from vfa.sim.jsbsim.scenario import Failure, load_jsbsim_scenario  # noqa: E402
@@ -39,21 +37,18 @@ H_STATE = {"velocities/u-fps": 0.5, "velocities/v-fps": 0.5, "velocities/w-fps":
 
 
 def _run_fd(fdm, lin, T):
-    """Our own central differences of JSBSim's *run*: perturb one state or surface at the
-    trim, integrate T seconds with JSBSim, difference the end states."""
-    tr, cols = lin.trim, []
-    for kind, name in [("x", s) for s in lin.states] + [("u", s) for s in lin.surfaces]:
+    """Our own central differences of JSBSim's *run*: perturb one state or input at the trim
+    (the product's :func:`set_point`, the point the linearization differentiates at),
+    integrate T seconds with JSBSim, difference the end states."""
+    fcs = lin.config["with_fcs"]
+    keys = lin.inputs if fcs else lin.surfaces
+    cols = []
+    for kind, name in [("x", s) for s in lin.states] + [("u", s) for s in keys]:
         h = H_STATE.get(name, 2e-3)
         ends = []
         for sign in (1.0, -1.0):
-            restore_trim(fdm, tr)
-            st = {s: tr.properties[s] for s in STATE_PROPERTIES}
-            if kind == "x":
-                st[name] += sign * h
-            set_state(fdm, st)
-            set_surfaces(fdm, {k: v + (sign * h if kind == "u" and k == name else 0.0)
-                               for k, v in tr.surfaces.items()})
-            fdm.exec.run_ic()
+            dx, du = ({name: sign * h}, {}) if kind == "x" else ({}, {name: sign * h})
+            set_point(fdm, lin.trim, dx, du, with_fcs=fcs)
             for _ in range(round(T / fdm.dt)):
                 fdm.exec.run()
             ends.append(np.array([fdm[s] for s in lin.states]))
@@ -63,16 +58,18 @@ def _run_fd(fdm, lin, T):
     return M[:, :n], M[:, n:]
 
 
-@pytest.mark.parametrize("axis", ["longitudinal", "lateral"])
-def test_f16_linear_model_matches_jsbsim_run_to_1_percent(axis):
+@pytest.mark.parametrize("axis, with_fcs", [("longitudinal", False), ("lateral", False),
+                                            ("longitudinal", True)])
+def test_f16_linear_model_matches_jsbsim_run_to_1_percent(axis, with_fcs):
     """expm of the linear model over 0.05 s equals the central differences of JSBSim's run
     (Richardson-extrapolated over 600 / 1200 Hz to remove JSBSim's O(dt) integration error),
-    column by column, to 1 %."""
+    column by column, to 1 %; bare airframe, and with the f16's own FCS in the loop (pilot
+    command as input)."""
     T = 0.05
     maps = []
     for rate in (600.0, 1200.0):
         fdm = open_fdm("f16", rate)
-        lin = linearize("f16", 10000.0, 400.0, axis=axis, fdm=fdm)
+        lin = linearize("f16", 10000.0, 400.0, axis=axis, fdm=fdm, with_fcs=with_fcs)
         maps.append(_run_fd(fdm, lin, T))
     Phi = 2 * maps[1][0] - maps[0][0]
     Gam = 2 * maps[1][1] - maps[0][1]
@@ -83,9 +80,26 @@ def test_f16_linear_model_matches_jsbsim_run_to_1_percent(axis):
     ours = np.hstack([(E[:n, :n] - np.eye(n)) * s, E[:n, n:] * scale_u]) / s[:, None]
     run = np.hstack([(Phi - np.eye(n)) * s, Gam * scale_u]) / s[:, None]
     rel = np.linalg.norm(run - ours, axis=0) / np.linalg.norm(ours, axis=0)
-    assert rel.max() < 0.01, dict(zip(lin.states + lin.surfaces, rel.round(4), strict=True))
-    # and the model is not trivially small: the elevator moves q by > 0.1 rad/s per rad
+    assert rel.max() < 0.01, dict(zip(lin.states + lin.inputs, rel.round(4), strict=True))
+    # and the model is not trivially small: the input moves q by > 1 rad/s^2 per unit
     assert np.abs(lin.B).max() > 1.0
+
+
+def test_with_fcs_keeps_the_f16_pitch_loop():
+    """With its FCS the f16's inputs are the pilot commands and its pitch loop (q and
+    normal-load feedback, 6.2 / 0.02 per unit of stick) is in A: the short period of the bare
+    airframe (-1.09 +- 0.40j) becomes two real, faster modes; the stick moves the elevator
+    by its FCS gain (~0.55 rad per unit), so B is that fraction of the bare one at A's
+    states."""
+    bare = linearize("f16", 10000.0, 400.0)
+    fcs = linearize("f16", 10000.0, 400.0, with_fcs=True)
+    assert fcs.inputs == ("fcs/elevator-cmd-norm",)
+    assert fcs.plant.input_names == ("fcs/elevator-cmd-norm",)
+    eig_b, eig_f = np.linalg.eigvals(bare.A), np.linalg.eigvals(fcs.A)
+    assert np.min(eig_b.real) > -1.2 and np.min(eig_f.real) < -5.0
+    ratio = fcs.B[:3, 0] / bare.B[:3, 0]            # u, w, q (theta has no B)
+    assert 0.3 < ratio[2] < 0.8 and np.allclose(ratio, ratio[2], rtol=1e-3)
+    assert DESIGNS["rd1"](fcs.plant).kind == "rd1"
 
 
 def test_linearize_cli_writes_plant_that_designs(tmp_path, capsys):
@@ -136,6 +150,10 @@ def test_lateral_mimo_and_actuated_designs():
     (["--aircraft", "f16", "--altitude-ft", "10000", "--speed-kt", "40"], "trimmable"),
     (["--aircraft", "f16", "--altitude-ft", "10000", "--speed-kt", "400", "--measure",
       "accelerations/Nz"], "depends directly"),
+    (["--aircraft", "f16", "--altitude-ft", "10000", "--speed-kt", "400", "--axis",
+      "lateral", "--with-fcs"], "derivative term"),
+    (["--aircraft", "f16", "--altitude-ft", "10000", "--speed-kt", "400", "--with-fcs",
+      "--actuator-order", "1"], "stated actuator"),
 ])
 def test_linearize_bad_inputs_exit_2_write_nothing(tmp_path, capsys, argv, words):
     out = tmp_path / "o"
