@@ -16,9 +16,13 @@ What is "true" here (the scenario's truth, :mod:`vfa.sim.plant`):
   the linear ``A_z`` row likewise; in front of it the true actuators (``[actuators]``
   constants instead of the nominal tau = 1 s / 1 rad/s, 0.7) and the true sensor lag;
 * linear plant: the PLANT.json with ``A + B Lambda* Theta*^T``, ``B Lambda*`` (4.44),
-  ``Dz Lambda*``, ``Cz + Dz Lambda* Theta*^T``. The baseline's procedure there (rd1 on the
-  PLANT.json) models no actuator, so neither does the clairvoyant's: it knows Lambda*,
-  Theta*, and a scenario's fast actuator (Fig. 4-5: 10 rad/s) stays unmodelled.
+  ``Dz Lambda*``, ``Cz + Dz Lambda* Theta*^T`` (:func:`uncertain_plant`). The baseline's
+  procedure there (rd1 on the PLANT.json) models no actuator, so neither does the
+  clairvoyant's: it knows Lambda*, Theta*, and a scenario's fast actuator (Fig. 4-5:
+  10 rad/s) stays unmodelled;
+* JSBSim plant (:func:`vfa.sim.jsbsim.loop.true_linearization`): the aircraft trimmed and
+  linearized with the failures' added mass in place, the surfaces' effectiveness losses as
+  a diagonal Lambda* (:func:`uncertain_plant`); flown from the nominal trim.
 
 The design is the baseline's (:func:`vfa.sim.controllers.design_for` ``"baseline"``: the
 design of the true relative degree, with the same table parameters and rules). Designs are
@@ -51,8 +55,8 @@ from .actuators import actuator_parameters
 from .scenario import Scenario, ScenarioError
 
 __all__ = ["CLAIRVOYANT", "true_plant_description", "true_plant_key", "true_lambda_theta",
-           "true_trim_point", "true_linear_plant", "true_sensor", "cached_design",
-           "clairvoyant_step", "STEP_FRACTION"]
+           "true_trim_point", "true_linear_plant", "uncertain_plant", "true_sensor",
+           "cached_design", "clairvoyant_step", "STEP_FRACTION"]
 
 #: The clairvoyant's RK4 step: at most this fraction of the closed loop's RK4 stability
 #: limit at t = 0 (``vfa sim --dt auto``), never above the scenario's ``dt``.
@@ -150,6 +154,22 @@ def true_linear_plant(P: Plant, sc: Scenario) -> Plant:
     lam, th = true_lambda_theta(sc, P.m, names[:n_p])
     theta = np.zeros((P.m, P.n))
     theta[:, :n_p] = th
+    return uncertain_plant(P, lam, theta)
+
+
+def uncertain_plant(P: Plant, lam: np.ndarray, theta: np.ndarray) -> Plant:
+    """``P`` seen through the input uncertainty (4.44) ``Lambda* (u + Theta*^T x)``:
+    ``A + B Lambda* Theta*^T``, ``B Lambda*``, ``Dz Lambda*``, ``Cz + Dz Lambda* Theta*^T``
+    (``lam``: m x m, ``theta``: m x n); a JSBSim surface's effectiveness loss is the diagonal
+    ``lam`` with ``theta = 0``.
+
+    Examples
+    --------
+    >>> from vfa.controller.plant import Plant
+    >>> P = Plant(A=-np.eye(1), B=np.ones((1, 1)), C=np.ones((1, 1)))
+    >>> float(uncertain_plant(P, 0.5 * np.eye(1), np.zeros((1, 1))).B[0, 0])
+    0.5
+    """
     out = {"A": P.A + P.B @ lam @ theta, "B": P.B @ lam, "Theta": None, "Lambda": None}
     if P.Dz is not None:
         out["Dz"] = P.Dz @ lam

@@ -24,6 +24,7 @@ import math
 from pathlib import Path
 
 from vfa.model.provenance import code_version, content_hash, write_json_atomic
+from vfa.sim.clairvoyant import CLAIRVOYANT
 
 from .fdm import open_fdm
 from .loop import run_jsbsim
@@ -32,7 +33,7 @@ from .scenario import Failure, JSBSimScenario, jsbsim_scenario_names, load_jsbsi
 
 __all__ = ["case_scenarios", "main", "CONTROLLERS"]
 
-CONTROLLERS = ("baseline", "rd1", "clairvoyant")
+CONTROLLERS = ("baseline", "rd1", CLAIRVOYANT)
 
 
 def case_scenarios(sc: JSBSimScenario) -> dict[str, JSBSimScenario]:
@@ -96,11 +97,9 @@ def main(argv: list[str] | None = None) -> int:
         base = load_jsbsim_scenario(name)
         for case, sc in case_scenarios(base).items():
             for kind in CONTROLLERS:
-                if kind == "clairvoyant" and case in ("nominal", "turbulence"):
+                if kind == CLAIRVOYANT and case in ("nominal", "turbulence"):
                     continue                      # the true plant is the design plant
-                run = run_jsbsim(sc, "baseline" if kind == "clairvoyant" else kind,
-                                 backend="compiled", build_dir=args.build_dir,
-                                 clairvoyant=kind == "clairvoyant")
+                run = run_jsbsim(sc, kind, backend="compiled", build_dir=args.build_dir)
                 m = jsbsim_metrics(run)
                 rows.append(_row(name, case, kind, m))
                 plot_jsbsim_run(run, out)

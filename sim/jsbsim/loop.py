@@ -47,6 +47,7 @@ from vfa.controller.designs import DESIGNS
 from vfa.controller.plant import Plant
 from vfa.controller.runtime import KINDS, Law, make_controller
 from vfa.model.fastcall import FastFunction
+from vfa.sim.clairvoyant import CLAIRVOYANT, uncertain_plant
 from vfa.sim.reference import CommandSignal
 
 from .fdm import FDM, JSBSimError, open_fdm, restore_trim
@@ -158,16 +159,16 @@ def true_linearization(sc: JSBSimScenario) -> Linearization:
     lam = np.ones(len(lin.surfaces))
     for f in sc.failures:
         lam[lin.surfaces.index(f.surface)] *= f.value
-    P = lin.plant
-    plant = Plant(**{**P.__dict__, "B": P.B * lam, "Dz": None if P.Dz is None else P.Dz * lam,
-                     "name": P.name + " (true plant of the failures)"})
+    P = uncertain_plant(lin.plant, np.diag(lam), np.zeros((lin.plant.m, lin.plant.n)))
+    plant = Plant(**{**P.__dict__, "name": P.name + " (true plant of the failures)"})
     return dataclasses.replace(lin, plant=plant, B=lin.B * lam, D=lin.D * lam)
 
 
 def build_jsbsim_law(sc: JSBSimScenario, kind: str, lin: Linearization,
                      design: Any | None = None, **opts: Any) -> Law:
     """Law ``kind`` designed on the scenario's plant (``design``: a record to use as is);
-    the baseline is the observer controller of the design of the plant's relative degree."""
+    the baseline (and the clairvoyant, on its true plant) is the observer controller of the
+    design of the plant's relative degree."""
     if kind not in KINDS:
         raise ValueError(f"unknown controller {kind!r}; choose one of {list(KINDS)}")
     r = KINDS[kind].relative_degree
@@ -183,7 +184,7 @@ def build_jsbsim_law(sc: JSBSimScenario, kind: str, lin: Linearization,
         options = {k: v for k, v in options.items() if not k.startswith("gamma_")}
         if own is not None and "gamma" not in opts:
             options["gamma"] = float(own)
-    if kind == "baseline":
+    if KINDS[kind].relative_degree is None:       # baseline, clairvoyant
         options["table_design"] = dname
     law = make_controller(kind, design, **options)
     if law.sample is not None or law.exponential:
@@ -220,22 +221,21 @@ def _turbulence(fdm: FDM, sc: JSBSimScenario) -> None:
 
 def run_jsbsim(sc: JSBSimScenario, kind: str, *, backend: str = "python",
                design: Any | None = None, build_dir: str | Path = "build/codegen",
-               clairvoyant: bool = False, **opts: Any) -> JSBSimRun:
+               **opts: Any) -> JSBSimRun:
     """Fly ``sc`` with law ``kind`` on ``backend`` (module docstring). Every run opens its
     own JSBSim model (a model that has flown and is re-trimmed starts its trim from other FCS
     states and lands on a slightly different trim: runs would not be bit-reproducible).
-    ``clairvoyant``: the baseline designed on the *true* plant (:func:`true_linearization`),
-    flown from the same nominal trim."""
+    ``kind = "clairvoyant"`` (:mod:`vfa.sim.clairvoyant`): the baseline's design procedure on
+    the *true* plant (:func:`true_linearization`), flown from the same nominal trim."""
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
-    if clairvoyant and (kind != "baseline" or design is not None):
-        raise ValueError("the clairvoyant is the baseline designed on the true plant "
-                         "(kind 'baseline', no --design)")
+    if kind == CLAIRVOYANT and design is not None:
+        raise ValueError("the clairvoyant designs on the run's true plant; it takes no "
+                         "--design")
     fdm = open_fdm(sc.aircraft, sc.rate_hz)
     lin = scenario_linearization(sc, fdm)
-    if clairvoyant:
-        true = true_linearization(sc)
-        law = build_jsbsim_law(sc, kind, true, None, **opts)
+    if kind == CLAIRVOYANT:
+        law = build_jsbsim_law(sc, kind, true_linearization(sc), None, **opts)
     else:
         law = build_jsbsim_law(sc, kind, lin, design, **opts)
     surfaces = [fdm.surface(s) for s in lin.surfaces]
@@ -351,7 +351,7 @@ def run_jsbsim(sc: JSBSimScenario, kind: str, *, backend: str = "python",
              "surfaces": list(lin.surfaces), "env": env_names}
     if backend == "compiled":
         names["library"] = stepper.library
-    return JSBSimRun(scenario=sc, controller="clairvoyant" if clairvoyant else law.name,
+    return JSBSimRun(scenario=sc, controller=law.name,
                      backend=backend, t=arr[0], y=arr[1],
                      z=arr[2], z_cmd=arr[3], z_cmd_raw=arr[4], u=arr[5], surface=arr[6],
                      params=arr[7].reshape(len(rows), -1), env=arr[8].reshape(len(rows), -1),

@@ -238,7 +238,10 @@ def test_shipped_scenarios_parse_and_bad_keys_are_refused():
             parse_jsbsim_scenario({**base, **bad})
 
 
-def test_clairvoyant_plant_is_the_failed_one():
+def test_clairvoyant_plant_is_the_failed_one(tmp_path):
+    """The shared ``clairvoyant`` kind on a JSBSim scenario: the baseline's design procedure
+    on the true plant (the elevator's column halved), flown from the nominal trim."""
+    from vfa.sim.clairvoyant import CLAIRVOYANT
     from vfa.sim.jsbsim.loop import true_linearization
 
     sc = load_jsbsim_scenario("jsbsim-f16-pitch").replace(
@@ -249,6 +252,16 @@ def test_clairvoyant_plant_is_the_failed_one():
     assert np.allclose(true.plant.A, nominal.plant.A, rtol=1e-6, atol=1e-9)
     with pytest.raises(ValueError, match="t = 0"):
         true_linearization(sc.replace(failures=(Failure("stuck", "elevator", 1.0, 5.0),)))
+    short = sc.replace(t_final=1.0)
+    clair = run_jsbsim(short, CLAIRVOYANT)
+    assert clair.controller == CLAIRVOYANT and not clair.diverged
+    by_hand = run_jsbsim(short, "baseline", design=DESIGNS["rd1"](
+        true.plant, **dict(dict(sc.design)["rd1"])))
+    assert np.array_equal(clair.u, by_hand.u)           # the same law and design
+    nominal_design = run_jsbsim(short, "baseline")
+    assert np.max(np.abs(clair.u - nominal_design.u)) > 1e-6
+    with pytest.raises(ValueError, match="no --design"):
+        run_jsbsim(short, CLAIRVOYANT, design=DESIGNS["rd1"](true.plant))
 
 
 def test_jsbsim_doctests():
