@@ -3,6 +3,7 @@ both backends, failures, bad inputs."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -143,6 +144,16 @@ def test_lateral_mimo_and_actuated_designs():
     # refuses, naming the eps it tried (it never returns an unverified eps)
     with pytest.raises(DesignError, match="no certificate could be built and verified"):
         DESIGNS["rd3"](lin2.plant)
+    # ... a matter of the state units (fps next to rad; lambda_max of the Lyapunov matrix at
+    # round-off), not of the theory: the same plant in reference units (u, w 10 fps; q
+    # 0.1 rad/s; theta, w_theta 0.05 rad; actuator 0.1 rad, its rate 3 rad/s; a similarity
+    # transform, the same input-output map) certifies with the default parameters
+    P, ref = lin2.plant, np.array([10.0, 10.0, 0.1, 0.05, 0.1, 3.0, 0.05])
+    Ti = np.diag(1.0 / ref)
+    scaled = dataclasses.replace(P, A=Ti @ P.A @ np.diag(ref), B=Ti @ P.B, C=P.C @ np.diag(ref),
+                                 Cz=P.Cz @ np.diag(ref), Bz=Ti @ P.Bz, B1=Ti @ P.B1)
+    d3 = DESIGNS["rd3"](scaled)
+    assert d3.r == 3 and d3.spr.certified and d3.eps == pytest.approx(0.1, rel=1e-3)
 
 
 @pytest.mark.parametrize("argv, words", [
