@@ -2,10 +2,10 @@
 
 ``vfa jsbsim linearize --aircraft f16 --altitude-ft 10000 --speed-kt 400 [--axis
 longitudinal|lateral|full] [--track NAME ...] [--measure NAME ...] [--actuator-order 0|1|2
---actuator-tau S --actuator-omega-n W --actuator-zeta Z] [--with-fcs] --out DIR`` writes
-``DIR/PLANT.json`` (:mod:`.linearize`); every failure (unknown aircraft or property, trim
-failure, a condition outside the tables, an FCS with a hidden state under ``--with-fcs``) is
-a one-line error, exit 2, and nothing is written.
+--actuator-tau S --actuator-omega-n W --actuator-zeta Z] [--with-fcs] [--reference-units]
+--out DIR`` writes ``DIR/PLANT.json`` (:mod:`.linearize`); every failure (unknown aircraft
+or property, trim failure, a condition outside the tables, an FCS with a hidden state under
+``--with-fcs``) is a one-line error, exit 2, and nothing is written.
 
 Examples
 --------
@@ -56,6 +56,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--with-fcs", action="store_true",
                    help="keep the aircraft's own FCS in the plant: the inputs are the pilot "
                         "commands (fcs/elevator-cmd-norm, ...)")
+    p.add_argument("--reference-units", action="store_true",
+                   help="states of PLANT.json divided by reference magnitudes (u 10 fps, q "
+                        "0.1 rad/s, theta 0.05 rad, ...; names <property>/<reference>)")
     p.add_argument("--out", required=True, help="output directory (writes PLANT.json)")
     p.set_defaults(func=run_linearize)
 
@@ -66,7 +69,7 @@ def run_linearize(args: argparse.Namespace) -> int:
                     track=tuple(args.track or ()), measure=tuple(args.measure or ()),
                     actuator_order=args.actuator_order, actuator_tau=args.actuator_tau,
                     actuator_omega_n=args.actuator_omega_n, actuator_zeta=args.actuator_zeta,
-                    with_fcs=args.with_fcs)
+                    with_fcs=args.with_fcs, reference_units=args.reference_units)
     path = write_plant(lin, args.out)
     t = lin.trim.properties
     eig = np.linalg.eigvals(lin.A)

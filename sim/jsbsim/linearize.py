@@ -48,7 +48,7 @@ from .fdm import (
 
 __all__ = ["AXES", "Axis", "Linearization", "linearize", "derivatives", "set_point",
            "write_plant", "table_ranges", "check_tables", "fcs_path", "check_fcs_static",
-           "DERIVATIVE_OF", "PILOT_COMMANDS"]
+           "reference_scale", "DERIVATIVE_OF", "PILOT_COMMANDS", "STATE_REFERENCE"]
 
 #: JSBSim's derivative property of every flight state.
 DERIVATIVE_OF = {
@@ -70,6 +70,15 @@ DEFAULT_STEP = 1e-3
 #: The pilot command of every surface (the inputs with ``--with-fcs``, normalised -1..1).
 PILOT_COMMANDS = {"elevator": "fcs/elevator-cmd-norm", "aileron": "fcs/aileron-cmd-norm",
                   "rudder": "fcs/rudder-cmd-norm"}
+#: Reference magnitudes of the states (``reference_units``): body velocities fps, rates
+#: rad/s, angles rad; a stated actuator's deflection 0.1 rad and its rate 3 rad/s; the
+#: integral error of a tracked output that is no state: :data:`TRACKED_REFERENCE` (else 1).
+STATE_REFERENCE = {"velocities/u-fps": 10.0, "velocities/v-fps": 10.0,
+                   "velocities/w-fps": 10.0, "velocities/p-rad_sec": 0.1,
+                   "velocities/q-rad_sec": 0.1, "velocities/r-rad_sec": 0.1,
+                   "attitude/phi-rad": 0.05, "attitude/theta-rad": 0.05, "actuator": 0.1,
+                   "actuator-rate": 3.0}
+TRACKED_REFERENCE = {"aero/beta-rad": 0.01, "accelerations/Nz": 0.1}
 #: Evaluations of the FCS fixed point (:func:`set_point`) before giving up.
 FIXED_POINT_ITERATIONS = 50
 #: FCS components with a state of their own (JSBSim keeps it internally).
@@ -343,11 +352,49 @@ def check_fcs_static(fdm: FDM, surfaces: tuple[str, ...]) -> None:
                                   "= 0); its integrator is not modelled")
 
 
+def reference_scale(state_names: tuple[str, ...]) -> np.ndarray:
+    """The reference magnitude of every plant state (:data:`STATE_REFERENCE`; names as
+    :func:`linearize` gives them: ``vfa/<surface>-actuator[-rate]``, ``w_<z>``).
+
+    Examples
+    --------
+    >>> reference_scale(("velocities/u-fps", "vfa/elevator-actuator-rate",
+    ...                  "w_attitude/theta-rad", "w_accelerations/Nz")).tolist()
+    [10.0, 3.0, 0.05, 0.1]
+    """
+    out = []
+    for name in state_names:
+        if name.startswith("vfa/"):
+            out.append(STATE_REFERENCE["actuator-rate" if name.endswith("-rate") else
+                                       "actuator"])
+        elif name.startswith("w_"):
+            z = name[2:]
+            out.append(STATE_REFERENCE.get(z, TRACKED_REFERENCE.get(z, 1.0)))
+        else:
+            out.append(STATE_REFERENCE[name])
+    return np.array(out, dtype=float)
+
+
+def _in_reference_units(P: Plant) -> Plant:
+    """``P`` with every state divided by its reference magnitude (a diagonal similarity:
+    the same input-output map); names ``<name>/<reference>``."""
+    ref = reference_scale(P.state_names)
+    T, Ti = np.diag(ref), np.diag(1.0 / ref)
+    kw = {"A": Ti @ P.A @ T, "B": Ti @ P.B, "C": P.C @ T,
+          "state_names": tuple(f"{n}/{r:g}" for n, r in zip(P.state_names, ref, strict=True))}
+    for key, left in (("Cz", False), ("Bz", True), ("B1", True)):
+        M = getattr(P, key)
+        if M is not None:
+            kw[key] = Ti @ M if left else M @ T
+    return Plant(**{**P.__dict__, **kw})
+
+
 def linearize(aircraft: str, altitude_ft: float, speed_kt: float, *, axis: str = "longitudinal",
               track: tuple[str, ...] | None = None, measure: tuple[str, ...] | None = None,
               actuator_order: int = 0, actuator_tau: float = 0.05,
               actuator_omega_n: float = 30.0, actuator_zeta: float = 0.7,
-              with_fcs: bool = False, fdm: FDM | None = None) -> Linearization:
+              with_fcs: bool = False, reference_units: bool = False,
+              fdm: FDM | None = None) -> Linearization:
     """Trim ``aircraft`` at ``altitude_ft`` / ``speed_kt`` (true airspeed) with JSBSim's own
     trim, linearize the bare airframe of ``axis`` (module docstring) and build the augmented
     plant with the integral errors of ``track`` (default: the axis' tracked outputs);
@@ -356,6 +403,10 @@ def linearize(aircraft: str, altitude_ft: float, speed_kt: float, *, axis: str =
     ``actuator_zeta`` (relative degree 3, (6.45)). ``with_fcs``: the aircraft's FCS stays
     in the plant, the inputs are the pilot commands (:data:`PILOT_COMMANDS`), every FCS
     component on the surfaces' path must be static at the trim (:func:`check_fcs_static`).
+    ``reference_units``: the plant record's states divided by :func:`reference_scale`
+    (names ``<property>/<reference>``; the same input-output map, better conditioned: the
+    default rd3 design certifies on the f16's order-2 plant only so). ``A``, ``B``, ``C``,
+    ``D`` of the result stay in JSBSim's units.
     ``fdm``: an open model of the aircraft.
 
     Raises
@@ -413,6 +464,7 @@ def linearize(aircraft: str, altitude_ft: float, speed_kt: float, *, axis: str =
     config = {"aircraft": aircraft, "altitude_ft": float(altitude_ft),
               "speed_kt": float(speed_kt), "axis": axis, "track": list(tracked),
               "measure": list(measured), "with_fcs": bool(with_fcs),
+              "reference_units": bool(reference_units),
               "actuator_order": actuator_order,
               "actuator": {1: {"tau": float(actuator_tau)},
                            2: {"omega_n": float(actuator_omega_n),
@@ -432,6 +484,8 @@ def linearize(aircraft: str, altitude_ft: float, speed_kt: float, *, axis: str =
         names = ax.states + tuple(f"vfa/{s}-{b}" for b in blocks for s in surfaces) + \
             tuple(f"w_{z}" for z in tracked)
         plant = Plant(**{**plant.__dict__, "state_names": names})
+    if reference_units:
+        plant = _in_reference_units(plant)
     return Linearization(plant=plant, trim=trim, axis=axis, A=A, B=B, C=C, D=D,
                          states=ax.states, inputs=inputs, measured=measured, tracked=tracked,
                          surfaces=surfaces, config=config)

@@ -3,7 +3,6 @@ both backends, failures, bad inputs."""
 
 from __future__ import annotations
 
-import dataclasses
 import json
 
 import numpy as np
@@ -145,15 +144,32 @@ def test_lateral_mimo_and_actuated_designs():
     with pytest.raises(DesignError, match="no certificate could be built and verified"):
         DESIGNS["rd3"](lin2.plant)
     # ... a matter of the state units (fps next to rad; lambda_max of the Lyapunov matrix at
-    # round-off), not of the theory: the same plant in reference units (u, w 10 fps; q
-    # 0.1 rad/s; theta, w_theta 0.05 rad; actuator 0.1 rad, its rate 3 rad/s; a similarity
-    # transform, the same input-output map) certifies with the default parameters
-    P, ref = lin2.plant, np.array([10.0, 10.0, 0.1, 0.05, 0.1, 3.0, 0.05])
-    Ti = np.diag(1.0 / ref)
-    scaled = dataclasses.replace(P, A=Ti @ P.A @ np.diag(ref), B=Ti @ P.B, C=P.C @ np.diag(ref),
-                                 Cz=P.Cz @ np.diag(ref), Bz=Ti @ P.Bz, B1=Ti @ P.B1)
-    d3 = DESIGNS["rd3"](scaled)
+    # round-off), not of the theory: the same plant in reference units (a diagonal
+    # similarity, the same input-output map) certifies with the default parameters
+    ref = linearize("f16", 10000.0, 400.0, actuator_order=2, actuator_omega_n=30.0,
+                    reference_units=True)
+    P, Q = lin2.plant, ref.plant
+    assert Q.state_names[0] == "velocities/u-fps/10"
+    s = 2.0j
+    def tf(M):
+        return M.C @ np.linalg.solve(s * np.eye(M.n) - M.A, M.B)
+    assert np.allclose(tf(P), tf(Q), rtol=1e-10, atol=0.0)
+    d3 = DESIGNS["rd3"](Q)
     assert d3.r == 3 and d3.spr.certified and d3.eps == pytest.approx(0.1, rel=1e-3)
+
+
+def test_rd3_designs_on_a_jsbsim_plant_file(tmp_path, capsys):
+    out = tmp_path / "f16"
+    rc = main(["jsbsim", "linearize", "--aircraft", "f16", "--altitude-ft", "10000",
+               "--speed-kt", "400", "--actuator-order", "2", "--reference-units", "--out",
+               str(out)])
+    assert rc == 0
+    rc = main(["design", "rd3", "--plant", str(out / "PLANT.json"), "--out",
+               str(tmp_path / "D3.json"), "--quiet"])
+    assert rc == 0, capsys.readouterr().err
+    doc = json.loads((tmp_path / "D3.json").read_text())
+    assert doc["kind"] == "rd3" and doc["r"] == 3 and doc["spr"]["certified"]
+    assert doc["plant"]["input_names"] == ["fcs/elevator-pos-rad"]
 
 
 @pytest.mark.parametrize("argv, words", [
@@ -278,9 +294,9 @@ def test_clairvoyant_plant_is_the_failed_one(tmp_path):
 def test_jsbsim_doctests():
     import doctest
 
-    from vfa.sim.jsbsim import cli, scenario
+    from vfa.sim.jsbsim import campaign, cli, linearize, scenario
 
-    for mod in (scenario, cli):
+    for mod in (scenario, cli, linearize, campaign):
         assert doctest.testmod(mod, optionflags=doctest.ELLIPSIS).failed == 0
 
 
