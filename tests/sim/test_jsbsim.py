@@ -340,3 +340,21 @@ def test_vfa_sim_refuses_options_that_do_not_apply(tmp_path, capsys):
     rc = main(["sim", "jsbsim-f16-pitch", "--controller", "rd3", "--t-final", "1",
                "--out", str(tmp_path / "o")])
     assert rc == 2 and not (tmp_path / "o").exists()
+
+
+def test_make_bench_has_the_jsbsim_rows():
+    """``make bench`` (``vfa.sim.bench``) prints JSBSim alone as the reference, then the
+    closed loop on both backends with its ratio to it (same run); speeds are not judged here
+    (they depend on the machine's load)."""
+    from vfa.sim.bench import BENCH_MODULES
+    from vfa.sim.jsbsim.bench import run
+
+    assert "vfa.sim.jsbsim.bench" in BENCH_MODULES
+    rows = run(t_final=1.0)
+    names = [r[0] for r in rows]
+    assert names[0].startswith("jsbsim f16 alone") and all(r[1] > 0 for r in rows)
+    for backend in ("compiled", "python"):
+        x = next(r[1] for r in rows if r[0].startswith("jsbsim-f16-pitch rd1 closed loop, "
+                                                          + backend))
+        ratio = next(r[1] for r in rows if r[0] == f"  ratio to JSBSim alone ({backend})")
+        assert ratio == pytest.approx(x / rows[0][1])
