@@ -358,3 +358,21 @@ def test_make_bench_has_the_jsbsim_rows():
                                                           + backend))
         ratio = next(r[1] for r in rows if r[0] == f"  ratio to JSBSim alone ({backend})")
         assert ratio == pytest.approx(x / rows[0][1])
+
+
+def test_cg_shift_moves_jsbsims_cg_by_the_stated_amount():
+    """The CG-shift / added-mass failure goes through JSBSim's own mass and balance: the
+    trim of the true plant has the weight plus the mass and the CG moved by the shift."""
+    from vfa.sim.jsbsim.loop import true_linearization
+
+    sc = load_jsbsim_scenario("jsbsim-f16-pitch")
+    nom = linearize("f16", 10000.0, 400.0).trim
+    true = true_linearization(sc.replace(mass_lb=1000.0, mass_shift_in=5.5, mass_start=0.0))
+    nominal, shifted = nom.properties, true.trim.properties
+    assert shifted["inertia/weight-lbs"] == pytest.approx(nominal["inertia/weight-lbs"] + 1000.0)
+    assert shifted["inertia/cg-x-in"] - nominal["inertia/cg-x-in"] == pytest.approx(5.5,
+                                                                                    rel=1e-9)
+    assert shifted["inertia/cg-y-in"] == pytest.approx(nominal["inertia/cg-y-in"], abs=1e-9)
+    # the heavier, aft-CG aircraft trims at another alpha and elevator
+    assert abs(shifted["aero/alpha-rad"] - nominal["aero/alpha-rad"]) > 1e-5
+    assert abs(true.trim.surfaces["elevator"] - nom.surfaces["elevator"]) > 1e-5
