@@ -22,10 +22,8 @@ from vfa.sim.jsbsim.fdm import (  # noqa: E402
     Trim,
     open_fdm,
     restore_trim,
-    set_state,
-    set_surfaces,
 )
-from vfa.sim.jsbsim.linearize import check_tables, linearize  # noqa: E402
+from vfa.sim.jsbsim.linearize import check_tables, linearize, set_point  # noqa: E402
 from vfa.sim.jsbsim.loop import run_jsbsim  # noqa: E402
 from vfa.sim.jsbsim.output import jsbsim_metrics  # noqa: E402
 from vfa.sim.jsbsim.scenario import Failure, load_jsbsim_scenario  # noqa: E402
@@ -39,21 +37,18 @@ H_STATE = {"velocities/u-fps": 0.5, "velocities/v-fps": 0.5, "velocities/w-fps":
 
 
 def _run_fd(fdm, lin, T):
-    """Our own central differences of JSBSim's *run*: perturb one state or surface at the
-    trim, integrate T seconds with JSBSim, difference the end states."""
-    tr, cols = lin.trim, []
-    for kind, name in [("x", s) for s in lin.states] + [("u", s) for s in lin.surfaces]:
+    """Our own central differences of JSBSim's *run*: perturb one state or input at the trim
+    (the product's :func:`set_point`, the point the linearization differentiates at),
+    integrate T seconds with JSBSim, difference the end states."""
+    fcs = lin.config["with_fcs"]
+    keys = lin.inputs if fcs else lin.surfaces
+    cols = []
+    for kind, name in [("x", s) for s in lin.states] + [("u", s) for s in keys]:
         h = H_STATE.get(name, 2e-3)
         ends = []
         for sign in (1.0, -1.0):
-            restore_trim(fdm, tr)
-            st = {s: tr.properties[s] for s in STATE_PROPERTIES}
-            if kind == "x":
-                st[name] += sign * h
-            set_state(fdm, st)
-            set_surfaces(fdm, {k: v + (sign * h if kind == "u" and k == name else 0.0)
-                               for k, v in tr.surfaces.items()})
-            fdm.exec.run_ic()
+            dx, du = ({name: sign * h}, {}) if kind == "x" else ({}, {name: sign * h})
+            set_point(fdm, lin.trim, dx, du, with_fcs=fcs)
             for _ in range(round(T / fdm.dt)):
                 fdm.exec.run()
             ends.append(np.array([fdm[s] for s in lin.states]))
@@ -63,16 +58,18 @@ def _run_fd(fdm, lin, T):
     return M[:, :n], M[:, n:]
 
 
-@pytest.mark.parametrize("axis", ["longitudinal", "lateral"])
-def test_f16_linear_model_matches_jsbsim_run_to_1_percent(axis):
+@pytest.mark.parametrize("axis, with_fcs", [("longitudinal", False), ("lateral", False),
+                                            ("longitudinal", True)])
+def test_f16_linear_model_matches_jsbsim_run_to_1_percent(axis, with_fcs):
     """expm of the linear model over 0.05 s equals the central differences of JSBSim's run
     (Richardson-extrapolated over 600 / 1200 Hz to remove JSBSim's O(dt) integration error),
-    column by column, to 1 %."""
+    column by column, to 1 %; bare airframe, and with the f16's own FCS in the loop (pilot
+    command as input)."""
     T = 0.05
     maps = []
     for rate in (600.0, 1200.0):
         fdm = open_fdm("f16", rate)
-        lin = linearize("f16", 10000.0, 400.0, axis=axis, fdm=fdm)
+        lin = linearize("f16", 10000.0, 400.0, axis=axis, fdm=fdm, with_fcs=with_fcs)
         maps.append(_run_fd(fdm, lin, T))
     Phi = 2 * maps[1][0] - maps[0][0]
     Gam = 2 * maps[1][1] - maps[0][1]
@@ -83,9 +80,26 @@ def test_f16_linear_model_matches_jsbsim_run_to_1_percent(axis):
     ours = np.hstack([(E[:n, :n] - np.eye(n)) * s, E[:n, n:] * scale_u]) / s[:, None]
     run = np.hstack([(Phi - np.eye(n)) * s, Gam * scale_u]) / s[:, None]
     rel = np.linalg.norm(run - ours, axis=0) / np.linalg.norm(ours, axis=0)
-    assert rel.max() < 0.01, dict(zip(lin.states + lin.surfaces, rel.round(4), strict=True))
-    # and the model is not trivially small: the elevator moves q by > 0.1 rad/s per rad
+    assert rel.max() < 0.01, dict(zip(lin.states + lin.inputs, rel.round(4), strict=True))
+    # and the model is not trivially small: the input moves q by > 1 rad/s^2 per unit
     assert np.abs(lin.B).max() > 1.0
+
+
+def test_with_fcs_keeps_the_f16_pitch_loop():
+    """With its FCS the f16's inputs are the pilot commands and its pitch loop (q and
+    normal-load feedback, 6.2 / 0.02 per unit of stick) is in A: the short period of the bare
+    airframe (-1.09 +- 0.40j) becomes two real, faster modes; the stick moves the elevator
+    by its FCS gain (~0.55 rad per unit), so B is that fraction of the bare one at A's
+    states."""
+    bare = linearize("f16", 10000.0, 400.0)
+    fcs = linearize("f16", 10000.0, 400.0, with_fcs=True)
+    assert fcs.inputs == ("fcs/elevator-cmd-norm",)
+    assert fcs.plant.input_names == ("fcs/elevator-cmd-norm",)
+    eig_b, eig_f = np.linalg.eigvals(bare.A), np.linalg.eigvals(fcs.A)
+    assert np.min(eig_b.real) > -1.2 and np.min(eig_f.real) < -5.0
+    ratio = fcs.B[:3, 0] / bare.B[:3, 0]            # u, w, q (theta has no B)
+    assert 0.3 < ratio[2] < 0.8 and np.allclose(ratio, ratio[2], rtol=1e-3)
+    assert DESIGNS["rd1"](fcs.plant).kind == "rd1"
 
 
 def test_linearize_cli_writes_plant_that_designs(tmp_path, capsys):
@@ -129,6 +143,33 @@ def test_lateral_mimo_and_actuated_designs():
     # refuses, naming the eps it tried (it never returns an unverified eps)
     with pytest.raises(DesignError, match="no certificate could be built and verified"):
         DESIGNS["rd3"](lin2.plant)
+    # ... a matter of the state units (fps next to rad; lambda_max of the Lyapunov matrix at
+    # round-off), not of the theory: the same plant in reference units (a diagonal
+    # similarity, the same input-output map) certifies with the default parameters
+    ref = linearize("f16", 10000.0, 400.0, actuator_order=2, actuator_omega_n=30.0,
+                    reference_units=True)
+    P, Q = lin2.plant, ref.plant
+    assert Q.state_names[0] == "velocities/u-fps/10"
+    s = 2.0j
+    def tf(M):
+        return M.C @ np.linalg.solve(s * np.eye(M.n) - M.A, M.B)
+    assert np.allclose(tf(P), tf(Q), rtol=1e-10, atol=0.0)
+    d3 = DESIGNS["rd3"](Q)
+    assert d3.r == 3 and d3.spr.certified and d3.eps == pytest.approx(0.1, rel=1e-3)
+
+
+def test_rd3_designs_on_a_jsbsim_plant_file(tmp_path, capsys):
+    out = tmp_path / "f16"
+    rc = main(["jsbsim", "linearize", "--aircraft", "f16", "--altitude-ft", "10000",
+               "--speed-kt", "400", "--actuator-order", "2", "--reference-units", "--out",
+               str(out)])
+    assert rc == 0
+    rc = main(["design", "rd3", "--plant", str(out / "PLANT.json"), "--out",
+               str(tmp_path / "D3.json"), "--quiet"])
+    assert rc == 0, capsys.readouterr().err
+    doc = json.loads((tmp_path / "D3.json").read_text())
+    assert doc["kind"] == "rd3" and doc["r"] == 3 and doc["spr"]["certified"]
+    assert doc["plant"]["input_names"] == ["fcs/elevator-pos-rad"]
 
 
 @pytest.mark.parametrize("argv, words", [
@@ -136,6 +177,10 @@ def test_lateral_mimo_and_actuated_designs():
     (["--aircraft", "f16", "--altitude-ft", "10000", "--speed-kt", "40"], "trimmable"),
     (["--aircraft", "f16", "--altitude-ft", "10000", "--speed-kt", "400", "--measure",
       "accelerations/Nz"], "depends directly"),
+    (["--aircraft", "f16", "--altitude-ft", "10000", "--speed-kt", "400", "--axis",
+      "lateral", "--with-fcs"], "derivative term"),
+    (["--aircraft", "f16", "--altitude-ft", "10000", "--speed-kt", "400", "--with-fcs",
+      "--actuator-order", "1"], "stated actuator"),
 ])
 def test_linearize_bad_inputs_exit_2_write_nothing(tmp_path, capsys, argv, words):
     out = tmp_path / "o"
@@ -220,7 +265,10 @@ def test_shipped_scenarios_parse_and_bad_keys_are_refused():
             parse_jsbsim_scenario({**base, **bad})
 
 
-def test_clairvoyant_plant_is_the_failed_one():
+def test_clairvoyant_plant_is_the_failed_one(tmp_path):
+    """The shared ``clairvoyant`` kind on a JSBSim scenario: the baseline's design procedure
+    on the true plant (the elevator's column halved), flown from the nominal trim."""
+    from vfa.sim.clairvoyant import CLAIRVOYANT
     from vfa.sim.jsbsim.loop import true_linearization
 
     sc = load_jsbsim_scenario("jsbsim-f16-pitch").replace(
@@ -231,14 +279,24 @@ def test_clairvoyant_plant_is_the_failed_one():
     assert np.allclose(true.plant.A, nominal.plant.A, rtol=1e-6, atol=1e-9)
     with pytest.raises(ValueError, match="t = 0"):
         true_linearization(sc.replace(failures=(Failure("stuck", "elevator", 1.0, 5.0),)))
+    short = sc.replace(t_final=1.0)
+    clair = run_jsbsim(short, CLAIRVOYANT)
+    assert clair.controller == CLAIRVOYANT and not clair.diverged
+    by_hand = run_jsbsim(short, "baseline", design=DESIGNS["rd1"](
+        true.plant, **dict(dict(sc.design)["rd1"])))
+    assert np.array_equal(clair.u, by_hand.u)           # the same law and design
+    nominal_design = run_jsbsim(short, "baseline")
+    assert np.max(np.abs(clair.u - nominal_design.u)) > 1e-6
+    with pytest.raises(ValueError, match="no --design"):
+        run_jsbsim(short, CLAIRVOYANT, design=DESIGNS["rd1"](true.plant))
 
 
 def test_jsbsim_doctests():
     import doctest
 
-    from vfa.sim.jsbsim import cli, scenario
+    from vfa.sim.jsbsim import campaign, cli, linearize, scenario
 
-    for mod in (scenario, cli):
+    for mod in (scenario, cli, linearize, campaign):
         assert doctest.testmod(mod, optionflags=doctest.ELLIPSIS).failed == 0
 
 
@@ -282,3 +340,39 @@ def test_vfa_sim_refuses_options_that_do_not_apply(tmp_path, capsys):
     rc = main(["sim", "jsbsim-f16-pitch", "--controller", "rd3", "--t-final", "1",
                "--out", str(tmp_path / "o")])
     assert rc == 2 and not (tmp_path / "o").exists()
+
+
+def test_make_bench_has_the_jsbsim_rows():
+    """``make bench`` (``vfa.sim.bench``) prints JSBSim alone as the reference, then the
+    closed loop on both backends with its ratio to it (same run); speeds are not judged here
+    (they depend on the machine's load)."""
+    from vfa.sim.bench import BENCH_MODULES
+    from vfa.sim.jsbsim.bench import run
+
+    assert "vfa.sim.jsbsim.bench" in BENCH_MODULES
+    rows = run(t_final=1.0)
+    names = [r[0] for r in rows]
+    assert names[0].startswith("jsbsim f16 alone") and all(r[1] > 0 for r in rows)
+    for backend in ("compiled", "python"):
+        x = next(r[1] for r in rows if r[0].startswith("jsbsim-f16-pitch rd1 closed loop, "
+                                                          + backend))
+        ratio = next(r[1] for r in rows if r[0] == f"  ratio to JSBSim alone ({backend})")
+        assert ratio == pytest.approx(x / rows[0][1])
+
+
+def test_cg_shift_moves_jsbsims_cg_by_the_stated_amount():
+    """The CG-shift / added-mass failure goes through JSBSim's own mass and balance: the
+    trim of the true plant has the weight plus the mass and the CG moved by the shift."""
+    from vfa.sim.jsbsim.loop import true_linearization
+
+    sc = load_jsbsim_scenario("jsbsim-f16-pitch")
+    nom = linearize("f16", 10000.0, 400.0).trim
+    true = true_linearization(sc.replace(mass_lb=1000.0, mass_shift_in=5.5, mass_start=0.0))
+    nominal, shifted = nom.properties, true.trim.properties
+    assert shifted["inertia/weight-lbs"] == pytest.approx(nominal["inertia/weight-lbs"] + 1000.0)
+    assert shifted["inertia/cg-x-in"] - nominal["inertia/cg-x-in"] == pytest.approx(5.5,
+                                                                                    rel=1e-9)
+    assert shifted["inertia/cg-y-in"] == pytest.approx(nominal["inertia/cg-y-in"], abs=1e-9)
+    # the heavier, aft-CG aircraft trims at another alpha and elevator
+    assert abs(shifted["aero/alpha-rad"] - nominal["aero/alpha-rad"]) > 1e-5
+    assert abs(true.trim.surfaces["elevator"] - nom.surfaces["elevator"]) > 1e-5
