@@ -84,8 +84,8 @@ class BuiltLibrary:
         return self.directory / "src"
 
     @property
-    def controller_prefix(self) -> str:
-        """C prefix of the controller unit."""
+    def controller_prefix(self) -> str | None:
+        """C prefix of the controller unit (None: a closed loop with run-time gains)."""
         return self.manifest["controller_prefix"]
 
     @property
@@ -99,11 +99,21 @@ class BuiltLibrary:
         return self.manifest["key"]
 
 
+def _runtime_gains(law: Law, loop: LoopFunctions | None) -> bool:
+    """A closed-loop library of a law with run-time gains: built per law structure, with no
+    controller unit (whose C API has no gains input; a controller-only library of such a
+    law compiles its ``rhs``, the gains as constants)."""
+    return loop is not None and law.rhs_of_gains is not None
+
+
 def build_inputs(law: Law, loop: LoopFunctions | None) -> dict:
-    """Everything that determines the generated C of one library (hashed for the cache)."""
-    inputs = {"kind": law.kind, "law": law.digest, "xc0": law.xc0.tolist(),
-              "names": [law.y_names, law.z_names, law.u_names],
-              "schedule": law.schedule_hash, "options": dict(law.options)}
+    """Everything that determines the generated C of one library (hashed for the cache; a
+    closed loop around a law with run-time gains: the law's structure, not its gains)."""
+    gains = _runtime_gains(law, loop)
+    inputs = {"kind": law.kind, "law": law.structure_digest if gains else law.digest,
+              "xc0": law.xc0.tolist(), "names": [law.y_names, law.z_names, law.u_names],
+              "schedule": "run-time gains" if gains else law.schedule_hash,
+              "options": dict(law.options)}
     if loop is not None:
         inputs["loop"] = {k: loop.digest_of(k) for k in ("step", "rhs", "log", "env")}
         inputs["env_offsets"] = list(loop.env_offsets)
@@ -164,10 +174,12 @@ def _build(tmp: Path, name: str, law: Law, loop: LoopFunctions | None, inputs: d
     src.mkdir()
     write_status_header(src)
     cp, clp = f"vfa_{name}", f"vfa_cl_{name}"
-    clu = None
+    clu = cu = None
+    sources: list[Path] = []
     with SX_LOCK:  # the expression graphs are copied and code-generated here
-        cu = ControllerUnit.from_law(cp, law)
-        sources = cu.write(src)
+        if not _runtime_gains(law, loop):
+            cu = ControllerUnit.from_law(cp, law)
+            sources += cu.write(src)
         if loop is not None:
             clu = ClosedLoopUnit.from_functions(clp, law.kind, loop)
             sources += clu.write(src)
@@ -185,10 +197,10 @@ def _build(tmp: Path, name: str, law: Law, loop: LoopFunctions | None, inputs: d
     bad = [v for lib in (libs["static"], shared) for v in toolchain.hygiene_violations(lib)]
     if bad:
         raise CodegenError("generated library violates the embedded rules: " + "; ".join(bad))
-    man = {"kind": law.kind, "name": name, "controller_prefix": cp,
+    man = {"kind": law.kind, "name": name, "controller_prefix": cp if cu else None,
            "shared": shared.name, "static": libs["static"].name, "inputs": inputs,
-           "controller_sizes": cu.sizes(),
-           "n_instructions": {"controller": cu.n_instructions()},
+           "controller_sizes": cu.sizes() if cu else None,
+           "n_instructions": {"controller": cu.n_instructions()} if cu else {},
            "sources": sorted(p.name for p in src.iterdir()), "hygiene": "clean"}
     if clu is not None:
         man.update(closed_loop_prefix=clp, closed_loop_sizes=clu.sizes(), layout=loop.layout)

@@ -11,7 +11,9 @@ Both simulator backends run the same Functions built here: ``step(X, r0, rh, r1,
 (the law's held components sampled (``Law.sample``), then one classical RK4 step with the
 exogenous signals at ``t``, ``t + h/2``, ``t + h`` and the noise held, exponential (ETDRK4) on
 the law's exponential groups; its first-stage derivative for the divergence check), ``rhs``,
-``log`` and ``env``. The Python backend evaluates them with CasADi's virtual machine, the compiled
+``log`` and ``env``. ``p`` holds the plant's run parameters, then the law's run-time gains if
+it has them (``Law.rhs_of_gains``: the closed loop is then built once per law *structure*).
+The Python backend evaluates them with CasADi's virtual machine, the compiled
 backend generates C from them.
 
 Examples
@@ -40,7 +42,7 @@ from vfa.model.sxlock import sx_locked
 from . import step_cache
 from .plant import PlantModel
 
-__all__ = ["ClosedLoop", "closed_loop", "AlgebraicLoopError"]
+__all__ = ["ClosedLoop", "closed_loop", "AlgebraicLoopError", "param_layout", "run_parameters"]
 
 
 class AlgebraicLoopError(ValueError):
@@ -60,11 +62,17 @@ class ClosedLoop:
     state_layout: Layout
     log_layout: Layout
 
+    @property
+    def param_layout(self) -> Layout:
+        """The run parameters ``p``: the plant's, then the law's run-time gains (a block
+        ``gains``, when the law has them: ``Law.rhs_of_gains``)."""
+        return param_layout(self.plant, self.law)
+
     def layout_json(self) -> dict:
         """JSON-ready description of every vector of the C API."""
         pm = self.plant
         return {"X": self.state_layout.to_json(), "r": pm.exo_layout.to_json(),
-                "n": pm.noise_layout.to_json(), "p": pm.param_layout.to_json(),
+                "n": pm.noise_layout.to_json(), "p": self.param_layout.to_json(),
                 "log": self.log_layout.to_json(), "xc": self.law.layout.to_json()}
 
     @lazy_property
@@ -80,6 +88,27 @@ class ClosedLoop:
                 "law_options": dict(self.law.options), "schedule": self.law.schedule_hash}
 
 
+def param_layout(pm: PlantModel, law: Law) -> Layout:
+    """:attr:`ClosedLoop.param_layout` of plant structure ``pm`` and ``law``."""
+    if not law.gains.size:
+        return pm.param_layout
+    return Layout.of([*pm.param_layout.blocks, ("gains", law.gains.size)])
+
+
+def run_parameters(plant_p: np.ndarray, law: Law) -> np.ndarray:
+    """The closed loop's ``p``: the plant's run parameters ``plant_p``, then the law's
+    run-time gains."""
+    return np.concatenate([np.asarray(plant_p, dtype=float).ravel(), law.gains])
+
+
+def _law_rhs(law: Law, gains):
+    """``law.rhs`` as the closed loop evaluates it: ``rhs_of_gains`` at the symbolic run
+    parameters ``gains`` when the law has run-time gains."""
+    if gains is None:
+        return law.rhs
+    return lambda xc, y, z, s: law.rhs_of_gains(xc, y, z, s, gains)
+
+
 def _check_names(pm: PlantModel, law: Law) -> None:
     for what, mine in (("y_names", pm.y_names), ("z_names", pm.z_names),
                        ("u_names", pm.u_names)):
@@ -89,8 +118,10 @@ def _check_names(pm: PlantModel, law: Law) -> None:
                              f"provides {tuple(mine)}")
 
 
-def _signals(pm: PlantModel, law: Law, Xd: dict, exo: dict, noise: dict, par: dict):
+def _signals(pm: PlantModel, law: Law, Xd: dict, exo: dict, noise: dict, par: dict,
+             gains=None):
     """Measurements, control and derivatives at one stage (evaluation order above)."""
+    law_rhs = _law_rhs(law, gains)
     u_sym = ca.SX.sym("u", pm.m)
     sig_u = pm.measurements(Xd, u_sym, exo, noise, par)
     if ca.depends_on(sig_u["sched"], u_sym):
@@ -102,15 +133,15 @@ def _signals(pm: PlantModel, law: Law, Xd: dict, exo: dict, noise: dict, par: di
                 "depend on u directly (actuator order 0 with a D term): use an actuator model "
                 "of order >= 1 or a law without feedthrough")
         sig = pm.measurements(Xd, ca.DM.zeros(pm.m, 1), exo, noise, par)
-        xc_dot, u = law.rhs(Xd["xc"], sig["y"], exo["z_cmd"], sig["sched"])
+        xc_dot, u = law_rhs(Xd["xc"], sig["y"], exo["z_cmd"], sig["sched"])
         sig = {**sig, "surf": pm.measurements(Xd, u, exo, noise, par)["surf"]}
     else:
         y_sym = ca.SX.sym("y", len(pm.y_names))
-        _, u = law.rhs(Xd["xc"], y_sym, exo["z_cmd"], sig_u["sched"])
+        _, u = law_rhs(Xd["xc"], y_sym, exo["z_cmd"], sig_u["sched"])
         if ca.depends_on(u, y_sym):
             raise ValueError(f"law {law.name!r} declares no feedthrough but its u depends on y")
         sig = pm.measurements(Xd, u, exo, noise, par)
-        xc_dot, _ = law.rhs(Xd["xc"], sig["y"], exo["z_cmd"], sig["sched"])
+        xc_dot, _ = law_rhs(Xd["xc"], sig["y"], exo["z_cmd"], sig["sched"])
     xp_dot, rate = pm.rhs(Xd, u, exo, noise, par)
     sig["delta"] = pm.deflection(Xd, u, exo, noise, par)
     return sig, u, ca.vertcat(xp_dot, xc_dot), rate
@@ -125,11 +156,12 @@ _CACHE_SIZE = 16
 @sx_locked
 def closed_loop(pm: PlantModel, law: Law, cache_dir: str | Path | None = None) -> ClosedLoop:
     """The closed loop of plant structure ``pm`` and ``law`` (module docstring); built once
-    per process for each plant structure and law content. With ``cache_dir`` (the compiled
-    backend passes its build directory) the integration step is read from, or written to,
-    the disk cache of :mod:`vfa.sim.step_cache` (the same Function, without building it)."""
+    per process for each plant structure and law content (a law with run-time gains: its
+    structure, ``Law.structure_digest``). With ``cache_dir`` (the compiled backend passes
+    its build directory) the integration step is read from, or written to, the disk cache
+    of :mod:`vfa.sim.step_cache` (the same Function, without building it)."""
     _check_names(pm, law)
-    key = (pm, law.digest, law.feedthrough)
+    key = (pm, law.structure_digest, law.feedthrough)
     cl = _CACHE.get(key)
     if cl is None:
         cl = _CACHE[key] = _assemble(pm, law, cache_dir)
@@ -153,10 +185,14 @@ def _assemble(pm: PlantModel, law: Law, cache_dir: str | Path | None = None) -> 
     X = ca.SX.sym("X", X_lay.size)
     r = ca.SX.sym("r", pm.exo_layout.size)
     n = ca.SX.sym("n", pm.noise_layout.size)
-    p = ca.SX.sym("p", pm.param_layout.size)
+    p_lay = param_layout(pm, law)
+    p = ca.SX.sym("p", p_lay.size)
     Xd = X_lay.split(X)
-    exo, noise, par = pm.exo_layout.split(r), pm.noise_layout.split(n), pm.param_layout.split(p)
-    sig, u, Xdot, rate = _signals(pm, law, Xd, exo, noise, par)
+    n_pp = pm.param_layout.size
+    exo, noise, par = pm.exo_layout.split(r), pm.noise_layout.split(n), pm.param_layout.split(
+        p[:n_pp])
+    gains = p[n_pp:] if law.gains.size else None
+    sig, u, Xdot, rate = _signals(pm, law, Xd, exo, noise, par, gains)
     env_expr = pm.envelope_values(Xd, par)
     log_lay = Layout.of([("X", X_lay.size), ("y", len(pm.y_names)), ("z", len(pm.z_names)),
                          ("u", pm.m), ("delta", pm.m), ("delta_rate", pm.m), ("surf", pm.m),

@@ -221,7 +221,8 @@ def clairvoyant_design(sc: Scenario, model: Any | None = None) -> Any:
 
     def at(eta0: float | None) -> Any:
         pt = true_trim_point(_vfa_point(sc, m, eta0, None if eta0 is None else 0.0), sc)
-        return design_point(pt, (dname,), actuator=act, sensor=sensor)[dname]
+        return design_point(pt, (dname,), params=sim_design_params(dname), actuator=act,
+                            sensor=sensor)[dname]  # the baseline's run parameters: no margins
 
     if gains_mode(sc) == "scheduled":
         return GainSchedule.from_pairs([(math.radians(e), at(e)) for e in DEFAULT_ETA0_DEG])

@@ -5,7 +5,8 @@
   closed form), input and output sinusoids, gusts;
 * ``noise`` - white noise drawn from the scenario's seed, one sample per step, held over the
   step (``n + 1`` rows: inputs first, then outputs, :mod:`vfa.sim.disturbances`);
-* ``p`` - the plant's run parameters; ``x0`` - ``[plant; actuators; controller]``.
+* ``p`` - the plant's run parameters (then the law's run-time gains, if any); ``x0`` -
+  ``[plant; actuators; controller]``.
 
 The backends never hold the tables of a whole run: :meth:`RunInputs.windows` yields them
 ``WINDOW_STEPS`` steps at a time (a whole number of logging intervals), each row computed by
@@ -29,6 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .closed_loop import run_parameters
 from .disturbances import Disturbances, disturbances_from_spec
 from .plant import SimPlant
 from .reference import CommandSignal
@@ -196,6 +198,7 @@ def run_inputs(sc: Scenario, plant: SimPlant, law, x0=None) -> RunInputs:
     if x0.size != plant.n_x + law.n_xc:
         raise ValueError(f"initial state has {x0.size} entries, the closed loop "
                          f"{plant.n_x + law.n_xc}")
-    return RunInputs(scenario=sc, h=h, n_steps=n_steps, every=every, x0=x0, p=plant.p,
+    return RunInputs(scenario=sc, h=h, n_steps=n_steps, every=every, x0=x0,
+                     p=run_parameters(plant.p, law),
                      cmd=cmd, dist=dist,
                      tables=ScenarioTables(plant=plant, dist=dist, cmd=cmd, h=h, seed=sc.seed))

@@ -228,7 +228,7 @@ def run_python_loop(cl: ClosedLoop, ri: RunInputs,
 
 
 def _limits(cl: ClosedLoop, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    par = cl.plant.param_layout.unpack(p)
+    par = cl.param_layout.unpack(p)
     return np.asarray(par["env_lo"]), np.asarray(par["env_hi"])
 
 

@@ -45,6 +45,15 @@ cost the product it saves and cancel digits); :meth:`Law.rest_law` is the law wi
 ``rhs_rest`` as its ``rhs``, for an integrator that adds ``A x`` itself (the flex closed
 loop's exponential step, :mod:`vfa.sim.flex.exponential`).
 
+Run-time gains
+--------------
+A law may take its gains as a run-time input instead of constants: ``rhs_of_gains(xc, y,
+zcmd, sched, gains) -> (xc_dot, u)`` with the values ``gains``; then ``rhs`` is that Function
+evaluated at ``gains`` (constants folded) and the closed loop (:mod:`vfa.sim.closed_loop`)
+reads the gains from its run parameters, so one compiled library serves every design of the
+same structure (the clairvoyant reference designs one per sampled plant).
+:attr:`Law.structure_digest` identifies the equations without the gain values.
+
 Examples
 --------
 >>> import casadi as ca, numpy as np
@@ -74,11 +83,14 @@ from vfa.model.layout import Layout
 from vfa.model.lazy import lazy_property
 from vfa.model.sxlock import SX_LOCK
 
-__all__ = ["Law", "LawSymbols", "ExponentialGroup", "LinearPart", "RHS_INPUTS", "RHS_OUTPUTS"]
+__all__ = ["Law", "LawSymbols", "ExponentialGroup", "LinearPart", "RHS_INPUTS", "RHS_OUTPUTS",
+           "GAINS_INPUT"]
 
 #: Named inputs and outputs of every law's ``rhs`` Function.
 RHS_INPUTS = ("xc", "y", "zcmd", "sched")
 RHS_OUTPUTS = ("xc_dot", "u")
+#: The extra last input of ``rhs_of_gains`` (a law with run-time gains).
+GAINS_INPUT = "gains"
 
 
 @dataclass(frozen=True)
@@ -168,6 +180,11 @@ class Law:
         JSON-ready options (configuration and derived constants; provenance).
     schedule_hash : str
         Content hash of the gain schedule compiled into ``rhs``.
+    gains : ndarray
+        Run-time gain values (empty: the gains are constants of ``rhs``).
+    rhs_of_gains : casadi.Function or None
+        ``(xc, y, zcmd, sched, gains) -> (xc_dot, u)`` (module docstring "Run-time gains");
+        ``rhs`` is it at ``gains``.
     """
 
     kind: str
@@ -189,6 +206,8 @@ class Law:
     config: Any = None
     options: Mapping[str, Any] = field(default_factory=dict)
     schedule_hash: str = ""
+    gains: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    rhs_of_gains: ca.Function | None = None
 
     def __post_init__(self) -> None:
         if tuple(self.rhs.name_in()) != RHS_INPUTS or tuple(self.rhs.name_out()) != RHS_OUTPUTS:
@@ -219,6 +238,7 @@ class Law:
                 raise ValueError(f"{attr} {missing} are not state components "
                                  f"{list(self.layout.names)}")
         object.__setattr__(self, "exponential", tuple(self.exponential))
+        self._check_gains()
         self._check_sampling()
         self._check_linear()
         object.__setattr__(self, "_param_idx", [
@@ -257,6 +277,25 @@ class Law:
             if grp.rate not in self.held_components or sizes[grp.rate] != 1:
                 raise ValueError(f"exponential group rate {grp.rate!r} must be a held "
                                  "one-entry component")
+
+    def _check_gains(self) -> None:
+        """``rhs_of_gains`` has ``rhs``'s signature plus the gains input of ``gains``' size."""
+        g = np.array(self.gains, dtype=float).reshape(-1)
+        g.setflags(write=False)
+        object.__setattr__(self, "gains", g)
+        f = self.rhs_of_gains
+        if f is None:
+            if g.size:
+                raise ValueError("law gains need rhs_of_gains")
+            return
+        if (tuple(f.name_in()) != (*RHS_INPUTS, GAINS_INPUT)
+                or tuple(f.name_out()) != RHS_OUTPUTS
+                or any(f.sparsity_in(i) != self.rhs.sparsity_in(i) for i in range(4))
+                or f.size1_in(4) != g.size):
+            raise ValueError(f"law rhs_of_gains must map {(*RHS_INPUTS, GAINS_INPUT)} -> "
+                             f"{RHS_OUTPUTS} with {g.size} gains")
+        if self.linear is not None:
+            raise ValueError("a law with run-time gains declares no constant linear part")
 
     def _check_linear(self) -> None:
         """``linear`` and ``rhs_rest`` come together; ``A`` fits its component; ``rhs_rest``
@@ -321,6 +360,20 @@ class Law:
         h.update(json.dumps([g.to_json() for g in self.exponential]).encode())
         if self.linear is not None:
             h.update(json.dumps(self.linear.to_json()).encode())
+        return h.hexdigest()
+
+    @lazy_property
+    def structure_digest(self) -> str:
+        """:attr:`digest` without the run-time gain values (``rhs_of_gains`` in place of
+        ``rhs``): equal for every design of one structure; :attr:`digest` for a law without
+        run-time gains."""
+        if self.rhs_of_gains is None:
+            return self.digest
+        with SX_LOCK:
+            h = hashlib.sha256(self.rhs_of_gains.serialize().encode())
+            if self.sample is not None:
+                h.update(self.sample.serialize().encode())
+        h.update(json.dumps([g.to_json() for g in self.exponential]).encode())
         return h.hexdigest()
 
     @property

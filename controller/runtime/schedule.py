@@ -212,6 +212,39 @@ class GainSchedule:
         w = hat_weights(sched, np.asarray(self.grid))
         return {k: interpolate_table(w, v) for k, v in self.tables.items()}
 
+    def at_gains(self, sched, keys: Sequence[str]) -> tuple[Any, dict, np.ndarray]:
+        """The matrices ``keys`` at the symbolic ``sched`` as expressions of a symbolic gain
+        vector instead of constants: ``(gains, {key: SX}, values)``, ``values`` the numbers
+        of ``gains`` (every table entry at every grid point, column-major per matrix), so
+        that the expressions at ``values`` are :meth:`at`'s up to the summation order of
+        the interpolation (the same for a fixed-gain schedule). Only the grid is built in.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> mk = lambda k: LawMatrices(A=-np.eye(2), B=np.eye(2)[:, :1], C=np.eye(2),
+        ...     Bz=np.array([[0.0], [-1.0]]), K=k * np.ones((1, 2)), L=np.eye(2), d=1)
+        >>> S = GainSchedule((0.0, 1.0), (mk(0.0), mk(2.0)))
+        >>> g, M, v = S.at_gains(ca.SX.sym("s"), ("K",))
+        >>> g.numel(), v.tolist()
+        (4, [0.0, 0.0, 2.0, 2.0])
+        """
+        w = hat_weights(sched, np.asarray(self.grid))
+        tables = [(k, self.tables[k]) for k in keys]
+        n = sum(t[0].size for _, t in tables) * len(w)
+        gains = ca.SX.sym("gains", n)
+        out, values, at = {}, [], 0
+        for k, t in tables:
+            rows, cols = t.shape[1], t.shape[2]
+            acc = None
+            for wi, ti in zip(w, t, strict=True):
+                G = ca.reshape(gains[at: at + rows * cols], rows, cols)
+                values.append(np.asarray(ti, dtype=float).ravel(order="F"))
+                at += rows * cols
+                acc = wi * G if acc is None else acc + wi * G
+            out[k] = acc
+        return gains, out, np.concatenate(values) if values else np.zeros(0)
+
     @lazy_property
     def _numeric(self) -> ca.Function:
         s = ca.SX.sym("sched")

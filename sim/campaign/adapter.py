@@ -258,16 +258,15 @@ def _simulate(sc: Any, controller: str, backend: str, context: dict) -> Any:
             raise StepSizeError(step_size_message(limit, _step_hint(limit, "this run")))
     if backend == "compiled":
         build_dir = _worker_build_dir(context)
-        # workers never compile: only the library the parent built is accepted - except the
-        # clairvoyant's, whose gains are the run's own design (one library per true plant,
-        # content-hashed, so equal sampled plants share it)
-        own = controller == CLAIRVOYANT
+        # workers never compile: only the library the parent built is accepted (the
+        # clairvoyant's too: its gains, the run's own design, are run-time parameters of one
+        # library per loop structure, vfa.sim.clairvoyant)
         try:
-            lib = loop_library(closed_loop(plant.model, ctrl), build_dir, build=own)
+            lib = loop_library(closed_loop(plant.model, ctrl), build_dir, build=False)
         except CodegenError as exc:
             raise RuntimeError(f"{exc}; restart the campaign (new --out) to rebuild") from None
         want = Path(context.get("libraries", {}).get(controller, "")).name
-        if want and not own and lib.shared.name != want:
+        if want and lib.shared.name != want:
             raise RuntimeError(
                 f"compiled library {lib.shared.name} is not the one the campaign built "
                 f"({want}): the sources or the design changed during the campaign")
