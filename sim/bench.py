@@ -37,7 +37,7 @@ from .generated_header import header, machine, today
 __all__ = ["BENCH_MODULES", "CAMPAIGN_MODULES", "to_markdown", "main"]
 
 BENCH_MODULES = ("vfa.model.bench", "vfa.controller.bench", "vfa.sim.benchmarks",
-                 "vfa.sim.memory_bench", "vfa.sim.jsbsim.bench")
+                 "vfa.sim.memory_bench", "vfa.sim.jsbsim.bench", "vfa.sim.clairvoyant_bench")
 #: Behind ``--campaign``.
 CAMPAIGN_MODULES = ("vfa.sim.campaign.bench",)
 #: Where ``make bench`` writes its figures (the file the README links).

@@ -23,9 +23,12 @@ True
 
 from __future__ import annotations
 
+import json
 import os
 import resource
 import statistics
+import subprocess
+import sys
 from dataclasses import replace
 from typing import Any
 
@@ -35,6 +38,8 @@ from .clairvoyant import CLAIRVOYANT
 
 __all__ = ["cpu_seconds", "measure", "run"]
 
+#: The BLAS thread variables ``vfa`` sets to 1 (:mod:`vfa.sim.cli`).
+BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 #: The benchmark's default size (``make bench``): samples and simulated seconds per run.
 RUNS, T_FINAL = 6, 230.0
 
@@ -74,8 +79,13 @@ def measure(spec_path: str = "campaigns/actuators.toml", runs: int = RUNS,
 
 
 def run() -> list[tuple[str, float, str]]:
-    """``make bench`` rows: the ratio and the figures it is made of."""
-    r = measure()
+    """``make bench`` rows: the ratio and the figures it is made of, measured in a child
+    process with single-threaded BLAS, as ``vfa campaign`` and its workers run
+    (:mod:`vfa.sim.cli`; the design's small matrices only pay synchronisation for threads)."""
+    env = {**os.environ, **dict.fromkeys(BLAS_THREADS, "1")}
+    out = subprocess.run([sys.executable, "-m", __name__], env=env, check=True,
+                         capture_output=True, text=True).stdout
+    r = json.loads(out)
     tag = f"{r['spec']}, {r['runs']} samples x {r['t_final']:g} s, {r['backend']}"
     med = {c: statistics.median(v) for c, v in r["per_run"].items()}
     rows = [(f"clairvoyant: campaign CPU per sample with / without it ({tag})", r["ratio"],
@@ -87,8 +97,6 @@ def run() -> list[tuple[str, float, str]]:
 
 
 if __name__ == "__main__":
-    import json
-
     res = measure(runs=int(os.environ.get("VFA_BENCH_RUNS", RUNS)),
                   t_final=float(os.environ.get("VFA_BENCH_T_FINAL", T_FINAL)))
     print(json.dumps(res, indent=1))

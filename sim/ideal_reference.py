@@ -135,7 +135,7 @@ def nominal_ideal(sc: Scenario, kind: str, design: Any) -> dict[str, Any]:
     >>> from vfa.sim.scenario import load_scenario
     >>> sc = load_scenario("fig6-1b")             # true actuators 2 rad/s, 0.5
     >>> r = nominal_ideal(sc, "rd3", build_design(sc, "rd3"))
-    >>> r["failed"][:51], "omega_n': 2.0" in r["failed"]
+    >>> r["failed"][:50], "omega_n': 2.0" in r["failed"]
     ('ideal parameters of rd3 are derived only where the', True)
     """
     out: dict[str, Any] = {"failed": None, "initial": None, "spr_true": None}

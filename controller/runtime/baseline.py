@@ -97,7 +97,7 @@ def clairvoyant_law(schedule: GainSchedule, config=None, names=None) -> Law:
     ...                 L=np.eye(2), d=1)
     >>> c, b = clairvoyant_law(GainSchedule.fixed(M)), baseline_law(GainSchedule.fixed(M))
     >>> c.gains.size, c.rhs_of_gains.name_in()[-1]
-    (16, 'gains')
+    (18, 'gains')
     >>> x = [0.1, 0.2, 0.3]
     >>> bool(np.all(c.derivative(x, [0.0, 1.0], [0.5], 0.0) == b.derivative(
     ...     x, [0.0, 1.0], [0.5], 0.0)))

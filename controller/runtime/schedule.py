@@ -222,8 +222,8 @@ class GainSchedule:
         Examples
         --------
         >>> import numpy as np
-        >>> mk = lambda k: LawMatrices(A=-np.eye(2), B=np.eye(2)[:, :1], C=np.eye(2),
-        ...     Bz=np.array([[0.0], [-1.0]]), K=k * np.ones((1, 2)), L=np.eye(2), d=1)
+        >>> mk = lambda k: LawMatrices(A=np.array([[-1.0, 0.0], [1.0, 0.0]]), B=np.eye(2)[:, :1],
+        ...     C=np.eye(2), Bz=np.array([[0.0], [-1.0]]), K=k * np.ones((1, 2)), L=np.eye(2), d=1)
         >>> S = GainSchedule((0.0, 1.0), (mk(0.0), mk(2.0)))
         >>> g, M, v = S.at_gains(ca.SX.sym("s"), ("K",))
         >>> g.numel(), v.tolist()
