@@ -85,3 +85,21 @@ def test_law_refuses_inconsistent_run_time_gains():
     with pytest.raises(ValueError, match="need rhs_of_gains"):
         dataclasses.replace(law, rhs_of_gains=None)
     assert isinstance(law, Law) and law.rhs_of_gains.name_in()[-1] == "gains"
+
+
+def test_equals_the_baseline_on_a_moving_design_plant_run(name="fig6-1a"):
+    """True plant = design plant, the eta and A_z steps moved to 2 s and 10 s (the shipped
+    profile's first step is at 230 s, so a short run there never moves): the clairvoyant
+    with its gains from the run parameters flies the baseline's run to round-off."""
+    sc = load_scenario(name)
+    ch = dict(sc.commands.channels)
+    sc = dataclasses.replace(sc, t_final=30.0, commands=dataclasses.replace(
+        sc.commands, channels=(
+            ("eta_deg", dataclasses.replace(ch["eta_deg"], steps=((2.0, 11.0),))),
+            ("az", dataclasses.replace(ch["az"], steps=((10.0, 0.5),))))))
+    c = simulate(sc, build_controller(sc, "clairvoyant"), check_dt=False)
+    b = simulate(sc, build_controller(sc, "baseline"), check_dt=False)
+    assert np.abs(b.u).max() > 0.1 and c.extra.get("backend", "python") == "python"
+    for f in ("x", "u", "z"):
+        a, r = getattr(c, f), getattr(b, f)
+        np.testing.assert_allclose(a, r, rtol=1e-12, atol=1e-12 * np.abs(r).max())
