@@ -183,7 +183,8 @@ def prepare_backend(spec: CampaignSpec, runner: str = DEFAULT_RUNNER) -> Backend
     For the compiled backend the library of every controller is built (or found current in
     the content-hashed cache) here, for the plant structure of the base scenario with run 0's
     parameters; the campaign's parameters are run-time parameters of that library (actuator
-    constants, Lambda*, Theta*, trim), so workers never compile.
+    constants, Lambda*, Theta*, trim; the clairvoyant's design matrices), so workers never
+    compile.
     """
     if runner != DEFAULT_RUNNER:
         return BackendPrep(backend=spec.backend)
