@@ -25,8 +25,9 @@ design of the true relative degree, with the same table parameters and rules). D
 cached per process by :func:`true_plant_key`, the content hash of everything above, so a
 campaign designs once per sampled plant. Its law takes the design matrices as run-time gains
 (:func:`vfa.controller.runtime.baseline.clairvoyant_law`), so one closed loop - and one
-compiled library - per loop structure serves every sampled plant. Its observer is the run's own, so its RK4 step is
-:func:`clairvoyant_step` (``vfa sim`` without ``--dt`` and every campaign run).
+compiled library - per loop structure serves every sampled plant. Its observer is the run's
+own, so its RK4 step is :func:`clairvoyant_step` (``vfa sim`` without ``--dt`` and every
+campaign run).
 
 Examples
 --------
