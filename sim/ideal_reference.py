@@ -161,11 +161,6 @@ def nominal_ideal(sc: Scenario, kind: str, design: Any) -> dict[str, Any]:
     return {**out, "initial": {k: v.tolist() for k, v in init.items()}}
 
 
-#: The laws with an ideal reference: rd1 (:func:`rd1_ideal`), rd2 and rd3
-#: (:func:`nominal_ideal`).
-IDEAL_LAWS = ("rd1", "rd2", "rd3")
-
-
 def ideal_parameters(sc: Scenario, kind: str, design: Any) -> dict[str, Any]:
     """:func:`rd1_ideal` for rd1, :func:`nominal_ideal` for rd2 / rd3; for the other laws
     ``failed`` says that their ideal parameters are not derived."""
