@@ -183,7 +183,8 @@ def prepare_backend(spec: CampaignSpec, runner: str = DEFAULT_RUNNER) -> Backend
     For the compiled backend the library of every controller is built (or found current in
     the content-hashed cache) here, for the plant structure of the base scenario with run 0's
     parameters; the campaign's parameters are run-time parameters of that library (actuator
-    constants, Lambda*, Theta*, trim), so workers never compile.
+    constants, Lambda*, Theta*, trim; the clairvoyant's design matrices), so workers never
+    compile.
     """
     if runner != DEFAULT_RUNNER:
         return BackendPrep(backend=spec.backend)
@@ -258,16 +259,15 @@ def _simulate(sc: Any, controller: str, backend: str, context: dict) -> Any:
             raise StepSizeError(step_size_message(limit, _step_hint(limit, "this run")))
     if backend == "compiled":
         build_dir = _worker_build_dir(context)
-        # workers never compile: only the library the parent built is accepted - except the
-        # clairvoyant's, whose gains are the run's own design (one library per true plant,
-        # content-hashed, so equal sampled plants share it)
-        own = controller == CLAIRVOYANT
+        # workers never compile: only the library the parent built is accepted (the
+        # clairvoyant's too: its gains, the run's own design, are run-time parameters of one
+        # library per loop structure, vfa.sim.clairvoyant)
         try:
-            lib = loop_library(closed_loop(plant.model, ctrl), build_dir, build=own)
+            lib = loop_library(closed_loop(plant.model, ctrl), build_dir, build=False)
         except CodegenError as exc:
             raise RuntimeError(f"{exc}; restart the campaign (new --out) to rebuild") from None
         want = Path(context.get("libraries", {}).get(controller, "")).name
-        if want and not own and lib.shared.name != want:
+        if want and lib.shared.name != want:
             raise RuntimeError(
                 f"compiled library {lib.shared.name} is not the one the campaign built "
                 f"({want}): the sources or the design changed during the campaign")
