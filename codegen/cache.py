@@ -36,15 +36,15 @@ SOURCE_PACKAGES: tuple[str, ...] = ("vfa.codegen",)
 
 
 def source_hash(packages: tuple[str, ...] = SOURCE_PACKAGES) -> str:
-    """sha256 over the ``*.py`` sources (top level) of ``packages`` (default
-    :data:`SOURCE_PACKAGES`), sorted by name."""
+    """sha256 over the ``*.py`` sources of ``packages`` and their sub-packages (default
+    :data:`SOURCE_PACKAGES`), sorted by path."""
     import importlib
 
     digest = {}
     for pkg in packages:
         base = Path(importlib.import_module(pkg).__file__).resolve().parent
-        for f in sorted(base.glob("*.py")):
-            digest[f"{pkg}/{f.name}"] = f.read_text()
+        for f in sorted(base.rglob("*.py")):
+            digest[f"{pkg}/{f.relative_to(base).as_posix()}"] = f.read_text()
     if not digest:
         raise RuntimeError("codegen cache: no source files found to hash")
     return toolchain.content_hash(digest)

@@ -70,9 +70,9 @@ __all__ = ["CODE_PACKAGES", "DirectoryLock", "campaign_identity", "campaign_inpu
            "code_version", "describe_changes", "identity_of", "open_campaign_dir",
            "scenario_file", "source_sha256"]
 
-#: Packages whose ``*.py`` text makes the code version (``source_sha256``).
-CODE_PACKAGES = ("vfa.model", "vfa.controller", "vfa.controller.runtime", "vfa.codegen",
-                 "vfa.sim", "vfa.sim.campaign")
+#: Packages whose ``*.py`` text, sub-packages included, makes the code version
+#: (``source_sha256``).
+CODE_PACKAGES = ("vfa.model", "vfa.controller", "vfa.codegen", "vfa.sim")
 META = "campaign.json"
 JOURNAL = "journal.jsonl"
 LOCK = "campaign.lock"
@@ -92,7 +92,8 @@ def _package_dir(pkg: str) -> Path:
 
 @lru_cache(maxsize=1)
 def source_sha256() -> str:
-    """sha256 over the ``*.py`` files of :data:`CODE_PACKAGES` (once per process).
+    """sha256 over the ``*.py`` files of :data:`CODE_PACKAGES` and their sub-packages (once
+    per process).
 
     Examples
     --------
@@ -101,8 +102,9 @@ def source_sha256() -> str:
     """
     h = hashlib.sha256()
     for pkg in CODE_PACKAGES:
-        for f in sorted(_package_dir(pkg).glob("*.py")):
-            h.update(f"{pkg}/{f.name}\0".encode())
+        base = _package_dir(pkg)
+        for f in sorted(base.rglob("*.py")):
+            h.update(f"{pkg}/{f.relative_to(base).as_posix()}\0".encode())
             h.update(f.read_bytes())
             h.update(b"\0")
     return h.hexdigest()

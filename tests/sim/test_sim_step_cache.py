@@ -95,14 +95,24 @@ def test_key_follows_its_inputs(rd3, monkeypatch):
     assert step_cache.step_key(cl.rhs, law.sample, groups, lay) != key
 
 
-def test_sources_cover_the_step_builders():
-    """The modules that turn (rhs, law parts) into the step sit at the top level of the
-    hashed packages (``source_hash`` reads each package's top-level ``*.py``)."""
+def test_sources_cover_the_step_builders(tmp_path, monkeypatch):
+    """The modules that turn (rhs, law parts) into the step sit in the hashed packages
+    (``source_hash`` reads each package's ``*.py``, sub-packages included), and editing a
+    module of a sub-package changes the hash."""
+    from vfa.codegen.cache import source_hash
     from vfa.model import integrate, layout, phi_functions
 
     for mod in (cl_mod, integrate, phi_functions, layout):
-        pkg, _, name = mod.__name__.rpartition(".")
-        assert pkg in step_cache.SOURCE_PACKAGES and "." not in name
+        assert any(mod.__name__.startswith(pkg + ".") for pkg in step_cache.SOURCE_PACKAGES)
+    sub = tmp_path / "hashprobe" / "inner"
+    sub.mkdir(parents=True)
+    (sub.parent / "__init__.py").write_text("")
+    (sub / "__init__.py").write_text("")
+    (sub / "deep.py").write_text("x = 1\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    before = source_hash(("hashprobe",))
+    (sub / "deep.py").write_text("x = 2\n")
+    assert source_hash(("hashprobe",)) != before
 
 
 def test_reused_loop_reuses_the_digests(rd3, monkeypatch):
