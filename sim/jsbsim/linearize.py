@@ -71,14 +71,14 @@ DEFAULT_STEP = 1e-3
 PILOT_COMMANDS = {"elevator": "fcs/elevator-cmd-norm", "aileron": "fcs/aileron-cmd-norm",
                   "rudder": "fcs/rudder-cmd-norm"}
 #: Reference magnitudes of the states (``reference_units``): body velocities fps, rates
-#: rad/s, angles rad; a stated actuator's deflection 0.1 rad and its rate 3 rad/s; the
-#: integral error of a tracked output that is no state: :data:`TRACKED_REFERENCE` (else 1).
+#: rad/s, angles rad; a stated actuator's deflection 0.1 rad and its rate 3 rad/s. The
+#: integral errors ``w_<z>`` keep their units (reference 1): the law's form (4.4) needs
+#: ``C = [[C_p, 0], [0, I_d]]``.
 STATE_REFERENCE = {"velocities/u-fps": 10.0, "velocities/v-fps": 10.0,
                    "velocities/w-fps": 10.0, "velocities/p-rad_sec": 0.1,
                    "velocities/q-rad_sec": 0.1, "velocities/r-rad_sec": 0.1,
                    "attitude/phi-rad": 0.05, "attitude/theta-rad": 0.05, "actuator": 0.1,
                    "actuator-rate": 3.0}
-TRACKED_REFERENCE = {"aero/beta-rad": 0.01, "accelerations/Nz": 0.1}
 #: Evaluations of the FCS fixed point (:func:`set_point`) before giving up.
 FIXED_POINT_ITERATIONS = 50
 #: FCS components with a state of their own (JSBSim keeps it internally).
@@ -360,7 +360,7 @@ def reference_scale(state_names: tuple[str, ...]) -> np.ndarray:
     --------
     >>> reference_scale(("velocities/u-fps", "vfa/elevator-actuator-rate",
     ...                  "w_attitude/theta-rad", "w_accelerations/Nz")).tolist()
-    [10.0, 3.0, 0.05, 0.1]
+    [10.0, 3.0, 1.0, 1.0]
     """
     out = []
     for name in state_names:
@@ -368,8 +368,7 @@ def reference_scale(state_names: tuple[str, ...]) -> np.ndarray:
             out.append(STATE_REFERENCE["actuator-rate" if name.endswith("-rate") else
                                        "actuator"])
         elif name.startswith("w_"):
-            z = name[2:]
-            out.append(STATE_REFERENCE.get(z, TRACKED_REFERENCE.get(z, 1.0)))
+            out.append(1.0)
         else:
             out.append(STATE_REFERENCE[name])
     return np.array(out, dtype=float)

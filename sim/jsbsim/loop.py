@@ -5,13 +5,17 @@ At every step ``k`` (``t_k = k dt``, ``dt = 1 / rate_hz``, JSBSim's own integrat
 1. the measurements ``y_k`` (JSBSim properties: measured then tracked outputs, deviations
    from the trim, plus the scenario's sensor bias and seeded white noise) and the shaped
    commands ``z_cmd(t_k)`` are formed;
-2. the controller returns ``u_k`` and advances its state by one RK4 step with its inputs held
-   (the law's one CasADi step Function, :class:`vfa.codegen.generate.ControllerUnit`): the
+2. the controller returns ``u_k`` and advances its state by one step with its inputs held
+   (the law's one CasADi step Function: the RK4 step of
+   :class:`vfa.codegen.generate.ControllerUnit`; for a law with held components or
+   exponential groups, rd3's normalised tuners, the held step of :mod:`vfa.codegen.held_step`
+   (``Law.sample``, then ETDRK4), merged into one Function by :mod:`.held_library`): the
    Python backend evaluates it in CasADi's virtual machine, the compiled backend is the
-   generated C library (``vfa.codegen``) of the same Function;
-3. the surface commands ``trim + u_k`` pass the true actuators (order 0, or the first-order lag
-   integrated exactly), the magnitude limit and the failures (effectiveness ``scale`` applied
-   to the deflection, a surface stuck at a value) and are written to the bare airframe;
+   generated C (``vfa.codegen``) of the same Function;
+3. the surface commands ``trim + u_k`` pass the magnitude limit and the true actuators
+   (:func:`actuator_step`: order 0, the first-order lag or the second-order actuator (6.45),
+   exact steps), then the failures (effectiveness ``scale`` applied to the deflection, a
+   surface stuck at a value) and are written to the bare airframe;
 4. JSBSim runs one step (``FGFDMExec.run``); the envelope (absolute JSBSim properties) is
    checked, a violation or a non-finite signal stops the run.
 
@@ -19,8 +23,6 @@ Failures reach JSBSim through its own properties: the added mass (:mod:`.fdm`'s 
 point mass: ``inertia/pointmass-weight-lbs[i]``, ``inertia/pointmass-location-X-inches[i]``)
 and JSBSim's Milspec turbulence (``atmosphere/turb-type = 3``, ``atmosphere/turbulence/
 milspec/severity``, ``.../windspeed_at_20ft_AGL-fps``; seeded by ``atmosphere/randomseed``).
-Laws that sample held states once per step (rd3's normalised tuner) need the simulator's
-closed-loop step and are refused here.
 
 Examples
 --------
@@ -40,6 +42,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.linalg import expm
 from vfa.codegen.build import build_library
 from vfa.codegen.generate import ControllerUnit
 from vfa.codegen.wrapper import CompiledController
@@ -51,10 +54,12 @@ from vfa.sim.clairvoyant import CLAIRVOYANT, uncertain_plant
 from vfa.sim.reference import CommandSignal
 
 from .fdm import FDM, JSBSimError, open_fdm, restore_trim
+from .held_library import CompiledHeldStep, held_function
 from .linearize import Linearization, linearize
 from .scenario import JSBSimScenario
 
 __all__ = ["JSBSimRun", "run_jsbsim", "build_jsbsim_law", "scenario_linearization",
+           "actuator_step",
            "true_linearization",
            "PythonStepper", "CompiledStepper", "BACKENDS"]
 
@@ -95,8 +100,8 @@ class PythonStepper:
     :attr:`z`, call :meth:`step` (status 0), read :attr:`u`."""
 
     def __init__(self, law: Law, dt: float):
-        self.unit = ControllerUnit.from_law(f"vfa_{law.kind}", law)
-        self.fun = FastFunction(self.unit.step)
+        self.fun = FastFunction(held_function(f"vfa_{law.kind}", law) if _held(law) else
+                                ControllerUnit.from_law(f"vfa_{law.kind}", law).step)
         xc, self.y, self.z, _, h = self.fun.inputs
         xc[:] = law.initial_state()
         h[:] = dt
@@ -114,8 +119,21 @@ class PythonStepper:
         return 0 if np.isfinite(self._next).all() else 1
 
 
+def _held(law: Law) -> bool:
+    """Whether the law samples held components or has exponential groups (rd3): its step is
+    :func:`~vfa.sim.jsbsim.held_library.held_function`, not the embedding library's RK4."""
+    return law.sample is not None or bool(law.exponential)
+
+
 class CompiledStepper:
-    """The generated C library of the same step (``vfa.codegen``), same interface."""
+    """The generated C library of the same step (``vfa.codegen``; for a law with held
+    components the C of :func:`~vfa.sim.jsbsim.held_library.held_function`), same
+    interface."""
+
+    def __new__(cls, law: Law, dt: float, build_dir: str | Path):
+        if _held(law):
+            return CompiledHeldStep(law, dt, build_dir)
+        return super().__new__(cls)
 
     def __init__(self, law: Law, dt: float, build_dir: str | Path):
         lib = build_library(law.kind, law, None, build_dir)
@@ -136,7 +154,9 @@ def scenario_linearization(sc: JSBSimScenario, fdm: FDM) -> Linearization:
     stated actuator as the run)."""
     return linearize(sc.aircraft, sc.altitude_ft, sc.speed_kt, axis=sc.axis,
                      track=sc.track, measure=sc.measure, actuator_order=sc.actuator_order,
-                     actuator_tau=sc.actuator_tau, fdm=fdm)
+                     actuator_tau=sc.actuator_tau, actuator_omega_n=sc.actuator_omega_n,
+                     actuator_zeta=sc.actuator_zeta, reference_units=sc.reference_units,
+                     fdm=fdm)
 
 
 def true_linearization(sc: JSBSimScenario) -> Linearization:
@@ -187,14 +207,36 @@ def build_jsbsim_law(sc: JSBSimScenario, kind: str, lin: Linearization,
     if KINDS[kind].relative_degree is None:       # baseline, clairvoyant
         options["table_design"] = dname
     law = make_controller(kind, design, **options)
-    if law.sample is not None or law.exponential:
-        raise ValueError(f"law {kind!r} samples held states once per step (its normalised "
-                         "tuner): it needs the simulator's closed-loop step, not the "
-                         "controller step JSBSim runs; use rd1, rd2 or the baseline")
     want = lin.measured + lin.tracked
     if len(law.y_names) != len(want):
         raise ValueError(f"law measures {law.y_names}, the scenario provides {want}")
     return law
+
+
+def actuator_step(sc: JSBSimScenario) -> tuple[float, ...]:
+    """Our actuator in front of the surface properties over one JSBSim step, exact for the
+    command ``uc`` held over the step (the design plant's stated actuator,
+    :func:`~vfa.sim.jsbsim.linearize.linearize`'s ``actuator_order``):
+
+    * order 0: ``(1,)``, the surface is the command;
+    * order 1, ``tau delta' = uc - delta``: ``(a,)``, ``delta += a (uc - delta)``,
+      ``a = 1 - exp(-dt / tau)``;
+    * order 2, ``delta'' = omega_n^2 (uc - delta) - 2 zeta omega_n delta'`` ((6.45)):
+      ``(a11, a12, a21, a22) = expm([[0, 1], [-omega_n^2, -2 zeta omega_n]] dt)`` applied
+      to ``(delta - uc, delta')``.
+
+    >>> from vfa.sim.jsbsim.scenario import load_jsbsim_scenario
+    >>> sc = load_jsbsim_scenario("jsbsim-f16-pitch-rd3")
+    >>> [round(v, 6) for v in actuator_step(sc)]
+    [0.998103, 0.001993, -1.794141, 0.914377]
+    """
+    if sc.actuator_order == 0:
+        return (1.0,)
+    if sc.actuator_order == 1:
+        return (1.0 - math.exp(-sc.dt / sc.actuator_tau),)
+    w, z = sc.actuator_omega_n, sc.actuator_zeta
+    phi = expm(np.array([[0.0, 1.0], [-w * w, -2.0 * z * w]]) * sc.dt)
+    return tuple(float(v) for v in phi.ravel())
 
 
 def _apply_mass(fdm: FDM, sc: JSBSimScenario) -> None:
@@ -277,8 +319,9 @@ def run_jsbsim(sc: JSBSimScenario, kind: str, *, backend: str = "python",
     stuck: list[float | None] = [None] * m
     events = sorted(sc.failures, key=lambda f: f.start)
     lim = math.radians(sc.max_deflection_deg)
-    a = 1.0 - math.exp(-sc.dt / sc.actuator_tau) if sc.actuator_order else 1.0
+    act = actuator_step(sc)
     delta = list(trim_u)
+    rate = [0.0] * m
     applied = list(trim_u)
     env_names = [k for k, _, _ in sc.envelope]
     env = [(node(k), lo, hi) for k, lo, hi in sc.envelope]
@@ -327,7 +370,12 @@ def run_jsbsim(sc: JSBSimScenario, kind: str, *, backend: str = "python",
                     uc = lim
                 elif uc < -lim:
                     uc = -lim
-                delta[j] += a * (uc - delta[j])
+                if len(act) == 1:
+                    delta[j] += act[0] * (uc - delta[j])
+                else:
+                    a11, a12, a21, a22 = act
+                    d, r = delta[j] - uc, rate[j]
+                    delta[j], rate[j] = uc + a11 * d + a12 * r, a21 * d + a22 * r
                 applied[j] = scale[j] * delta[j] if stuck[j] is None else stuck[j]
         if k % every == 0 or diverged or k == n_steps:
             rows.append((t, ybuf.copy(), raw[pm:] - y0[pm:], zc_all[k], zraw_all[k],

@@ -7,8 +7,12 @@ units; envelope limits are absolute)::
     [plant]      kind = "jsbsim"; aircraft = "f16"; altitude_ft = 10000.0; speed_kt = 400.0
                  axis = "longitudinal"; track = ["attitude/theta-rad"]; measure = [...]
                  rate_hz = 120.0            (JSBSim and controller rate)
-    [actuators]  order = 0 | 1; tau = 0.05 (s); max_deflection_deg = 25.0   (our actuator in
-                 front of the surface properties; order 1 is the design's stated lag)
+                 reference_units = false    (design plant's states in reference magnitudes)
+    [actuators]  order = 0 | 1 | 2; tau = 0.05 (s, order 1); omega_n = 30.0 (rad/s),
+                 zeta = 0.7 (order 2); max_deflection_deg = 25.0   (our actuator in front of
+                 the surface properties, the design plant's stated one: order 1 the lag
+                 tau delta' = uc - delta, order 2 (6.45)
+                 delta'' = omega_n^2 (uc - delta) - 2 zeta omega_n delta'; exact steps)
     [commands]   shaping_tau = 0.5
       [commands."attitude/theta-rad"] initial = 0.0; steps = [[2.0, 0.0349], ...]
     [envelope]   "aero/alpha-deg" = [-10.0, 25.0]          (run stops outside)
@@ -49,7 +53,8 @@ __all__ = ["JSBSimScenario", "Failure", "load_jsbsim_scenario", "is_jsbsim_scena
 
 _TOP = {"name", "description", "t_final", "seed", "log_dt", "plant", "actuators", "commands",
         "envelope", "design", "controller", "failures", "sensors", "turbulence"}
-_PLANT = {"kind", "aircraft", "altitude_ft", "speed_kt", "axis", "track", "measure", "rate_hz"}
+_PLANT = {"kind", "aircraft", "altitude_ft", "speed_kt", "axis", "track", "measure", "rate_hz",
+          "reference_units"}
 
 
 @dataclass(frozen=True)
@@ -81,6 +86,9 @@ class JSBSimScenario:
     log_dt: float = 0.05
     actuator_order: int = 0
     actuator_tau: float = 0.05
+    actuator_omega_n: float = 30.0
+    actuator_zeta: float = 0.7
+    reference_units: bool = False
     max_deflection_deg: float = math.inf
     envelope: tuple[tuple[str, float, float], ...] = ()
     design: tuple[tuple[str, Any], ...] = ()
@@ -204,11 +212,23 @@ def parse_jsbsim_scenario(data: dict, source: str = "<dict>") -> JSBSimScenario:
         "log_dt": _num(top, "log_dt", "top level", 0.05), "source": source}
     if kw["t_final"] <= 0 or kw["rate_hz"] <= 0:
         raise ScenarioError("t_final and [plant].rate_hz must be > 0")
-    act = _table(top.get("actuators", {}), "actuators", {"order", "tau", "max_deflection_deg"})
+    ref = pl.get("reference_units", False)
+    if not isinstance(ref, bool):
+        raise ScenarioError("[plant].reference_units must be true or false")
+    kw["reference_units"] = ref
+    act = _table(top.get("actuators", {}), "actuators",
+                 {"order", "tau", "omega_n", "zeta", "max_deflection_deg"})
     kw["actuator_order"] = int(act.get("order", 0))
-    if kw["actuator_order"] not in (0, 1):
-        raise ScenarioError("[actuators].order must be 0 or 1")
+    if kw["actuator_order"] not in (0, 1, 2):
+        raise ScenarioError("[actuators].order must be 0, 1 or 2")
     kw["actuator_tau"] = _num(act, "tau", "actuators", 0.05)
+    kw["actuator_omega_n"] = _num(act, "omega_n", "actuators", 30.0)
+    kw["actuator_zeta"] = _num(act, "zeta", "actuators", 0.7)
+    if min(kw["actuator_tau"], kw["actuator_omega_n"], kw["actuator_zeta"]) <= 0:
+        raise ScenarioError("[actuators] tau, omega_n and zeta must be > 0")
+    if {"omega_n", "zeta"} & set(act) and kw["actuator_order"] != 2 or \
+            "tau" in act and kw["actuator_order"] != 1:
+        raise ScenarioError("[actuators]: tau belongs to order 1, omega_n and zeta to order 2")
     kw["max_deflection_deg"] = _num(act, "max_deflection_deg", "actuators", math.inf)
     cmd = _table(top["commands"], "commands")
     tracked = kw["track"] or AXES[axis].tracked
