@@ -253,14 +253,20 @@ def test_shipped_scenarios_parse_and_bad_keys_are_refused():
             "jsbsim-f16-pitch-actuated",
             "jsbsim-f16-lateral"} <= set(names)
     for n in names:
-        assert load_jsbsim_scenario(n).rate_hz == 120.0
+        # rd3's controller has a 324 rad/s mode: 480 Hz keeps its RK4 step inside the region
+        assert load_jsbsim_scenario(n).rate_hz == (480.0 if n == "jsbsim-f16-pitch-rd3"
+                                                   else 120.0)
     base = {"name": "x", "t_final": 1.0, "commands": {},
             "plant": {"kind": "jsbsim", "aircraft": "f16", "altitude_ft": 1e4, "speed_kt": 400}}
     parse_jsbsim_scenario(base)
     for bad, words in (({"plant": {**base["plant"], "axis": "yaw"}}, "axis"),
                        ({"failures": {"effectiveness": [{"surface": "elevator",
                                                          "scale": 3.0}]}}, "scale"),
-                       ({"turbulence": {"severity": 3, "gust": 1}}, "unknown")):
+                       ({"turbulence": {"severity": 3, "gust": 1}}, "unknown"),
+                       ({"actuators": {"order": 3}}, "0, 1 or 2"),
+                       ({"actuators": {"order": 1, "omega_n": 30.0}}, "order 2"),
+                       ({"actuators": {"order": 2, "zeta": 0.0}}, "> 0"),
+                       ({"plant": {**base["plant"], "reference_units": 1}}, "true or false")):
         with pytest.raises(ScenarioError, match=words):
             parse_jsbsim_scenario({**base, **bad})
 
@@ -376,3 +382,49 @@ def test_cg_shift_moves_jsbsims_cg_by_the_stated_amount():
     # the heavier, aft-CG aircraft trims at another alpha and elevator
     assert abs(shifted["aero/alpha-rad"] - nominal["aero/alpha-rad"]) > 1e-5
     assert abs(true.trim.surfaces["elevator"] - nom.surfaces["elevator"]) > 1e-5
+
+
+def test_second_order_actuator_step_is_exact():
+    """The loop's second-order actuator (6.45) over one JSBSim step, command held: equal to
+    an accurate ODE solution; the design plant has the same actuator (its poles)."""
+    from scipy.integrate import solve_ivp
+    from vfa.sim.jsbsim.loop import actuator_step
+
+    sc = load_jsbsim_scenario("jsbsim-f16-pitch-rd3")
+    assert (sc.actuator_order, sc.actuator_omega_n, sc.actuator_zeta) == (2, 30.0, 0.7)
+    a11, a12, a21, a22 = actuator_step(sc)
+    w, z, uc, d0, r0 = 30.0, 0.7, 0.1, -0.02, 0.5
+    sol = solve_ivp(lambda t, x: [x[1], w * w * (uc - x[0]) - 2 * z * w * x[1]],
+                    (0.0, sc.dt), [d0, r0], rtol=1e-12, atol=1e-14)
+    d, r = uc + a11 * (d0 - uc) + a12 * r0, a21 * (d0 - uc) + a22 * r0
+    assert np.allclose([d, r], sol.y[:, -1], rtol=1e-9, atol=1e-12)
+    assert actuator_step(sc.replace(actuator_order=1, actuator_tau=0.05)) == \
+        pytest.approx((1.0 - np.exp(-sc.dt / 0.05),))
+    lin = linearize("f16", 10000.0, 400.0, actuator_order=2, reference_units=True)
+    ev = np.linalg.eigvals(lin.plant.A)
+    pole = complex(-z * w, w * np.sqrt(1 - z * z))
+    assert np.min(np.abs(ev - pole)) < 1e-9 * w
+    # reference units keep the integral errors in their units: C = [[C_p, 0], [0, I]] (4.4)
+    assert lin.plant.C[-1, -1] == 1.0
+
+
+def test_rd3_flies_jsbsim_both_backends_equal_and_tracks(tmp_path):
+    """rd3 (held tuner states sampled once per step, ETDRK4 on its exponential groups) flies
+    the f16 behind the stated second-order actuator: the Python and compiled backends run
+    the same held-step Function (equal to round-off), it tracks the +2 deg step, and its
+    adaptive parameters move (the held step updates them)."""
+    sc = _one_step(load_jsbsim_scenario("jsbsim-f16-pitch-rd3"), 30.0)
+    runs = {b: run_jsbsim(sc, "rd3", backend=b, build_dir=tmp_path)
+            for b in ("python", "compiled")}
+    py, c = runs["python"], runs["compiled"]
+    assert not py.diverged and not c.diverged, (py.reason, c.reason)
+    assert np.max(np.abs(py.u - c.u)) <= 1e-12
+    assert np.max(np.abs(py.z - c.z)) <= 1e-12
+    assert np.max(np.abs(py.xc_final - c.xc_final)) <= 1e-9 * max(1.0, np.abs(py.xc_final).max())
+    m = jsbsim_metrics(c)
+    assert m["success"], m["settled_error"]
+    assert np.max(np.abs(c.params[-1] - c.params[0])) > 1e-9
+    # the surface follows the command through the actuator, not at once
+    trim = c.lin.trim.surfaces["elevator"]
+    k = np.searchsorted(c.t, 2.05)
+    assert abs(c.surface[k, 0] - (trim + c.u[k, 0])) > 1e-6
