@@ -3,9 +3,11 @@ cases - nominal, 50 % effectiveness loss of the axis' first surface (elevator; a
 lateral axis) from t = 0, a CG shift (an added mass of 5 % of the weight placed so the CG
 moves 4 % of the mean aerodynamic chord aft: less static margin; on the lateral axis, whose
 elevator stays at trim, 1 % of the span to the right) from t = 0, JSBSim's Milspec
-turbulence (severity 3, 30 kt at 20 ft) - flown by the baseline, rd1 and the clairvoyant
-(the baseline designed on the true plant of the failure; nominal and turbulence: the
-baseline itself) on the compiled backend.
+turbulence (severity 3, 30 kt at 20 ft) - flown by the baseline, the adaptive law of the
+plant's relative degree (:func:`controllers_for`: rd1, or rd3 behind a stated second-order
+actuator) and the clairvoyant (the baseline designed on the true plant of the failure;
+nominal and turbulence: the baseline itself; not behind a stated actuator with an
+effectiveness failure, which its true plant does not model) on the compiled backend.
 
 ``python -m vfa.sim.jsbsim.evidence --out DIR`` writes ``DIR/evidence.json`` (with meta),
 ``DIR/evidence.md`` (the table) and one figure per run.
@@ -31,9 +33,18 @@ from .loop import run_jsbsim
 from .output import jsbsim_metrics, plot_jsbsim_run
 from .scenario import Failure, JSBSimScenario, jsbsim_scenario_names, load_jsbsim_scenario
 
-__all__ = ["case_scenarios", "main", "CONTROLLERS"]
+__all__ = ["case_scenarios", "controllers_for", "main"]
 
-CONTROLLERS = ("baseline", "rd1", CLAIRVOYANT)
+
+def controllers_for(sc: JSBSimScenario) -> tuple[str, ...]:
+    """The controllers of ``sc``'s rows: the baseline, ``rd<order + 1>`` (the plant's
+    relative degree with the stated actuator) and the clairvoyant.
+
+    >>> from .scenario import load_jsbsim_scenario
+    >>> controllers_for(load_jsbsim_scenario("jsbsim-f16-pitch-rd3"))
+    ('baseline', 'rd3', 'clairvoyant')
+    """
+    return ("baseline", f"rd{sc.actuator_order + 1}", CLAIRVOYANT)
 
 
 def case_scenarios(sc: JSBSimScenario) -> dict[str, JSBSimScenario]:
@@ -96,15 +107,18 @@ def main(argv: list[str] | None = None) -> int:
     for name in args.scenarios.split(","):
         base = load_jsbsim_scenario(name)
         for case, sc in case_scenarios(base).items():
-            for kind in CONTROLLERS:
-                if kind == CLAIRVOYANT and case in ("nominal", "turbulence"):
-                    continue                      # the true plant is the design plant
+            for kind in controllers_for(base):
+                if kind == CLAIRVOYANT and (case in ("nominal", "turbulence") or
+                                            sc.actuator_order and sc.failures):
+                    continue                      # the design plant / not modelled
                 run = run_jsbsim(sc, kind, backend="compiled", build_dir=args.build_dir)
                 m = jsbsim_metrics(run)
                 rows.append(_row(name, case, kind, m))
                 plot_jsbsim_run(run, out)
                 print(_md([rows[-1]]).splitlines()[-1], flush=True)
-    doc = {"meta": {"config": {"scenarios": args.scenarios, "controllers": list(CONTROLLERS)},
+    doc = {"meta": {"config": {"scenarios": args.scenarios, "controllers": {
+                        n: list(controllers_for(load_jsbsim_scenario(n)))
+                        for n in args.scenarios.split(",")}},
                     "code_version": dict(code_version("vfa.sim")),
                     "content_hash": content_hash(rows)}, "rows": rows}
     write_json_atomic(out / "evidence.json", doc)
