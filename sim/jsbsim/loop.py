@@ -96,8 +96,9 @@ class JSBSimRun:
 
 
 class PythonStepper:
-    """The law's RK4 step Function evaluated by CasADi's virtual machine: fill :attr:`y`,
-    :attr:`z`, call :meth:`step` (status 0), read :attr:`u`."""
+    """The law's step Function (RK4, or the held step of a law with held components)
+    evaluated by CasADi's virtual machine: fill :attr:`y`, :attr:`z`, call :meth:`step`
+    (status 0), read :attr:`u`."""
 
     def __init__(self, law: Law, dt: float):
         self.fun = FastFunction(held_function(f"vfa_{law.kind}", law) if _held(law) else
@@ -126,14 +127,8 @@ def _held(law: Law) -> bool:
 
 
 class CompiledStepper:
-    """The generated C library of the same step (``vfa.codegen``; for a law with held
-    components the C of :func:`~vfa.sim.jsbsim.held_library.held_function`), same
-    interface."""
-
-    def __new__(cls, law: Law, dt: float, build_dir: str | Path):
-        if _held(law):
-            return CompiledHeldStep(law, dt, build_dir)
-        return super().__new__(cls)
+    """The generated C library of the same RK4 step (``vfa.codegen``), same interface (for a
+    law with held components: :class:`~vfa.sim.jsbsim.held_library.CompiledHeldStep`)."""
 
     def __init__(self, law: Law, dt: float, build_dir: str | Path):
         lib = build_library(law.kind, law, None, build_dir)
@@ -292,8 +287,12 @@ def run_jsbsim(sc: JSBSimScenario, kind: str, *, backend: str = "python",
     if bad:
         raise JSBSimError(f"sensor/envelope names {bad} are not outputs {list(outputs)} or "
                           f"properties of {sc.aircraft}")
-    stepper = PythonStepper(law, sc.dt) if backend == "python" else \
-        CompiledStepper(law, sc.dt, build_dir)
+    if backend == "python":
+        stepper = PythonStepper(law, sc.dt)
+    elif _held(law):
+        stepper = CompiledHeldStep(law, sc.dt, build_dir)
+    else:
+        stepper = CompiledStepper(law, sc.dt, build_dir)
     restore_trim(fdm, lin.trim)
     _turbulence(fdm, sc)
     trim = lin.trim
