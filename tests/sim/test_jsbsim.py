@@ -300,9 +300,9 @@ def test_clairvoyant_plant_is_the_failed_one(tmp_path):
 def test_jsbsim_doctests():
     import doctest
 
-    from vfa.sim.jsbsim import campaign, cli, linearize, scenario
+    from vfa.sim.jsbsim import campaign, cli, evidence, held_library, linearize, loop, scenario
 
-    for mod in (scenario, cli, linearize, campaign):
+    for mod in (scenario, cli, linearize, campaign, loop, held_library, evidence):
         assert doctest.testmod(mod, optionflags=doctest.ELLIPSIS).failed == 0
 
 
