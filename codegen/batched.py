@@ -35,7 +35,8 @@ import numpy as np
 
 from . import toolchain
 
-__all__ = ["LANES", "emit_batched", "BatchedFunction"]
+__all__ = ["LANES", "emit_batched", "BatchedFunction", "batched_statements", "batched_helpers",
+           "batched_function", "check_lanes"]
 
 #: Lanes per call (AVX2: 4 doubles per vector register).
 LANES = 4
@@ -65,14 +66,21 @@ def _const(c: float) -> str:
     return repr(float(c))
 
 
-def emit_batched(f: ca.Function, name: str, lanes: int = LANES) -> str:
-    """C source of ``void name(const double* const* arg, double* const* res)`` evaluating
-    the SX Function ``f`` on ``lanes`` lanes (module docstring)."""
-    if not f.is_a("SXFunction"):
-        raise ValueError(f"batched C needs an SX Function, {f.name()!r} is not one")
+def check_lanes(lanes: int) -> int:
+    """``lanes`` as an int, refused unless a power of two (a GCC vector width)."""
     L = int(lanes)
     if L < 1 or L & (L - 1):
         raise ValueError(f"lanes must be a power of two, got {lanes}")
+    return L
+
+
+def batched_statements(f: ca.Function, lanes: int) -> tuple[list[str], set[str]]:
+    """The statements of ``f`` on ``lanes`` lanes (one per SX instruction, on ``vd``
+    variables ``a0 ...``, reading ``arg`` and writing ``res``) and the lane-wise operations
+    they call (``v_<op>``, defined by :func:`batched_helpers`)."""
+    if not f.is_a("SXFunction"):
+        raise ValueError(f"batched C needs an SX Function, {f.name()!r} is not one")
+    L = check_lanes(lanes)
     splat = lambda v: "(vd){" + ", ".join([v] * L) + "}"  # noqa: E731
     body: list[str] = []
     used: set[str] = set()
@@ -103,23 +111,39 @@ def emit_batched(f: ca.Function, name: str, lanes: int = LANES) -> str:
         else:
             raise NotImplementedError(f"batched C: SX operation OP_{op} of {f.name()!r} is "
                                       "not supported")
-    helpers = []
+    return body, used
+
+
+def batched_helpers(lanes: int, used: set[str]) -> list[str]:
+    """The includes, the ``vd`` vector type and the lane-wise operations ``used``."""
+    L = check_lanes(lanes)
+    helpers = ["#include <math.h>", "#include <string.h>",
+               f"__extension__ typedef double vd __attribute__((vector_size({8 * L})));"]
     for op in sorted(used):
         sig = "vd x, vd y" if op in _BINARY else "vd x"
         expr = _LANEWISE[op].format(x="x[l]", y="y[l]")
         helpers.append(f"static inline vd v_{op.lower()}({sig}) {{\n  vd r;\n"
                        f"  for (int l = 0; l < {L}; ++l) r[l] = {expr};\n  return r;\n}}")
+    return helpers
+
+
+def batched_function(f: ca.Function, name: str, body: list[str]) -> list[str]:
+    """``void name(const double* const* arg, double* const* res)`` around ``body``
+    (:func:`batched_statements` of ``f``)."""
     decl = ", ".join(f"a{j}" for j in range(max(f.sz_w(), 1)))
+    return [f"void {name}(const double* const* arg, double* const* res);",
+            f"void {name}(const double* const* arg, double* const* res) {{",
+            f"  vd {decl};", *("  " + s for s in body), "}"]
+
+
+def emit_batched(f: ca.Function, name: str, lanes: int = LANES) -> str:
+    """C source of ``void name(const double* const* arg, double* const* res)`` evaluating
+    the SX Function ``f`` on ``lanes`` lanes (module docstring)."""
+    L = check_lanes(lanes)
+    body, used = batched_statements(f, L)
     return "\n".join([
         f"/* {name}: {f.name()} on {L} lanes (vfa.codegen.batched) */",
-        "#include <math.h>", "#include <string.h>",
-        f"__extension__ typedef double vd __attribute__((vector_size({8 * L})));",
-        *helpers,
-        f"void {name}(const double* const* arg, double* const* res);",
-        f"void {name}(const double* const* arg, double* const* res) {{",
-        f"  vd {decl};",
-        *("  " + s for s in body),
-        "}",
+        *batched_helpers(L, used), *batched_function(f, name, body),
         f"void {name}_repeat(long long n, double* const* io, const double* const* arg,"
         " double* const* res);",
         "/* n calls, output 0 fed back as input 0 (timing without the caller's overhead) */",
