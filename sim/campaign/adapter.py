@@ -55,8 +55,8 @@ from .errors import CampaignSpecError
 from .overrides import apply_overrides
 from .spec import CampaignSpec
 
-__all__ = ["BackendPrep", "check_step_sizes", "prepare_backend", "run", "trajectory",
-           "validate_parameters"]
+__all__ = ["BackendPrep", "check_step_sizes", "prepare_backend", "run", "run_metrics",
+           "run_setup", "trajectory", "validate_parameters"]
 
 DEFAULT_RUNNER = "vfa.sim.campaign.adapter:run"
 
@@ -243,8 +243,10 @@ def _worker_build_dir(context: dict) -> Path:
     return Path(get_worker().local_directory) / "vfa-ship"
 
 
-def _simulate(sc: Any, controller: str, backend: str, context: dict) -> Any:
-    """Simulate with the python or compiled backend; returns the ``SimResult``."""
+def run_setup(sc: Any, controller: str, backend: str, context: dict) -> tuple:
+    """What a run needs before its loop: ``(scenario, law, plant, library, build_dir)``
+    (the run's step-size rules applied; for the compiled backend the library the parent
+    built, or the clairvoyant's own; ``library`` and ``build_dir`` are None for python)."""
     ctrl = _build_controller(sc, controller)
     plant = build_plant(sc)
     if controller == CLAIRVOYANT:  # its observer is the run's own: dt from its design
@@ -256,24 +258,44 @@ def _simulate(sc: Any, controller: str, backend: str, context: dict) -> Any:
         limit = closed_loop_step_limit(sc, ctrl, plant)
         if limit["dt_over_limit"] > 1.0:
             raise StepSizeError(step_size_message(limit, _step_hint(limit, "this run")))
+    if backend != "compiled":
+        return sc, ctrl, plant, None, None
+    build_dir = _worker_build_dir(context)
+    # workers never compile: only the library the parent built is accepted - except the
+    # clairvoyant's, whose gains are the run's own design (one library per true plant,
+    # content-hashed, so equal sampled plants share it)
+    own = controller == CLAIRVOYANT
+    try:
+        lib = loop_library(closed_loop(plant.model, ctrl), build_dir, build=own)
+    except CodegenError as exc:
+        raise RuntimeError(f"{exc}; restart the campaign (new --out) to rebuild") from None
+    want = Path(context.get("libraries", {}).get(controller, "")).name
+    if want and not own and lib.shared.name != want:
+        raise RuntimeError(
+            f"compiled library {lib.shared.name} is not the one the campaign built "
+            f"({want}): the sources or the design changed during the campaign")
+    return sc, ctrl, plant, lib, build_dir
+
+
+def _simulate(sc: Any, controller: str, backend: str, context: dict) -> Any:
+    """Simulate with the python or compiled backend; returns the ``SimResult``."""
+    sc, ctrl, plant, _, build_dir = run_setup(sc, controller, backend, context)
     if backend == "compiled":
-        build_dir = _worker_build_dir(context)
-        # workers never compile: only the library the parent built is accepted - except the
-        # clairvoyant's, whose gains are the run's own design (one library per true plant,
-        # content-hashed, so equal sampled plants share it)
-        own = controller == CLAIRVOYANT
-        try:
-            lib = loop_library(closed_loop(plant.model, ctrl), build_dir, build=own)
-        except CodegenError as exc:
-            raise RuntimeError(f"{exc}; restart the campaign (new --out) to rebuild") from None
-        want = Path(context.get("libraries", {}).get(controller, "")).name
-        if want and not own and lib.shared.name != want:
-            raise RuntimeError(
-                f"compiled library {lib.shared.name} is not the one the campaign built "
-                f"({want}): the sources or the design changed during the campaign")
         return simulate(sc, ctrl, backend="compiled", plant=plant, build_dir=build_dir,
                         check_dt=False)  # checked up front, or per run above
     return simulate(sc, ctrl, plant=plant, check_dt=False)
+
+
+def run_metrics(sc: Any, controller: str, backend: str, res: Any) -> dict:
+    """The metrics.json dict of a run's result (``vfa.sim.metrics.compute_metrics``) plus
+    ``backend`` and ``assumptions`` (``{"failed": ...}``,
+    :func:`vfa.sim.law_assumptions.failed_assumption`)."""
+    metrics = compute_metrics(res)
+    metrics["backend"] = backend
+    # the law's structural assumption that fails on this run's true plant (the payoff
+    # report counts such runs apart, vfa.sim.campaign.payoff)
+    metrics["assumptions"] = {"failed": failed_assumption(sc, controller)}
+    return metrics
 
 
 def run(scenario: str, params: dict, controller: str, backend: str, context: dict) -> dict:
@@ -282,12 +304,7 @@ def run(scenario: str, params: dict, controller: str, backend: str, context: dic
     ...}``, :func:`vfa.sim.law_assumptions.failed_assumption`)."""
 
     sc = scenario_for(scenario, params)
-    metrics = compute_metrics(_simulate(sc, controller, backend, context))
-    metrics["backend"] = backend
-    # the law's structural assumption that fails on this run's true plant (the payoff
-    # report counts such runs apart, vfa.sim.campaign.payoff)
-    metrics["assumptions"] = {"failed": failed_assumption(sc, controller)}
-    return metrics
+    return run_metrics(sc, controller, backend, _simulate(sc, controller, backend, context))
 
 
 def trajectory(scenario: str, params: dict, controller: str, backend: str = "python",

@@ -354,7 +354,8 @@ class _Session:
 
 def _execute_jobs(jobs: list[Job], workers: int | None, scheduler: str | None, prep: Any,
                   journal_path: Path, session: _Session, bar: Progress | None,
-                  stop_after: int | None, stop: SigintFlag, stall_timeout: float) -> bool:
+                  stop_after: int | None, stop: SigintFlag, stall_timeout: float,
+                  batch: int = 1) -> bool:
     """Run ``jobs`` with one task in flight per worker thread, journal every record as it
     arrives, resubmit infrastructure failures below the attempt bound; return True when
     interrupted (Ctrl-C, ``stop_after``, or no record for ``stall_timeout`` seconds while
@@ -362,14 +363,18 @@ def _execute_jobs(jobs: list[Job], workers: int | None, scheduler: str | None, p
 
     At most one task per worker thread is submitted at a time (refilled as records arrive),
     so a worker never holds a queued run besides the one it executes: a dying worker takes
-    only its own run with it, and a Ctrl-C has little to cancel.
+    only its own run with it, and a Ctrl-C has little to cancel. With ``batch > 1`` a task
+    is a batch of runs (:mod:`.batching`); its records are journaled one by one as above,
+    and a run to retry is retried on its own.
     """
     from distributed import as_completed
 
+    from .batching import plan_batches
+
     interrupted = False
     nonce = uuid.uuid4().hex[:6]
-    futures: dict[Any, Job] = {}
-    pending = deque(jobs)
+    futures: dict[Any, list[Job]] = {}
+    pending = deque(plan_batches(jobs, batch))
     with _Cluster(workers, scheduler) as cl, Journal(journal_path) as journal:
         aborted = True
         try:
@@ -381,11 +386,16 @@ def _execute_jobs(jobs: list[Job], workers: int | None, scheduler: str | None, p
 
             def refill() -> None:
                 while pending and len(futures) < window.size() and not stop.is_set():
-                    job = pending.popleft()
+                    task = pending.popleft()
+                    job = task[0]
                     key = (f"run-{job.run}-{job.controller}-a{job.attempt}-"
                            f"{session.identity[:10]}-{nonce}")
-                    fut = client.submit(_execute, job, key=key, pure=False)
-                    futures[fut] = job
+                    if len(task) == 1:
+                        fut = client.submit(_execute, job, key=key, pure=False)
+                    else:
+                        fut = client.submit(_execute_batch, task, key=f"{key}-b{len(task)}",
+                                            pure=False)
+                    futures[fut] = task
                     ac.add(fut)
 
             refill()
@@ -398,7 +408,8 @@ def _execute_jobs(jobs: list[Job], workers: int | None, scheduler: str | None, p
                     if not futures and not pending:
                         break
                     if futures and time.monotonic() - last_record > stall_timeout:
-                        session.stalled = tuple(sorted(j.key for j in futures.values()))
+                        session.stalled = tuple(sorted(j.key for t in futures.values()
+                                                       for j in t))
                         session.n_not_started = len(pending)
                         interrupted = True
                         break
@@ -409,29 +420,30 @@ def _execute_jobs(jobs: list[Job], workers: int | None, scheduler: str | None, p
                 # that dies before that makes Dask recompute it: same record, runs are
                 # deterministic; only the stateful test fault hooks could tell)
                 fut, res = next(ac)
-                job = futures.pop(fut)
+                task = futures.pop(fut)
                 last_record = time.monotonic()
-                if isinstance(res, dict) and res.get("run") == job.run:
-                    rec = res
-                else:
+                got = res if isinstance(res, list) else [res]
+                if not (len(got) == len(task) and all(
+                        isinstance(r, dict) and r.get("run") == j.run
+                        for r, j in zip(got, task, strict=True))):
                     exc = res if isinstance(res, BaseException) else (
                         fut.exception() if fut.status == "error" else None)
-                    rec = _failure_record(job, exc, fut)
+                    got = [_failure_record(j, exc, fut) for j in task]
                 fut.release()
-                rec = {**rec, "campaign": session.identity, "attempt": job.attempt,
-                       "max_attempts": session.max_attempts}
-                journal.append(rec)
-                if not is_final(rec, session.max_attempts):
-                    session.n_retries += 1
+                for job, rec in zip(task, got, strict=True):
+                    rec = {**rec, "campaign": session.identity, "attempt": job.attempt,
+                           "max_attempts": session.max_attempts}
+                    journal.append(rec)
+                    if not is_final(rec, session.max_attempts):
+                        session.n_retries += 1
+                        if bar is not None:
+                            bar.retry()
+                        pending.appendleft([replace(job, attempt=job.attempt + 1)])
+                        continue
+                    session.new_records.append(rec)
+                    session.arrivals.append(time.perf_counter())
                     if bar is not None:
-                        bar.retry()
-                    pending.appendleft(replace(job, attempt=job.attempt + 1))
-                    refill()
-                    continue
-                session.new_records.append(rec)
-                session.arrivals.append(time.perf_counter())
-                if bar is not None:
-                    bar.update(rec["status"])
+                        bar.update(rec["status"])
                 if stop_after is not None and len(session.new_records) >= stop_after:
                     interrupted = True
                     break
@@ -481,7 +493,7 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, workers: int | None
                  write_plots: bool = True, resimulate_worst: int = 3,
                  stream: TextIO | None = None, allow_code_change: bool = False,
                  stop: SigintFlag | None = None, stall_timeout: float | None = None,
-                 resume: bool = False) -> CampaignOutcome:
+                 resume: bool = False, batch: int = 1) -> CampaignOutcome:
     """Run (or resume) ``spec`` writing into ``out_dir`` (see the module docstring).
 
     Parameters
@@ -518,6 +530,10 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, workers: int | None
     resume : bool
         Require ``out_dir`` to hold this campaign already (``--resume``); without it an
         existing directory of the same campaign is resumed too, a new one is started.
+    batch : int
+        Runs per task (``--batch``, :mod:`.batching`): with the compiled backend up to
+        ``batch`` runs of a controller share one task and advance together in the
+        lane-batched loop; 1 (default): one run per task. The records do not depend on it.
 
     Raises
     ------
@@ -544,6 +560,14 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, workers: int | None
 
     # everything that can refuse the spec runs before the directory is touched
     prep = prepare_backend(spec, runner=runner)
+    if batch < 1:
+        raise CampaignError(f"--batch must be >= 1 (got {batch})")
+    if batch > 1 and prep.backend == "compiled" and runner == DEFAULT_RUNNER:
+        from .batching import lanes_for, prepare_batched
+
+        prep = replace(prep, context=dict(prep.context))
+        prep = replace(prep, ship={**prep.ship, **prepare_batched(spec, prep.context,
+                                                                   lanes_for(batch))})
     eff = replace(spec, backend=prep.backend)
     with DirectoryLock(out):
         inputs = campaign_inputs(eff, runner)
@@ -579,7 +603,7 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, workers: int | None
             stop = SigintFlag() if own else stop
             try:
                 interrupted = _execute_jobs(jobs, workers, scheduler, prep, journal_path,
-                                            session, bar, stop_after, stop, stall)
+                                            session, bar, stop_after, stop, stall, batch)
             except KeyboardInterrupt:  # second Ctrl-C: the cluster is closed on the way out
                 interrupted = True
             finally:
@@ -645,3 +669,10 @@ def _execute(job: Job) -> dict:
     from .job import execute_job
 
     return execute_job(job)
+
+
+def _execute_batch(jobs: list[Job]) -> list[dict]:
+    """The task of a batch of runs (:func:`.batching.execute_batch`)."""
+    from .batching import execute_batch
+
+    return execute_batch(jobs)

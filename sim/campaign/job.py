@@ -52,7 +52,8 @@ from typing import Any
 from .spec import Faults
 from .watchdog import RunTimeout, call_with_timeout
 
-__all__ = ["INFRA_STATUSES", "STATUSES", "Job", "execute_job", "resolve_runner"]
+__all__ = ["INFRA_STATUSES", "STATUSES", "Job", "base_record", "execute_job", "resolve_runner",
+           "set_outcome", "set_warnings"]
 
 STATUSES = ("ok", "diverged", "error", "timeout", "worker_died")
 #: Statuses that are not the controller's outcome (retried, reported apart).
@@ -146,10 +147,9 @@ def _jsonable_metrics(metrics: dict) -> dict:
     return _jsonable(dict(metrics))
 
 
-def execute_job(job: Job) -> dict:
-    """Run one job and return its record (never raises; see the module docstring)."""
-    t0 = time.perf_counter()
-    rec: dict[str, Any] = {
+def base_record(job: Job) -> dict:
+    """The record of ``job`` before its outcome is known (status ``ok``, no metrics)."""
+    return {
         "run": job.run,
         "controller": job.controller,
         "params": dict(job.params),
@@ -158,6 +158,31 @@ def execute_job(job: Job) -> dict:
         "metrics": {},
         "worker": f"{socket.gethostname()}:{os.getpid()}",
     }
+
+
+def set_outcome(rec: dict, metrics: Any) -> None:
+    """Put the runner's ``metrics`` in ``rec`` (status ``diverged`` when they say so)."""
+    if not isinstance(metrics, dict):
+        raise TypeError(f"runner returned {type(metrics).__name__}, expected a dict")
+    rec["metrics"] = _jsonable_metrics(metrics)
+    if bool(rec["metrics"].get("diverged", False)):
+        rec["status"] = "diverged"
+        rec["message"] = str(rec["metrics"].get("diverged_reason")
+                             or rec["metrics"].get("message") or "simulation diverged")
+
+
+def set_warnings(rec: dict, caught: list) -> None:
+    """Count the Python warnings raised during the run in ``rec`` (if any)."""
+    if caught:
+        first = caught[0]
+        rec["warnings"] = {"count": len(caught),
+                           "first": f"{first.category.__name__}: {first.message}"[:200]}
+
+
+def execute_job(job: Job) -> dict:
+    """Run one job and return its record (never raises; see the module docstring)."""
+    t0 = time.perf_counter()
+    rec = base_record(job)
 
     def body() -> dict:
         _apply_faults(job)
@@ -171,13 +196,7 @@ def execute_job(job: Job) -> dict:
             warnings.simplefilter("always")  # keep them off the terminal, count them
             metrics = call_with_timeout(body, job.timeout,
                                         hard_factor=2.0 if job.hard_timeout else None)
-        if not isinstance(metrics, dict):
-            raise TypeError(f"runner returned {type(metrics).__name__}, expected a dict")
-        rec["metrics"] = _jsonable_metrics(metrics)
-        if bool(rec["metrics"].get("diverged", False)):
-            rec["status"] = "diverged"
-            rec["message"] = str(rec["metrics"].get("diverged_reason")
-                                 or rec["metrics"].get("message") or "simulation diverged")
+        set_outcome(rec, metrics)
     except RunTimeout as exc:
         rec["status"] = "timeout"
         rec["message"] = str(exc)
@@ -188,9 +207,6 @@ def execute_job(job: Job) -> dict:
         rec["message"] = f"{type(exc).__name__}: {exc}{where}"
         if getattr(exc, "retryable", True) is False:
             rec["retryable"] = False
-    if caught:
-        first = caught[0]
-        rec["warnings"] = {"count": len(caught),
-                           "first": f"{first.category.__name__}: {first.message}"[:200]}
+    set_warnings(rec, caught)
     rec["wall_time"] = time.perf_counter() - t0
     return rec
