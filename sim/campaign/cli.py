@@ -58,6 +58,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--resume", action="store_true",
                    help="continue the campaign already in --out (refused if there is none); "
                         "rerunning the same command without it resumes too")
+    p.add_argument("--batch", type=int, default=None,
+                   help="runs per worker task, advanced together in the lane-batched "
+                        "compiled loop (records identical to --batch 1, one run per task; "
+                        "default: 2 x the lane width, 16 with AVX-512, else 8)")
     p.add_argument("--no-plots", action="store_true", help="skip the plots")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--runner", default=None, help=argparse.SUPPRESS)  # tests: module:function
@@ -72,12 +76,16 @@ def main(args: argparse.Namespace) -> int:
     spec = load_spec(args.spec).with_overrides(
         runs=args.runs, t_final=args.t_final, backend=args.backend, timeout=args.timeout,
         max_attempts=getattr(args, "max_attempts", None))
+    batch = args.batch
+    if batch is None:
+        from .batching import DEFAULT_BATCH as batch
     try:
         out = run_campaign(spec, args.out, workers=args.workers, scheduler=args.scheduler,
                            progress=not args.quiet, runner=args.runner or DEFAULT_RUNNER,
                            write_plots=not args.no_plots,
                            allow_code_change=getattr(args, "allow_code_change", False),
-                           stall_timeout=args.stall_timeout, resume=args.resume)
+                           stall_timeout=args.stall_timeout, resume=args.resume,
+                           batch=batch)
     except KeyboardInterrupt:  # before the runs started or while writing the results
         print(f"vfa campaign: interrupted (Ctrl-C); every finished run is in "
               f"{args.out}/journal.jsonl; rerun the same command to resume", file=sys.stderr)

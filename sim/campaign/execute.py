@@ -548,6 +548,8 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, workers: int | None
         raise CampaignError("--workers applies to the embedded cluster, not to --scheduler")
     if workers is not None and workers < 1:
         raise CampaignError(f"--workers must be >= 1 (got {workers})")
+    if not (isinstance(batch, int) and batch >= 1):
+        raise CampaignError(f"--batch must be an integer >= 1 (got {batch})")
     stall = default_stall_timeout(spec.timeout) if stall_timeout is None else stall_timeout
     if not (stall > 0 and stall < float("inf")):
         raise CampaignError(f"--stall-timeout must be a finite number > 0 [s] (got {stall})")
@@ -560,8 +562,6 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, workers: int | None
 
     # everything that can refuse the spec runs before the directory is touched
     prep = prepare_backend(spec, runner=runner)
-    if batch < 1:
-        raise CampaignError(f"--batch must be >= 1 (got {batch})")
     if batch > 1 and prep.backend == "compiled" and runner == DEFAULT_RUNNER:
         from .batching import lanes_for, prepare_batched
 
