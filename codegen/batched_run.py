@@ -44,6 +44,8 @@ from .batched import batched_function, batched_helpers, batched_statements, chec
 __all__ = ["RUNNING", "IDLE", "NEEDS_WINDOW", "STOPPED", "emit_batched_run", "BatchedLoop",
            "batched_loop_source"]
 
+#: The CPU flags of ``-march=x86-64-v4`` beyond v3 (AVX-512: 8 doubles a register).
+AVX512_FLAGS = frozenset({"avx512f", "avx512dq", "avx512bw", "avx512vl", "avx512cd"})
 #: Lane states (``state`` array of :meth:`BatchedLoop.advance`).
 IDLE, RUNNING, NEEDS_WINDOW, STOPPED = 0, 1, 2, 3
 
@@ -193,12 +195,14 @@ def batched_loop_source(step, env, log, lanes: int, env_offsets, kind: str) -> t
 
 
 def batched_cflags(lanes: int) -> tuple[str, ...]:
-    """Flags added for ``lanes``: AVX-512 (``-march=x86-64-v4``) for 8 lanes when the CPU
-    has ``avx512f``; nothing else (no FMA contraction in either: ``-ffp-contract=off``)."""
-    if check_lanes(lanes) >= 8 and toolchain.sim_cflags() and \
-            {"avx512f", "avx512dq", "avx512bw", "avx512vl", "avx512cd"} <= toolchain._cpu_flags():
+    """Flags added for ``lanes``: AVX-512 (``-march=x86-64-v4``) for 8 or more lanes when the
+    CPU has it, else only ``-Wno-psabi``; nothing for fewer lanes (no FMA contraction in
+    any: ``-ffp-contract=off``)."""
+    if check_lanes(lanes) < 8:
+        return ()
+    if toolchain.sim_cflags() and AVX512_FLAGS <= toolchain._cpu_flags():
         return ("-march=x86-64-v4",)
-    return ()
+    return ("-Wno-psabi",)  # vectors wider than the registers: passed in memory, as GCC says
 
 
 class BatchedLoop:

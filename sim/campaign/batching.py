@@ -55,7 +55,7 @@ __all__ = ["DEFAULT_BATCH", "LANES", "batchable", "execute_batch", "lanes_for",
            "plan_batches", "prepare_batched"]
 
 #: Lanes of the batched loop: 8 where the CPU has AVX-512 (8 doubles a register), else 4.
-LANES = 8 if batched_cflags(8) else 4
+LANES = 8 if "-march=x86-64-v4" in batched_cflags(8) else 4
 #: Runs per task of ``vfa campaign`` (``--batch``): two per lane, so that a lane whose run
 #: stops early takes another one.
 DEFAULT_BATCH = 2 * LANES
