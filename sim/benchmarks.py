@@ -7,8 +7,9 @@ backend (the same Functions as generated C, the loop in C), their ratio, the flo
 calls of one closed-loop RK4 step and the achieved arithmetic rate, the scalar-FMA bound of
 that step (``flops / (4 flop/cycle x clock)``: two FMA pipes, every mul+add pair fused; the
 clock is /proc/cpuinfo's, no boost) and the measured time over it; the 600 s fig6-1b rd3
-run in C; for rd3 the lane-batched step (:func:`batched_rows`: 4 runs per call, against
-the same emitter on one lane and the vector-FMA bound, same run). Start-up of ``vfa sim
+run in C; for rd3 the lane-batched run (:func:`batched_rows`: the campaigns' lane width,
+8 with AVX-512 else 4, against the single compiled run and the vector-FMA bound, same
+run). Start-up of ``vfa sim
 fig6-1b --controller rd3 --backend compiled --t-final 1`` (wall time of the whole command,
 best of 3, bytecode caching on) with the interpreter's own start-up and the imports of
 numpy + casadi (the floor of the start-up goal), + scipy.linalg, + scipy.optimize (all
@@ -36,9 +37,10 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
-from vfa.codegen.batched import LANES, BatchedFunction
 from vfa.codegen.generate import operation_count
 
+from .batched_loop import batched_loop, run_batched
+from .campaign.batching import LANES as BATCH_LANES
 from .closed_loop import closed_loop
 from .compiled import DEFAULT_BUILD_DIR, loop_library
 from .controllers import build_controller
@@ -123,39 +125,32 @@ def startup_rows() -> list[tuple[str, float, str]]:
     ]
 
 
-def _per_call(bf: BatchedFunction, inputs, n: int, repeat: int = 3) -> float:
-    """Best CPU time of one call of ``bf`` over ``repeat`` timing loops of ``n`` calls."""
-    best = np.inf
-    for _ in range(repeat):
-        t0 = time.process_time()
-        bf.repeat(n, inputs)
-        best = min(best, (time.process_time() - t0) / n)
-    return best
-
-
-def batched_rows(kind: str, sc, law, cl, plant, bound: float, build_dir,
-                 n: int = 5000) -> list[tuple[str, float, str]]:
-    """The lane-batched step (:mod:`vfa.codegen.batched`) of ``cl.step`` against the same
-    emitter on one lane and the vector-FMA bound (``bound / lanes``), same run: CPU time
-    per run-step of ``n`` calls in C (output fed back as the state), the scenario's
-    initial state and inputs of step 0 in every lane."""
-    ri = run_inputs(sc.replace(t_final=1.0), plant, law)  # step 0's inputs only
-    one = [ri.x0, ri.r[0], ri.r[1], ri.r[2], ri.noise[0], ri.p, np.array([ri.h])]
-    rows = []
-    per = {}
-    for lanes in (1, LANES):
-        bf = BatchedFunction(cl.step, Path(build_dir) / "batched", lanes=lanes,
-                             name=f"vfa_batched_{kind}_{lanes}")
-        per[lanes] = _per_call(bf, [np.tile(a, (lanes, 1)) for a in one], n) / lanes
-    vbound = bound / LANES
-    return rows + [
-        (f"{kind}: batched step lanes (double vector width)", float(LANES), "lanes"),
-        (f"{kind}: batched step, time per run-step ({LANES} lanes)", per[LANES] * 1e9, "ns"),
-        (f"{kind}: same emitter, 1 lane, time per step", per[1] * 1e9, "ns"),
-        (f"{kind}: 1 lane / {LANES} lanes per run-step (same run)", per[1] / per[LANES], "x"),
-        (f"{kind}: vector-FMA bound per run-step (scalar bound / {LANES})", vbound * 1e9, "ns"),
-        (f"{kind}: batched per run-step / vector-FMA bound (goal <= 2x)", per[LANES] / vbound,
-         "x"),
+def batched_rows(kind: str, sc, law, cl, plant, bound: float, per_single: float, build_dir,
+                 t_final: float = 60.0, n_runs: int | None = None,
+                 lanes: int | None = None) -> list[tuple[str, float, str]]:
+    """The lane-batched compiled run (:func:`vfa.sim.batched_loop.run_batched`, the lane
+    width the campaigns use) against the single compiled run (``per_single``: CPU per step
+    of the same loop, same run) and the vector-FMA bound (``bound / lanes``): CPU time per
+    run-step of ``n_runs`` (two per lane) ``t_final`` s runs of the scenario, noise seeds
+    1, 2, ... (each run's log bitwise the single run's)."""
+    lanes = lanes or BATCH_LANES
+    n_runs = n_runs or 2 * lanes
+    s = sc.replace(t_final=t_final)
+    batched_loop(cl, lanes, build_dir)  # build outside the timing
+    runs = [run_inputs(s.replace(seed=1 + i), plant, law) for i in range(n_runs)]
+    c0 = time.process_time()
+    outs = run_batched(cl, runs, build_dir, lanes=lanes)
+    per = (time.process_time() - c0) / sum(max(o.k_end, 1) for o in outs)
+    vbound = bound / lanes
+    return [
+        (f"{kind}: batched run lanes (doubles per vector register used)", float(lanes),
+         "lanes"),
+        (f"{kind}: batched run, CPU per run-step ({n_runs} runs x {t_final:g} s, whole loop)",
+         per * 1e9, "ns"),
+        (f"{kind}: single compiled run, CPU per step (same run)", per_single * 1e9, "ns"),
+        (f"{kind}: single / batched per run-step (same run)", per_single / per, "x"),
+        (f"{kind}: vector-FMA bound per run-step (scalar bound / {lanes})", vbound * 1e9, "ns"),
+        (f"{kind}: batched per run-step / vector-FMA bound (goal <= 2x)", per / vbound, "x"),
     ]
 
 
@@ -207,7 +202,7 @@ def run(kinds=KINDS, scenario: str = "fig6-1b", build_dir=None) -> list[tuple[st
             rows.append((f"{kind}: (the compiled run left the envelope at "
                          f"{res_c.t_diverged} s)", res_c.t_diverged, "s"))
         if kind == "rd3":
-            rows += batched_rows(kind, sc, law, cl, plant, bound, build_dir)
+            rows += batched_rows(kind, sc, law, cl, plant, bound, per_c, build_dir)
             cpu600, r600 = _cpu(sc, law, plant, backend="compiled", t_final=600.0,
                                 build_dir=build_dir)
             label = "rd3: 600 s fig6-1b CPU time (C, one core)"

@@ -33,6 +33,8 @@ Examples
 
 from __future__ import annotations
 
+import pickle
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -43,7 +45,7 @@ from vfa.codegen.build import CodegenError
 from ..clairvoyant import CLAIRVOYANT, clairvoyant_step, true_plant_key
 from ..closed_loop import closed_loop
 from ..compiled import loop_library
-from ..controllers import build_controller, build_design
+from ..controllers import build_controller, build_design, law_options
 from ..law_assumptions import failed_assumption
 from ..metrics import compute_metrics
 from ..plant import build_plant
@@ -167,9 +169,26 @@ def _design(sc: Any, kind: str) -> Any:
     return _DESIGNS[key]
 
 
-def _build_controller(sc: Any, kind: str) -> Any:
+#: Run-time laws by (design key, law options), most recently used last (:func:`_build_controller`).
+_LAWS: OrderedDict[tuple, Any] = OrderedDict()
+_LAWS_SIZE = 16
 
-    return build_controller(sc, kind, design=_design(sc, kind))
+
+def _build_controller(sc: Any, kind: str) -> Any:
+    """The run's law, cached per process: a law is a frozen record of its design and its
+    options (``vfa.sim.controllers.law_options``), and runs that share both share it - the
+    campaign's sampled true plant is a run parameter, not part of the law (building the rd3
+    law's equations is ~0.1 s, as much as a 600 s run in the batched loop)."""
+    if kind == CLAIRVOYANT:  # designed per sampled plant (cached by vfa.sim.clairvoyant)
+        return build_controller(sc, kind, design=_design(sc, kind))
+    key = (_design_key(sc, kind), pickle.dumps(sorted(law_options(sc, kind).items())))
+    law = _LAWS.get(key)
+    if law is None:
+        law = _LAWS[key] = build_controller(sc, kind, design=_design(sc, kind))
+        while len(_LAWS) > _LAWS_SIZE:
+            _LAWS.popitem(last=False)
+    _LAWS.move_to_end(key)
+    return law
 
 
 def default_build_dir() -> Path:

@@ -1,4 +1,5 @@
-"""Campaign benchmark: throughput with 1 and 2 workers, the 1000 x 600 s rd3 campaign, the
+"""Campaign benchmark: throughput with 1 and 2 workers (and 2 workers with ``--batch``, the
+lane-batched loop), the 1000 x 600 s rd3 campaign (batched), the
 40-run determinism check (1 vs 2 workers, interrupted + resumed) and threaded workers on an
 external scheduler (1, 2, 4 threads and 2 x 2, each twice, against the LocalCluster).
 
@@ -20,6 +21,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from .batching import DEFAULT_BATCH, LANES
 from .execute import run_campaign
 from .external import dask_processes
 from .journal import read_journal
@@ -83,14 +85,14 @@ def determinism_check(out_dir: str | Path, runs: int = 40, t_final: float = 60.0
 
 
 def throughput(runs: int, t_final: float, workers: int, controllers=("rd3",),
-               backend: str | None = None) -> dict:
-    """Fresh campaign of ``runs`` runs: total and steady-state rates, wall time, backend,
-    status counts and the median simulated time per run."""
+               backend: str | None = None, batch: int = 1) -> dict:
+    """Fresh campaign of ``runs`` runs (``batch`` runs per task): total and steady-state
+    rates, wall time, backend, status counts and the median simulated time per run."""
     spec = _spec(runs, t_final, controllers, backend)
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
         out = run_campaign(spec, Path(d) / "c", workers=workers, progress=False,
-                           write_plots=False, stream=io.StringIO())
+                           write_plots=False, stream=io.StringIO(), batch=batch)
         wall = time.perf_counter() - t0
     statuses: dict[str, int] = {}
     t_end = []
@@ -153,14 +155,20 @@ def run() -> list[tuple[str, float, str]]:
         rows.append((f"campaign {tag}), {n}: steady-state runs/s", r["steady"], "runs/s"))
     rows.append(("campaign scaling efficiency 2 workers (steady rate2 / 2 rate1)",
                  b["steady"] / (2 * a["steady"]), "-"))
+    if backend == "compiled":  # the same probe in batches (vfa campaign's default --batch)
+        bb = throughput(probe_runs, probe_t, workers=2, backend=backend, batch=DEFAULT_BATCH)
+        rows.append((f"campaign {tag}), 2 workers, --batch {DEFAULT_BATCH} ({LANES} lanes): "
+                     "runs/s incl. cluster start", bb["rate"], "runs/s"))
+        rows.append((f"campaign {tag}), 2 workers, --batch {DEFAULT_BATCH}: wall / --batch 1 "
+                     "wall (same run)", bb["wall"] / b["wall"], "x"))
     rows.append((f"campaign probe: median simulated time per run (of {probe_t:g} s)",
                  b["median_t_end"], "s"))
     rows.append(("campaign probe: runs that diverged", float(b["statuses"].get("diverged", 0)),
                  "runs"))
     if backend == "compiled":
-        big = throughput(n_big, 600.0, workers=2, backend="compiled")
-        rows.append((f"campaign {n_big} rd3 runs x 600 s, 2 workers (compiled): wall",
-                     big["wall"], "s"))
+        big = throughput(n_big, 600.0, workers=2, backend="compiled", batch=DEFAULT_BATCH)
+        rows.append((f"campaign {n_big} rd3 runs x 600 s, 2 workers (compiled, --batch "
+                     f"{DEFAULT_BATCH}, {LANES} lanes): wall (goal <= 120 s)", big["wall"], "s"))
         rows.append((f"campaign {n_big} rd3 runs: median simulated time per run",
                      big["median_t_end"], "s"))
         rows.append((f"campaign {n_big} rd3 runs: diverged",
