@@ -126,8 +126,10 @@ int @P@_advance(@P@_work *w, long long *k, const long long *k0, const long long 
       for (l = 0; l < L; ++l) bad[l] = 0;
       for (j = 0; j < NX; ++j)
         for (l = 0; l < L; ++l) {
-          memcpy(&bits, &w->K1[j * L + l], sizeof bits); bad[l] |= (unsigned long long)@P@_bad(bits);
-          memcpy(&bits, &w->X[j * L + l], sizeof bits); bad[l] |= (unsigned long long)@P@_bad(bits);
+          memcpy(&bits, &w->K1[j * L + l], sizeof bits);
+          bad[l] |= (unsigned long long)@P@_bad(bits);
+          memcpy(&bits, &w->X[j * L + l], sizeof bits);
+          bad[l] |= (unsigned long long)@P@_bad(bits);
         }
       for (l = 0; l < L; ++l)
         if (!stop[l] && bad[l]) stop[l] = 2;

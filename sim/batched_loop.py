@@ -12,7 +12,8 @@ state) or ends takes the next run of the list, a lane waiting for its next input
 :func:`vfa.sim.compiled.run_compiled_loop` returns: every lane evaluates the scalar
 Functions' operations in their order, compiled with the same flags (no FMA contraction),
 and the loop logic is the single driver's (``tests/sim/test_batched_loop.py``). The CPU and
-wall time of the batch are shared among its runs in proportion to their steps.
+wall time of the batch are shared among its runs in proportion to their steps; ``extra``
+holds the batch's CPU time, the part of it spent in C and its run-steps.
 
 Examples
 --------
@@ -114,8 +115,11 @@ def run_batched(cl: ClosedLoop, runs: list[RunInputs], build_dir=None, lanes: in
     for lane in range(bl.lanes):
         if queue:
             lanes_of[lane] = _start(bl, lane, *queue.popleft())
+    in_c = 0.0
     while lanes_of:
+        c1 = time.process_time()
         bl.advance()
+        in_c += time.process_time() - c1
         for lane in list(lanes_of):
             st = lanes_of[lane]
             s = int(bl.state[lane])
@@ -135,7 +139,8 @@ def run_batched(cl: ClosedLoop, runs: list[RunInputs], build_dir=None, lanes: in
     cpu, wall = time.process_time() - c0, time.perf_counter() - t0
     steps = np.array([max(done[i][1], 1) for i in range(len(runs))], float)
     share = steps / steps.sum() if len(runs) else steps
-    extra = {"batched_library": str(bl.path), "lanes": bl.lanes}
+    extra = {"batched_library": str(bl.path), "lanes": bl.lanes, "batch_cpu_in_c": in_c,
+             "batch_cpu": cpu, "batch_steps": int(steps.sum())}
     return [RunOutput(log=done[i][0], k_end=done[i][1], why=done[i][2], x_final=done[i][3],
                       cpu_time=cpu * share[i], wall_time=wall * share[i], extra=dict(extra))
             for i in range(len(runs))]

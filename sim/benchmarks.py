@@ -141,16 +141,20 @@ def batched_rows(kind: str, sc, law, cl, plant, bound: float, per_single: float,
     c0 = time.process_time()
     outs = run_batched(cl, runs, build_dir, lanes=lanes)
     per = (time.process_time() - c0) / sum(max(o.k_end, 1) for o in outs)
+    in_c = outs[0].extra["batch_cpu_in_c"] / outs[0].extra["batch_steps"]
     vbound = bound / lanes
     return [
         (f"{kind}: batched run lanes (doubles per vector register used)", float(lanes),
          "lanes"),
         (f"{kind}: batched run, CPU per run-step ({n_runs} runs x {t_final:g} s, whole loop)",
          per * 1e9, "ns"),
+        (f"{kind}: batched run, of which in C (no input tables) per run-step", in_c * 1e9,
+         "ns"),
         (f"{kind}: single compiled run, CPU per step (same run)", per_single * 1e9, "ns"),
         (f"{kind}: single / batched per run-step (same run)", per_single / per, "x"),
         (f"{kind}: vector-FMA bound per run-step (scalar bound / {lanes})", vbound * 1e9, "ns"),
         (f"{kind}: batched per run-step / vector-FMA bound (goal <= 2x)", per / vbound, "x"),
+        (f"{kind}: batched in C per run-step / vector-FMA bound", in_c / vbound, "x"),
     ]
 
 
