@@ -20,10 +20,10 @@ it its next window or its next run, and calls again.
 Examples
 --------
 >>> import casadi as ca
->>> x = ca.SX.sym("x", 1); r = ca.SX.sym("r", 1); n = ca.SX.sym("n", 0); p = ca.SX.sym("p", 2)
->>> h = ca.SX.sym("h")
->>> step = ca.Function("s", [x, r, r, r, n, p, h], [x + h * (-x), -x])
->>> env = ca.Function("e", [x, p], [x]); log = ca.Function("l", [x, r, n, p], [x])
+>>> x, r0, rh, r1, h = (ca.SX.sym(c) for c in ("x", "r0", "rh", "r1", "h"))
+>>> n, p = ca.SX.sym("n", 0), ca.SX.sym("p", 2)
+>>> step = ca.Function("s", [x, r0, rh, r1, n, p, h], [x + h * (r0 - x), r0 - x])
+>>> env = ca.Function("e", [x, p], [x]); log = ca.Function("l", [x, r0, n, p], [x])
 >>> src = emit_batched_run(step, env, log, "demo", lanes=4, env_offsets=(0, 1))
 >>> "int demo_advance(" in src
 True

@@ -24,6 +24,7 @@ Examples
 
 from __future__ import annotations
 
+import threading
 import time
 from collections import deque
 from pathlib import Path
@@ -46,15 +47,31 @@ class NonFiniteInput(ValueError):
     compiled run refuses such a run with an error; the caller runs it there)."""
 
 
+_LOOPS = threading.local()
+
+
 def batched_loop(cl: ClosedLoop, lanes: int, build_dir=None, build: bool = True
                  ) -> BatchedLoop:
     """The batched loop library of ``cl`` on ``lanes`` lanes (``build_dir/batched/``;
-    ``build`` False: only a current build is accepted)."""
+    ``build`` False: only a current build is accepted); one per thread (its work struct),
+    kept for the same ``step`` Function (emitting the rd3 text to check the build takes
+    about a second)."""
+    cache = getattr(_LOOPS, "by_step", None)
+    if cache is None:
+        cache = _LOOPS.by_step = {}
+    key = (id(cl.step), int(lanes), str(build_dir))
+    hit = cache.get(key)
+    if hit is not None and hit[0] is cl.step:
+        return hit[1]
     lay = cl.plant.param_layout
-    return BatchedLoop(cl.step, cl.env, cl.log,
-                       (lay.slice("env_lo").start, lay.slice("env_hi").start),
-                       Path(build_dir or DEFAULT_BUILD_DIR) / "batched", lanes,
-                       kind=cl.law.kind, build=build)
+    bl = BatchedLoop(cl.step, cl.env, cl.log,
+                     (lay.slice("env_lo").start, lay.slice("env_hi").start),
+                     Path(build_dir or DEFAULT_BUILD_DIR) / "batched", lanes,
+                     kind=cl.law.kind, build=build)
+    if len(cache) >= 4:
+        cache.clear()
+    cache[key] = (cl.step, bl)  # the Function kept alive: its id stays its own
+    return bl
 
 
 class _Lane:
