@@ -140,7 +140,8 @@ def execute_batch(jobs: Sequence[Job]) -> list[dict]:
             pass
     groups: dict[str, list[int]] = {}
     for i, p in prepared.items():
-        groups.setdefault(p[4].key, []).append(i)
+        if p[4] is not None:  # a compiled run (the others: the single path)
+            groups.setdefault(p[4].key, []).append(i)
     records: dict[int, dict] = {}
     setup_wall = (time.perf_counter() - t0) / max(len(jobs), 1)
     for idx in groups.values():
