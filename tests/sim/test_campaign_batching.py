@@ -105,3 +105,11 @@ def test_plan_batches_keeps_faults_and_clairvoyant_single():
     assert [len(t) for t in tasks if t[0].controller == "rd1"] == [4, 4]
     assert all(len(t) == 1 for t in tasks if t[0].controller == "clairvoyant")
     assert all(len(t) == 1 for t in batching.plan_batches(jobs, 1))
+
+
+def test_batch_below_one_is_refused_before_anything_is_written(tmp_path):
+    from vfa.sim.campaign.errors import CampaignError
+
+    with pytest.raises(CampaignError, match="--batch must be an integer >= 1"):
+        run_campaign(parse_spec(SPEC), tmp_path / "o", batch=0, progress=False)
+    assert not (tmp_path / "o").exists()
