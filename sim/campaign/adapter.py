@@ -33,6 +33,8 @@ Examples
 
 from __future__ import annotations
 
+import pickle
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -43,7 +45,7 @@ from vfa.codegen.build import CodegenError
 from ..clairvoyant import CLAIRVOYANT, clairvoyant_step, true_plant_key
 from ..closed_loop import closed_loop
 from ..compiled import loop_library
-from ..controllers import build_controller, build_design
+from ..controllers import build_controller, build_design, law_options
 from ..law_assumptions import failed_assumption
 from ..metrics import compute_metrics
 from ..plant import build_plant
@@ -55,8 +57,8 @@ from .errors import CampaignSpecError
 from .overrides import apply_overrides
 from .spec import CampaignSpec
 
-__all__ = ["BackendPrep", "check_step_sizes", "prepare_backend", "run", "trajectory",
-           "validate_parameters"]
+__all__ = ["BackendPrep", "check_step_sizes", "prepare_backend", "run", "run_metrics",
+           "run_setup", "trajectory", "validate_parameters"]
 
 DEFAULT_RUNNER = "vfa.sim.campaign.adapter:run"
 
@@ -167,9 +169,26 @@ def _design(sc: Any, kind: str) -> Any:
     return _DESIGNS[key]
 
 
-def _build_controller(sc: Any, kind: str) -> Any:
+#: Run-time laws by (design key, law options), most recently used last (:func:`_build_controller`).
+_LAWS: OrderedDict[tuple, Any] = OrderedDict()
+_LAWS_SIZE = 16
 
-    return build_controller(sc, kind, design=_design(sc, kind))
+
+def _build_controller(sc: Any, kind: str) -> Any:
+    """The run's law, cached per process: a law is a frozen record of its design and its
+    options (``vfa.sim.controllers.law_options``), and runs that share both share it - the
+    campaign's sampled true plant is a run parameter, not part of the law (building the rd3
+    law's equations is ~0.1 s, as much as a 600 s run in the batched loop)."""
+    if kind == CLAIRVOYANT:  # designed per sampled plant (cached by vfa.sim.clairvoyant)
+        return build_controller(sc, kind, design=_design(sc, kind))
+    key = (_design_key(sc, kind), pickle.dumps(sorted(law_options(sc, kind).items())))
+    law = _LAWS.get(key)
+    if law is None:
+        law = _LAWS[key] = build_controller(sc, kind, design=_design(sc, kind))
+        while len(_LAWS) > _LAWS_SIZE:
+            _LAWS.popitem(last=False)
+    _LAWS.move_to_end(key)
+    return law
 
 
 def default_build_dir() -> Path:
@@ -244,8 +263,10 @@ def _worker_build_dir(context: dict) -> Path:
     return Path(get_worker().local_directory) / "vfa-ship"
 
 
-def _simulate(sc: Any, controller: str, backend: str, context: dict) -> Any:
-    """Simulate with the python or compiled backend; returns the ``SimResult``."""
+def run_setup(sc: Any, controller: str, backend: str, context: dict) -> tuple:
+    """What a run needs before its loop: ``(scenario, law, plant, library, build_dir)``
+    (the run's step-size rules applied; for the compiled backend the library the parent
+    built; ``library`` and ``build_dir`` are None for python)."""
     ctrl = _build_controller(sc, controller)
     plant = build_plant(sc)
     if controller == CLAIRVOYANT:  # its observer is the run's own: dt from its design
@@ -257,23 +278,43 @@ def _simulate(sc: Any, controller: str, backend: str, context: dict) -> Any:
         limit = closed_loop_step_limit(sc, ctrl, plant)
         if limit["dt_over_limit"] > 1.0:
             raise StepSizeError(step_size_message(limit, _step_hint(limit, "this run")))
+    if backend != "compiled":
+        return sc, ctrl, plant, None, None
+    build_dir = _worker_build_dir(context)
+    # workers never compile: only the library the parent built is accepted (the
+    # clairvoyant's too: its gains, the run's own design, are run-time parameters of one
+    # library per loop structure, vfa.sim.clairvoyant)
+    try:
+        lib = loop_library(closed_loop(plant.model, ctrl), build_dir, build=False)
+    except CodegenError as exc:
+        raise RuntimeError(f"{exc}; restart the campaign (new --out) to rebuild") from None
+    want = Path(context.get("libraries", {}).get(controller, "")).name
+    if want and lib.shared.name != want:
+        raise RuntimeError(
+            f"compiled library {lib.shared.name} is not the one the campaign built "
+            f"({want}): the sources or the design changed during the campaign")
+    return sc, ctrl, plant, lib, build_dir
+
+
+def _simulate(sc: Any, controller: str, backend: str, context: dict) -> Any:
+    """Simulate with the python or compiled backend; returns the ``SimResult``."""
+    sc, ctrl, plant, _, build_dir = run_setup(sc, controller, backend, context)
     if backend == "compiled":
-        build_dir = _worker_build_dir(context)
-        # workers never compile: only the library the parent built is accepted (the
-        # clairvoyant's too: its gains, the run's own design, are run-time parameters of one
-        # library per loop structure, vfa.sim.clairvoyant)
-        try:
-            lib = loop_library(closed_loop(plant.model, ctrl), build_dir, build=False)
-        except CodegenError as exc:
-            raise RuntimeError(f"{exc}; restart the campaign (new --out) to rebuild") from None
-        want = Path(context.get("libraries", {}).get(controller, "")).name
-        if want and lib.shared.name != want:
-            raise RuntimeError(
-                f"compiled library {lib.shared.name} is not the one the campaign built "
-                f"({want}): the sources or the design changed during the campaign")
         return simulate(sc, ctrl, backend="compiled", plant=plant, build_dir=build_dir,
                         check_dt=False)  # checked up front, or per run above
     return simulate(sc, ctrl, plant=plant, check_dt=False)
+
+
+def run_metrics(sc: Any, controller: str, backend: str, res: Any) -> dict:
+    """The metrics.json dict of a run's result (``vfa.sim.metrics.compute_metrics``) plus
+    ``backend`` and ``assumptions`` (``{"failed": ...}``,
+    :func:`vfa.sim.law_assumptions.failed_assumption`)."""
+    metrics = compute_metrics(res)
+    metrics["backend"] = backend
+    # the law's structural assumption that fails on this run's true plant (the payoff
+    # report counts such runs apart, vfa.sim.campaign.payoff)
+    metrics["assumptions"] = {"failed": failed_assumption(sc, controller)}
+    return metrics
 
 
 def run(scenario: str, params: dict, controller: str, backend: str, context: dict) -> dict:
@@ -282,12 +323,7 @@ def run(scenario: str, params: dict, controller: str, backend: str, context: dic
     ...}``, :func:`vfa.sim.law_assumptions.failed_assumption`)."""
 
     sc = scenario_for(scenario, params)
-    metrics = compute_metrics(_simulate(sc, controller, backend, context))
-    metrics["backend"] = backend
-    # the law's structural assumption that fails on this run's true plant (the payoff
-    # report counts such runs apart, vfa.sim.campaign.payoff)
-    metrics["assumptions"] = {"failed": failed_assumption(sc, controller)}
-    return metrics
+    return run_metrics(sc, controller, backend, _simulate(sc, controller, backend, context))
 
 
 def trajectory(scenario: str, params: dict, controller: str, backend: str = "python",
