@@ -68,6 +68,8 @@ __all__ = ["Case", "CASES", "LAWS", "GAMMA_RULE", "THESIS_GAMMA", "true_design",
 
 #: gamma of the Gamma rule (module docstring) and the thesis' Vulture value (4.56).
 GAMMA_RULE, THESIS_GAMMA = 10.0, 0.01
+#: Magnitude limit of the tail (``de_diff``) of :func:`.actuators.thesis_actuators`, deg.
+TAIL_LIMIT_DEG = 10.0
 #: The laws compared.
 LAWS = ("baseline", "clairvoyant", "rd1", "rd1-thesis")
 
@@ -110,23 +112,41 @@ def _movement(r) -> float | None:
     return float(np.abs(r.params - r.params[0]).max())
 
 
-def _metrics(r) -> dict:
+def _range(r) -> list[float] | None:
+    if r.params.size == 0:
+        return None
+    d = r.params - r.params[0]
+    return [float(d.min()), float(d.max())]
+
+
+def saturated_fraction(r, channel: int, limit: float) -> float:
+    """Fraction of the logged samples at which actuator ``channel``'s deflection is at its
+    magnitude limit (within 0.1 % of ``limit``)."""
+    return float(np.mean(np.abs(r.delta[:, channel]) >= 0.999 * limit))
+
+
+def _metrics(r, limited: bool) -> dict:
     m = compute_metrics(r)
     return {**tracking_metrics(r), "success": m["success"], "settled_error": m.get(
-        "settled_error"), "kept": not r.diverged, "parameter_movement": _movement(r)}
+        "settled_error"), "kept": not r.diverged, "parameter_movement": _movement(r),
+        "parameter_range": _range(r),
+        "tail_saturated_fraction": saturated_fraction(r, 1, TAIL_LIMIT_DEG) if limited
+        else None}
 
 
 def adaptation_study(res, cases=CASES, laws=LAWS, t_final: float = 80.0, dt: float = 0.01,
-                     backend: str = "python", build_dir=None, keep_results: bool = False
-                     ) -> dict:
+                     backend: str = "python", build_dir=None, keep_results: bool = False,
+                     limited: bool = True) -> dict:
     """Every law on every case (module docstring); JSON-ready ``{"options", "runs"}``
     (``keep_results``: also ``"results"``, the :class:`~vfa.sim.simulate.SimResult` per
-    ``(case label, law)``, for the figures)."""
+    ``(case label, law)``, for the figures). ``limited = False``: the same actuators
+    without magnitude and rate limits (``thesis_actuators(unlimited=True)``), the
+    diagnostic that separates saturation from the rest (the plant class (2.2) has none)."""
     unknown = sorted(set(laws) - set(LAWS))
     if unknown:
         raise ValueError(f"unknown law(s) {unknown}; laws: {list(LAWS)}")
-    pm = getattr(res, "plant_model", None) or full_order_plant_model(
-        res.model, res.models, res.selection.names, thesis_actuators())
+    pm = (getattr(res, "plant_model", None) if limited else None) or full_order_plant_model(
+        res.model, res.models, res.selection.names, thesis_actuators(unlimited=not limited))
     runs, results = [], {}
     with tempfile.TemporaryDirectory(prefix="vfa-flex-") as tmp:
         pf = Path(tmp) / "plant_reduced.json"
@@ -156,12 +176,13 @@ def adaptation_study(res, cases=CASES, laws=LAWS, t_final: float = 80.0, dt: flo
                                            inputs=run_inputs(base.scenario, plant, base.law))
                 r = prep.run(backend, build_dir)
                 runs.append({"case": case.label, "lambda_star": case.lam, "drift": case.drift,
-                             "law": law, **_metrics(r)})
+                             "law": law, **_metrics(r, limited)})
                 if keep_results:
                     results[(case.label, law)] = r
     out = to_jsonable({"options": {"t_final": t_final, "dt": dt, "backend": backend,
                                    "gamma_rule": GAMMA_RULE, "thesis_gamma": THESIS_GAMMA,
                                    "theta_T": THETA_T, "tip_ft": 10.0,
+                                   "actuator_limits": limited,
                                    "n_panels": res.model.params.n_panels,
                                    "full_order": res.model.n_x,
                                    "design_order": res.design.plant.n},
@@ -172,16 +193,25 @@ def adaptation_study(res, cases=CASES, laws=LAWS, t_final: float = 80.0, dt: flo
 
 
 def study_table(study: dict) -> str:
-    """Markdown table of :func:`adaptation_study`'s runs (one row per case, law)."""
-    head = ("| case | law | success | kept | rms roll err (deg) | max abs beta (deg) | "
-            "max abs tail (deg) | parameter movement |\n|---|---|---|---|---|---|---|---|\n")
+    """Markdown table of :func:`adaptation_study`'s runs (one row per case, law): kept (stayed
+    in the envelope), the simulator's success, rms roll error, largest sideslip and tail
+    deflection, the fraction of the run the tail sat at its limit, and the adaptive
+    parameters' movement ``max |theta(t) - theta(0)|`` with the range of ``theta(t) -
+    theta(0)`` over all entries and times."""
+    head = ("| case | law | kept | success | rms roll err (deg) | max abs beta (deg) | "
+            "max abs tail (deg) | tail at limit | parameter movement | parameter range |\n"
+            "|---|---|---|---|---|---|---|---|---|---|\n")
     rows = []
     for r in study["runs"]:
-        mv = r["parameter_movement"]
-        rows.append(f"| {r['case']} | {r['law']} | {r['success']} | {r['kept']} | "
+        mv, rg, sat = r["parameter_movement"], r.get("parameter_range"), r.get(
+            "tail_saturated_fraction")
+        kept = "yes" if r["kept"] else f"**no** ({r['t_end']:.1f} s)"
+        rows.append(f"| {r['case']} | {r['law']} | {kept} | {'yes' if r['success'] else 'no'} | "
                     f"{r['rms_roll_error_deg']:.3g} | {r['max_abs_beta_deg']:.3g} | "
                     f"{r['max_abs_de_diff_deg']:.3g} | "
-                    f"{'-' if mv is None else f'{mv:.3g}'} |")
+                    f"{'-' if sat is None else f'{100 * sat:.0f} %'} | "
+                    f"{'-' if mv is None else f'{mv:.3g}'} | "
+                    f"{'-' if rg is None else f'[{rg[0]:.3g}, {rg[1]:.3g}]'} |")
     return head + "\n".join(rows) + "\n"
 
 
@@ -230,9 +260,10 @@ def plot_study(study: dict, out: Path) -> list[Path]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m vfa.sim.flex.adaptation --panels N --out DIR [--t-final T]``: the
-    workflow up to the design, then :func:`adaptation_study`; writes ``adaptation.json``,
-    ``adaptation.md`` and the figures of :func:`plot_study` in ``DIR``."""
+    """``python -m vfa.sim.flex.adaptation --panels N --out DIR [--t-final T] [--backend B]
+    [--laws L1,L2] [--no-limits]``: the workflow up to the design, then
+    :func:`adaptation_study`; writes ``adaptation.json``, ``adaptation.md`` and the figures of
+    :func:`plot_study` in ``DIR``."""
     from .workflow import WorkflowConfig, run_workflow
 
     ap = argparse.ArgumentParser(prog="python -m vfa.sim.flex.adaptation")
@@ -240,13 +271,24 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", required=True)
     ap.add_argument("--t-final", type=float, default=80.0)
     ap.add_argument("--backend", choices=("python", "compiled"), default="python")
+    ap.add_argument("--laws", default=",".join(LAWS),
+                    help=f"comma-separated subset of {','.join(LAWS)} (default: all)")
+    ap.add_argument("--no-limits", action="store_true",
+                    help="actuators without magnitude and rate limits (the diagnostic)")
     a = ap.parse_args(argv)
+    laws = tuple(x.strip() for x in a.laws.split(",") if x.strip())
+    unknown = sorted(set(laws) - set(LAWS))
+    if unknown or not laws:
+        print(f"vfa flex adaptation: error: --laws: unknown law(s) {unknown}; laws: "
+              f"{', '.join(LAWS)}", file=sys.stderr)
+        return 2
     try:
         res = run_workflow(WorkflowConfig(n_panels=a.panels, closed_loop=False))
     except ValueError as exc:
         print(f"vfa flex adaptation: error: {exc}", file=sys.stderr)
         return 2
-    study = adaptation_study(res, t_final=a.t_final, backend=a.backend, keep_results=True)
+    study = adaptation_study(res, laws=laws, t_final=a.t_final, backend=a.backend,
+                             keep_results=True, limited=not a.no_limits)
     write_study(study, a.out)
     print(json.dumps(study["options"]))
     return 0
