@@ -63,8 +63,9 @@ from .closed_loop import THETA_T, prepare_case, sim_plant, tracking_metrics  # n
 from .plant import full_order_plant_model, parabolic_dihedral  # noqa: E402
 from .workflow import design_rule  # noqa: E402
 
-__all__ = ["Case", "CASES", "LAWS", "GAMMA_RULE", "THESIS_GAMMA", "true_design",
-           "case_plant_of", "adaptation_study", "study_table", "plot_study", "write_study", "main"]
+__all__ = ["Case", "CASES", "LAWS", "GAMMA_RULE", "THESIS_GAMMA", "TAIL_LIMIT_DEG", "true_design",
+           "case_plant_of", "saturated_fraction", "adaptation_study", "study_table", "plot_study",
+           "write_study", "main"]
 
 #: gamma of the Gamma rule (module docstring) and the thesis' Vulture value (4.56).
 GAMMA_RULE, THESIS_GAMMA = 10.0, 0.01

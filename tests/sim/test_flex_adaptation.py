@@ -3,9 +3,18 @@ small N, short runs, two cases."""
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
-from vfa.sim.flex.adaptation import CASES, Case, adaptation_study, study_table, true_design
+from vfa.sim.flex.adaptation import (
+    CASES,
+    Case,
+    adaptation_study,
+    saturated_fraction,
+    study_table,
+    true_design,
+)
 from vfa.sim.flex.workflow import WorkflowConfig, run_workflow
 
 
@@ -40,3 +49,28 @@ def test_reduced_study_parameters_move_with_the_gamma_rule(small_workflow):
     assert "| 0.3+drift | rd1-thesis |" in study_table(st)
     with pytest.raises(ValueError, match="unknown law"):
         adaptation_study(small_workflow, laws=("lqr",))
+
+
+def test_saturated_fraction_counts_samples_at_the_limit():
+    r = SimpleNamespace(delta=np.array([[0.0, 10.0], [0.0, -9.995], [0.0, 5.0], [1.0, 0.0]]))
+    assert saturated_fraction(r, 1, 10.0) == 0.5
+    assert saturated_fraction(r, 0, 10.0) == 0.0
+
+
+def test_loss_of_effectiveness_failure_is_the_actuator_limits(small_workflow):
+    """N = 9, Lambda* = 0.4 (below the baseline's lower margin): with the thesis' actuator
+    limits rd1 at the rule's Gamma leaves the envelope with the tail at its 10 deg limit for
+    much of the run; with the same actuators without limits (the plant class (2.2), which
+    has no saturation) rd1 stays in it and tracks better than the baseline (measured rms
+    roll error 0.557 against 1.43 deg): the failure is saturation, not the adaptive law on
+    its class (sim/flex/README.md)."""
+    case = (Case(0.4, False),)
+    lim = {r["law"]: r for r in adaptation_study(small_workflow, cases=case,
+                                                  laws=("rd1",), t_final=80.0)["runs"]}
+    free = {r["law"]: r for r in adaptation_study(small_workflow, cases=case,
+                                                   laws=("baseline", "rd1"), t_final=80.0,
+                                                   limited=False)["runs"]}
+    assert not lim["rd1"]["kept"] and lim["rd1"]["tail_saturated_fraction"] > 0.1
+    assert free["rd1"]["kept"] and free["rd1"]["tail_saturated_fraction"] is None
+    assert free["rd1"]["rms_roll_error_deg"] < 0.6 * free["baseline"]["rms_roll_error_deg"]
+    assert 0.1 < free["rd1"]["parameter_movement"] < 10.0
