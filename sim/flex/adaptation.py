@@ -107,17 +107,23 @@ def case_plant_of(res, pm, case: Case, tip_ft: float = 10.0):
     return sim_plant(pm, case.lam, np.zeros_like(np.asarray(THETA_T, dtype=float)))
 
 
-def _movement(r) -> float | None:
-    if r.params.size == 0:
-        return None
-    return float(np.abs(r.params - r.params[0]).max())
-
-
-def _range(r) -> list[float] | None:
+def _deviation(r) -> np.ndarray | None:
+    """``theta(t) - theta(0)`` at the logged samples where every parameter is finite (a run
+    that leaves the envelope can end on a non-finite sample)."""
     if r.params.size == 0:
         return None
     d = r.params - r.params[0]
-    return [float(d.min()), float(d.max())]
+    return d[np.all(np.isfinite(d), axis=1)]
+
+
+def _movement(r) -> float | None:
+    d = _deviation(r)
+    return None if d is None else float(np.abs(d).max())
+
+
+def _range(r) -> list[float] | None:
+    d = _deviation(r)
+    return None if d is None else [float(d.min()), float(d.max())]
 
 
 def saturated_fraction(r, channel: int, limit: float) -> float:
