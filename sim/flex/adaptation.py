@@ -218,7 +218,7 @@ def study_table(study: dict) -> str:
                     f"{r['max_abs_de_diff_deg']:.3g} | "
                     f"{'-' if sat is None else f'{100 * sat:.0f} %'} | "
                     f"{'-' if mv is None else f'{mv:.3g}'} | "
-                    f"{'-' if rg is None else f'[{rg[0]:.3g}, {rg[1]:.3g}]'} |")
+                    f"{'-' if rg is None or None in rg else f'[{rg[0]:.3g}, {rg[1]:.3g}]'} |")
     return head + "\n".join(rows) + "\n"
 
 
