@@ -268,7 +268,7 @@ def plot_study(study: dict, out: Path) -> list[Path]:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m vfa.sim.flex.adaptation --panels N --out DIR [--t-final T] [--backend B]
-    [--laws L1,L2] [--no-limits]``: the workflow up to the design, then
+    [--laws L1,L2] [--cases C1,C2] [--no-limits]``: the workflow up to the design, then
     :func:`adaptation_study`; writes ``adaptation.json``, ``adaptation.md`` and the figures of
     :func:`plot_study` in ``DIR``."""
     from .workflow import WorkflowConfig, run_workflow
@@ -280,6 +280,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--backend", choices=("python", "compiled"), default="python")
     ap.add_argument("--laws", default=",".join(LAWS),
                     help=f"comma-separated subset of {','.join(LAWS)} (default: all)")
+    ap.add_argument("--cases", default=None,
+                    help="comma-separated case labels, e.g. 0.45,0.4+drift (default: all)")
     ap.add_argument("--no-limits", action="store_true",
                     help="actuators without magnitude and rate limits (the diagnostic)")
     a = ap.parse_args(argv)
@@ -289,12 +291,20 @@ def main(argv: list[str] | None = None) -> int:
         print(f"vfa flex adaptation: error: --laws: unknown law(s) {unknown}; laws: "
               f"{', '.join(LAWS)}", file=sys.stderr)
         return 2
+    by_label = {c.label: c for c in CASES}
+    labels = [x.strip() for x in a.cases.split(",")] if a.cases else list(by_label)
+    bad = [x for x in labels if x not in by_label]
+    if bad or not labels:
+        print(f"vfa flex adaptation: error: --cases: unknown case(s) {bad}; cases: "
+              f"{', '.join(by_label)}", file=sys.stderr)
+        return 2
     try:
         res = run_workflow(WorkflowConfig(n_panels=a.panels, closed_loop=False))
     except ValueError as exc:
         print(f"vfa flex adaptation: error: {exc}", file=sys.stderr)
         return 2
-    study = adaptation_study(res, laws=laws, t_final=a.t_final, backend=a.backend,
+    study = adaptation_study(res, cases=tuple(by_label[x] for x in labels), laws=laws,
+                             t_final=a.t_final, backend=a.backend,
                              keep_results=True, limited=not a.no_limits)
     write_study(study, a.out)
     print(json.dumps(study["options"]))
