@@ -11,6 +11,7 @@ from vfa.sim.flex.adaptation import (
     CASES,
     Case,
     adaptation_study,
+    main,
     saturated_fraction,
     study_table,
     true_design,
@@ -74,3 +75,11 @@ def test_loss_of_effectiveness_failure_is_the_actuator_limits(small_workflow):
     assert free["rd1"]["kept"] and free["rd1"]["tail_saturated_fraction"] is None
     assert free["rd1"]["rms_roll_error_deg"] < 0.6 * free["baseline"]["rms_roll_error_deg"]
     assert 0.1 < free["rd1"]["parameter_movement"] < 10.0
+
+
+@pytest.mark.parametrize("opt, msg", [(["--laws", "lqr"], "unknown law"),
+                                      (["--cases", "0.5"], "unknown case")])
+def test_module_cli_refuses_unknown_laws_and_cases(tmp_path, capsys, opt, msg):
+    out = tmp_path / "out"
+    assert main(["--panels", "9", "--out", str(out), *opt]) == 2
+    assert msg in capsys.readouterr().err and not out.exists()
