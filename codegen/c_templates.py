@@ -2,9 +2,10 @@
 
 Two kinds of unit are generated (see :mod:`vfa.codegen.generate`):
 
-* a **controller** unit ``vfa_<kind>``: the continuous right-hand side and one fixed RK4
-  step of the controller ``(xc, y, z_cmd, sched) -> (xc_dot, u)`` for embedding in another
-  program;
+* a **controller** unit ``vfa_<kind>``: the continuous right-hand side of the controller
+  ``(xc, y, z_cmd, sched) -> (xc_dot, u)`` and its step with the inputs held (the compiled
+  simulator's scheme, :mod:`vfa.codegen.held_step`), for embedding in another program, an
+  FMU or a flight processor (double or single precision);
 * a **closed-loop** unit ``vfa_cl_<kind>``: one RK4 step of plant + controller and the
   logged signals, plus a driver loop that runs a whole simulation without returning to the
   caller between steps, with decimated logging.
@@ -39,7 +40,7 @@ ERROR_CODES: dict[str, int] = {
 #: Placeholders of the controller templates (besides ``P``).
 PLACEHOLDERS: tuple[str, ...] = ("KIND", "TABLES_HASH", "Y_NAMES", "Z_NAMES", "S_NAMES",
                                  "U_NAMES", "NXC", "NXC1", "NY", "NZ", "NS", "NU", "NXC0",
-                                 "XC0",
+                                 "XC0", "REAL",
                                  "SZ_ARG", "SZ_RES", "SZ_IW", "SZ_W")
 
 
@@ -67,7 +68,7 @@ STATUS_H = """\
 """
 
 CONTROLLER_H = """\
-/* @P@.h - generated @KIND@ controller (vfa codegen), C99.
+/* @P@.h - generated @KIND@ controller (vfa codegen), C99, casadi_real = @REAL@.
  *
  * Controller: (xc, y, z_cmd, sched) -> (xc_dot, u), gain-scheduled in sched (eta, rad),
  * the gain tables are compiled in as constants (table hash @TABLES_HASH@).
@@ -112,7 +113,9 @@ int @P@_init(casadi_real *xc);
 int @P@_ctrl_rhs(const casadi_real *xc, const casadi_real *y, const casadi_real *zcmd,
                  const casadi_real *sched, casadi_real *xc_dot, casadi_real *u, @P@_work *wk);
 
-/* One fixed-step RK4 step of length h with y, zcmd, sched held over the step.
+/* One step of length h with y, zcmd, sched held over the step, the compiled simulator's
+ * scheme: held components (e.g. rd3's tuner time scales) sampled at the step start, then
+ * exponential RK4 on the exponential groups (rd3's tuners), classical RK4 otherwise.
  * u is the control at the start of the step (apply it now); xc is advanced in place.
  * On error xc is left unchanged. */
 int @P@_ctrl_step(casadi_real *xc, const casadi_real *y, const casadi_real *zcmd,

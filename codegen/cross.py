@@ -1,10 +1,11 @@
 """Cross-compile the flight controller for a flight processor with ``zig cc`` and report it.
 
-One idea: ``cross_build(law, "cortex-m7", DIR)`` compiles the flight controller
-(:mod:`vfa.codegen.flight`) with the clang of the ``ziglang`` wheel (no system cross
-toolchain) and reads the objects back (:mod:`vfa.codegen.elf`, no host tool that must know
-the target): ``.text/.rodata/.data/.bss`` bytes, the worst-case stack of one
-``*_fc_step`` call (the frames of ``-fstack-usage`` summed along the deepest call chain of
+One idea: ``cross_build(law, "cortex-m7", DIR)`` compiles the controller unit
+(:class:`vfa.codegen.generate.ControllerUnit`: the held-input step, the embedding API)
+with the clang of the ``ziglang`` wheel (no system cross toolchain) and reads the objects
+back (:mod:`vfa.codegen.elf`, no host tool that must know the target):
+``.text/.rodata/.data/.bss`` bytes, the worst-case stack of one
+``*_ctrl_step`` call (the frames of ``-fstack-usage`` summed along the deepest call chain of
 the objects' relocations; libm and compiler-runtime callees are listed, their frames are
 measured by the emulator, :mod:`vfa.codegen.emulate`), heap calls (undefined references to
 an allocator) and mutable statics (any symbol or byte in a writable section).
@@ -31,10 +32,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from vfa.controller.runtime import Law
+from vfa.model.sxlock import SX_LOCK
 
 from . import toolchain
 from .elf import SHF_ALLOC, SHF_WRITE, STT_FUNC, ElfFile
-from .flight import write_flight_sources
+from .generate import ControllerUnit, write_status_header
 from .precision import check_precision, check_single_law
 
 __all__ = ["Target", "TARGETS", "CROSS_CFLAGS", "zig_cc", "cross_build", "object_report",
@@ -189,9 +191,12 @@ def cross_build(law: Law, target: str, out: str | Path, precision: str = "double
     out = Path(out)
     prefix = flight_prefix(law, precision)
     src = out / f"src-{precision}"
-    sources = write_flight_sources(law, src, prefix, precision)
+    src.mkdir(parents=True, exist_ok=True)
+    write_status_header(src)
+    with SX_LOCK:
+        sources = ControllerUnit.from_law(prefix, law, precision).write(src)
     objs = compile_for(tgt, sources, out / f"{tgt.name}-{precision}", src)
-    rep = object_report(objs, f"{prefix}_fc_step")
+    rep = object_report(objs, f"{prefix}_ctrl_step")
     rep.update(target=tgt.name, triple=tgt.triple, cpu_flags=list(tgt.cpu_flags),
                precision=precision, prefix=prefix, objects=[str(o) for o in objs],
                include=str(src))

@@ -1,6 +1,6 @@
 """Run the cross-compiled flight controller on an emulated CPU (unicorn) and count its cost.
 
-One idea: a recorded input sequence goes through ``*_fc_step`` on the target's
+One idea: a recorded input sequence goes through ``*_ctrl_step`` on the target's
 instruction set. :func:`build_harness` links a static executable (``zig cc -static``,
 entry ``vfa_emu_start``: no C runtime start-up; musl's libm) that calls the controller
 once per recorded row and ``write``s ``u`` and the status code; :func:`run_emulated` loads
@@ -13,7 +13,7 @@ executed per step (AArch64: 4-byte instructions; Thumb-2: 2- and 4-byte instruct
 decoded from each basic block once; x86-64: not counted; the count between two ``write``
 calls, i.e. one step plus the harness's input conversion) and the stack the step used
 (measured: the stack is painted before the run, the lowest overwritten byte against the
-stack pointer at the entry of ``*_fc_step``).
+stack pointer at the entry of ``*_ctrl_step``).
 
 :func:`run_native` runs the x86-64 executable on this machine (the reference).
 
@@ -77,7 +77,7 @@ _SYSCALL = {
 }
 
 HARNESS_C = """\
-/* vfa_emu_main - run @P@_fc_step on the recorded inputs, write u and the status. */
+/* vfa_emu_main - run @P@_ctrl_step on the recorded inputs, write u and the status. */
 #include "@P@.h"
 #include "vfa_emu_inputs.h"
 
@@ -94,14 +94,14 @@ void vfa_emu_main(void) {
   double out[@P@_NU + 1];
   long k;
   int i;
-  @P@_fc_init(xc);
+  @P@_init(xc);
   for (k = 0; k < VFA_EMU_N; ++k) {
     const double *in = vfa_emu_in + k * VFA_EMU_NIN;
     int rc;
     for (i = 0; i < @P@_NY; ++i) y[i] = (casadi_real)in[i];
     for (i = 0; i < @P@_NZ; ++i) z[i] = (casadi_real)in[@P@_NY + i];
     s[0] = (casadi_real)in[@P@_NY + @P@_NZ];
-    rc = @P@_fc_step(xc, y, z, s, (casadi_real)@H@, u, &wk);
+    rc = @P@_ctrl_step(xc, y, z, s, (casadi_real)@H@, u, &wk);
     for (i = 0; i < @P@_NU; ++i) out[i] = (double)u[i];
     out[@P@_NU] = (double)rc;
     vfa_sys(@SYS_WRITE@, 1, (long)out, (long)sizeof out);
@@ -255,7 +255,7 @@ def run_emulated(harness: dict, nu: int, max_instructions: int = 2_000_000_000
         uc.hook_add(U.UC_HOOK_INSN, on_syscall, None, 1, 0, X86.UC_X86_INS_SYSCALL)
     if arch != "x86-64":
         uc.hook_add(U.UC_HOOK_BLOCK, on_block)
-    entry_sym = next((s for s in elf.symbols() if s.name == f"{harness['prefix']}_fc_step"),
+    entry_sym = next((s for s in elf.symbols() if s.name == f"{harness['prefix']}_ctrl_step"),
                      None)
     if entry_sym is not None:
         addr = entry_sym.value & ~1

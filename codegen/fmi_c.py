@@ -198,6 +198,7 @@ static int @M@_outputs(@M@_inst *m) {
 static int @M@_step1(@M@_inst *m) {
   m->arg[0] = m->xc; m->arg[1] = m->in; m->arg[2] = m->in + @M@_NY;
   m->arg[3] = m->in + @M@_NY + @M@_NZ; m->arg[4] = &m->h; m->res[0] = m->xn;
+  m->res[1] = 0; /* u: not needed here (the outputs come from @M@_out) */
   if (@M@_step(m->arg, m->res, m->iw, m->w, 0)) {
     @M@_log(m, 1, "controller step evaluation failed at t = %.17g", m->time);
     return 1;

@@ -6,8 +6,9 @@
                                     error z - z_cmd); parameters <component>0[i,j] (initial
                                     values of the adaptive parameters); constants (adaptation
                                     gains, sigma, the step h), with units
-    sources/                        <M>_cg.c/.h (CasADi C of the held-input step,
-                                    :mod:`vfa.codegen.held_step`), <M>_fmi.c (the FMI
+    sources/                        <M>_cg.c/.h (CasADi C of the controller unit,
+                                    :class:`vfa.codegen.generate.ControllerUnit`: the
+                                    held-input step), <M>_fmi.c (the FMI
                                     interface, :mod:`vfa.codegen.fmi_c`), the FMI headers
                                     (from the fmpy wheel), FMI 3: buildDescription.xml
     binaries/linux64/<M>.so         FMI 2 (``x86_64-linux`` for FMI 3), gcc -O2
@@ -49,9 +50,8 @@ except ImportError:  # pragma: no cover - reported by fmi_headers
 from . import fmi_c, toolchain
 from .c_templates import render
 from .fmi_xml import Variable, build_description, model_description
-from .generate import CG_OPTIONS, _c_array, _work_sizes
-from .held_step import held_step_functions
-from .precision import check_precision, check_single_law, real_type, to_single
+from .generate import ControllerUnit, _c_array, _work_sizes
+from .precision import check_precision, check_single_law
 
 __all__ = ["FmuInterface", "export_fmu", "fmi_headers", "PLATFORMS", "fmu_interface"]
 
@@ -194,18 +194,11 @@ def write_fmu_sources(law: Law, src: Path, model: str, fmi: int, h: float,
                       units: Mapping[str, str] | None = None,
                       precision: str = "double") -> tuple[list[Path], FmuInterface, str]:
     """Write the C sources of the FMU into ``src``; (C files, interface, token)."""
-    real = real_type(precision)
     headers = fmi_headers(fmi)
     iface = fmu_interface(law, h, units)
     with SX_LOCK:
-        out, step = held_step_functions(f"{model}", law)
-        cg = ca.CodeGenerator(f"{model}_cg.c", {**CG_OPTIONS, "casadi_real": real})
-        cg.add(out)
-        cg.add(step)
-        cg.generate(str(src) + "/")
-    cg_c = src / f"{model}_cg.c"
-    if precision == "single":
-        cg_c.write_text(to_single(cg_c.read_text()))
+        unit = ControllerUnit.from_law(model, law, precision)
+        cg_c = unit.write_generated(src)
     for hdr in headers:
         shutil.copy(hdr, src / hdr.name)
     sizes = {"NXC": law.n_xc, "NY": len(law.y_names), "NZ": len(law.z_names), "NS": 1,
@@ -223,7 +216,7 @@ def write_fmu_sources(law: Law, src: Path, model: str, fmi: int, h: float,
             "Z_IN_Y": _c_ints(iface.z_in_y), "NIN1": len(in_names), "NIN": len(in_names),
             "NOUT": sizes["NU"] + sizes["NZ"],
             "IN_NAMES": _c_strings(in_names), "H": repr(float(h)),
-            "INST_ENV": fmi_c.INST_ENV[fmi], **_work_sizes([out, step])}
+            "INST_ENV": fmi_c.INST_ENV[fmi], **_work_sizes(unit.functions)}
     body = fmi_c.FMI2_C if fmi == 2 else fmi_c.FMI3_C
     types_h = headers[1].read_text()
     text = (fmi_c.INCLUDES[fmi] + render(fmi_c.CORE_C, **subs) + render(body, **subs)

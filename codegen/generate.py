@@ -4,16 +4,19 @@ A *unit* is a set of CasADi SX functions sharing one prefix plus the hand-writte
 :mod:`vfa.codegen.c_templates` around them:
 
 * :class:`ControllerUnit` ``vfa_<kind>``: a law's ``<P>_rhs(xc, y, zcmd, sched) -> (xc_dot,
-  u)`` and ``<P>_step(xc, y, zcmd, sched, h) -> (xc_next, u)`` (one RK4 step, inputs held);
+  u)``, ``<P>_out(xc, y, zcmd, sched) -> u`` and ``<P>_step(xc, y, zcmd, sched, h) ->
+  (xc_next, u)`` (the compiled simulator's step with the inputs held:
+  :mod:`vfa.codegen.held_step`), in double or single precision;
 * :class:`ClosedLoopUnit` ``vfa_cl_<kind>``: the simulator's closed-loop Functions (built by
   ``vfa.sim.closed_loop``, common subexpressions merged): ``<P>_step(X, r0, rh, r1, n, p,
   h) -> (X_next, k1)``, ``<P>_rhs``, ``<P>_log(X, r, n, p) -> sig`` and ``<P>_env(X, p)``,
   driven by ``<P>_run``.
 
 Every unit is generated with the CodeGenerator options ``with_header`` (declarations in
-``<P>_cg.h``), ``casadi_real = double``, ``casadi_int = long long int`` (CasADi's default,
-mirrored by the ctypes wrapper), ``with_mem = False`` (no memory-pool statics: the functions
-are pure SX, their ``_checkout`` is trivial), no ``main``. The generated functions take the
+``<P>_cg.h``), ``casadi_real = double`` (``float`` for a single-precision controller
+unit), ``casadi_int = long long int`` (CasADi's default, mirrored by the ctypes
+wrapper), ``with_mem = False`` (no memory-pool statics: the functions are pure SX, their
+``_checkout`` is trivial), no ``main``. The generated functions take the
 caller's ``arg``/``res``/``iw``/``w`` arrays (sizes from ``<P>_work``), so the libraries hold
 no mutable state.
 
@@ -40,10 +43,11 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 from vfa.controller.runtime import Law
-from vfa.model.integrate import rk4
 
 from . import c_templates as T
 from . import toolchain
+from .held_step import held_step_functions
+from .precision import check_precision, real_type, to_single
 
 #: CodeGenerator options used for every unit (see the module docstring).
 CG_OPTIONS: dict[str, object] = {
@@ -101,11 +105,20 @@ def _c_array(values: np.ndarray) -> str:
 
 @dataclass(frozen=True)
 class ControllerUnit:
-    """A controller to generate: continuous RHS, one RK4 step, names, initial state."""
+    """A controller to generate: the law's continuous RHS, the control at the step start and
+    one step of the compiled simulator's scheme with the inputs held
+    (:func:`~vfa.codegen.held_step.held_step_functions`: held components sampled, ETDRK4
+    on the exponential groups, RK4 otherwise), names, initial state, precision.
+
+    The one builder of every generated controller: the embedding library (``vfa codegen
+    --design``, :func:`~vfa.codegen.build.build_library`), the FMU
+    (:mod:`vfa.codegen.fmu`) and the flight-processor builds (:mod:`vfa.codegen.cross`).
+    """
 
     prefix: str
     kind: str
     rhs: ca.Function
+    out: ca.Function
     step: ca.Function
     xc0: tuple[float, ...]
     y_names: tuple[str, ...] = ()
@@ -113,26 +126,26 @@ class ControllerUnit:
     s_names: tuple[str, ...] = ("eta",)
     u_names: tuple[str, ...] = ()
     tables_hash: str = ""
+    precision: str = "double"
 
     @staticmethod
-    def from_law(prefix: str, law: Law) -> ControllerUnit:
-        """The unit of a law: its ``rhs`` and one RK4 step with the inputs held."""
+    def from_law(prefix: str, law: Law, precision: str = "double") -> ControllerUnit:
+        """The unit of a law: ``<P>_rhs`` (the law's ``rhs``), ``<P>_out`` and ``<P>_step``
+        (:func:`~vfa.codegen.held_step.held_step_functions`), in ``precision``."""
+        check_precision(precision)
         rhs = law.rhs
-        xc = ca.SX.sym("xc", rhs.size1_in(0))
-        y = ca.SX.sym("y", rhs.size1_in(1))
-        z = ca.SX.sym("zcmd", rhs.size1_in(2))
-        s = ca.SX.sym("sched", rhs.size1_in(3))
-        h = ca.SX.sym("h")
-        rhs_n = ca.Function(f"{prefix}_rhs", [xc, y, z, s], rhs(xc, y, z, s),
+        rhs_n = ca.Function(f"{prefix}_rhs", rhs.sx_in(), rhs.call(rhs.sx_in()),
                             ["xc", "y", "zcmd", "sched"], ["xc_dot", "u"])
-        u0 = rhs_n(xc, y, z, s)[1]
-        xn = rk4(lambda x: rhs_n(x, y, z, s)[0], xc, h)
-        step = ca.Function(f"{prefix}_step", [xc, y, z, s, h], [ca.cse(xn), ca.cse(u0)],
-                           ["xc", "y", "zcmd", "sched", "h"], ["xc_next", "u"])
-        return ControllerUnit(prefix=prefix, kind=law.kind, rhs=rhs_n, step=step,
+        out, step = held_step_functions(prefix, law)
+        return ControllerUnit(prefix=prefix, kind=law.kind, rhs=rhs_n, out=out, step=step,
                               xc0=tuple(float(v) for v in law.xc0), y_names=law.y_names,
                               z_names=law.z_names, u_names=law.u_names,
-                              tables_hash=law.schedule_hash)
+                              tables_hash=law.schedule_hash, precision=precision)
+
+    @property
+    def functions(self) -> list[ca.Function]:
+        """The generated Functions (``rhs``, ``out``, ``step``)."""
+        return [self.rhs, self.out, self.step]
 
     def sizes(self) -> dict[str, int]:
         """Vector sizes of the C API."""
@@ -140,25 +153,37 @@ class ControllerUnit:
                 "NZ": self.rhs.size1_in(2), "NS": self.rhs.size1_in(3),
                 "NU": self.rhs.size1_out(1)}
 
+    def write_generated(self, src: Path) -> Path:
+        """Write ``<P>_cg.c/.h`` (CasADi C of :attr:`functions`, ``casadi_real`` of the
+        precision; single: float literals and libm, :func:`~vfa.codegen.precision.to_single`)
+        into ``src``; the C file."""
+        cg = ca.CodeGenerator(f"{self.prefix}_cg.c",
+                              {**CG_OPTIONS, "casadi_real": real_type(self.precision)})
+        for f in self.functions:
+            cg.add(f)
+        cg.generate(str(src) + "/")
+        cg_c = src / f"{self.prefix}_cg.c"
+        if self.precision == "single":
+            cg_c.write_text(to_single(cg_c.read_text()))
+        return cg_c
+
     def write(self, src: Path) -> list[Path]:
         """Write ``<P>_cg.c/.h`` (generated), ``<P>.h`` and ``<P>_api.c`` into ``src``."""
-        cg = ca.CodeGenerator(f"{self.prefix}_cg.c", CG_OPTIONS)
-        cg.add(self.rhs)
-        cg.add(self.step)
-        cg.generate(str(src) + "/")
+        cg_c = self.write_generated(src)
         subs = {"P": self.prefix, "KIND": self.kind, "TABLES_HASH": self.tables_hash or "n/a",
                 "Y_NAMES": _names(self.y_names), "Z_NAMES": _names(self.z_names),
                 "S_NAMES": _names(self.s_names), "U_NAMES": _names(self.u_names),
                 "NXC0": max(len(self.xc0), 1), "NXC1": max(len(self.xc0), 1),
-                "XC0": _c_array(self.xc0),
-                **self.sizes(), **_work_sizes([self.rhs, self.step])}
+                "XC0": _c_array(self.xc0), "REAL": real_type(self.precision),
+                **self.sizes(), **_work_sizes(self.functions)}
         (src / f"{self.prefix}.h").write_text(T.render(T.CONTROLLER_H, **subs))
         (src / f"{self.prefix}_api.c").write_text(T.render(T.CONTROLLER_API_C, **subs))
-        return [src / f"{self.prefix}_cg.c", src / f"{self.prefix}_api.c"]
+        return [cg_c, src / f"{self.prefix}_api.c"]
 
     def n_instructions(self) -> dict[str, int]:
         """CasADi instruction counts of the generated functions (a flop-count proxy)."""
-        return {"rhs": self.rhs.n_instructions(), "step": self.step.n_instructions()}
+        return {"rhs": self.rhs.n_instructions(), "out": self.out.n_instructions(),
+                "step": self.step.n_instructions()}
 
 
 @dataclass(frozen=True, eq=False)

@@ -8,10 +8,12 @@ processor sees the measurements, commands and scheduling variable only at the
 communication points, so they are held over the step; with that the controller's step is
 
 * ``out(xc, y, zcmd, sched) -> u``: the control at the step start (from the sampled state);
-* ``step(xc, y, zcmd, sched, h) -> xc_next``.
+* ``step(xc, y, zcmd, sched, h) -> (xc_next, u)``.
 
+Every generated controller (the embedding library's ``vfa_<kind>_ctrl_step``, the FMU, the
+flight-processor builds) runs these two Functions (:class:`vfa.codegen.generate.ControllerUnit`).
 For a law without held components or exponential groups (baseline, rd1, rd2) ``step`` is
-the RK4 step of the embedding library (``vfa_<kind>_ctrl_step``).
+one classical RK4 step with the inputs held.
 
 Examples
 --------
@@ -21,8 +23,8 @@ Examples
 ...                 C=np.eye(2), Bz=np.array([[0.0], [-1.0]]), K=np.ones((1, 2)),
 ...                 L=np.eye(2), d=1)
 >>> out, step = held_step_functions("vfa_demo", make_controller("baseline", M))
->>> step.name_in(), out.name_out()
-(['xc', 'y', 'zcmd', 'sched', 'h'], ['u'])
+>>> step.name_in(), step.name_out()
+(['xc', 'y', 'zcmd', 'sched', 'h'], ['xc_next', 'u'])
 """
 
 from __future__ import annotations
@@ -55,6 +57,6 @@ def held_step_functions(prefix: str, law: Law) -> tuple[ca.Function, ca.Function
     u = rhs(xs, y, z, s)[1]
     xn = etdrk4(lambda x: rhs(x, y, z, s)[0], xs, h, groups)
     out = ca.Function(f"{prefix}_out", [xc, y, z, s], [ca.cse(u)], _INPUTS, ["u"])
-    step = ca.Function(f"{prefix}_step", [xc, y, z, s, h], [ca.cse(xn)], [*_INPUTS, "h"],
-                       ["xc_next"])
+    step = ca.Function(f"{prefix}_step", [xc, y, z, s, h], [ca.cse(xn), ca.cse(u)],
+                       [*_INPUTS, "h"], ["xc_next", "u"])
     return out, step

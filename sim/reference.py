@@ -2,7 +2,8 @@
 
 The thesis drives its simulations with step commands on ``eta`` and ``A_z``; we shape them
 with a unit-gain first-order prefilter of time constant ``tau`` ("filtered steps"), in
-closed form so the command is exact at every RK4 stage time::
+closed form so the command is exact at every RK4 stage time (``exp`` of the C library,
+:mod:`vfa.sim.libm`)::
 
     r(t) = r_0 + sum_k dr_k (1 - exp(-(t - t_k) / tau)) 1[t >= t_k]    (tau = 0: raw steps)
 
@@ -25,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .libm import libm_exp
 from .scenario import CommandSpec
 
 __all__ = ["CommandSignal", "to_controller_units"]
@@ -88,7 +90,7 @@ class CommandSignal:
             for tk, dk in zip(self.times[j], self.jumps[j], strict=True):
                 on = tt >= tk
                 if shaped:
-                    out[on, j] += dk * (1.0 - np.exp(-(tt[on] - tk) / self.tau))
+                    out[on, j] += dk * (1.0 - libm_exp(-(tt[on] - tk) / self.tau))
                 else:
                     out[on, j] += dk
         return out[0] if np.ndim(t) == 0 else out

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .disturbances import Disturbances, disturbances_from_spec
+from .libm import libm_sin
 from .plant import SimPlant
 from .reference import CommandSignal
 from .scenario import Scenario
@@ -171,7 +172,7 @@ def _stage_signals(plant: SimPlant, dist: Disturbances, cmd: CommandSignal,
     r = np.zeros((t_stage.size, lay.size))
     r[:, lay.slice("z_cmd")] = np.asarray(cmd(t_stage)).reshape(t_stage.size, -1)
     if dist.has_sine:
-        s = np.sin(dist.omega * t_stage)
+        s = libm_sin(dist.omega * t_stage)
         r[:, lay.slice("sine_in")] = s[:, None] * dist.sine_input
         r[:, lay.slice("sine_out")] = s[:, None] * dist.sine_output
     if dist.gusts:

@@ -35,11 +35,7 @@ def _key(law, cl=None) -> str:
 # ------------------------------------------------------------------------------ C demo
 @pytest.mark.parametrize("sine", [
     0.0,
-    pytest.param(0.05, marks=pytest.mark.xfail(
-        reason="open defect: with a sinusoidal input the C demo's max |u| differs from the "
-               "compiled run by 3.6e-9 relative at 36.8 s (without it 1.4e-12; the compiled "
-               "and python backends agree bitwise; NumPy's sin equals libm's on the stage "
-               "times): cause not found", strict=False)),
+    0.05,
 ], ids=["commands", "commands+sine"])
 def test_cg_demo_runs_and_matches_compiled_backend(fig6, controllers, libraries, tmp_path,
                                                    build_dir, sine):

@@ -16,7 +16,7 @@ import pytest
 CODEGEN = sorted(m.name for m in pkgutil.iter_modules(
     importlib.import_module("vfa.codegen").__path__))
 #: Modules whose examples must run (the others' examples need a build: ``+SKIP``).
-RUNNABLE = {"c_templates", "cache", "generate", "held_step", "flight", "cross", "precision",
+RUNNABLE = {"c_templates", "cache", "generate", "held_step", "cross", "precision",
             "fmi_c", "fmi_xml"}
 #: Successors of the removed codegen modules -> whether their examples must run.
 SUCCESSORS = {"vfa.controller.runtime.schedule": True, "vfa.model.layout": True,
