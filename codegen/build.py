@@ -47,6 +47,7 @@ from .generate import (
     build_library_files,
     write_status_header,
 )
+from .precision import check_precision
 
 __all__ = ["BuiltLibrary", "LoopFunctions", "CodegenError", "build_library", "KEEP_BUILDS"]
 
@@ -99,11 +100,13 @@ class BuiltLibrary:
         return self.manifest["key"]
 
 
-def build_inputs(law: Law, loop: LoopFunctions | None) -> dict:
+def build_inputs(law: Law, loop: LoopFunctions | None, precision: str = "double") -> dict:
     """Everything that determines the generated C of one library (hashed for the cache)."""
     inputs = {"kind": law.kind, "law": law.digest, "xc0": law.xc0.tolist(),
               "names": [law.y_names, law.z_names, law.u_names],
               "schedule": law.schedule_hash, "options": dict(law.options)}
+    if precision != "double":
+        inputs["precision"] = precision
     if loop is not None:
         inputs["loop"] = {k: loop.digest_of(k) for k in ("step", "rhs", "log", "env")}
         inputs["env_offsets"] = list(loop.env_offsets)
@@ -111,7 +114,8 @@ def build_inputs(law: Law, loop: LoopFunctions | None) -> dict:
 
 
 def build_library(name: str, law: Law, loop: LoopFunctions | None, out: str | Path,
-                  force: bool = False, build: bool = True) -> BuiltLibrary:
+                  force: bool = False, build: bool = True, precision: str = "double"
+                  ) -> BuiltLibrary:
     """Generate, compile and check the library of ``law`` (+ ``loop``), cached by content.
 
     Parameters
@@ -128,8 +132,14 @@ def build_library(name: str, law: Law, loop: LoopFunctions | None, out: str | Pa
     build : bool
         Compile when no current build exists (False: raise :class:`CodegenError`; e.g. the
         workers of a campaign, which only load what the parent built).
+    precision : {"double", "single"}
+        ``casadi_real`` of the controller unit (single: controller-only libraries).
     """
-    inputs = build_inputs(law, loop)
+    check_precision(precision)
+    if precision != "double" and loop is not None:
+        raise ValueError("a single-precision library is controller-only (loop=None): the "
+                         "closed loop's plant is simulated in double")
+    inputs = build_inputs(law, loop, precision)
     key = cache.build_key(inputs)
     directory = Path(out) / f"{name}-{key[:12]}"
     with cache.build_lock(directory):  # one builder per key (threads and processes)
@@ -141,7 +151,8 @@ def build_library(name: str, law: Law, loop: LoopFunctions | None, out: str | Pa
             raise CodegenError(f"no current build of {name} in {out} (key {key[:12]}): the law, "
                                "the plant or the code generator changed since it was built")
         man = cache.atomic_build(directory, key,
-                                 lambda tmp: _build(tmp, name, law, loop, inputs, key))
+                                 lambda tmp: _build(tmp, name, law, loop, inputs, key,
+                                                    precision))
     prune(Path(out), name, keep=directory)
     return BuiltLibrary(directory=directory, kind=law.kind, manifest=man)
 
@@ -158,7 +169,7 @@ def _current(directory: Path, kind: str, key: str) -> BuiltLibrary | None:
 
 
 def _build(tmp: Path, name: str, law: Law, loop: LoopFunctions | None, inputs: dict,
-           key: str) -> dict:
+           key: str, precision: str = "double") -> dict:
     """Generate and compile into ``tmp`` (caller holds the build lock); the manifest."""
     src = tmp / "src"
     src.mkdir()
@@ -166,7 +177,7 @@ def _build(tmp: Path, name: str, law: Law, loop: LoopFunctions | None, inputs: d
     cp, clp = f"vfa_{name}", f"vfa_cl_{name}"
     clu = None
     with SX_LOCK:  # the expression graphs are copied and code-generated here
-        cu = ControllerUnit.from_law(cp, law)
+        cu = ControllerUnit.from_law(cp, law, precision)
         sources = cu.write(src)
         if loop is not None:
             clu = ClosedLoopUnit.from_functions(clp, law.kind, loop)

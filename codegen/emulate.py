@@ -2,7 +2,8 @@
 
 One idea: a recorded input sequence goes through ``*_ctrl_step`` on the target's
 instruction set. :func:`build_harness` links a static executable (``zig cc -static``,
-entry ``vfa_emu_start``: no C runtime start-up; musl's libm) that calls the controller
+entry ``vfa_emu_start``: no C runtime start-up; freestanding - no C library - when the
+objects reference only what :data:`FREESTANDING_C` defines, else musl) that calls the controller
 once per recorded row and ``write``s ``u`` and the status code; :func:`run_emulated` loads
 its ``PT_LOAD`` segments into unicorn (AArch64; the Cortex-M Thumb-2 code runs in
 unicorn's ARM mode with thumb state on its ``max`` A-profile CPU with the VFP enabled -
@@ -27,6 +28,7 @@ Examples
 from __future__ import annotations
 
 import subprocess
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -45,7 +47,8 @@ except ImportError:  # pragma: no cover - reported by run_emulated
     U = A64 = ARM = X86 = None
 from .elf import ElfFile
 
-__all__ = ["EmulatedRun", "build_harness", "run_emulated", "run_native", "HARNESS_C"]
+__all__ = ["EmulatedRun", "build_harness", "run_emulated", "run_native", "HARNESS_C",
+           "FREESTANDING_C"]
 
 #: Program entry per architecture (top-level asm: stack aligned, then the C entry).
 _START = {
@@ -77,7 +80,8 @@ _SYSCALL = {
 }
 
 HARNESS_C = """\
-/* vfa_emu_main - run @P@_ctrl_step on the recorded inputs, write u and the status. */
+/* vfa_emu_main - run @P@_ctrl_step on the recorded inputs (casadi_real), write u and the
+ * status (casadi_real). */
 #include "@P@.h"
 #include "vfa_emu_inputs.h"
 
@@ -91,19 +95,19 @@ void vfa_emu_main(void);
 void vfa_emu_main(void) {
   @P@_work wk;
   casadi_real xc[@P@_NXC], y[@P@_NY], z[@P@_NZ], s[1], u[@P@_NU];
-  double out[@P@_NU + 1];
+  casadi_real out[@P@_NU + 1];
   long k;
   int i;
   @P@_init(xc);
   for (k = 0; k < VFA_EMU_N; ++k) {
-    const double *in = vfa_emu_in + k * VFA_EMU_NIN;
+    const casadi_real *in = vfa_emu_in + k * VFA_EMU_NIN;
     int rc;
-    for (i = 0; i < @P@_NY; ++i) y[i] = (casadi_real)in[i];
-    for (i = 0; i < @P@_NZ; ++i) z[i] = (casadi_real)in[@P@_NY + i];
-    s[0] = (casadi_real)in[@P@_NY + @P@_NZ];
+    for (i = 0; i < @P@_NY; ++i) y[i] = in[i];
+    for (i = 0; i < @P@_NZ; ++i) z[i] = in[@P@_NY + i];
+    s[0] = in[@P@_NY + @P@_NZ];
     rc = @P@_ctrl_step(xc, y, z, s, (casadi_real)@H@, u, &wk);
-    for (i = 0; i < @P@_NU; ++i) out[i] = (double)u[i];
-    out[@P@_NU] = (double)rc;
+    for (i = 0; i < @P@_NU; ++i) out[i] = u[i];
+    out[@P@_NU] = (casadi_real)rc;
     vfa_sys(@SYS_WRITE@, 1, (long)out, (long)sizeof out);
   }
   vfa_sys(@SYS_EXIT@, 0, 0, 0);
@@ -111,31 +115,81 @@ void vfa_emu_main(void) {
 """
 
 
+#: C of the few library functions a controller object may reference, for the freestanding
+#: harness (no C library linked): IEEE fmax/fmin (musl's definitions: a NaN argument loses,
+#: -0 < +0) and byte-wise memcpy/memset. sqrt, fabs and (with an FPv5 or AArch64/x86-64 FPU)
+#: fmax/fmin are instructions at -O2 -fno-math-errno, so most builds reference none of these.
+FREESTANDING_C: dict[str, str] = {
+    "memcpy": "void *memcpy(void *restrict d, const void *restrict s, unsigned long n) {\n"
+              "  unsigned char *a = d; const unsigned char *b = s;\n"
+              "  while (n--) *a++ = *b++;\n  return d;\n}\n",
+    "memset": "void *memset(void *d, int c, unsigned long n) {\n"
+              "  unsigned char *a = d;\n  while (n--) *a++ = (unsigned char)c;\n"
+              "  return d;\n}\n",
+    **{f"{op}{suf}": (f"{t} {op}{suf}({t} x, {t} y) {{\n"
+                      "  if (isnan(x)) return y;\n  if (isnan(y)) return x;\n"
+                      f"  if (signbit(x) != signbit(y)) return signbit(x) ? {pick[0]} : "
+                      f"{pick[1]};\n  return x < y ? {pick[2]} : {pick[3]};\n}}\n")
+       for op, pick in (("fmax", "yxyx"), ("fmin", "xyxy"))
+       for suf, t in (("", "double"), ("f", "float"))},
+}
+
+
+def _undefined(objects: Sequence[Path]) -> set[str]:
+    """Symbols the objects reference and none of them defines."""
+    syms = [s for o in objects for s in ElfFile.read(o).symbols() if s.name]
+    return {s.name for s in syms if not s.defined} - {s.name for s in syms if s.defined}
+
+
 def build_harness(report: dict, inputs: np.ndarray, out: str | Path, h: float) -> dict:
     """Link the static executable of a cross build (``report`` of
     :func:`~vfa.codegen.cross.cross_build`) that runs ``inputs`` (rows ``[y, zcmd,
-    sched]``) with step ``h``; returns the report extended by ``executable``."""
+    sched]``, rounded to the build's precision) with step ``h``; returns the report extended
+    by ``executable`` and ``libc``.
+
+    Freestanding (``libc = "none"``: ``-nostdlib``, the referenced functions of
+    :data:`FREESTANDING_C` compiled in; links in a fraction of a second on a cold zig cache)
+    when the objects reference nothing else; otherwise (e.g. ``exp`` of rd3's tuner groups,
+    the soft-float double of the Cortex-M4) against musl (``libc = "musl"``: a cold zig
+    cache builds musl for the target first, about a minute on 2 cores)."""
     tgt = TARGETS[report["target"]]
     inputs = np.ascontiguousarray(inputs, dtype=float)
     if inputs.ndim != 2 or not np.isfinite(inputs).all():
         raise ValueError("recorded inputs must be a finite (n_steps, n_in) array")
     d = Path(out) / f"emu-{tgt.name}-{report['precision']}"
     d.mkdir(parents=True, exist_ok=True)
-    vals = ",\n".join(", ".join(repr(float(v)) for v in row) for row in inputs)
+    single = report["precision"] == "single"
+    rows = inputs.astype(np.float32).astype(float) if single else inputs
+    vals = ",\n".join(", ".join(float(v).hex() + ("f" if single else "") for v in row)
+                       for row in rows)
     (d / "vfa_emu_inputs.h").write_text(
         f"#define VFA_EMU_N {inputs.shape[0]}L\n#define VFA_EMU_NIN {inputs.shape[1]}\n"
-        f"static const double vfa_emu_in[{inputs.size}] = {{\n{vals}\n}};\n")
+        f"static const casadi_real vfa_emu_in[{inputs.size}] = {{\n{vals}\n}};\n")
     sys_write, sys_exit, body = _SYSCALL[tgt.arch]
     (d / "harness.c").write_text(render(HARNESS_C, P=report["prefix"], SYSCALL=body,
                                         START=_START[tgt.arch], H=repr(float(h)),
                                         SYS_WRITE=sys_write, SYS_EXIT=sys_exit))
+    cc = [*zig_cc(), "-target", tgt.triple, *tgt.cpu_flags, "-std=gnu99", "-O2",
+          "-ffp-contract=off", "-fno-math-errno", "-fomit-frame-pointer"]
+    harness_o = d / "harness.o"
+    toolchain.run([*cc, f"-I{report['include']}", f"-I{d}", "-c", str(d / "harness.c"),
+                   "-o", str(harness_o)])
+    objects = [harness_o, *map(Path, report["objects"])]
+    need = _undefined(objects)
     exe = d / "harness"
-    toolchain.run([*zig_cc(), "-target", tgt.triple, *tgt.cpu_flags, "-std=gnu99", "-O2",
-                   "-ffp-contract=off", "-fno-math-errno", "-fomit-frame-pointer", "-static",
-                   "-Wl,--entry=vfa_emu_start",
-                   f"-I{report['include']}", f"-I{d}", str(d / "harness.c"),
-                   *report["objects"], "-lm", "-o", str(exe)])
-    return {**report, "executable": str(exe), "n_steps": int(inputs.shape[0])}
+    link = [*cc, "-static", "-Wl,--entry=vfa_emu_start"]
+    if need <= FREESTANDING_C.keys():
+        sup = d / "freestanding.c"
+        sup.write_text("#include <math.h>\n" + "".join(FREESTANDING_C[n] for n in sorted(need)))
+        sup_o = d / "freestanding.o"
+        toolchain.run([*cc, "-fno-builtin", "-c", str(sup), "-o", str(sup_o)])
+        toolchain.run([*link, "-nostdlib", *map(str, objects), str(sup_o), "-o", str(exe)])
+        libc = "none"
+    else:
+        toolchain.run([*link, *map(str, objects), "-lm", "-o", str(exe)])
+        libc = "musl"
+    return {**report, "executable": str(exe), "n_steps": int(inputs.shape[0]), "libc": libc,
+            "undefined": sorted(need)}
 
 
 @dataclass(frozen=True)
@@ -148,8 +202,9 @@ class EmulatedRun:
     stack_bytes: int | None
 
 
-def _parse(raw: bytes, nu: int) -> tuple[np.ndarray, np.ndarray]:
-    rec = np.frombuffer(raw, dtype="<f8").reshape(-1, nu + 1)
+def _parse(raw: bytes, nu: int, precision: str) -> tuple[np.ndarray, np.ndarray]:
+    rec = np.frombuffer(raw, dtype="<f4" if precision == "single" else "<f8")
+    rec = rec.reshape(-1, nu + 1).astype(float)
     return rec[:, :nu].copy(), rec[:, nu].astype(int)
 
 
@@ -160,7 +215,7 @@ def run_native(harness: dict, nu: int) -> tuple[np.ndarray, np.ndarray]:
     proc = subprocess.run([harness["executable"]], capture_output=True, timeout=120)
     if proc.returncode != 0:
         raise toolchain.ToolchainError(f"harness exited with {proc.returncode}")
-    return _parse(proc.stdout, nu)
+    return _parse(proc.stdout, nu, harness["precision"])
 
 
 _STACK_TOP, _STACK_SIZE, _PAINT = 0x7F000000, 1 << 20, 0xA5
@@ -263,7 +318,7 @@ def run_emulated(harness: dict, nu: int, max_instructions: int = 2_000_000_000
                     if not sp_entry else None, None, addr, addr)
     start = elf.entry | (1 if arch == "arm" else 0)
     uc.emu_start(start, 0, count=max_instructions if arch == "x86-64" else 0)
-    u, status = _parse(bytes(out), nu)
+    u, status = _parse(bytes(out), nu, harness["precision"])
     per_step = np.diff(np.array(marks)) if arch != "x86-64" and len(marks) > 1 else None
     stack = None
     if sp_entry:

@@ -26,6 +26,7 @@ import numpy as np
 from .c_templates import ERROR_CODES
 
 _DBL_P = C.POINTER(C.c_double)
+_FLT_P = C.POINTER(C.c_float)
 _MESSAGES = {v: k for k, v in ERROR_CODES.items()}
 _LIBS: dict[str, C.CDLL] = {}
 _LIBS_LOCK = threading.Lock()
@@ -131,34 +132,45 @@ class CompiledController:
         Unit prefix, e.g. ``"vfa_rd3"``.
     h : float
         Step length of :meth:`step` (s).
+    precision : {"double", "single"}
+        ``casadi_real`` of the library (single: the buffers handed to C are float32; inputs
+        are rounded to float32 on the way in, ``u`` and ``xc`` read back as float32).
     """
 
-    def __init__(self, library: str | Path, prefix: str, h: float):
+    def __init__(self, library: str | Path, prefix: str, h: float,
+                 precision: str = "double"):
+        if precision not in ("double", "single"):
+            raise ValueError(f"unknown precision {precision!r}; choose 'double' or 'single'")
         lib = load_library(library)
         self.prefix = prefix
+        self.precision = precision
         self.h = float(h)
         if not (np.isfinite(self.h) and self.h > 0):
             raise ValueError(f"step h must be finite and > 0, got {h}")
+        single = precision == "single"
+        self._dtype = np.float32 if single else np.float64
+        real_p, real = (_FLT_P, C.c_float) if single else (_DBL_P, C.c_double)
+        self._real = real
         g = lambda name: getattr(lib, f"{prefix}_{name}")  # noqa: E731
         g("work_size").restype = C.c_ulong
         self._init = g("init")
-        self._init.argtypes = [_DBL_P]
+        self._init.argtypes = [real_p]
         self._rhs = g("ctrl_rhs")
-        self._rhs.argtypes = [_DBL_P] * 6 + [C.c_void_p]
+        self._rhs.argtypes = [real_p] * 6 + [C.c_void_p]
         self._step = g("ctrl_step")
-        self._step.argtypes = [_DBL_P] * 4 + [C.c_double, _DBL_P, C.c_void_p]
+        self._step.argtypes = [real_p] * 4 + [real, real_p, C.c_void_p]
         sizes = {key: _rows(g("rhs_sparsity_in"), i)
                  for i, key in enumerate(("xc", "y", "zcmd", "sched"))}
         sizes["u"] = _rows(g("rhs_sparsity_out"), 1)
         self.sizes = sizes
         self._nwork = (int(g("work_size")()) + 7) // 8 + 1
         self._work = np.zeros(self._nwork, dtype=np.float64)
-        self._xc = np.zeros(sizes["xc"])
-        self._u = np.zeros(sizes["u"])
-        self._xc_dot = np.zeros(sizes["xc"])
-        self._y = np.zeros(sizes["y"])
-        self._z = np.zeros(sizes["zcmd"])
-        self._s = np.zeros(sizes["sched"])
+        self._xc = np.zeros(sizes["xc"], dtype=self._dtype)
+        self._u = np.zeros(sizes["u"], dtype=self._dtype)
+        self._xc_dot = np.zeros(sizes["xc"], dtype=self._dtype)
+        self._y = np.zeros(sizes["y"], dtype=self._dtype)
+        self._z = np.zeros(sizes["zcmd"], dtype=self._dtype)
+        self._s = np.zeros(sizes["sched"], dtype=self._dtype)
         self.reset()
 
     @property
@@ -172,9 +184,10 @@ class CompiledController:
 
     @xc.setter
     def xc(self, value) -> None:
-        vals = _real_f64(value, self._xc.size, "xc")
-        if vals is not self._xc:
-            self._xc[:] = vals
+        if isinstance(value, np.ndarray) and value is self._xc:
+            return
+        self._xc[:] = _real_f64(np.asarray(value, dtype=float) if self.precision == "single"
+                                else value, self._xc.size, "xc")
 
     @property
     def u(self) -> np.ndarray:
@@ -185,16 +198,22 @@ class CompiledController:
 
     def _buffers(self) -> None:
         """Re-check the buffers handed to C (sizes fixed at construction)."""
-        _out_buffer(self._xc, self.sizes["xc"], "xc")
-        _out_buffer(self._u, self.sizes["u"], "u")
-        _out_buffer(self._xc_dot, self.sizes["xc"], "xc_dot")
+        if self.precision == "double":
+            _out_buffer(self._xc, self.sizes["xc"], "xc")
+            _out_buffer(self._u, self.sizes["u"], "u")
+            _out_buffer(self._xc_dot, self.sizes["xc"], "xc_dot")
+        else:
+            for a, n, what in ((self._xc, self.sizes["xc"], "xc"), (self._u, self.sizes["u"],
+                               "u"), (self._xc_dot, self.sizes["xc"], "xc_dot")):
+                if a.dtype != np.float32 or a.size != n or not a.flags.c_contiguous:
+                    raise ValueError(f"{what} buffer must be {n} contiguous float32 values")
         _out_buffer(self._work, self._nwork, "work")
 
     def reset(self, xc0: np.ndarray | None = None) -> None:
         """Set the controller state to its initial value (or to ``xc0``)."""
         if xc0 is None:
             self._buffers()
-            _check(self._init(_ptr(self._xc)), f"{self.prefix}_init")
+            _check(self._init(self._p(self._xc)), f"{self.prefix}_init")
         else:
             self.xc = xc0
 
@@ -211,8 +230,8 @@ class CompiledController:
         next call.
         """
         self._load(y, z_cmd, sched)
-        rc = self._step(_ptr(self._xc), _ptr(self._y), _ptr(self._z), _ptr(self._s),
-                        self.h, _ptr(self._u), self._work.ctypes.data)
+        rc = self._step(self._p(self._xc), self._p(self._y), self._p(self._z),
+                        self._p(self._s), self.h, self._p(self._u), self._work.ctypes.data)
         _check(rc, f"{self.prefix}_ctrl_step")
         return self.u
 
@@ -222,8 +241,8 @@ class CompiledController:
         computed once (a loop that calls the controller every few microseconds; the buffers
         are the instance's own, fixed in size, checked here)."""
         self._buffers()
-        ptrs = [_ptr(a) for a in (self._xc, self._y, self._z, self._s)]
-        u, work, h, fn = _ptr(self._u), self._work.ctypes.data, C.c_double(self.h), self._step
+        ptrs = [self._p(a) for a in (self._xc, self._y, self._z, self._s)]
+        u, work, h, fn = self._p(self._u), self._work.ctypes.data, self._real(self.h), self._step
 
         def step() -> int:
             return fn(ptrs[0], ptrs[1], ptrs[2], ptrs[3], h, u, work)
@@ -233,11 +252,14 @@ class CompiledController:
     def rhs(self, xc, y, z_cmd, sched) -> tuple[np.ndarray, np.ndarray]:
         """Continuous right-hand side ``(xc_dot, u)`` at an arbitrary state (copies)."""
         self._load(y, z_cmd, sched)
-        xc_arr = _real_f64(xc, self._xc.size, "xc")
-        rc = self._rhs(_ptr(xc_arr), _ptr(self._y), _ptr(self._z), _ptr(self._s),
-                       _ptr(self._xc_dot), _ptr(self._u), self._work.ctypes.data)
+        xc_arr = _real_f64(xc, self._xc.size, "xc").astype(self._dtype, copy=False)
+        rc = self._rhs(self._p(xc_arr), self._p(self._y), self._p(self._z), self._p(self._s),
+                       self._p(self._xc_dot), self._p(self._u), self._work.ctypes.data)
         _check(rc, f"{self.prefix}_ctrl_rhs")
-        return self._xc_dot.copy(), self._u.copy()
+        return self._xc_dot.astype(float), self._u.astype(float)
+
+    def _p(self, a: np.ndarray):
+        return a.ctypes.data_as(_FLT_P if self.precision == "single" else _DBL_P)
 
 
 class CompiledClosedLoop:

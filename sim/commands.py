@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 from vfa.codegen.build import build_library
+from vfa.codegen.precision import check_single_law
 from vfa.controller.designs import load_design
 from vfa.controller.runtime import make_controller
 from vfa.model.provenance import code_version, content_hash, write_json_atomic
@@ -55,6 +56,7 @@ from .metrics import compute_metrics
 from .output import atomic_write, write_run
 from .plant import build_plant
 from .progress import terminal_progress
+from .sampled import simulate_sampled
 from .scenario import load_scenario
 from .simulate import simulate
 from .snapshot import snapshots_of_run
@@ -78,6 +80,13 @@ def register(subparsers: Any) -> None:
                         "its matching conditions hold on the true plant (rd1; else an error "
                         "naming the failing condition)")
     p.add_argument("--backend", default="python", choices=("python", "compiled"))
+    p.add_argument("--precision", default=None, choices=("double", "single"),
+                   help="fly the generated controller library in this precision as a "
+                        "sampled-data controller (inputs held over each step) against the "
+                        "double-precision plant (vfa.sim.sampled; needs --backend compiled)")
+    p.add_argument("--allow-unvalidated-single", action="store_true",
+                   help="allow --precision single for laws with exponential tuner groups "
+                        "(rd3), refused by default")
     p.add_argument("--t-final", type=float, default=None, help="override t_final (s)")
     p.add_argument("--seed", type=int, default=None, help="override the noise seed")
     p.add_argument("--dt", default=None,
@@ -191,10 +200,21 @@ def run_sim(args: argparse.Namespace) -> int:
         limit = {**limit, "dt": sc.dt, "dt_over_limit": sc.dt / limit["rk4_dt_max"]}
     if limit["dt_over_limit"] > 1.0 and not args.no_dt_check:
         raise StepSizeError(step_size_message(limit))
-    progress = terminal_progress(f"{sc.name} {law.name} ({args.backend})")
-    res = simulate(sc, law, backend=args.backend, plant=plant, build_dir=args.build_dir,
-                   check_dt=False,  # checked above (--no-dt-check may skip it)
-                   progress=progress)
+    precision = getattr(args, "precision", None)
+    if precision is not None:
+        if args.backend != "compiled":
+            raise ValueError("--precision flies the generated controller library: it needs "
+                             "--backend compiled")
+        check_single_law(law, precision, args.allow_unvalidated_single)
+        res = simulate_sampled(sc, law, precision=precision, plant=plant,
+                               build_dir=args.build_dir,
+                               allow_unvalidated=args.allow_unvalidated_single)
+        progress = None
+    else:
+        progress = terminal_progress(f"{sc.name} {law.name} ({args.backend})")
+        res = simulate(sc, law, backend=args.backend, plant=plant, build_dir=args.build_dir,
+                       check_dt=False,  # checked above (--no-dt-check may skip it)
+                       progress=progress)
     if progress is not None:
         progress.finish(res.t_end, sc.t_final)
     metrics = compute_metrics(res)
@@ -205,7 +225,7 @@ def run_sim(args: argparse.Namespace) -> int:
         metrics["snapshot"] = [s.summary() for s in snapshots_of_run(res, law)]
     out = Path(args.out)
     extra = {"backend": args.backend, "tables": args.tables, "design": args.design,
-             "controller_options": opts}
+             "controller_options": opts, "precision": precision}
     paths = write_run(res, metrics, out, extra_meta=extra)
     if args.plot:
         from .plots import plot_run  # matplotlib only when a figure is drawn (issue 17)

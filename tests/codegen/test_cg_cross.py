@@ -5,7 +5,6 @@ and stay within the single-precision bound (float); instructions per step counte
 
 from __future__ import annotations
 
-import os
 import warnings
 
 import numpy as np
@@ -37,11 +36,10 @@ def recorded(fig6, controllers, build_dir):
     return law, sc.dt, U
 
 
-#: Emulated in CI: aarch64 and the x86-64 reference. Linking a static harness makes zig
-#: build musl for the target (about a minute per target on a fresh 2-core machine), so the
-#: Cortex-M runs need ``VFA_SLOW=1``; their objects are built and checked in CI either way.
-EMULATED = ("aarch64", "cortex-m7", "cortex-m4") if os.environ.get("VFA_SLOW") else \
-    ("aarch64",)
+#: Emulated in CI, every target: the harness links freestanding (no C library: rd1's objects
+#: reference only memcpy and, on the Cortex-M4's single-precision FPU, fmaxf/fminf, compiled
+#: from ``FREESTANDING_C``), so a cold zig cache builds no musl (link ~2 s per target).
+EMULATED = ("aarch64", "cortex-m7", "cortex-m4")
 
 
 @pytest.fixture(scope="module")
@@ -124,7 +122,9 @@ def test_cg_emulated_step_equals_x86_64(builds, reference, recorded, target):
     u_ref, st_ref = reference["double"]
     assert (st_ref == 0).all() and np.abs(u_ref).max() > 1e-4
     for precision in (("single",) if target == "cortex-m4" else ("double", "single")):
-        run = run_emulated(builds(target, precision), nu)
+        harness = builds(target, precision)
+        assert harness["libc"] == "none", harness["undefined"]  # freestanding: no musl build
+        run = run_emulated(harness, nu)
         assert run.u.shape == (N_STEPS, nu) and (run.status == 0).all()
         scale = np.abs(u_ref).max()
         if precision == "double":

@@ -4,11 +4,12 @@ the compiled controller, instances are independent (two side by side, instantiat
 free twice), a NaN input is an FMI error with a logged message, and ``vfa codegen --fmu``.
 
 The recorded signal is the measurements, commands and scheduling variable of a 60 s
-compiled fig6-1b rd1 run (commands from 5 s on) at every step (the issue's 600 s run is
-shortened for CI; the comparison is exact at every step, so its length only adds steps)."""
+compiled fig6-1b rd1 run (commands from 5 s on) at every step; the issue's 600 s record
+(fig4-5b rd1, 120,001 points) runs with ``VFA_SLOW=1``."""
 
 from __future__ import annotations
 
+import os
 import warnings
 import zipfile
 from pathlib import Path
@@ -95,21 +96,7 @@ def test_cg_fmu_valid_and_reproduces_compiled_controller(recorded, fmus, build_d
     causal = {v.name: v.causality for v in md.modelVariables}
     assert causal["Theta0[1,1]"] == "parameter" and causal["gamma_theta"] == "local"
     outs = [f"u.{n}" for n in law.u_names] + [f"e.{n}" for n in law.z_names]
-    n = U.shape[0]
-    res = simulate_fmu(str(path), start_time=0.0, stop_time=(n - 1) * h, output_interval=h,
-                       input=_signal(names, U, h), output=outs)
-    assert res.shape[0] == n
-    got = np.column_stack([res[o] for o in outs[: len(law.u_names)]])
-    lib = build_library("rd1", law, None, build_dir)
-    ctrl = CompiledController(lib.shared, lib.controller_prefix, h=h)
-    ny, nz = len(law.y_names), len(law.z_names)
-    # fmpy records after doStep(t_k), before the inputs of t_{k+1} are set: the output at
-    # the new state and the held inputs (u depends on sched directly: the gain schedule)
-    ref = [ctrl.rhs(ctrl.xc, U[0, :ny], U[0, ny:ny + nz], U[0, -1:])[1]]
-    for r in U[:-1]:
-        ctrl.step(r[:ny], r[ny:ny + nz], r[-1:])
-        ref.append(ctrl.rhs(ctrl.xc, r[:ny], r[ny:ny + nz], r[-1:])[1])
-    ref = np.array(ref)
+    res, got, ref = _fmu_and_library(path, law, h, names, U, build_dir, outs)
     err = np.abs(got - ref).max() / np.abs(ref).max()
     assert err <= 1e-12, err
     deps = {o.variable.name: {d.name for d in o.dependencies} for o in md.outputs}
@@ -119,7 +106,57 @@ def test_cg_fmu_valid_and_reproduces_compiled_controller(recorded, fmus, build_d
     assert np.abs(got - u_loop).max() < 0.05 * np.abs(u_loop).max()
     e = np.column_stack([res[o] for o in outs[len(law.u_names):]])
     z_idx = [law.y_names.index(z) for z in law.z_names]
+    ny, nz = len(law.y_names), len(law.z_names)
     np.testing.assert_array_equal(e[1:], U[:-1, z_idx] - U[:-1, ny:ny + nz])
+
+
+def _fmu_and_library(path, law, h, names, U, build_dir, outs):
+    """simulate_fmu on the recorded inputs ``U`` and the compiled embedding library driven
+    by the same inputs: (fmpy result, FMU u, library u) at every communication point."""
+    n = U.shape[0]
+    res = simulate_fmu(str(path), start_time=0.0, stop_time=(n - 1) * h, output_interval=h,
+                       input=_signal(names, U, h), output=outs)
+    assert res.shape[0] == n
+    got = np.column_stack([res[o] for o in outs[: len(law.u_names)]])
+    lib = build_library(law.kind, law, None, build_dir)
+    ctrl = CompiledController(lib.shared, lib.controller_prefix, h=h)
+    ny, nz = len(law.y_names), len(law.z_names)
+    # fmpy records after doStep(t_k), before the inputs of t_{k+1} are set: the output at
+    # the new state and the held inputs
+    ref = [ctrl.rhs(ctrl.xc, U[0, :ny], U[0, ny:ny + nz], U[0, -1:])[1]]
+    for r in U[:-1]:
+        ctrl.step(r[:ny], r[ny:ny + nz], r[-1:])
+        ref.append(ctrl.rhs(ctrl.xc, r[:ny], r[ny:ny + nz], r[-1:])[1])
+    return res, got, np.array(ref)
+
+
+@pytest.mark.skipif(not os.environ.get("VFA_SLOW"), reason="set VFA_SLOW=1 (600 s record: "
+                    "~1 min; CI runs the 60 s record of the test above)")
+def test_cg_fmu_600s_record_reproduces_compiled_controller(build_dir, tmp_path):
+    """The issue's check on a 600 s closed-loop record: fig4-5b rd1 (shipped commands,
+    compiled run to 600 s, every step), simulate_fmu of the FMI 2 FMU equals the compiled
+    embedding library driven by the same inputs to 1e-12 of max |u| at all 120,001 points."""
+    from vfa.sim.controllers import build_controller, build_design
+    from vfa.sim.scenario import load_scenario
+    from vfa.sim.simulate import simulate
+
+    sc = load_scenario("fig4-5b").replace(t_final=600.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        law = build_controller(sc, "rd1", design=build_design(sc, "rd1"))
+        rec = simulate(sc, law, backend="compiled", log_dt=sc.dt, build_dir=build_dir)
+    assert not rec.diverged and rec.t.size == round(600.0 / sc.dt) + 1
+    assert np.abs(rec.z_cmd).max() > 0  # commanded within the record
+    names = ([f"y.{n}" for n in law.y_names] + [f"zcmd.{n}" for n in law.z_names]
+             + ["sched.eta"])
+    U = np.column_stack([rec.y, rec.z_cmd, rec.extra["sched"]])
+    path = export_fmu(law, tmp_path / "rd1.fmu", fmi=2, h=sc.dt)
+    _, got, ref = _fmu_and_library(path, law, sc.dt, names, U, build_dir,
+                                   [f"u.{n}" for n in law.u_names])
+    assert np.abs(ref).max() > 1e-3
+    err = np.abs(got - ref).max() / np.abs(ref).max()
+    print(f"600 s record: max |u_fmu - u_lib| / max |u| = {err:.2e}")
+    assert err <= 1e-12, err
 
 
 def test_cg_fmu_rd3_feedthrough_held_step(recorded, controllers, tmp_path):
