@@ -73,12 +73,12 @@ def builds(objects, recorded, tmp_path_factory):
 @pytest.mark.parametrize("target", sorted(TARGETS))
 def test_cg_cross_report(objects, target):
     """Every target: code in .text, nothing in .data/.bss or any writable section, no
-    allocator reference, a stack bound along fc_step's call chain; Cortex-M4 (single-
+    allocator reference, a stack bound along ctrl_step's call chain; Cortex-M4 (single-
     precision FPU) does double arithmetic in soft-float, Cortex-M7 (FPv5-D16) does not."""
     rep = objects(target, "double")
     assert rep["bytes"][".text"] > 1000 and rep["bytes"][".data"] == rep["bytes"][".bss"] == 0
     assert rep["clean"] and rep["heap_calls"] == [] and rep["mutable_statics"] == []
-    assert rep["stack_chain"][0] == "vfa_rd1_fc_step" and rep["stack_bytes"] > 0
+    assert rep["stack_chain"][0] == "vfa_rd1_ctrl_step" and rep["stack_bytes"] > 0
     soft = {"__aeabi_dmul", "__aeabi_dadd"} <= set(rep["external_calls"])
     assert soft == (target == "cortex-m4"), rep["external_calls"]
     assert rep["machine"] == {"cortex-m7": "arm", "cortex-m4": "arm", "aarch64": "aarch64",

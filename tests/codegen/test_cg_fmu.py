@@ -178,7 +178,7 @@ def test_cg_fmu_rd3_feedthrough_held_step(recorded, controllers, tmp_path):
     xc, ref, prev = law3.xc0.copy(), [], U[0]
     for r in U:
         ref.append(np.array(out(xc, prev[:ny], prev[ny:ny + nz], prev[-1:])).ravel())
-        xc = np.array(step(xc, r[:ny], r[ny:ny + nz], r[-1:], h)).ravel()
+        xc = np.array(step(xc, r[:ny], r[ny:ny + nz], r[-1:], h)[0]).ravel()
         prev = r
     ref = np.array(ref)
     err = np.abs(got - ref).max() / np.abs(ref).max()

@@ -1,5 +1,6 @@
 """ctypes wrapper: the compiled controller step equals the NumPy oracle of the law integrated
-by RK4; instances are independent (interleaved and concurrent runs are bit-identical)."""
+by the simulator's scheme (sampling, ETDRK4 / RK4); instances are independent (interleaved
+and concurrent runs are bit-identical)."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ import warnings
 
 import numpy as np
 import pytest
+from oracles.etd import etdrk4_step, sampling
 from vfa.codegen.wrapper import CompiledController
 
 KINDS = ("baseline", "rd1", "rd2", "rd3")
@@ -23,24 +25,34 @@ def _inputs(ctrl, k: int):
 
 @pytest.mark.parametrize("kind", KINDS)
 def test_cg_controller_step_is_rk4_of_oracle(libraries, controllers, oracle_laws, kind):
-    """CompiledController.step: u = output at the step start, xc advanced by one RK4 step
-    with the inputs held; compared with RK4 of the NumPy oracle of the law (an independent
-    implementation of the equations the C was generated from)."""
+    """CompiledController.step: u = output at the step start, xc advanced by one step with
+    the inputs held, the simulator's scheme: the held components sampled (rd3's tuner time
+    scales), then ETDRK4 on the exponential groups (rd3's tuners), RK4 otherwise; compared
+    with the NumPy oracle of the law and its own sampling / ETDRK4 (``oracles.etd``: an
+    independent implementation of the equations the C was generated from)."""
     lib, law, ref = libraries[kind], controllers[kind], oracle_laws[kind]
     h = 1e-6  # the observer poles of the designs reach ~1e5 rad/s: RK4 needs h << 2.8e-5
     ctrl = CompiledController(lib.shared, lib.controller_prefix, h=h)
     xc = ref.initial_state()
     assert np.array_equal(ctrl.xc, xc) and np.array_equal(law.xc0, xc)
+    sample, groups = sampling(ref)
+    assert (sample is not None) == bool(law.held_components)
     worst = 0.0
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for k in range(40):
             y, z, s = _inputs(ref, k)
-            u_ref, k1 = ref.evaluate(0.0, xc, y, z, s[0])
-            k2 = ref.derivative(0.0, xc + 0.5 * h * k1, y, z, s[0])
-            k3 = ref.derivative(0.0, xc + 0.5 * h * k2, y, z, s[0])
-            k4 = ref.derivative(0.0, xc + h * k3, y, z, s[0])
-            xc = xc + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+            if sample is not None or groups:
+                xc = sample(xc) if sample is not None else xc
+                u_ref, _ = ref.evaluate(0.0, xc, y, z, s[0])
+                xc = etdrk4_step(lambda j, v, y=y, z=z, s=s: ref.derivative(0.0, v, y, z, s[0]),
+                                 xc, h, [(i, A, float(xc[r])) for i, A, r in groups])
+            else:
+                u_ref, k1 = ref.evaluate(0.0, xc, y, z, s[0])
+                k2 = ref.derivative(0.0, xc + 0.5 * h * k1, y, z, s[0])
+                k3 = ref.derivative(0.0, xc + 0.5 * h * k2, y, z, s[0])
+                k4 = ref.derivative(0.0, xc + h * k3, y, z, s[0])
+                xc = xc + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
             u = ctrl.step(y, z, s)
             worst = max(worst, np.abs(u - u_ref).max() / max(np.abs(u_ref).max(), 1e-12),
                         np.abs(ctrl.xc - xc).max() / max(np.abs(xc).max(), 1e-12))

@@ -1,0 +1,87 @@
+"""The generated controller library flown in closed loop as a sampled-data controller
+(``vfa.sim.sampled``), in double and single precision, against the double plant.
+
+fig6-1b rd1 (commands from 5 s), 10 s: the sampled loop feeds the library the logged
+measurements of each step start (its final state equals the library driven offline by the
+logged y, z_cmd, sched), flies like the simulator's own compiled run (the controller seen
+at the step start instead of the RK4 stages), single precision departs from double by
+round-off only; single precision of rd3 is refused unless allowed; the CLI flag."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from vfa.codegen.build import build_library
+from vfa.codegen.wrapper import CompiledController
+from vfa.sim.sampled import simulate_sampled
+
+T_RUN = 10.0
+
+
+@pytest.fixture(scope="module")
+def runs(fig6, controllers, build_dir):
+    from vfa.sim.simulate import simulate
+
+    sc, plant = fig6
+    sc = sc.replace(log_dt=sc.dt)
+    law = controllers["rd1"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        out = {"compiled": simulate(sc, law, backend="compiled", plant=plant, t_final=T_RUN,
+                                    build_dir=build_dir)}
+        for prec in ("double", "single"):
+            out[prec] = simulate_sampled(sc, law, precision=prec, plant=plant, t_final=T_RUN,
+                                         build_dir=build_dir)
+    return law, sc.dt, out
+
+
+def test_cg_sampled_loop_feeds_the_library_its_logged_inputs(runs, build_dir):
+    """The double run's controller state at the end = the double library stepped offline by
+    the logged (y, z_cmd, sched) of every step (bitwise: the same C, the same inputs); its u
+    at every step = the library's u."""
+    law, h, out = runs
+    res = out["double"]
+    assert not res.diverged and res.extra["backend"] == "sampled-double"
+    assert res.t.size == round(T_RUN / h) + 1
+    lib = build_library(law.kind, law, None, build_dir)
+    ctrl = CompiledController(lib.shared, lib.controller_prefix, h=h)
+    u = np.array([ctrl.step(res.y[k], res.z_cmd[k], res.extra["sched"][k:k + 1]).copy()
+                  for k in range(res.t.size - 1)])
+    np.testing.assert_array_equal(ctrl.xc, res.xc_final)
+    np.testing.assert_array_equal(u, res.u[:-1])
+
+
+def test_cg_sampled_double_flies_like_the_simulator_and_single_like_double(runs):
+    """Sampled double vs the compiled simulator: u within 1 % of max |u| (measured 0.15 % on
+    fig4-5b); single vs double: different (float arithmetic) but within 1e-4 of max |u|."""
+    _, _, out = runs
+    uc, ud, us = out["compiled"].u, out["double"].u, out["single"].u
+    scale = np.abs(uc).max()
+    assert scale > 1e-3  # commanded from 5 s
+    assert np.abs(ud - uc).max() <= 1e-2 * scale
+    du = np.abs(us - ud).max()
+    assert 0 < du <= 1e-4 * scale, du
+    assert out["single"].extra["backend"] == "sampled-single"
+
+
+def test_cg_sampled_single_rd3_refused_unless_allowed(fig6, controllers, build_dir):
+    sc, plant = fig6
+    with pytest.raises(ValueError, match="exponential"):
+        simulate_sampled(sc, controllers["rd3"], precision="single", plant=plant,
+                         t_final=0.1, build_dir=build_dir)
+
+
+def test_cg_cli_sim_precision_needs_compiled_backend(tmp_path):
+    """``vfa sim --precision single`` with the Python backend: exit 2, one line, no output."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "run"
+    p = subprocess.run([sys.executable, "-m", "vfa.sim.cli", "sim", "fig4-5b", "--controller",
+                        "rd1", "--precision", "single", "--t-final", "1", "--out", str(out)],
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 2, p.stderr
+    assert "--backend compiled" in p.stderr and "Traceback" not in p.stderr
+    assert not out.exists()
