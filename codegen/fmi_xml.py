@@ -123,28 +123,21 @@ def _head(version: int, model: str, guid: str, description: str, tool: str) -> s
     return f'<fmiModelDescription fmiVersion="3.0" {common} instantiationToken={quoteattr(guid)}>'
 
 
-def _fmi2_variable(v: Variable) -> str:
+def _variable(version: int, v: Variable) -> str:
+    """One model variable: FMI 2 ``<ScalarVariable ...><Real start unit/></ScalarVariable>``,
+    FMI 3 ``<Float64 ... start unit/>`` (same attributes otherwise)."""
     init = ' initial="exact"' if v.causality in ("parameter", "local") else ""
     attrs = ""
     if v.start is not None:
         attrs += f' start="{_num(v.start)}"'
     if v.unit:
         attrs += f" unit={quoteattr(v.unit)}"
-    return (f'    <ScalarVariable name={quoteattr(v.name)} valueReference="{v.vr}" '
-            f'description={quoteattr(v.description)} causality="{v.causality}" '
-            f'variability="{v.variability}"{init}><Real{attrs}/></ScalarVariable>')
-
-
-def _fmi3_variable(v: Variable) -> str:
-    init = ' initial="exact"' if v.causality in ("parameter", "local") else ""
-    attrs = ""
-    if v.start is not None:
-        attrs += f' start="{_num(v.start)}"'
-    if v.unit:
-        attrs += f" unit={quoteattr(v.unit)}"
-    return (f'    <Float64 name={quoteattr(v.name)} valueReference="{v.vr}" '
-            f'description={quoteattr(v.description)} causality="{v.causality}" '
-            f'variability="{v.variability}"{init}{attrs}/>')
+    common = (f'name={quoteattr(v.name)} valueReference="{v.vr}" '
+              f'description={quoteattr(v.description)} causality="{v.causality}" '
+              f'variability="{v.variability}"{init}')
+    if version == 2:
+        return f"    <ScalarVariable {common}><Real{attrs}/></ScalarVariable>"
+    return f"    <Float64 {common}{attrs}/>"
 
 
 def model_description(version: int, model: str, variables: Sequence[Variable], guid: str,
@@ -201,11 +194,10 @@ def model_description(version: int, model: str, variables: Sequence[Variable], g
     stop = f' stopTime="{_num(stop_time)}"' if stop_time is not None else ""
     lines.append(f'  <DefaultExperiment startTime="0.0"{stop} stepSize="{_num(step)}"/>')
     lines.append("  <ModelVariables>")
-    write = _fmi2_variable if version == 2 else _fmi3_variable
     if version == 3:  # FMI 3 needs the independent variable (value reference 0)
         lines.append('    <Float64 name="time" valueReference="0" causality="independent" '
                      'variability="continuous" unit="s" description="simulation time"/>')
-    lines += [write(v) for v in variables]
+    lines += [_variable(version, v) for v in variables]
     lines.append("  </ModelVariables>")
     lines.append("  <ModelStructure>")
     index = {v.vr: i + 1 for i, v in enumerate(variables)}  # FMI 2: 1-based position
