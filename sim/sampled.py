@@ -34,8 +34,9 @@ from typing import Any
 import casadi as ca
 import numpy as np
 from vfa.codegen.build import build_library
+from vfa.codegen.c_templates import ERROR_CODES
 from vfa.codegen.precision import check_precision, check_single_law
-from vfa.codegen.wrapper import CompiledClosedLoop, CompiledController
+from vfa.codegen.wrapper import CompiledClosedLoop, CompiledController, CompiledError
 from vfa.controller.runtime import Law
 from vfa.controller.runtime.law import RHS_INPUTS, RHS_OUTPUTS
 from vfa.model.layout import Layout
@@ -49,6 +50,8 @@ from .scenario import Scenario
 from .simulate import SimResult, apply_overrides, result_from_run
 
 __all__ = ["hold_law", "simulate_sampled"]
+
+_MESSAGES = {v: k for k, v in ERROR_CODES.items()}
 
 
 def hold_law(law: Law) -> Law:
@@ -106,14 +109,19 @@ def _run(cl: Any, loop: CompiledClosedLoop, ri: Any, ctrl: CompiledController,
     zc = cl.plant.exo_layout.slice("z_cmd")
     x, h, every = ri.x0.copy(), ri.h, ri.every
     rows, k, why = [], 0, 0
+    yb, zb, sb, step = ctrl.bound_step()
     c0, t0 = time.process_time(), time.perf_counter()
     row = None
     for _k0, n_w, r, noise in ri.windows():
         for j in range(n_w):
             if row is None:  # the measurements at t_0
                 row = loop.run(x, ri.p, r[2 * j:2 * j + 1], noise[j:j + 1], h, 0, 1)["log"][0]
-            u = ctrl.step(row[sy], r[2 * j, zc], row[ssc])
-            x[n_x:] = u
+            yb[:], zb[:], sb[:] = row[sy], r[2 * j, zc], row[ssc]
+            rc = step()
+            if rc:
+                raise CompiledError(f"{ctrl.prefix}_ctrl_step: {_MESSAGES.get(rc, rc)} at "
+                                    f"t = {k * h:g} s")
+            x[n_x:] = ctrl.u
             out = loop.run(x, ri.p, r[2 * j:2 * j + 3], noise[j:j + 2], h, 1, 1)
             log = out["log"][: out["n_logged"]]
             if k % every == 0 or out["why"]:
