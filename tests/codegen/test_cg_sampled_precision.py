@@ -1,11 +1,11 @@
 """The generated controller library flown in closed loop as a sampled-data controller
 (``vfa.sim.sampled``), in double and single precision, against the double plant.
 
-fig6-1b rd1 (commands from 5 s), 10 s: the sampled loop feeds the library the logged
-measurements of each step start (its final state equals the library driven offline by the
-logged y, z_cmd, sched), flies like the simulator's own compiled run (the controller seen
-at the step start instead of the RK4 stages), single precision departs from double by
-round-off only; single precision of rd3 is refused unless allowed; the CLI flag."""
+fig4-5b rd1 (linear plant: a small plant library), 20 s: the sampled loop feeds the library
+the logged measurements of each step start (its final state equals the library driven
+offline by the logged y, z_cmd, sched), flies like the simulator's own compiled run (the
+controller seen at the step start instead of the RK4 stages), single precision departs from
+double by round-off only; single precision of rd3 is refused unless allowed; the CLI flag."""
 
 from __future__ import annotations
 
@@ -17,18 +17,22 @@ from vfa.codegen.build import build_library
 from vfa.codegen.wrapper import CompiledController
 from vfa.sim.sampled import simulate_sampled
 
-T_RUN = 10.0
+T_RUN = 20.0
 
 
 @pytest.fixture(scope="module")
-def runs(fig6, controllers, build_dir):
+def runs(build_dir):
+    from vfa.sim.controllers import build_controller, build_design
+    from vfa.sim.plant import build_plant
+    from vfa.sim.scenario import load_scenario
     from vfa.sim.simulate import simulate
 
-    sc, plant = fig6
+    sc = load_scenario("fig4-5b")
     sc = sc.replace(log_dt=sc.dt)
-    law = controllers["rd1"]
+    plant = build_plant(sc)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
+        law = build_controller(sc, "rd1", design=build_design(sc, "rd1"))
         out = {"compiled": simulate(sc, law, backend="compiled", plant=plant, t_final=T_RUN,
                                     build_dir=build_dir)}
         for prec in ("double", "single"):
@@ -54,12 +58,12 @@ def test_cg_sampled_loop_feeds_the_library_its_logged_inputs(runs, build_dir):
 
 
 def test_cg_sampled_double_flies_like_the_simulator_and_single_like_double(runs):
-    """Sampled double vs the compiled simulator: u within 1 % of max |u| (measured 0.15 % on
-    fig4-5b); single vs double: different (float arithmetic) but within 1e-4 of max |u|."""
+    """Sampled double vs the compiled simulator: u within 1 % of max |u| (measured 0.15 %);
+    single vs double: different (float arithmetic) but within 1e-4 of max |u|."""
     _, _, out = runs
     uc, ud, us = out["compiled"].u, out["double"].u, out["single"].u
     scale = np.abs(uc).max()
-    assert scale > 1e-3  # commanded from 5 s
+    assert scale > 1e-2  # the loop is commanded
     assert np.abs(ud - uc).max() <= 1e-2 * scale
     du = np.abs(us - ud).max()
     assert 0 < du <= 1e-4 * scale, du
