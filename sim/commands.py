@@ -167,6 +167,10 @@ def _law(sc, args, opts):
 
 def run_sim(args: argparse.Namespace) -> int:
     """Implementation of ``vfa sim``."""
+    precision = getattr(args, "precision", None)
+    if precision is not None and args.backend != "compiled":
+        raise ValueError("--precision flies the generated controller library: it needs "
+                         "--backend compiled")
     if args.out is None:
         args.out = str(Path("out") / f"{Path(args.scenario).stem}-{args.controller}")
     if is_jsbsim_scenario(args.scenario):        # [plant] kind = "jsbsim" (vfa.sim.jsbsim)
@@ -200,11 +204,7 @@ def run_sim(args: argparse.Namespace) -> int:
         limit = {**limit, "dt": sc.dt, "dt_over_limit": sc.dt / limit["rk4_dt_max"]}
     if limit["dt_over_limit"] > 1.0 and not args.no_dt_check:
         raise StepSizeError(step_size_message(limit))
-    precision = getattr(args, "precision", None)
     if precision is not None:
-        if args.backend != "compiled":
-            raise ValueError("--precision flies the generated controller library: it needs "
-                             "--backend compiled")
         check_single_law(law, precision, args.allow_unvalidated_single)
         res = simulate_sampled(sc, law, precision=precision, plant=plant,
                                build_dir=args.build_dir,
