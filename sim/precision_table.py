@@ -124,17 +124,22 @@ def replace_block(text: str, block: str) -> str:
 def main(argv: list[str] | None = None) -> int:
     """Measure every case, write the JSON record (``--json``) and the README block."""
     ap = argparse.ArgumentParser(prog="python -m vfa.sim.precision_table")
-    ap.add_argument("--json", default="build/precision_table.json")
+    ap.add_argument("--json", nargs="+", default=["build/precision_table.json"],
+                    help="record written (or, with --from-json, the records read)")
+    ap.add_argument("--only", default=None, help="measure only this scenario's case")
     ap.add_argument("--readme", default=str(README))
     ap.add_argument("--from-json", action="store_true",
-                    help="do not run: rewrite the README block from --json")
+                    help="do not run: rewrite the README block from the --json records")
     args = ap.parse_args(argv)
     if args.from_json:
-        rows = json.loads(Path(args.json).read_text())
+        rows = [r for f in args.json for r in json.loads(Path(f).read_text())]
     else:
-        rows = [measure(*c) for c in CASES]
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(rows, indent=1))
+        cases = [c for c in CASES if args.only in (None, c[0])]
+        if not cases:
+            raise SystemExit(f"--only {args.only}: no such case in {[c[0] for c in CASES]}")
+        rows = [measure(*c) for c in cases]
+        Path(args.json[0]).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json[0]).write_text(json.dumps(rows, indent=1))
     readme = Path(args.readme)
     readme.write_text(replace_block(readme.read_text(), table(rows)))
     print(table(rows))
