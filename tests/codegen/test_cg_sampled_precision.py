@@ -77,15 +77,13 @@ def test_cg_sampled_single_rd3_refused_unless_allowed(fig6, controllers, build_d
                          t_final=0.1, build_dir=build_dir)
 
 
-def test_cg_cli_sim_precision_needs_compiled_backend(tmp_path):
+def test_cg_cli_sim_precision_needs_compiled_backend(tmp_path, capsys):
     """``vfa sim --precision single`` with the Python backend: exit 2, one line, no output."""
-    import subprocess
-    import sys
+    from vfa.sim.cli import main
 
     out = tmp_path / "run"
-    p = subprocess.run([sys.executable, "-m", "vfa.sim.cli", "sim", "fig4-5b", "--controller",
-                        "rd1", "--precision", "single", "--t-final", "1", "--out", str(out)],
-                       capture_output=True, text=True, timeout=300)
-    assert p.returncode == 2, p.stderr
-    assert "--backend compiled" in p.stderr and "Traceback" not in p.stderr
+    rc = main(["sim", "fig4-5b", "--controller", "rd1", "--precision", "single", "--t-final",
+               "1", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 2 and "--backend compiled" in err and "Traceback" not in err
     assert not out.exists()
