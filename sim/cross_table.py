@@ -50,8 +50,9 @@ def _early(sc, first: float = 5.0):
     return sc.replace(commands=dataclasses.replace(sc.commands, channels=chans))
 
 
-def measure(kind: str, build_dir: str | None = None) -> list[dict]:
-    """One record per :data:`ROWS` entry for ``kind`` on fig6-1b."""
+def measure(kind: str, build_dir: str | None = None, soft_float: bool = True) -> list[dict]:
+    """One record per :data:`ROWS` entry for ``kind`` on fig6-1b (without Cortex-M4 double
+    unless ``soft_float``: its harness links musl, which a cold zig cache builds first)."""
     sc = _early(load_scenario("fig6-1b"))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -65,6 +66,8 @@ def measure(kind: str, build_dir: str | None = None) -> list[dict]:
     with tempfile.TemporaryDirectory() as d:
         for target, prec in ROWS:
             soft = target == "cortex-m4" and prec == "double"
+            if soft and not soft_float:
+                continue
             rep = cross_build(law, target, d, prec, allow_unvalidated=True)
             hz = build_harness(rep, U[:N_SOFT] if soft else U, d, sc.dt)
             if target == "x86-64":
@@ -114,8 +117,10 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m vfa.sim.cross_table")
     ap.add_argument("--kind", default="rd1", choices=("baseline", "rd1", "rd2", "rd3"))
     ap.add_argument("--readme", default=str(README))
+    ap.add_argument("--no-soft-float", action="store_true",
+                    help="skip Cortex-M4 double (soft-float: its harness needs musl)")
     args = ap.parse_args(argv)
-    block = table(measure(args.kind))
+    block = table(measure(args.kind, soft_float=not args.no_soft_float))
     readme = Path(args.readme)
     text = readme.read_text()
     begin, end = f"<!-- cross-table-{args.kind} -->", f"<!-- /cross-table-{args.kind} -->"
