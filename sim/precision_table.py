@@ -88,7 +88,7 @@ def _fmt(v) -> str:
         return " / ".join(_fmt(x) for x in v.values())
     if isinstance(v, bool):
         return "success" if v else "fail"
-    return f"{v:.3g}"
+    return f"{v:.6g}"
 
 
 def table(rows: list[dict]) -> str:
@@ -99,7 +99,7 @@ def table(rows: list[dict]) -> str:
     head = "##" + head  # a section of codegen/README.md: '### ...'
     out = [head, "",
            "| run | loop | label | settled error (per channel) | tracking RMS | max \\|u\\| |"
-           " max \\|u_single - u_double\\| (per surface) |",
+           " largest difference of the surface commands (rad) |",
            "|---|---|---|---|---|---|---|"]
     for r in rows:
         name = f"{r['scenario']} {r['controller']} ({r['t_final']:g} s, dt {r['dt']:g})"
@@ -108,10 +108,14 @@ def table(rows: list[dict]) -> str:
                             ("single", "sampled, library single")):
             s = r["runs"][loop]
             lab = "diverged" if s["diverged"] else _fmt(s["success"])
-            du = (" / ".join(f"{v:.2g}" for v in r["max_du_single_double"])
-                  + f" (at {r['t_max_du']:g} s)") if loop == "single" else ""
+            du = {"single": "vs double: " + " / ".join(f"{v:.2g}" for v in
+                                                    r["max_du_single_double"])
+                  + f" (at {r['t_max_du']:g} s)",
+                  "double": "vs compiled: " + " / ".join(
+                      f"{v:.2g}" for v in r["max_du_double_compiled"]),
+                  "compiled": ""}[loop]
             out.append(f"| {name} | {label} | {lab} | {_fmt(s['settled_error'])} | "
-                       f"{_fmt(s['tracking_rms'])} | {s['max_abs_u']:.3g} | {du} |")
+                       f"{_fmt(s['tracking_rms'])} | {s['max_abs_u']:.6g} | {du} |")
     return "\n".join(out)
 
 
