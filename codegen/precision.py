@@ -45,15 +45,16 @@ def check_precision(precision: str) -> str:
 
 def check_single_law(law, precision: str, allow_unvalidated: bool = False) -> None:
     """Refuse ``precision="single"`` for a law with exponential tuner groups (rd3's
-    (6.80)-(6.86), time scales ~4e6 gamma): replayed on the recorded inputs of the 2990 s
-    fig6-1b run, its float build departs from the double build by 2.0 / 2.6 times the
-    largest |u| (codegen/README.md), and no closed-loop single-precision run validates it.
-    ``allow_unvalidated=True`` builds it anyway (measurements only)."""
+    (6.80)-(6.86), time scales ~4e6 gamma): no closed-loop run validates it - flown as a
+    sampled-data controller on the 2990 s fig6-1b run, rd3 diverges 8.4 s after the first
+    command in double and in single alike (codegen/README.md, "Single vs double precision
+    in closed loop"). ``allow_unvalidated=True`` builds it anyway (measurements only)."""
     groups = getattr(law, "exponential", ())
     if precision == "single" and groups and not allow_unvalidated:
-        raise ValueError(f"single precision is not validated for {law.name}: its tuner groups "
-                         f"({', '.join(g.rate for g in groups)}) depart from double by O(1) "
-                         "over the 2990 s fig6-1b replay (codegen/README.md); use double")
+        raise ValueError(f"single precision is not validated for {law.name}: no closed-loop "
+                         f"run validates its exponential tuner groups "
+                         f"({', '.join(g.rate for g in groups)}) in float "
+                         "(codegen/README.md); use double")
 
 
 def real_type(precision: str) -> str:

@@ -365,9 +365,9 @@ def test_cg_cli_fmu(tmp_path):
 
 
 def test_cg_single_precision_refused_for_rd3(controllers, tmp_path):
-    """rd3 in single precision is refused (its float build departs from double by O(1) on
-    the 2990 s fig6-1b replay, codegen/README.md) with a message naming the tuner groups,
-    before anything is written; rd1 single exports and validates."""
+    """rd3 in single precision is refused (no closed-loop run validates it:
+    codegen/README.md) with a message naming the tuner groups, before anything is written;
+    rd1 single exports and validates."""
     from vfa.codegen.cross import cross_build
 
     with pytest.raises(ValueError, match=r"not validated for rd3.*g_Omega"):
