@@ -94,7 +94,7 @@ def table(rows: list[dict]) -> str:
     kind = rows[0]["kind"]
     head = "##" + header(f"Flight processors, {kind}", f"python -m vfa.sim.cross_table "
                          f"--kind {kind}", measured=[r["measured"] for r in rows],
-                         machines=[r["machine"] for r in rows], code=rows[0]["code"])
+                         machines=[rows[0]["machine"]], code=rows[0]["code"])
     lines = [head, "", f"| {kind} | precision | .text | .rodata | .data/.bss | stack static "
              "/ measured (B) | instructions per step | error vs x86-64 double | C library |",
              "|---|---|---|---|---|---|---|---|---|"]
