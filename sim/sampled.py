@@ -117,6 +117,7 @@ def _run(cl: Any, loop: CompiledClosedLoop, ri: Any, ctrl: CompiledController,
             if row is None:  # the measurements at t_0
                 row = loop.run(x, ri.p, r[2 * j:2 * j + 1], noise[j:j + 1], h, 0, 1)["log"][0]
             yb[:], zb[:], sb[:] = row[sy], r[2 * j, zc], row[ssc]
+            xc_k = ctrl.xc.astype(float)  # the state at t_k, for the log row of step k
             rc = step()
             if rc:
                 raise CompiledError(f"{ctrl.prefix}_ctrl_step: {_MESSAGES.get(rc, rc)} at "
@@ -125,8 +126,7 @@ def _run(cl: Any, loop: CompiledClosedLoop, ri: Any, ctrl: CompiledController,
             out = loop.run(x, ri.p, r[2 * j:2 * j + 3], noise[j:j + 2], h, 1, 1)
             log = out["log"][: out["n_logged"]]
             if k % every == 0 or out["why"]:
-                rows.append(np.concatenate([log[0, sx][:n_x], ctrl.xc.astype(float),
-                                            log[0, sx.stop:]]))
+                rows.append(np.concatenate([log[0, sx][:n_x], xc_k, log[0, sx.stop:]]))
             why = out["why"]
             if why:
                 break
@@ -137,4 +137,4 @@ def _run(cl: Any, loop: CompiledClosedLoop, ri: Any, ctrl: CompiledController,
         rows.append(np.concatenate([row[sx][:n_x], ctrl.xc.astype(float), row[sx.stop:]]))
     return RunOutput(log=np.array(rows), k_end=k, why=why, x_final=np.concatenate(
         [x[:n_x], ctrl.xc.astype(float)]), cpu_time=time.process_time() - c0,
-        wall_time=time.perf_counter() - t0, extra={"controller_library": str(ctrl.prefix)})
+        wall_time=time.perf_counter() - t0, extra={"controller_prefix": ctrl.prefix})
