@@ -6,12 +6,11 @@ At every step ``k`` (``t_k = k dt``, ``dt = 1 / rate_hz``, JSBSim's own integrat
    from the trim, plus the scenario's sensor bias and seeded white noise) and the shaped
    commands ``z_cmd(t_k)`` are formed;
 2. the controller returns ``u_k`` and advances its state by one step with its inputs held
-   (the law's one CasADi step Function: the RK4 step of
-   :class:`vfa.codegen.generate.ControllerUnit`; for a law with held components or
-   exponential groups, rd3's normalised tuners, the held step of :mod:`vfa.codegen.held_step`
-   (``Law.sample``, then ETDRK4), merged into one Function by :mod:`.held_library`): the
-   Python backend evaluates it in CasADi's virtual machine, the compiled backend is the
-   generated C (``vfa.codegen``) of the same Function;
+   (the law's one CasADi step Function, ``step`` of
+   :class:`vfa.codegen.generate.ControllerUnit` from :mod:`vfa.codegen.held_step`: classical
+   RK4, or for a law with held components or exponential groups, rd3's normalised tuners,
+   ``Law.sample`` then ETDRK4): the Python backend evaluates it in CasADi's virtual
+   machine, the compiled backend is the generated C (``vfa.codegen``) of the same Function;
 3. the surface commands ``trim + u_k`` pass the magnitude limit and the true actuators
    (:func:`actuator_step`: order 0, the first-order lag or the second-order actuator (6.45),
    exact steps), then the failures (effectiveness ``scale`` applied to the deflection, a
@@ -54,7 +53,6 @@ from vfa.sim.clairvoyant import CLAIRVOYANT, uncertain_plant
 from vfa.sim.reference import CommandSignal
 
 from .fdm import FDM, JSBSimError, open_fdm, restore_trim
-from .held_library import CompiledHeldStep, held_function
 from .linearize import Linearization, linearize
 from .scenario import JSBSimScenario
 
@@ -101,8 +99,7 @@ class PythonStepper:
     (status 0), read :attr:`u`."""
 
     def __init__(self, law: Law, dt: float):
-        self.fun = FastFunction(held_function(f"vfa_{law.kind}", law) if _held(law) else
-                                ControllerUnit.from_law(f"vfa_{law.kind}", law).step)
+        self.fun = FastFunction(ControllerUnit.from_law(f"vfa_{law.kind}", law).step)
         xc, self.y, self.z, _, h = self.fun.inputs
         xc[:] = law.initial_state()
         h[:] = dt
@@ -120,15 +117,8 @@ class PythonStepper:
         return 0 if np.isfinite(self._next).all() else 1
 
 
-def _held(law: Law) -> bool:
-    """Whether the law samples held components or has exponential groups (rd3): its step is
-    :func:`~vfa.sim.jsbsim.held_library.held_function`, not the embedding library's RK4."""
-    return law.sample is not None or bool(law.exponential)
-
-
 class CompiledStepper:
-    """The generated C library of the same RK4 step (``vfa.codegen``), same interface (for a
-    law with held components: :class:`~vfa.sim.jsbsim.held_library.CompiledHeldStep`)."""
+    """The generated C library of the same step (``vfa.codegen``), same interface."""
 
     def __init__(self, law: Law, dt: float, build_dir: str | Path):
         lib = build_library(law.kind, law, None, build_dir)
@@ -289,8 +279,6 @@ def run_jsbsim(sc: JSBSimScenario, kind: str, *, backend: str = "python",
                           f"properties of {sc.aircraft}")
     if backend == "python":
         stepper = PythonStepper(law, sc.dt)
-    elif _held(law):
-        stepper = CompiledHeldStep(law, sc.dt, build_dir)
     else:
         stepper = CompiledStepper(law, sc.dt, build_dir)
     restore_trim(fdm, lin.trim)

@@ -300,9 +300,9 @@ def test_clairvoyant_plant_is_the_failed_one(tmp_path):
 def test_jsbsim_doctests():
     import doctest
 
-    from vfa.sim.jsbsim import campaign, cli, evidence, held_library, linearize, loop, scenario
+    from vfa.sim.jsbsim import campaign, cli, evidence, linearize, loop, scenario
 
-    for mod in (scenario, cli, linearize, campaign, loop, held_library, evidence):
+    for mod in (scenario, cli, linearize, campaign, loop, evidence):
         assert doctest.testmod(mod, optionflags=doctest.ELLIPSIS).failed == 0
 
 
