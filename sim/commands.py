@@ -199,6 +199,7 @@ def run_sim(args: argparse.Namespace) -> int:
         progress.finish(res.t_end, sc.t_final)
     metrics = compute_metrics(res)
     metrics["step_limit"] = limit
+    metrics["rules"] = dict(law.options.get("rules", {}))  # which rule set each parameter
     if ideal is not None:
         metrics["ideal"] = ideal
     if args.snapshot:

@@ -40,6 +40,7 @@ Examples
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -56,6 +57,7 @@ from vfa.model.grid import DEFAULT_ETA0_DEG
 
 from .actuators import actuator_parameters
 from .clairvoyant import CLAIRVOYANT, cached_design, true_linear_plant, true_sensor, true_trim_point
+from .law_rules import LawRules, law_rules
 from .plant import load_plant_file, reference_trim
 from .random_plant import random_design_plant, random_plant, true_uncertainty
 from .scenario import Scenario
@@ -63,7 +65,7 @@ from .scenario import Scenario
 __all__ = ["CONTROLLER_KINDS", "THESIS_KINDS", "GAINS", "design_for", "design_sensor",
            "build_design", "clairvoyant_design",
            "schedule_from_tables", "schedule_from_model", "gains_mode", "build_controller",
-           "RD3_SIM_OPTIONS", "SIM_DESIGN_OVERRIDES", "sim_design_params"]
+           "RD3_SIM_OPTIONS", "SIM_DESIGN_OVERRIDES", "sim_design_params", "controller_rules"]
 
 #: The registered controller kinds (CLI choices).
 CONTROLLER_KINDS = tuple(KINDS)
@@ -261,11 +263,26 @@ def law_options(sc: Scenario, kind: str, **opts: Any) -> dict[str, Any]:
     return options
 
 
+def controller_rules(sc: Scenario, kind: str, design: Any, **opts: Any) -> LawRules:
+    """The parameter rules of law ``kind`` with ``design`` on ``sc``
+    (:func:`vfa.sim.law_rules.law_rules`; ``opts`` are the explicit options, which win)."""
+    def make(g: float, **o: Any) -> Law:
+        return make_controller(kind, design, **law_options(sc, kind, **{**opts, **o,
+                                                                         "gamma": g}))
+    return law_rules(sc, kind, design, make, opts)
+
+
 def build_controller(sc: Scenario, kind: str, *, tables: str | Path | None = None,
                      model: Any | None = None, design: Any | None = None, **opts: Any) -> Law:
     """Law ``kind`` for scenario ``sc`` (``design``: a record or schedule to use instead of
-    the scenario's own design)."""
+    the scenario's own design), with the parameters of :func:`controller_rules` where
+    neither ``opts`` nor the scenario gives them; the law's ``options["rules"]`` records
+    which rule produced each value."""
     if design is None:
         design = build_design(sc, kind, tables=tables, model=model)
-    return make_controller(kind, design, **law_options(sc, kind, **opts))
+    rules = controller_rules(sc, kind, design, **opts)
+    law = make_controller(kind, design, **law_options(sc, kind, **{**rules.options, **opts}))
+    if rules.record:
+        law = replace(law, options={**law.options, "rules": rules.record})
+    return law
 

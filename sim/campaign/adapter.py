@@ -43,8 +43,9 @@ from vfa.codegen.build import CodegenError
 from ..clairvoyant import CLAIRVOYANT, clairvoyant_step, true_plant_key
 from ..closed_loop import closed_loop
 from ..compiled import loop_library
-from ..controllers import build_controller, build_design
+from ..controllers import build_controller, build_design, controller_rules
 from ..law_assumptions import failed_assumption
+from ..law_rules import compact
 from ..metrics import compute_metrics
 from ..plant import build_plant
 from ..random_step import random_plant_step
@@ -278,8 +279,10 @@ def _simulate(sc: Any, controller: str, backend: str, context: dict) -> Any:
 
 def run(scenario: str, params: dict, controller: str, backend: str, context: dict) -> dict:
     """Simulate one run with the vfa simulator; return its metrics.json dict
-    (``vfa.sim.metrics.compute_metrics``) plus ``backend`` and ``assumptions`` (``{"failed":
-    ...}``, :func:`vfa.sim.law_assumptions.failed_assumption`)."""
+    (``vfa.sim.metrics.compute_metrics``) plus ``backend``, ``assumptions`` (``{"failed":
+    ...}``, :func:`vfa.sim.law_assumptions.failed_assumption`) and ``rules`` (the law's
+    parameter values and rule ids, :func:`vfa.sim.law_rules.compact`; empty for kinds
+    without adaptation)."""
 
     sc = scenario_for(scenario, params)
     metrics = compute_metrics(_simulate(sc, controller, backend, context))
@@ -287,6 +290,8 @@ def run(scenario: str, params: dict, controller: str, backend: str, context: dic
     # the law's structural assumption that fails on this run's true plant (the payoff
     # report counts such runs apart, vfa.sim.campaign.payoff)
     metrics["assumptions"] = {"failed": failed_assumption(sc, controller)}
+    # the law's parameter values and the rule that set each (vfa.sim.law_rules)
+    metrics["rules"] = compact(controller_rules(sc, controller, _design(sc, controller)).record)
     return metrics
 
 

@@ -109,9 +109,10 @@ def compiled_run(tmp_path_factory):
         pytest.skip(f"no C compiler: {exc}")
     build = tmp_path_factory.mktemp("cg")
 
-    def run(name: str, kind: str):
+    def run(name: str, kind: str, **opts):
         sc = load_scenario(name)
-        res = simulate(sc, build_controller(sc, kind), backend="compiled", build_dir=build)
+        res = simulate(sc, build_controller(sc, kind, **opts), backend="compiled",
+                       build_dir=build)
         assert res.extra["backend"] == "compiled"
         return compute_metrics(res)
 
@@ -135,10 +136,10 @@ def test_fig5_1b_baseline_tracks_on_the_truth_and_fails_with_the_injection(compi
                                                           ("fig5-1b", 2.742e-04, 5.204e-05),
                                                           ("fig5-1c", 9.471e-04, 1.371e-03)])
 def test_fig5_1_rd2_succeeds(compiled_run, name, eta_err, az_err):
-    m = compiled_run(name, "rd2")
+    m = compiled_run(name, "rd2", gamma=10.0)   # the gain of the sim/RESULTS.md rows
     assert m["success"], m["settled_error"]
     assert m["settled_error"]["eta_deg"] <= 0.05 and m["settled_error"]["az"] <= 0.025
-    # sim/RESULTS.md (2990 s profile, scheduled gains, gamma = 10)
+    # sim/RESULTS.md (2990 s profile, scheduled gains, gamma = 10 given)
     assert m["settled_error"]["eta_deg"] == pytest.approx(eta_err, rel=0.02)
     assert m["settled_error"]["az"] == pytest.approx(az_err, rel=0.02)
 

@@ -1,0 +1,128 @@
+"""The rules for the adaptive laws' parameters (vfa.sim.law_rules, issue 25 section 3): the
+mathematics of the Gamma rule, the sigma / projection rules, and that a run records them."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from vfa.sim.cli import main
+from vfa.sim.controllers import build_controller
+from vfa.sim.law_rules import (
+    SEPARATION,
+    adaptation_time,
+    compact,
+    gamma_for_rate,
+    probe_times,
+    projection_rule,
+    reduced_rate,
+    reference_decay_rate,
+    sigma_rule,
+)
+from vfa.sim.scenario import load_scenario
+
+
+def _mrac(c: float, a: float = 2.0, n_phi: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """Jacobian pieces of a scalar model-reference error loop with a constant regressor of
+    size ``c`` (per entry): e' = -a e + phi^T th~, th~' = -gamma phi e; states (e, th~)."""
+    phi = np.full(n_phi, c)
+    n = 1 + n_phi
+    J0 = np.zeros((n, n))
+    J0[0, 0] = -a
+    J0[0, 1:] = phi
+    D = np.zeros((n, n))
+    D[1:, 0] = -phi
+    return J0, D
+
+
+def test_reduced_rate_is_the_averaged_adaptation_rate() -> None:
+    # singular perturbation: th~' = -gamma |phi|^2 / a th~ -> rate |phi|^2 / a per unit gamma
+    J0, D = _mrac(3.0, a=2.0)
+    assert reduced_rate(J0, D) == pytest.approx(9.0 / 2.0, rel=1e-12)
+    # and it is the slow eigenvalue of the full loop for small gamma (first order in gamma)
+    g = 1e-4
+    slow = np.abs(np.linalg.eigvals(J0 + g * D)).min()
+    assert slow / g == pytest.approx(4.5, rel=1e-3)
+
+
+def test_normalised_gain_gives_the_same_time_scale_for_scaled_regressors() -> None:
+    t_a = 75.0
+    slow = []
+    for c in (0.1, 1.0, 30.0):
+        J0, D = _mrac(c, n_phi=3)
+        g = gamma_for_rate(reduced_rate(J0, D), t_a)
+        # the fastest adaptation mode: all but the one fast error mode (two directions of
+        # the 3-vector are not excited: eigenvalue 0)
+        slow.append(np.sort(np.abs(np.linalg.eigvals(J0 + g * D)))[-2])
+    # the same adaptation mode whatever the regressor's size (up to the 3 digits of g) ...
+    assert np.allclose(slow, slow[0], rtol=1e-3)
+    # ... and it is 1 / t_a up to the averaging's next order, 1 / (a t_a) = 0.7 % here
+    assert slow[0] == pytest.approx(1.0 / t_a, rel=1e-2)
+
+
+def test_no_regressor_no_rate_and_the_rule_refuses() -> None:
+    J0, D = _mrac(0.0)
+    assert reduced_rate(J0, D) == 0.0
+    with pytest.raises(ValueError, match="no regressor excitation"):
+        gamma_for_rate(0.0, 10.0)
+
+
+def test_reference_time_scale() -> None:
+    # A - BK of a double integrator with K = [2, 3]: poles -1, -2 -> slowest rate 1
+    om = reference_decay_rate([[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]], [[2.0, 3.0]])
+    assert om == pytest.approx(1.0)
+    assert adaptation_time(om) == pytest.approx(SEPARATION)
+    with pytest.raises(ValueError, match="not Hurwitz"):
+        reference_decay_rate([[1.0]], [[1.0]], [[0.0]])
+
+
+def test_probe_reaches_the_largest_excursion_of_every_command() -> None:
+    sc = load_scenario("fig5-1a")
+    times = probe_times(sc)
+    # changes at 230, 460, ... s; eta reaches 12 deg (its largest excursion from 10) at
+    # 920 s: the probe ends with that segment, one sample 1 s before each segment's end
+    assert times == [459.0, 689.0, 919.0, 1149.0]
+    assert probe_times(sc.replace(t_final=1500.0)) == times
+
+
+def test_sigma_and_projection_rules() -> None:
+    assert sigma_rule(load_scenario("fig6-1b"))[:2] == (0.0, "noise-free")
+    assert sigma_rule(load_scenario("fig4-5c"))[:2] == (1e-3, "noise")   # 0.15 noise
+    assert projection_rule("rd1", {"Theta_max": 4.0})[0] is True
+    assert projection_rule("rd1", {})[0] is None
+    assert projection_rule("rd2", {"Theta_max": 4.0})[0] is None
+
+
+def test_an_explicit_gain_wins_and_is_recorded_as_given() -> None:
+    sc = load_scenario("fig4-5b")                  # [controller] gamma = 1000
+    law = build_controller(sc, "rd1")
+    rules = law.options["rules"]
+    assert rules["gamma"] == {"value": 1000.0, "rule": "given"}
+    assert law.config.gamma_theta == 1000.0
+    assert compact(rules)["gamma_rule"] == "given"
+    law = build_controller(sc, "rd1", gamma=3.0)
+    assert law.options["rules"]["gamma"]["value"] == 3.0 and law.config.gamma_theta == 3.0
+    assert "rules" not in build_controller(sc, "baseline").options
+
+
+def test_rule_gain_on_a_scenario_without_one() -> None:
+    sc = load_scenario("fig4-5b")
+    sc = sc.replace(controller=tuple((k, v) for k, v in sc.controller if k != "gamma"))
+    law = build_controller(sc, "rd1")
+    g = law.options["rules"]["gamma"]
+    assert g["rule"] == "time-scale"
+    assert law.config.gamma_theta == g["value"] == law.config.gamma_lambda
+    # (2): gamma x rate per gamma = 1 / T_a, T_a = SEPARATION / omega_m (3 digits of gamma)
+    assert g["t_adapt_s"] == pytest.approx(SEPARATION / g["omega_m_1_s"])
+    assert g["value"] * g["rate_per_gamma_1_s"] * g["t_adapt_s"] == pytest.approx(1.0,
+                                                                                   rel=5e-3)
+
+
+def test_vfa_sim_run_record_carries_the_rules(tmp_path) -> None:
+    out = tmp_path / "run"
+    assert main(["sim", "fig4-5b", "--controller", "rd1", "--t-final", "1", "--out",
+                 str(out)]) == 0
+    rec = json.loads((out / "metrics.json").read_text())["rules"]
+    assert rec["gamma"] == {"value": 1000.0, "rule": "given"}
+    assert rec["dt"]["rule"] == "scenario-step" and rec["sigma"]["rule"] == "noise-free"
