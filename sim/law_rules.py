@@ -1,7 +1,8 @@
 """Rules for the adaptive laws' parameters (issue 25, sim/README.md "Rules for the adaptive
 laws' parameters"): every value a pure function of the law's design and the scenario as the
-designer knows it (the nominal scenario: design plant, commands, noise, step), never of the
-sampled truth, so a campaign runs one law, one value, every sample.
+designer knows it (:func:`design_scenario`: the law's own design plant, the scenario's
+commands, noise and step), never of the sampled truth, so a campaign runs one law, one
+value, every sample.
 
 Gamma (every law with adaptation gains, ``KINDS[kind].gamma_fields``): **the adaptation time
 scale is tied to the reference model**. The parameter loop of every law of the thesis has the
@@ -21,7 +22,8 @@ reference model ``A_m = A - B K`` (the LQR servo of the design, (4.7)):
 
     gamma = 1 / (T_a max_k |lambda|max(G_k))                                    (2)
 
-over the settled states ``k`` at the end of each command segment of the nominal run, up to
+over the settled states ``k`` at the end of each command segment of the run on the law's
+design plant (:func:`design_scenario`, adaptation all but off), up to
 the segment where every command channel has reached its largest excursion
 (:func:`probe_times`). ``SEPARATION = 3``: the adaptation is three times slower than the
 slowest reference mode (time-scale separation of the averaging argument), and its error
@@ -57,6 +59,7 @@ Examples
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -73,11 +76,12 @@ from .plant import build_plant
 from .run_inputs import run_inputs
 from .scenario import Scenario
 from .simulate import run_python_loop
-from .snapshot import nominal_scenario
+from .snapshot import NOMINAL_ACTUATORS, nominal_scenario
 
 __all__ = ["SEPARATION", "PROBE_GAMMA", "RULE_SIGMA", "LawRules", "reference_decay_rate",
            "adaptation_time", "reduced_rate", "gamma_for_rate", "probe_times", "sigma_rule",
-           "projection_rule", "adaptation_rate", "law_rules", "gamma_given", "compact"]
+           "projection_rule", "adaptation_rate", "law_rules", "gamma_given", "compact",
+           "design_scenario"]
 
 #: Adaptation time constant / slowest reference-model time constant (module docstring).
 SEPARATION = 3.0
@@ -194,13 +198,41 @@ def projection_rule(kind: str, bounds: Mapping[str, Any] | None) -> tuple[Any, s
     return None, "none", "the design certifies no bound on this law's parameters"
 
 
+def design_scenario(sc: Scenario, kind: str) -> Scenario:
+    """The scenario on law ``kind``'s own design plant: :func:`~vfa.sim.snapshot.
+    nominal_scenario`, and where the law's relative degree ``r`` is not the truth's, nominal
+    actuators of order ``r - 1`` and no sensor lag (the lower ``rdN`` are designed without
+    it: rd1 "pretends the actuator dynamics is not present"). Random plants: the nominal
+    scenario.
+
+    Examples
+    --------
+    >>> from vfa.sim.scenario import load_scenario
+    >>> design_scenario(load_scenario("fig6-1b"), "rd1").actuators.order
+    0
+    >>> design_scenario(load_scenario("fig6-1b"), "rd3").actuators.omega_n
+    1.0
+    """
+    nom = nominal_scenario(sc)
+    r = KINDS[kind].relative_degree
+    if r is None or sc.plant.kind == "random" or r == (
+            sc.actuators.order + 1 + sc.sensors.order):
+        return nom
+    key = (sc.plant.kind, r - 1)
+    if key not in NOMINAL_ACTUATORS:
+        raise ValueError(f"Gamma rule: no nominal actuator of order {r - 1} for a "
+                         f"{sc.plant.kind} plant (the design plant of {kind})")
+    return nom.replace(actuators=dataclasses.replace(NOMINAL_ACTUATORS[key]),
+                       sensors=dataclasses.replace(nom.sensors, order=0))
+
+
 def _reference(design: Any, kind: str) -> Any:
     """The design's reference point (``LawMatrices``: ``A, B, K, bounds``)."""
     return as_schedule(design, kind).reference
 
 
 def adaptation_rate(sc: Scenario, make_law: Callable[[float], Any]) -> dict[str, Any]:
-    """Fastest adaptation rate per unit gamma at the settled states of the nominal run of
+    """Fastest adaptation rate per unit gamma at the settled states of the run of
     ``sc`` (:func:`probe_times`; ``make_law(gamma)`` builds the law): ``{"rate_per_gamma",
     "at_t", "rates"}``. The Jacobians are formed at gamma = 1 and 2 (the parameter rates are
     linear in gamma); the probe runs at :data:`PROBE_GAMMA` on the python backend."""
@@ -212,9 +244,9 @@ def adaptation_rate(sc: Scenario, make_law: Callable[[float], Any]) -> dict[str,
     ri = run_inputs(probe, plant, law_p)
     out = run_python_loop(cl_p, ri)
     if out.why:
-        raise ValueError(f"Gamma rule: the nominal probe run of {sc.name!r} left the envelope "
-                         f"at t = {out.k_end * ri.h:.1f} s (the design does not fly its own "
-                         f"commands)")
+        raise ValueError(f"Gamma rule: the design-plant probe run of {sc.name!r} left the "
+                         f"envelope at t = {out.k_end * ri.h:.1f} s (the design does not fly "
+                         f"its own commands)")
     n_x = cl_p.rhs.size1_in(0)
     funs = {}
     for g in (1.0, 2.0):
@@ -270,13 +302,13 @@ def law_rules(sc: Scenario, kind: str, design: Any, make_law: Callable[[float], 
     """The rules of law ``kind`` with ``design`` on scenario ``sc`` (module docstring).
 
     ``make_law(gamma, **options)`` builds the law on the *nominal* scenario; ``opts`` are the
-    explicit options (they win). Cached per (nominal scenario, kind, explicit options) in the
+    explicit options (they win). Cached per (design scenario, kind, explicit options) in the
     process. Kinds without adaptation gains get an empty record.
     """
     opts = dict(opts or {})
     if KINDS[kind].config is None or not KINDS[kind].gamma_fields:
         return LawRules()
-    nom = nominal_scenario(sc)  # the probe: no sample's truth, seed or horizon enters
+    nom = design_scenario(sc, kind)  # the probe: no sample's truth, seed or horizon enters
     nom = nom.replace(seed=0, t_final=max(probe_times(nom)) + 1.0)
     plain = {k: v for k, v in nom.to_dict().items() if k not in ("name", "description",
                                                                   "thesis")}
