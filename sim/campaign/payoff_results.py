@@ -18,6 +18,7 @@ Examples
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 from pathlib import Path
 from typing import Any
@@ -39,6 +40,23 @@ def keep_section(old: str, new: str) -> str:
     """``new`` with the payoff section of ``old`` appended (when ``old`` has one)."""
     sec = _section_of(old)
     return new if sec is None else new.rstrip("\n") + "\n\n" + sec + "\n"
+
+
+def law_gammas(d: Path) -> dict[str, str]:
+    """Per law of campaign ``d``: the adaptation gain its runs recorded (``rules.gamma`` and
+    ``rules.gamma_rule`` of ``runs.csv``, :mod:`vfa.sim.law_rules`) as ``"0.591 (time-scale)"``;
+    ``"-"`` for runs that recorded none (runs made before the rules existed)."""
+    out: dict[str, set[str]] = {}
+    f = Path(d) / "runs.csv"
+    if not f.is_file():
+        return {}
+    with f.open(newline="") as fh:
+        for row in csv.DictReader(fh):
+            g = row.get("rules.gamma") or ""
+            rule = row.get("rules.gamma_rule") or ""
+            out.setdefault(row.get("controller", "?"), set()).add(
+                f"{float(g):g} ({rule})" if g else "-")
+    return {k: ", ".join(sorted(v)) for k, v in out.items()}
 
 
 def _frac(d: dict | None) -> str:
@@ -86,9 +104,9 @@ def payoff_section(dirs: list[Path]) -> str:
              "clairvoyant, p50/p95 (within 1.5) on the samples where both succeed; runs "
              "outside the law's assumptions counted apart. Targets (issue 25): harm <= 1 %, "
              "rescue >= 90 %, cost <= 1.5.", "",
-             "| campaign | what ran | baseline failures (recoverable) | law | success | harm "
-             "| rescue | cost p50/p95 (within) | outside assumptions |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "| campaign | what ran | baseline failures (recoverable) | law | gamma (rule) | "
+             "success | harm | rescue | cost p50/p95 (within) | outside assumptions |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for d in dirs:
         s = json.loads((Path(d) / "summary.json").read_text())
         meta = s.get("meta", {})
@@ -117,8 +135,10 @@ def payoff_section(dirs: list[Path]) -> str:
         rec = pay.get("recoverable") or {}
         bf = (f"{rec.get('baseline_failures', '-')} ({rec.get('recoverable', '-')})"
               if rec else "-")
+        gam = law_gammas(Path(d))
         for law, d_ in (pay.get("laws") or {}).items():
-            lines.append(f"| {name} | {what} | {bf} | {law} | {_frac(d_['success'])} | "
+            lines.append(f"| {name} | {what} | {bf} | {law} | {gam.get(law, '-')} | "
+                         f"{_frac(d_['success'])} | "
                          f"{_frac(d_['harm'])} | {_frac(d_['rescue'])} | "
                          f"{_cost(d_.get('tracking_cost') or {})} | "
                          f"{d_['outside']['n']} |")

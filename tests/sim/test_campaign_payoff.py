@@ -120,7 +120,9 @@ def test_scripted_campaign_writes_the_payoff(tmp_path):
     assert text.count(BEGIN) == 1 and text.startswith("# results")
     row = next(line for line in text.splitlines() if "| rd3 |" in line)
     assert "**reduced**: 5 samples of 1000, t_final 100 s (spec 2990 s)" in row
-    assert "| 4 (3) | rd3 | 3/5 (60.0%) | 0/1 (0.0%) | 2/3 (66.7%) | y 1.2/1.2 (3/3) | 0 |" in row
+    # gamma "-": the scripted runner records no rules
+    assert ("| 4 (3) | rd3 | - | 3/5 (60.0%) | 0/1 (0.0%) | 2/3 (66.7%) | y 1.2/1.2 (3/3) | 0 |"
+            in row)
 
 
 def test_law_assumptions_relative_degree():

@@ -126,3 +126,12 @@ def test_vfa_sim_run_record_carries_the_rules(tmp_path) -> None:
     rec = json.loads((out / "metrics.json").read_text())["rules"]
     assert rec["gamma"] == {"value": 1000.0, "rule": "given"}
     assert rec["dt"]["rule"] == "scenario-step" and rec["sigma"]["rule"] == "noise-free"
+
+
+def test_results_section_names_each_laws_recorded_gain(tmp_path) -> None:
+    from vfa.sim.campaign.payoff_results import law_gammas
+
+    (tmp_path / "runs.csv").write_text(
+        "run,controller,rules.gamma,rules.gamma_rule\n0,baseline,,\n0,rd3,0.591,time-scale\n"
+        "1,rd3,0.591,time-scale\n0,rd2,,\n")
+    assert law_gammas(tmp_path) == {"baseline": "-", "rd3": "0.591 (time-scale)", "rd2": "-"}
