@@ -45,8 +45,9 @@ from vfa.codegen.build import CodegenError
 from ..clairvoyant import CLAIRVOYANT, clairvoyant_step, true_plant_key
 from ..closed_loop import closed_loop
 from ..compiled import loop_library
-from ..controllers import build_controller, build_design, law_options
+from ..controllers import build_controller, build_design, controller_rules, law_options
 from ..law_assumptions import failed_assumption
+from ..law_rules import compact
 from ..metrics import compute_metrics
 from ..plant import build_plant
 from ..random_step import random_plant_step
@@ -307,20 +308,25 @@ def _simulate(sc: Any, controller: str, backend: str, context: dict) -> Any:
 
 def run_metrics(sc: Any, controller: str, backend: str, res: Any) -> dict:
     """The metrics.json dict of a run's result (``vfa.sim.metrics.compute_metrics``) plus
-    ``backend`` and ``assumptions`` (``{"failed": ...}``,
-    :func:`vfa.sim.law_assumptions.failed_assumption`)."""
+    ``backend``, ``assumptions`` (``{"failed": ...}``,
+    :func:`vfa.sim.law_assumptions.failed_assumption`) and ``rules``
+    (:func:`vfa.sim.law_rules.compact`)."""
     metrics = compute_metrics(res)
     metrics["backend"] = backend
     # the law's structural assumption that fails on this run's true plant (the payoff
     # report counts such runs apart, vfa.sim.campaign.payoff)
     metrics["assumptions"] = {"failed": failed_assumption(sc, controller)}
+    # the law's parameter values and the rule that set each (vfa.sim.law_rules)
+    metrics["rules"] = compact(controller_rules(sc, controller, _design(sc, controller)).record)
     return metrics
 
 
 def run(scenario: str, params: dict, controller: str, backend: str, context: dict) -> dict:
     """Simulate one run with the vfa simulator; return its metrics.json dict
-    (``vfa.sim.metrics.compute_metrics``) plus ``backend`` and ``assumptions`` (``{"failed":
-    ...}``, :func:`vfa.sim.law_assumptions.failed_assumption`)."""
+    (``vfa.sim.metrics.compute_metrics``) plus ``backend``, ``assumptions`` (``{"failed":
+    ...}``, :func:`vfa.sim.law_assumptions.failed_assumption`) and ``rules`` (the law's
+    parameter values and rule ids, :func:`vfa.sim.law_rules.compact`; empty for kinds
+    without adaptation)."""
 
     sc = scenario_for(scenario, params)
     return run_metrics(sc, controller, backend, _simulate(sc, controller, backend, context))
