@@ -57,7 +57,7 @@ from vfa.model.grid import DEFAULT_ETA0_DEG
 
 from .actuators import actuator_parameters
 from .clairvoyant import CLAIRVOYANT, cached_design, true_linear_plant, true_sensor, true_trim_point
-from .law_rules import LawRules, law_rules
+from .law_rules import RULE, LawRules, law_rules
 from .plant import load_plant_file, reference_trim
 from .random_plant import random_design_plant, random_plant, true_uncertainty
 from .scenario import Scenario
@@ -253,7 +253,8 @@ def law_options(sc: Scenario, kind: str, **opts: Any) -> dict[str, Any]:
     options.pop("gains", None)                      # how the design is built (build_design)
     own = {k: options.pop(f"gamma_{k}", None) for k in KINDS}
     if own.get(kind) is not None and "gamma" not in opts:  # an explicit --gamma wins
-        options["gamma"] = float(own[kind])
+        # "rule": build_controller replaces it by the rule's value (vfa.sim.law_rules)
+        options["gamma"] = own[kind] if own[kind] == RULE else float(own[kind])
     if kind == "rd3" and sc.plant.kind == "nonlinear":
         for k, v in RD3_SIM_OPTIONS.items():
             options.setdefault(k, v)
@@ -276,13 +277,14 @@ def controller_rules(sc: Scenario, kind: str, design: Any, **opts: Any) -> LawRu
 def build_controller(sc: Scenario, kind: str, *, tables: str | Path | None = None,
                      model: Any | None = None, design: Any | None = None, **opts: Any) -> Law:
     """Law ``kind`` for scenario ``sc`` (``design``: a record or schedule to use instead of
-    the scenario's own design), with the parameters of :func:`controller_rules` where
-    neither ``opts`` nor the scenario gives them; the law's ``options["rules"]`` records
+    the scenario's own design); where the gain is ``"rule"`` (``opts`` or ``[controller]``)
+    the parameters of :func:`controller_rules`, and the law's ``options["rules"]`` records
     which rule produced each value."""
     if design is None:
         design = build_design(sc, kind, tables=tables, model=model)
     rules = controller_rules(sc, kind, design, **opts)
-    law = make_controller(kind, design, **law_options(sc, kind, **{**rules.options, **opts}))
+    given = {k: v for k, v in opts.items() if not (k == "gamma" and v == RULE)}
+    law = make_controller(kind, design, **law_options(sc, kind, **{**rules.options, **given}))
     if rules.record:
         law = replace(law, options={**law.options, "rules": rules.record})
     return law

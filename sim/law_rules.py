@@ -42,8 +42,12 @@ the VFA designs, :func:`projection_rule`); rd1 with a design that states its a-p
 dt: the scenario's step, within the RK4 limit of the law's closed loop
 (:mod:`vfa.sim.stepsize`, checked by ``vfa sim`` and a campaign's run 0) - recorded here.
 
-An explicit gain (``vfa sim --gamma``, ``[controller] gamma`` / ``gamma_<kind>``) overrides the
-rule; the record then says ``"given"``.
+The rules apply on request: ``[controller] gamma = "rule"`` (or ``gamma_<kind> = "rule"``, or
+the option ``gamma="rule"``); without it a law runs with its scenario's or its own defaults
+and no rule is evaluated (:func:`rules_requested`). The default stays the thesis' gains
+because the measured payoff of these rules is mixed (sim/README.md "Rules"): they remove
+rd2's harm on first-order actuators, but rd3 under them rescues less than at gamma = 10.
+A numeric gain overrides the rule; the record then says ``"given"``.
 
 Examples
 --------
@@ -80,7 +84,8 @@ from .snapshot import NOMINAL_ACTUATORS, nominal_scenario
 
 __all__ = ["SEPARATION", "PROBE_GAMMA", "RULE_SIGMA", "LawRules", "reference_decay_rate",
            "adaptation_time", "reduced_rate", "gamma_for_rate", "probe_times", "sigma_rule",
-           "projection_rule", "adaptation_rate", "law_rules", "gamma_given", "compact",
+           "projection_rule", "adaptation_rate", "law_rules", "gamma_given", "rules_requested",
+           "RULE", "compact",
            "design_scenario"]
 
 #: Adaptation time constant / slowest reference-model time constant (module docstring).
@@ -284,17 +289,54 @@ class LawRules:
     record: dict[str, Any] = field(default_factory=dict)
 
 
+#: The value of a gain option that asks for the rule.
+RULE = "rule"
+
+
+def _gamma_sources(sc: Scenario, kind: str, opts: Mapping[str, Any]) -> list[Any]:
+    return [v for v in (opts.get("gamma"), sc.controller_options.get(f"gamma_{kind}"),
+                        sc.controller_options.get("gamma")) if v is not None]
+
+
+def rules_requested(sc: Scenario, kind: str, opts: Mapping[str, Any]) -> bool:
+    """Whether the first given gain of ``kind`` (``opts`` / ``[controller] gamma_<kind>`` /
+    ``[controller] gamma``) is ``"rule"``.
+
+    Examples
+    --------
+    >>> from vfa.sim.scenario import load_scenario
+    >>> sc = load_scenario("fig6-1b")
+    >>> rules_requested(sc, "rd3", {}), rules_requested(sc, "rd3", {"gamma": "rule"})
+    (False, True)
+    """
+    given = _gamma_sources(sc, kind, opts)
+    return bool(given) and given[0] == RULE
+
+
 def gamma_given(sc: Scenario, kind: str, opts: Mapping[str, Any]) -> float | None:
     """The explicitly given gain of ``kind`` (``opts`` / ``[controller] gamma_<kind>`` /
     ``[controller] gamma``), or None (the rule decides)."""
-    for src in (opts.get("gamma"), sc.controller_options.get(f"gamma_{kind}"),
-                sc.controller_options.get("gamma")):
-        if src is not None:
-            return float(src)
-    return None
+    given = _gamma_sources(sc, kind, opts)
+    return None if not given or given[0] == RULE else float(given[0])
 
 
 _CACHE: dict[tuple, LawRules] = {}
+
+
+def _not_requested(sc: Scenario, kind: str, opts: Mapping[str, Any]) -> LawRules:
+    """No rule asked for: the record says where each value comes from (``"given"``, or
+    ``"law-default"``: the law's own configuration), and no option is set."""
+    def src(name: str, value: Any) -> dict[str, Any]:
+        return {"value": value, "rule": "given" if value is not None else "law-default"}
+
+    rec = {"gamma": src("gamma", gamma_given(sc, kind, opts)),
+           "sigma": src("sigma", opts.get("sigma", sc.controller_options.get("sigma"))),
+           "projection": src("projection", opts.get("projection",
+                                                     sc.controller_options.get("projection"))),
+           "dt": {"value": float(sc.dt), "rule": "scenario-step",
+                  "why": "the scenario's step within the RK4 limit of the law's closed loop "
+                         "(vfa.sim.stepsize)"}}
+    return LawRules(options={}, record=rec)
 
 
 def law_rules(sc: Scenario, kind: str, design: Any, make_law: Callable[[float], Any],
@@ -308,6 +350,8 @@ def law_rules(sc: Scenario, kind: str, design: Any, make_law: Callable[[float], 
     opts = dict(opts or {})
     if KINDS[kind].config is None or not KINDS[kind].gamma_fields:
         return LawRules()
+    if not rules_requested(sc, kind, opts):
+        return _not_requested(sc, kind, opts)
     nom = design_scenario(sc, kind)  # the probe: no sample's truth, seed or horizon enters
     nom = nom.replace(seed=0, t_final=max(probe_times(nom)) + 1.0)
     plain = {k: v for k, v in nom.to_dict().items() if k not in ("name", "description",

@@ -104,11 +104,16 @@ def test_an_explicit_gain_wins_and_is_recorded_as_given() -> None:
     law = build_controller(sc, "rd1", gamma=3.0)
     assert law.options["rules"]["gamma"]["value"] == 3.0 and law.config.gamma_theta == 3.0
     assert "rules" not in build_controller(sc, "baseline").options
+    # the rule on request, from the option
+    law = build_controller(sc.replace(controller=tuple((k, v) for k, v in sc.controller
+                                                       if k != "gamma")), "rd1", gamma="rule")
+    assert law.options["rules"]["gamma"]["rule"] == "time-scale"
 
 
-def test_rule_gain_on_a_scenario_without_one() -> None:
+def test_rule_gain_on_request() -> None:
     sc = load_scenario("fig4-5b")
-    sc = sc.replace(controller=tuple((k, v) for k, v in sc.controller if k != "gamma"))
+    sc = sc.replace(controller=tuple((k, "rule" if k == "gamma" else v)
+                                     for k, v in sc.controller))
     law = build_controller(sc, "rd1")
     g = law.options["rules"]["gamma"]
     assert g["rule"] == "time-scale"
@@ -125,7 +130,8 @@ def test_vfa_sim_run_record_carries_the_rules(tmp_path) -> None:
                  str(out)]) == 0
     rec = json.loads((out / "metrics.json").read_text())["rules"]
     assert rec["gamma"] == {"value": 1000.0, "rule": "given"}
-    assert rec["dt"]["rule"] == "scenario-step" and rec["sigma"]["rule"] == "noise-free"
+    # no rule asked for: nothing is evaluated, the record names the law's own default
+    assert rec["dt"]["rule"] == "scenario-step" and rec["sigma"]["rule"] == "law-default"
 
 
 def test_results_section_names_each_laws_recorded_gain(tmp_path) -> None:

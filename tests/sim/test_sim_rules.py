@@ -78,15 +78,15 @@ def test_settling_time_of_a_first_order_loop():
 @pytest.mark.parametrize("name", THESIS)
 def test_thesis_scenarios_are_the_nonlinear_model_plus_the_actuator(name):
     """Decision 1: no injected Lambda*, Theta_p*; decision 2: gains scheduled on measured
-    eta; no adaptation gain in the file: the per-law rules of sim/law_rules.py set it (no
-    gamma, no per-law gamma_<kind>, which would override them)."""
+    eta; one adaptation gain for every law and scenario (no per-law gamma_<kind>)."""
     sc = load_scenario(name)
     assert not sc.uncertainty.Lambda and not sc.uncertainty.Theta
     assert gains_mode(sc) == "scheduled"
     opts = sc.controller_options
-    assert not [k for k in opts if k.startswith("gamma")]
+    assert opts["gamma"] == 10.0
+    assert not [k for k in opts if k.startswith("gamma_")]
     for kind in ("rd1", "rd2", "rd3"):
-        assert law_options(sc, kind).get("gamma") is None
+        assert law_options(sc, kind).get("gamma") == 10.0
     assert "known_wz_zero" not in law_options(sc, "rd3")        # the law as stated
 
 
@@ -111,12 +111,9 @@ def test_scheduled_law_interpolates_the_model_designs():
     (the same tuner mu: the scheduled law takes the largest (6.84) over its points)."""
     sc = load_scenario("fig6-1a")
     assert build_controller(sc, "rd3").scheduled
-    # one given gain for both (the Gamma rule is evaluated per design: the fixed-gain design
-    # would get its own)
-    law = build_controller(sc, "rd3", mu_xi=1e3, mu_nu=1e3, gamma=10.0)
+    law = build_controller(sc, "rd3", mu_xi=1e3, mu_nu=1e3)
     fixed = build_controller(sc.replace(controller=tuple(
-        (k, v) for k, v in sc.controller if k != "gains")), "rd3", mu_xi=1e3, mu_nu=1e3,
-        gamma=10.0)
+        (k, v) for k, v in sc.controller if k != "gains")), "rd3", mu_xi=1e3, mu_nu=1e3)
     assert not fixed.scheduled
     rng = np.random.default_rng(3)
     xc = fixed.initial_state() + 0.01 * rng.normal(size=fixed.n_xc)

@@ -41,11 +41,9 @@ def test_vfa_rd4_validates_and_follows_the_fig6_1_rules():
     assert "vfa-rd4" in scenario_names()
     assert sc.plant == ref.plant and sc.actuators.order == 3
     assert (sc.actuators.tau, sc.actuators.omega_n, sc.actuators.zeta) == (1.0, 1.0, 0.7)
-    # fig6-1's gains mode; vfa-rd4 states gamma = 10 (fig6-1 leaves Gamma to sim/law_rules.py)
-    assert dict(sc.controller) == {**dict(ref.controller), "gamma": 10.0}
-    assert sc.commands.shaping_tau == ref.commands.shaping_tau
+    assert sc.controller == ref.controller and sc.commands.shaping_tau == ref.commands.shaping_tau
     assert sc.uncertainty == ref.uncertainty and sc.dt == ref.dt and sc.seed == ref.seed
-    assert law_options(sc, "rd4") == {"gamma": 10.0} and law_options(ref, "rd3") == {}
+    assert law_options(sc, "rd4") == law_options(ref, "rd3") == {"gamma": 10.0}
     ts = chapter_settling(sc)
     assert 77.0 < ts < 77.2                                # rd4's baseline, eta channel
     seg = segment_length([ts])
