@@ -59,6 +59,8 @@ class ClosedLoop:
     env: ca.Function
     state_layout: Layout
     log_layout: Layout
+    #: Slots of the input-delay line (:mod:`vfa.sim.input_delay`); 0: no delay line.
+    delay_capacity: int = 0
 
     def layout_json(self) -> dict:
         """JSON-ready description of every vector of the C API."""

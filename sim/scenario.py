@@ -161,6 +161,9 @@ class PlantSpec:
     seed, states, inputs, outputs : int
         Random plant: the generator's seed and sizes ``n_p, m, p``
         (:func:`vfa.controller.plant_families.random_class_plant`).
+    input_delay : float
+        Pure delay (s) between the controller's command and the plant, a whole number of
+        steps ``dt`` (:mod:`vfa.sim.input_delay`); 0: none.
     """
 
     kind: str = "nonlinear"
@@ -177,6 +180,7 @@ class PlantSpec:
     states: int = 4
     inputs: int = 2
     outputs: int = 3
+    input_delay: float = 0.0
 
     @property
     def offsets(self) -> dict[str, float]:
@@ -346,6 +350,8 @@ class Scenario:
         d = dataclasses.asdict(self)
         if self.sensors.order == 0:
             del d["sensors"]
+        if not self.plant.input_delay:  # the records of undelayed runs are unchanged
+            del d["plant"]["input_delay"]
         return _plain(d)
 
 
@@ -521,7 +527,9 @@ def _parse_plant(d: dict[str, Any], base_dir: Path) -> PlantSpec:
                                  "etadot0_deg_s": NUM, "az_output": str, "surfaces": list,
                                  "file": str, "angle_outputs": list, "angle_inputs": list,
                                  "offsets": dict, "seed": int, "states": int, "inputs": int,
-                                 "outputs": int})
+                                 "outputs": int, "input_delay": NUM})
+    if "input_delay" in plant_d:
+        plant_d["input_delay"] = float(plant_d["input_delay"])
     if "surfaces" in plant_d:
         plant_d["surfaces"] = tuple(str(s) for s in plant_d["surfaces"])
     for key in ("angle_outputs", "angle_inputs"):
@@ -769,6 +777,9 @@ def _check_signals(sc: Scenario, where: str) -> None:
     for sec in (sc.noise, sc.sine):
         if sec.unit not in ("deg", "rad"):
             raise ScenarioError(f"{where}: noise/sine unit must be 'deg' or 'rad'")
+    if not (math.isfinite(sc.plant.input_delay) and sc.plant.input_delay >= 0):
+        raise ScenarioError(f"{where}: [plant].input_delay must be a finite number of seconds "
+                            f">= 0, got {sc.plant.input_delay!r}")
     if sc.noise.input_std < 0 or sc.noise.output_std < 0:
         raise ScenarioError(f"{where}: [noise] standard deviations must be >= 0")
     for g in sc.gusts:

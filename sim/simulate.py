@@ -27,6 +27,7 @@ Examples
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -37,6 +38,7 @@ from vfa.model.fastcall import FastFunction
 
 from .closed_loop import ClosedLoop, closed_loop
 from .compiled import DEFAULT_BUILD_DIR, run_compiled_loop
+from .input_delay import delay_state, delay_steps, delayed_closed_loop
 from .plant import SimPlant, build_plant
 from .run_inputs import RunInputs, RunOutput, run_inputs
 from .scenario import Scenario, ScenarioError
@@ -134,7 +136,8 @@ def simulate(scenario: Scenario, law: Any, *, backend: str = "python",
              plant: SimPlant | None = None, t_final: float | None = None,
              dt: float | None = None, seed: int | None = None, log_dt: float | None = None,
              x0=None, build_dir=None, check_dt: bool = True,
-             progress: Callable[[float, float], None] | None = None) -> SimResult:
+             progress: Callable[[float, float], None] | None = None,
+             delay_capacity: int | None = None) -> SimResult:
     """Run the scenario's closed loop with ``law`` (a ``vfa.controller.runtime.Law``).
 
     Parameters
@@ -157,6 +160,10 @@ def simulate(scenario: Scenario, law: Any, *, backend: str = "python",
     progress : callable, optional
         ``progress(t, t_final)`` called every ~1 % of the run and at its end (Python
         backend; the compiled backend calls it once, at the end).
+    delay_capacity : int, optional
+        With the scenario's ``[plant] input_delay`` of ``D >= 1`` steps: the slots of the
+        delay line (default ``D``; runs of one capacity share one compiled library,
+        :mod:`vfa.sim.input_delay`).
 
     Returns
     -------
@@ -175,8 +182,14 @@ def simulate(scenario: Scenario, law: Any, *, backend: str = "python",
         check_step_size(sc, law, p, hint="use dt <= {dt_ok} s (simulate(..., dt=...)) or "
                         "check_dt=False")
     build_dir = (build_dir or DEFAULT_BUILD_DIR) if backend == "compiled" else None
-    cl = closed_loop(p.model, law, cache_dir=build_dir)
+    n_delay = delay_steps(sc.plant.input_delay, sc.dt)
     inputs = run_inputs(sc, p, law, x0)
+    if n_delay:
+        cl = delayed_closed_loop(p.model, law, delay_capacity or n_delay, cache_dir=build_dir)
+        inputs = dataclasses.replace(inputs, x0=np.concatenate([inputs.x0,
+                                                                delay_state(cl, n_delay)]))
+    else:
+        cl = closed_loop(p.model, law, cache_dir=build_dir)
     if backend == "compiled":
         out = run_compiled_loop(cl, inputs, build_dir)
     else:
@@ -266,7 +279,7 @@ def result_from_run(sc: Scenario, law: Any, plant: SimPlant, cl: ClosedLoop, ri:
         diverged=bool(out.why), reason=reason,
         t_diverged=float(out.k_end * h) if out.why else None, wall_time=out.wall_time,
         n_steps=int(out.k_end), dt=h, seed=sc.seed, xc0=ri.x0[n_x:].copy(),
-        x_final=out.x_final[:n_x].copy(), xc_final=out.x_final[n_x:].copy(),
+        x_final=out.x_final[:n_x].copy(), xc_final=out.x_final[n_x:n_x + law.n_xc].copy(),
         xc=X[:, n_x:].copy(),
         extra={"backend": backend, "cpu_time": out.cpu_time,
                "sched": sig["sched"][:, 0].copy(), "law_layout": law_layout(law),
