@@ -54,6 +54,7 @@ from .frequency_figures import (
 )
 from .plots import plot_surfaces, plot_tracking
 from .replay import RunRecord, load_run, run_law
+from .robustness import add_delay_margin_parser
 from .run_figures import parameters_figure, run_signal, spectrum_figure, sweep_figure
 from .simulate import law_layout
 from .snapshot_analysis import run_snapshots
@@ -90,6 +91,7 @@ def register(subparsers: Any) -> None:
                         "measurement name (default delta_a, else the first input)")
     r.add_argument("--out", required=True, help="output directory")
     r.set_defaults(func=analyze_run_cmd)
+    add_delay_margin_parser(modes)  # vfa.sim.robustness
     w = modes.add_parser("sweep", help="Fig. 6-7 from the sweep.json of `vfa sweep`")
     w.add_argument("sweep", help="sweep.json or the directory holding it")
     w.add_argument("--out", required=True, help="output directory")

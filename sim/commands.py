@@ -48,6 +48,7 @@ from .clairvoyant import CLAIRVOYANT, clairvoyant_step
 from .closed_loop import closed_loop
 from .compiled import loop_library
 from .controllers import CONTROLLER_KINDS, THESIS_KINDS, build_controller, build_design
+from .delay_margin import with_input_delay
 from .ideal_reference import ideal_parameters
 from .jsbsim.output import run_jsbsim_sim
 from .jsbsim.scenario import is_jsbsim_scenario
@@ -89,6 +90,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--sigma", type=float, default=None, help="sigma-modification (6.92)")
     p.add_argument("--gamma", type=float, default=None,
                    help="adaptation gain (every Gamma = gamma I); default: the scenario's")
+    p.add_argument("--input-delay", type=float, default=None,
+                   help="pure delay (s) between the command and the plant, whole steps dt "
+                        "(sets [plant] input_delay)")
     p.add_argument("--plot", action="store_true", help="write PNG figures")
     p.add_argument("--snapshot", action="store_true",
                    help="add snapshot return-difference margins (t = 0, end) to metrics.json")
@@ -171,6 +175,8 @@ def run_sim(args: argparse.Namespace) -> int:
         changes["log_dt"] = max(1, round(sc.log_dt / dt)) * dt
     if changes:
         sc = sc.replace(**changes)
+    if getattr(args, "input_delay", None) is not None:
+        sc = with_input_delay(sc, args.input_delay)
     opts = {k: v for k, v in (("sigma", args.sigma), ("gamma", args.gamma)) if v is not None}
     plant = build_plant(sc)
     ideal = None

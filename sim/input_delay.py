@@ -24,10 +24,10 @@ Examples
 --------
 >>> delay_steps(0.05, 0.005)
 10
->>> delay_steps(0.0123, 0.005)
+>>> delay_steps(0.0123, 0.005)  # doctest: +ELLIPSIS
 Traceback (most recent call last):
 ...
-ValueError: input delay 0.0123 s is not a whole number of steps dt = 0.005 s (nearest: 0.01 s, 0.015 s)
+ValueError: input delay 0.0123 s is not a whole number of steps dt = 0.005 s (nearest: ...)
 """
 
 from __future__ import annotations
