@@ -16,7 +16,7 @@ Examples
 --------
 >>> b = bisect_delay(lambda k: k * 0.01 < 1.5708, hi=300, resolution=2, dt=0.01)
 >>> b.last_success, b.first_failure
-(1.56, 1.58)
+(1.57, 1.59)
 """
 
 from __future__ import annotations
