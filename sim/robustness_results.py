@@ -21,7 +21,6 @@ import argparse
 import json
 import traceback
 from pathlib import Path
-from typing import Any
 
 from .campaign.adapter import scenario_for
 from .campaign.spec import load_spec

@@ -13,8 +13,7 @@ from vfa.controller.runtime.law import LawSymbols
 from vfa.model.layout import Layout
 from vfa.sim.cli import main
 from vfa.sim.delay_margin import bisect_delay, with_input_delay
-from vfa.sim.noise_response import (REFERENCE_SENSOR_STD, scaled_sensor_noise,
-                                    surface_rate_rms)
+from vfa.sim.noise_response import REFERENCE_SENSOR_STD, scaled_sensor_noise, surface_rate_rms
 from vfa.sim.plant import build_plant
 from vfa.sim.scenario import load_scenario
 from vfa.sim.simulate import simulate
@@ -89,8 +88,8 @@ def test_noise_scaling_scales_the_sensor_noise(linear_case):
     sc = load_scenario("fig4-5c").replace(t_final=2.0)
     assert sc.noise.output_std > 0
     p = build_plant(sc)
-    from vfa.sim.run_inputs import run_inputs
     from vfa.sim.controllers import build_controller
+    from vfa.sim.run_inputs import run_inputs
 
     law = build_controller(sc, "rd1")
     n1 = run_inputs(sc, p, law).noise
