@@ -9,7 +9,7 @@ STAMP  := $(VENV)/.installed
 export OPENBLAS_NUM_THREADS ?= 1
 export OMP_NUM_THREADS ?= 1
 
-.PHONY: install demo test lint trim-grid tables codegen bench reproduce campaigns clean
+.PHONY: install demo test lint trim-grid tables codegen bench reproduce robustness campaigns clean
 
 install: $(STAMP)
 
@@ -44,6 +44,13 @@ bench: $(STAMP)  # writes sim/BENCH.md
 # full-length thesis scenarios (slow: 30-60 min), writes sim/RESULTS.md
 reproduce: $(STAMP)
 	$(PY) -m vfa.sim.reproduce --out $(OUT)/reproduce
+
+# time-delay margin and noise response (issue 25.5): the thesis cases and 50 samples of each
+# actuator campaign; resumable; writes the robustness section of sim/RESULTS.md (which
+# `make reproduce` keeps) and $(OUT)/robustness/robustness.png
+robustness: $(STAMP)
+	$(PY) -m vfa.sim.robustness_results run --out $(OUT)/robustness --samples 50
+	$(PY) -m vfa.sim.robustness_results write $(OUT)/robustness
 
 # the Monte Carlo campaigns (1000 samples each, 2990 s runs, every one with the clairvoyant
 # reference) and the four random-plant campaigns of relative degree 1-4 (500 plants x 3

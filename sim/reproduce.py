@@ -37,6 +37,7 @@ from .generated_header import code_label, header, machine, today
 from .metrics import compute_metrics
 from .output import write_run
 from .plant import build_plant
+from .robustness_results import keep_section as keep_robustness
 from .scenario import load_scenario
 from .simulate import simulate
 from .snapshot import snapshot_margins
@@ -390,8 +391,10 @@ def main(argv: list[str] | None = None) -> int:
 
 def _write_results(path: Path, text: str) -> None:
     """Write the results file, keeping its generated payoff section
-    (``vfa.sim.campaign.payoff_results``)."""
-    path.write_text(keep_section(path.read_text() if path.is_file() else "", text))
+    (``vfa.sim.campaign.payoff_results``) and robustness section
+    (``vfa.sim.robustness_results``)."""
+    old = path.read_text() if path.is_file() else ""
+    path.write_text(keep_robustness(old, keep_section(old, text)))
 
 
 if __name__ == "__main__":

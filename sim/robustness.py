@@ -54,9 +54,10 @@ def robustness_row(sc: Scenario, kind: str, *, hi: float = 1.0, resolution: floa
     dict
         ``scenario, controller, t_final, dt, undelayed_success, delay_margin`` (the
         :class:`~vfa.sim.delay_margin.DelayBracket` as JSON), ``noise`` (``base``,
-        ``source``, per scale ``rms_deg_s`` per input and ``success``), ``cpu_s``.
+        ``source``, per scale ``rms_deg_s`` per input and ``success``), ``cpu_s`` (this
+        process: the runs; the compiler runs in child processes), ``wall_s``.
     """
-    c0 = time.process_time()
+    c0, w0 = time.process_time(), time.perf_counter()
     plant = build_plant(sc)
     if law is None:
         law = build_controller(sc, kind)
@@ -78,7 +79,7 @@ def robustness_row(sc: Scenario, kind: str, *, hi: float = 1.0, resolution: floa
             "delay_margin": bracket.to_json(),
             "noise": {"base": base, "source": source, "unit": sc.noise.unit,
                       "u_names": list(plant.model.u_names), "runs": noise},
-            "cpu_s": time.process_time() - c0}
+            "cpu_s": time.process_time() - c0, "wall_s": time.perf_counter() - w0}
 
 
 def add_delay_margin_parser(modes: Any) -> None:

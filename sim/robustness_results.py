@@ -162,12 +162,13 @@ def section(out: Path) -> str:
              "run fails); base = the scenario's `[noise] output_std`, else the reference "
              "0.05 (deg on angle channels) of `vfa.sim.noise_response`.", "",
              "| case | controller | delay margin (s) | probes | surface-rate RMS deg/s, noise "
-             "x 1 / 3 / 10 | noise base | CPU s |", "|---|---|---|---|---|---|---|"]
+             "x 1 / 3 / 10 | noise base | CPU s (wall s) |", "|---|---|---|---|---|---|---|"]
     for r in rows:
         nb = "-" if "error" in r else f"{r['noise']['base']:g} ({r['noise']['source']})"
         probes = "-" if "error" in r else str(len(r["delay_margin"]["probes"]))
         lines.append(f"| {r['case']} | {r['controller']} | {_dm(r)} | {probes} | {_rms(r)} | "
-                     f"{nb} | {r.get('cpu_s', 0):.0f} |")
+                     f"{nb} | {r.get('cpu_s', 0):.0f}"
+                     + (f" ({r['wall_s']:.0f})" if "wall_s" in r else "") + " |")
     lines += ["", END]
     return "\n".join(lines)
 
