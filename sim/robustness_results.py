@@ -86,8 +86,10 @@ def tasks(samples: int, only: str = "all") -> list[tuple[str, str, str, dict]]:
 
 
 def run(out: Path, *, t_final: float, hi: float, resolution: float, samples: int,
-        only: str = "all", backend: str = "compiled", build_dir=None) -> None:
-    """Compute the missing rows into ``out/rows.jsonl`` (module docstring)."""
+        only: str = "all", backend: str = "compiled", build_dir=None,
+        cases: tuple[str, ...] = ()) -> None:
+    """Compute the missing rows into ``out/rows.jsonl`` (module docstring); ``cases``: only
+    the cases whose label starts with one of these."""
     out.mkdir(parents=True, exist_ok=True)
     path = out / "rows.jsonl"
     done = set()
@@ -95,7 +97,7 @@ def run(out: Path, *, t_final: float, hi: float, resolution: float, samples: int
         done = {(r["case"], r["controller"]) for r in map(json.loads, path.read_text()
                                                            .splitlines())}
     for case, base, kind, params in tasks(samples, only):
-        if (case, kind) in done:
+        if (case, kind) in done or (cases and not case.startswith(cases)):
             continue
         sc = (scenario_for(base, params) if params else load_scenario(base))
         sc = sc.replace(t_final=min(t_final, sc.t_final))
@@ -233,6 +235,7 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--resolution", type=float, default=0.05)
     r.add_argument("--samples", type=int, default=50)
     r.add_argument("--only", choices=("all", "thesis", "campaigns"), default="all")
+    r.add_argument("--cases", default="", help="comma-separated case-label prefixes")
     r.add_argument("--build-dir", default="build/codegen")
     w = sub.add_parser("write", help="write the section and the figure")
     w.add_argument("out")
@@ -240,7 +243,8 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     if a.what == "run":
         run(Path(a.out), t_final=a.t_final, hi=a.max_delay, resolution=a.resolution,
-            samples=a.samples, only=a.only, build_dir=a.build_dir)
+            samples=a.samples, only=a.only, build_dir=a.build_dir,
+            cases=tuple(c for c in a.cases.split(",") if c))
     else:
         write_section(Path(a.results), section(Path(a.out)))
         print(f"wrote {a.results} and {plot(Path(a.out))}")

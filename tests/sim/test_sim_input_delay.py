@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 from vfa.controller.runtime.law import LawSymbols
 from vfa.model.layout import Layout
+from vfa.sim.cli import main
+from vfa.sim.delay_margin import with_input_delay
 from vfa.sim.input_delay import delay_steps
 from vfa.sim.plant import build_plant
 from vfa.sim.scenario import ScenarioError, load_scenario
@@ -27,7 +29,7 @@ def clock_law(plant, name="clock"):
 
 def _case(linear_case, name, delay=0.0):
     sc = load_scenario(linear_case(name, order=1)).replace(t_final=2.0, dt=DT, log_dt=DT)
-    return sc.replace(plant=sc.plant.__class__(**{**sc.plant.__dict__, "input_delay": delay}))
+    return with_input_delay(sc, delay)
 
 
 @pytest.mark.parametrize("backend", ["python", "compiled"])
@@ -40,8 +42,7 @@ def test_delayed_open_loop_run_is_the_undelayed_run_shifted(linear_case, backend
     kw = {"backend": backend, "plant": p, "build_dir": tmp_path, "check_dt": False}
     ref = simulate(sc0, law, **kw)
     D = 17
-    res = simulate(sc0.replace(plant=sc0.plant.__class__(**{**sc0.plant.__dict__,
-                                                          "input_delay": D * DT})), law, **kw)
+    res = simulate(with_input_delay(sc0, D * DT), law, **kw)
     assert not ref.diverged and not res.diverged
     assert np.abs(ref.x[-1] - ref.x[0]).max() > 1e-3  # the plant moved
     np.testing.assert_array_equal(res.x[D:], ref.x[:-D])
@@ -84,3 +85,18 @@ def test_delay_must_be_whole_steps_and_non_negative(linear_case):
         delay_steps(-0.01, 0.01)
     with pytest.raises(ScenarioError, match=r"\[plant\].input_delay must be a finite number"):
         _case(linear_case, "dneg", delay=-1.0)
+
+
+def test_scenario_key_and_cli_option(linear_case, tmp_path, capsys):
+    """``[plant] input_delay`` is read from the TOML and recorded only when set;
+    ``vfa sim --input-delay`` off the step grid exits 2 and writes nothing."""
+    f = linear_case("dkey", order=1)
+    f.write_text(f.read_text().replace('kind = "linear"', 'kind = "linear"\ninput_delay = 0.05'))
+    sc = load_scenario(f)
+    assert sc.plant.input_delay == 0.05 and sc.to_dict()["plant"]["input_delay"] == 0.05
+    assert "input_delay" not in with_input_delay(sc, 0.0).to_dict()["plant"]
+    out = tmp_path / "run"
+    rc = main(["sim", str(f), "--controller", "baseline", "--t-final", "0.5",
+               "--input-delay", "0.0123", "--out", str(out)])
+    assert rc == 2 and not out.exists()
+    assert "input delay 0.0123 s is not a whole number of steps" in capsys.readouterr().err
