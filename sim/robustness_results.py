@@ -7,7 +7,8 @@ their labelled controllers plus the clairvoyant, and the first samples of the tw
 campaigns with the campaign's controllers. ``... write DIR [--results sim/RESULTS.md]``
 replaces the text between :data:`BEGIN` and :data:`END` (``make reproduce`` keeps it) and
 draws ``robustness.png`` next to the results file (delay margin per controller per case;
-RMS surface rate vs noise scale). What was run (t_final, bracket, resolution, samples) is in the section.
+RMS surface rate vs noise scale). What was run (t_final, bracket, resolution, samples) is
+in the section.
 
 Examples
 --------
