@@ -131,3 +131,37 @@ def test_vfa_analyze_delay_margin_cli(tmp_path, capsys):
                "--resolution", "0.001", "--out", str(bad)])
     assert rc == 2 and not bad.exists()
     assert "at least one step" in capsys.readouterr().err
+
+
+def _row(case, kind, lo, hi, **kw):
+    return {"case": case, "controller": kind, "t_final": 690.0, "hi": 1.0, "resolution": 0.1,
+            "measured": "2026-01-02", "code": "v1", "cpu_s": 3.0, "wall_s": 9.0,
+            "machine": {"cpu": "CPU X", "cores": 2, "load": 0.5, "python": "3.11"},
+            "delay_margin": {"last_success": lo, "first_failure": hi, "hi": 1.0,
+                             "probes": [[0.0, lo is not None]]},
+            "noise": {"base": 0.05, "source": "reference",
+                      "runs": [{"scale": s, "rms_deg_s": [0.1 * s, 0.0], "success": s < 10}
+                               for s in (1.0, 3.0, 10.0)]}, **kw}
+
+
+def test_robustness_section_is_generated_and_kept_by_reproduce(tmp_path):
+    from vfa.sim import reproduce
+    from vfa.sim.robustness_results import BEGIN, END, section, write_section
+
+    rows = [_row("fig6-1b", "rd3", 0.25, 0.31), _row("fig6-1b", "baseline", None, 0.0),
+            _row("actuators#0", "baseline", 1.0, None)]
+    (tmp_path / "rows.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    text = section(tmp_path)
+    assert text.startswith(BEGIN) and text.endswith(END)
+    assert ("| fig6-1b | rd3 | [0.25, 0.31) | 1 | 0.1 / 0.3 / 1* | 0.05 (reference) "
+            "| 3 (9) |") in text
+    assert "| fig6-1b | baseline | fails undelayed |" in text
+    assert "| actuators#0 | baseline | >= 1 |" in text and "actuators 1" in text
+    assert "t_final 690 s" in text and "bracket [0, 1] s, stopped at 0.1 s" in text
+    res = tmp_path / "RESULTS.md"
+    res.write_text("# Results\n")
+    write_section(res, text)
+    write_section(res, text)  # replaced, not appended twice
+    assert res.read_text().count(BEGIN) == 1
+    reproduce._write_results(res, "# Results, regenerated\n")
+    assert res.read_text().startswith("# Results, regenerated") and text in res.read_text()
