@@ -22,6 +22,7 @@ Examples
 from __future__ import annotations
 
 import argparse
+import math
 import time
 from pathlib import Path
 from typing import Any
@@ -61,8 +62,10 @@ def robustness_row(sc: Scenario, kind: str, *, hi: float = 1.0, resolution: floa
     plant = build_plant(sc)
     if law is None:
         law = build_controller(sc, kind)
-    if kind == CLAIRVOYANT:
-        sc = clairvoyant_step(sc, closed_loop_step_limit(sc, law, plant))
+    if kind == CLAIRVOYANT:  # its own step, made a divisor of log_dt (the same log grid)
+        dt = clairvoyant_step(sc, closed_loop_step_limit(sc, law, plant)).dt
+        if dt != sc.dt:
+            sc = sc.replace(dt=sc.log_dt / math.ceil(sc.log_dt / dt - 1e-9))
     bracket = delay_margin(sc, law, hi=hi, resolution=resolution, backend=backend,
                            plant=plant, build_dir=build_dir)
     base, source = sensor_noise_base(sc)
