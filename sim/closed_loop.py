@@ -61,6 +61,8 @@ class ClosedLoop:
     env: ca.Function
     state_layout: Layout
     log_layout: Layout
+    #: Slots of the input-delay line (:mod:`vfa.sim.input_delay`); 0: no delay line.
+    delay_capacity: int = 0
 
     @property
     def param_layout(self) -> Layout:

@@ -138,6 +138,8 @@ class PlantTable(Table):
     states: int = _doc("random plant: n_p")
     inputs: int = _doc("random plant: m", minimum=1)
     outputs: int = _doc("random plant: p >= m")
+    input_delay: float = _doc("pure input delay (s), a whole number of steps dt; 0: none",
+                              minimum=0)
 
 
 class UncertaintyTable(Table):
