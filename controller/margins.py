@@ -32,7 +32,6 @@ from typing import Any
 
 import numpy as np
 from scipy.linalg import lapack, rsf2csf, schur, solve_triangular
-from scipy.optimize import minimize_scalar
 from vfa.model.lazy import lazy_property
 
 from .crossings import batched_roots
@@ -421,6 +420,8 @@ def _grid_T(Lw: np.ndarray, omega: np.ndarray) -> np.ndarray:
 
 
 def _min_over_omega(f, omega: np.ndarray, grid=None) -> tuple[float, float]:
+    from scipy.optimize import minimize_scalar  # 0.3 s to import: only where it is used
+
     vals = np.array([f(w) for w in omega]) if grid is None else grid
     i = int(np.nanargmin(vals))
     lo, hi = np.log(omega[max(i - 1, 0)]), np.log(omega[min(i + 1, len(omega) - 1)])

@@ -37,7 +37,6 @@ from typing import Any
 
 import numpy as np
 import scipy.linalg as sla
-from scipy.optimize import minimize
 
 from .assumptions import check_rd1_assumptions
 from .certificates import SPRCertificate, check_spr
@@ -139,6 +138,8 @@ def kyp_certificate_search(A, L, C, Bbar, S, *, B=None, Theta=None, Lambda=None,
         return float(w.max() + np.log(np.sum(np.exp(t * (w - w.max())))) / t) / max(
             np.linalg.norm(P, 2), 1e-12)
 
+    from scipy.optimize import minimize  # 0.3 s to import: only where it is used
+
     best = None
     for scale in (1.0, 10.0, 100.0):
         g0 = (np.sqrt(scale) * np.eye(k))[iu]
@@ -213,7 +214,7 @@ def _strictly_feasible_start(tp: _TraceProblem, starts: tuple[float, ...]) -> np
     """Step 1 of the (4.54) solver: SLSQP on ``Tr(W_p^2)`` subject to
     ``lambda_max(Lyap) <= -1e-3 max(1, ||lyap0||)`` and ``W_p >= 0`` from ``s0 I`` for each
     start; the best feasible result (or the best infeasible one)."""
-    from scipy.optimize import minimize as _minimize
+    from scipy.optimize import minimize as _minimize  # 0.3 s to import: only where used
 
     W_of, lmax, k, iu = tp.W_of, tp.lmax, tp.k, tp.iu
     scale = max(1.0, float(np.linalg.norm(tp.lyap0, 2)))

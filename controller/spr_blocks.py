@@ -25,7 +25,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
-from scipy.optimize import minimize_scalar
 
 from .assumptions import numerical_rank
 from .errors import DesignError
@@ -203,6 +202,8 @@ def qi_minimising_eps_bound(Abar_R, Abar_P, Bbar, Cbar, M, N) -> EpsBound:
     The 57-point grid that brackets the minimum uses ``P_I(q I) = q P_I(I)`` ((4.24) is
     linear in ``Q_I``: one Lyapunov solve for the grid); the bounded refinement and the
     returned bound solve (4.24) at each of their ``q``."""
+    from scipy.optimize import minimize_scalar  # 0.3 s to import: only where it is used
+
     lyap = ZeroDynamicsLyapunov.of(Abar_P, M, N)
     P1 = lyap.solve(1.0)
 
