@@ -9,11 +9,12 @@ that step (``flops / (4 flop/cycle x clock)``: two FMA pipes, every mul+add pair
 clock is /proc/cpuinfo's, no boost) and the measured time over it; the 600 s fig6-1b rd3
 run in C; for rd3 the lane-batched step (:func:`batched_rows`: 4 runs per call, against
 the same emitter on one lane and the vector-FMA bound, same run). Start-up of ``vfa sim
-fig6-1b --controller rd3 --backend compiled --t-final 1`` (wall time of the whole command,
-best of 3, bytecode caching on) with the interpreter's own start-up and the imports of
-numpy + casadi (the floor of the start-up goal), + scipy.linalg, + scipy.optimize (all
-that ``vfa sim`` imports from outside), and of python-control, measured in the same run
-as baselines; the whole 600 s command. :mod:`.peers`: CasADi, scipy and CVODES on the same
+fig6-1b --controller rd3 --backend compiled --t-final 1`` (CPU time of the child and wall
+time of the whole command, each the best of 3, bytecode caching on) with the interpreter's
+own start-up and the imports of numpy + casadi (the floor of the start-up goal), +
+scipy.linalg, + slycot and pydantic (all that ``vfa sim`` imports from outside), of
+scipy.optimize (off that path) and of python-control, measured in the same run as
+baselines; the whole 600 s command. :mod:`.peers`: CasADi, scipy and CVODES on the same
 fig6-1b rd3 loop, cost ratio and trajectory error against ours. Speed is reported, never
 asserted.
 
@@ -27,6 +28,7 @@ from __future__ import annotations
 
 import collections
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -77,50 +79,67 @@ def op_mix(f) -> dict[str, int]:
     return {k: v for k, v in c.most_common() if k not in skip}
 
 
-def _wall(cmd: list[str], repeat: int = 3) -> float:
+def _times(cmd: list[str], repeat: int = 3) -> tuple[float, float]:
+    """``(CPU, wall)`` of the command, each the best of ``repeat`` runs; CPU is user + system
+    time of the child (``RUSAGE_CHILDREN``), which other jobs on the machine do not
+    inflate."""
     # as on a user's machine: bytecode cached (a sandbox may set PYTHONDONTWRITEBYTECODE,
     # which recompiles every vfa module on every start, +0.2 s)
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
-    best = np.inf
+    cpu = wall = np.inf
     for _ in range(repeat):
+        r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         res = subprocess.run(cmd, capture_output=True, text=True, env=env)
         t = time.perf_counter() - t0
+        r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
         if res.returncode != 0:
             raise RuntimeError(f"{' '.join(cmd)} failed: {res.stderr.strip()[-200:]}")
-        best = min(best, t)
-    return best
+        cpu = min(cpu, r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime)
+        wall = min(wall, t)
+    return cpu, wall
 
 
 def startup_rows() -> list[tuple[str, float, str]]:
-    """Start-up of ``vfa sim`` (module docstring): wall times and ratios, same run."""
+    """Start-up of ``vfa sim`` (module docstring): CPU and wall times and their ratios,
+    same run."""
     py = sys.executable
     exe = Path(py).with_name("vfa")
     vfa = [str(exe)] if exe.exists() else [py, "-m", "vfa.sim.cli"]
     with tempfile.TemporaryDirectory() as td:
         args = ["sim", "fig6-1b", "--controller", "rd3", "--backend", "compiled", "--out", td]
-        t_interp = _wall([py, "-c", "pass"])
-        t_bare = _wall([py, "-c", "import numpy, casadi"])
-        t_base = _wall([py, "-c", "import numpy, scipy.linalg, casadi"])
-        t_need = _wall([py, "-c", "import numpy, scipy.linalg, scipy.optimize, casadi"])
-        t_ctrl = _wall([py, "-c", "import control"])
-        t_help = _wall([*vfa, "--help"])
-        t1 = _wall([*vfa, *args, "--t-final", "1"])
-        t600 = _wall([*vfa, *args, "--t-final", "600"], repeat=1)
-    return [
-        ("start-up: python -c pass", t_interp, "s"),
-        ("start-up: import numpy, casadi (floor of the start-up goal)", t_bare, "s"),
-        ("start-up: import numpy, scipy.linalg, casadi", t_base, "s"),
-        ("start-up: + scipy.optimize (margins, SPR searches): what vfa sim imports", t_need,
-         "s"),
-        ("start-up: import control (python-control; pulls scipy.signal, matplotlib)",
-         t_ctrl, "s"),
-        ("start-up: vfa --help (every command module imported)", t_help, "s"),
-        ("start-up: vfa sim fig6-1b rd3 compiled --t-final 1", t1, "s"),
-        ("start-up: that / import numpy+scipy+casadi (same run)", t1 / t_base, "x"),
-        ("start-up: that / import numpy+casadi (same run; goal <= 3x)", t1 / t_bare, "x"),
-        ("start-up: vfa sim fig6-1b rd3 compiled --t-final 600 (whole command)", t600, "s"),
-    ]
+        t_interp = _times([py, "-c", "pass"])
+        t_bare = _times([py, "-c", "import numpy, casadi"])
+        t_base = _times([py, "-c", "import numpy, scipy.linalg, casadi"])
+        t_need = _times([py, "-c", "import numpy, scipy.linalg, slycot, pydantic, casadi"])
+        t_opt = _times([py, "-c", "import numpy, scipy.linalg, scipy.optimize, casadi"])
+        t_ctrl = _times([py, "-c", "import control"])
+        t_help = _times([*vfa, "--help"])
+        t1 = _times([*vfa, *args, "--t-final", "1"])
+        t600 = _times([*vfa, *args, "--t-final", "600"], repeat=1)
+    rows = []
+    for k, clock in enumerate(("CPU", "wall")):
+        rows += [
+            (f"start-up {clock}: python -c pass", t_interp[k], "s"),
+            (f"start-up {clock}: import numpy, casadi (floor of the start-up goal)",
+             t_bare[k], "s"),
+            (f"start-up {clock}: import numpy, scipy.linalg, casadi", t_base[k], "s"),
+            (f"start-up {clock}: + slycot, pydantic: what vfa sim imports from outside",
+             t_need[k], "s"),
+            (f"start-up {clock}: import numpy, scipy.linalg, scipy.optimize, casadi (not "
+             "on the vfa sim path)", t_opt[k], "s"),
+            (f"start-up {clock}: import control (python-control; pulls scipy.signal, "
+             "matplotlib)", t_ctrl[k], "s"),
+            (f"start-up {clock}: vfa --help (every command module imported)", t_help[k], "s"),
+            (f"start-up {clock}: vfa sim fig6-1b rd3 compiled --t-final 1", t1[k], "s"),
+            (f"start-up {clock}: that / its outside imports (same run)", t1[k] / t_need[k],
+             "x"),
+            (f"start-up {clock}: that / import numpy+casadi (same run; goal <= 3x)",
+             t1[k] / t_bare[k], "x"),
+            (f"start-up {clock}: vfa sim fig6-1b rd3 compiled --t-final 600 (whole "
+             "command)", t600[k], "s"),
+        ]
+    return rows
 
 
 def _per_call(bf: BatchedFunction, inputs, n: int, repeat: int = 3) -> float:

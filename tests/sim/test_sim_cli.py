@@ -151,3 +151,18 @@ def test_sim_command_module_does_not_import_matplotlib():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=120, check=True)
     assert out.stdout.strip() == "[]", out.stdout
+
+
+def test_sim_path_does_not_import_scipy_optimize():
+    """`vfa sim` of a scheduled rd3 design never loads scipy.optimize (0.25 s CPU of
+    start-up, issue 30): the design modules import it only inside the searches that use it
+    (SPR q search, margin minimum, OBLTR), none of which a sim design runs."""
+    import subprocess
+    import sys
+
+    code = ("import sys, vfa.sim.commands, vfa.controller.designs, vfa.controller.margins, "
+            "vfa.controller.obltr, vfa.controller.spr_blocks; "
+            "print('scipy.optimize' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, check=True)
+    assert out.stdout.split()[-1] == "False", out.stdout
