@@ -180,6 +180,7 @@ def pbh_sigma_min(A, B, lams) -> np.ndarray:
         return out
     H, Q = sla.hessenberg(A.T, calc_q=True)
     BtT = (Q.T @ B).T
+    upper = ~np.tri(n, n, -1, dtype=bool)  # np.triu's mask, built once
     for b0 in range(0, lams.size, _PBH_BATCH):
         lam = lams[b0:b0 + _PBH_BATCH]
         X = np.empty((lam.size, n + m, n), dtype=complex)
@@ -190,10 +191,12 @@ def pbh_sigma_min(A, B, lams) -> np.ndarray:
             _givens_rows(X, j, j + 1, j)
         R = np.empty((lam.size, n, n), dtype=complex)
         for b in range(lam.size):  # [R0; B^T rows]: LAPACK's triangular-pentagonal QR
-            R[b], _, _, info = sla.lapack.ztpqrt(0, min(n, 32), np.triu(X[b, :n]), X[b, n:])
+            R[b], _, _, info = sla.lapack.ztpqrt(0, min(n, 32), np.where(upper, X[b, :n], 0),
+                                                 X[b, n:])
             if info != 0:
                 raise ValueError(f"LAPACK ztpqrt failed (argument {-info})")
-        out[b0:b0 + lam.size] = _smallest_singular_value(np.triu(R), A, B, lam)
+        # ztpqrt writes on and above the diagonal only: R is upper triangular as it stands
+        out[b0:b0 + lam.size] = _smallest_singular_value(R, A, B, lam)
     return out
 
 
@@ -210,15 +213,20 @@ def _smallest_singular_value(R: np.ndarray, A, B, lam) -> np.ndarray:
     out = np.empty(nb)
     eye = np.eye(A.shape[0])
     V0 = np.linalg.qr(np.vander(np.linspace(1.0, 2.0, n), k, increasing=True))[0]
+    # the LAPACK calls sla.solve_triangular makes, without its per-call checks: R^-H V on a
+    # Fortran copy of R made once (a C-ordered R would be copied in every sweep), R^-1 W as
+    # the transposed lower-triangular solve on the C-ordered R (no copy)
+    trtrs = sla.lapack.ztrtrs
     for b in range(nb):
         Rb = R[b]
+        Rf = np.asfortranarray(Rb)
         s = np.nan
         if np.all(np.diag(Rb) != 0):
             V = V0.astype(complex)
             est, d_prev = np.inf, np.inf
             with np.errstate(all="ignore"):
                 for sweep in range(_PBH_MAX_SWEEPS):
-                    W = sla.solve_triangular(Rb, V, trans="C", check_finite=False)
+                    W, _ = trtrs(Rf, V, lower=0, trans=2)   # no zero on R's diagonal
                     mu = np.linalg.eigvalsh(W.conj().T @ W)[-1]  # Ritz value of (R^H R)^-1
                     new = 1.0 / np.sqrt(mu)
                     d = abs(est - new)
@@ -231,7 +239,7 @@ def _smallest_singular_value(R: np.ndarray, A, B, lam) -> np.ndarray:
                                             and d * ratio <= 1e-14 * new * (1.0 - ratio)):
                         s = new
                         break
-                    V = np.linalg.qr(sla.solve_triangular(Rb, W, check_finite=False))[0]
+                    V = np.linalg.qr(trtrs(Rb.T, W, lower=1, trans=1)[0])[0]
         out[b] = s if np.isfinite(s) else \
             np.linalg.svd(np.hstack([A - lam[b] * eye, B]), compute_uv=False)[-1]
     return out
