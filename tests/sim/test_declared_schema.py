@@ -35,7 +35,8 @@ def _camp(**over):
 @pytest.mark.parametrize(("data", "message"), [
     (_vfa(plant={"knd": "nonlinear"}),
      "scenario <dict>: [plant] has unknown key(s) ['knd']; allowed: ['angle_inputs', "
-     "'angle_outputs', 'az_output', 'eta0_deg', 'etadot0_deg_s', 'file', 'input_delay', 'inputs', 'kind', "
+     "'angle_outputs', 'az_output', 'eta0_deg', 'etadot0_deg_s', 'file', 'input_delay', "
+     "'inputs', 'kind', "
      "'offsets', 'outputs', 'seed', 'states', 'surfaces', 'variant'] (did you mean 'kind'?)"),
     (_vfa(plant={"kind": "nonlinear", "eta0_deg": "x"}),
      "scenario <dict>: [plant].eta0_deg must be a number, got str 'x'"),
