@@ -49,8 +49,8 @@ reproduce: $(STAMP)
 # actuator campaign; resumable; writes the robustness section of sim/RESULTS.md (which
 # `make reproduce` keeps) and $(OUT)/robustness/robustness.png
 robustness: $(STAMP)
-	$(PY) -m vfa.sim.robustness_results run --out $(OUT)/robustness --samples 50
-	$(PY) -m vfa.sim.robustness_results write $(OUT)/robustness
+	$(PY) -m vfa.sim.analysis.robustness_results run --out $(OUT)/robustness --samples 50
+	$(PY) -m vfa.sim.analysis.robustness_results write $(OUT)/robustness
 
 # the Monte Carlo campaigns (1000 samples each, 2990 s runs, every one with the clairvoyant
 # reference) and the four random-plant campaigns of relative degree 1-4 (500 plants x 3

@@ -14,7 +14,7 @@ input window, or empty) computes on a copy of a running lane's inputs, whose res
 discarded, so it slows nothing (no NaN or huge arguments to libm) and changes no lane.
 
 :meth:`BatchedLoop.advance` returns as soon as a running lane stops or reaches the end of
-its input window; the caller (``vfa.sim.batched_loop``) collects that lane's log rows, gives
+its input window; the caller (``vfa.sim.loop.batched_loop``) collects that lane's log rows, gives
 it its next window or its next run, and calls again.
 
 Examples

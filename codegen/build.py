@@ -2,7 +2,7 @@
 simulator's closed loop around it.
 
 :func:`build_library` turns a :class:`~vfa.controller.runtime.Law` (and, for the compiled
-simulator backend, the closed-loop Functions of ``vfa.sim.closed_loop``, handed over as a
+simulator backend, the closed-loop Functions of ``vfa.sim.loop.closed_loop``, handed over as a
 :class:`LoopFunctions`) into ``<out>/<name>-<key12>/``::
 
     src/   vfa_status.h

@@ -4,7 +4,7 @@
 commands in closed form at the RK4 stage times, runs the generated closed loop
 ``vfa_cl_<kind>_run`` in segments with stack-allocated buffers, and prints a summary) next
 to a ``demo_scenario.h`` with the run's numbers (``static const`` data written by
-``vfa.sim.c_demo``: initial state, run parameters, shaped step commands, sinusoid, gusts,
+``vfa.sim.embedded.c_demo``: initial state, run parameters, shaped step commands, sinusoid, gusts,
 time grid), and links it against the library's static archive.
 
 Examples
@@ -34,7 +34,7 @@ DEMO_C = r"""/* controller_demo.c - closed-loop run of the generated @KIND@ cont
 
 #define SEG (200L * DEMO_DECIM) /* steps per call of the driver */
 
-/* shaped step command of channel j at time t (vfa.sim.reference) */
+/* shaped step command of channel j at time t (vfa.sim.scenarios.reference) */
 static double command(int j, double t) {
   double v = demo_cmd_initial[j];
   int k;

@@ -8,7 +8,7 @@ A *unit* is a set of CasADi SX functions sharing one prefix plus the hand-writte
   (xc_next, u)`` (the compiled simulator's step with the inputs held:
   :mod:`vfa.codegen.held_step`), in double or single precision;
 * :class:`ClosedLoopUnit` ``vfa_cl_<kind>``: the simulator's closed-loop Functions (built by
-  ``vfa.sim.closed_loop``, common subexpressions merged): ``<P>_step(X, r0, rh, r1, n, p,
+  ``vfa.sim.loop.closed_loop``, common subexpressions merged): ``<P>_step(X, r0, rh, r1, n, p,
   h) -> (X_next, k1)``, ``<P>_rhs``, ``<P>_log(X, r, n, p) -> sig`` and ``<P>_env(X, p)``,
   driven by ``<P>_run``.
 

@@ -1,6 +1,6 @@
 """The controller's step as the compiled simulator integrates it, with its inputs held.
 
-``vfa.sim.closed_loop`` advances the controller state inside the closed-loop step: the
+``vfa.sim.loop.closed_loop`` advances the controller state inside the closed-loop step: the
 law's held components are sampled at the step start (``Law.sample``), then one ETDRK4 step
 (:func:`vfa.model.integrate.etdrk4`: exact on the law's exponential groups, e.g. the rd3
 tuners (6.80)-(6.86); classical RK4 when the law has none). A co-simulation FMU or a flight

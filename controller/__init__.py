@@ -1,18 +1,19 @@
-"""vfa.controller - offline design library (thesis Steps 4.1-4.7 and helpers).
+"""vfa.controller - offline design library (thesis Steps 4.1-4.7 and chapters 5-7).
 
-Modules (one idea each):
+Packages by role (modules of one idea each):
 
-- :mod:`~vfa.controller.errors` - typed errors (``AssumptionError`` names the assumption)
-- :mod:`~vfa.controller.plant` - the ``Plant`` record (class (2.2)/(4.5)), PLANT.json I/O
-- :mod:`~vfa.controller.plants` - ready-made plants (thesis (4.43)/(4.44))
-- :mod:`~vfa.controller.assumptions` - controllability, relative degree, transmission zeros
-- :mod:`~vfa.controller.squaring_up` - Lemma 4.2 / Appendix C Case I and Case II
-- :mod:`~vfa.controller.lqr` - baseline LQR (Step 4.3) and LTR observer
-- :mod:`~vfa.controller.spr` - SPR/LTR relative-degree-one design (Steps 4.4-4.6)
-- :mod:`~vfa.controller.obltr` - OBLTR comparison design (4.35)-(4.39)
-- :mod:`~vfa.controller.certificates` - KYP/SPR certificate check
-- :mod:`~vfa.controller.margins`, :mod:`~vfa.controller.analysis` - loop gains, margins
-- :mod:`~vfa.controller.designs` - ``DESIGNS`` registry: ``design_lqr``, ``design_rd1``, ...
+- :mod:`~vfa.controller.plants` - the ``Plant`` record (class (2.2)/(4.5)), PLANT.json I/O,
+  ready-made and random plants, actuated plants, sensors, the 3-wing VFA design plant
+- :mod:`~vfa.controller.design` - assumptions, squaring-up (Lemma 4.2), LQR (Step 4.3),
+  SPR/LTR (Steps 4.4-4.6), OBLTR, rd2, rd3, rd-r, filters, certificates, Riccati, the
+  ``DESIGNS`` registry and the usable defaults of ``vfa design``
+- :mod:`~vfa.controller.analysis` - margins and crossovers, gang of six, frequency analysis,
+  the design summary, integrator counts (Table 6.1)
+- :mod:`~vfa.controller.reduction` - balanced reduction and output selection (4.3.2)
+- :mod:`~vfa.controller.runtime` - the adaptive laws as CasADi Functions (one per law)
+- :mod:`~vfa.controller.tables`, :mod:`~vfa.controller.schedule` - gain tables on the trim
+  grid and their schedule on eta; :mod:`~vfa.controller.errors` - typed errors
+  (``AssumptionError`` names the assumption)
 """
 
 __version__ = "0.1.0"

@@ -9,7 +9,7 @@ per-design share and how many designs certified (the build fails if any is not).
 (:func:`vfa_like_plant`: the rigid 4-state block plus lightly damped flexible modes,
 ``p = 12`` outputs, 2 inputs), fits the exponent of ``t ~ n^k`` over the largest three
 sizes, and measures the same rd1 designs with the margins' frequency responses by one
-dense solve per frequency (:func:`~vfa.controller.margins.freqresp_dense`, grids and
+dense solve per frequency (:func:`~vfa.controller.analysis.margins.freqresp_dense`, grids and
 points: the margin code before issue 17) in the same run: their time ratio, whether the
 certificates are identical and the largest relative difference of the margins. At
 :data:`SEARCH_BASELINE_SIZES` it also designs, in the same run, rd3 with the eps search by
@@ -39,14 +39,14 @@ from pathlib import Path
 
 import numpy as np
 from scipy.optimize import brentq
+from vfa.controller.analysis import margins as _margins
+from vfa.controller.design import rd_general as _rd
+from vfa.controller.design.designs import DESIGNS
+from vfa.controller.plants.actuated import actuated_plant
+from vfa.controller.plants.plant import Plant
 from vfa.model import build_model, trim_grid
 from vfa.model.grid import write_trim_grid
 
-from . import margins as _margins
-from . import rd_general as _rd
-from .actuated import actuated_plant
-from .designs import DESIGNS
-from .plant import Plant
 from .tables import TABLE_DESIGNS  # noqa: F401  (registers rd2/rd3 in DESIGNS)
 
 __all__ = ["run", "scaling", "vfa_like_plant", "fit_exponent", "bisection_search",
@@ -68,7 +68,7 @@ def vfa_like_plant(n: int, p: int = 12, m: int = 2, order: int = 0, seed: int = 
     A rigid longitudinal block (4 states) and ``(n - 4) // 2`` flexible modes at
     ``1..20`` rad/s with damping 0.01..0.05, weakly coupled (1 %), random input and output
     matrices (``p`` outputs, the first ``m`` tracked), actuators of ``order`` in front
-    (0: rd1, 2: rd3) via :func:`~vfa.controller.actuated.actuated_plant`.
+    (0: rd1, 2: rd3) via :func:`~vfa.controller.plants.actuated.actuated_plant`.
 
     Examples
     --------
@@ -124,7 +124,7 @@ def _timed(method: str, P: Plant) -> tuple[float, object]:
 def bisection_search(pc, lo: float, hi: float, g_lo: float, g_hi: float,
                      rtol: float) -> float:
     """The eps search by bisection on the exact test (geometric midpoints for ``lo > 0``):
-    the baseline of :func:`~vfa.controller.rd_general._threshold_search` (same signature,
+    the baseline of :func:`~vfa.controller.design.rd_general._threshold_search` (same signature,
     same contract)."""
     while hi - lo > rtol * hi:
         mid = 0.5 * (lo + hi) if lo <= 0 else math.sqrt(lo * hi)
@@ -138,7 +138,7 @@ def bisection_search(pc, lo: float, hi: float, g_lo: float, g_hi: float,
 def brent_siso_margins(loop, omega, grid=None) -> _margins.ClassicalMargins:
     """Classical margins of a SISO loop with one Brent search (``xtol = 1e-13`` in log
     frequency) per crossover on the loop's own point values: the baseline of
-    :func:`~vfa.controller.margins._siso_margins` (same signature and result). A deliberate
+    :func:`~vfa.controller.analysis.margins._siso_margins` (same signature and result). A deliberate
     copy of that function with the per-crossing search it replaced: the bench times the two
     against each other, so this one must not call into the batched search."""
     def Lj(w: float) -> complex:

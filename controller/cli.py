@@ -2,10 +2,10 @@
 
 ``vfa design METHOD --plant PLANT.json [--param NAME=VALUE ...] --out OUT.json``
     METHOD in ``lqr, rd1, obltr, rd2, rd3, rd, rd4 ... rd9`` (the design registry
-    :data:`~vfa.controller.designs.DESIGNS`; ``rd`` needs ``--param r=N``, ``rdN`` fixes it).
+    :data:`~vfa.controller.design.designs.DESIGNS`; ``rd`` needs ``--param r=N``, ``rdN`` fixes it).
     PLANT.json: ``"A", "B"`` (the control path: ``B``, ``B_2`` or ``B_3``), ``"C"`` and
     optionally ``"B1", "Bz", "Cz", "Dz", "Theta", "Lambda"`` (D1's
-    :class:`~vfa.controller.plant.Plant` format). Parameters: ``Q`` and ``R`` (diagonal as
+    :class:`~vfa.controller.plants.plant.Plant` format). Parameters: ``Q`` and ``R`` (diagonal as
     a comma list, or a scalar), ``eps, rho, mu, shift, QI`` (scalar times I), ``a``
     (filter coefficients: one number ``a`` for ``(a s + 1)^(r-1)`` or the ``r``
     coefficients highest power first), ``Lambda_max, Psi_max, v, Qv0, Rv0, r`` and
@@ -16,12 +16,12 @@
     (it is an rd1 parameter); rd2 accepts: ...``, exit 2): nothing is silently ignored.
     OUT.json is the design record's ``to_dict()`` plus ``meta`` (config, code version,
     content hash of the record, ``usable``: the assessment of
-    :mod:`~vfa.controller.usable`, ``defaults``: what the rule chose). Parameters not given
-    are chosen by :func:`~vfa.controller.usable_defaults.usable_design` (the first usable
+    :mod:`~vfa.controller.design.usable`, ``defaults``: what the rule chose). Parameters not given
+    are chosen by :func:`~vfa.controller.design.usable_defaults.usable_design` (the first usable
     candidate in a stated order; refused with what to change when none is). A design that
     is not certified exits 2 with the failed condition and writes nothing, unless
     ``--allow-uncertified`` (recorded in ``meta.config``). On success it prints a one-screen
-    summary (:mod:`~vfa.controller.design_summary`: certified, eps, margins at the plant
+    summary (:mod:`~vfa.controller.analysis.design_summary`: certified, eps, margins at the plant
     input, fastest observer pole; then loop-at-a-time margins, RK4 step and "usable";
     ``--quiet`` omits it) and warns on stderr when the design is below the usable floor.
 
@@ -52,14 +52,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from vfa.controller.analysis.design_summary import design_summary
+from vfa.controller.design.designs import DESIGNS, design_from_dict
+from vfa.controller.design.usable import Usability, assess, usable_lines
+from vfa.controller.design.usable_defaults import usable_design
+from vfa.controller.plants.plant import Plant, to_jsonable
 
-from .design_summary import design_summary
-from .designs import DESIGNS, design_from_dict
 from .errors import DesignError, PlantError
-from .plant import Plant, to_jsonable
 from .tables import code_version, content_hash, write_json_atomic, write_tables
-from .usable import Usability, assess, usable_lines
-from .usable_defaults import usable_design
 
 __all__ = ["METHODS", "PARAM_NAMES", "parse_params", "run_design", "register"]
 
@@ -141,9 +141,9 @@ def run_design(method: str, plant: Plant, params: dict[str, Any], *,
     """Run a registered design and return its OUT.json document (with ``meta``).
 
     ``usable_defaults``: the parameters the user did not give are chosen by
-    :func:`~vfa.controller.usable_defaults.usable_design` (what ``vfa design`` does);
+    :func:`~vfa.controller.design.usable_defaults.usable_design` (what ``vfa design`` does);
     ``meta.defaults`` records what it chose. ``meta.usable`` is the assessment against
-    :data:`~vfa.controller.usable.FLOOR` either way.
+    :data:`~vfa.controller.design.usable.FLOOR` either way.
 
     Raises :class:`DesignError` for an unknown method, for a parameter the method does
     not use (the design names it and lists what it accepts), and for a design that is not
@@ -189,7 +189,7 @@ def _cmd_design(args: argparse.Namespace) -> int:
         lines.append("  defaults chosen for a usable design: "
                      + ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}"
                                  for k, v in chosen.items())
-                     + " (controller/usable_defaults.py)")
+                     + " (controller/design/usable_defaults.py)")
     lines += usable_lines(usab)
     write_json_atomic(args.out, doc)
     if not args.quiet:

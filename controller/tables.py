@@ -11,18 +11,18 @@ Each ``OUT`` is the design record's ``to_dict()`` (same as ``vfa design ... --ou
 The designs use the simulation-ready table parameters :data:`TABLE_PARAMS` with the LQR
 weights of :func:`bryson_weights` (explicit ``params`` override them per design); the
 reasons and the numbers are in ``controller/NOTES.md``, "Table designs for simulation".
-The plant of each point is :func:`~vfa.controller.vfa_plant.plant_from_trim_point` with
+The plant of each point is :func:`~vfa.controller.plants.vfa_plant.plant_from_trim_point` with
 no actuator (rd1), first-order ``tau = 1 s`` (rd2), second-order ``1 rad/s, zeta 0.7``
 (rd3), and, for ``rd4`` (not in the default :data:`TABLE_DESIGNS`; ``vfa tables --designs
 rd1,rd2,rd3,rd4``), the third-order chain of both (``tau = 1 s``, ``1 rad/s``, ``0.7``):
 the actuator of relative degree ``r`` is ``ACTUATORS[r]``
-(:data:`~vfa.controller.actuated.ACTUATOR_KINDS`). ``content_hash`` is the sha256 of the
+(:data:`~vfa.controller.plants.actuated.ACTUATOR_KINDS`). ``content_hash`` is the sha256 of the
 canonical JSON of ``points``.
 
 Examples
 --------
->>> import vfa.controller.designs
->>> from vfa.controller.designs import DESIGNS
+>>> import vfa.controller.design.designs
+>>> from vfa.controller.design.designs import DESIGNS
 >>> {"rd2", "rd3", "rd"} <= set(DESIGNS)
 True
 """
@@ -35,16 +35,16 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from vfa.controller.design.designs import DESIGNS
+from vfa.controller.plants.actuated import NOMINAL_PARAMS, ORDER_OF_NAME, actuator_params
+from vfa.controller.plants.plant import to_jsonable
+from vfa.controller.plants.sensors import DEFAULT_SENSOR_OUTPUTS, NOMINAL_SENSOR_PARAMS
+from vfa.controller.plants.vfa_plant import ACTUATORS, plant_from_trim_point
 from vfa.model.grid import read_trim_grid_document
 from vfa.model.provenance import canonical_json, content_hash, write_json_atomic
 from vfa.model.provenance import code_version as _code_version
 
-from .actuated import NOMINAL_PARAMS, ORDER_OF_NAME, actuator_params
-from .designs import DESIGNS
 from .errors import DesignError
-from .plant import to_jsonable
-from .sensors import DEFAULT_SENSOR_OUTPUTS, NOMINAL_SENSOR_PARAMS
-from .vfa_plant import ACTUATORS, plant_from_trim_point
 
 __all__ = ["design_point", "build_tables", "write_tables", "canonical_json", "content_hash",
            "code_version", "TABLE_DESIGNS", "TABLE_PARAMS", "SENSOR_TABLE_PARAMS", "BRYSON_MAX",

@@ -1,6 +1,6 @@
 """Texts that fit: every title, label and legend of a figure inside the figure (Agg).
 
-Every product figure is saved through :func:`fit_texts` (``vfa.sim.figure_style.save``, the
+Every product figure is saved through :func:`fit_texts` (``vfa.sim.figures.figure_style.save``, the
 campaign, flex and trim-grid figures):
 
 1. each visible horizontal text (suptitle, figure texts, axes titles, axis labels, legend

@@ -36,8 +36,9 @@ from .generated_header import header, machine, today
 
 __all__ = ["BENCH_MODULES", "CAMPAIGN_MODULES", "to_markdown", "main"]
 
-BENCH_MODULES = ("vfa.model.bench", "vfa.controller.bench", "vfa.sim.benchmarks",
-                 "vfa.sim.memory_bench", "vfa.sim.jsbsim.bench", "vfa.sim.clairvoyant_bench")
+BENCH_MODULES = ("vfa.model.bench", "vfa.controller.bench", "vfa.sim.benchmarks.simulator",
+                 "vfa.sim.benchmarks.memory", "vfa.sim.jsbsim.bench",
+                 "vfa.sim.benchmarks.clairvoyant")
 #: Behind ``--campaign``.
 CAMPAIGN_MODULES = ("vfa.sim.campaign.bench",)
 #: Where ``make bench`` writes its figures (the file the README links).

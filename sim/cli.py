@@ -32,7 +32,7 @@ COMMANDS: dict[str, tuple[str, ...]] = {
     "vfa.controller.cli": ("design", "tables"),
     "vfa.codegen.cli": (),
     "vfa.sim.commands": ("sim", "demo", "sweep", "codegen"),
-    "vfa.sim.analyze": ("analyze",),
+    "vfa.sim.analysis.analyze": ("analyze",),
     "vfa.sim.scenario_cli": ("scenario",),
     "vfa.sim.campaign.cli": ("campaign",),
     "vfa.sim.flex.cli": ("flex",),

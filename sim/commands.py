@@ -4,18 +4,18 @@
 ``vfa sim SCENARIO --controller KIND [--backend python|compiled] [--design D.json]
 [--t-final T] [--seed N] [--dt DT] [--tables PATH] [--plot] [--snapshot] [--out DIR]``
 writes ``DIR/metrics.json`` and ``DIR/trajectory.npz`` (and PNG figures with ``--plot``);
-on a terminal it shows the simulated time and rate on stderr (:mod:`vfa.sim.progress`).
+on a terminal it shows the simulated time and rate on stderr (:mod:`vfa.sim.loop.progress`).
 
 ``vfa codegen --out DIR [--design D.json [--controller KIND]]``: the compiled libraries of
 the scenario's controllers with their closed loops and ``controller_demo``, or (with
 ``--design``) the controller-only library of a design record for embedding; with
 ``--fmu OUT.fmu [--fmi 2|3]`` / ``--target T`` the FMU / flight-processor build
-(:mod:`vfa.sim.codegen_export`).
+(:mod:`vfa.sim.embedded.codegen_export`).
 
 ``vfa demo --out DIR``: trim grid -> gain tables -> Fig. 6-1b (baseline vs rd3) with plots.
 
 ``vfa sweep [SCENARIO] [--controller rd3] [--backend compiled] --out DIR``: the Fig. 6-7
-sinusoidal-disturbance sweep (``vfa.sim.sweep``): ``DIR/sweep.json`` and ``DIR/mmstd.png``.
+sinusoidal-disturbance sweep (``vfa.sim.analysis.sweep``): ``DIR/sweep.json`` and ``DIR/mmstd.png``.
 
 Examples
 --------
@@ -39,30 +39,30 @@ from typing import Any
 import numpy as np
 from vfa.codegen.build import build_library
 from vfa.codegen.precision import check_single_law
-from vfa.controller.designs import load_design
+from vfa.controller.design.designs import load_design
 from vfa.controller.runtime import make_controller
 from vfa.model.provenance import code_version, content_hash, write_json_atomic
+from vfa.sim.analysis.delay_margin import with_input_delay
+from vfa.sim.analysis.metrics import compute_metrics
+from vfa.sim.analysis.snapshot import snapshots_of_run
+from vfa.sim.analysis.sweep import run_sweep, sweep_grid
+from vfa.sim.embedded import codegen_export
+from vfa.sim.embedded.c_demo import build_c_demo
+from vfa.sim.loop.clairvoyant import CLAIRVOYANT, clairvoyant_step
+from vfa.sim.loop.closed_loop import closed_loop
+from vfa.sim.loop.compiled import loop_library
+from vfa.sim.loop.controllers import CONTROLLER_KINDS, THESIS_KINDS, build_controller, build_design
+from vfa.sim.loop.ideal_reference import ideal_parameters
+from vfa.sim.loop.output import atomic_write, write_run
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.loop.progress import terminal_progress
+from vfa.sim.loop.sampled import simulate_sampled
+from vfa.sim.loop.simulate import simulate
+from vfa.sim.loop.stepsize import StepSizeError, auto_dt, closed_loop_step_limit, step_size_message
+from vfa.sim.scenarios.scenario import load_scenario
 
-from . import codegen_export
-from .c_demo import build_c_demo
-from .clairvoyant import CLAIRVOYANT, clairvoyant_step
-from .closed_loop import closed_loop
-from .compiled import loop_library
-from .controllers import CONTROLLER_KINDS, THESIS_KINDS, build_controller, build_design
-from .delay_margin import with_input_delay
-from .ideal_reference import ideal_parameters
 from .jsbsim.output import run_jsbsim_sim
 from .jsbsim.scenario import is_jsbsim_scenario
-from .metrics import compute_metrics
-from .output import atomic_write, write_run
-from .plant import build_plant
-from .progress import terminal_progress
-from .sampled import simulate_sampled
-from .scenario import load_scenario
-from .simulate import simulate
-from .snapshot import snapshots_of_run
-from .stepsize import StepSizeError, auto_dt, closed_loop_step_limit, step_size_message
-from .sweep import run_sweep, sweep_grid
 
 __all__ = ["register", "run_sim", "run_codegen", "run_demo", "run_sweep_cmd"]
 
@@ -84,7 +84,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--precision", default=None, choices=("double", "single"),
                    help="fly the generated controller library in this precision as a "
                         "sampled-data controller (inputs held over each step) against the "
-                        "double-precision plant (vfa.sim.sampled; needs --backend compiled)")
+                        "double-precision plant (vfa.sim.loop.sampled; needs --backend compiled)")
     p.add_argument("--allow-unvalidated-single", action="store_true",
                    help="allow --precision single for laws with exponential tuner groups "
                         "(rd3), refused by default")
@@ -235,7 +235,9 @@ def run_sim(args: argparse.Namespace) -> int:
              "controller_options": opts, "precision": precision}
     paths = write_run(res, metrics, out, extra_meta=extra)
     if args.plot:
-        from .plots import plot_run  # matplotlib only when a figure is drawn (issue 17)
+        from vfa.sim.figures.plots import (
+            plot_run,  # matplotlib only when a figure is drawn (issue 17)
+        )
 
         plot_run([res], out)
     summary = {k: metrics[k] for k in ("scenario", "controller", "diverged", "success",
@@ -344,7 +346,7 @@ def run_sweep_cmd(args: argparse.Namespace) -> int:
            "points": rows, "wall_time_s": wall}
     out = Path(args.out)
     write_json_atomic(out / "sweep.json", doc)
-    from .plots import plot_sweep
+    from vfa.sim.figures.plots import plot_sweep
 
     plot_sweep(pts, out / "mmstd.png", title=f"{sc.name}: {args.controller}, MMSTD (Fig. 6-7)")
     left = sum(p.diverged for p in pts)

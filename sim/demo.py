@@ -27,18 +27,17 @@ from typing import Any
 
 from vfa.controller.tables import write_tables
 from vfa.model import build_model, trim_grid, write_trim_grid
-
-from .closed_loop import closed_loop
-from .compiled import loop_library
-from .controllers import build_controller
-from .metrics import compute_metrics
-from .output import atomic_write, write_run
-from .plant import build_plant
-from .plots import plot_run
-from .scenario import load_scenario
-from .simulate import simulate
-from .snapshot import snapshots_of_run
-from .stepsize import auto_dt, closed_loop_step_limit
+from vfa.sim.analysis.metrics import compute_metrics
+from vfa.sim.analysis.snapshot import snapshots_of_run
+from vfa.sim.figures.plots import plot_run
+from vfa.sim.loop.closed_loop import closed_loop
+from vfa.sim.loop.compiled import loop_library
+from vfa.sim.loop.controllers import build_controller
+from vfa.sim.loop.output import atomic_write, write_run
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.loop.simulate import simulate
+from vfa.sim.loop.stepsize import auto_dt, closed_loop_step_limit
+from vfa.sim.scenarios.scenario import load_scenario
 
 __all__ = ["demo", "DEMO_T_FINAL"]
 

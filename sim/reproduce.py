@@ -28,22 +28,22 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from vfa.controller.plant import to_jsonable
+from vfa.controller.plants.plant import to_jsonable
 from vfa.controller.runtime import KINDS
+from vfa.sim.analysis.metrics import compute_metrics
+from vfa.sim.analysis.robustness_results import keep_section as keep_robustness
+from vfa.sim.analysis.snapshot import snapshot_margins
+from vfa.sim.analysis.spectrum import band_rms, uniform_prefix
+from vfa.sim.analysis.sweep import run_sweep
+from vfa.sim.loop.controllers import build_controller
+from vfa.sim.loop.output import write_run
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.loop.simulate import simulate
+from vfa.sim.loop.stepsize import auto_dt, closed_loop_step_limit
+from vfa.sim.scenarios.scenario import load_scenario
 
 from .campaign.payoff_results import keep_section
-from .controllers import build_controller
 from .generated_header import code_label, header, machine, today
-from .metrics import compute_metrics
-from .output import write_run
-from .plant import build_plant
-from .robustness_results import keep_section as keep_robustness
-from .scenario import load_scenario
-from .simulate import simulate
-from .snapshot import snapshot_margins
-from .spectrum import band_rms, uniform_prefix
-from .stepsize import auto_dt, closed_loop_step_limit
-from .sweep import run_sweep
 
 __all__ = ["CASES", "INJECTED_CASES", "SNAPSHOTS", "SPECTRUM", "reproduce", "to_markdown",
            "main"]
@@ -392,7 +392,7 @@ def main(argv: list[str] | None = None) -> int:
 def _write_results(path: Path, text: str) -> None:
     """Write the results file, keeping its generated payoff section
     (``vfa.sim.campaign.payoff_results``) and robustness section
-    (``vfa.sim.robustness_results``)."""
+    (``vfa.sim.analysis.robustness_results``)."""
     old = path.read_text() if path.is_file() else ""
     path.write_text(keep_robustness(old, keep_section(old, text)))
 

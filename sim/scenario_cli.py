@@ -17,8 +17,8 @@ from __future__ import annotations
 import argparse
 import json
 
-from .scenario import load_scenario, scenario_json_schema, scenario_names
-from .schema_option import SchemaAction
+from vfa.sim.scenarios.scenario import load_scenario, scenario_json_schema, scenario_names
+from vfa.sim.scenarios.schema_option import SchemaAction
 
 
 def _schema_text() -> str:

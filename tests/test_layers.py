@@ -63,7 +63,7 @@ def test_the_check_sees_a_violation(tmp_path):
     relative import that leaves the layer are all reported."""
     fake = tmp_path / "codegen"
     fake.mkdir()
-    (fake / "bad.py").write_text("import vfa.sim.plant\nfrom ..sim import x\n\n"
+    (fake / "bad.py").write_text("import vfa.sim.loop.plant\nfrom ..sim import x\n\n"
                                  "def f():\n    from vfa.model import y\n")
     found = list(_imports(fake / "bad.py", "codegen", tmp_path))
     assert (1, "sim", False) in found and (5, "model", True) in found

@@ -32,7 +32,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from vfa.controller.actuated import actuated_plant
+from vfa.controller.plants.actuated import actuated_plant
 from vfa.sim.cli import COMMANDS
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -83,7 +83,7 @@ def baseline_law(schedule: GainSchedule, config=None, names=None) -> Law:
 
 def clairvoyant_law(schedule: GainSchedule, config=None, names=None) -> Law:
     """The baseline's law (4.7)-(4.8) under the kind ``clairvoyant``: the reference whose
-    design (``vfa.sim.clairvoyant``) knows the run's true plant; not adapted, no options.
+    design (``vfa.sim.loop.clairvoyant``) knows the run's true plant; not adapted, no options.
     Its design matrices (:data:`RUNTIME_GAINS` at every schedule point) are run-time gains
     (``Law.rhs_of_gains``): one compiled closed loop serves every true plant of one
     structure, and ``rhs`` is that Function at this design's values.

@@ -36,8 +36,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
-
-from ..plant import Plant, StateSpaceDims
+from vfa.controller.plants.plant import Plant, StateSpaceDims
 
 __all__ = ["LAW_ARRAYS", "LawMatrices", "law_matrices_from_record", "law_matrices_from_dict"]
 
@@ -161,8 +160,8 @@ def law_matrices_from_record(record: Any, **overrides: Any) -> LawMatrices:
 
     Examples
     --------
-    >>> from vfa.controller.plants import thesis_plant_4_43
-    >>> from vfa.controller.spr import design_spr
+    >>> from vfa.controller.plants.thesis_plants import thesis_plant_4_43
+    >>> from vfa.controller.design.spr import design_spr
     >>> d = design_spr(thesis_plant_4_43(), Q=[1, 1, .01, .01, .01], R=10, eps=10,
     ...                shift=0.2, pshift=0.0, QI=80, rho=5)
     >>> M = law_matrices_from_record(d)
@@ -207,8 +206,8 @@ def law_matrices_from_dict(d: dict[str, Any], **overrides: Any) -> LawMatrices:
 
     Examples
     --------
-    >>> from vfa.controller.plants import thesis_plant_4_43
-    >>> from vfa.controller.spr import design_spr
+    >>> from vfa.controller.plants.thesis_plants import thesis_plant_4_43
+    >>> from vfa.controller.design.spr import design_spr
     >>> rec = design_spr(thesis_plant_4_43(), Q=[1, 1, .01, .01, .01], R=10, eps=10,
     ...                  shift=0.2, pshift=0.0, QI=80, rho=5)
     >>> bool(np.allclose(law_matrices_from_dict(rec.to_dict()).L, rec.L_rho))

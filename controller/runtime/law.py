@@ -49,7 +49,7 @@ Run-time gains
 --------------
 A law may take its gains as a run-time input instead of constants: ``rhs_of_gains(xc, y,
 zcmd, sched, gains) -> (xc_dot, u)`` with the values ``gains``; then ``rhs`` is that Function
-evaluated at ``gains`` (constants folded) and the closed loop (:mod:`vfa.sim.closed_loop`)
+evaluated at ``gains`` (constants folded) and the closed loop (:mod:`vfa.sim.loop.closed_loop`)
 reads the gains from its run parameters, so one compiled library serves every design of the
 same structure (the clairvoyant reference designs one per sampled plant).
 :attr:`Law.structure_digest` identifies the equations without the gain values.

@@ -17,8 +17,8 @@ in ``tests/controller/test_rt_rd1.py``.
 
 Examples
 --------
->>> from vfa.controller.plants import thesis_plant_4_43
->>> from vfa.controller.spr import design_spr
+>>> from vfa.controller.plants.thesis_plants import thesis_plant_4_43
+>>> from vfa.controller.design.spr import design_spr
 >>> d = design_spr(thesis_plant_4_43(), Q=[1, 1, .01, .01, .01], R=10, eps=10,
 ...                shift=0.2, pshift=0.0, QI=80, rho=5)
 >>> from vfa.controller.runtime import make_controller

@@ -44,8 +44,8 @@ on closed-loop trajectories in ``tests/controller/test_rt_rd2.py``.
 
 Examples
 --------
->>> from vfa.controller.vfa_plant import corrected_5_31
->>> from vfa.controller.rd2 import design_rd2
+>>> from vfa.controller.plants.vfa_plant import corrected_5_31
+>>> from vfa.controller.design.rd2 import design_rd2
 >>> law = rd2_law(GainSchedule.fixed(law_matrices_from_record(design_rd2(corrected_5_31()))))
 >>> law.parameter_components, law.feedthrough
 (('Omega', 'psi'), True)

@@ -122,8 +122,8 @@ error-model test):
 
 Examples
 --------
->>> from vfa.controller.vfa_plant import corrected_6_89
->>> from vfa.controller.rd3 import design_rd3
+>>> from vfa.controller.plants.vfa_plant import corrected_6_89
+>>> from vfa.controller.design.rd3 import design_rd3
 >>> law = rd3_law(GainSchedule.fixed(law_matrices_from_record(design_rd3(corrected_6_89()))))
 >>> law.held_components, law.n_xc, law.integrator_counts()["total"]
 (('g_Omega', 'g_Phi'), 294, 292)

@@ -92,4 +92,4 @@ for _r in (4, 5):  # the general law (7.8)-(7.17); any r via make_rdr_builder / 
                           f"{_r - 1}"))
 register_kind(LawKind("clairvoyant", clairvoyant_law, None,
                       description="the baseline's law and design procedure on the run's true "
-                                  "plant (a reference; designed by vfa.sim.clairvoyant)"))
+                                  "plant (a reference; designed by vfa.sim.loop.clairvoyant)"))

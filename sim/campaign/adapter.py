@@ -12,13 +12,13 @@
 * :func:`validate_parameters` checks, before anything is written, that every spec parameter
   names something in the base scenario and that a few sampled runs give valid scenarios.
 * :func:`check_step_sizes` applies ``vfa sim``'s step-size check
-  (:func:`vfa.sim.stepsize.check_step_size`: ``dt`` within the RK4 stability limit of the
+  (:func:`vfa.sim.loop.stepsize.check_step_size`: ``dt`` within the RK4 stability limit of the
   closed loop at ``t = 0``) before anything is written, to every controller on run 0's
-  scenario, and refuses the campaign with the same :class:`~vfa.sim.stepsize.StepSizeError`
+  scenario, and refuses the campaign with the same :class:`~vfa.sim.loop.stepsize.StepSizeError`
   (CLI exit 2). When the spec samples ``dt`` the check runs per run instead, in the worker:
   a run whose ``dt`` is too large becomes an ``error`` record naming the limit (not
   retried). A random plant (``[plant] kind = "random"``) has its own designs in every run:
-  each run's step is :func:`~vfa.sim.random_step.random_plant_step` instead.
+  each run's step is :func:`~vfa.sim.loop.random_step.random_plant_step` instead.
 
 Examples
 --------
@@ -41,19 +41,19 @@ from pathlib import Path
 from typing import Any
 
 from vfa.codegen.build import CodegenError
+from vfa.sim.analysis.law_assumptions import failed_assumption
+from vfa.sim.analysis.metrics import compute_metrics
+from vfa.sim.loop.clairvoyant import CLAIRVOYANT, clairvoyant_step, true_plant_key
+from vfa.sim.loop.closed_loop import closed_loop
+from vfa.sim.loop.compiled import loop_library
+from vfa.sim.loop.controllers import build_controller, build_design, controller_rules, law_options
+from vfa.sim.loop.law_rules import compact
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.loop.random_step import random_plant_step
+from vfa.sim.loop.simulate import simulate
+from vfa.sim.loop.stepsize import StepSizeError, closed_loop_step_limit, step_size_message
+from vfa.sim.scenarios.scenario import ScenarioError, load_scenario
 
-from ..clairvoyant import CLAIRVOYANT, clairvoyant_step, true_plant_key
-from ..closed_loop import closed_loop
-from ..compiled import loop_library
-from ..controllers import build_controller, build_design, controller_rules, law_options
-from ..law_assumptions import failed_assumption
-from ..law_rules import compact
-from ..metrics import compute_metrics
-from ..plant import build_plant
-from ..random_step import random_plant_step
-from ..scenario import ScenarioError, load_scenario
-from ..simulate import simulate
-from ..stepsize import StepSizeError, closed_loop_step_limit, step_size_message
 from .errors import CampaignSpecError
 from .overrides import apply_overrides
 from .spec import CampaignSpec
@@ -115,7 +115,7 @@ def _step_hint(limit: dict, where: str) -> str:
 def check_step_sizes(spec: CampaignSpec, controllers: dict[str, Any] | None = None) -> None:
     """``vfa sim``'s step-size check for every controller on run 0's scenario (not the
     clairvoyant: its observer is designed per run, and so is its step,
-    :func:`vfa.sim.clairvoyant.clairvoyant_step`).
+    :func:`vfa.sim.loop.clairvoyant.clairvoyant_step`).
 
     Parameters
     ----------
@@ -144,11 +144,11 @@ def check_step_sizes(spec: CampaignSpec, controllers: dict[str, Any] | None = No
 
 
 def _design_key(sc: Any, kind: str) -> tuple:
-    """What a controller design depends on (``vfa.sim.controllers.build_design``): the
+    """What a controller design depends on (``vfa.sim.loop.controllers.build_design``): the
     reference trim / plant structure, the actuator *order* (which design the baseline uses) -
     never the true actuator parameters or uncertainty, which the campaign varies. The
     clairvoyant's design depends on exactly those: its key is the run's true plant
-    (:func:`vfa.sim.clairvoyant.true_plant_key`)."""
+    (:func:`vfa.sim.loop.clairvoyant.true_plant_key`)."""
     if kind == CLAIRVOYANT:
         return (kind, true_plant_key(sc))
     if sc.plant.kind == "random":  # the designer knows a random plant's actuator constants
@@ -162,7 +162,7 @@ _DESIGNS: dict[tuple, Any] = {}
 def _design(sc: Any, kind: str) -> Any:
     """The controller design, cached per process (designing is the slow part of a run)."""
 
-    if kind == CLAIRVOYANT:  # one per sampled plant, cached by vfa.sim.clairvoyant
+    if kind == CLAIRVOYANT:  # one per sampled plant, cached by vfa.sim.loop.clairvoyant
         return build_design(sc, kind)
     key = _design_key(sc, kind)
     if key not in _DESIGNS:
@@ -177,10 +177,10 @@ _LAWS_SIZE = 16
 
 def _build_controller(sc: Any, kind: str) -> Any:
     """The run's law, cached per process: a law is a frozen record of its design and its
-    options (``vfa.sim.controllers.law_options``), and runs that share both share it - the
+    options (``vfa.sim.loop.controllers.law_options``), and runs that share both share it - the
     campaign's sampled true plant is a run parameter, not part of the law (building the rd3
     law's equations is ~0.1 s, as much as a 600 s run in the batched loop)."""
-    if kind == CLAIRVOYANT:  # designed per sampled plant (cached by vfa.sim.clairvoyant)
+    if kind == CLAIRVOYANT:  # designed per sampled plant (cached by vfa.sim.loop.clairvoyant)
         return build_controller(sc, kind, design=_design(sc, kind))
     key = (_design_key(sc, kind), pickle.dumps(sorted(law_options(sc, kind).items())))
     law = _LAWS.get(key)
@@ -272,7 +272,7 @@ def run_setup(sc: Any, controller: str, backend: str, context: dict) -> tuple:
     plant = build_plant(sc)
     if controller == CLAIRVOYANT:  # its observer is the run's own: dt from its design
         sc = clairvoyant_step(sc, closed_loop_step_limit(sc, ctrl, plant))
-    elif sc.plant.kind == "random":  # every design is the run's own (vfa.sim.random_plant)
+    elif sc.plant.kind == "random":  # every design is the run's own (scenarios.random_plant)
         sc = random_plant_step(sc, closed_loop_step_limit(sc, ctrl, plant))
     if context.get("check_dt"):  # the spec samples dt: vfa sim's check, per run
 
@@ -284,7 +284,7 @@ def run_setup(sc: Any, controller: str, backend: str, context: dict) -> tuple:
     build_dir = _worker_build_dir(context)
     # workers never compile: only the library the parent built is accepted (the
     # clairvoyant's too: its gains, the run's own design, are run-time parameters of one
-    # library per loop structure, vfa.sim.clairvoyant)
+    # library per loop structure, vfa.sim.loop.clairvoyant)
     try:
         lib = loop_library(closed_loop(plant.model, ctrl), build_dir, build=False)
     except CodegenError as exc:
@@ -307,25 +307,25 @@ def _simulate(sc: Any, controller: str, backend: str, context: dict) -> Any:
 
 
 def run_metrics(sc: Any, controller: str, backend: str, res: Any) -> dict:
-    """The metrics.json dict of a run's result (``vfa.sim.metrics.compute_metrics``) plus
+    """The metrics.json dict of a run's result (``vfa.sim.analysis.metrics.compute_metrics``) plus
     ``backend``, ``assumptions`` (``{"failed": ...}``,
-    :func:`vfa.sim.law_assumptions.failed_assumption`) and ``rules``
-    (:func:`vfa.sim.law_rules.compact`)."""
+    :func:`vfa.sim.analysis.law_assumptions.failed_assumption`) and ``rules``
+    (:func:`vfa.sim.loop.law_rules.compact`)."""
     metrics = compute_metrics(res)
     metrics["backend"] = backend
     # the law's structural assumption that fails on this run's true plant (the payoff
     # report counts such runs apart, vfa.sim.campaign.payoff)
     metrics["assumptions"] = {"failed": failed_assumption(sc, controller)}
-    # the law's parameter values and the rule that set each (vfa.sim.law_rules)
+    # the law's parameter values and the rule that set each (vfa.sim.loop.law_rules)
     metrics["rules"] = compact(controller_rules(sc, controller, _design(sc, controller)).record)
     return metrics
 
 
 def run(scenario: str, params: dict, controller: str, backend: str, context: dict) -> dict:
     """Simulate one run with the vfa simulator; return its metrics.json dict
-    (``vfa.sim.metrics.compute_metrics``) plus ``backend``, ``assumptions`` (``{"failed":
-    ...}``, :func:`vfa.sim.law_assumptions.failed_assumption`) and ``rules`` (the law's
-    parameter values and rule ids, :func:`vfa.sim.law_rules.compact`; empty for kinds
+    (``vfa.sim.analysis.metrics.compute_metrics``) plus ``backend``, ``assumptions`` (``{"failed":
+    ...}``, :func:`vfa.sim.analysis.law_assumptions.failed_assumption`) and ``rules`` (the law's
+    parameter values and rule ids, :func:`vfa.sim.loop.law_rules.compact`; empty for kinds
     without adaptation)."""
 
     sc = scenario_for(scenario, params)

@@ -1,5 +1,5 @@
 """Campaign runs in batches: one Dask task advances several runs of a controller together in
-the lane-batched compiled loop (:mod:`vfa.sim.batched_loop`), each run's record the one its
+the lane-batched compiled loop (:mod:`vfa.sim.loop.batched_loop`), each run's record the one its
 own task would have written.
 
 * :func:`plan_batches` (parent) groups the planned jobs into tasks: up to ``batch`` jobs of
@@ -10,7 +10,7 @@ own task would have written.
   its runs stay single), and adds it to the files shipped to remote workers.
 * :func:`execute_batch` (worker) prepares each run as the single path does
   (:func:`~.adapter.run_setup`, ``run_inputs``), runs the runs that share a closed loop
-  together (:func:`vfa.sim.batched_loop.run_batched`), and makes each record with the
+  together (:func:`vfa.sim.loop.batched_loop.run_batched`), and makes each record with the
   single path's code (:func:`~.job.set_outcome`, :func:`~.adapter.run_metrics`). Any run
   the batch cannot take - its setup raises, its inputs are not finite, it is alone with its
   loop, the batched library is missing, the batch exceeds its time limit (the sum of its
@@ -40,13 +40,13 @@ from pathlib import Path
 from typing import Any
 
 from vfa.codegen.batched_run import batched_cflags
+from vfa.sim.loop.batched_loop import batched_loop, run_batched
+from vfa.sim.loop.clairvoyant import CLAIRVOYANT
+from vfa.sim.loop.closed_loop import closed_loop
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.loop.run_inputs import run_inputs
+from vfa.sim.loop.simulate import result_from_run
 
-from ..batched_loop import batched_loop, run_batched
-from ..clairvoyant import CLAIRVOYANT
-from ..closed_loop import closed_loop
-from ..plant import build_plant
-from ..run_inputs import run_inputs
-from ..simulate import result_from_run
 from .adapter import DEFAULT_RUNNER, _build_controller, run_metrics, run_setup, scenario_for
 from .job import Job, base_record, execute_job, set_outcome, set_warnings
 from .watchdog import RunTimeout, call_with_timeout

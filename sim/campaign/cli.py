@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from vfa.sim.schema_option import SchemaAction
+from vfa.sim.scenarios.schema_option import SchemaAction
 
 __all__ = ["main", "register"]
 

@@ -8,12 +8,13 @@
     parameters and their laws, noise seeds, backend, campaign name. Not ``runs`` (more runs
     extend a campaign), ``timeout``, ``max_attempts``, ``regions``, comments or the path.
 ``scenario``
-    sha256 of the bytes of the base scenario TOML, as :func:`vfa.sim.scenario.load_scenario`
+    sha256 of the bytes of the base scenario TOML, as
+    :func:`vfa.sim.scenarios.scenario.load_scenario`
     reads them (a shipped name -> ``vfa.sim/scenarios/<name>.toml``, else the path); null
     when the name is no file (the synthetic test runner's ``"none"``).
 ``tables``
     sha256 of a gain-table file the runs use. Campaign runs design their controllers per
-    reference trim (``vfa.sim.controllers.build_design`` without ``tables``), so this is
+    reference trim (``vfa.sim.loop.controllers.build_design`` without ``tables``), so this is
     null today; it is part of the identity so that a campaign over a table file would be
     tied to its content.
 ``code``
@@ -113,7 +114,8 @@ def source_sha256() -> str:
 def scenario_file(name: str) -> tuple[str, bytes] | None:
     """``(label, bytes)`` of the base scenario TOML that ``load_scenario(name)`` reads.
 
-    Mirrors :func:`vfa.sim.scenario.load_scenario`: a ``.toml`` suffix, an existing path or
+    Mirrors :func:`vfa.sim.scenarios.scenario.load_scenario`: a ``.toml`` suffix, an existing path
+    or
     a ``/`` mean a file, anything else a shipped scenario. None when there is no such file.
 
     Examples

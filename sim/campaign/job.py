@@ -15,7 +15,7 @@ every outcome is a record (a dict) with a ``status``:
 not an outcome of the controller. The parent retries them (:attr:`Job.attempt`, bounded by
 the spec's ``max_attempts``) unless the record says ``"retryable": false`` (the run raised an
 exception whose class has ``retryable = False``, e.g. the step-size refusal
-:class:`vfa.sim.stepsize.StepSizeError`: a rerun gives the same verdict).
+:class:`vfa.sim.loop.stepsize.StepSizeError`: a rerun gives the same verdict).
 
 Python warnings raised during the run (e.g. numpy overflow in a diverging run) are kept off
 the terminal and counted in the record (``warnings``).

@@ -1,4 +1,4 @@
-"""Apply a run's sampled parameters to the base scenario (``vfa.sim.scenario.Scenario``).
+"""Apply a run's sampled parameters to the base scenario (``vfa.sim.scenarios.scenario.Scenario``).
 
 Campaign parameter names (the spec's dotted keys) and what they change:
 
@@ -31,7 +31,7 @@ raises :class:`~.errors.CampaignSpecError` listing the valid ones.
 
 Examples
 --------
->>> from vfa.sim.scenario import load_scenario
+>>> from vfa.sim.scenarios.scenario import load_scenario
 >>> sc = apply_overrides(load_scenario("fig6-1a-injected"), {"actuator.omega_n": 2.0,
 ...                      "actuator.zeta": 0.5, "theta_scale": 2.0, "noise.seed": 7})
 >>> sc.actuators.omega_n, sc.actuators.zeta, sc.seed
@@ -44,7 +44,8 @@ import dataclasses
 import math
 from typing import Any
 
-from ..random_plant import true_uncertainty
+from vfa.sim.scenarios.random_plant import true_uncertainty
+
 from .errors import CampaignSpecError
 
 __all__ = ["KNOWN_PREFIXES", "apply_overrides", "channel_names"]
@@ -58,7 +59,7 @@ def channel_names(sc: Any) -> tuple[str, ...]:
 
     Examples
     --------
-    >>> from vfa.sim.scenario import load_scenario
+    >>> from vfa.sim.scenarios.scenario import load_scenario
     >>> channel_names(load_scenario("fig6-1a")), channel_names(load_scenario("fig4-5b"))
     (('u_e', 'u_a'), ('u',))
     """
@@ -101,7 +102,7 @@ def _set_path(obj: Any, path: list[str], value: Any, full: str) -> Any:
 
 
 def _commands_from_table(table: Any, full: str) -> Any:
-    from vfa.sim.scenario import parse_scenario
+    from vfa.sim.scenarios.scenario import parse_scenario
 
     if not isinstance(table, dict):
         raise CampaignSpecError(f"parameter {full!r}: a commands value must be a table")
@@ -113,7 +114,7 @@ def _commands_from_table(table: Any, full: str) -> Any:
 
 
 def _set_command(sc: Any, channel: str, field: str, value: Any, full: str) -> Any:
-    from vfa.sim.scenario import CommandChannel
+    from vfa.sim.scenarios.scenario import CommandChannel
 
     chans = list(sc.commands.channels)
     names = [k for k, _ in chans]
@@ -148,7 +149,7 @@ def apply_overrides(sc: Any, params: dict[str, Any]) -> Any:
     CampaignSpecError
         Unknown parameter name or a value the scenario schema rejects.
     """
-    from vfa.sim.scenario import ScenarioError
+    from vfa.sim.scenarios.scenario import ScenarioError
 
     out = sc
     lam = None

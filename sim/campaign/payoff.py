@@ -3,11 +3,11 @@
 Every sample of a campaign is flown by every controller (paired design). For an adaptive law
 ``L`` on sample ``s`` the *class* (:func:`classify`) combines three outcomes
 (:func:`~.results.outcome`): the baseline's, the law's and the clairvoyant's
-(:mod:`vfa.sim.clairvoyant`; a sample is *recoverable* when the clairvoyant succeeds):
+(:mod:`vfa.sim.loop.clairvoyant`; a sample is *recoverable* when the clairvoyant succeeds):
 
 =============== ===========================================================================
 ``outside``     the law's assumptions fail on the sample's true plant (run record
-                ``assumptions.failed``, :mod:`vfa.sim.law_assumptions`): counted apart,
+                ``assumptions.failed``, :mod:`vfa.sim.analysis.law_assumptions`): counted apart,
                 never in the rates below
 ``not_judged``  the baseline's or the law's run is not judged or an infrastructure failure
 ``kept``        baseline and law succeed

@@ -8,7 +8,7 @@ ratio
     \\rho_{c,k} = \\frac{\\int_0^{t_{end}} |e_k|\\,dt \\;\\text{(controller } c)}
                      {\\int_0^{t_{end}} |e_k|\\,dt \\;\\text{(reference, same sample)}}
 
-of the ``integral_abs_error.<k>`` metrics (:func:`vfa.sim.metrics.integral_abs_error`).
+of the ``integral_abs_error.<k>`` metrics (:func:`vfa.sim.analysis.metrics.integral_abs_error`).
 Both runs of a sample see the same actuator, noise and commands (paired design), and run to
 the same ``t_end`` when both stay in the envelope. A diverged run has no integral (its error
 is unbounded): the pair is then counted apart - ``only_reference_diverged`` (the controller

@@ -2,7 +2,7 @@
 
 Columns, in order: ``run`` (sample index), ``controller``, ``status`` (see
 :data:`~.job.STATUSES`), ``success`` (metrics ``success`` for a finished run - true, false or
-empty = not judged, see :mod:`vfa.sim.metrics` -, false for a diverged run, empty for an
+empty = not judged, see :mod:`vfa.sim.analysis.metrics` -, false for a diverged run, empty for an
 infrastructure failure), ``outcome`` (:func:`outcome`: ``success``, ``failure``,
 ``not_judged`` or ``infra``), ``message``, ``run_wall_time`` (campaign-side wall time of the
 run [s], including controller design / library loading), ``worker``, ``n_warnings``,

@@ -336,7 +336,10 @@ def parse_spec(data: dict, source: str = "<dict>") -> CampaignSpec:
     CampaignSpecError
         With a message naming the offending key.
     """
-    from ..declared_schema import FileSchemaError  # pydantic: loaded when a spec is parsed
+    from vfa.sim.scenarios.declared_schema import (
+        FileSchemaError,  # pydantic: loaded when a spec is parsed
+    )
+
     from .spec_schema import validate_spec_file
 
     where = source

@@ -2,7 +2,7 @@
 
 :func:`validate_spec_file` checks the tables a spec may have, the keys of each and their
 types, and returns the document with numbers as floats and only the keys it gives; a
-violation raises :class:`~vfa.sim.declared_schema.FileSchemaError` naming every bad key
+violation raises :class:`~vfa.sim.scenarios.declared_schema.FileSchemaError` naming every bad key
 (``campaign.runs must be an integer, got str '3'``; an unknown key with the allowed ones and
 the closest). The values' ranges, the controllers, the distributions of ``[parameters]``
 (:func:`vfa.sim.campaign.distributions.parse_distribution`) and the region bounds are
@@ -17,7 +17,8 @@ Examples
 ...                                  "seed": 1, "wrokers": 2}})
 Traceback (most recent call last):
 ...
-vfa.sim.declared_schema.FileSchemaError: campaign has unknown key(s) ['wrokers']; allowed: \
+vfa.sim.scenarios.declared_schema.FileSchemaError: campaign has unknown key(s) ['wrokers'];
+allowed: \
 ['backend', 'controllers', 'description', 'max_attempts', 'name', 'noise_seeds', 'runs', \
 'scenario', 'seed', 't_final', 'timeout']
 """
@@ -29,8 +30,7 @@ from typing import Annotated, Any
 from pydantic import Field, PlainValidator, ValidationError, WithJsonSchema
 from pydantic_core import PydanticCustomError
 from vfa.controller.runtime import KINDS
-
-from ..declared_schema import FileSchemaError, Table, one_line
+from vfa.sim.scenarios.declared_schema import FileSchemaError, Table, one_line
 
 __all__ = ["SpecFile", "validate_spec_file", "spec_json_schema"]
 
@@ -129,6 +129,6 @@ def spec_json_schema() -> str:
     >>> json.loads(spec_json_schema())["required"]
     ['campaign']
     """
-    from ..declared_schema import json_schema_text
+    from vfa.sim.scenarios.declared_schema import json_schema_text
 
     return json_schema_text(SpecFile)

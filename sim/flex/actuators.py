@@ -4,7 +4,7 @@ Thesis 4.3.2: "second-order actuators with a natural frequency of 50 rad/sec and
 ratio of 0.6 were introduced to all control channels. Magnitude saturation of +-10 deg and
 rate saturation of +-40 deg/s were imposed on the tail. Magnitude saturation of [-50, 40]
 lbs and rate saturation of +-20 lbs/s were imposed on the engine." The project's
-:class:`vfa.controller.actuated.ActuatorModel` has one symmetric limit for all channels;
+:class:`vfa.controller.plants.actuated.ActuatorModel` has one symmetric limit for all channels;
 :class:`ChannelActuators` is the same model (same ``rhs``: ``delta' = sat_r(v)``,
 ``v' = omega_n^2 (sat_m(u_c) - delta) - 2 zeta omega_n v``) with a ``[lo, hi]`` magnitude
 range and a rate limit per channel, in the channels' own units (lbf, deg).
@@ -22,7 +22,7 @@ import math
 from dataclasses import dataclass
 
 import casadi as ca
-from vfa.controller.actuated import ActuatorModel
+from vfa.controller.plants.actuated import ActuatorModel
 
 __all__ = ["ChannelActuators", "thesis_actuators", "THESIS_OMEGA_N", "THESIS_ZETA"]
 

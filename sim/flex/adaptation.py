@@ -27,7 +27,7 @@ which rd3 runs at the 5 ms step of the VFA scenarios); the flex loop's step is 1
 the observer and the plant integrated exactly (ETDRK4), the adaptive states by the same
 step.
 
-Success is the simulator's (:func:`vfa.sim.metrics.compute_metrics`: not diverged, every
+Success is the simulator's (:func:`vfa.sim.analysis.metrics.compute_metrics`: not diverged, every
 settled roll / sideslip error <= 5 % of its command step); *kept* = stayed in the envelope
 (not diverged). Parameter movement: ``max_t |theta(t) - theta(0)|_inf`` of the adaptive
 parameters.
@@ -53,10 +53,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from vfa.controller.plant import to_jsonable  # noqa: E402
+from vfa.controller.plants.plant import to_jsonable  # noqa: E402
 from vfa.model.provenance import write_json_atomic  # noqa: E402
-from vfa.sim.metrics import compute_metrics  # noqa: E402
-from vfa.sim.run_inputs import run_inputs  # noqa: E402
+from vfa.sim.analysis.metrics import compute_metrics  # noqa: E402
+from vfa.sim.loop.run_inputs import run_inputs  # noqa: E402
 
 from .actuators import thesis_actuators  # noqa: E402
 from .closed_loop import THETA_T, prepare_case, sim_plant, tracking_metrics  # noqa: E402
@@ -145,7 +145,7 @@ def adaptation_study(res, cases=CASES, laws=LAWS, t_final: float = 80.0, dt: flo
                      backend: str = "python", build_dir=None, keep_results: bool = False,
                      limited: bool = True) -> dict:
     """Every law on every case (module docstring); JSON-ready ``{"options", "runs"}``
-    (``keep_results``: also ``"results"``, the :class:`~vfa.sim.simulate.SimResult` per
+    (``keep_results``: also ``"results"``, the :class:`~vfa.sim.loop.simulate.SimResult` per
     ``(case label, law)``, for the figures). ``limited = False``: the same actuators
     without magnitude and rate limits (``thesis_actuators(unlimited=True)``), the
     diagnostic that separates saturation from the rest (the plant class (2.2) has none)."""

@@ -10,8 +10,9 @@
   model (``L_u* = K (sI - A)^-1 B``).
 
 The full-order plant's frequency response is evaluated modally
-(:class:`vfa.controller.reduction.ModalResponse`), the controller's directly; the loop
-``L_u = -K_c P`` is a :class:`~vfa.controller.margins.LoopGain` whose ``freqresp`` uses them
+(:class:`vfa.controller.reduction.balanced.ModalResponse`), the controller's directly; the loop
+``L_u = -K_c P`` is a :class:`~vfa.controller.analysis.margins.LoopGain` whose ``freqresp`` uses
+them
 (a dense solve of the ~800-state loop per frequency would cost minutes).
 
 Examples
@@ -26,12 +27,22 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from vfa.controller.analysis import ControllerSS, observer_controller
-from vfa.controller.assumptions import transmission_zeros
-from vfa.controller.margins import LoopGain, input_loop_margins, lqr_loop, return_difference_margins
-from vfa.controller.output_selection import design_plant
-from vfa.controller.plant import Plant, to_jsonable
-from vfa.controller.reduction import LinearSystem, ModalResponse, sigma_bounds, without_unobservable
+from vfa.controller.analysis.closed_loop import ControllerSS, observer_controller
+from vfa.controller.analysis.margins import (
+    LoopGain,
+    input_loop_margins,
+    lqr_loop,
+    return_difference_margins,
+)
+from vfa.controller.design.assumptions import transmission_zeros
+from vfa.controller.plants.plant import Plant, to_jsonable
+from vfa.controller.reduction.balanced import (
+    LinearSystem,
+    ModalResponse,
+    sigma_bounds,
+    without_unobservable,
+)
+from vfa.controller.reduction.output_selection import design_plant
 
 from .design_model import DesignModels, sensor_model
 
@@ -104,7 +115,7 @@ class _ModalLoop(LoopGain):
 def gang_of_six(Pl: np.ndarray, Kc: np.ndarray) -> dict[str, np.ndarray]:
     """Max singular values of ``So, To, PSi, CSo, Si, Ti`` and ``Lu`` from the stacked
     ``Pl(jw)`` (p x m) and ``Kc(jw)`` (m x p) of a negative-feedback loop (the formulas of
-    :func:`vfa.controller.analysis.gang_of_six`)."""
+    :func:`vfa.controller.analysis.closed_loop.gang_of_six`)."""
     p, m = Pl.shape[1:]
     So = np.linalg.inv(np.eye(p)[None] + Pl @ Kc)
     Si = np.linalg.inv(np.eye(m)[None] + Kc @ Pl)

@@ -31,7 +31,7 @@ import time
 from collections.abc import Sequence
 
 import numpy as np
-from vfa.sim.compiled import loop_library
+from vfa.sim.loop.compiled import loop_library
 
 from .closed_loop import prepare_case
 from .workflow import WorkflowConfig, run_workflow

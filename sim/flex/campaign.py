@@ -2,10 +2,10 @@
 list of actuator effectiveness values (thesis 4.3.2: a power surge ``Lambda* = 1.5``).
 
 The closed loop of each law is built and compiled once in the parent
-(:func:`vfa.sim.compiled.loop_library`); ``Lambda*`` is a run-time parameter of the library
+(:func:`vfa.sim.loop.compiled.loop_library`); ``Lambda*`` is a run-time parameter of the library
 (``ri.p``), so the workers only load the shared object by path and run it
 (:func:`.worker.run_library`: no CasADi graph, no compiler, no model on the workers). The parent
-turns every worker output into a :class:`vfa.sim.simulate.SimResult` and its
+turns every worker output into a :class:`vfa.sim.loop.simulate.SimResult` and its
 :func:`~.closed_loop.tracking_metrics`. The cluster is an embedded
 ``distributed.LocalCluster`` (one single-threaded worker process per ``workers``) or the
 scheduler at ``scheduler``; ``workers=0`` runs in-process (no Dask).
@@ -26,11 +26,11 @@ from pathlib import Path
 
 import numpy as np
 from distributed import Client, LocalCluster
-from vfa.controller.plant import to_jsonable
+from vfa.controller.plants.plant import to_jsonable
 from vfa.model.provenance import write_json_atomic
-from vfa.sim.compiled import loop_library
-from vfa.sim.run_inputs import RunOutput
-from vfa.sim.simulate import result_from_run
+from vfa.sim.loop.compiled import loop_library
+from vfa.sim.loop.run_inputs import RunOutput
+from vfa.sim.loop.simulate import result_from_run
 
 from .actuators import thesis_actuators
 from .closed_loop import THETA_T, PreparedCase, prepare_case, sim_plant, tracking_metrics
@@ -87,7 +87,7 @@ def lambda_campaign(res, lambdas: Sequence[float], kinds: Sequence[str] = ("base
     scheduler : str, optional
         Address of an existing Dask scheduler (instead of the embedded cluster).
     build_dir : path, optional
-        Where the libraries are compiled (default: :mod:`vfa.sim.compiled`'s, so the
+        Where the libraries are compiled (default: :mod:`vfa.sim.loop.compiled`'s, so the
         libraries of the closed-loop stage are found there and reused).
 
     Returns

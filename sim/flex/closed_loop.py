@@ -2,8 +2,8 @@
 
 The simulator's pieces, unchanged: the law (``make_controller``: ``baseline`` and the
 adaptive ``rd1`` with projection (4.56), ``Gamma = 0.01 I``), the closed-loop Functions
-(:func:`vfa.sim.closed_loop.closed_loop` on the plant of :mod:`.plant`), the run inputs, both
-backends (:func:`vfa.sim.compiled.run_compiled_loop` generates and compiles C) and the result
+(:func:`vfa.sim.loop.closed_loop.closed_loop` on the plant of :mod:`.plant`), the run inputs, both
+backends (:func:`vfa.sim.loop.compiled.run_compiled_loop` generates and compiles C) and the result
 record; only the step is replaced by the exponential one of :mod:`.exponential` (the
 full-order plant and the certified observer are far too stiff for RK4 at any useful step).
 
@@ -31,15 +31,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from vfa.controller.plant import to_jsonable
+from vfa.controller.plants.plant import to_jsonable
 from vfa.controller.runtime import make_controller
 from vfa.model.provenance import write_json_atomic
-from vfa.sim.closed_loop import closed_loop
-from vfa.sim.compiled import run_compiled_loop
-from vfa.sim.plant import SimPlant
-from vfa.sim.run_inputs import run_inputs
-from vfa.sim.scenario import parse_scenario
-from vfa.sim.simulate import SimResult, result_from_run, run_python_loop
+from vfa.sim.loop.closed_loop import closed_loop
+from vfa.sim.loop.compiled import run_compiled_loop
+from vfa.sim.loop.plant import SimPlant
+from vfa.sim.loop.run_inputs import run_inputs
+from vfa.sim.loop.simulate import SimResult, result_from_run, run_python_loop
+from vfa.sim.scenarios.scenario import parse_scenario
 
 from .actuators import THESIS_OMEGA_N, THESIS_ZETA, thesis_actuators
 from .exponential import ETDGroups, check_h, etd_step

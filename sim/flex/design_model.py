@@ -41,8 +41,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from vfa.controller.output_selection import SensorModel
-from vfa.controller.reduction import LinearSystem
+from vfa.controller.reduction.balanced import LinearSystem
+from vfa.controller.reduction.output_selection import SensorModel
 from vfa.model.flex import FlexLinearization, FlexModel, group_matrix, standard_groups
 
 __all__ = ["DESIGN_INPUTS", "DESIGN_UNITS", "TRACKED", "SYMMETRY_RTOL", "DesignModels",
@@ -200,7 +200,7 @@ def candidate_outputs(dm: DesignModels, rtol: float = 1e-9,
     """The sensors that can be measured as they are (relative degree one): no direct term
     in the **full-order** evaluation model (``D0, D1, D2`` rows ~0, relative ``rtol``) and a
     nonzero Markov row ``C B``. Accelerometers (direct terms) would have to be integrated,
-    which ``m = d = 2`` does not allow (:mod:`vfa.controller.output_selection`); the
+    which ``m = d = 2`` does not allow (:mod:`vfa.controller.reduction.output_selection`); the
     symmetric sensors (pitch rate, longitudinal/vertical accelerations) do not see the
     antisymmetric inputs at all, exactly, at a symmetric trim.
 

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from vfa.controller.plant import to_jsonable
+from vfa.controller.plants.plant import to_jsonable
 from vfa.model.provenance import code_version, content_hash, write_json_atomic
 
 from .plots import plot_workflow

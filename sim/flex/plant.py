@@ -1,4 +1,4 @@
-"""The full-order evaluation model as a simulator plant (``vfa.sim.plant.PlantModel``).
+"""The full-order evaluation model as a simulator plant (``vfa.sim.loop.plant.PlantModel``).
 
 States: the modal coordinates ``xi`` of the core (:mod:`.modal`) followed by the ignorable
 states (heading, north/east position), then the actuators (:mod:`.actuators`). With the
@@ -31,8 +31,8 @@ import numpy as np
 from vfa.controller.runtime.products import product
 from vfa.model.flex import FlexModel
 from vfa.model.lazy import lazy_property
-from vfa.sim.envelope import Envelope
-from vfa.sim.plant import PlantModel
+from vfa.sim.loop.plant import PlantModel
+from vfa.sim.scenarios.envelope import Envelope
 
 from .actuators import ChannelActuators
 from .design_model import DesignModels

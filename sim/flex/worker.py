@@ -29,7 +29,7 @@ def run_library(shared: str, prefix: str, x0: np.ndarray, p: np.ndarray, r: np.n
         Path of the shared object and its closed-loop symbol prefix.
     x0, p, r, noise : ndarray
         Initial state, run parameters, stage signals, noise table
-        (:class:`vfa.sim.run_inputs.RunInputs`).
+        (:class:`vfa.sim.loop.run_inputs.RunInputs`).
     h : float
         Step (s).
     n_steps, every : int
@@ -38,7 +38,7 @@ def run_library(shared: str, prefix: str, x0: np.ndarray, p: np.ndarray, r: np.n
     Returns
     -------
     dict
-        The fields of :class:`vfa.sim.run_inputs.RunOutput` (``log``, ``k_end``, ``why``,
+        The fields of :class:`vfa.sim.loop.run_inputs.RunOutput` (``log``, ``k_end``, ``why``,
         ``x_final``, ``cpu_time``, ``wall_time``, ``extra``).
     """
     loop = CompiledClosedLoop(shared, prefix)

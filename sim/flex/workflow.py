@@ -8,7 +8,8 @@
    uncontrollable from these inputs), its unstable part separated, the stable part balanced
    and truncated to ``order`` states in all (Appendix C), Fig. 4-7's singular-value
    comparison;
-3. ``selection``: the measured outputs (:func:`vfa.controller.output_selection.select_outputs`
+3. ``selection``: the measured outputs
+(:func:`vfa.controller.reduction.output_selection.select_outputs`
    among :func:`~.design_model.candidate_outputs`: the rate gyros that see the inputs) and the
    augmented design plant (4.5);
 4. ``design``: rd1 (SPR/LTR) with the thesis' parameters (outputs penalised 1.45, inputs 1,
@@ -45,11 +46,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from vfa.controller.certificates import check_spr
-from vfa.controller.output_selection import OutputSelection, select_outputs
-from vfa.controller.plant import to_jsonable
-from vfa.controller.reduction import Reduction, balanced_reduction
-from vfa.controller.spr import RD1Design, design_spr
+from vfa.controller.design.certificates import check_spr
+from vfa.controller.design.spr import RD1Design, design_spr
+from vfa.controller.plants.plant import to_jsonable
+from vfa.controller.reduction.balanced import Reduction, balanced_reduction
+from vfa.controller.reduction.output_selection import OutputSelection, select_outputs
 from vfa.model.flex import (
     FlexLinearization,
     FlexModel,

@@ -38,10 +38,10 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from vfa.controller.designs import DESIGNS
+from vfa.controller.design.designs import DESIGNS
 from vfa.controller.runtime import KINDS
 from vfa.model.provenance import code_version, content_hash, write_json_atomic
-from vfa.sim.clairvoyant import CLAIRVOYANT
+from vfa.sim.loop.clairvoyant import CLAIRVOYANT
 
 from .fdm import open_fdm
 from .loop import BACKENDS, run_jsbsim, scenario_linearization

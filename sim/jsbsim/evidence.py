@@ -26,7 +26,7 @@ import math
 from pathlib import Path
 
 from vfa.model.provenance import code_version, content_hash, write_json_atomic
-from vfa.sim.clairvoyant import CLAIRVOYANT
+from vfa.sim.loop.clairvoyant import CLAIRVOYANT
 
 from .fdm import open_fdm
 from .loop import run_jsbsim

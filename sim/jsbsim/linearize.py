@@ -10,8 +10,9 @@ rates, Euler angles; the surface positions ``fcs/*-pos-rad`` of :mod:`.fdm`), ev
 a deviation from the trim. An axis selects states, inputs and the default measured and
 tracked outputs (:data:`AXES`); tracked outputs may have a direct term (``accelerations/Nz``
 on the elevator), measured ones may not (the class (2.2): ``y = C x``). The tracked outputs'
-integral errors are appended (form (4.5), :func:`vfa.controller.plant.augment_integral_error`,
-or :func:`vfa.controller.actuated.actuated_plant` with a stated actuator order in front).
+integral errors are appended (form (4.5),
+:func:`vfa.controller.plants.plant.augment_integral_error`,
+or :func:`vfa.controller.plants.actuated.actuated_plant` with a stated actuator order in front).
 
 Examples
 --------
@@ -29,8 +30,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from vfa.controller.actuated import actuated_plant
-from vfa.controller.plant import Plant
+from vfa.controller.plants.actuated import actuated_plant
+from vfa.controller.plants.plant import Plant
 from vfa.model.provenance import code_version, content_hash, write_json_atomic
 
 from .fdm import (

@@ -45,12 +45,12 @@ from scipy.linalg import expm
 from vfa.codegen.build import build_library
 from vfa.codegen.generate import ControllerUnit
 from vfa.codegen.wrapper import CompiledController
-from vfa.controller.designs import DESIGNS
-from vfa.controller.plant import Plant
+from vfa.controller.design.designs import DESIGNS
+from vfa.controller.plants.plant import Plant
 from vfa.controller.runtime import KINDS, Law, make_controller
 from vfa.model.fastcall import FastFunction
-from vfa.sim.clairvoyant import CLAIRVOYANT, uncertain_plant
-from vfa.sim.reference import CommandSignal
+from vfa.sim.loop.clairvoyant import CLAIRVOYANT, uncertain_plant
+from vfa.sim.scenarios.reference import CommandSignal
 
 from .fdm import FDM, JSBSimError, open_fdm, restore_trim
 from .linearize import Linearization, linearize
@@ -252,7 +252,7 @@ def run_jsbsim(sc: JSBSimScenario, kind: str, *, backend: str = "python",
     """Fly ``sc`` with law ``kind`` on ``backend`` (module docstring). Every run opens its
     own JSBSim model (a model that has flown and is re-trimmed starts its trim from other FCS
     states and lands on a slightly different trim: runs would not be bit-reproducible).
-    ``kind = "clairvoyant"`` (:mod:`vfa.sim.clairvoyant`): the baseline's design procedure on
+    ``kind = "clairvoyant"`` (:mod:`vfa.sim.loop.clairvoyant`): the baseline's design procedure on
     the *true* plant (:func:`true_linearization`), flown from the same nominal trim."""
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")

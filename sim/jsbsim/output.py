@@ -1,6 +1,6 @@
 """Metrics, files and figures of a JSBSim run (``vfa sim <jsbsim scenario>``).
 
-Metrics follow :mod:`vfa.sim.metrics`: settled error per tracked output (largest mean
+Metrics follow :mod:`vfa.sim.analysis.metrics`: settled error per tracked output (largest mean
 ``|z - z_cmd|`` over the last 10 s of every command segment), success = not diverged and
 every settled error <= 5 % of the channel's smallest command step, integral of ``|e|``,
 surface use (largest ``|deflection - trim|``, RMS rate) and speed (simulated / wall seconds).
@@ -20,9 +20,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from vfa.controller.designs import load_design
+from vfa.controller.design.designs import load_design
 from vfa.model.provenance import code_version, content_hash, write_json_atomic
-from vfa.sim.metrics import SUCCESS_FRACTION, integral_abs_error, settled_errors
+from vfa.sim.analysis.metrics import SUCCESS_FRACTION, integral_abs_error, settled_errors
 
 from .loop import JSBSimRun, run_jsbsim
 from .scenario import load_jsbsim_scenario
@@ -46,7 +46,7 @@ def jsbsim_metrics(run: JSBSimRun) -> dict[str, Any]:
     if run.diverged:
         out["settled_error"], out["success"], out["integral_abs_error"] = None, False, None
     else:
-        # the initial hold [0, first change) is no command segment (vfa.sim.metrics' rule):
+        # the initial hold [0, first change) is no command segment (vfa.sim.analysis.metrics' rule):
         # a failure present from t = 0 acts there before any command
         keep = run.t >= (changes[0] if changes.size else 0.0) - 1e-9
         se = settled_errors(run.t[keep], run.z_cmd[keep], run.z[keep], changes, run.t_end)

@@ -43,7 +43,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from vfa.sim.scenario import CommandChannel, CommandSpec, ScenarioError
+from vfa.sim.scenarios.scenario import CommandChannel, CommandSpec, ScenarioError
 
 from .fdm import DEFAULT_RATE_HZ
 from .linearize import AXES

@@ -1,6 +1,6 @@
 """Fixtures of the codegen tests: the fig6-1b laws of every kind (product: one CasADi
 definition, ``vfa.controller.runtime``), their NumPy oracles (``tests/oracles``, same designs
-and options), their closed loops (``vfa.sim.closed_loop``) and the compiled libraries of those
+and options), their closed loops (``vfa.sim.loop.closed_loop``) and the compiled libraries of those
 loops, built once per session into the project's ``build/codegen`` (content-hash cached, so a
 second session reuses them)."""
 
@@ -39,8 +39,8 @@ def early_commands(sc, first: float = 5.0):
 @pytest.fixture(scope="session")
 def fig6():
     """Scenario fig6-1b (commands from 5 s on: :func:`early_commands`) and its plant."""
-    from vfa.sim.plant import build_plant
-    from vfa.sim.scenario import load_scenario
+    from vfa.sim.loop.plant import build_plant
+    from vfa.sim.scenarios.scenario import load_scenario
 
     sc = early_commands(load_scenario("fig6-1b"))
     return sc, build_plant(sc)
@@ -50,8 +50,8 @@ def fig6():
 def vfa_rd4():
     """Scenario vfa-rd4 (third-order actuators; commands from 5 s on: :func:`early_commands`)
     and its plant."""
-    from vfa.sim.plant import build_plant
-    from vfa.sim.scenario import load_scenario
+    from vfa.sim.loop.plant import build_plant
+    from vfa.sim.scenarios.scenario import load_scenario
 
     sc = early_commands(load_scenario("vfa-rd4"))
     return sc, build_plant(sc)
@@ -59,8 +59,8 @@ def vfa_rd4():
 
 @pytest.fixture(scope="session")
 def designs(fig6):
-    """The design record every kind uses on fig6-1b (``vfa.sim.controllers.build_design``)."""
-    from vfa.sim.controllers import build_design
+    """The design record every kind uses on fig6-1b (``vfa.sim.loop.controllers.build_design``)."""
+    from vfa.sim.loop.controllers import build_design
 
     sc, _ = fig6
     with warnings.catch_warnings():
@@ -71,7 +71,7 @@ def designs(fig6):
 @pytest.fixture(scope="session")
 def controllers(fig6, designs):
     """The scenario's law of every kind (``vfa.controller.runtime.Law``)."""
-    from vfa.sim.controllers import build_controller
+    from vfa.sim.loop.controllers import build_controller
 
     sc, _ = fig6
     return {k: build_controller(sc, k, design=designs[k]) for k in KINDS}
@@ -81,7 +81,7 @@ def controllers(fig6, designs):
 def oracle_laws(fig6, designs):
     """The NumPy oracle of every law: same design, same options (``law_options``)."""
     from oracles.factory import make_oracle
-    from vfa.sim.controllers import law_options
+    from vfa.sim.loop.controllers import law_options
 
     sc, _ = fig6
     return {k: make_oracle(k, designs[k], **law_options(sc, k)) for k in KINDS}
@@ -90,7 +90,7 @@ def oracle_laws(fig6, designs):
 @pytest.fixture(scope="session")
 def loops(fig6, controllers):
     """The closed loop (plant + law, CasADi Functions) of every kind."""
-    from vfa.sim.closed_loop import closed_loop
+    from vfa.sim.loop.closed_loop import closed_loop
 
     _, plant = fig6
     return {k: closed_loop(plant.model, law) for k, law in controllers.items()}
@@ -99,7 +99,7 @@ def loops(fig6, controllers):
 @pytest.fixture(scope="session")
 def libraries(loops, build_dir):
     """Compiled library (controller unit + closed-loop unit) of every kind for fig6-1b."""
-    from vfa.sim.compiled import loop_library
+    from vfa.sim.loop.compiled import loop_library
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 from vfa.codegen.batched import LANES, BatchedFunction, emit_batched
 from vfa.model.fastcall import FastFunction
-from vfa.sim.closed_loop import closed_loop
-from vfa.sim.controllers import build_controller
-from vfa.sim.plant import build_plant
-from vfa.sim.run_inputs import run_inputs
-from vfa.sim.scenario import load_scenario
+from vfa.sim.loop.closed_loop import closed_loop
+from vfa.sim.loop.controllers import build_controller
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.loop.run_inputs import run_inputs
+from vfa.sim.scenarios.scenario import load_scenario
 
 
 def _single(f, inputs, lane):

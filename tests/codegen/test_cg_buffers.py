@@ -135,9 +135,9 @@ N_STEPS = 7
 
 @pytest.fixture(scope="module")
 def run_inputs(fig6, controllers, tmp_path_factory):
-    """``x0, p, r, noise`` of the first 7 steps of fig6-1b (``vfa.sim.run_inputs``: what both
+    """``x0, p, r, noise`` of the first 7 steps of fig6-1b (``vfa.sim.loop.run_inputs``: what both
     backends feed the closed loop), so the guarded run fills its whole log."""
-    from vfa.sim.run_inputs import run_inputs as prepare
+    from vfa.sim.loop.run_inputs import run_inputs as prepare
 
     sc, plant = fig6
     out = {}

@@ -26,7 +26,7 @@ import pytest
 from oracles.compare import rel as _rel
 from oracles.factory import make_oracle
 from oracles.loop import oracle_simulate
-from vfa.sim.simulate import simulate
+from vfa.sim.loop.simulate import simulate
 
 KINDS = ("baseline", "rd1", "rd2", "rd3")
 #: Logged arrays of a ``SimResult`` (the oracle record has all but ``z_cmd``, ``z_cmd_raw``
@@ -173,9 +173,9 @@ def test_cg_noise_sine_gust_scenario_three_way(build_dir):
     """Noise (per-step table), sinusoids on inputs/outputs and a gust reach the loop through
     the same stage-time tables in all three (fig5-1b structure, rd2, 8 s, whole record)."""
     from vfa.controller.runtime import make_controller
-    from vfa.sim.controllers import build_design, law_options
-    from vfa.sim.plant import build_plant
-    from vfa.sim.scenario import GustSpec, NoiseSpec, SineSpec, load_scenario
+    from vfa.sim.loop.controllers import build_design, law_options
+    from vfa.sim.loop.plant import build_plant
+    from vfa.sim.scenarios.scenario import GustSpec, NoiseSpec, SineSpec, load_scenario
 
     sc = load_scenario("fig5-1b").replace(
         t_final=8.0, noise=NoiseSpec(input_std=0.01, output_std=0.01),
@@ -199,13 +199,13 @@ def test_cg_divergence_is_detected_alike(fig6, build_dir):
     too aggressive for the uncertain plant) stops with the same reason within one log
     interval in both backends and in the oracle loop, and the records agree to 1e-9 as the
     rule for diverging loops allows (:func:`compare_diverging`)."""
-    from vfa.controller.lqr import lqr_gain, ltr_observer
+    from vfa.controller.design.lqr import lqr_gain, ltr_observer
+    from vfa.controller.plants.vfa_plant import vfa_design_plant
     from vfa.controller.runtime import make_controller
     from vfa.controller.runtime.gains import LawMatrices
-    from vfa.controller.vfa_plant import vfa_design_plant
     from vfa.model import build_model
-    from vfa.sim.plant import reference_trim
-    from vfa.sim.scenario import NoiseSpec
+    from vfa.sim.loop.plant import reference_trim
+    from vfa.sim.scenarios.scenario import NoiseSpec
 
     sc, plant = fig6
     sc = sc.replace(noise=NoiseSpec(input_std=0.02, output_std=0.02))
@@ -228,8 +228,8 @@ def _stable_law(sc, kind):
     codegen/README.md)."""
     import dataclasses
 
-    from vfa.controller.lqr import kalman_gain, lqr_gain
-    from vfa.sim.controllers import build_design
+    from vfa.controller.design.lqr import kalman_gain, lqr_gain
+    from vfa.sim.loop.controllers import build_design
 
     M = build_design(sc, kind).reference      # fig6-1b schedules: its eta0 = 10 deg point
     K, _ = lqr_gain(M.A, M.B, 0.1 * np.eye(M.n), 100.0 * np.eye(M.m))
@@ -242,7 +242,7 @@ def test_cg_stable_manoeuvre_full_record_matches(fig6, build_dir, kind):
     """A stable loop through an eta step and A_z steps: the whole record agrees to 1e-9
     (python vs compiled, product vs oracle), and the laws did adapt."""
     from vfa.controller.runtime import make_controller
-    from vfa.sim.scenario import CommandChannel, CommandSpec
+    from vfa.sim.scenarios.scenario import CommandChannel, CommandSpec
 
     sc, plant = fig6
     sc = sc.replace(t_final=9.0, commands=CommandSpec(channels=(
@@ -266,9 +266,9 @@ def test_cg_chapter4_linear_plant_three_way(build_dir, name, kind):
     """The linear plant (4.44) (``[plant] kind = "linear"``, thesis_4_43.json) with the
     chapter-4 SPR/LTR design (uncertain, Fig. 4-5b; with noise and disturbance, Fig. 4-5c):
     60 s, the first A_z steps, whole record to 1e-9 in (a) and (b)."""
-    from vfa.sim.controllers import build_controller, build_design, law_options
-    from vfa.sim.plant import build_plant
-    from vfa.sim.scenario import load_scenario
+    from vfa.sim.loop.controllers import build_controller, build_design, law_options
+    from vfa.sim.loop.plant import build_plant
+    from vfa.sim.scenarios.scenario import load_scenario
 
     sc = load_scenario(name)
     plant = build_plant(sc)

@@ -1,5 +1,5 @@
 """Compiled runs from several threads at once equal sequential runs bit for bit: through the
-simulator's entry point (``vfa.sim.simulate.simulate(..., backend="compiled")``) from a thread
+simulator's entry point (``vfa.sim.loop.simulate.simulate(..., backend="compiled")``) from a thread
 pool, and on a Dask worker with two threads (the usual ``dask worker --nthreads 2`` setup of
 an existing scheduler), the law shipped to the worker by Dask's serialization (pickle)."""
 
@@ -11,7 +11,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
-from vfa.sim.simulate import simulate
+from vfa.sim.loop.simulate import simulate
 
 ARRAYS = ("t", "x", "u", "y", "z", "z_cmd", "params", "delta", "delta_rate", "surf", "xc0",
           "x_final", "xc_final")
@@ -23,7 +23,7 @@ def _same(a, b) -> bool:
 
 
 def _noisy(sc, seed: int):
-    from vfa.sim.scenario import NoiseSpec
+    from vfa.sim.scenarios.scenario import NoiseSpec
 
     return sc.replace(t_final=6.0, seed=seed, noise=NoiseSpec(input_std=0.01, output_std=0.01))
 
@@ -104,7 +104,7 @@ def test_cg_symbolic_construction_from_threads_is_safe(fig6, designs):
     CasADi's SX reference counts are not atomic; on this machine the test also passed with the
     lock removed - the GIL serialises the SWIG calls - so it guards the result, not the lock.)"""
     from vfa.controller.runtime import make_controller
-    from vfa.sim.closed_loop import _CACHE, closed_loop
+    from vfa.sim.loop.closed_loop import _CACHE, closed_loop
 
     _, plant = fig6
     kinds = ("rd1", "rd2", "rd3", "baseline") * 2

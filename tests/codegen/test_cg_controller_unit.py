@@ -23,7 +23,7 @@ T_RUN = 7.0  # s: 2 s after the first command step (5 s)
 @pytest.fixture(scope="module")
 def rd3_run(fig6, controllers, libraries, build_dir):
     """(law, compiled rd3 run logged every step, the embedding controller of its library)."""
-    from vfa.sim.simulate import simulate
+    from vfa.sim.loop.simulate import simulate
 
     sc, plant = fig6
     law = controllers["rd3"]

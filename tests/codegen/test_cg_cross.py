@@ -22,7 +22,7 @@ N_STEPS = 1000
 @pytest.fixture(scope="module")
 def recorded(fig6, controllers, build_dir):
     """rd1 and 1,000 recorded rows [y, zcmd, sched] of a compiled fig6-1b run from 5 s."""
-    from vfa.sim.simulate import simulate
+    from vfa.sim.loop.simulate import simulate
 
     sc, plant = fig6
     law = controllers["rd1"]

@@ -1,4 +1,4 @@
-"""The standalone C demo (``vfa.sim.c_demo``), the content-hash cache of the libraries
+"""The standalone C demo (``vfa.sim.embedded.c_demo``), the content-hash cache of the libraries
 (``vfa.codegen.build``: the key hashes the serialized CasADi Functions) and the ``vfa codegen``
 command (``vfa.sim.commands``), with and without ``--design``."""
 
@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 from vfa.codegen import cache, toolchain
 from vfa.codegen.build import build_inputs
-from vfa.sim.c_demo import build_c_demo
-from vfa.sim.closed_loop import closed_loop
-from vfa.sim.compiled import loop_functions, loop_library
-from vfa.sim.simulate import simulate
+from vfa.sim.embedded.c_demo import build_c_demo
+from vfa.sim.loop.closed_loop import closed_loop
+from vfa.sim.loop.compiled import loop_functions, loop_library
+from vfa.sim.loop.simulate import simulate
 
 PLANT_4_43 = Path(__file__).resolve().parents[2] / "controller" / "plant_data" / \
     "thesis_4_43.json"
@@ -41,10 +41,11 @@ def test_cg_demo_runs_and_matches_compiled_backend(fig6, controllers, libraries,
                                                    build_dir, sine):
     """controller_demo (plain C, commands and sinusoids evaluated in C) reproduces the
     compiled run of the same library: final state and summary figures to 1e-9 (both evaluate
-    the commands and sinusoids with the C library's exp/sin, ``vfa.sim.libm``; with NumPy's
+    the commands and sinusoids with the C library's exp/sin, ``vfa.sim.scenarios.libm``; with
+    NumPy's
     SIMD exp, 1 ulp off at ~5 % of the stage times, the sinusoid-excited loop drew apart to
     3.6e-9 of max |u| within 40 s); noisy scenarios and linear plants are refused."""
-    from vfa.sim.scenario import NoiseSpec, load_scenario
+    from vfa.sim.scenarios.scenario import NoiseSpec, load_scenario
 
     sc, plant = fig6
     sc = sc.replace(t_final=40.0, sine=dataclasses.replace(sc.sine, amplitude=sine))
@@ -84,11 +85,11 @@ import sys, warnings
 warnings.simplefilter("ignore")
 from vfa.codegen import cache
 from vfa.codegen.build import build_inputs
-from vfa.sim.closed_loop import closed_loop
-from vfa.sim.compiled import loop_functions
-from vfa.sim.controllers import build_controller
-from vfa.sim.plant import build_plant
-from vfa.sim.scenario import load_scenario
+from vfa.sim.loop.closed_loop import closed_loop
+from vfa.sim.loop.compiled import loop_functions
+from vfa.sim.loop.controllers import build_controller
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.scenarios.scenario import load_scenario
 sc = load_scenario("fig6-1b")
 law = build_controller(sc, sys.argv[1])
 print(cache.build_key(build_inputs(law, loop_functions(closed_loop(build_plant(sc).model, law)))))
@@ -101,7 +102,7 @@ def test_cg_cache_reuses_an_identical_law(fig6, loops, libraries, build_dir):
     loop assembled anew, as in a Dask worker or the next session) computes the same key."""
     import sys
 
-    from vfa.sim.controllers import build_controller
+    from vfa.sim.loop.controllers import build_controller
 
     sc, plant = fig6
     lib = libraries["baseline"]
@@ -123,9 +124,9 @@ def test_cg_cache_key_follows_the_compiled_functions(fig6, controllers, loops, l
     (1e-12 relative), the plant structure - and not with the run parameters of one
     structure (actuator constants, Lambda*, Theta*), which the library takes as ``p``."""
     from vfa.controller.runtime import make_controller
-    from vfa.sim.controllers import build_controller, build_design
-    from vfa.sim.plant import build_plant
-    from vfa.sim.scenario import load_scenario
+    from vfa.sim.loop.controllers import build_controller, build_design
+    from vfa.sim.loop.plant import build_plant
+    from vfa.sim.scenarios.scenario import load_scenario
 
     sc, plant = fig6
     for kind in ("baseline", "rd2"):
@@ -195,11 +196,11 @@ def test_cg_cli_design_builds_controller_only_library(tmp_path, kind):
     header names the plant's signals, that passes the embedded rules and computes the law of
     the record; a missing record exits 2."""
     from vfa.codegen.wrapper import CompiledController
-    from vfa.controller.designs import load_design
+    from vfa.controller.design.designs import load_design
     from vfa.controller.runtime import make_controller
     from vfa.sim.cli import main
-    from vfa.sim.plant import build_plant
-    from vfa.sim.scenario import load_scenario
+    from vfa.sim.loop.plant import build_plant
+    from vfa.sim.scenarios.scenario import load_scenario
 
     design = tmp_path / "D.json"
     assert main(["design", "rd1", "--plant", str(PLANT_4_43), "--out", str(design)]) == 0

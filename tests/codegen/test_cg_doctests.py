@@ -21,9 +21,10 @@ RUNNABLE = {"c_templates", "cache", "generate", "held_step", "cross", "precision
 #: Successors of the removed codegen modules -> whether their examples must run.
 SUCCESSORS = {"vfa.controller.runtime.schedule": True, "vfa.model.layout": True,
               "vfa.controller.runtime.law": True, "vfa.controller.runtime.factory": True,
-              "vfa.sim.plant": True, "vfa.sim.closed_loop": False, "vfa.sim.simulate": True,
-              "vfa.sim.compiled": False, "vfa.sim.run_inputs": False,
-              "vfa.sim.commands": True, "vfa.sim.c_demo": False}
+              "vfa.sim.loop.plant": True, "vfa.sim.loop.closed_loop": False,
+              "vfa.sim.loop.simulate": True,
+              "vfa.sim.loop.compiled": False, "vfa.sim.loop.run_inputs": False,
+              "vfa.sim.commands": True, "vfa.sim.embedded.c_demo": False}
 
 
 def _run(name: str) -> doctest.TestResults:

@@ -44,7 +44,7 @@ UNITS = {"q": "rad/s", "eta": "rad", "Az": "ft/s2", "u_e": "rad", "u_a": "rad"}
 @pytest.fixture(scope="module")
 def recorded(fig6, controllers, build_dir):
     """(law rd1, h, input names, (n, n_in) recorded inputs, closed-loop u)."""
-    from vfa.sim.simulate import simulate
+    from vfa.sim.loop.simulate import simulate
 
     sc, plant = fig6
     law = controllers["rd1"]
@@ -136,9 +136,9 @@ def test_cg_fmu_600s_record_reproduces_compiled_controller(build_dir, tmp_path):
     """The issue's check on a 600 s closed-loop record: fig4-5b rd1 (shipped commands,
     compiled run to 600 s, every step), simulate_fmu of the FMI 2 FMU equals the compiled
     embedding library driven by the same inputs to 1e-12 of max |u| at all 120,001 points."""
-    from vfa.sim.controllers import build_controller, build_design
-    from vfa.sim.scenario import load_scenario
-    from vfa.sim.simulate import simulate
+    from vfa.sim.loop.controllers import build_controller, build_design
+    from vfa.sim.loop.simulate import simulate
+    from vfa.sim.scenarios.scenario import load_scenario
 
     sc = load_scenario("fig4-5b").replace(t_final=600.0)
     with warnings.catch_warnings():

@@ -1,7 +1,7 @@
 """rd4 (the general law (7.8)-(7.17), ``controller/runtime/rdr.py``) on both backends: the
 compiled record equals the Python one to 1e-9 on a stable adaptive loop.
 
-The loop: the family plant of ``controller/plant_families.py`` with third-order actuators
+The loop: the family plant of ``controller/plants/plant_families.py`` with third-order actuators
 (seed 2, relative degree 4, written as a PLANT.json), its ``rd4`` design (``design_rd``
 defaults), a command step, output noise 0.01 (so that ``e_y`` and the parameters move with
 ``Lambda* = 1``) and ``gamma = 0.001``, tuner ``mu = 0``.
@@ -21,11 +21,11 @@ import warnings
 
 import numpy as np
 from oracles.compare import rel as _rel
-from vfa.controller.plant_families import actuated_family
-from vfa.sim.controllers import build_controller, build_design
-from vfa.sim.plant import build_plant
-from vfa.sim.scenario import load_scenario
-from vfa.sim.simulate import simulate
+from vfa.controller.plants.plant_families import actuated_family
+from vfa.sim.loop.controllers import build_controller, build_design
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.loop.simulate import simulate
+from vfa.sim.scenarios.scenario import load_scenario
 
 SCENARIO = """name = "family-rd4"
 t_final = 20.0

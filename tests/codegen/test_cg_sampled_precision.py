@@ -1,5 +1,5 @@
 """The generated controller library flown in closed loop as a sampled-data controller
-(``vfa.sim.sampled``), in double and single precision, against the double plant.
+(``vfa.sim.loop.sampled``), in double and single precision, against the double plant.
 
 fig4-5b rd1 (linear plant: a small plant library), 20 s: the sampled loop feeds the library
 the logged measurements of each step start (its final state equals the library driven
@@ -15,17 +15,17 @@ import numpy as np
 import pytest
 from vfa.codegen.build import build_library
 from vfa.codegen.wrapper import CompiledController
-from vfa.sim.sampled import simulate_sampled
+from vfa.sim.loop.sampled import simulate_sampled
 
 T_RUN = 20.0
 
 
 @pytest.fixture(scope="module")
 def runs(build_dir):
-    from vfa.sim.controllers import build_controller, build_design
-    from vfa.sim.plant import build_plant
-    from vfa.sim.scenario import load_scenario
-    from vfa.sim.simulate import simulate
+    from vfa.sim.loop.controllers import build_controller, build_design
+    from vfa.sim.loop.plant import build_plant
+    from vfa.sim.loop.simulate import simulate
+    from vfa.sim.scenarios.scenario import load_scenario
 
     sc = load_scenario("fig4-5b")
     sc = sc.replace(log_dt=sc.dt)

@@ -132,8 +132,9 @@ def _sat(v, lim):
 
 
 def _actuators(spec, xa, u, trim):
-    """True actuators written out (``sim/actuators.py`` docstring): ``(xa_dot, delta_dot)``
-    for the controller command ``u`` (deviation), magnitude limit on ``trim + u``."""
+    """True actuators written out (``sim/scenarios/actuators.py`` docstring):
+    ``(xa_dot, delta_dot)`` for the controller command ``u`` (deviation), magnitude limit on
+    ``trim + u``."""
     lim_m = math.radians(spec.max_deflection_deg) if spec.max_deflection_deg else None
     lim_r = math.radians(spec.max_rate_deg_s) if spec.max_rate_deg_s else None
     m = u.size
@@ -152,7 +153,7 @@ def _vfa_reference(sc):
     """``f(X, u, d) -> (Xdot, rate)`` and ``g(X, d) -> (y, env, surf, sched)`` of the
     nonlinear plant, from the model's ``f``/``accel`` and the formulas of (2.10)/(5.1)."""
     from vfa.model import INPUT_NAMES, STATE_NAMES, build_model
-    from vfa.sim.plant import reference_trim
+    from vfa.sim.loop.plant import reference_trim
 
     model = build_model(sc.plant.variant)
     tp, lin = reference_trim(model, sc.plant.eta0_deg, sc.plant.etadot0_deg_s)
@@ -198,7 +199,7 @@ def _linear_reference(sc):
     """The same for a linear plant of the class (2.2) from its augmented PLANT.json (4.5):
     ``x_p' = A_pp x_p + B_p s``, ``s = Lambda* (delta + Theta*^T x_p)``, ``y = [C_p x_p; z]``
     with ``z`` the integral-error row ``A_wp x_p + B_w s`` (``w_z' = z - z_cmd``)."""
-    from vfa.controller.plant import load_plant_file
+    from vfa.controller.plants.plant import load_plant_file
 
     P = load_plant_file(sc.plant.file)
     d = P.Bz.shape[1]
@@ -230,7 +231,7 @@ def _linear_reference(sc):
 
 
 def _plant_cases():
-    from vfa.sim.scenario import load_scenario
+    from vfa.sim.scenarios.scenario import load_scenario
 
     fig6 = load_scenario("fig6-1b")                # the thesis' truth: no injected Lambda, Theta
     injected = load_scenario("fig6-1b-injected")
@@ -256,7 +257,7 @@ def test_cg_plant_matches_model_and_written_out_formulas(case):
     """``SimPlant.f`` / ``.g`` (the symbolic plant every backend compiles) vs the model's own
     ``f`` with uncertainty, actuators and measurements written out here: 10 random states,
     commands and gusts, 1e-12 relative per output."""
-    from vfa.sim.plant import build_plant
+    from vfa.sim.loop.plant import build_plant
 
     sc = _plant_cases()[case]
     plant = build_plant(sc)

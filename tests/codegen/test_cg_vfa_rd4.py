@@ -16,8 +16,8 @@ import warnings
 
 import numpy as np
 from oracles.compare import assert_records_agree, rel
-from vfa.sim.controllers import build_controller
-from vfa.sim.simulate import simulate
+from vfa.sim.loop.controllers import build_controller
+from vfa.sim.loop.simulate import simulate
 
 TOL = 1e-9
 
@@ -53,9 +53,9 @@ def test_vfa_rd4_design_and_codegen_cli(tmp_path):
 
     from vfa.codegen import toolchain
     from vfa.codegen.wrapper import CompiledController
-    from vfa.controller.designs import load_design
+    from vfa.controller.design.designs import load_design
+    from vfa.controller.plants.vfa_plant import thesis_2_12, vfa_design_plant
     from vfa.controller.runtime import make_controller
-    from vfa.controller.vfa_plant import thesis_2_12, vfa_design_plant
     from vfa.sim.cli import main
 
     plant = tmp_path / "P4.json"
@@ -90,7 +90,7 @@ def test_vfa_rd4_full_run_leaves_the_envelope_after_the_first_dihedral_step(buil
     nominal (the frozen loop is the baseline, which succeeds): the adaptive loop's instability
     at the commanded equilibrium (gamma = 10, mu = 0; sim/NOTES.md "Relative degree 4 on the VFA",
     tests/controller/test_rdn_actuator3.py). ~10 s once the library is built."""
-    from vfa.sim.scenario import load_scenario
+    from vfa.sim.scenarios.scenario import load_scenario
 
     sc = load_scenario("vfa-rd4")
     with warnings.catch_warnings():

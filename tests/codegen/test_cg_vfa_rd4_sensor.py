@@ -13,10 +13,10 @@ import warnings
 import numpy as np
 import pytest
 from oracles.compare import assert_records_agree, rel
-from vfa.sim.controllers import build_controller
-from vfa.sim.plant import build_plant
-from vfa.sim.scenario import load_scenario
-from vfa.sim.simulate import simulate
+from vfa.sim.loop.controllers import build_controller
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.loop.simulate import simulate
+from vfa.sim.scenarios.scenario import load_scenario
 
 from .conftest import early_commands
 

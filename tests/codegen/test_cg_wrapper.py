@@ -84,8 +84,8 @@ def test_cg_threads_each_own_instance_bit_identical(fig6, controllers, libraries
     """Closed-loop runs in several threads (one CompiledClosedLoop, i.e. one work struct,
     each) equal a single run and the compiled backend's record."""
     from vfa.codegen.wrapper import CompiledClosedLoop
-    from vfa.sim.run_inputs import run_inputs
-    from vfa.sim.simulate import simulate
+    from vfa.sim.loop.run_inputs import run_inputs
+    from vfa.sim.loop.simulate import simulate
 
     sc, plant = fig6
     law = controllers["rd2"]

@@ -1,11 +1,11 @@
 """Analysis helpers: snapshot loop gain vs (C.48), gang of six identities, LTR observer."""
 
 import numpy as np
-from vfa.controller.analysis import observer_controller, snapshot
-from vfa.controller.gang_of_six import gang_of_six
-from vfa.controller.lqr import design_lqr, ltr_observer
-from vfa.controller.margins import input_loop_margins, observer_loop
-from vfa.controller.plants import thesis_plant_4_43
+from vfa.controller.analysis.closed_loop import observer_controller, snapshot
+from vfa.controller.analysis.gang_of_six import gang_of_six
+from vfa.controller.analysis.margins import input_loop_margins, observer_loop
+from vfa.controller.design.lqr import design_lqr, ltr_observer
+from vfa.controller.plants.thesis_plants import thesis_plant_4_43
 
 LQR = dict(Q=[1, 1, 0.01, 0.01, 0.01], R=10)
 
@@ -50,7 +50,7 @@ def _lqr_fr(P, K, w):
 
 def test_lemma_4_6_ltr_as_eps_grows():
     """Lemma 4.6 i): L_u(s) -> L_u*(s) pointwise as eps -> inf (same K, L from (4.20))."""
-    from vfa.controller.designs import design_rd1
+    from vfa.controller.design.designs import design_rd1
 
     P = thesis_plant_4_43()
     w = np.logspace(-2, 2, 25)

@@ -6,16 +6,16 @@ conventions are those of shared/spec/thesis-reproduction.md (see controller/NOTE
 
 import numpy as np
 import pytest
-from vfa.controller.analysis import (
+from vfa.controller.analysis.closed_loop import (
     frozen_adaptive_controller,
     observer_controller,
     snapshot,
     spr_frequency_check,
 )
-from vfa.controller.certificates import check_spr
-from vfa.controller.designs import design_obltr, design_rd1
-from vfa.controller.obltr import min_trace_P0
-from vfa.controller.plants import thesis_plant_4_43, thesis_plant_4_44
+from vfa.controller.design.certificates import check_spr
+from vfa.controller.design.designs import design_obltr, design_rd1
+from vfa.controller.design.obltr import min_trace_P0
+from vfa.controller.plants.thesis_plants import thesis_plant_4_43, thesis_plant_4_44
 
 RTOL = 0.006  # 0.6 %
 

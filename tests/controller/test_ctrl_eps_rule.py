@@ -3,9 +3,9 @@
 
 import numpy as np
 import pytest
-from vfa.controller.designs import design_rd1
+from vfa.controller.design.designs import design_rd1
 from vfa.controller.errors import DesignError
-from vfa.controller.plants import thesis_plant_4_43, thesis_plant_4_44
+from vfa.controller.plants.thesis_plants import thesis_plant_4_43, thesis_plant_4_44
 
 LQR = dict(Q=[1, 1, 0.01, 0.01, 0.01], R=10)
 

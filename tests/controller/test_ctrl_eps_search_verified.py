@@ -10,10 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from vfa.controller.certificates import SPRCertificate, check_spr
-from vfa.controller.errors import DesignError
-from vfa.controller.plant_families import actuated_family
-from vfa.controller.rd_general import (
+from vfa.controller.design.certificates import SPRCertificate, check_spr
+from vfa.controller.design.rd_general import (
     VERIFY_FACTORS,
     _care_W,
     _newton_W,
@@ -25,7 +23,9 @@ from vfa.controller.rd_general import (
     min_certifiable_eps,
     square_up_rd,
 )
-from vfa.controller.vfa_plant import thesis_2_12, vfa_design_plant
+from vfa.controller.errors import DesignError
+from vfa.controller.plants.plant_families import actuated_family
+from vfa.controller.plants.vfa_plant import thesis_2_12, vfa_design_plant
 
 
 def _pieces(r=3, seed=0):

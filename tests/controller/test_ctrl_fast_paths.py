@@ -6,15 +6,15 @@ import numpy as np
 import scipy.linalg as sla
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from vfa.controller.assumptions import pbh_margins, uncontrollable_modes
-from vfa.controller.margins import (
+from vfa.controller.analysis.margins import (
     LoopGain,
     ModalResponse,
     default_omega,
     input_loop_margins,
     observer_loop,
 )
-from vfa.controller.spr import ZeroDynamicsLyapunov, lyapunov_PI
+from vfa.controller.design.assumptions import pbh_margins, uncontrollable_modes
+from vfa.controller.design.spr import ZeroDynamicsLyapunov, lyapunov_PI
 
 
 def _naive_pbh(A, B):
@@ -78,7 +78,7 @@ def test_defective_or_ill_conditioned_loop_falls_back_to_schur():
 
 
 def test_margins_are_the_same_with_the_schur_grid(monkeypatch):
-    from vfa.controller import margins as mg
+    from vfa.controller.analysis import margins as mg
 
     loop = _observer_loop(10, 7)
     fast = input_loop_margins(loop).to_summary()
@@ -106,7 +106,7 @@ def test_factorised_lyapunov_is_scipys_bit_for_bit():
 def test_iterative_pbh_equals_the_svd(n, m, seed):
     """Hessenberg + Givens + inverse iteration (used from 64 states on) against one dense SVD
     per eigenvalue: equal to rounding of ||[A, B]||, and to 1e-9 relative on every value."""
-    from vfa.controller.assumptions import pbh_sigma_min
+    from vfa.controller.design.assumptions import pbh_sigma_min
 
     rng = np.random.default_rng(seed)
     A, B = rng.normal(size=(n, n)), rng.normal(size=(n, m))
@@ -123,8 +123,8 @@ def test_iterative_pbh_equals_the_svd(n, m, seed):
 
 
 def test_iterative_pbh_on_a_large_vfa_like_plant():
-    from vfa.controller.assumptions import PBH_ITERATIVE_MIN_N
     from vfa.controller.bench import vfa_like_plant
+    from vfa.controller.design.assumptions import PBH_ITERATIVE_MIN_N
 
     P = vfa_like_plant(80)
     assert P.n >= PBH_ITERATIVE_MIN_N
@@ -140,10 +140,10 @@ def test_qi_search_with_the_linear_grid_equals_the_exact_grid(monkeypatch):
     solved exactly it picks the same Q_I and bound (thesis plant (4.44) and a 42-state
     VFA-like plant)."""
     from scipy.optimize import minimize_scalar
-    from vfa.controller import spr
     from vfa.controller.bench import vfa_like_plant
-    from vfa.controller.designs import DESIGNS
-    from vfa.controller.plants import thesis_plant_4_44
+    from vfa.controller.design import spr
+    from vfa.controller.design.designs import DESIGNS
+    from vfa.controller.plants.thesis_plants import thesis_plant_4_44
     from vfa.controller.tables import TABLE_DESIGNS  # noqa: F401 (registers the designs)
 
     fast = spr.qi_minimising_eps_bound

@@ -2,7 +2,7 @@
 
 Independent references: the phase of ``G(jw) = S_1 C (jw I - A + L C)^-1 B`` by a direct
 solve, the transmission zeros as the finite generalized eigenvalues of the Rosenbrock
-pencil (scipy), the LTR error from the loop gains of :mod:`vfa.controller.margins`.
+pencil (scipy), the LTR error from the loop gains of :mod:`vfa.controller.analysis.margins`.
 """
 
 import json
@@ -10,14 +10,14 @@ import json
 import numpy as np
 import pytest
 import scipy.linalg as sla
-from vfa.controller.analysis import spr_frequency_check
+from vfa.controller.analysis.closed_loop import spr_frequency_check
+from vfa.controller.analysis.design_analysis import analyze_design
+from vfa.controller.analysis.design_summary import RK4_REAL_LIMIT, design_summary
+from vfa.controller.analysis.margins import input_loop_margins, lqr_loop, observer_loop
 from vfa.controller.cli import run_design
-from vfa.controller.design_analysis import analyze_design
-from vfa.controller.design_summary import RK4_REAL_LIMIT, design_summary
-from vfa.controller.designs import design_lqr, design_obltr, design_rd1
-from vfa.controller.margins import input_loop_margins, lqr_loop, observer_loop
-from vfa.controller.plant import Plant
-from vfa.controller.plants import thesis_plant_4_44
+from vfa.controller.design.designs import design_lqr, design_obltr, design_rd1
+from vfa.controller.plants.plant import Plant
+from vfa.controller.plants.thesis_plants import thesis_plant_4_44
 from vfa.sim.cli import main
 
 CH4 = dict(Q=[1, 1, 0.01, 0.01, 0.01], R=10, eps=10, shift=0.2, pshift=0.0, QI=80, rho=5)

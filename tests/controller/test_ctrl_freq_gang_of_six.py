@@ -12,16 +12,20 @@ a single-input loop whose ``sigma_min`` is 0).
 import control as ct
 import numpy as np
 import pytest
-from vfa.controller.analysis import ControllerSS, observer_controller, state_feedback_controller
-from vfa.controller.designs import design_rd1
-from vfa.controller.gang_of_six import (
+from vfa.controller.analysis.closed_loop import (
+    ControllerSS,
+    observer_controller,
+    state_feedback_controller,
+)
+from vfa.controller.analysis.gang_of_six import (
     GANG,
     gang_of_six_matrices,
     gang_of_six_response,
     gang_of_six_systems,
     sigma_response,
 )
-from vfa.controller.plants import thesis_plant_4_43, thesis_plant_4_44
+from vfa.controller.design.designs import design_rd1
+from vfa.controller.plants.thesis_plants import thesis_plant_4_43, thesis_plant_4_44
 
 TOL = 1e-8
 CH4 = dict(Q=[1, 1, 0.01, 0.01, 0.01], R=10, eps=10, shift=0.2, pshift=0.0, QI=80, rho=5)

@@ -5,19 +5,23 @@ python-control computes, for a SISO loop ``L``: the stability margin
 disk margins ``disk_margins(L, w, skew)``: ``skew = 1`` gives ``1 / |S| = |1 + L|`` and its
 phase margin ``2 asin(alpha / 2)``, ``skew = -1`` gives ``1 / |T| = |1 + L^-1|``. These are the
 thesis' return-difference quantities ``r_S``, ``r_T`` (Lavretsky-Wise), so the hand-written
-MIMO computation of :mod:`vfa.controller.margins` must agree with them to 1e-8 on this
+MIMO computation of :mod:`vfa.controller.analysis.margins` must agree with them to 1e-8 on this
 single-input loop.
 """
 
 import control as ct
 import numpy as np
 import pytest
-from vfa.controller.analysis import ControllerSS, observer_controller
-from vfa.controller.design_analysis import analyze_design
-from vfa.controller.designs import design_rd1
-from vfa.controller.margins import default_omega, lqr_loop, observer_loop
-from vfa.controller.plants import thesis_plant_4_43, thesis_plant_4_44
-from vfa.controller.statespace import controller_statespace, loop_statespace, plant_statespace
+from vfa.controller.analysis.closed_loop import ControllerSS, observer_controller
+from vfa.controller.analysis.design_analysis import analyze_design
+from vfa.controller.analysis.margins import default_omega, lqr_loop, observer_loop
+from vfa.controller.design.designs import design_rd1
+from vfa.controller.plants.statespace import (
+    controller_statespace,
+    loop_statespace,
+    plant_statespace,
+)
+from vfa.controller.plants.thesis_plants import thesis_plant_4_43, thesis_plant_4_44
 
 TOL = 1e-8
 CH4 = dict(Q=[1, 1, 0.01, 0.01, 0.01], R=10, eps=10, shift=0.2, pshift=0.0, QI=80, rho=5)

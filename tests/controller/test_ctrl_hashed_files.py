@@ -28,7 +28,7 @@ def files(tmp_path_factory):
     """A one-point trim grid, its rd2 tables and an rd1 design record, written by vfa."""
     import vfa.model as model
     from vfa.controller.cli import run_design
-    from vfa.controller.plants import thesis_plant_4_43
+    from vfa.controller.plants.thesis_plants import thesis_plant_4_43
     from vfa.controller.tables import write_tables
     from vfa.model.grid import write_trim_grid
     from vfa.model.provenance import write_json_atomic
@@ -57,7 +57,7 @@ def _times_ten_K(doc):
 
 
 def test_loaders_accept_vfa_files_and_refuse_edited_ones(files, tmp_path):
-    from vfa.controller.designs import load_design
+    from vfa.controller.design.designs import load_design
     from vfa.controller.schedule import load_tables
     from vfa.model.grid import load_trim_grid
 

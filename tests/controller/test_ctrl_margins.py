@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from vfa.controller.margins import (
+from vfa.controller.analysis.margins import (
     LoopGain,
     classical_margins,
     input_loop_margins,
@@ -64,7 +64,7 @@ def test_lqr_loop_kalman_inequality():
     rng = np.random.default_rng(0)
     A = rng.normal(size=(4, 4))
     B = rng.normal(size=(4, 1))
-    from vfa.controller.lqr import lqr_gain
+    from vfa.controller.design.lqr import lqr_gain
 
     K, _ = lqr_gain(A, B, 1.0, 1.0)
     mg = input_loop_margins(lqr_loop(A, B, K))

@@ -10,13 +10,13 @@ observer gain that breaks the Lyapunov inequality must be detected.
 import numpy as np
 from hypothesis import assume, example, given
 from hypothesis import strategies as st
-from vfa.controller.analysis import spr_frequency_check
-from vfa.controller.assumptions import check_rd1_assumptions
-from vfa.controller.certificates import check_spr
-from vfa.controller.designs import design_rd1
+from vfa.controller.analysis.closed_loop import spr_frequency_check
+from vfa.controller.design.assumptions import check_rd1_assumptions
+from vfa.controller.design.certificates import check_spr
+from vfa.controller.design.designs import design_rd1
+from vfa.controller.design.squaring_up import square_up
 from vfa.controller.errors import AssumptionError
-from vfa.controller.plant import Plant
-from vfa.controller.squaring_up import square_up
+from vfa.controller.plants.plant import Plant
 
 
 @st.composite

@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from vfa.controller.assumptions import transmission_zeros
+from vfa.controller.design.assumptions import transmission_zeros
 from vfa.controller.errors import PlantError
-from vfa.controller.plant_families import random_class_plant, relative_degree
+from vfa.controller.plants.plant_families import random_class_plant, relative_degree
 
 ACT = {0: {}, 1: {"tau": 0.2}, 2: {"omega_n": 5.0, "zeta": 0.7},
        3: {"tau": 0.2, "omega_n": 5.0, "zeta": 0.7}}

@@ -4,10 +4,10 @@ import json
 
 import numpy as np
 import pytest
-from vfa.controller.designs import DESIGNS, design_from_dict
+from vfa.controller.design.designs import DESIGNS, design_from_dict
 from vfa.controller.errors import PlantError
-from vfa.controller.plant import Plant, augment_integral_error
-from vfa.controller.plants import thesis_plant_4_44
+from vfa.controller.plants.plant import Plant, augment_integral_error
+from vfa.controller.plants.thesis_plants import thesis_plant_4_44
 
 _LQR = dict(Q=[1, 1, 0.01, 0.01, 0.01], R=10)
 #: Section 4.3.1's parameters, per design (a design refuses the parameters of the others)

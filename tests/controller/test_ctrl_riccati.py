@@ -1,11 +1,11 @@
-"""The design Riccati solver (controller/riccati.py): scipy's QZ below the size threshold,
+"""The design Riccati solver (controller/design/riccati.py): scipy's QZ below the size threshold,
 Laub's Hamiltonian Schur + one Kleinman step above it, the same stabilising solution."""
 
 import numpy as np
 import pytest
 import scipy.linalg as sla
 from vfa.controller.bench import vfa_like_plant
-from vfa.controller.riccati import SCHUR_MIN_N, _residual, care
+from vfa.controller.design.riccati import SCHUR_MIN_N, _residual, care
 
 
 def test_small_plants_are_solved_by_scipy_bit_for_bit():

@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
-from vfa.controller.assumptions import transmission_zeros
+from vfa.controller.design.assumptions import transmission_zeros
+from vfa.controller.design.squaring_up import square_up
 from vfa.controller.errors import AssumptionError, DesignError
-from vfa.controller.plants import thesis_plant_4_43
-from vfa.controller.squaring_up import square_up
+from vfa.controller.plants.thesis_plants import thesis_plant_4_43
 
 
 def test_case2_zeros_match_ab08nd_and_construction():

@@ -11,19 +11,24 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import vfa.controller.designs as designs
+import vfa.controller.design.designs as designs
 from vfa.controller.cli import PARAM_NAMES, run_design
-from vfa.controller.designs import DESIGN_PARAMS, DESIGNS, accepted_params, signature_params
+from vfa.controller.design.designs import DESIGN_PARAMS, DESIGNS, accepted_params, signature_params
+from vfa.controller.design.lqr import design_lqr
+from vfa.controller.design.obltr import design_obltr
+from vfa.controller.design.rd2 import design_rd2
+from vfa.controller.design.rd3 import design_rd3
+from vfa.controller.design.rd_general import RD_PARAMS, design_rd
+from vfa.controller.design.spr import design_spr
 from vfa.controller.errors import DesignError
-from vfa.controller.lqr import design_lqr
-from vfa.controller.obltr import design_obltr
-from vfa.controller.plants import thesis_plant_4_43
-from vfa.controller.rd2 import design_rd2
-from vfa.controller.rd3 import design_rd3
-from vfa.controller.rd_general import RD_PARAMS, design_rd
-from vfa.controller.spr import design_spr
+from vfa.controller.plants.thesis_plants import thesis_plant_4_43
+from vfa.controller.plants.vfa_plant import (
+    corrected_5_31,
+    corrected_6_89,
+    thesis_2_12,
+    vfa_design_plant,
+)
 from vfa.controller.tables import TABLE_DESIGNS, TABLE_PARAMS, design_point, table_params
-from vfa.controller.vfa_plant import corrected_5_31, corrected_6_89, thesis_2_12, vfa_design_plant
 
 #: every registered design -> (how to call it, its name in the messages)
 CALLS = {name: ({"r": 3} if name == "rd" else {}, "rd (r=3)" if name == "rd" else name)

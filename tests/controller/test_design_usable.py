@@ -9,13 +9,13 @@ import json
 
 import numpy as np
 import pytest
-from vfa.controller.designs import DESIGNS
+from vfa.controller.analysis.margins import input_loop_margins, observer_loop
+from vfa.controller.design.designs import DESIGNS
+from vfa.controller.design.usable import FLOOR, assess
+from vfa.controller.design.usable_defaults import usable_design, with_lqr_weight
 from vfa.controller.errors import DesignError
-from vfa.controller.margins import input_loop_margins, observer_loop
-from vfa.controller.plant_families import actuated_family, relative_degree
-from vfa.controller.plants import thesis_plant_4_44
-from vfa.controller.usable import FLOOR, assess
-from vfa.controller.usable_defaults import usable_design, with_lqr_weight
+from vfa.controller.plants.plant_families import actuated_family, relative_degree
+from vfa.controller.plants.thesis_plants import thesis_plant_4_44
 from vfa.model.integrate import rk4_stability_limit
 from vfa.sim.cli import main
 

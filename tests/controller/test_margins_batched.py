@@ -1,4 +1,5 @@
-"""Classical margins with all crossovers refined together (``vfa.controller.crossings``) and
+"""Classical margins with all crossovers refined together (``vfa.controller.analysis.crossings``)
+and
 the loop-at-a-time channels evaluated from the full loop's Schur form: the same crossovers
 and margins as one Brent search per crossover on each channel's own state-space loop."""
 
@@ -9,11 +10,11 @@ import math
 import numpy as np
 import pytest
 from scipy.optimize import brentq
-from vfa.controller import margins as M
+from vfa.controller.analysis import margins as M
+from vfa.controller.analysis.crossings import batched_roots
 from vfa.controller.bench import brent_siso_margins, vfa_like_plant
-from vfa.controller.crossings import batched_roots
-from vfa.controller.designs import DESIGNS
-from vfa.controller.vfa_plant import corrected_6_89
+from vfa.controller.design.designs import DESIGNS
+from vfa.controller.plants.vfa_plant import corrected_6_89
 
 
 def _reference_channels(loop: M.LoopGain, omega: np.ndarray):

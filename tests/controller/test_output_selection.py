@@ -4,7 +4,7 @@ greedy sensitivity search, and the refusals that name the violated assumption.""
 import numpy as np
 import pytest
 from vfa.controller.errors import AssumptionError
-from vfa.controller.output_selection import SensorModel, design_plant, select_outputs
+from vfa.controller.reduction.output_selection import SensorModel, design_plant, select_outputs
 
 A = np.array([[-1.0, 0.5, 0.0], [0.0, -2.0, 1.0], [0.0, 0.0, -3.0]])
 B = np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])

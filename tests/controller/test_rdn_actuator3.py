@@ -1,4 +1,4 @@
-"""Third-order actuators (``controller/actuated.py``, order 3: the lag (5.2) in series with
+"""Third-order actuators (``controller/plants/actuated.py``, order 3: the lag (5.2) in series with
 (6.45)) and the relative-degree-4 VFA design plant they make.
 
 * the exact Jacobians (:func:`actuator_chain`) equal central finite differences of the
@@ -17,7 +17,9 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 import pytest
-from vfa.controller.actuated import (
+from vfa.controller.design.designs import DESIGNS
+from vfa.controller.errors import PlantError
+from vfa.controller.plants.actuated import (
     ACTUATOR_KINDS,
     ORDERS,
     ActuatorModel,
@@ -25,11 +27,9 @@ from vfa.controller.actuated import (
     actuator_chain,
     actuator_params,
 )
-from vfa.controller.designs import DESIGNS
-from vfa.controller.errors import PlantError
-from vfa.controller.plant_families import relative_degree
+from vfa.controller.plants.plant_families import relative_degree
+from vfa.controller.plants.vfa_plant import ACTUATORS, PLANT_STATES, thesis_2_12, vfa_design_plant
 from vfa.controller.tables import TABLE_PARAMS, design_point, table_params
-from vfa.controller.vfa_plant import ACTUATORS, PLANT_STATES, thesis_2_12, vfa_design_plant
 
 PARAMS = [(1.0, 1.0, 0.7), (0.5, 2.0, 0.5), (2.0, 0.5, 2.0)]
 
@@ -254,7 +254,7 @@ def test_formal_6_84_extension_does_not_stabilise_the_vfa_rd4_equilibrium():
     the VFA")."""
     from oracles.adapter import timed
     from oracles.linear_loop import closed_loop_jacobian
-    from vfa.controller.rd3 import tuner_gains, tuner_step
+    from vfa.controller.design.rd3 import tuner_gains, tuner_step
     from vfa.controller.runtime import make_controller
 
     z_cmd = np.array([np.radians(1.0), 0.5])

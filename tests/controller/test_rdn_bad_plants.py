@@ -8,13 +8,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from vfa.controller.assumptions import transmission_zeros
+from vfa.controller.design.assumptions import transmission_zeros
+from vfa.controller.design.rd2 import design_rd2
+from vfa.controller.design.rd3 import design_rd3
+from vfa.controller.design.rd_general import design_rd
 from vfa.controller.errors import AssumptionError
-from vfa.controller.plant import Plant
-from vfa.controller.rd2 import design_rd2
-from vfa.controller.rd3 import design_rd3
-from vfa.controller.rd_general import design_rd
-from vfa.controller.vfa_plant import corrected_5_31, corrected_6_89
+from vfa.controller.plants.plant import Plant
+from vfa.controller.plants.vfa_plant import corrected_5_31, corrected_6_89
 
 
 def rank_deficient(P: Plant) -> Plant:

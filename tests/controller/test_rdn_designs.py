@@ -2,17 +2,17 @@
 
 import numpy as np
 import pytest
-from vfa.controller.certificates import check_spr
-from vfa.controller.rd2 import design_rd2
-from vfa.controller.rd3 import design_rd3
-from vfa.controller.rd_general import (
+from vfa.controller.design.certificates import check_spr
+from vfa.controller.design.rd2 import design_rd2
+from vfa.controller.design.rd3 import design_rd3
+from vfa.controller.design.rd_general import (
     certificate_exists,
     input_paths,
     kyp_pieces,
     min_certifiable_eps,
 )
-from vfa.controller.spr import lyapunov_PI
-from vfa.controller.vfa_plant import corrected_5_31, corrected_6_89
+from vfa.controller.design.spr import lyapunov_PI
+from vfa.controller.plants.vfa_plant import corrected_5_31, corrected_6_89
 
 # --- thesis numbers (expectations only) -------------------------------------------------
 L_5_32 = np.array([
@@ -143,7 +143,7 @@ def test_rd2_rd3_extras_for_the_runtime(rd2, rd3):
 
 
 def test_record_round_trip(rd3):
-    from vfa.controller.rd_general import RdDesign
+    from vfa.controller.design.rd_general import RdDesign
 
     d2 = RdDesign.from_dict(rd3.to_dict())
     assert np.allclose(d2.L, rd3.L) and np.allclose(d2.P, rd3.P)

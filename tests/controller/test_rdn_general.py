@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
-from vfa.controller.filters import Filter, high_order_tuner, rd_filters
-from vfa.controller.rd2 import design_rd2
-from vfa.controller.rd3 import design_rd3
-from vfa.controller.rd_general import (
+from vfa.controller.design.filters import Filter, high_order_tuner, rd_filters
+from vfa.controller.design.rd2 import design_rd2
+from vfa.controller.design.rd3 import design_rd3
+from vfa.controller.design.rd_general import (
     design_rd,
     f_operator,
     filter_coefficients,
@@ -13,7 +13,7 @@ from vfa.controller.rd_general import (
     pi_poly,
     pi_under,
 )
-from vfa.controller.vfa_plant import corrected_5_31, corrected_6_89
+from vfa.controller.plants.vfa_plant import corrected_5_31, corrected_6_89
 
 
 def _tf(A, B, C, s):

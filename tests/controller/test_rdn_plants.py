@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-from vfa.controller.assumptions import input_relative_degree, uncontrollable_modes
-from vfa.controller.vfa_plant import (
+from vfa.controller.design.assumptions import input_relative_degree, uncontrollable_modes
+from vfa.controller.plants.vfa_plant import (
     PRINTED_5_31_A,
     PRINTED_6_89_A,
     corrected_5_31,

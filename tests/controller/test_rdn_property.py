@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
-from vfa.controller.assumptions import input_relative_degree
-from vfa.controller.certificates import check_spr
+from vfa.controller.design.assumptions import input_relative_degree
+from vfa.controller.design.certificates import check_spr
+from vfa.controller.design.rd_general import certificate_exists, design_rd, kyp_pieces
 from vfa.controller.errors import AssumptionError
-from vfa.controller.plant import Plant
-from vfa.controller.rd_general import certificate_exists, design_rd, kyp_pieces
+from vfa.controller.plants.plant import Plant
 
 
 def random_rd_plant(seed: int, r: int) -> Plant:

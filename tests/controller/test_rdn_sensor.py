@@ -1,4 +1,4 @@
-"""First-order sensors (``controller/sensors.py``) and the VFA design plant with them:
+"""First-order sensors (``controller/plants/sensors.py``) and the VFA design plant with them:
 second-order actuators (6.45) + a lag on ``q`` and ``A_z`` has uniform relative degree 4.
 
 * the sensor model: its exact Jacobian is ``(-I/tau, I/tau, I)`` and its transfer function is
@@ -15,10 +15,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from vfa.controller.assumptions import numerical_rank
+from vfa.controller.design.assumptions import numerical_rank
+from vfa.controller.design.rd_general import check_rd_assumptions
 from vfa.controller.errors import PlantError
-from vfa.controller.rd_general import check_rd_assumptions
-from vfa.controller.sensors import (
+from vfa.controller.plants.sensors import (
     NOMINAL_SENSOR_PARAMS,
     SENSOR_KINDS,
     SensorModel,
@@ -27,7 +27,7 @@ from vfa.controller.sensors import (
     sensor_params,
     with_sensors,
 )
-from vfa.controller.vfa_plant import corrected_6_89, thesis_2_12, vfa_design_plant
+from vfa.controller.plants.vfa_plant import corrected_6_89, thesis_2_12, vfa_design_plant
 
 
 def _plant(**kw):

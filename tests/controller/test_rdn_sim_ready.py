@@ -15,9 +15,15 @@ import json
 
 import numpy as np
 import pytest
-from vfa.controller.designs import DESIGNS
-from vfa.controller.margins import observer_loop, return_difference_margins
-from vfa.controller.rd_general import certificate_exists, kyp_pieces, output_weights
+from vfa.controller.analysis.margins import observer_loop, return_difference_margins
+from vfa.controller.design.designs import DESIGNS
+from vfa.controller.design.rd_general import certificate_exists, kyp_pieces, output_weights
+from vfa.controller.plants.vfa_plant import (
+    corrected_5_31,
+    corrected_6_89,
+    thesis_2_12,
+    vfa_design_plant,
+)
 from vfa.controller.tables import (
     BRYSON_MAX,
     TABLE_PARAMS,
@@ -25,7 +31,6 @@ from vfa.controller.tables import (
     build_tables,
     table_params,
 )
-from vfa.controller.vfa_plant import corrected_5_31, corrected_6_89, thesis_2_12, vfa_design_plant
 
 #: Documented bound on the fastest observer pole (rad/s).
 OBSERVER_POLE_MAX = 400.0
@@ -196,7 +201,7 @@ def test_rd2_table_K_is_faster_than_the_default_and_keeps_the_margin_floor(tmp_p
     12 s against 74 s / 77 s), and its margins keep
     the floors (the full-grid check is ``test_baseline_closed_loop_stable_with_margins``)."""
     import vfa.model as model
-    from vfa.controller.vfa_plant import plant_from_trim_point
+    from vfa.controller.plants.vfa_plant import plant_from_trim_point
     from vfa.model.grid import write_trim_grid
 
     m = model.build_model("thesis")

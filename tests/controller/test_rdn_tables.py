@@ -108,11 +108,11 @@ def test_cli_tables(tmp_path, small_grid):
 
 
 def test_integrator_table_in_readme():
-    from vfa.controller.designs import DESIGNS
-    from vfa.controller.integrators import equation_counts, markdown_table
-    from vfa.controller.rd2 import design_rd2
-    from vfa.controller.rd3 import design_rd3
-    from vfa.controller.vfa_plant import (
+    from vfa.controller.analysis.integrators import equation_counts, markdown_table
+    from vfa.controller.design.designs import DESIGNS
+    from vfa.controller.design.rd2 import design_rd2
+    from vfa.controller.design.rd3 import design_rd3
+    from vfa.controller.plants.vfa_plant import (
         corrected_5_31,
         corrected_6_89,
         thesis_2_12,

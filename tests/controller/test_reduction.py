@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from vfa.controller.reduction import (
+from vfa.controller.reduction.balanced import (
     LinearSystem,
     ModalResponse,
     balanced_reduction,

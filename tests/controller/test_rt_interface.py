@@ -10,12 +10,17 @@ import numpy as np
 import pytest
 from oracles.adapter import rel_diff
 from oracles.interface import check_layout
-from vfa.controller.rd3 import design_rd3
-from vfa.controller.rd_general import design_rd
+from vfa.controller.design.rd3 import design_rd3
+from vfa.controller.design.rd_general import design_rd
+from vfa.controller.design.spr import design_spr
+from vfa.controller.plants.vfa_plant import (
+    corrected_5_31,
+    corrected_6_89,
+    thesis_2_12,
+    vfa_design_plant,
+)
 from vfa.controller.runtime import GainSchedule, Law, make_controller
 from vfa.controller.runtime.gains import law_matrices_from_record
-from vfa.controller.spr import design_spr
-from vfa.controller.vfa_plant import corrected_5_31, corrected_6_89, thesis_2_12, vfa_design_plant
 
 #: The thesis' kinds on the VFA design plants; the general rd-r kinds (rd4, rd5) on their own
 #: plant families: tests/controller/test_rt_rdr.py.

@@ -27,14 +27,19 @@ from oracles import base as oracle_base
 from oracles.adapter import agreement, rel_diff
 from oracles.factory import make_oracle
 from oracles.projection import convex_f, grad_f, proj_columns
-from vfa.controller.plants import thesis_plant_4_43
-from vfa.controller.rd2 import design_rd2
-from vfa.controller.rd3 import design_rd3
+from vfa.controller.design.rd2 import design_rd2
+from vfa.controller.design.rd3 import design_rd3
+from vfa.controller.design.spr import design_spr
+from vfa.controller.plants.thesis_plants import thesis_plant_4_43
+from vfa.controller.plants.vfa_plant import (
+    corrected_5_31,
+    corrected_6_89,
+    thesis_2_12,
+    vfa_design_plant,
+)
 from vfa.controller.runtime import GainSchedule, make_controller
 from vfa.controller.runtime.adaptation import parameter_rate, projection_columns
 from vfa.controller.runtime.config import RD1Config
-from vfa.controller.spr import design_spr
-from vfa.controller.vfa_plant import corrected_5_31, corrected_6_89, thesis_2_12, vfa_design_plant
 
 #: product vs oracle: max |a - b| / max |b|, per array (u, xc_dot) and per state component
 TOL = 1e-12

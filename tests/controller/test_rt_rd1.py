@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from oracles.adapter import timed
 from oracles.linear_loop import LinearPlant, closed_loop_jacobian, simulate
-from vfa.controller.plants import thesis_plant_4_43, thesis_plant_4_44
+from vfa.controller.design.spr import design_spr
+from vfa.controller.plants.thesis_plants import thesis_plant_4_43, thesis_plant_4_44
 from vfa.controller.runtime import make_controller
-from vfa.controller.spr import design_spr
 
 KW = dict(Q=[1, 1, 0.01, 0.01, 0.01], R=10, eps=10, shift=0.2, pshift=0.0, QI=80, rho=5)
 

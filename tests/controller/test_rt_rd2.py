@@ -14,8 +14,8 @@ import pytest
 from oracles.adapter import agreement, timed
 from oracles.factory import make_oracle
 from oracles.linear_loop import LinearPlant, closed_loop_jacobian, simulate
-from vfa.controller.plant import Plant
-from vfa.controller.rd_general import design_rd
+from vfa.controller.design.rd_general import design_rd
+from vfa.controller.plants.plant import Plant
 from vfa.controller.runtime import make_controller
 
 #: product vs oracle: max relative difference of u and of xc_dot (per array, to its max)

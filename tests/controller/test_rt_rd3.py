@@ -17,8 +17,8 @@ from oracles.adapter import agreement, timed
 from oracles.factory import make_oracle
 from oracles.linear_loop import LinearPlant, closed_loop_jacobian, simulate
 from oracles.tuner import HighOrderTuner
-from vfa.controller.plant import Plant
-from vfa.controller.rd_general import design_rd
+from vfa.controller.design.rd_general import design_rd
+from vfa.controller.plants.plant import Plant
 from vfa.controller.runtime import make_controller
 
 #: product vs oracle: max relative difference of u and of xc_dot (per array, to its max)
@@ -380,9 +380,9 @@ def _vfa_rd3_equilibrium(gamma, known_wz_zero, z_cmd):
     steady state of the nominal loop for a constant command (e_y = 0, filters and tuners at
     rest, parameters nominal): ``(law, oracle, plant, x_p, xc)``."""
     import vfa.controller.tables  # noqa: F401  (registers rd3)
-    from vfa.controller.designs import DESIGNS
+    from vfa.controller.design.designs import DESIGNS
+    from vfa.controller.plants.vfa_plant import corrected_6_89
     from vfa.controller.tables import table_params
-    from vfa.controller.vfa_plant import corrected_6_89
 
     if "vfa" not in _DESIGNS:
         P = corrected_6_89()
@@ -433,10 +433,10 @@ def test_rd3_high_gain_instability_removed_by_known_wz_zero():
 
 
 def _frozen_loop_margins(c, plant: LinearPlant, sched: float):
-    """Return-difference margins of the snapshot loop (``vfa.sim.snapshot.frozen_loop``)
+    """Return-difference margins of the snapshot loop (``vfa.sim.analysis.snapshot.frozen_loop``)
     with the controller frozen at its initial state."""
-    from vfa.controller.margins import return_difference_margins
-    from vfa.sim.snapshot import frozen_loop
+    from vfa.controller.analysis.margins import return_difference_margins
+    from vfa.sim.analysis.snapshot import frozen_loop
 
     return return_difference_margins(frozen_loop(plant.A, plant.B, plant.Cy, c,
                                                  np.asarray(c.initial_state()), sched))
@@ -449,8 +449,8 @@ def test_rd3_vfa_ideal_parameters_follow_the_crm_but_leave_no_margin():
     round-off, and their frozen loop has almost no margin (sim/NOTES.md "rd3 on fig6-1b and the
     ideal controller": why the
     fig6-1b end-of-run snapshot cannot come back to nominal)."""
-    from vfa.sim.controllers import build_design
-    from vfa.sim.scenario import load_scenario
+    from vfa.sim.loop.controllers import build_design
+    from vfa.sim.scenarios.scenario import load_scenario
 
     sc = load_scenario("fig6-1b-injected")
     d = build_design(sc.replace(controller=()), "rd3")      # fixed gains: the 10 deg design

@@ -4,7 +4,7 @@
   states (``u`` and every state rate), and along a closed-loop run;
 * integrator counts: the closed form against the built laws for r = 1..5;
 * properties (Hypothesis, derandomized) on random plants of the class (airframe + order
-  ``r - 1`` actuators, ``controller/plant_families.py``) with matched uncertainty
+  ``r - 1`` actuators, ``controller/plants/plant_families.py``) with matched uncertainty
   (``Lambda*`` eigenvalues in [0.3, 2], ``Theta*`` up to 30 % of ``||A||``): with the frozen
   ideal parameters the plant follows the CRM (``e_y < 1e-8``); with adaptation the loop stays
   bounded and ``e_y`` decays by >= 100x;
@@ -21,24 +21,24 @@ from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 from oracles.adapter import timed
 from oracles.linear_loop import LinearPlant, closed_loop_jacobian, simulate
+from vfa.controller.design.rd2 import design_rd2
+from vfa.controller.design.rd3 import design_rd3
+from vfa.controller.design.rd_general import design_rd, pi_poly
+from vfa.controller.design.spr import design_spr
 from vfa.controller.errors import AssumptionError, DesignError
-from vfa.controller.plant_families import (
+from vfa.controller.plants.plant_families import (
     actuated_family,
     matched_truth,
     relative_degree,
     sensor_lag_family,
 )
-from vfa.controller.plants import thesis_plant_4_43
-from vfa.controller.rd2 import design_rd2
-from vfa.controller.rd3 import design_rd3
-from vfa.controller.rd_general import design_rd, pi_poly
+from vfa.controller.plants.thesis_plants import thesis_plant_4_43
+from vfa.controller.plants.vfa_plant import corrected_5_31, corrected_6_89
 from vfa.controller.runtime import make_controller
 from vfa.controller.runtime.config import RDrConfig
 from vfa.controller.runtime.gains import law_matrices_from_record
 from vfa.controller.runtime.rdr import dims_of, rd3_component_map, rdr_integrator_formula, rdr_law
 from vfa.controller.runtime.schedule import GainSchedule
-from vfa.controller.spr import design_spr
-from vfa.controller.vfa_plant import corrected_5_31, corrected_6_89
 
 
 def _law(d, **cfg):
@@ -225,7 +225,7 @@ def _case(r, seed, lam, theta_frac):
 def _case_r1(seed, lam, theta_frac):
     """r = 1: the airframe itself (no actuators) with integral errors; rd1-form design."""
     rng = np.random.default_rng(seed)
-    from vfa.controller.plant import augment_integral_error
+    from vfa.controller.plants.plant import augment_integral_error
 
     while True:
         Ap = rng.normal(size=(2, 2))
@@ -323,7 +323,7 @@ def test_seed0_example_reasons():
     certifiable eps of the *nominal* plant: ``design_rd`` has no (6.56) bound for general r)
     leaves the true error model of Lemma 6.6 unstable (A* - L*C: +0.024 1/s), eps = 3 makes it
     SPR."""
-    from vfa.controller.rd_general import true_error_model_spr
+    from vfa.controller.design.rd_general import true_error_model_spr
 
     (d, A_s, _, _), _ = _case(3, 0, 1.0, 0.2)
     P = d.plant

@@ -277,9 +277,9 @@ def test_oracle_filter_coefficients_validated():
                                           ("rd3", (1.0, -2.0, 1.0))])
 def test_law_refuses_non_hurwitz_filter_coefficients(kind, coeffs):
     """The gain schedule refuses a design point whose pi(s) is not Hurwitz (5.11)/(6.49)."""
-    from vfa.controller.rd_general import design_rd
+    from vfa.controller.design.rd_general import design_rd
+    from vfa.controller.plants.vfa_plant import corrected_5_31, corrected_6_89
     from vfa.controller.runtime.gains import law_matrices_from_record
-    from vfa.controller.vfa_plant import corrected_5_31, corrected_6_89
 
     plant = corrected_5_31() if kind == "rd2" else corrected_6_89()
     M = law_matrices_from_record(design_rd(plant, 2 if kind == "rd2" else 3))

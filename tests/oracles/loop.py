@@ -4,8 +4,8 @@ The loop of the simulator before the one-definition refactor: per stage ``y, env
 (the scenario plant's numeric functions), ``y_meas = y + noise + sine``, ``u, xc_dot =
 law.evaluate(...)``, ``xdot = f(x, u + noise + sine, d)``, classical RK4 written out in
 NumPy, the envelope checked before every step. The exogenous tables come from
-``vfa.sim.run_inputs`` (the same commands, noise draws and gusts as the product's backends),
-so any difference between this loop and ``vfa.sim.simulate`` is the law's implementation,
+``vfa.sim.loop.run_inputs`` (the same commands, noise draws and gusts as the product's backends),
+so any difference between this loop and ``vfa.sim.loop.simulate`` is the law's implementation,
 the integration arithmetic, or a bug.
 
 Examples
@@ -17,9 +17,9 @@ from __future__ import annotations
 
 import numpy as np
 from vfa.model.fastcall import FastFunction
-from vfa.sim.plant import build_plant
-from vfa.sim.run_inputs import run_inputs
-from vfa.sim.simulate import apply_overrides
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.loop.run_inputs import run_inputs
+from vfa.sim.loop.simulate import apply_overrides
 
 from .etd import etdrk4_step, sampling
 
@@ -63,7 +63,7 @@ def _F(F, t, v, k, h, j):
 
 
 class OracleResult:
-    """The logged arrays of an oracle run (the names of ``vfa.sim.simulate.SimResult``)."""
+    """The logged arrays of an oracle run (the names of ``vfa.sim.loop.simulate.SimResult``)."""
 
     def __init__(self, **kw):
         self.__dict__.update(kw)

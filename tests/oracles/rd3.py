@@ -52,7 +52,7 @@ class RD3Controller(ControllerBase):
     name = "rd3"
     feedthrough = True
     #: State components of the adaptation (first-order parameters and tuner states): what a
-    #: frozen-parameter snapshot holds constant (``vfa.sim.snapshot``).
+    #: frozen-parameter snapshot holds constant (``vfa.sim.analysis.snapshot``).
     adaptive_components = ("Omega_p", "X1d_Omega", "X2_Omega", "Phi_p", "X1d_Phi", "X2_Phi")
 
     def __init__(self, gains, config: RD3Config | None = None, names=None,

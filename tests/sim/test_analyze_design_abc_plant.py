@@ -12,9 +12,9 @@ import json
 
 import numpy as np
 import pytest
-from vfa.controller.margins import input_loop_margins, observer_loop
-from vfa.controller.plants import thesis_plant_4_43
-from vfa.sim import analyze
+from vfa.controller.analysis.margins import input_loop_margins, observer_loop
+from vfa.controller.plants.thesis_plants import thesis_plant_4_43
+from vfa.sim.analysis import analyze
 from vfa.sim.cli import main
 
 CH4 = ["Q=1,1,0.01,0.01,0.01", "R=10", "eps=10", "shift=0.2", "pshift=0", "QI=80"]

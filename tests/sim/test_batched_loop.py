@@ -1,4 +1,4 @@
-"""The lane-batched compiled run (``vfa.sim.batched_loop``, ``vfa.codegen.batched_run``):
+"""The lane-batched compiled run (``vfa.sim.loop.batched_loop``, ``vfa.codegen.batched_run``):
 every run's log, end step, stop reason and final state bitwise the single compiled run's,
 with runs of different lengths, seeds, parameters and initial states, a run that leaves the
 envelope mid-run, one that stops at once, one whose state becomes non-finite, lanes refilled
@@ -9,16 +9,16 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 import pytest
-import vfa.sim.batched_loop as batched
+import vfa.sim.loop.batched_loop as batched
 from vfa.codegen.batched_run import IDLE, NEEDS_WINDOW, emit_batched_run
 from vfa.model.fastcall import FastFunction
 from vfa.sim.campaign.overrides import apply_overrides
-from vfa.sim.closed_loop import closed_loop
-from vfa.sim.compiled import loop_library, run_compiled_loop
-from vfa.sim.controllers import build_controller
-from vfa.sim.plant import build_plant
-from vfa.sim.run_inputs import run_inputs
-from vfa.sim.scenario import load_scenario
+from vfa.sim.loop.closed_loop import closed_loop
+from vfa.sim.loop.compiled import loop_library, run_compiled_loop
+from vfa.sim.loop.controllers import build_controller
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.loop.run_inputs import run_inputs
+from vfa.sim.scenarios.scenario import load_scenario
 
 
 @pytest.fixture(scope="module")

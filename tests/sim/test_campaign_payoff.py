@@ -8,14 +8,14 @@ import json
 
 import pyarrow.parquet as pq
 import pytest
+from vfa.sim.analysis.law_assumptions import failed_assumption
 from vfa.sim.campaign.execute import run_campaign
 from vfa.sim.campaign.job import Job, execute_job
 from vfa.sim.campaign.payoff import classify, payoff
 from vfa.sim.campaign.payoff_results import BEGIN, payoff_section, write_section
 from vfa.sim.campaign.spec import parse_spec
 from vfa.sim.campaign.write import write_all
-from vfa.sim.law_assumptions import failed_assumption
-from vfa.sim.scenario import load_scenario
+from vfa.sim.scenarios.scenario import load_scenario
 
 SCRIPTED = "vfa.sim.campaign.synthetic:scripted"
 OMEGAS = [0.5, 0.7, 1.0, 1.5, 2.0]

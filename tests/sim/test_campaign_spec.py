@@ -15,7 +15,7 @@ from vfa.sim.campaign.errors import CampaignSpecError
 from vfa.sim.campaign.overrides import apply_overrides
 from vfa.sim.campaign.spec import load_spec, parse_spec, resolve_spec_path
 from vfa.sim.campaign.stats import wilson_interval
-from vfa.sim.scenario import load_scenario
+from vfa.sim.scenarios.scenario import load_scenario
 
 
 def _spec(params=None, **camp):

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 from vfa.sim.campaign.errors import CampaignSpecError
 from vfa.sim.campaign.spec import parse_spec
-from vfa.sim.scenario import ScenarioError, parse_scenario, scenario_json_schema
+from vfa.sim.scenarios.scenario import ScenarioError, parse_scenario, scenario_json_schema
 
 SIM = Path(str(resources.files("vfa.sim")))
 
@@ -136,9 +136,10 @@ def test_vfa_scenario_checks_a_file_and_prints_the_schema(tmp_path, capsys):
 def test_pydantic_is_loaded_only_when_a_file_is_parsed():
     """Importing the scenario records, ``Scenario.replace`` and the campaign CLI's parser
     (``vfa campaign --help``) do not import pydantic (~0.13 s CPU); parsing a file does."""
-    code = ("import sys; from vfa.sim.scenario import Scenario; import vfa.sim.campaign.cli;"
+    code = ("import sys; from vfa.sim.scenarios.scenario import Scenario; "
+            "import vfa.sim.campaign.cli;"
             "import vfa.sim.scenario_cli; print('pydantic' in sys.modules);"
-            "from vfa.sim.scenario import load_scenario; sc = load_scenario('fig5-1b');"
+            "from vfa.sim.scenarios.scenario import load_scenario; sc = load_scenario('fig5-1b');"
             "print('pydantic' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout.split()

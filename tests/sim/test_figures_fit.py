@@ -7,17 +7,18 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from matplotlib.figure import Figure
-from vfa.controller.design_analysis import analyze_design
-from vfa.controller.designs import design_rd1
-from vfa.controller.plants import thesis_plant_4_44
+from vfa.controller.analysis.design_analysis import analyze_design
+from vfa.controller.design.designs import design_rd1
+from vfa.controller.plants.thesis_plants import thesis_plant_4_44
 from vfa.model import build_model, trim_grid, write_trim_grid
 from vfa.model.figure_fit import texts_outside
 from vfa.model.grid import load_trim_grid
 from vfa.model.plot import plot_trim_grid
+from vfa.sim.analysis.snapshot_analysis import analyze_snapshot
+from vfa.sim.analysis.sweep import SweepPoint
 from vfa.sim.campaign.write import write_all
-from vfa.sim.controllers import build_controller
-from vfa.sim.figure_style import save
-from vfa.sim.frequency_figures import (
+from vfa.sim.figures.figure_style import save
+from vfa.sim.figures.frequency_figures import (
     gang_of_six_figure,
     loop_gain_figure,
     pole_zero_figure,
@@ -25,13 +26,12 @@ from vfa.sim.frequency_figures import (
     spr_phase_figure,
     vz_figure,
 )
-from vfa.sim.plant import build_plant
-from vfa.sim.plots import plot_run, plot_sweep
-from vfa.sim.run_figures import spectrum_figure
-from vfa.sim.scenario import load_scenario
-from vfa.sim.simulate import simulate
-from vfa.sim.snapshot_analysis import analyze_snapshot
-from vfa.sim.sweep import SweepPoint
+from vfa.sim.figures.plots import plot_run, plot_sweep
+from vfa.sim.figures.run_figures import spectrum_figure
+from vfa.sim.loop.controllers import build_controller
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.loop.simulate import simulate
+from vfa.sim.scenarios.scenario import load_scenario
 
 OMEGA = np.logspace(-3, 4, 60)
 

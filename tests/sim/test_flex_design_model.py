@@ -4,7 +4,7 @@ states is refused."""
 
 import numpy as np
 import pytest
-from vfa.controller.reduction import LinearSystem
+from vfa.controller.reduction.balanced import LinearSystem
 from vfa.model.flex import (
     build_flex_model,
     linearize_flex,

@@ -8,7 +8,7 @@ import sys
 
 import numpy as np
 import pytest
-from vfa.controller.spr import design_spr
+from vfa.controller.design.spr import design_spr
 from vfa.model.flex import (
     build_flex_model,
     linearize_flex,

@@ -10,10 +10,10 @@ import types
 
 import numpy as np
 import pytest
-from vfa.controller.plant import to_jsonable
+from vfa.controller.plants.plant import to_jsonable
 from vfa.sim import bench, reproduce
+from vfa.sim.analysis.spectrum import band_rms
 from vfa.sim.generated_header import code_label, header, machine, today
-from vfa.sim.spectrum import band_rms
 
 HOST = {"cpu": "CPU X", "cores": 2, "load": 0.5, "python": "3.11.7"}
 

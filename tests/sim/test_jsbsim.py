@@ -12,8 +12,8 @@ from vfa.controller.errors import DesignError
 
 pytest.importorskip("jsbsim")
 
-from vfa.controller.designs import DESIGNS  # noqa: E402
-from vfa.controller.plant import load_plant_file  # noqa: E402
+from vfa.controller.design.designs import DESIGNS  # noqa: E402
+from vfa.controller.plants.plant import load_plant_file  # noqa: E402
 from vfa.controller.runtime import make_controller  # noqa: E402
 from vfa.sim.cli import main  # noqa: E402
 from vfa.sim.jsbsim.fdm import (  # noqa: E402
@@ -27,7 +27,7 @@ from vfa.sim.jsbsim.linearize import check_tables, linearize, set_point  # noqa:
 from vfa.sim.jsbsim.loop import run_jsbsim  # noqa: E402
 from vfa.sim.jsbsim.output import jsbsim_metrics  # noqa: E402
 from vfa.sim.jsbsim.scenario import Failure, load_jsbsim_scenario  # noqa: E402
-from vfa.sim.scenario import CommandChannel, CommandSpec  # noqa: E402
+from vfa.sim.scenarios.scenario import CommandChannel, CommandSpec  # noqa: E402
 
 #: Reference magnitudes that make the columns of the discrete maps dimensionless.
 REF = {"velocities/u-fps": 10.0, "velocities/v-fps": 10.0, "velocities/w-fps": 10.0,
@@ -246,7 +246,7 @@ def test_vfa_sim_on_jsbsim_scenario_writes_run(tmp_path, capsys, monkeypatch):
 
 def test_shipped_scenarios_parse_and_bad_keys_are_refused():
     from vfa.sim.jsbsim.scenario import jsbsim_scenario_names, parse_jsbsim_scenario
-    from vfa.sim.scenario import ScenarioError
+    from vfa.sim.scenarios.scenario import ScenarioError
 
     names = jsbsim_scenario_names()
     assert {"jsbsim-f16-pitch", "jsbsim-f16-pitch-high", "jsbsim-c172p-pitch",
@@ -274,8 +274,8 @@ def test_shipped_scenarios_parse_and_bad_keys_are_refused():
 def test_clairvoyant_plant_is_the_failed_one(tmp_path):
     """The shared ``clairvoyant`` kind on a JSBSim scenario: the baseline's design procedure
     on the true plant (the elevator's column halved), flown from the nominal trim."""
-    from vfa.sim.clairvoyant import CLAIRVOYANT
     from vfa.sim.jsbsim.loop import true_linearization
+    from vfa.sim.loop.clairvoyant import CLAIRVOYANT
 
     sc = load_jsbsim_scenario("jsbsim-f16-pitch").replace(
         failures=(Failure("effectiveness", "elevator", 0.5, 0.0),))

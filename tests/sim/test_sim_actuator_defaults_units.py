@@ -15,13 +15,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from vfa.sim.actuators import actuator_model
-from vfa.sim.controllers import build_controller
-from vfa.sim.disturbances import disturbances_from_spec
-from vfa.sim.metrics import compute_metrics
-from vfa.sim.plant import build_plant
-from vfa.sim.scenario import NoiseSpec, ScenarioError, SineSpec, load_scenario, parse_scenario
-from vfa.sim.simulate import simulate
+from vfa.sim.analysis.metrics import compute_metrics
+from vfa.sim.loop.controllers import build_controller
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.loop.simulate import simulate
+from vfa.sim.scenarios.actuators import actuator_model
+from vfa.sim.scenarios.disturbances import disturbances_from_spec
+from vfa.sim.scenarios.scenario import (
+    NoiseSpec,
+    ScenarioError,
+    SineSpec,
+    load_scenario,
+    parse_scenario,
+)
 
 SCENARIOS = Path(str(resources.files("vfa.sim") / "scenarios"))
 

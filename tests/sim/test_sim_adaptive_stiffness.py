@@ -1,18 +1,18 @@
-"""The adaptive-stiffness instrument (``vfa.sim.adaptive_stiffness``) behind the Gamma row
+"""The adaptive-stiffness instrument (``vfa.sim.analysis.adaptive_stiffness``) behind the Gamma row
 of sim/README.md "Rules for the adaptive laws' parameters"."""
 
 from __future__ import annotations
 
 import numpy as np
-from vfa.sim.adaptive_stiffness import (
+from vfa.sim.analysis.adaptive_stiffness import (
     GAMMA_LADDER,
     PROBE_POINTS,
     jacobians,
     ladder_pick,
     stiffness_gamma,
 )
-from vfa.sim.controllers import build_controller, build_design
-from vfa.sim.scenario import load_scenario
+from vfa.sim.loop.controllers import build_controller, build_design
+from vfa.sim.scenarios.scenario import load_scenario
 
 
 def _maker(sc, kind):

@@ -7,18 +7,18 @@ import json
 
 import numpy as np
 import pytest
+from vfa.controller.analysis.margins import input_loop_margins, observer_loop
 from vfa.controller.cli import run_design
-from vfa.controller.margins import input_loop_margins, observer_loop
-from vfa.controller.plants import thesis_plant_4_44
+from vfa.controller.plants.thesis_plants import thesis_plant_4_44
+from vfa.sim.analysis.snapshot import snapshot_loop, snapshots_of_run
+from vfa.sim.analysis.snapshot_analysis import snapshot_statespace
 from vfa.sim.cli import main
-from vfa.sim.controllers import build_controller
-from vfa.sim.plant import build_plant
-from vfa.sim.progress import Progress, terminal_progress
-from vfa.sim.replay import load_run, replay_states, run_law
-from vfa.sim.scenario import load_scenario
-from vfa.sim.simulate import simulate
-from vfa.sim.snapshot import snapshot_loop, snapshots_of_run
-from vfa.sim.snapshot_analysis import snapshot_statespace
+from vfa.sim.loop.controllers import build_controller
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.loop.progress import Progress, terminal_progress
+from vfa.sim.loop.replay import load_run, replay_states, run_law
+from vfa.sim.loop.simulate import simulate
+from vfa.sim.scenarios.scenario import load_scenario
 
 CH4 = {"Q": [1, 1, 0.01, 0.01, 0.01], "R": 10, "eps": 10, "shift": 0.2, "pshift": 0.0,
        "QI": 80, "rho": 5}

@@ -1,4 +1,4 @@
-"""The clairvoyant reference (``vfa.sim.clairvoyant``, kind ``clairvoyant``): the baseline's
+"""The clairvoyant reference (``vfa.sim.loop.clairvoyant``, kind ``clairvoyant``): the baseline's
 design procedure on the run's true plant."""
 
 from __future__ import annotations
@@ -7,15 +7,15 @@ import dataclasses
 
 import numpy as np
 import pytest
-from vfa.controller.plant import Plant
+from vfa.controller.plants.plant import Plant
 from vfa.controller.runtime import KINDS
 from vfa.sim.campaign.overrides import apply_overrides
-from vfa.sim.clairvoyant import true_plant_key
-from vfa.sim.controllers import build_controller, build_design
-from vfa.sim.plant import load_plant_file
-from vfa.sim.scenario import load_scenario
-from vfa.sim.simulate import simulate
-from vfa.sim.stepsize import closed_loop_step_limit
+from vfa.sim.loop.clairvoyant import true_plant_key
+from vfa.sim.loop.controllers import build_controller, build_design
+from vfa.sim.loop.plant import load_plant_file
+from vfa.sim.loop.simulate import simulate
+from vfa.sim.loop.stepsize import closed_loop_step_limit
+from vfa.sim.scenarios.scenario import load_scenario
 
 
 def _run(sc, kind):
@@ -114,7 +114,7 @@ def test_campaign_step_check_leaves_the_clairvoyant_its_own_step():
     controllers are still checked), and its runs take min(dt, 0.8 x its limit)."""
     from vfa.sim.campaign.adapter import check_step_sizes
     from vfa.sim.campaign.spec import parse_spec
-    from vfa.sim.clairvoyant import clairvoyant_step
+    from vfa.sim.loop.clairvoyant import clairvoyant_step
 
     spec = parse_spec({"campaign": {"scenario": "fig5-1a", "runs": 1, "seed": 0,
                                     "controllers": ["baseline", "clairvoyant"],

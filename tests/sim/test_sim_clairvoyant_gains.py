@@ -13,12 +13,12 @@ from vfa.controller.runtime import Law
 from vfa.sim.campaign import adapter
 from vfa.sim.campaign.overrides import apply_overrides
 from vfa.sim.campaign.spec import parse_spec
-from vfa.sim.closed_loop import closed_loop
-from vfa.sim.compiled import loop_functions
-from vfa.sim.controllers import build_controller, build_design, clairvoyant_design
-from vfa.sim.plant import build_plant
-from vfa.sim.scenario import load_scenario
-from vfa.sim.simulate import simulate
+from vfa.sim.loop.closed_loop import closed_loop
+from vfa.sim.loop.compiled import loop_functions
+from vfa.sim.loop.controllers import build_controller, build_design, clairvoyant_design
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.loop.simulate import simulate
+from vfa.sim.scenarios.scenario import load_scenario
 
 
 def _linear(t_final=5.0, **params):

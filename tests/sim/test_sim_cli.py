@@ -146,7 +146,7 @@ def test_sim_command_module_does_not_import_matplotlib():
     import sys
 
     code = ("import sys, vfa.sim.commands; "
-            "print(sorted(m for m in ('matplotlib', 'vfa.sim.plots', 'vfa.sim.demo') "
+            "print(sorted(m for m in ('matplotlib', 'vfa.sim.figures.plots', 'vfa.sim.demo') "
             "if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=120, check=True)
@@ -160,8 +160,9 @@ def test_sim_path_does_not_import_scipy_optimize():
     import subprocess
     import sys
 
-    code = ("import sys, vfa.sim.commands, vfa.controller.designs, vfa.controller.margins, "
-            "vfa.controller.obltr, vfa.controller.spr_blocks; "
+    code = ("import sys, vfa.sim.commands, vfa.controller.design.designs, "
+            "vfa.controller.analysis.margins, "
+            "vfa.controller.design.obltr, vfa.controller.design.spr_blocks; "
             "print('scipy.optimize' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=120, check=True)

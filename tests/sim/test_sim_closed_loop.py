@@ -1,4 +1,4 @@
-"""The symbolic closed loop (``vfa.sim.closed_loop``): the algebraic-loop refusal, the
+"""The symbolic closed loop (``vfa.sim.loop.closed_loop``): the algebraic-loop refusal, the
 evaluation order of laws with and without feedthrough, the wiring checks, the layouts.
 
 Plant: the hand-written linear PLANT.json plant of tests/sim/conftest.py (tracked outputs
@@ -14,10 +14,10 @@ import pytest
 import scipy.linalg as sla
 from vfa.controller.runtime.law import LawSymbols
 from vfa.model.layout import Layout
-from vfa.sim.closed_loop import AlgebraicLoopError, closed_loop
-from vfa.sim.plant import build_plant
-from vfa.sim.scenario import load_scenario
-from vfa.sim.simulate import simulate
+from vfa.sim.loop.closed_loop import AlgebraicLoopError, closed_loop
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.loop.simulate import simulate
+from vfa.sim.scenarios.scenario import load_scenario
 
 K_FT = np.array([[0.4, 0.1, 0.0], [0.0, 0.2, -0.3]])  # u = -K_FT y
 

@@ -1,5 +1,5 @@
-"""Delay margin by bisection (:mod:`vfa.sim.delay_margin`) on a loop whose margin is known,
-and the noise scaling of the noise response (:mod:`vfa.sim.noise_response`)."""
+"""Delay margin by bisection (:mod:`vfa.sim.analysis.delay_margin`) on a loop whose margin is known,
+and the noise scaling of the noise response (:mod:`vfa.sim.analysis.noise_response`)."""
 
 from __future__ import annotations
 
@@ -11,12 +11,16 @@ import numpy as np
 import pytest
 from vfa.controller.runtime.law import LawSymbols
 from vfa.model.layout import Layout
+from vfa.sim.analysis.delay_margin import bisect_delay, with_input_delay
+from vfa.sim.analysis.noise_response import (
+    REFERENCE_SENSOR_STD,
+    scaled_sensor_noise,
+    surface_rate_rms,
+)
 from vfa.sim.cli import main
-from vfa.sim.delay_margin import bisect_delay, with_input_delay
-from vfa.sim.noise_response import REFERENCE_SENSOR_STD, scaled_sensor_noise, surface_rate_rms
-from vfa.sim.plant import build_plant
-from vfa.sim.scenario import load_scenario
-from vfa.sim.simulate import simulate
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.loop.simulate import simulate
+from vfa.sim.scenarios.scenario import load_scenario
 
 #: x1' = u, tracked z = x1, integral error w' = z - z_cmd (augmented form (4.5)).
 INTEGRATOR = {
@@ -88,8 +92,8 @@ def test_noise_scaling_scales_the_sensor_noise(linear_case):
     sc = load_scenario("fig4-5c").replace(t_final=2.0)
     assert sc.noise.output_std > 0
     p = build_plant(sc)
-    from vfa.sim.controllers import build_controller
-    from vfa.sim.run_inputs import run_inputs
+    from vfa.sim.loop.controllers import build_controller
+    from vfa.sim.loop.run_inputs import run_inputs
 
     law = build_controller(sc, "rd1")
     n1 = run_inputs(sc, p, law).noise
@@ -146,7 +150,7 @@ def _row(case, kind, lo, hi, **kw):
 
 def test_robustness_section_is_generated_and_kept_by_reproduce(tmp_path):
     from vfa.sim import reproduce
-    from vfa.sim.robustness_results import BEGIN, END, section, write_section
+    from vfa.sim.analysis.robustness_results import BEGIN, END, section, write_section
 
     rows = [_row("fig6-1b", "rd3", 0.25, 0.31), _row("fig6-1b", "baseline", None, 0.0),
             _row("actuators#0", "baseline", 1.0, None)]

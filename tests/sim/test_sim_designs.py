@@ -1,5 +1,5 @@
 """The simulator's VFA designs are the tables' designs without the margin analysis
-(``vfa.sim.controllers.SIM_DESIGN_OVERRIDES``): every gain and certificate the law uses is
+(``vfa.sim.loop.controllers.SIM_DESIGN_OVERRIDES``): every gain and certificate the law uses is
 the same, and no margins are computed on the ``vfa sim`` path."""
 
 from __future__ import annotations
@@ -7,8 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from vfa.controller.tables import TABLE_PARAMS, design_point
-from vfa.sim.controllers import _vfa_point, build_design, sim_design_params
-from vfa.sim.scenario import load_scenario
+from vfa.sim.loop.controllers import _vfa_point, build_design, sim_design_params
+from vfa.sim.scenarios.scenario import load_scenario
 
 #: Every array a law reads from an rd design record.
 _GAINS = ("K", "L", "S", "Cbar", "Rinv", "P", "B_s1", "Bbar1", "coeffs")

@@ -9,13 +9,14 @@ import matplotlib
 import numpy as np
 import pytest
 from matplotlib.patches import Polygon, Rectangle
-from vfa.controller.designs import DESIGNS
+from vfa.controller.design.designs import DESIGNS
+from vfa.controller.plants.vfa_plant import corrected_6_89
 from vfa.controller.runtime import make_controller
-from vfa.controller.vfa_plant import corrected_6_89
-from vfa.sim.controllers import build_controller
-from vfa.sim.figure_style import figure_stem, thesis_figure
-from vfa.sim.metrics import compute_metrics
-from vfa.sim.run_figures import (
+from vfa.sim.analysis.metrics import compute_metrics
+from vfa.sim.analysis.spectrum import amplitude_spectrum, uniform_prefix
+from vfa.sim.analysis.sweep import SweepPoint
+from vfa.sim.figures.figure_style import figure_stem, thesis_figure
+from vfa.sim.figures.run_figures import (
     parameter_blocks,
     parameters_figure,
     run_signal,
@@ -25,10 +26,9 @@ from vfa.sim.run_figures import (
     tracking_figure,
     verdict,
 )
-from vfa.sim.scenario import load_scenario
-from vfa.sim.simulate import law_layout, simulate
-from vfa.sim.spectrum import amplitude_spectrum, uniform_prefix
-from vfa.sim.sweep import SweepPoint
+from vfa.sim.loop.controllers import build_controller
+from vfa.sim.loop.simulate import law_layout, simulate
+from vfa.sim.scenarios.scenario import load_scenario
 
 T_FINAL = 65.0  # the first fig4-5 command segment [10, 60) is complete: the run is judged
 

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from vfa.controller.design_analysis import analyze_design
-from vfa.controller.designs import DESIGNS, design_lqr, design_rd1
-from vfa.controller.gang_of_six import GANG, GANG_TITLES
-from vfa.controller.margins import lqr_loop
-from vfa.controller.plants import thesis_plant_4_44
-from vfa.controller.vfa_plant import corrected_5_31
-from vfa.sim.controllers import build_controller
-from vfa.sim.frequency_figures import (
+from vfa.controller.analysis.design_analysis import analyze_design
+from vfa.controller.analysis.gang_of_six import GANG, GANG_TITLES
+from vfa.controller.analysis.margins import lqr_loop
+from vfa.controller.design.designs import DESIGNS, design_lqr, design_rd1
+from vfa.controller.plants.thesis_plants import thesis_plant_4_44
+from vfa.controller.plants.vfa_plant import corrected_5_31
+from vfa.sim.analysis.snapshot_analysis import analyze_snapshot
+from vfa.sim.figures.frequency_figures import (
     gang_of_six_figure,
     loop_gain_figure,
     margins_text,
@@ -20,9 +20,9 @@ from vfa.sim.frequency_figures import (
     spr_phase_figure,
     vz_figure,
 )
-from vfa.sim.plant import build_plant
-from vfa.sim.scenario import load_scenario
-from vfa.sim.snapshot_analysis import analyze_snapshot
+from vfa.sim.loop.controllers import build_controller
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.scenarios.scenario import load_scenario
 
 CH4 = dict(Q=[1, 1, 0.01, 0.01, 0.01], R=10, eps=10, shift=0.2, pshift=0.0, QI=80, rho=5)
 OMEGA = np.logspace(-3, 4, 200)

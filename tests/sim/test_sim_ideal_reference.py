@@ -1,4 +1,4 @@
-"""The ideal-parameter reference (``vfa.sim.ideal_reference``, ``vfa sim --ideal``): rd1 at
+"""The ideal-parameter reference (``vfa.sim.loop.ideal_reference``, ``vfa sim --ideal``): rd1 at
 Theta*, Lambda*^-1, rd2 / rd3 at their nominal values on their design plant, with adaptation
 off where the matching conditions hold, else the failing condition by name."""
 
@@ -8,13 +8,13 @@ import dataclasses
 
 import numpy as np
 import pytest
+from vfa.sim.analysis.metrics import compute_metrics
 from vfa.sim.campaign.overrides import apply_overrides
 from vfa.sim.cli import main
-from vfa.sim.controllers import build_controller, build_design
-from vfa.sim.ideal_reference import ideal_parameters
-from vfa.sim.metrics import compute_metrics
-from vfa.sim.scenario import load_scenario
-from vfa.sim.simulate import simulate
+from vfa.sim.loop.controllers import build_controller, build_design
+from vfa.sim.loop.ideal_reference import ideal_parameters
+from vfa.sim.loop.simulate import simulate
+from vfa.sim.scenarios.scenario import load_scenario
 
 
 def _ideal(ov):

@@ -1,4 +1,4 @@
-"""The input-delay element (:mod:`vfa.sim.input_delay`): exact in whole steps, on both
+"""The input-delay element (:mod:`vfa.sim.loop.input_delay`): exact in whole steps, on both
 backends; the scenario key and its refusals."""
 
 from __future__ import annotations
@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 from vfa.controller.runtime.law import LawSymbols
 from vfa.model.layout import Layout
+from vfa.sim.analysis.delay_margin import with_input_delay
 from vfa.sim.cli import main
-from vfa.sim.delay_margin import with_input_delay
-from vfa.sim.input_delay import delay_steps
-from vfa.sim.plant import build_plant
-from vfa.sim.scenario import ScenarioError, load_scenario
-from vfa.sim.simulate import simulate
+from vfa.sim.loop.input_delay import delay_steps
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.loop.simulate import simulate
+from vfa.sim.scenarios.scenario import ScenarioError, load_scenario
 
 DT = 0.01
 

@@ -43,10 +43,10 @@ import warnings
 
 import numpy as np
 import pytest
-from vfa.sim.controllers import build_controller
-from vfa.sim.plant import build_plant
-from vfa.sim.scenario import load_scenario
-from vfa.sim.snapshot import snapshot_loop
+from vfa.sim.analysis.snapshot import snapshot_loop
+from vfa.sim.loop.controllers import build_controller
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.scenarios.scenario import load_scenario
 
 
 def _max_re(name: str, kind: str, eta0_deg: float) -> tuple[float, float]:

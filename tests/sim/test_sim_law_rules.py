@@ -1,4 +1,4 @@
-"""The rules for the adaptive laws' parameters (vfa.sim.law_rules, issue 25 section 3): the
+"""The rules for the adaptive laws' parameters (vfa.sim.loop.law_rules, issue 25 section 3): the
 mathematics of the Gamma rule, the sigma / projection rules, and that a run records them."""
 
 from __future__ import annotations
@@ -8,8 +8,8 @@ import json
 import numpy as np
 import pytest
 from vfa.sim.cli import main
-from vfa.sim.controllers import build_controller
-from vfa.sim.law_rules import (
+from vfa.sim.loop.controllers import build_controller
+from vfa.sim.loop.law_rules import (
     SEPARATION,
     adaptation_time,
     compact,
@@ -20,7 +20,7 @@ from vfa.sim.law_rules import (
     reference_decay_rate,
     sigma_rule,
 )
-from vfa.sim.scenario import load_scenario
+from vfa.sim.scenarios.scenario import load_scenario
 
 
 def _mrac(c: float, a: float = 2.0, n_phi: int = 1) -> tuple[np.ndarray, np.ndarray]:

@@ -14,10 +14,10 @@ import math
 import numpy as np
 import pytest
 import scipy.linalg as sla
-from vfa.controller.plant import Plant, augment_integral_error
-from vfa.sim.plant import build_plant
-from vfa.sim.scenario import ScenarioError, SineSpec, load_scenario
-from vfa.sim.simulate import simulate
+from vfa.controller.plants.plant import Plant, augment_integral_error
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.loop.simulate import simulate
+from vfa.sim.scenarios.scenario import ScenarioError, SineSpec, load_scenario
 
 LIM = math.radians(10.0)  # [actuators] max_deflection_deg
 

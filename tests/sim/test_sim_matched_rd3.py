@@ -17,12 +17,12 @@ import json
 
 import numpy as np
 import pytest
-from vfa.controller.designs import DESIGNS
+from vfa.controller.design.designs import DESIGNS
+from vfa.controller.plants.vfa_plant import corrected_6_89
 from vfa.controller.runtime import make_controller
 from vfa.controller.tables import table_params
-from vfa.controller.vfa_plant import corrected_6_89
-from vfa.sim.scenario import load_scenario
-from vfa.sim.simulate import simulate
+from vfa.sim.loop.simulate import simulate
+from vfa.sim.scenarios.scenario import load_scenario
 
 SCENARIO = """name = "matched-linear-rd3"
 t_final = {t_final}

@@ -12,13 +12,13 @@ import tracemalloc
 
 import numpy as np
 import pytest
-import vfa.sim.run_inputs as run_inputs_module
-from vfa.sim.controllers import build_controller
-from vfa.sim.disturbances import Disturbances
-from vfa.sim.plant import build_plant
-from vfa.sim.run_inputs import run_inputs
-from vfa.sim.scenario import NoiseSpec, SineSpec, load_scenario
-from vfa.sim.simulate import simulate
+import vfa.sim.loop.run_inputs as run_inputs_module
+from vfa.sim.loop.controllers import build_controller
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.loop.run_inputs import run_inputs
+from vfa.sim.loop.simulate import simulate
+from vfa.sim.scenarios.disturbances import Disturbances
+from vfa.sim.scenarios.scenario import NoiseSpec, SineSpec, load_scenario
 
 FIELDS = ("t", "x", "y", "u", "z", "xc", "delta", "x_final", "xc_final")
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from vfa.sim.metrics import settled_errors
+from vfa.sim.analysis.metrics import settled_errors
 
 
 def test_settled_error_uses_last_window_of_each_segment():
@@ -26,7 +26,7 @@ def test_settled_error_channels_independent():
 
 
 def test_unjudged_reason_needs_a_complete_command_segment():
-    from vfa.sim.metrics import unjudged_reason
+    from vfa.sim.analysis.metrics import unjudged_reason
 
     steps = np.array([30.0, 90.0, 130.0])
     # before the first step, and between the first step and the next change: not judged
@@ -61,7 +61,7 @@ def test_run_that_ends_before_the_first_command_segment_is_not_judged(tmp_path, 
 def test_integral_abs_error_is_the_exact_integral_of_a_sampled_ramp_and_step():
     """|e| = |t - 5| on [0, 10] integrates to 25 exactly (piecewise linear: trapezoid exact);
     the second channel holds |e| = 0.3 after t = 4 (a kink on a sample): 0.3 * 6."""
-    from vfa.sim.metrics import integral_abs_error
+    from vfa.sim.analysis.metrics import integral_abs_error
 
     t = np.linspace(0.0, 10.0, 101)
     zc = np.zeros((t.size, 2))

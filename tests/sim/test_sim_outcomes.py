@@ -20,12 +20,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from vfa.sim.controllers import build_controller
-from vfa.sim.metrics import compute_metrics
-from vfa.sim.plant import build_plant
-from vfa.sim.scenario import load_scenario
-from vfa.sim.simulate import simulate
-from vfa.sim.snapshot import snapshot_loop, snapshots_of_run
+from vfa.sim.analysis.metrics import compute_metrics
+from vfa.sim.analysis.snapshot import snapshot_loop, snapshots_of_run
+from vfa.sim.loop.controllers import build_controller
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.loop.simulate import simulate
+from vfa.sim.scenarios.scenario import load_scenario
 
 
 def _unstable_at_t0(name: str, kind: str) -> float:
@@ -80,7 +80,7 @@ def test_fig4_5b_rd1_snapshot_margins_recover(fig4_5b_rd1):
 
 def _failure_decided(res) -> bool:
     """Diverged, or a complete command segment has a settled error > 5 % of its step."""
-    from vfa.sim.metrics import SUCCESS_FRACTION, settled_errors
+    from vfa.sim.analysis.metrics import SUCCESS_FRACTION, settled_errors
 
     m = compute_metrics(res)
     if m["diverged"]:

@@ -9,11 +9,11 @@ import math
 import casadi as ca
 import numpy as np
 import pytest
-from vfa.sim.actuators import ActuatorModel
-from vfa.sim.envelope import Envelope
-from vfa.sim.plant import build_plant
-from vfa.sim.scenario import load_scenario
-from vfa.sim.snapshot import plant_linearization
+from vfa.sim.analysis.snapshot import plant_linearization
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.scenarios.actuators import ActuatorModel
+from vfa.sim.scenarios.envelope import Envelope
+from vfa.sim.scenarios.scenario import load_scenario
 
 LAM = np.array([[0.91, 0.53], [0.52, 0.79]])
 THETA = np.array([[0.06, -4.52, 0.0, 0.05, 0.041, 1.47],

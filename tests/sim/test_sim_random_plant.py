@@ -1,5 +1,5 @@
 """Random plants of the class (2.2) in the simulator (``[plant] kind = "random"``,
-``vfa.sim.random_plant``) and in a campaign (``sim/campaigns/random_r*.toml``)."""
+``vfa.sim.scenarios.random_plant``) and in a campaign (``sim/campaigns/random_r*.toml``)."""
 
 from __future__ import annotations
 
@@ -10,12 +10,12 @@ from vfa.sim.campaign.execute import run_campaign
 from vfa.sim.campaign.journal import read_journal
 from vfa.sim.campaign.overrides import apply_overrides
 from vfa.sim.campaign.spec import load_spec, parse_spec
-from vfa.sim.controllers import build_design, design_for
-from vfa.sim.plant import build_plant
-from vfa.sim.random_plant import random_plant, true_uncertainty
-from vfa.sim.random_step import DT_FLOOR, random_plant_step
-from vfa.sim.scenario import ScenarioError, load_scenario, parse_scenario
-from vfa.sim.stepsize import StepSizeError
+from vfa.sim.loop.controllers import build_design, design_for
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.loop.random_step import DT_FLOOR, random_plant_step
+from vfa.sim.loop.stepsize import StepSizeError
+from vfa.sim.scenarios.random_plant import random_plant, true_uncertainty
+from vfa.sim.scenarios.scenario import ScenarioError, load_scenario, parse_scenario
 
 
 def _sc(order, seed=0, **kw):
@@ -128,7 +128,7 @@ def test_seed_distribution_is_per_run_and_deterministic():
 def test_nominal_scenario_of_a_random_plant_is_its_design_plant():
     """The snapshots' nominal scenario: the draw's known actuators, Lambda* = I, Theta* = 0
     (not the draw's uncertainty); its simulated plant is the rd-r design plant."""
-    from vfa.sim.snapshot import nominal_scenario
+    from vfa.sim.analysis.snapshot import nominal_scenario
 
     sc = nominal_scenario(_sc(2, seed=5))
     lam, theta = true_uncertainty(sc)

@@ -5,11 +5,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from vfa.sim.controllers import build_controller, build_design
-from vfa.sim.output import trajectory_arrays, trajectory_hash
-from vfa.sim.plant import build_plant
-from vfa.sim.scenario import load_scenario
-from vfa.sim.simulate import simulate
+from vfa.sim.loop.controllers import build_controller, build_design
+from vfa.sim.loop.output import trajectory_arrays, trajectory_hash
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.loop.simulate import simulate
+from vfa.sim.scenarios.scenario import load_scenario
 
 
 def test_fig4_5c_seeded_noise_bit_reproducible():

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from vfa.sim.controllers import build_controller, gains_mode, law_options
-from vfa.sim.profile_rule import (
+from vfa.sim.loop.controllers import build_controller, gains_mode, law_options
+from vfa.sim.scenarios.profile_rule import (
     FACTOR,
     THESIS_SEQUENCE,
     chapter_settling,
@@ -18,7 +18,7 @@ from vfa.sim.profile_rule import (
     segment_length,
     settling_times,
 )
-from vfa.sim.scenario import load_scenario
+from vfa.sim.scenarios.scenario import load_scenario
 
 SCEN = Path(__file__).resolve().parents[2] / "sim" / "scenarios"
 THESIS = ["fig5-1a", "fig5-1b", "fig5-1c", "fig6-1a", "fig6-1b", "fig6-1c", "fig6-6"]
@@ -35,7 +35,7 @@ def settle():
 def test_command_profile_follows_the_settling_rule(name, settle):
     """Every segment >= 3 x the chapter's slowest nominal 5 % settling time, the commands
     change one at a time in the thesis' order, the run ends one segment after the last
-    change (sim/profile_rule.py)."""
+    change (sim/scenarios/profile_rule.py)."""
     sc = load_scenario(name)
     ts = settle[name[3]]
     assert profile_violations(sc, ts) == []

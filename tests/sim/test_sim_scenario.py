@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from vfa.sim.scenario import ScenarioError, load_scenario, parse_scenario, scenario_names
+from vfa.sim.scenarios.scenario import ScenarioError, load_scenario, parse_scenario, scenario_names
 
 REQUIRED = ["fig4-5a", "fig4-5b", "fig4-5c", "fig5-1a", "fig5-1b", "fig5-1c", "fig6-1a",
             "fig6-1b", "fig6-1c", "fig6-6"]
@@ -44,7 +44,7 @@ def test_thesis_scenario_contents():
     assert (b.actuators.order, b.actuators.tau) == (1, 2.0)
     assert b.uncertainty.Lambda is None and b.uncertainty.Theta is None  # issue 13, decision 1
     assert load_scenario("fig5-1b-injected").uncertainty.Lambda == ((0.91, 0.53), (0.52, 0.79))
-    assert b.t_final == 2990.0                                           # sim/profile_rule.py
+    assert b.t_final == 2990.0                               # sim/scenarios/profile_rule.py
     assert b.tracked == ("eta_deg", "az")
     c = load_scenario("fig6-1c")
     assert (c.actuators.order, c.actuators.omega_n, c.actuators.zeta) == (2, 0.5, 2.0)
@@ -152,7 +152,7 @@ def test_schema_errors_are_clear(data, match):
 def test_design_tables_reach_the_design():
     """``[design.rd1]`` parameters are the rd1 design's; the design refuses an unknown one,
     naming it."""
-    from vfa.sim.controllers import build_design
+    from vfa.sim.loop.controllers import build_design
 
     sc = load_scenario("fig4-5a")
     d10 = build_design(sc, "rd1")

@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 from oracles.factory import make_oracle
 from oracles.loop import oracle_simulate
-from vfa.sim.controllers import build_controller, build_design, law_options
-from vfa.sim.metrics import compute_metrics
-from vfa.sim.plant import build_plant
-from vfa.sim.scenario import ScenarioError, SineSpec, UncertaintySpec, load_scenario
-from vfa.sim.simulate import BACKENDS, apply_overrides, simulate
+from vfa.sim.analysis.metrics import compute_metrics
+from vfa.sim.loop.controllers import build_controller, build_design, law_options
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.loop.simulate import BACKENDS, apply_overrides, simulate
+from vfa.sim.scenarios.scenario import ScenarioError, SineSpec, UncertaintySpec, load_scenario
 
 
 class NumpyLQG:

@@ -8,15 +8,15 @@ import numpy as np
 import pytest
 from vfa.controller.runtime.law import LawSymbols
 from vfa.model.layout import Layout
-from vfa.sim.plant import build_plant
-from vfa.sim.scenario import load_scenario
-from vfa.sim.snapshot import (
+from vfa.sim.analysis.snapshot import (
     controller_linearization,
     frozen_components,
     plant_linearization,
     snapshot_loop,
 )
-from vfa.sim.sweep import mmstd
+from vfa.sim.analysis.sweep import mmstd
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.scenarios.scenario import load_scenario
 
 
 def test_snapshot_closed_loop_matches_direct_assembly(lqg_factory):
@@ -93,8 +93,8 @@ def test_mmstd_of_sine_and_constant():
 
 
 def test_sweep_runs_and_sees_the_disturbance():
-    from vfa.sim.controllers import build_controller, build_design
-    from vfa.sim.sweep import run_sweep
+    from vfa.sim.analysis.sweep import run_sweep
+    from vfa.sim.loop.controllers import build_controller, build_design
 
     sc = load_scenario("fig6-6").replace(t_final=12.0)
     design = build_design(sc, "baseline")
@@ -107,8 +107,8 @@ def test_sweep_runs_and_sees_the_disturbance():
 
 
 def test_sweep_compiled_backend_equals_python(tmp_path):
-    from vfa.sim.controllers import build_controller, build_design
-    from vfa.sim.sweep import run_sweep
+    from vfa.sim.analysis.sweep import run_sweep
+    from vfa.sim.loop.controllers import build_controller, build_design
 
     sc = load_scenario("fig6-6").replace(t_final=12.0)
     design = build_design(sc, "baseline")
@@ -128,9 +128,9 @@ def test_rd3_snapshot_freezes_the_whole_adaptation_and_reduces_to_the_baseline()
     """rd3: the snapshot holds Omega', Phi', both tuner states and the held time scales (its
     parameter outputs alone are not state components); the nominal snapshot at the initial
     parameters is the design's observer-based baseline loop, so its margins equal the design's."""
-    from vfa.controller.margins import observer_loop, return_difference_margins
-    from vfa.sim.controllers import build_controller, build_design
-    from vfa.sim.snapshot import snapshot_margins
+    from vfa.controller.analysis.margins import observer_loop, return_difference_margins
+    from vfa.sim.analysis.snapshot import snapshot_margins
+    from vfa.sim.loop.controllers import build_controller, build_design
 
     sc = load_scenario("fig6-1b")
     c = build_controller(sc, "rd3")

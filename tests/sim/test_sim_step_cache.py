@@ -1,4 +1,4 @@
-"""The disk cache of the closed loop's step (``vfa.sim.step_cache``): a cached step is the
+"""The disk cache of the closed loop's step (``vfa.sim.loop.step_cache``): a cached step is the
 built step (same serialized text, so the same numbers and the same compiled-library key),
 an entry that does not verify is rebuilt, and the key follows every input it hashes. And
 the in-process reuse of a closed loop for another law object with the same equations (a
@@ -12,12 +12,12 @@ from collections import OrderedDict
 
 import numpy as np
 import pytest
-from vfa.sim import closed_loop as cl_mod
-from vfa.sim import step_cache
-from vfa.sim.closed_loop import closed_loop
-from vfa.sim.controllers import build_controller
-from vfa.sim.plant import build_plant
-from vfa.sim.scenario import load_scenario
+from vfa.sim.loop import closed_loop as cl_mod
+from vfa.sim.loop import step_cache
+from vfa.sim.loop.closed_loop import closed_loop
+from vfa.sim.loop.controllers import build_controller
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.scenarios.scenario import load_scenario
 
 
 @pytest.fixture(scope="module")

@@ -4,9 +4,9 @@
 from __future__ import annotations
 
 import pytest
-from vfa.sim.controllers import build_controller
-from vfa.sim.scenario import DEFAULT_DT, load_scenario
-from vfa.sim.stepsize import auto_dt, closed_loop_step_limit
+from vfa.sim.loop.controllers import build_controller
+from vfa.sim.loop.stepsize import auto_dt, closed_loop_step_limit
+from vfa.sim.scenarios.scenario import DEFAULT_DT, load_scenario
 
 
 @pytest.mark.parametrize(("name", "kind"), [("fig4-5b", "rd1"), ("fig5-1b", "rd2")])
@@ -30,8 +30,8 @@ def test_limit_is_sharp_on_the_linear_time_invariant_loop():
     inside the RK4 limit stays bounded, one just outside blows up (the fastest mode, an
     actuator/observer pole at |lambda| = 369 1/s)."""
     import numpy as np
-    from vfa.sim.plant import build_plant
-    from vfa.sim.simulate import simulate
+    from vfa.sim.loop.plant import build_plant
+    from vfa.sim.loop.simulate import simulate
 
     sc = load_scenario("fig4-5a")
     c = build_controller(sc, "baseline")
@@ -46,7 +46,7 @@ def test_limit_is_sharp_on_the_linear_time_invariant_loop():
 
 
 def test_check_step_size_refuses_a_dt_beyond_the_limit():
-    from vfa.sim.stepsize import StepSizeError, check_step_size
+    from vfa.sim.loop.stepsize import StepSizeError, check_step_size
 
     sc = load_scenario("fig4-5b")
     c = build_controller(sc, "rd1")
@@ -63,11 +63,11 @@ def test_simulate_refuses_a_run_that_cannot_be_stable(tmp_path):
     runs."""
     import json
 
-    from vfa.controller.actuated import actuated_plant
-    from vfa.controller.designs import DESIGNS
-    from vfa.sim.scenario import parse_scenario
-    from vfa.sim.simulate import simulate
-    from vfa.sim.stepsize import StepSizeError
+    from vfa.controller.design.designs import DESIGNS
+    from vfa.controller.plants.actuated import actuated_plant
+    from vfa.sim.loop.simulate import simulate
+    from vfa.sim.loop.stepsize import StepSizeError
+    from vfa.sim.scenarios.scenario import parse_scenario
 
     P = actuated_plant([[-0.5, 1.0, 0.0], [-2.0, -0.8, 0.5], [0.0, 0.0, -1.5]],
                        [[0.0, 0.2], [1.5, 0.3], [0.2, 1.0]], [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],

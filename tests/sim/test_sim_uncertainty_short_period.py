@@ -2,7 +2,7 @@
 family").
 
 The injected Lambda*, Theta_p* (text after (5.31), applied after the actuators as in
-``vfa.sim.plant``: ``Lambda* (delta + Theta_p*^T (x_p - x_p0))``) turn the short-period
+``vfa.sim.loop.plant``: ``Lambda* (delta + Theta_p*^T (x_p - x_p0))``) turn the short-period
 mode from well damped into almost undamped - on the printed (5.31) model as on ours - and
 the table baseline K then destabilises it. These are the measured mechanisms behind a
 thesis label we do not reproduce; the tests pin them so that a model or design change that
@@ -13,11 +13,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from vfa.controller.vfa_plant import corrected_5_31
-from vfa.sim.controllers import build_controller
-from vfa.sim.plant import build_plant
-from vfa.sim.scenario import UncertaintySpec, load_scenario
-from vfa.sim.snapshot import plant_linearization, snapshot_loop
+from vfa.controller.plants.vfa_plant import corrected_5_31
+from vfa.sim.analysis.snapshot import plant_linearization, snapshot_loop
+from vfa.sim.loop.controllers import build_controller
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.scenarios.scenario import UncertaintySpec, load_scenario
 
 
 def _short_period(A: np.ndarray) -> complex:

@@ -4,7 +4,7 @@ degree 4) under the fig6-1 rules.
 * it validates and follows the rules of the chapter 5/6 scenarios (``[controller]`` as fig6-1b,
   the thesis' command sequence, segments of 3 x the slowest nominal settling time of its
   designs: 77.1 s for rd4 / its baseline -> 240 s);
-* the simulator's plant is the VFA with the actuator model of ``controller/actuated.py`` in
+* the simulator's plant is the VFA with the actuator model of ``controller/plants/actuated.py`` in
   front: its linearization's actuator block is the exact :func:`actuator_chain` of the
   scenario's constants and ``u -> (q, w_eta, w_Az)`` has relative degree 4;
 * the baseline (the rd4 design's observer-based controller) is the rd4 law with adaptation
@@ -21,18 +21,18 @@ import dataclasses
 import warnings
 
 import numpy as np
-from vfa.controller.actuated import actuator_chain
-from vfa.sim.controllers import build_controller, design_for, law_options
-from vfa.sim.plant import build_plant
-from vfa.sim.profile_rule import (
+from vfa.controller.plants.actuated import actuator_chain
+from vfa.sim.analysis.snapshot import plant_linearization, snapshot_loop
+from vfa.sim.loop.controllers import build_controller, design_for, law_options
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.scenarios.profile_rule import (
     THESIS_SEQUENCE,
     chapter_settling,
     profile_violations,
     schedule_steps,
     segment_length,
 )
-from vfa.sim.scenario import load_scenario, scenario_names
-from vfa.sim.snapshot import plant_linearization, snapshot_loop
+from vfa.sim.scenarios.scenario import load_scenario, scenario_names
 
 
 def test_vfa_rd4_validates_and_follows_the_fig6_1_rules():

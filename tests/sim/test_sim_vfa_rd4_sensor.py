@@ -24,18 +24,18 @@ import warnings
 
 import numpy as np
 import pytest
-from vfa.controller.sensors import sensor_chain
-from vfa.sim.controllers import build_controller, build_design, design_for
-from vfa.sim.plant import build_plant
-from vfa.sim.profile_rule import (
+from vfa.controller.plants.sensors import sensor_chain
+from vfa.sim.analysis.snapshot import plant_linearization
+from vfa.sim.loop.controllers import build_controller, build_design, design_for
+from vfa.sim.loop.plant import build_plant
+from vfa.sim.scenarios.profile_rule import (
     THESIS_SEQUENCE,
     chapter_settling,
     profile_violations,
     schedule_steps,
     segment_length,
 )
-from vfa.sim.scenario import ScenarioError, load_scenario, parse_scenario, scenario_names
-from vfa.sim.snapshot import plant_linearization
+from vfa.sim.scenarios.scenario import ScenarioError, load_scenario, parse_scenario, scenario_names
 
 
 def _raw(**sensors):

@@ -2,7 +2,7 @@
 design, closed-loop simulation on both backends and a controller-only C library.
 
 The plant: three states, two inputs, two measured rates and two tracked outputs, written in
-the augmented form (4.5) by :func:`vfa.controller.actuated.actuated_plant` - without
+the augmented form (4.5) by :func:`vfa.controller.plants.actuated.actuated_plant` - without
 actuators (relative degree one: baseline, rd1), with first-order actuators (rd2) and with
 second-order actuators (rd3) in front of the same plant. The README's "your own aircraft"
 walk is the first test, command by command.
@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from vfa.controller.actuated import actuated_plant
+from vfa.controller.plants.actuated import actuated_plant
 
 AP = [[-0.5, 1.0, 0.0], [-2.0, -0.8, 0.5], [0.0, 0.0, -1.5]]
 BP = [[0.0, 0.2], [1.5, 0.3], [0.2, 1.0]]
@@ -126,10 +126,10 @@ def test_every_kind_runs_on_both_backends(files, order):
     needs Theorem 6.2's normalisation.)"""
     from oracles.factory import make_oracle
     from oracles.loop import oracle_simulate
-    from vfa.sim.controllers import build_controller, build_design, law_options
-    from vfa.sim.plant import build_plant
-    from vfa.sim.scenario import load_scenario
-    from vfa.sim.simulate import simulate
+    from vfa.sim.loop.controllers import build_controller, build_design, law_options
+    from vfa.sim.loop.plant import build_plant
+    from vfa.sim.loop.simulate import simulate
+    from vfa.sim.scenarios.scenario import load_scenario
 
     sc = load_scenario(files / f"S{order}.toml")
     plant = build_plant(sc)

@@ -1,0 +1,2 @@
+"""Benchmarks of the simulator layer (rows of ``make bench``).
+"""

@@ -1,0 +1,3 @@
+"""Figures of runs and designs (Agg): the common style, run and frequency figures, the
+saving layer.
+"""
