@@ -39,6 +39,18 @@ def test_every_directory_with_package_data_is_a_listed_package():
         assert must in packages
 
 
+def test_every_python_package_is_listed():
+    """A folder of ``__init__.py`` below the four roots that is not in ``packages`` is left
+    out of a wheel (an editable install still finds it)."""
+    packages, dirs = set(CONFIG["packages"]), CONFIG["package-dir"]
+    listed = {(ROOT / d).resolve() for p, d in dirs.items() if p in packages}
+    for top in ("model", "controller", "codegen", "sim"):
+        for init in (ROOT / top).rglob("__init__.py"):
+            assert init.parent.resolve() in listed, (
+                f"{init.parent.relative_to(ROOT)} is a package but not in [tool.setuptools] "
+                "packages")
+
+
 @pytest.mark.timeout(300)
 def test_wheel_builds_without_our_warnings_and_ships_the_data(tmp_path):
     """A non-editable build of a copy of the tracked sources: no setuptools warning about our
