@@ -17,7 +17,7 @@ Examples
 ...                                  "seed": 1, "wrokers": 2}})
 Traceback (most recent call last):
 ...
-vfa.sim.scenarios.declared_schema.FileSchemaError: campaign has unknown key(s) ['wrokers'];
+vfa.sim.scenarios.declared_schema.FileSchemaError: campaign has unknown key(s) ['wrokers']; \
 allowed: \
 ['backend', 'controllers', 'description', 'max_attempts', 'name', 'noise_seeds', 'runs', \
 'scenario', 'seed', 't_final', 'timeout']

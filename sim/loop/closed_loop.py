@@ -89,17 +89,26 @@ class ClosedLoop:
                 "law_options": dict(self.law.options), "schedule": self.law.schedule_hash}
 
 
+def runtime_gains(law: Law) -> np.ndarray:
+    """The law's run-time gain values (``Law.gains`` when it has ``rhs_of_gains``), else an
+    empty array; a law-like object without them (e.g. a NumPy oracle) has none."""
+    if getattr(law, "rhs_of_gains", None) is None:
+        return np.zeros(0)
+    return law.gains
+
+
 def param_layout(pm: PlantModel, law: Law) -> Layout:
     """:attr:`ClosedLoop.param_layout` of plant structure ``pm`` and ``law``."""
-    if not law.gains.size:
+    gains = runtime_gains(law)
+    if not gains.size:
         return pm.param_layout
-    return Layout.of([*pm.param_layout.blocks, ("gains", law.gains.size)])
+    return Layout.of([*pm.param_layout.blocks, ("gains", gains.size)])
 
 
 def run_parameters(plant_p: np.ndarray, law: Law) -> np.ndarray:
     """The closed loop's ``p``: the plant's run parameters ``plant_p``, then the law's
     run-time gains."""
-    return np.concatenate([np.asarray(plant_p, dtype=float).ravel(), law.gains])
+    return np.concatenate([np.asarray(plant_p, dtype=float).ravel(), runtime_gains(law)])
 
 
 def _law_rhs(law: Law, gains):
@@ -192,7 +201,7 @@ def _assemble(pm: PlantModel, law: Law, cache_dir: str | Path | None = None) -> 
     n_pp = pm.param_layout.size
     exo, noise, par = pm.exo_layout.split(r), pm.noise_layout.split(n), pm.param_layout.split(
         p[:n_pp])
-    gains = p[n_pp:] if law.gains.size else None
+    gains = p[n_pp:] if runtime_gains(law).size else None
     sig, u, Xdot, rate = _signals(pm, law, Xd, exo, noise, par, gains)
     env_expr = pm.envelope_values(Xd, par)
     log_lay = Layout.of([("X", X_lay.size), ("y", len(pm.y_names)), ("z", len(pm.z_names)),

@@ -421,8 +421,14 @@ def _rk4(law, xc, y, z, s, h):
 def test_cg_controller_unit_equals_law(controllers, libraries, kind):
     """The controller unit of the library: ``rhs`` = ``law.rhs`` and ``step`` = (``u`` of
     ``law.rhs`` at the step start, one RK4 step of ``law.rhs``) at 10 random points, 1e-12
-    relative."""
+    relative; for a law with held components or exponential groups (rd3) ``step`` is the
+    held step of :mod:`vfa.codegen.held_step` (``Law.sample``, then ETDRK4; its equations
+    against the NumPy oracle: ``test_cg_wrapper.py``), here its CasADi Function."""
+    from vfa.codegen.held_step import held_step_functions
+
     law, lib = controllers[kind], libraries[kind]
+    held = law.sample is not None or bool(law.exponential)
+    _, held_step = held_step_functions("ref", law)
     h = 1e-4
     ctrl = CompiledController(lib.shared, lib.controller_prefix, h=h)
     assert ctrl.sizes == {"xc": law.n_xc, "y": len(law.y_names), "zcmd": len(law.z_names),
@@ -440,8 +446,12 @@ def test_cg_controller_unit_equals_law(controllers, libraries, kind):
         xd, u = _eval(law.rhs, xc, y, z, s)
         ctrl.xc = xc
         u_step = ctrl.step(y, z, s).copy()
-        xn = _rk4(law, xc, y, z, s, h)
-        for a, b in ((xd, xd_c), (u, u_c), (u, u_step)):
+        if held:
+            xn, u_ref = (np.asarray(v, dtype=float).ravel()
+                         for v in held_step(xc, y, z, s, h))
+        else:
+            xn, u_ref = _rk4(law, xc, y, z, s, h), u
+        for a, b in ((xd, xd_c), (u, u_c), (u_ref, u_step)):
             worst = max(worst, _rel(a, b))
             bits &= bool(np.array_equal(a, b))
         worst = max(worst, _rel(xn, ctrl.xc))

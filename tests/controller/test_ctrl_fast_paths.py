@@ -14,7 +14,7 @@ from vfa.controller.analysis.margins import (
     observer_loop,
 )
 from vfa.controller.design.assumptions import pbh_margins, uncontrollable_modes
-from vfa.controller.design.spr import ZeroDynamicsLyapunov, lyapunov_PI
+from vfa.controller.design.spr_blocks import ZeroDynamicsLyapunov, lyapunov_PI
 
 
 def _naive_pbh(A, B):

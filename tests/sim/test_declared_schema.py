@@ -146,8 +146,9 @@ def test_pydantic_is_loaded_only_when_a_file_is_parsed():
     assert out == ["False", "True"]
 
 
-@pytest.mark.parametrize("name", ["declared_schema", "scenario_schema", "scenario_constants",
-                                  "schema_option", "scenario_cli"])
+@pytest.mark.parametrize("name", ["scenarios.declared_schema", "scenarios.scenario_schema",
+                                  "scenarios.scenario_constants", "scenarios.schema_option",
+                                  "scenario_cli"])
 def test_schema_module_docstring_examples(name):
     import doctest
     import importlib
