@@ -40,7 +40,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import brentq
 from vfa.controller.analysis import margins as _margins
-from vfa.controller.design import rd_general as _rd
+from vfa.controller.design import rd_certificate as _rd
 from vfa.controller.design.designs import DESIGNS
 from vfa.controller.plants.actuated import actuated_plant
 from vfa.controller.plants.plant import Plant
@@ -124,7 +124,7 @@ def _timed(method: str, P: Plant) -> tuple[float, object]:
 def bisection_search(pc, lo: float, hi: float, g_lo: float, g_hi: float,
                      rtol: float) -> float:
     """The eps search by bisection on the exact test (geometric midpoints for ``lo > 0``):
-    the baseline of :func:`~vfa.controller.design.rd_general._threshold_search` (same signature,
+    the baseline of :func:`~vfa.controller.design.rd_certificate._threshold_search` (same signature,
     same contract)."""
     while hi - lo > rtol * hi:
         mid = 0.5 * (lo + hi) if lo <= 0 else math.sqrt(lo * hi)

@@ -47,7 +47,9 @@ from vfa.controller.design.options import (
 )
 from vfa.controller.design.rd2 import design_rd2
 from vfa.controller.design.rd3 import design_rd3
-from vfa.controller.design.rd_general import RD_PARAMS, RdDesign, design_rd, f_operator
+from vfa.controller.design.rd_general import RD_PARAMS, design_rd
+from vfa.controller.design.rd_operators import f_operator
+from vfa.controller.design.rd_record import RdDesign
 from vfa.controller.design.spr import RD1Design, design_spr
 from vfa.controller.errors import DesignError
 from vfa.controller.plants.plant import Plant, to_jsonable

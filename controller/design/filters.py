@@ -33,7 +33,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from vfa.controller.design.rd_general import pi_poly
+from vfa.controller.design.rd_operators import pi_poly
 from vfa.controller.errors import DesignError
 from vfa.controller.plants.plant import to_jsonable
 

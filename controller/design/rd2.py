@@ -46,13 +46,9 @@ import numpy as np
 import scipy.linalg as sla
 from vfa.controller.design.filters import rd_filters
 from vfa.controller.design.options import reject_unused
-from vfa.controller.design.rd_general import (
-    RD_PARAMS,
-    RdDesign,
-    design_rd,
-    eps_bound_terms,
-    spectral_norm,
-)
+from vfa.controller.design.rd_eps import eps_bound_terms, spectral_norm
+from vfa.controller.design.rd_general import RD_PARAMS, design_rd
+from vfa.controller.design.rd_record import RdDesign
 from vfa.controller.errors import DesignError
 from vfa.controller.plants.plant import Plant
 

@@ -2,7 +2,7 @@
 
 :func:`care` solves :math:`A^T X + X A - X B R^{-1} B^T X + Q = 0` for the stabilising
 ``X`` (``scipy.linalg.solve_continuous_are``'s convention; ``R`` may be indefinite, as in the
-bounded-real equation of :func:`vfa.controller.design.rd_general.certificate_P`).
+bounded-real equation of :func:`vfa.controller.design.rd_certificate.certificate_P`).
 
 Below :data:`SCHUR_MIN_N` states it *is* ``scipy.linalg.solve_continuous_are`` (QZ of the
 balanced extended pencil): every 3-wing design and the flex design model (84 states) are

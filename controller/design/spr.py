@@ -1,7 +1,7 @@
 """SPR/LTR observer design for relative degree one (Section 4.2.2, Steps 4.4-4.6).
 
 Building blocks (generic, matrices only, in :mod:`vfa.controller.design.spr_blocks` and re-exported
-here; :mod:`vfa.controller.design.rd_general` reuses them for the equivalent relative-degree-one
+here; :mod:`vfa.controller.design.rd_spr_pair` reuses them for the equivalent relative-degree-one
 input paths of chapters 5-7):
 
 - :func:`mixing_matrix` - ``S`` by (4.16) ``(C Bbar)^T`` or by the svd rule of (4.38)/(4.39)
@@ -50,7 +50,9 @@ from vfa.controller.design.assumptions import check_rd1_assumptions
 from vfa.controller.design.certificates import SPRCertificate, check_spr
 from vfa.controller.design.lqr import LQRDesign, design_lqr
 from vfa.controller.design.options import reject_unused
-from vfa.controller.design.rd_general import certificate_P, choose_eps, kyp_pieces, output_weights
+from vfa.controller.design.rd_certificate import certificate_P, kyp_pieces
+from vfa.controller.design.rd_eps import choose_eps
+from vfa.controller.design.rd_spr_pair import output_weights
 from vfa.controller.design.spr_blocks import (
     EpsBound,
     eps_bound,
@@ -280,7 +282,7 @@ class _NominalPair:
     """The eps-independent data of the nominal SPR pair of Step 4.5; :meth:`attempt`
     builds ``L`` (4.20) at one eps with its certificate ``P``: the closed form (4.34) with
     ``P_I`` (4.24), or - with ``pieces`` (``eps_rule="min_certified"``) - the
-    bounded-real certificate of :func:`vfa.controller.design.rd_general.certificate_P`."""
+    bounded-real certificate of :func:`vfa.controller.design.rd_certificate.certificate_P`."""
 
     A: np.ndarray
     C: np.ndarray
@@ -358,7 +360,7 @@ def _certify_step(pair: _NominalPair, eps: float, eps_how: str, eps_rule: str):
     """Step 4.5, the nominal pair ``L`` (4.20) at ``eps`` and its verified certificate.
 
     If it does not verify (the bounded-real pair's eps is already one that verifies,
-    :func:`~vfa.controller.design.rd_general.choose_eps`): the closed form bisects for the
+    :func:`~vfa.controller.design.rd_eps.choose_eps`): the closed form bisects for the
     smallest eps whose certificate verifies (eps not given), raising
     :class:`_ClosedFormNeverVerifies` if none up to 2^60 x eps does.
 
@@ -595,9 +597,9 @@ def design_spr(plant: Plant, Q: Any = 1.0, R: Any = 1.0, eps: float | None = Non
         (4.22) with the closed-form ``P`` (4.34) (bisection on that ``P`` if it does not
         verify; the bounded-real certificate if it never does, noted). ``"min_certified"``:
         the smallest ``eps`` for which *some* certificate exists (exact bounded-real test,
-        :func:`vfa.controller.design.rd_general.min_certifiable_eps`), ``P`` that certificate.
+        :func:`vfa.controller.design.rd_certificate.min_certifiable_eps`), ``P`` that certificate.
     output_scaling : None, "rows" or sequence
-        Output weights ``d`` (:func:`vfa.controller.design.rd_general.output_weights`): ``S`` is
+        Output weights ``d`` (:func:`vfa.controller.design.rd_spr_pair.output_weights`): ``S`` is
         the ``S_variant`` rule applied to ``{Bbar, D C}``, times ``D`` (default: none).
     check_assumptions, margins : bool
         Run Step 4.1 first; compute the baseline input-loop margins (with ``L_rho``).

@@ -1,7 +1,8 @@
 """Building blocks of the SPR/LTR observer (Section 4.2.2), matrices only.
 
 Shared by the relative-degree-one design (:mod:`vfa.controller.design.spr`) and the equivalent
-relative-degree-one input paths of chapters 5-7 (:mod:`vfa.controller.design.rd_general`):
+relative-degree-one input paths of chapters 5-7 (:mod:`vfa.controller.design.rd_spr_pair`,
+:mod:`vfa.controller.design.rd_certificate`):
 
 - :func:`mixing_matrix` - ``S`` by (4.16) ``(C Bbar)^T`` or by the svd rule of (4.38)/(4.39)
   ``S = U V^T`` with ``U Sigma V^T = svd(Bbar^T C^T)`` (what the thesis used; default),

@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 from vfa.controller.design.designs import DESIGNS
 from vfa.controller.design.lqr import lqr_gain, weight_matrix
-from vfa.controller.design.rd_general import RdDesign
+from vfa.controller.design.rd_record import RdDesign
 from vfa.controller.design.usable import FLOOR, Floor, Usability, assess, loop_assessment
 from vfa.controller.errors import AssumptionError, DesignError
 from vfa.controller.plants.plant import Plant

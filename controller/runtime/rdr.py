@@ -1,6 +1,6 @@
 """Relative-degree-``r`` adaptive controller (7.8)-(7.17), one definition for any ``r >= 1``.
 
-Notation (``controller/design/rd_general.py``): :math:`\\pi(s) = \\pi_{r-1}^{r-1}(s) =
+Notation (``controller/design/rd_operators.py``): :math:`\\pi(s) = \\pi_{r-1}^{r-1}(s) =
 \\sum_{q=0}^{r-1} a_q s^q` (``coeffs = (a_{r-1}, ..., a_0)``, highest power first; ``r = 1``:
 :math:`\\pi = 1`), :math:`\\pi^i(s) = \\sum_{j=0}^{i} a_{r-1-j} s^{i-j}` (degree ``i``, the
 (6.49) reading of (7.5)), :math:`\\underline\\pi^i(s) = \\sum_{j=0}^{i} a_j s^j`, so that

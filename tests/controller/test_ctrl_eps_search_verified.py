@@ -11,18 +11,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from vfa.controller.design.certificates import SPRCertificate, check_spr
-from vfa.controller.design.rd_general import (
-    VERIFY_FACTORS,
-    _care_W,
-    _newton_W,
-    choose_eps,
-    design_rd,
-    filter_coefficients,
-    input_paths,
-    kyp_pieces,
-    min_certifiable_eps,
-    square_up_rd,
-)
+from vfa.controller.design.rd_certificate import _care_W, _newton_W, kyp_pieces, min_certifiable_eps
+from vfa.controller.design.rd_eps import VERIFY_FACTORS, choose_eps
+from vfa.controller.design.rd_general import design_rd
+from vfa.controller.design.rd_operators import filter_coefficients, input_paths
+from vfa.controller.design.rd_spr_pair import square_up_rd
 from vfa.controller.errors import DesignError
 from vfa.controller.plants.plant_families import actuated_family
 from vfa.controller.plants.vfa_plant import thesis_2_12, vfa_design_plant

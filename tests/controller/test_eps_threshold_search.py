@@ -9,11 +9,11 @@ import math
 
 import numpy as np
 import pytest
-import vfa.controller.design.rd_general as rg
+import vfa.controller.design.rd_certificate as rg
 from vfa.controller.bench import bisection_search, vfa_like_plant
 from vfa.controller.design.rd2 import design_rd2
 from vfa.controller.design.rd3 import design_rd3
-from vfa.controller.design.rd_general import certificate_exists, kyp_pieces, min_certifiable_eps
+from vfa.controller.design.rd_certificate import certificate_exists, kyp_pieces, min_certifiable_eps
 from vfa.controller.plants.vfa_plant import corrected_5_31, corrected_6_89
 
 RTOL = 1e-6

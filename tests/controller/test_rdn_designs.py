@@ -5,12 +5,8 @@ import pytest
 from vfa.controller.design.certificates import check_spr
 from vfa.controller.design.rd2 import design_rd2
 from vfa.controller.design.rd3 import design_rd3
-from vfa.controller.design.rd_general import (
-    certificate_exists,
-    input_paths,
-    kyp_pieces,
-    min_certifiable_eps,
-)
+from vfa.controller.design.rd_certificate import certificate_exists, kyp_pieces, min_certifiable_eps
+from vfa.controller.design.rd_operators import input_paths
 from vfa.controller.design.spr import lyapunov_PI
 from vfa.controller.plants.vfa_plant import corrected_5_31, corrected_6_89
 
@@ -143,7 +139,7 @@ def test_rd2_rd3_extras_for_the_runtime(rd2, rd3):
 
 
 def test_record_round_trip(rd3):
-    from vfa.controller.design.rd_general import RdDesign
+    from vfa.controller.design.rd_record import RdDesign
 
     d2 = RdDesign.from_dict(rd3.to_dict())
     assert np.allclose(d2.L, rd3.L) and np.allclose(d2.P, rd3.P)

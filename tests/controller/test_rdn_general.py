@@ -5,8 +5,8 @@ import pytest
 from vfa.controller.design.filters import Filter, high_order_tuner, rd_filters
 from vfa.controller.design.rd2 import design_rd2
 from vfa.controller.design.rd3 import design_rd3
-from vfa.controller.design.rd_general import (
-    design_rd,
+from vfa.controller.design.rd_general import design_rd
+from vfa.controller.design.rd_operators import (
     f_operator,
     filter_coefficients,
     input_paths,

@@ -17,7 +17,8 @@ import numpy as np
 import pytest
 from vfa.controller.analysis.margins import observer_loop, return_difference_margins
 from vfa.controller.design.designs import DESIGNS
-from vfa.controller.design.rd_general import certificate_exists, kyp_pieces, output_weights
+from vfa.controller.design.rd_certificate import certificate_exists, kyp_pieces
+from vfa.controller.design.rd_spr_pair import output_weights
 from vfa.controller.plants.vfa_plant import (
     corrected_5_31,
     corrected_6_89,

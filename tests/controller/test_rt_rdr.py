@@ -23,7 +23,8 @@ from oracles.adapter import timed
 from oracles.linear_loop import LinearPlant, closed_loop_jacobian, simulate
 from vfa.controller.design.rd2 import design_rd2
 from vfa.controller.design.rd3 import design_rd3
-from vfa.controller.design.rd_general import design_rd, pi_poly
+from vfa.controller.design.rd_general import design_rd
+from vfa.controller.design.rd_operators import pi_poly
 from vfa.controller.design.spr import design_spr
 from vfa.controller.errors import AssumptionError, DesignError
 from vfa.controller.plants.plant_families import (
