@@ -45,12 +45,13 @@ from vfa.controller.design.options import (
     signature_params,
     unused_parameters_error,
 )
+from vfa.controller.design.rd1_record import RD1Design
 from vfa.controller.design.rd2 import design_rd2
 from vfa.controller.design.rd3 import design_rd3
 from vfa.controller.design.rd_general import RD_PARAMS, design_rd
 from vfa.controller.design.rd_operators import f_operator
 from vfa.controller.design.rd_record import RdDesign
-from vfa.controller.design.spr import RD1Design, design_spr
+from vfa.controller.design.spr import design_spr
 from vfa.controller.errors import DesignError
 from vfa.controller.plants.plant import Plant, to_jsonable
 from vfa.model.provenance import ProvenanceError, read_json, verify_content_hash

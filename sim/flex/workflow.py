@@ -47,7 +47,8 @@ from typing import Any
 
 import numpy as np
 from vfa.controller.design.certificates import check_spr
-from vfa.controller.design.spr import RD1Design, design_spr
+from vfa.controller.design.rd1_record import RD1Design
+from vfa.controller.design.spr import design_spr
 from vfa.controller.plants.plant import to_jsonable
 from vfa.controller.reduction.balanced import Reduction, balanced_reduction
 from vfa.controller.reduction.output_selection import OutputSelection, select_outputs

@@ -14,7 +14,7 @@ from vfa.controller.analysis.margins import (
     observer_loop,
 )
 from vfa.controller.design.assumptions import pbh_margins, uncontrollable_modes
-from vfa.controller.design.spr import ZeroDynamicsLyapunov, lyapunov_PI
+from vfa.controller.design.spr_blocks import ZeroDynamicsLyapunov, lyapunov_PI
 
 
 def _naive_pbh(A, B):
@@ -141,12 +141,12 @@ def test_qi_search_with_the_linear_grid_equals_the_exact_grid(monkeypatch):
     VFA-like plant)."""
     from scipy.optimize import minimize_scalar
     from vfa.controller.bench import vfa_like_plant
-    from vfa.controller.design import spr
+    from vfa.controller.design import spr_nominal
     from vfa.controller.design.designs import DESIGNS
     from vfa.controller.plants.thesis_plants import thesis_plant_4_44
     from vfa.controller.tables import TABLE_DESIGNS  # noqa: F401 (registers the designs)
 
-    fast = spr.qi_minimising_eps_bound
+    fast = spr_nominal.qi_minimising_eps_bound
     seen = []
 
     def both(*a):
@@ -154,7 +154,7 @@ def test_qi_search_with_the_linear_grid_equals_the_exact_grid(monkeypatch):
         lyap = ZeroDynamicsLyapunov.of(a[1], a[4], a[5])
 
         def exact(q):
-            return spr.eps_bound(*a, q, PI=lyap.solve(q))
+            return spr_nominal.eps_bound(*a, q, PI=lyap.solve(q))
 
         def f(lq):
             return exact(float(np.exp(lq))).eps_bar
@@ -167,7 +167,7 @@ def test_qi_search_with_the_linear_grid_equals_the_exact_grid(monkeypatch):
         seen.append((got.QI, got.eps_bar, exact(q)))
         return got
 
-    monkeypatch.setattr(spr, "qi_minimising_eps_bound", both)
+    monkeypatch.setattr(spr_nominal, "qi_minimising_eps_bound", both)
     for P in (thesis_plant_4_44(), vfa_like_plant(40)):
         DESIGNS["rd1"](P)
     assert len(seen) == 2

@@ -7,7 +7,7 @@ from vfa.controller.design.rd2 import design_rd2
 from vfa.controller.design.rd3 import design_rd3
 from vfa.controller.design.rd_certificate import certificate_exists, kyp_pieces, min_certifiable_eps
 from vfa.controller.design.rd_operators import input_paths
-from vfa.controller.design.spr import lyapunov_PI
+from vfa.controller.design.spr_blocks import lyapunov_PI
 from vfa.controller.plants.vfa_plant import corrected_5_31, corrected_6_89
 
 # --- thesis numbers (expectations only) -------------------------------------------------
