@@ -9,7 +9,7 @@ per-design share and how many designs certified (the build fails if any is not).
 (:func:`vfa_like_plant`: the rigid 4-state block plus lightly damped flexible modes,
 ``p = 12`` outputs, 2 inputs), fits the exponent of ``t ~ n^k`` over the largest three
 sizes, and measures the same rd1 designs with the margins' frequency responses by one
-dense solve per frequency (:func:`~vfa.controller.analysis.margins.freqresp_dense`, grids and
+dense solve per frequency (:func:`~vfa.controller.analysis.loop_gain.freqresp_dense`, grids and
 points: the margin code before issue 17) in the same run: their time ratio, whether the
 certificates are identical and the largest relative difference of the margins. At
 :data:`SEARCH_BASELINE_SIZES` it also designs, in the same run, rd3 with the eps search by
@@ -39,7 +39,9 @@ from pathlib import Path
 
 import numpy as np
 from scipy.optimize import brentq
+from vfa.controller.analysis import loop_gain as _loop_gain
 from vfa.controller.analysis import margins as _margins
+from vfa.controller.analysis import schur_response as _schur
 from vfa.controller.design import rd_certificate as _rd
 from vfa.controller.design.designs import DESIGNS
 from vfa.controller.plants.actuated import actuated_plant
@@ -189,7 +191,7 @@ def brent_siso_margins(loop, omega, grid=None) -> _margins.ClassicalMargins:
 
 
 def _own_loop(A, B, C, D, parent, channel):
-    return _margins.LoopGain(A, B, C, D)
+    return _loop_gain.LoopGain(A, B, C, D)
 
 
 def _cpu_design(method: str, P: Plant, patches: dict | None = None) -> tuple[float, object]:
@@ -253,7 +255,7 @@ def _baseline_rows(method: str, n: int, P: Plant) -> list[tuple[str, float, str]
 
 
 def _dense_response(self, omega, refine=True):
-    return _margins.freqresp_dense(self, omega)
+    return _loop_gain.freqresp_dense(self, omega)
 
 
 def scaling(sizes=None) -> list[tuple[str, float, str]]:
@@ -268,14 +270,14 @@ def scaling(sizes=None) -> list[tuple[str, float, str]]:
             ts.append(t)
             rows.append((f"design {method} n={n} p=12 (certified={rec.spr.certified})", t, "s"))
             if method == "rd1" and n in BASELINE_SIZES:
-                fast, cond = _margins.LoopGain._response, _margins.MODAL_MAX_COND
-                _margins.LoopGain._response = _dense_response
-                _margins.MODAL_MAX_COND = 0.0  # no modal search grids either
+                fast, cond = _loop_gain.LoopGain._response, _schur.MODAL_MAX_COND
+                _loop_gain.LoopGain._response = _dense_response
+                _schur.MODAL_MAX_COND = 0.0  # no modal search grids either
                 try:
                     t0, rec0 = _timed(method, vfa_like_plant(n, order=order))
                 finally:
-                    _margins.LoopGain._response = fast
-                    _margins.MODAL_MAX_COND = cond
+                    _loop_gain.LoopGain._response = fast
+                    _schur.MODAL_MAX_COND = cond
                 a, b = _margin_values(rec0), _margin_values(rec)
                 diff = max((abs(a[k] - b[k]) / max(abs(a[k]), 1e-300) for k in a
                             if np.isfinite(a[k]) and a[k] != b[k]), default=0.0)

@@ -28,12 +28,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from vfa.controller.analysis.margins import (
-    LoopGain,
-    LoopMargins,
-    default_omega,
-    input_loop_margins,
-)
+from vfa.controller.analysis.loop_gain import LoopGain, default_omega
+from vfa.controller.analysis.margins import LoopMargins, input_loop_margins
 from vfa.controller.plants.plant import to_jsonable
 
 __all__ = [

@@ -50,14 +50,8 @@ from vfa.controller.analysis.closed_loop import (
     state_feedback_controller,
 )
 from vfa.controller.analysis.gang_of_six import SigmaResponse, gang_of_six_response
-from vfa.controller.analysis.margins import (
-    LoopGain,
-    LoopMargins,
-    default_omega,
-    input_loop_margins,
-    lqr_loop,
-    observer_loop,
-)
+from vfa.controller.analysis.loop_gain import LoopGain, default_omega, lqr_loop, observer_loop
+from vfa.controller.analysis.margins import LoopMargins, input_loop_margins
 from vfa.controller.design.observer_gain import observer_gain
 from vfa.controller.plants.plant import Plant, to_jsonable
 from vfa.controller.plants.statespace import default_names

@@ -28,12 +28,8 @@ from typing import Any
 
 import numpy as np
 from vfa.controller.analysis.design_analysis import observer_gain, record_kind
-from vfa.controller.analysis.margins import (
-    LoopMargins,
-    input_loop_margins,
-    lqr_loop,
-    observer_loop,
-)
+from vfa.controller.analysis.loop_gain import lqr_loop, observer_loop
+from vfa.controller.analysis.margins import LoopMargins, input_loop_margins
 
 __all__ = ["design_summary", "RK4_REAL_LIMIT"]
 

@@ -179,7 +179,8 @@ def design_lqr(plant: Plant, Q: Any = 1.0, R: Any = 1.0, margins: bool = True,
     K, X = lqr_gain(plant.A, plant.B, Q, R)
     mg = None
     if margins:
-        from vfa.controller.analysis.margins import input_loop_margins, lqr_loop
+        from vfa.controller.analysis.loop_gain import lqr_loop
+        from vfa.controller.analysis.margins import input_loop_margins
 
         mg = input_loop_margins(lqr_loop(plant.A, plant.B, K))
     return LQRDesign(

@@ -424,7 +424,8 @@ def design_obltr(plant: Plant, Q: Any = 1.0, R: Any = 1.0, v: float = 1e-3, Qv0:
     P0s = min_trace_P0(A, Lv, C, sq.Bbar, W)[0] if min_trace else None
     mg = None
     if margins:
-        from vfa.controller.analysis.margins import input_loop_margins, observer_loop
+        from vfa.controller.analysis.loop_gain import observer_loop
+        from vfa.controller.analysis.margins import input_loop_margins
 
         mg = input_loop_margins(observer_loop(A, B, C, lq.K, Lv))
     params = {"Q": lq.Q, "R": lq.R, "v": float(v), "Qv0": weight_matrix(Qv0, n, "Qv0"),

@@ -39,7 +39,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from vfa.controller.analysis.margins import input_loop_margins, observer_loop
+from vfa.controller.analysis.loop_gain import observer_loop
+from vfa.controller.analysis.margins import input_loop_margins
 from vfa.controller.design.assumptions import AssumptionReport, transmission_zeros
 from vfa.controller.design.certificates import SPRCertificate, check_spr
 from vfa.controller.design.lqr import lqr_gain, weight_matrix

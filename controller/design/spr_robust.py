@@ -22,7 +22,8 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from vfa.controller.analysis.margins import input_loop_margins, observer_loop
+from vfa.controller.analysis.loop_gain import observer_loop
+from vfa.controller.analysis.margins import input_loop_margins
 from vfa.controller.design.certificates import check_spr
 from vfa.controller.design.lqr import LQRDesign
 from vfa.controller.design.spr_blocks import psi_max, q_tilde, rho_star

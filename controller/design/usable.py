@@ -34,7 +34,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from vfa.controller.analysis.margins import input_loop_margins, lqr_loop, observer_loop
+from vfa.controller.analysis.loop_gain import lqr_loop, observer_loop
+from vfa.controller.analysis.margins import input_loop_margins
 from vfa.controller.design.observer_gain import observer_gain
 from vfa.model.integrate import rk4_stability_limit
 

@@ -4,7 +4,7 @@ Every linear object of the analysis (a design plant, the frozen baseline or adap
 controller ``x_k' = A_k x_k + B_k y``, ``u = C_k x_k + D_k y`` of
 :class:`~vfa.controller.analysis.closed_loop.ControllerSS`, the loop gain ``L_u`` broken at the
 plant
-input of :class:`~vfa.controller.analysis.margins.LoopGain`) becomes a :class:`control.StateSpace`
+input of :class:`~vfa.controller.analysis.loop_gain.LoopGain`) becomes a :class:`control.StateSpace`
 whose inputs, outputs and states carry the signal names, so that python-control's own
 tools (``frequency_response``, ``bode_plot``, ``nyquist_response``, ``poles``, ``zeros``,
 ``interconnect`` by name) apply directly.
@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING
 
 import control as ct
 import numpy as np
-from vfa.controller.analysis.margins import LoopGain
+from vfa.controller.analysis.loop_gain import LoopGain
 from vfa.controller.plants.plant import Plant
 
 if TYPE_CHECKING:
@@ -99,7 +99,7 @@ def loop_statespace(loop: LoopGain, u_names: Sequence[str] | None = None,
 
     Examples
     --------
-    >>> from vfa.controller.analysis.margins import lqr_loop
+    >>> from vfa.controller.analysis.loop_gain import lqr_loop
     >>> s = loop_statespace(lqr_loop([[0.0]], [[1.0]], [[2.0]]), ["delta_e"])
     >>> s.input_labels, complex(s(1j))
     (['v[delta_e]'], -2j)

@@ -33,7 +33,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 from vfa.controller.analysis.closed_loop import ControllerSS
-from vfa.controller.analysis.margins import LoopGain, return_difference_margins
+from vfa.controller.analysis.loop_gain import LoopGain
+from vfa.controller.analysis.margins import return_difference_margins
 from vfa.controller.plants.actuated import NOMINAL_PARAMS, ORDERS
 from vfa.controller.plants.sensors import NOMINAL_SENSOR_PARAMS
 from vfa.controller.runtime import Law

@@ -29,7 +29,8 @@ from typing import Any
 import control as ct
 import numpy as np
 from vfa.controller.analysis.gang_of_six import SigmaResponse, gang_of_six_matrices
-from vfa.controller.analysis.margins import LoopMargins, default_omega, return_difference_margins
+from vfa.controller.analysis.loop_gain import default_omega
+from vfa.controller.analysis.margins import LoopMargins, return_difference_margins
 from vfa.controller.plants.plant import to_jsonable
 from vfa.controller.plants.statespace import controller_statespace, loop_statespace
 from vfa.controller.runtime import Law

@@ -11,7 +11,7 @@
 
 The full-order plant's frequency response is evaluated modally
 (:class:`vfa.controller.reduction.balanced.ModalResponse`), the controller's directly; the loop
-``L_u = -K_c P`` is a :class:`~vfa.controller.analysis.margins.LoopGain` whose ``freqresp`` uses
+``L_u = -K_c P`` is a :class:`~vfa.controller.analysis.loop_gain.LoopGain` whose ``freqresp`` uses
 them
 (a dense solve of the ~800-state loop per frequency would cost minutes).
 
@@ -28,12 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from vfa.controller.analysis.closed_loop import ControllerSS, observer_controller
-from vfa.controller.analysis.margins import (
-    LoopGain,
-    input_loop_margins,
-    lqr_loop,
-    return_difference_margins,
-)
+from vfa.controller.analysis.loop_gain import LoopGain, lqr_loop
+from vfa.controller.analysis.margins import input_loop_margins, return_difference_margins
 from vfa.controller.design.assumptions import transmission_zeros
 from vfa.controller.plants.plant import Plant, to_jsonable
 from vfa.controller.reduction.balanced import (

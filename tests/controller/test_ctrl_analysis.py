@@ -3,7 +3,8 @@
 import numpy as np
 from vfa.controller.analysis.closed_loop import observer_controller, snapshot
 from vfa.controller.analysis.gang_of_six import gang_of_six
-from vfa.controller.analysis.margins import input_loop_margins, observer_loop
+from vfa.controller.analysis.loop_gain import observer_loop
+from vfa.controller.analysis.margins import input_loop_margins
 from vfa.controller.design.lqr import design_lqr, ltr_observer
 from vfa.controller.plants.thesis_plants import thesis_plant_4_43
 

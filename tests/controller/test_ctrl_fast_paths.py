@@ -6,13 +6,9 @@ import numpy as np
 import scipy.linalg as sla
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from vfa.controller.analysis.margins import (
-    LoopGain,
-    ModalResponse,
-    default_omega,
-    input_loop_margins,
-    observer_loop,
-)
+from vfa.controller.analysis.loop_gain import LoopGain, default_omega, observer_loop
+from vfa.controller.analysis.margins import input_loop_margins
+from vfa.controller.analysis.schur_response import ModalResponse
 from vfa.controller.design.assumptions import pbh_margins, uncontrollable_modes
 from vfa.controller.design.spr_blocks import ZeroDynamicsLyapunov, lyapunov_PI
 
@@ -78,7 +74,7 @@ def test_defective_or_ill_conditioned_loop_falls_back_to_schur():
 
 
 def test_margins_are_the_same_with_the_schur_grid(monkeypatch):
-    from vfa.controller.analysis import margins as mg
+    from vfa.controller.analysis import schur_response as mg
 
     loop = _observer_loop(10, 7)
     fast = input_loop_margins(loop).to_summary()

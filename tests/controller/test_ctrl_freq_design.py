@@ -13,7 +13,8 @@ import scipy.linalg as sla
 from vfa.controller.analysis.closed_loop import spr_frequency_check
 from vfa.controller.analysis.design_analysis import analyze_design
 from vfa.controller.analysis.design_summary import RK4_REAL_LIMIT, design_summary
-from vfa.controller.analysis.margins import input_loop_margins, lqr_loop, observer_loop
+from vfa.controller.analysis.loop_gain import lqr_loop, observer_loop
+from vfa.controller.analysis.margins import input_loop_margins
 from vfa.controller.cli import run_design
 from vfa.controller.design.designs import design_lqr, design_obltr, design_rd1
 from vfa.controller.plants.plant import Plant

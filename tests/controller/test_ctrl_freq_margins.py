@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from vfa.controller.analysis.closed_loop import ControllerSS, observer_controller
 from vfa.controller.analysis.design_analysis import analyze_design
-from vfa.controller.analysis.margins import default_omega, lqr_loop, observer_loop
+from vfa.controller.analysis.loop_gain import default_omega, lqr_loop, observer_loop
 from vfa.controller.design.designs import design_rd1
 from vfa.controller.plants.statespace import (
     controller_statespace,

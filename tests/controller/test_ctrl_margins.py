@@ -2,12 +2,10 @@
 
 import numpy as np
 import pytest
+from vfa.controller.analysis.loop_gain import LoopGain, lqr_loop, observer_loop
 from vfa.controller.analysis.margins import (
-    LoopGain,
     classical_margins,
     input_loop_margins,
-    lqr_loop,
-    observer_loop,
     return_difference_margins,
 )
 

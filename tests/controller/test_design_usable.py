@@ -9,7 +9,8 @@ import json
 
 import numpy as np
 import pytest
-from vfa.controller.analysis.margins import input_loop_margins, observer_loop
+from vfa.controller.analysis.loop_gain import observer_loop
+from vfa.controller.analysis.margins import input_loop_margins
 from vfa.controller.design.designs import DESIGNS
 from vfa.controller.design.usable import FLOOR, assess
 from vfa.controller.design.usable_defaults import usable_design, with_lqr_weight

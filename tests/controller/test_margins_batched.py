@@ -10,6 +10,7 @@ import math
 import numpy as np
 import pytest
 from scipy.optimize import brentq
+from vfa.controller.analysis import loop_gain as LG
 from vfa.controller.analysis import margins as M
 from vfa.controller.analysis.crossings import batched_roots
 from vfa.controller.bench import brent_siso_margins, vfa_like_plant
@@ -17,7 +18,7 @@ from vfa.controller.design.designs import DESIGNS
 from vfa.controller.plants.vfa_plant import corrected_6_89
 
 
-def _reference_channels(loop: M.LoopGain, omega: np.ndarray):
+def _reference_channels(loop: LG.LoopGain, omega: np.ndarray):
     """Each channel on its own state-space loop, one Brent search per crossover."""
     Lw = M._grid_response(loop, omega)
     out = []
@@ -25,7 +26,7 @@ def _reference_channels(loop: M.LoopGain, omega: np.ndarray):
     for i in range(m):
         o = [j for j in range(m) if j != i]
         Ai = loop.A - loop.B[:, o] @ loop.C[o, :]
-        li = M.LoopGain(Ai, loop.B[:, [i]], loop.C[[i], :], np.zeros((1, 1)))
+        li = LG.LoopGain(Ai, loop.B[:, [i]], loop.C[[i], :], np.zeros((1, 1)))
         out.append(brent_siso_margins(li, omega, M._channel_grid(Lw, i)))
     return out
 
@@ -35,10 +36,10 @@ def _loops():
     P = rd1.plant
     rd3 = DESIGNS["rd3"](corrected_6_89())
     Q = rd3.plant
-    return {"rd1 vfa-like n=20 observer loop": M.observer_loop(P.A, P.B, P.C, rd1.lqr.K,
+    return {"rd1 vfa-like n=20 observer loop": LG.observer_loop(P.A, P.B, P.C, rd1.lqr.K,
                                                                rd1.L_rho),
-            "rd1 vfa-like n=20 LQR loop": M.lqr_loop(P.A, P.B, rd1.lqr.K),
-            "rd3 (6.89) observer loop": M.observer_loop(Q.A, Q.B, Q.C, rd3.K, rd3.L)}
+            "rd1 vfa-like n=20 LQR loop": LG.lqr_loop(P.A, P.B, rd1.lqr.K),
+            "rd3 (6.89) observer loop": LG.observer_loop(Q.A, Q.B, Q.C, rd3.K, rd3.L)}
 
 
 LOOPS = _loops()
@@ -47,7 +48,7 @@ LOOPS = _loops()
 @pytest.mark.parametrize("name", sorted(LOOPS))
 def test_channel_margins_equal_the_per_crossover_brent_searches(name):
     loop = LOOPS[name]
-    omega = M.default_omega(loop)
+    omega = LG.default_omega(loop)
     Lw = M._grid_response(loop, omega)
     for i, ref in enumerate(_reference_channels(loop, omega)):
         o = [j for j in range(loop.B.shape[1]) if j != i]
@@ -66,7 +67,7 @@ def test_channel_margins_equal_the_per_crossover_brent_searches(name):
 def test_loop_at_a_time_margins_are_the_worst_reference_channel(name):
     loop = LOOPS[name]
     cm = M.classical_margins(loop)
-    refs = _reference_channels(loop, M.default_omega(loop))
+    refs = _reference_channels(loop, LG.default_omega(loop))
     lo = max(r.gm_db[0] for r in refs)
     hi = min(r.gm_db[1] for r in refs)
     pm = min(r.pm_deg for r in refs)

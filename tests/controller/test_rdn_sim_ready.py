@@ -15,7 +15,8 @@ import json
 
 import numpy as np
 import pytest
-from vfa.controller.analysis.margins import observer_loop, return_difference_margins
+from vfa.controller.analysis.loop_gain import observer_loop
+from vfa.controller.analysis.margins import return_difference_margins
 from vfa.controller.design.designs import DESIGNS
 from vfa.controller.design.rd_certificate import certificate_exists, kyp_pieces
 from vfa.controller.design.rd_spr_pair import output_weights

@@ -12,7 +12,8 @@ import json
 
 import numpy as np
 import pytest
-from vfa.controller.analysis.margins import input_loop_margins, observer_loop
+from vfa.controller.analysis.loop_gain import observer_loop
+from vfa.controller.analysis.margins import input_loop_margins
 from vfa.controller.plants.thesis_plants import thesis_plant_4_43
 from vfa.sim.analysis import analyze
 from vfa.sim.cli import main

@@ -7,7 +7,8 @@ import json
 
 import numpy as np
 import pytest
-from vfa.controller.analysis.margins import input_loop_margins, observer_loop
+from vfa.controller.analysis.loop_gain import observer_loop
+from vfa.controller.analysis.margins import input_loop_margins
 from vfa.controller.cli import run_design
 from vfa.controller.plants.thesis_plants import thesis_plant_4_44
 from vfa.sim.analysis.snapshot import snapshot_loop, snapshots_of_run

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from vfa.controller.analysis.design_analysis import analyze_design
 from vfa.controller.analysis.gang_of_six import GANG, GANG_TITLES
-from vfa.controller.analysis.margins import lqr_loop
+from vfa.controller.analysis.loop_gain import lqr_loop
 from vfa.controller.design.designs import DESIGNS, design_lqr, design_rd1
 from vfa.controller.plants.thesis_plants import thesis_plant_4_44
 from vfa.controller.plants.vfa_plant import corrected_5_31

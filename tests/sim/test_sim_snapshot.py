@@ -128,7 +128,8 @@ def test_rd3_snapshot_freezes_the_whole_adaptation_and_reduces_to_the_baseline()
     """rd3: the snapshot holds Omega', Phi', both tuner states and the held time scales (its
     parameter outputs alone are not state components); the nominal snapshot at the initial
     parameters is the design's observer-based baseline loop, so its margins equal the design's."""
-    from vfa.controller.analysis.margins import observer_loop, return_difference_margins
+    from vfa.controller.analysis.loop_gain import observer_loop
+    from vfa.controller.analysis.margins import return_difference_margins
     from vfa.sim.analysis.snapshot import snapshot_margins
     from vfa.sim.loop.controllers import build_controller, build_design
 
