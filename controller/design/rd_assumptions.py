@@ -24,9 +24,8 @@ from vfa.controller.design.assumptions import (
     check_minimum_phase,
     check_observable,
     check_uniform_relative_degree,
-    numerical_rank,
-    transmission_zeros,
 )
+from vfa.controller.design.system_invariants import numerical_rank, transmission_zeros
 from vfa.controller.errors import AssumptionError
 from vfa.controller.plants.plant import Plant
 

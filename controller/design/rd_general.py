@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 from vfa.controller.analysis.loop_gain import observer_loop
 from vfa.controller.analysis.margins import input_loop_margins
-from vfa.controller.design.assumptions import AssumptionReport, transmission_zeros
+from vfa.controller.design.assumptions import AssumptionReport
 from vfa.controller.design.certificates import SPRCertificate, check_spr
 from vfa.controller.design.lqr import lqr_gain, weight_matrix
 from vfa.controller.design.options import reject_unused
@@ -53,6 +53,7 @@ from vfa.controller.design.rd_record import RdDesign
 from vfa.controller.design.rd_spr_pair import output_weights, spr_pair, square_up_rd
 from vfa.controller.design.spr_blocks import lyapunov_PI
 from vfa.controller.design.squaring_up import SquaringUp
+from vfa.controller.design.system_invariants import transmission_zeros
 from vfa.controller.errors import DesignError
 from vfa.controller.plants.plant import Plant
 

@@ -30,11 +30,11 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from vfa.controller.design.assumptions import input_relative_degree, transmission_zeros
 from vfa.controller.design.rd_assumptions import assumption_labels
 from vfa.controller.design.rd_operators import input_paths
 from vfa.controller.design.spr_blocks import mixing_matrix, rinv_4_21
 from vfa.controller.design.squaring_up import SquaringUp, square_up_case2
+from vfa.controller.design.system_invariants import input_relative_degree, transmission_zeros
 from vfa.controller.errors import AssumptionError, DesignError
 
 __all__ = ["square_up_rd", "output_weights", "mixing_weighted", "spr_pair"]

@@ -49,7 +49,7 @@ from dataclasses import replace
 from typing import Any
 
 import numpy as np
-from vfa.controller.design.assumptions import check_rd1_assumptions, transmission_zeros
+from vfa.controller.design.assumptions import check_rd1_assumptions
 from vfa.controller.design.lqr import LQRDesign, design_lqr
 from vfa.controller.design.options import reject_unused
 from vfa.controller.design.rd1_record import RD1Design
@@ -71,6 +71,7 @@ from vfa.controller.design.spr_blocks import (
 from vfa.controller.design.spr_nominal import ClosedFormNeverVerifies, NominalDesign, nominal_step
 from vfa.controller.design.spr_robust import rho_step, robust_step
 from vfa.controller.design.squaring_up import SquaringUp, square_up
+from vfa.controller.design.system_invariants import transmission_zeros
 from vfa.controller.errors import DesignError
 from vfa.controller.plants.plant import Plant, from_jsonable_float
 

@@ -26,9 +26,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
-from vfa.controller.design.assumptions import numerical_rank
 from vfa.controller.design.lqr import weight_matrix
 from vfa.controller.design.squaring_up import sign_normalize
+from vfa.controller.design.system_invariants import numerical_rank
 from vfa.controller.errors import DesignError
 
 __all__ = [

@@ -47,12 +47,9 @@ from typing import Any, Literal
 
 import numpy as np
 import scipy.linalg as sla
-from vfa.controller.design.assumptions import (
-    numerical_rank,
-    transmission_zeros,
-    uncontrollable_modes,
-)
 from vfa.controller.design.lqr import lqr_gain
+from vfa.controller.design.pbh import uncontrollable_modes
+from vfa.controller.design.system_invariants import numerical_rank, transmission_zeros
 from vfa.controller.errors import AssumptionError, DesignError
 from vfa.controller.plants.plant import to_jsonable
 

@@ -35,7 +35,7 @@ from math import comb
 from pathlib import Path
 
 import numpy as np
-from vfa.controller.design.assumptions import transmission_zeros
+from vfa.controller.design.system_invariants import transmission_zeros
 from vfa.controller.errors import PlantError
 from vfa.controller.plants.actuated import actuated_plant, actuator_params
 from vfa.controller.plants.plant import Plant, augment_integral_error

@@ -51,8 +51,8 @@ from vfa.controller.design.assumptions import (
     check_minimum_phase,
     check_no_zero_at_origin,
     check_rd1_assumptions,
-    transmission_zeros,
 )
+from vfa.controller.design.system_invariants import transmission_zeros
 from vfa.controller.errors import AssumptionError
 from vfa.controller.plants.plant import Plant, augment_integral_error, to_jsonable
 from vfa.controller.reduction.balanced import LinearSystem, minimal

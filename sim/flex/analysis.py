@@ -30,7 +30,7 @@ import numpy as np
 from vfa.controller.analysis.closed_loop import ControllerSS, observer_controller
 from vfa.controller.analysis.loop_gain import LoopGain, lqr_loop
 from vfa.controller.analysis.margins import input_loop_margins, return_difference_margins
-from vfa.controller.design.assumptions import transmission_zeros
+from vfa.controller.design.system_invariants import transmission_zeros
 from vfa.controller.plants.plant import Plant, to_jsonable
 from vfa.controller.reduction.balanced import (
     LinearSystem,

@@ -6,10 +6,9 @@ from vfa.controller.design.assumptions import (
     check_no_zero_at_origin,
     check_rd1_assumptions,
     check_uniform_relative_degree,
-    input_relative_degree,
-    transmission_zeros,
 )
 from vfa.controller.design.designs import DESIGNS
+from vfa.controller.design.system_invariants import input_relative_degree, transmission_zeros
 from vfa.controller.errors import AssumptionError
 from vfa.controller.plants.plant import Plant, augment_integral_error
 from vfa.controller.plants.thesis_plants import thesis_plant_4_43

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from vfa.controller.analysis.loop_gain import LoopGain, default_omega, observer_loop
 from vfa.controller.analysis.margins import input_loop_margins
 from vfa.controller.analysis.schur_response import ModalResponse
-from vfa.controller.design.assumptions import pbh_margins, uncontrollable_modes
+from vfa.controller.design.pbh import pbh_margins, uncontrollable_modes
 from vfa.controller.design.spr_blocks import ZeroDynamicsLyapunov, lyapunov_PI
 
 
@@ -102,7 +102,7 @@ def test_factorised_lyapunov_is_scipys_bit_for_bit():
 def test_iterative_pbh_equals_the_svd(n, m, seed):
     """Hessenberg + Givens + inverse iteration (used from 64 states on) against one dense SVD
     per eigenvalue: equal to rounding of ||[A, B]||, and to 1e-9 relative on every value."""
-    from vfa.controller.design.assumptions import pbh_sigma_min
+    from vfa.controller.design.pbh import pbh_sigma_min
 
     rng = np.random.default_rng(seed)
     A, B = rng.normal(size=(n, n)), rng.normal(size=(n, m))
@@ -120,7 +120,7 @@ def test_iterative_pbh_equals_the_svd(n, m, seed):
 
 def test_iterative_pbh_on_a_large_vfa_like_plant():
     from vfa.controller.bench import vfa_like_plant
-    from vfa.controller.design.assumptions import PBH_ITERATIVE_MIN_N
+    from vfa.controller.design.pbh import PBH_ITERATIVE_MIN_N
 
     P = vfa_like_plant(80)
     assert P.n >= PBH_ITERATIVE_MIN_N

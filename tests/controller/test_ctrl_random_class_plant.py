@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from vfa.controller.design.assumptions import transmission_zeros
+from vfa.controller.design.system_invariants import transmission_zeros
 from vfa.controller.errors import PlantError
 from vfa.controller.plants.plant_families import random_class_plant, relative_degree
 

@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-from vfa.controller.design.assumptions import transmission_zeros
 from vfa.controller.design.squaring_up import square_up
+from vfa.controller.design.system_invariants import transmission_zeros
 from vfa.controller.errors import AssumptionError, DesignError
 from vfa.controller.plants.thesis_plants import thesis_plant_4_43
 

@@ -8,10 +8,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from vfa.controller.design.assumptions import transmission_zeros
 from vfa.controller.design.rd2 import design_rd2
 from vfa.controller.design.rd3 import design_rd3
 from vfa.controller.design.rd_general import design_rd
+from vfa.controller.design.system_invariants import transmission_zeros
 from vfa.controller.errors import AssumptionError
 from vfa.controller.plants.plant import Plant
 from vfa.controller.plants.vfa_plant import corrected_5_31, corrected_6_89

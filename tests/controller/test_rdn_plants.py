@@ -2,7 +2,8 @@
 
 import numpy as np
 import pytest
-from vfa.controller.design.assumptions import input_relative_degree, uncontrollable_modes
+from vfa.controller.design.pbh import uncontrollable_modes
+from vfa.controller.design.system_invariants import input_relative_degree
 from vfa.controller.plants.vfa_plant import (
     PRINTED_5_31_A,
     PRINTED_6_89_A,

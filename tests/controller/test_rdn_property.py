@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
-from vfa.controller.design.assumptions import input_relative_degree
 from vfa.controller.design.certificates import check_spr
 from vfa.controller.design.rd_certificate import certificate_exists, kyp_pieces
 from vfa.controller.design.rd_general import design_rd
+from vfa.controller.design.system_invariants import input_relative_degree
 from vfa.controller.errors import AssumptionError
 from vfa.controller.plants.plant import Plant
 

@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from vfa.controller.design.assumptions import numerical_rank
 from vfa.controller.design.rd_assumptions import check_rd_assumptions
+from vfa.controller.design.system_invariants import numerical_rank
 from vfa.controller.errors import PlantError
 from vfa.controller.plants.sensors import (
     NOMINAL_SENSOR_PARAMS,
