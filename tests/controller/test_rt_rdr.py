@@ -38,7 +38,8 @@ from vfa.controller.plants.vfa_plant import corrected_5_31, corrected_6_89
 from vfa.controller.runtime import make_controller
 from vfa.controller.runtime.config import RDrConfig
 from vfa.controller.runtime.gains import law_matrices_from_record
-from vfa.controller.runtime.rdr import dims_of, rd3_component_map, rdr_integrator_formula, rdr_law
+from vfa.controller.runtime.rdr import rdr_law
+from vfa.controller.runtime.rdr_layout import dims_of, rd3_component_map, rdr_integrator_formula
 from vfa.controller.runtime.schedule import GainSchedule
 
 
