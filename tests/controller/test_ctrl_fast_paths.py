@@ -6,14 +6,10 @@ import numpy as np
 import scipy.linalg as sla
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from vfa.controller.analysis.margins import (
-    LoopGain,
-    ModalResponse,
-    default_omega,
-    input_loop_margins,
-    observer_loop,
-)
-from vfa.controller.design.assumptions import pbh_margins, uncontrollable_modes
+from vfa.controller.analysis.loop_gain import LoopGain, default_omega, observer_loop
+from vfa.controller.analysis.margins import input_loop_margins
+from vfa.controller.analysis.schur_response import ModalResponse
+from vfa.controller.design.pbh import pbh_margins, uncontrollable_modes
 from vfa.controller.design.spr_blocks import ZeroDynamicsLyapunov, lyapunov_PI
 
 
@@ -78,7 +74,7 @@ def test_defective_or_ill_conditioned_loop_falls_back_to_schur():
 
 
 def test_margins_are_the_same_with_the_schur_grid(monkeypatch):
-    from vfa.controller.analysis import margins as mg
+    from vfa.controller.analysis import schur_response as mg
 
     loop = _observer_loop(10, 7)
     fast = input_loop_margins(loop).to_summary()
@@ -106,7 +102,7 @@ def test_factorised_lyapunov_is_scipys_bit_for_bit():
 def test_iterative_pbh_equals_the_svd(n, m, seed):
     """Hessenberg + Givens + inverse iteration (used from 64 states on) against one dense SVD
     per eigenvalue: equal to rounding of ||[A, B]||, and to 1e-9 relative on every value."""
-    from vfa.controller.design.assumptions import pbh_sigma_min
+    from vfa.controller.design.pbh import pbh_sigma_min
 
     rng = np.random.default_rng(seed)
     A, B = rng.normal(size=(n, n)), rng.normal(size=(n, m))
@@ -124,7 +120,7 @@ def test_iterative_pbh_equals_the_svd(n, m, seed):
 
 def test_iterative_pbh_on_a_large_vfa_like_plant():
     from vfa.controller.bench import vfa_like_plant
-    from vfa.controller.design.assumptions import PBH_ITERATIVE_MIN_N
+    from vfa.controller.design.pbh import PBH_ITERATIVE_MIN_N
 
     P = vfa_like_plant(80)
     assert P.n >= PBH_ITERATIVE_MIN_N
@@ -141,12 +137,12 @@ def test_qi_search_with_the_linear_grid_equals_the_exact_grid(monkeypatch):
     VFA-like plant)."""
     from scipy.optimize import minimize_scalar
     from vfa.controller.bench import vfa_like_plant
-    from vfa.controller.design import spr
+    from vfa.controller.design import spr_nominal
     from vfa.controller.design.designs import DESIGNS
     from vfa.controller.plants.thesis_plants import thesis_plant_4_44
     from vfa.controller.tables import TABLE_DESIGNS  # noqa: F401 (registers the designs)
 
-    fast = spr.qi_minimising_eps_bound
+    fast = spr_nominal.qi_minimising_eps_bound
     seen = []
 
     def both(*a):
@@ -154,7 +150,7 @@ def test_qi_search_with_the_linear_grid_equals_the_exact_grid(monkeypatch):
         lyap = ZeroDynamicsLyapunov.of(a[1], a[4], a[5])
 
         def exact(q):
-            return spr.eps_bound(*a, q, PI=lyap.solve(q))
+            return spr_nominal.eps_bound(*a, q, PI=lyap.solve(q))
 
         def f(lq):
             return exact(float(np.exp(lq))).eps_bar
@@ -167,7 +163,7 @@ def test_qi_search_with_the_linear_grid_equals_the_exact_grid(monkeypatch):
         seen.append((got.QI, got.eps_bar, exact(q)))
         return got
 
-    monkeypatch.setattr(spr, "qi_minimising_eps_bound", both)
+    monkeypatch.setattr(spr_nominal, "qi_minimising_eps_bound", both)
     for P in (thesis_plant_4_44(), vfa_like_plant(40)):
         DESIGNS["rd1"](P)
     assert len(seen) == 2

@@ -23,7 +23,8 @@ from oracles.adapter import timed
 from oracles.linear_loop import LinearPlant, closed_loop_jacobian, simulate
 from vfa.controller.design.rd2 import design_rd2
 from vfa.controller.design.rd3 import design_rd3
-from vfa.controller.design.rd_general import design_rd, pi_poly
+from vfa.controller.design.rd_general import design_rd
+from vfa.controller.design.rd_operators import pi_poly
 from vfa.controller.design.spr import design_spr
 from vfa.controller.errors import AssumptionError, DesignError
 from vfa.controller.plants.plant_families import (
@@ -37,7 +38,8 @@ from vfa.controller.plants.vfa_plant import corrected_5_31, corrected_6_89
 from vfa.controller.runtime import make_controller
 from vfa.controller.runtime.config import RDrConfig
 from vfa.controller.runtime.gains import law_matrices_from_record
-from vfa.controller.runtime.rdr import dims_of, rd3_component_map, rdr_integrator_formula, rdr_law
+from vfa.controller.runtime.rdr import rdr_law
+from vfa.controller.runtime.rdr_layout import dims_of, rd3_component_map, rdr_integrator_formula
 from vfa.controller.runtime.schedule import GainSchedule
 
 
