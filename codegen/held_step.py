@@ -15,6 +15,22 @@ flight-processor builds) runs these two Functions (:class:`vfa.codegen.generate.
 For a law without held components or exponential groups (baseline, rd1, rd2) ``step`` is
 one classical RK4 step with the inputs held.
 
+**Sampled rd3 (rule of** :func:`check_sampled_law` **).** A law with normalised high-order
+tuners (exponential groups: rd3 with ``mu_xi, mu_nu > 0``) is refused as a sampled-data
+controller. Its ``u`` contains the tuner output's second derivative
+:math:`g^2 (A_h D)_2`; with the time scale ``g`` far above ``1/h`` the tuner deviation ``D``
+is quasi-steady and that term is set by how the tuner's forcing varies *inside* the step,
+which a step with inputs held at the communication points does not know. Measured on
+fig6-1b (``g`` reaches 4e6 1/s 8 s after the first command): from one state of the
+simulator's run, one held step gives ``u`` 2 % off (7e-4 of |u| = 0.038) at the next
+point for h = 5, 1 and 0.2 ms alike, and 3 % off even with ``y`` interpolated exactly
+between the points; the sampled loop diverges 8.4-9.1 s after the first command at every
+h from 0.1 to 5 ms, where the simulator's run (controller integrated with the plant, the
+measurements at the RK4 stages) does not. A stable held step needs ``g h < 1``, i.e.
+h < 2.5e-7 s: no practical communication step. Without normalisation
+(``mu_xi = mu_nu = 0``, ``g = 1``) the held step is not refused, but the law itself fails on
+fig6-1b: the simulator's own run diverges at 298.9 s, the sampled one at 298.8 s (5 ms).
+
 Examples
 --------
 >>> import numpy as np
@@ -35,9 +51,34 @@ from vfa.controller.runtime import Law
 from vfa.model.integrate import LinearGroup, etdrk4
 from vfa.model.sxlock import sx_locked
 
-__all__ = ["held_step_functions"]
+__all__ = ["held_step_functions", "check_sampled_law", "SampledLawError"]
+
+#: Largest tuner time scale g = 1 + mu |w|^2 (1/s) measured on fig6-1b's rd3 run (joint
+#: integration, 5 ms): the held step needs g * h < 1 (module docstring, "Sampled rd3").
+G_MEASURED = 4.0e6
 
 _INPUTS = ["xc", "y", "zcmd", "sched"]
+
+
+class SampledLawError(ValueError):
+    """The law cannot run as a sampled-data controller (:func:`check_sampled_law`)."""
+
+
+def check_sampled_law(law: Law, h: float) -> None:
+    """Refuse ``law`` as a sampled-data controller at step ``h`` when it has exponential
+    tuner groups (module docstring, "Sampled rd3"): one line naming the bound ``g h < 1``.
+
+    >>> from types import SimpleNamespace
+    >>> check_sampled_law(SimpleNamespace(exponential=(), name="rd1"), 0.005)  # allowed
+    """
+    if not law.exponential:
+        return
+    mu = {k: law.options[k] for k in ("mu_xi", "mu_nu") if law.options.get(k)}
+    raise SampledLawError(
+        f"{law.name} with normalised tuners ({', '.join(f'{k} = {v:.3g}' for k, v in mu.items())}"
+        f") is unstable as a sampled-data controller at h = {h:g} s: its tuner time scale g "
+        f"reaches {G_MEASURED:.0e} 1/s and a held step needs g*h < 1 (h < "
+        f"{1.0 / G_MEASURED:.1e} s; vfa.codegen.held_step)")
 
 
 @sx_locked

@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 from vfa.codegen.build import build_library
+from vfa.codegen.held_step import check_sampled_law
 from vfa.codegen.precision import check_single_law
 from vfa.controller.design.designs import load_design
 from vfa.controller.runtime import make_controller
@@ -88,6 +89,10 @@ def register(subparsers: Any) -> None:
     p.add_argument("--allow-unvalidated-single", action="store_true",
                    help="allow --precision single for laws with exponential tuner groups "
                         "(rd3), refused by default")
+    p.add_argument("--allow-unstable-sampled", action="store_true",
+                   help="allow --precision for laws with exponential tuner groups (rd3 with "
+                        "mu > 0), refused by default: unstable as sampled-data controllers "
+                        "(vfa.codegen.held_step)")
     p.add_argument("--t-final", type=float, default=None, help="override t_final (s)")
     p.add_argument("--seed", type=int, default=None, help="override the noise seed")
     p.add_argument("--dt", default=None,
@@ -201,6 +206,8 @@ def run_sim(args: argparse.Namespace) -> int:
             raise ValueError(f"--ideal: {ideal['failed']}")
         opts.update(gamma=0.0, **ideal["initial"])
     law = _law(sc, args, opts)
+    if precision is not None and not args.allow_unstable_sampled:
+        check_sampled_law(law, sc.dt)  # before any build (vfa.codegen.held_step)
     limit = closed_loop_step_limit(sc, law, plant)
     if args.dt == "auto":
         sc = sc.replace(dt=auto_dt(limit, sc.log_dt))
@@ -214,7 +221,8 @@ def run_sim(args: argparse.Namespace) -> int:
         check_single_law(law, precision, args.allow_unvalidated_single)
         res = simulate_sampled(sc, law, precision=precision, plant=plant,
                                build_dir=args.build_dir,
-                               allow_unvalidated=args.allow_unvalidated_single)
+                               allow_unvalidated=args.allow_unvalidated_single,
+                               allow_unstable=True)
         progress = None
     else:
         progress = terminal_progress(f"{sc.name} {law.name} ({args.backend})")

@@ -21,6 +21,7 @@ from pathlib import Path
 
 from vfa.codegen.cross import TARGETS, cross_build
 from vfa.codegen.fmu import export_fmu
+from vfa.codegen.held_step import check_sampled_law
 from vfa.codegen.precision import PRECISIONS
 from vfa.controller.design.designs import load_design
 from vfa.controller.runtime import make_controller
@@ -47,6 +48,10 @@ def add_arguments(c: argparse.ArgumentParser) -> None:
     c.add_argument("--step", type=float, default=None,
                    help="controller step = FMU communication step (s); default: the "
                         "scenario's dt, 0.005 for --design")
+    c.add_argument("--allow-unstable-sampled", action="store_true",
+                   help="build --fmu / --target for laws with exponential tuner groups (rd3 "
+                        "with mu > 0), refused by default: unstable as sampled-data "
+                        "controllers (vfa.codegen.held_step)")
 
 
 def wants_export(args: argparse.Namespace) -> bool:
@@ -75,6 +80,8 @@ def run_export(args: argparse.Namespace) -> int:
     law, h, sc = _law_and_step(args)
     if not (math.isfinite(h) and h > 0):
         raise ValueError(f"--step must be > 0, got {h}")
+    if not args.allow_unstable_sampled:
+        check_sampled_law(law, h)
     if args.fmu:
         path = export_fmu(law, args.fmu, fmi=args.fmi, h=h, units=SIGNAL_UNITS,
                           precision=args.precision,

@@ -66,7 +66,8 @@ def measure(scenario: str, kind: str, t_final: float, build_dir: str | None = No
         for prec in ("double", "single"):
             c0 = time.process_time()
             runs[prec] = simulate_sampled(sc, law, precision=prec, plant=plant,
-                                          build_dir=build_dir, allow_unvalidated=True)
+                                          build_dir=build_dir, allow_unvalidated=True,
+                                          allow_unstable=True)
             runs[prec].extra["cpu_s"] = time.process_time() - c0
     n = min(r.u.shape[0] for r in runs.values())
     du = np.abs(runs["single"].u[:n] - runs["double"].u[:n])

@@ -35,6 +35,7 @@ import casadi as ca
 import numpy as np
 from vfa.codegen.build import build_library
 from vfa.codegen.c_templates import ERROR_CODES
+from vfa.codegen.held_step import check_sampled_law
 from vfa.codegen.precision import check_precision, check_single_law
 from vfa.codegen.wrapper import CompiledClosedLoop, CompiledController, CompiledError
 from vfa.controller.runtime import Law
@@ -74,14 +75,19 @@ def hold_law(law: Law) -> Law:
 def simulate_sampled(scenario: Scenario, law: Law, *, precision: str = "double",
                      plant: SimPlant | None = None, t_final: float | None = None,
                      log_dt: float | None = None, build_dir: str | Path | None = None,
-                     allow_unvalidated: bool = False) -> SimResult:
+                     allow_unvalidated: bool = False, allow_unstable: bool = False
+                     ) -> SimResult:
     """Run ``scenario`` with ``law``'s generated controller library in ``precision`` as a
     sampled-data controller (module docstring); the result as ``simulate`` records it
     (``extra["backend"] = "sampled-<precision>"``; ``xc`` is the library's state, read back
-    in double)."""
+    in double). A law with exponential tuner groups (rd3, ``mu > 0``) is refused
+    (:func:`vfa.codegen.held_step.check_sampled_law`) unless ``allow_unstable`` (to measure
+    its divergence)."""
     check_precision(precision)
     check_single_law(law, precision, allow_unvalidated)
     sc = apply_overrides(scenario, t_final, None, None, log_dt)
+    if not allow_unstable:
+        check_sampled_law(law, sc.dt)
     p = plant if plant is not None else build_plant(sc)
     build_dir = build_dir or DEFAULT_BUILD_DIR
     hold = hold_law(law)
