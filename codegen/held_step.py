@@ -26,8 +26,10 @@ simulator's run, one held step gives ``u`` 2 % off (7e-4 of |u| = 0.038) at the 
 point for h = 5, 1 and 0.2 ms alike, and 3 % off even with ``y`` interpolated exactly
 between the points; the sampled loop diverges 8.4-9.1 s after the first command at every
 h from 0.1 to 5 ms, where the simulator's run (controller integrated with the plant, the
-measurements at the RK4 stages) does not. A stable held step needs ``g h < 1``, i.e.
-h < 2.5e-7 s: no practical communication step. Without normalisation
+measurements at the RK4 stages) does not. The held step converges only where ``g h``
+is below about 1: at 3 s after the command (``g`` = 1e3) the one-step ``u`` error falls as
+h^2 (8.1e-8, 1.3e-8, 8.8e-10 at h = 5, 1, 0.2 ms); with ``g`` = 4e6 that needs
+h < 2.5e-7 s, no practical communication step. Without normalisation
 (``mu_xi = mu_nu = 0``, ``g = 1``) the held step is not refused, but the law itself fails on
 fig6-1b: the simulator's own run diverges at 298.9 s, the sampled one at 298.8 s (5 ms).
 
