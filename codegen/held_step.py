@@ -20,13 +20,16 @@ tuners (exponential groups: rd3 with ``mu_xi, mu_nu > 0``) is refused as a sampl
 controller. Its ``u`` contains the tuner output's second derivative
 :math:`g^2 (A_h D)_2`; with the time scale ``g`` far above ``1/h`` the tuner deviation ``D``
 is quasi-steady and that term is set by how the tuner's forcing varies *inside* the step,
-which a step with inputs held at the communication points does not know. Measured on
+which a step with inputs held at the communication points does not know: in the stiff
+limit the tuner differentiates its forcing, and a held ``y`` has no rate. Measured on
 fig6-1b (``g`` reaches 4e6 1/s 8 s after the first command): from one state of the
-simulator's run, one held step gives ``u`` 2 % off (7e-4 of |u| = 0.038) at the next
-point for h = 5, 1 and 0.2 ms alike, and 3 % off even with ``y`` interpolated exactly
-between the points; the sampled loop diverges 8.4-9.1 s after the first command at every
-h from 0.1 to 5 ms, where the simulator's run (controller integrated with the plant, the
-measurements at the RK4 stages) does not. The held step converges only where ``g h``
+simulator's run, one held step gives ``u`` off by 6-7e-4 (2 % of |u| = 0.038) at the next
+point for h = 5, 1 and 0.2 ms alike; with ``y`` extrapolated linearly from the previous
+sample (a first-order hold) the error is 8.7e-6, 2.6e-6, 5.8e-7 (with ``y`` interpolated
+exactly: 6.9e-6, 9.0e-7, 2.0e-7), so the held ``y`` is the cause. The sampled loop with the
+held step diverges 8.4-10.3 s after the first command at every h from 0.1 to 5 ms, where
+the simulator's run (controller integrated with the plant, the measurements at the RK4
+stages) does not. The held step converges only where ``g h``
 is below about 1: at 3 s after the command (``g`` = 1e3) the one-step ``u`` error falls as
 h^2 (8.1e-8, 1.3e-8, 8.8e-10 at h = 5, 1, 0.2 ms); with ``g`` = 4e6 that needs
 h < 2.5e-7 s, no practical communication step. Without normalisation
