@@ -40,6 +40,9 @@ README = ROOT / "README.md"
 SUBCOMMANDS = {c for cmds in COMMANDS.values() for c in cmds}
 EXPENSIVE = {"demo", "campaign", "sweep", "tables", "trim-grid", "flex"}
 PLACEHOLDER = re.compile(r"^[A-Z][A-Z0-9_]+(\.\w+)?$|^[A-Z]$")
+# the examples build on each other's run directories (one module-scoped work directory):
+# under pytest-xdist they all go to one worker (`make test`: --dist loadgroup)
+pytestmark = pytest.mark.xdist_group("readme")
 RUN_DIR = re.compile(r"^run/([\w.-]+?)_(baseline|rd\d|rd)$")
 
 
