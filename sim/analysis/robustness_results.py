@@ -26,7 +26,7 @@ from pathlib import Path
 from vfa.sim.analysis.robustness import NOISE_SCALES, robustness_row
 from vfa.sim.campaign.adapter import scenario_for
 from vfa.sim.campaign.spec import load_spec
-from vfa.sim.generated_header import code_label, machine, today
+from vfa.sim.generated_header import Section, code_label, machine, today
 from vfa.sim.scenarios.scenario import load_scenario
 
 __all__ = ["BEGIN", "END", "THESIS_CASES", "CAMPAIGNS", "keep_section", "section",
@@ -54,23 +54,10 @@ THESIS_CASES: dict[str, tuple[str, ...]] = {
 CAMPAIGNS = ("actuators.toml", "actuators_first_order.toml")
 
 
-def _section_of(text: str) -> str | None:
-    i, j = text.find(BEGIN), text.find(END)
-    return text[i:j + len(END)] if 0 <= i < j else None
-
-
-def keep_section(old: str, new: str) -> str:
-    """``new`` with the robustness section of ``old`` appended (when ``old`` has one)."""
-    sec = _section_of(old)
-    return new if sec is None else new.rstrip("\n") + "\n\n" + sec + "\n"
-
-
-def write_section(results: Path, text: str) -> None:
-    """Replace (or append) the robustness section of ``results``."""
-    old_text = results.read_text() if results.is_file() else ""
-    old = _section_of(old_text)
-    results.write_text(old_text.replace(old, text) if old
-                       else old_text.rstrip("\n") + "\n\n" + text + "\n")
+#: The robustness section of sim/RESULTS.md (:class:`vfa.sim.generated_header.Section`).
+SECTION = Section(BEGIN, END)
+keep_section = SECTION.keep
+write_section = SECTION.write
 
 
 def tasks(samples: int, only: str = "all") -> list[tuple[str, str, str, dict]]:

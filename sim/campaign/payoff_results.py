@@ -23,6 +23,8 @@ import json
 from pathlib import Path
 from typing import Any
 
+from vfa.sim.generated_header import Section
+
 from .spec import load_spec
 
 __all__ = ["BEGIN", "END", "keep_section", "payoff_section", "write_section"]
@@ -31,15 +33,10 @@ BEGIN = "<!-- payoff:begin -->"
 END = "<!-- payoff:end -->"
 
 
-def _section_of(text: str) -> str | None:
-    i, j = text.find(BEGIN), text.find(END)
-    return text[i:j + len(END)] if 0 <= i < j else None
-
-
-def keep_section(old: str, new: str) -> str:
-    """``new`` with the payoff section of ``old`` appended (when ``old`` has one)."""
-    sec = _section_of(old)
-    return new if sec is None else new.rstrip("\n") + "\n\n" + sec + "\n"
+#: The payoff section of sim/RESULTS.md (:class:`vfa.sim.generated_header.Section`).
+SECTION = Section(BEGIN, END)
+keep_section = SECTION.keep
+write_section = SECTION.write
 
 
 def law_gammas(d: Path) -> dict[str, str]:
@@ -145,14 +142,6 @@ def payoff_section(dirs: list[Path]) -> str:
                          f"{d_['outside']['n']} |")
     lines += ["", END]
     return "\n".join(lines)
-
-
-def write_section(results: Path, section: str) -> None:
-    """Replace (or append) the payoff section of ``results``."""
-    text = results.read_text() if results.is_file() else ""
-    old = _section_of(text)
-    text = text.replace(old, section) if old else text.rstrip("\n") + "\n\n" + section + "\n"
-    results.write_text(text)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -322,19 +322,25 @@ def gamma_given(sc: Scenario, kind: str, opts: Mapping[str, Any]) -> float | Non
 _CACHE: dict[tuple, LawRules] = {}
 
 
+def _dt_record(sc: Scenario) -> dict[str, Any]:
+    """The record of the step: the scenario's (checked against the RK4 limit elsewhere)."""
+    return {"value": float(sc.dt), "rule": "scenario-step",
+            "why": "the scenario's step within the RK4 limit of the law's closed loop "
+                   "(vfa.sim.loop.stepsize)"}
+
+
 def _not_requested(sc: Scenario, kind: str, opts: Mapping[str, Any]) -> LawRules:
     """No rule asked for: the record says where each value comes from (``"given"``, or
     ``"law-default"``: the law's own configuration), and no option is set."""
-    def src(name: str, value: Any) -> dict[str, Any]:
+    def src(value: Any) -> dict[str, Any]:
         return {"value": value, "rule": "given" if value is not None else "law-default"}
 
-    rec = {"gamma": src("gamma", gamma_given(sc, kind, opts)),
-           "sigma": src("sigma", opts.get("sigma", sc.controller_options.get("sigma"))),
-           "projection": src("projection", opts.get("projection",
-                                                     sc.controller_options.get("projection"))),
-           "dt": {"value": float(sc.dt), "rule": "scenario-step",
-                  "why": "the scenario's step within the RK4 limit of the law's closed loop "
-                         "(vfa.sim.loop.stepsize)"}}
+    def given(key: str) -> Any:
+        return opts.get(key, sc.controller_options.get(key))
+
+    rec = {"gamma": src(gamma_given(sc, kind, opts)), "sigma": src(given("sigma")),
+           "projection": src(given("projection")),
+           "dt": _dt_record(sc)}
     return LawRules(options={}, record=rec)
 
 
@@ -392,9 +398,7 @@ def law_rules(sc: Scenario, kind: str, design: Any, make_law: Callable[[float], 
         rec["projection"] = {"value": value, "rule": rid, "why": why}
     else:
         rec["projection"] = {"value": proj, "rule": "given"}
-    rec["dt"] = {"value": float(sc.dt), "rule": "scenario-step",
-                 "why": "the scenario's step within the RK4 limit of the law's closed loop "
-                        "(vfa.sim.loop.stepsize)"}
+    rec["dt"] = _dt_record(sc)
     out = LawRules(options=options, record=rec)
     _CACHE[key] = out
     return out
