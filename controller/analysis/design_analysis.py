@@ -11,9 +11,8 @@ design plant ``(A, B, C)``:
   the recovery error ``sigma_max(L_u - L_u^*) / sigma_max(L_u^*)`` (Lemma 4.6);
 * **return difference** ``sigma_min(I + L_u)``, ``sigma_min(I + L_u^-1)`` and the
   Lavretsky-Wise margins of :func:`~vfa.controller.analysis.margins.input_loop_margins`
-  (hand-written:
-  python-control's ``disk_margins`` gives the same numbers for SISO loops, a structured
-  multi-loop margin for MIMO ones, which is not the thesis' quantity);
+  (hand-written: python-control's ``disk_margins`` gives the same numbers for SISO loops, a
+  structured multi-loop margin for MIMO ones, which is not the thesis' quantity);
 * **gang of six** of both loops (Fig. 4-9, :mod:`~vfa.controller.analysis.gang_of_six`; the LQR
   measures the whole state, so its output-side maps are ``n x n``), plus ``So_int``, the
   block of ``S_o`` on the integral errors ``w_z`` (the last ``d`` outputs, (4.4)) that

@@ -130,8 +130,7 @@ def default_omega(loop: LoopGain, n: int = 600, per_mode: int = 41) -> np.ndarra
     (``|Re p| < |p| / 2``) of the loop and of its closed loop ``A - B (I + D)^-1 C``: near
     such a pole ``sigma_min(I + L)`` dips over a band of width ``~|Re p|``, which a log grid
     steps over (a 0.015-damped short period at 6.8 rad/s, sim/NOTES.md "The injected stress
-    family").
-    Numerically zero poles (integrators, ``|p| < 1e-8 max|p|``) do not widen the range:
+    family"). Numerically zero poles (integrators, ``|p| < 1e-8 max|p|``) do not widen the range:
     they would start the grid at ~1e-17 rad/s and thin it to ~27 points per decade.
 
     Examples

@@ -3,11 +3,10 @@
 Every linear object of the analysis (a design plant, the frozen baseline or adaptive
 controller ``x_k' = A_k x_k + B_k y``, ``u = C_k x_k + D_k y`` of
 :class:`~vfa.controller.analysis.closed_loop.ControllerSS`, the loop gain ``L_u`` broken at the
-plant
-input of :class:`~vfa.controller.analysis.loop_gain.LoopGain`) becomes a :class:`control.StateSpace`
-whose inputs, outputs and states carry the signal names, so that python-control's own
-tools (``frequency_response``, ``bode_plot``, ``nyquist_response``, ``poles``, ``zeros``,
-``interconnect`` by name) apply directly.
+plant input of :class:`~vfa.controller.analysis.loop_gain.LoopGain`) becomes a
+:class:`control.StateSpace` whose inputs, outputs and states carry the signal names, so that
+python-control's own tools (``frequency_response``, ``bode_plot``, ``nyquist_response``, ``poles``,
+``zeros``, ``interconnect`` by name) apply directly.
 
 Examples
 --------

@@ -2,12 +2,11 @@
 
 The sensor noise is the scenario's ``[noise] output_std`` (white, one sample per step on
 every measurement, :mod:`vfa.sim.scenarios.disturbances`), multiplied by each factor; the input
-noise,
-sinusoids and gusts stay as they are. A scenario without sensor noise gets the stated
-reference level :data:`REFERENCE_SENSOR_STD` (in the scenario's noise unit, ``deg`` by
-default: deg on angle channels, plant units elsewhere) as its x 1, so that the factors have
-something to scale; the record says which base was used. The response is the RMS over the
-logged run of each actuator's rate ``delta_rate`` (deg/s for angle inputs: rad/s x 180/pi).
+noise, sinusoids and gusts stay as they are. A scenario without sensor noise gets the stated
+reference level :data:`REFERENCE_SENSOR_STD` (in the scenario's noise unit, ``deg`` by default: deg
+on angle channels, plant units elsewhere) as its x 1, so that the factors have something to scale;
+the record says which base was used. The response is the RMS over the logged run of each actuator's
+rate ``delta_rate`` (deg/s for angle inputs: rad/s x 180/pi).
 
 Examples
 --------

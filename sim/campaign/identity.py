@@ -115,8 +115,7 @@ def scenario_file(name: str) -> tuple[str, bytes] | None:
     """``(label, bytes)`` of the base scenario TOML that ``load_scenario(name)`` reads.
 
     Mirrors :func:`vfa.sim.scenarios.scenario.load_scenario`: a ``.toml`` suffix, an existing path
-    or
-    a ``/`` mean a file, anything else a shipped scenario. None when there is no such file.
+    or a ``/`` mean a file, anything else a shipped scenario. None when there is no such file.
 
     Examples
     --------

@@ -42,8 +42,7 @@ write_section = SECTION.write
 def law_gammas(d: Path) -> dict[str, str]:
     """Per law of campaign ``d``: the adaptation gain its runs recorded (``rules.gamma`` and
     ``rules.gamma_rule`` of ``runs.csv``, :mod:`vfa.sim.loop.law_rules`) as ``"0.591
-    (time-scale)"``;
-    ``"-"`` for runs that recorded none (runs made before the rules existed)."""
+    (time-scale)"``; ``"-"`` for runs that recorded none (runs made before the rules existed)."""
     out: dict[str, set[str]] = {}
     f = Path(d) / "runs.csv"
     if not f.is_file():

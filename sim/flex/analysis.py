@@ -12,8 +12,7 @@
 The full-order plant's frequency response is evaluated modally
 (:class:`vfa.controller.reduction.balanced.ModalResponse`), the controller's directly; the loop
 ``L_u = -K_c P`` is a :class:`~vfa.controller.analysis.loop_gain.LoopGain` whose ``freqresp`` uses
-them
-(a dense solve of the ~800-state loop per frequency would cost minutes).
+them (a dense solve of the ~800-state loop per frequency would cost minutes).
 
 Examples
 --------

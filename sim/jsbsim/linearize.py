@@ -11,8 +11,8 @@ a deviation from the trim. An axis selects states, inputs and the default measur
 tracked outputs (:data:`AXES`); tracked outputs may have a direct term (``accelerations/Nz``
 on the elevator), measured ones may not (the class (2.2): ``y = C x``). The tracked outputs'
 integral errors are appended (form (4.5),
-:func:`vfa.controller.plants.plant.augment_integral_error`,
-or :func:`vfa.controller.plants.actuated.actuated_plant` with a stated actuator order in front).
+:func:`vfa.controller.plants.plant.augment_integral_error`, or
+:func:`vfa.controller.plants.actuated.actuated_plant` with a stated actuator order in front).
 
 Examples
 --------

@@ -6,11 +6,10 @@
   (the design function's documented defaults without one). ``baseline`` is the
   observer-based controller of the plant's own design (rd1: the L_rho observer).
 * Random plant (``[plant] kind = "random"``, :mod:`.random_plant`): ``rdN`` on the airframe
-  with the true actuators (``N = r``) or without (``N = 1``), with the defaults of ``vfa
-  design rdN`` (the first usable design,
-  :func:`vfa.controller.design.usable_defaults.usable_design`;
-  the scenario's ``[design.rdN]`` parameters kept); ``baseline`` is the observer-based
-  controller of the ``rd{r}`` design.
+  with the true actuators (``N = r``) or without (``N = 1``), with the defaults of ``vfa design
+  rdN`` (the first usable design, :func:`vfa.controller.design.usable_defaults.usable_design`; the
+  scenario's ``[design.rdN]`` parameters kept); ``baseline`` is the observer-based controller of the
+  ``rd{r}`` design.
 * Nonlinear VFA, Figs. 5-1 / 6-1: the design plant (5.31)/(6.89) of the reference trim with
   the tables' parameters (``vfa.controller.tables.design_point``), or a gain schedule
   (``tables.json`` of ``vfa tables``): ``rdN`` on the design plant with the actuator model of

@@ -2,8 +2,7 @@
 
 * ``r`` - exogenous signals sampled at the RK4 stage times: row ``2k`` is ``t_k``, row
   ``2k + 1`` is ``t_k + h/2`` (``2 n + 1`` rows): shaped commands (``vfa.sim.scenarios.reference``,
-  in
-  closed form), input and output sinusoids, gusts;
+  in closed form), input and output sinusoids, gusts;
 * ``noise`` - white noise drawn from the scenario's seed, one sample per step, held over the
   step (``n + 1`` rows: inputs first, then outputs, :mod:`vfa.sim.scenarios.disturbances`);
 * ``p`` - the plant's run parameters (then the law's run-time gains, if any); ``x0`` -

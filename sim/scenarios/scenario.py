@@ -6,8 +6,7 @@ A scenario fixes everything a closed-loop run needs except the controller: the p
 noise, sinusoidal disturbances, gusts, the time grid and the seed. The thesis cases live in
 ``sim/scenarios/*.toml`` (package data); users write their own with the same schema and pass
 a path. The file format is declared in :mod:`vfa.sim.scenarios.scenario_schema` (keys, types,
-shapes;
-``vfa scenario --schema`` prints its JSON schema); the checks across keys and on the plant
+shapes; ``vfa scenario --schema`` prints its JSON schema); the checks across keys and on the plant
 file run on the record here (also for every ``replace``). Every violation raises
 :class:`ScenarioError` (a ``ValueError``) naming the dotted path of the key.
 

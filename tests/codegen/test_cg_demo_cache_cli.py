@@ -42,8 +42,7 @@ def test_cg_demo_runs_and_matches_compiled_backend(fig6, controllers, libraries,
     """controller_demo (plain C, commands and sinusoids evaluated in C) reproduces the
     compiled run of the same library: final state and summary figures to 1e-9 (both evaluate
     the commands and sinusoids with the C library's exp/sin, ``vfa.sim.scenarios.libm``; with
-    NumPy's
-    SIMD exp, 1 ulp off at ~5 % of the stage times, the sinusoid-excited loop drew apart to
+    NumPy's SIMD exp, 1 ulp off at ~5 % of the stage times, the sinusoid-excited loop drew apart to
     3.6e-9 of max |u| within 40 s); noisy scenarios and linear plants are refused."""
     from vfa.sim.scenarios.scenario import NoiseSpec, load_scenario
 

@@ -1,7 +1,6 @@
 """Classical margins with all crossovers refined together (``vfa.controller.analysis.crossings``)
-and
-the loop-at-a-time channels evaluated from the full loop's Schur form: the same crossovers
-and margins as one Brent search per crossover on each channel's own state-space loop."""
+and the loop-at-a-time channels evaluated from the full loop's Schur form: the same crossovers and
+margins as one Brent search per crossover on each channel's own state-space loop."""
 
 from __future__ import annotations
 
