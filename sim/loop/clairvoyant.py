@@ -43,6 +43,7 @@ Examples
 
 from __future__ import annotations
 
+import math
 import threading
 from collections import OrderedDict
 from collections.abc import Mapping
@@ -211,16 +212,23 @@ def cached_design(sc: Scenario, build: Any) -> Any:
 
 
 def clairvoyant_step(sc: Scenario, limit: Mapping[str, float]) -> Scenario:
-    """``sc`` with the clairvoyant's step: ``min(dt, STEP_FRACTION x rk4_dt_max)`` of its
-    closed loop (``limit``: :func:`vfa.sim.loop.stepsize.closed_loop_step_limit`). Its observer
-    is designed on each run's true plant, so its stiffest mode - and the step the scenario's
-    ``dt`` was checked against for the baseline - changes from run to run.
+    """``sc`` with the clairvoyant's step: ``dt`` if it is at most ``STEP_FRACTION x
+    rk4_dt_max`` of its closed loop (``limit``:
+    :func:`vfa.sim.loop.stepsize.closed_loop_step_limit`), else the largest ``log_dt / k``
+    (whole ``k``) below that, so that the logging grid stays a multiple of the step
+    (re-validated by ``Scenario.replace``). Its observer is designed on each run's true plant,
+    so its stiffest mode - and the step the scenario's ``dt`` was checked against for the
+    baseline - changes from run to run.
 
     Examples
     --------
     >>> from vfa.sim.scenarios.scenario import load_scenario
     >>> clairvoyant_step(load_scenario("fig6-1b"), {"rk4_dt_max": 0.0025}).dt
     0.002
+    >>> clairvoyant_step(load_scenario("fig6-1b"), {"rk4_dt_max": 0.00208}).dt  # 0.05 / 31
+    0.0016129032258064516
     """
-    dt = min(float(sc.dt), STEP_FRACTION * float(limit["rk4_dt_max"]))
-    return sc if dt == sc.dt else replace(sc, dt=dt)
+    target = STEP_FRACTION * float(limit["rk4_dt_max"])
+    if sc.dt <= target:
+        return sc
+    return sc.replace(dt=sc.log_dt / math.ceil(sc.log_dt / target - 1e-9))

@@ -4,6 +4,7 @@ design procedure on the run's true plant."""
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -111,7 +112,7 @@ def test_recovers_the_fig6_1b_case_the_baseline_loses():
 def test_campaign_step_check_leaves_the_clairvoyant_its_own_step():
     """Fast first-order actuators (tau = 0.1 s): the clairvoyant's observer needs a step
     below 5 ms; the campaign's run-0 check does not refuse the campaign for it (the other
-    controllers are still checked), and its runs take min(dt, 0.8 x its limit)."""
+    controllers are still checked), and its runs take the largest log_dt / k <= 0.8 x its limit."""
     from vfa.sim.campaign.adapter import check_step_sizes
     from vfa.sim.campaign.spec import parse_spec
     from vfa.sim.loop.clairvoyant import clairvoyant_step
@@ -124,12 +125,26 @@ def test_campaign_step_check_leaves_the_clairvoyant_its_own_step():
     sc = apply_overrides(load_scenario("fig5-1a"), {"actuator.tau": 0.1})
     limit = closed_loop_step_limit(sc, build_controller(sc, "clairvoyant"))
     assert limit["rk4_dt_max"] < sc.dt
-    assert clairvoyant_step(sc, limit).dt == pytest.approx(0.8 * limit["rk4_dt_max"])
+    dt = clairvoyant_step(sc, limit).dt
+    k = sc.log_dt / dt                      # the logging grid stays a multiple of the step
+    assert k == pytest.approx(round(k), abs=1e-9)
+    assert sc.log_dt / (round(k) - 1) > 0.8 * limit["rk4_dt_max"] >= dt   # the largest such
+
+
+def test_clairvoyant_step_keeps_the_scenario_valid():
+    """A step that does not divide ``log_dt`` (0.8 x 2.08 ms = 1.664 ms) is rounded down to
+    ``log_dt / 31``, and the scenario it returns passes every check again (a later
+    ``replace`` used to raise "log_dt must be a positive multiple of dt")."""
+    from vfa.sim.loop.clairvoyant import clairvoyant_step
+
+    sc = clairvoyant_step(load_scenario("fig6-1b"), {"rk4_dt_max": 0.00208})
+    assert sc.dt == pytest.approx(0.05 / 31, rel=1e-15)
+    assert sc.replace(t_final=10.0).dt == sc.dt
 
 
 def test_vfa_sim_runs_the_clairvoyant_at_its_own_step(tmp_path):
-    """fig6-1b: the clairvoyant's observer needs dt < 5 ms; ``vfa sim`` takes min(dt, 0.8 x
-    its limit) instead of refusing (an explicit --dt is still checked)."""
+    """fig6-1b: the clairvoyant's observer needs dt < 5 ms; ``vfa sim`` takes the largest
+    log_dt / k <= 0.8 x its limit instead of refusing (an explicit --dt is still checked)."""
     import json
 
     from vfa.sim.cli import main
@@ -138,6 +153,7 @@ def test_vfa_sim_runs_the_clairvoyant_at_its_own_step(tmp_path):
     assert main(["sim", "fig6-1b", "--controller", "clairvoyant", "--t-final", "20",
                  "--out", str(out)]) == 0
     m = json.loads((out / "metrics.json").read_text())
-    assert m["dt"] < 0.005 and m["dt"] == pytest.approx(0.8 * m["step_limit"]["rk4_dt_max"])
+    target = 0.8 * m["step_limit"]["rk4_dt_max"]          # 1.66 ms: 0.05 / 31 = 1.61 ms
+    assert m["dt"] < 0.005 and m["dt"] == pytest.approx(0.05 / math.ceil(0.05 / target))
     assert main(["sim", "fig6-1b", "--controller", "clairvoyant", "--t-final", "20",
                  "--dt", "0.005", "--out", str(tmp_path / "x")]) == 2
