@@ -102,15 +102,14 @@ def _set_path(obj: Any, path: list[str], value: Any, full: str) -> Any:
 
 
 def _commands_from_table(table: Any, full: str) -> Any:
-    from vfa.sim.scenarios.scenario import parse_scenario
+    from vfa.sim.scenarios.scenario import ScenarioError, parse_commands
 
     if not isinstance(table, dict):
         raise CampaignSpecError(f"parameter {full!r}: a commands value must be a table")
-    probe = {"name": "probe", "t_final": 1.0, "plant": {"kind": "nonlinear"},
-             "commands": table}
-    if set(table) - {"shaping_tau"} == {"az"}:
-        probe["plant"] = {"kind": "linear-4.44"}
-    return parse_scenario(probe, "<campaign commands>").commands
+    try:
+        return parse_commands(table, f"parameter {full!r}")
+    except ScenarioError as exc:
+        raise CampaignSpecError(str(exc)) from None
 
 
 def _set_command(sc: Any, channel: str, field: str, value: Any, full: str) -> Any:

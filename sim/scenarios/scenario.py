@@ -116,6 +116,7 @@ __all__ = [
     "Scenario",
     "load_scenario",
     "scenario_names",
+    "parse_commands",
     "parse_scenario",
     "scenario_json_schema",
     "DEFAULT_DT",
@@ -403,13 +404,9 @@ def parse_scenario(data: dict[str, Any], source: str = "<dict>",
     except FileSchemaError as exc:
         raise ScenarioError(f"scenario {source}: {exc}") from None
     plant = _parse_plant(top["plant"], Path(base_dir) if base_dir else Path.cwd())
-    commands = dict(top["commands"])
-    shaping = commands.pop("shaping_tau", 0.0)
     sc = Scenario(
         name=top["name"], t_final=top["t_final"], plant=plant,
-        commands=CommandSpec(channels=tuple((k, CommandChannel(**ch))
-                                            for k, ch in commands.items()),
-                             shaping_tau=shaping),
+        commands=_command_spec(top["commands"]),
         description=top.get("description", ""), figure=top.get("figure", ""),
         dt=top.get("dt", DEFAULT_DT), log_dt=top.get("log_dt", 0.05),
         seed=top.get("seed", 1), uncertainty=_parse_uncertainty(top, plant),
@@ -449,6 +446,34 @@ def _deg_keys(d: dict[str, float]) -> tuple[tuple[str, float], ...]:
     """``{name: value, name_deg: value}`` -> ``((name, value_in_plant_units), ...)``."""
     return tuple((k[:-4], math.radians(v)) if k.endswith("_deg") else (k, v)
                  for k, v in d.items())
+
+
+def parse_commands(table: dict[str, Any], source: str = "<dict>") -> CommandSpec:
+    """A ``[commands]`` table on its own, checked against the declared schema (types and keys;
+    which channels a plant needs is checked with the scenario it goes into, e.g. by
+    :meth:`Scenario.replace`).
+
+    Examples
+    --------
+    >>> parse_commands({"az": {"steps": [[1.0, 1.0]]}}).channel("az").steps
+    ((1.0, 1.0),)
+    """
+    from vfa.sim.scenarios.declared_schema import FileSchemaError
+    from vfa.sim.scenarios.scenario_schema import validate_scenario_file
+
+    probe = {"name": "commands", "t_final": 1.0, "plant": {"kind": "nonlinear"},
+             "commands": table}
+    try:
+        return _command_spec(validate_scenario_file(probe)["commands"])
+    except FileSchemaError as exc:
+        raise ScenarioError(f"{source}: {exc}") from None
+
+
+def _command_spec(table: dict[str, Any]) -> CommandSpec:
+    commands = dict(table)
+    shaping = commands.pop("shaping_tau", 0.0)
+    return CommandSpec(channels=tuple((k, CommandChannel(**ch)) for k, ch in commands.items()),
+                       shaping_tau=shaping)
 
 
 def _parse_plant(d: dict[str, Any], base_dir: Path) -> PlantSpec:

@@ -189,6 +189,22 @@ def test_default_campaigns_resolve_and_fit_their_scenarios():
         resolve_spec_path("campaigns/nope.toml")
 
 
+def test_a_whole_commands_table_replaces_the_base_scenarios_commands():
+    """``commands = {...}`` as one parameter: parsed with the declared schema, checked against
+    the base scenario's tracked outputs (a table without ``eta_deg`` on the VFA names the
+    missing channel; a bad value names its key)."""
+    base = load_scenario("fig6-1a")
+    table = {"shaping_tau": 2.0, "eta_deg": {"initial": 11.0, "steps": [[5.0, 11.5]]},
+             "az": {"steps": [[7.0, 0.5]]}}
+    sc = apply_overrides(base, {"commands": table})
+    assert sc.commands.channel("eta_deg").steps == ((5.0, 11.5),)
+    assert sc.commands.channel("az").steps == ((7.0, 0.5),) and sc.commands.shaping_tau == 2.0
+    with pytest.raises(CampaignSpecError, match=r"\[commands.eta_deg\] is required"):
+        apply_overrides(base, {"commands": {"az": {"steps": [[7.0, 0.5]]}}})
+    with pytest.raises(CampaignSpecError, match=r"parameter 'commands'.*az.*steps"):
+        apply_overrides(base, {"commands": {"az": {"steps": "soon"}}})
+
+
 def test_overrides_reach_the_scenario_record():
     base = load_scenario("fig6-1a-injected")  # has a Theta_p* to scale
     sc = apply_overrides(base, {
