@@ -41,7 +41,7 @@ demo: $(STAMP)
 bench: $(STAMP)  # writes sim/BENCH.md
 	$(PY) -m vfa.sim.bench
 
-# full-length thesis scenarios (slow: 30-60 min), writes sim/RESULTS.md
+# full-length thesis scenarios (12 min on an idle 2-core machine), writes sim/RESULTS.md
 reproduce: $(STAMP)
 	$(PY) -m vfa.sim.reproduce --out $(OUT)/reproduce
 
