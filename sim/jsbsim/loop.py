@@ -50,6 +50,7 @@ from vfa.controller.plants.plant import Plant
 from vfa.controller.runtime import KINDS, Law, make_controller
 from vfa.model.fastcall import FastFunction
 from vfa.sim.loop.clairvoyant import CLAIRVOYANT, uncertain_plant
+from vfa.sim.loop.controllers import kind_gamma
 from vfa.sim.scenarios.reference import CommandSignal
 
 from .fdm import FDM, JSBSimError, open_fdm, restore_trim
@@ -182,13 +183,7 @@ def build_jsbsim_law(sc: JSBSimScenario, kind: str, lin: Linearization,
         params = dict(sc.design).get(dname, {})
         design = DESIGNS[dname](lin.plant, **dict(params))
     options = {**dict(sc.controller), **opts}
-    if KINDS[kind].config is None:
-        options = {}
-    else:
-        own = options.pop(f"gamma_{kind}", None)
-        options = {k: v for k, v in options.items() if not k.startswith("gamma_")}
-        if own is not None and "gamma" not in opts:
-            options["gamma"] = float(own)
+    options = {} if KINDS[kind].config is None else kind_gamma(options, kind, opts)
     if KINDS[kind].relative_degree is None:       # baseline, clairvoyant
         options["table_design"] = dname
     law = make_controller(kind, design, **options)

@@ -40,6 +40,7 @@ Examples
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -70,7 +71,8 @@ from vfa.sim.scenarios.scenario import Scenario
 __all__ = ["CONTROLLER_KINDS", "THESIS_KINDS", "GAINS", "design_for", "design_sensor",
            "build_design", "clairvoyant_design",
            "schedule_from_tables", "schedule_from_model", "gains_mode", "build_controller",
-           "RD3_SIM_OPTIONS", "SIM_DESIGN_OVERRIDES", "sim_design_params", "controller_rules"]
+           "RD3_SIM_OPTIONS", "SIM_DESIGN_OVERRIDES", "sim_design_params", "controller_rules",
+           "kind_gamma", "law_options"]
 
 #: The registered controller kinds (CLI choices).
 CONTROLLER_KINDS = tuple(KINDS)
@@ -251,15 +253,31 @@ def schedule_from_tables(path: str | Path, dname: str) -> GainSchedule:
     return GainSchedule.from_table(table, dname)
 
 
+def kind_gamma(options: Mapping[str, Any], kind: str,
+               explicit: Mapping[str, Any]) -> dict[str, Any]:
+    """``options`` without the per-law gains ``gamma_<k>`` of every law ``k`` of ``KINDS``;
+    the one of ``kind`` becomes its ``gamma`` unless ``explicit`` gives one (an explicit
+    ``--gamma`` wins; ``"rule"`` is kept for :func:`build_controller`). A law's own options
+    that start with ``gamma_`` (rd3's ``gamma_omega``) are kept.
+
+    Examples
+    --------
+    >>> kind_gamma({"gamma_rd1": 2, "gamma_rd3": 5, "gamma_omega": 0.1}, "rd3", {})
+    {'gamma_omega': 0.1, 'gamma': 5.0}
+    """
+    out = dict(options)
+    own = {k: out.pop(f"gamma_{k}", None) for k in KINDS}
+    if own.get(kind) is not None and "gamma" not in explicit:
+        out["gamma"] = own[kind] if own[kind] == RULE else float(own[kind])
+    return out
+
+
 def law_options(sc: Scenario, kind: str, **opts: Any) -> dict[str, Any]:
     """The law options of ``kind`` on scenario ``sc``: ``[controller]`` merged under
     ``opts``, the law's own ``gamma_<kind>``, the VFA's rd3 defaults."""
     options = {**sc.controller_options, **opts}
     options.pop("gains", None)                      # how the design is built (build_design)
-    own = {k: options.pop(f"gamma_{k}", None) for k in KINDS}
-    if own.get(kind) is not None and "gamma" not in opts:  # an explicit --gamma wins
-        # "rule": build_controller replaces it by the rule's value (vfa.sim.loop.law_rules)
-        options["gamma"] = own[kind] if own[kind] == RULE else float(own[kind])
+    options = kind_gamma(options, kind, opts)
     if kind == "rd3" and sc.plant.kind == "nonlinear":
         for k, v in RD3_SIM_OPTIONS.items():
             options.setdefault(k, v)

@@ -428,3 +428,20 @@ def test_rd3_flies_jsbsim_both_backends_equal_and_tracks(tmp_path):
     trim = c.lin.trim.surfaces["elevator"]
     k = np.searchsorted(c.t, 2.05)
     assert abs(c.surface[k, 0] - (trim + c.u[k, 0])) > 1e-6
+
+
+def test_law_options_reach_the_jsbsim_law():
+    """A law's own option whose name starts with ``gamma_`` (rd3's ``gamma_omega``) reaches
+    the law (it was dropped with the per-law gains ``gamma_<kind>``, silently); the per-law
+    gains still select the law's ``gamma``; an unknown option is refused."""
+    from vfa.sim.jsbsim.fdm import open_fdm
+    from vfa.sim.jsbsim.loop import build_jsbsim_law, scenario_linearization
+
+    sc = load_jsbsim_scenario("jsbsim-f16-pitch-rd3")
+    lin = scenario_linearization(sc, open_fdm(sc.aircraft, sc.rate_hz))
+    assert build_jsbsim_law(sc, "rd3", lin).options["gamma_omega"] == 0.01
+    assert build_jsbsim_law(sc, "rd3", lin, gamma_omega=0.5).options["gamma_omega"] == 0.5
+    picked = sc.replace(controller=(("gamma_rd3", 3.0), ("gamma_rd1", 7.0)))
+    assert build_jsbsim_law(picked, "rd3", lin).config.gamma_phi == 3.0
+    with pytest.raises(ValueError, match="gamma_omgea"):
+        build_jsbsim_law(sc, "rd3", lin, gamma_omgea=0.5)
