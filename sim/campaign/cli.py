@@ -64,7 +64,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--stall-timeout", type=float, default=None, dest="stall_timeout",
                    help="stop when no run has finished for this many seconds while runs are "
                         "in flight (frozen or lost workers); the runs in flight are named and "
-                        "the journal keeps every finished run (default: 2 x --timeout + 60)")
+                        "the journal keeps every finished run (default: 2 x --timeout + 60; with "
+                        "--batch k > 1: 4 k x --timeout + 60, the bound of a batch's task)")
     p.add_argument("--resume", action="store_true",
                    help="continue the campaign already in --out (refused if there is none); "
                         "rerunning the same command without it resumes too")

@@ -526,7 +526,7 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, workers: int | None
         Stop when runs are in flight and none has finished for this many seconds (workers
         frozen, a scheduler that lost them): one line names the runs in flight and how to
         resume; every finished run stays in the journal. Default
-        :func:`default_stall_timeout` of the spec's per-run ``timeout``.
+        :func:`default_stall_timeout` of the spec's per-run ``timeout`` and ``batch``.
     resume : bool
         Require ``out_dir`` to hold this campaign already (``--resume``); without it an
         existing directory of the same campaign is resumed too, a new one is started.
@@ -550,7 +550,7 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, workers: int | None
         raise CampaignError(f"--workers must be >= 1 (got {workers})")
     if not (isinstance(batch, int) and batch >= 1):
         raise CampaignError(f"--batch must be an integer >= 1 (got {batch})")
-    stall = default_stall_timeout(spec.timeout) if stall_timeout is None else stall_timeout
+    stall = default_stall_timeout(spec.timeout, batch) if stall_timeout is None else stall_timeout
     if not (stall > 0 and stall < float("inf")):
         raise CampaignError(f"--stall-timeout must be a finite number > 0 [s] (got {stall})")
     t0 = time.perf_counter()
@@ -641,17 +641,23 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, workers: int | None
     )
 
 
-def default_stall_timeout(run_timeout: float) -> float:
+def default_stall_timeout(run_timeout: float, batch: int = 1) -> float:
     """Seconds without a finished run after which a campaign is stalled: the hard bound of
-    one run (a run stuck in C ends its worker after ``2 x timeout + 5`` s, see
-    :mod:`.watchdog`) plus 55 s for the nanny to replace the worker.
+    one task plus 55 s for the nanny to replace its worker. A task of one run ends its worker
+    after ``2 x timeout + 5`` s (see :mod:`.watchdog`). A task of ``batch > 1`` runs
+    (:func:`.batching.execute_batch`) journals its records when it returns: its lane-batched
+    call is bounded by 2 x the sum of its runs' timeouts, and the runs it could not finish
+    fall back to the single path (2 x timeout each), hence ``4 batch timeout``.
 
     Examples
     --------
     >>> default_stall_timeout(300.0)
     660.0
+    >>> default_stall_timeout(300.0, batch=16)
+    19260.0
     """
-    return 2.0 * float(run_timeout) + 60.0
+    hard = 2.0 * float(run_timeout) if batch == 1 else 4.0 * batch * float(run_timeout)
+    return hard + 60.0
 
 
 def stall_message(session: _Session, stall: float, n_rec: int, total: int,
