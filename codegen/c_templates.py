@@ -39,8 +39,8 @@ ERROR_CODES: dict[str, int] = {
 
 #: Placeholders of the controller templates (besides ``P``).
 PLACEHOLDERS: tuple[str, ...] = ("KIND", "TABLES_HASH", "Y_NAMES", "Z_NAMES", "S_NAMES",
-                                 "U_NAMES", "NXC", "NXC1", "NY", "NZ", "NS", "NU", "NXC0",
-                                 "XC0", "REAL",
+                                 "U_NAMES", "NXC", "NXC_LAW", "NXC1", "NY", "NZ", "NS", "NU",
+                                 "NXC0", "XC0", "REAL",
                                  "SZ_ARG", "SZ_RES", "SZ_IW", "SZ_W")
 
 
@@ -73,7 +73,9 @@ CONTROLLER_H = """\
  * Controller: (xc, y, z_cmd, sched) -> (xc_dot, u), gain-scheduled in sched (eta, rad),
  * the gain tables are compiled in as constants (table hash @TABLES_HASH@).
  *
- *   xc    [@P@_NXC]    controller state (caller-owned)
+ *   xc    [@P@_NXC]    controller state (caller-owned): the law's @P@_NXC_LAW states, then
+ *                      for a law with tuner groups (first-order hold of y) the previous
+ *                      sample y_{k-1} (@P@_NY) and a flag (0 until the first step)
  *   y     [@P@_NY]     measurements, in order: @Y_NAMES@
  *   zcmd  [@P@_NZ]     tracking commands, in order: @Z_NAMES@
  *   sched [@P@_NS]     scheduling variable(s): @S_NAMES@
@@ -89,6 +91,7 @@ CONTROLLER_H = """\
 #include "@P@_cg.h"
 
 #define @P@_NXC @NXC@
+#define @P@_NXC_LAW @NXC_LAW@
 #define @P@_NY @NY@
 #define @P@_NZ @NZ@
 #define @P@_NS @NS@
@@ -109,13 +112,15 @@ unsigned long @P@_work_size(void);
 /* Write the initial controller state (@NXC@ values) into xc. */
 int @P@_init(casadi_real *xc);
 
-/* Continuous right-hand side: xc_dot = f(xc, y, zcmd, sched), u = g(xc, y, zcmd, sched). */
+/* Continuous right-hand side of the law: xc_dot = f(xc, y, zcmd, sched), u = g(xc, y, zcmd,
+ * sched); xc and xc_dot hold the law's @P@_NXC_LAW states (the first entries of the state). */
 int @P@_ctrl_rhs(const casadi_real *xc, const casadi_real *y, const casadi_real *zcmd,
                  const casadi_real *sched, casadi_real *xc_dot, casadi_real *u, @P@_work *wk);
 
-/* One step of length h with y, zcmd, sched held over the step, the compiled simulator's
- * scheme: held components (e.g. rd3's tuner time scales) sampled at the step start, then
- * exponential RK4 on the exponential groups (rd3's tuners), classical RK4 otherwise.
+/* One step of length h, the compiled simulator's scheme: held components (e.g. rd3's tuner
+ * time scales) sampled at the step start, then exponential RK4 on the exponential groups
+ * (rd3's tuners) with y extrapolated from y_{k-1} (first-order hold; zcmd, sched held),
+ * classical RK4 with y, zcmd, sched held otherwise (vfa.codegen.held_step).
  * u is the control at the start of the step (apply it now); xc is advanced in place.
  * On error xc is left unchanged. */
 int @P@_ctrl_step(casadi_real *xc, const casadi_real *y, const casadi_real *zcmd,
@@ -147,29 +152,29 @@ int @P@_init(casadi_real *xc) {
   return VFA_OK;
 }
 
-static int @P@_check(const casadi_real *xc, const casadi_real *y, const casadi_real *zcmd,
-                     const casadi_real *sched, const void *wk) {
+static int @P@_check(const casadi_real *xc, int nxc, const casadi_real *y,
+                     const casadi_real *zcmd, const casadi_real *sched, const void *wk) {
   if (!xc || !y || !zcmd || !sched || !wk) return VFA_ERR_ARGUMENT;
-  if (!@P@_finite(xc, @NXC@) || !@P@_finite(y, @NY@) || !@P@_finite(zcmd, @NZ@)
+  if (!@P@_finite(xc, nxc) || !@P@_finite(y, @NY@) || !@P@_finite(zcmd, @NZ@)
       || !@P@_finite(sched, @NS@)) return VFA_ERR_NONFINITE_INPUT;
   return VFA_OK;
 }
 
 int @P@_ctrl_rhs(const casadi_real *xc, const casadi_real *y, const casadi_real *zcmd,
                  const casadi_real *sched, casadi_real *xc_dot, casadi_real *u, @P@_work *wk) {
-  int rc = @P@_check(xc, y, zcmd, sched, wk);
+  int rc = @P@_check(xc, @NXC_LAW@, y, zcmd, sched, wk);
   if (rc) return rc;
   if (!xc_dot || !u) return VFA_ERR_ARGUMENT;
   wk->arg[0] = xc; wk->arg[1] = y; wk->arg[2] = zcmd; wk->arg[3] = sched;
   wk->res[0] = xc_dot; wk->res[1] = u;
   if (@P@_rhs(wk->arg, wk->res, wk->iw, wk->w, 0)) return VFA_ERR_EVAL;
-  if (!@P@_finite(xc_dot, @NXC@) || !@P@_finite(u, @NU@)) return VFA_ERR_NONFINITE_STATE;
+  if (!@P@_finite(xc_dot, @NXC_LAW@) || !@P@_finite(u, @NU@)) return VFA_ERR_NONFINITE_STATE;
   return VFA_OK;
 }
 
 int @P@_ctrl_step(casadi_real *xc, const casadi_real *y, const casadi_real *zcmd,
                   const casadi_real *sched, casadi_real h, casadi_real *u, @P@_work *wk) {
-  int rc = @P@_check(xc, y, zcmd, sched, wk);
+  int rc = @P@_check(xc, @NXC@, y, zcmd, sched, wk);
   if (rc) return rc;
   if (!u) return VFA_ERR_ARGUMENT;
   if (!isfinite(h) || h < 0) return VFA_ERR_NONFINITE_INPUT;

@@ -122,6 +122,7 @@ CORE_C = """\
 #define @M@_VR_CONST @VR_C@
 #define @M@_TOKEN "@TOKEN@"
 #define @M@_H @H@   /* the controller step (s); the step function gets it as casadi_real */
+#define @M@_FOH @FOH@ /* 1: the step extrapolates y from the previous step (first-order hold) */
 
 enum { @M@_INSTANTIATED, @M@_INIT, @M@_STEP, @M@_TERMINATED, @M@_ERROR };
 
@@ -231,6 +232,12 @@ static int @M@_do_step(@M@_inst *m, double t, double H) {
     return 1;
   }
   steps = (long)n;
+  if (@M@_FOH && steps > 1) {
+    @M@_log(m, 1, "communication step %.17g is %ld controller steps; this controller "
+            "extrapolates y from the previous communication point (first-order hold), so "
+            "the communication step must be its step %.17g", H, steps, @M@_H);
+    return 1;
+  }
   for (k = 0; k < steps; ++k) {
     if (@M@_step1(m)) {
       m->mode = @M@_ERROR;

@@ -15,8 +15,13 @@
 
 with ``M = vfa_<kind>`` (``vfa_<kind>_single`` for ``precision="single"``). The fixed
 communication step is the controller's ``h``; ``doStep`` accepts whole multiples of it
-(the inputs held, one controller step per ``h``). Outputs are the control at the current
-state and the current inputs (direct feedthrough for rd2/rd3, declared in the model
+(the inputs held, one controller step per ``h``), except for a law with tuner groups, whose
+step extrapolates ``y`` from the previous communication point (first-order hold,
+:mod:`vfa.codegen.held_step`): its ``doStep`` must be exactly ``h`` (a longer one is an
+error with a logged message, since its inner steps would see a held ``y``). The FMU's
+state is the controller unit's (the law's state, then the hold's ``y_{k-1}`` and flag);
+``reset`` restores it, so the first step after it holds ``y``. Outputs are the control at
+the current state and the current inputs (direct feedthrough for rd2/rd3, declared in the model
 structure), so a master that sets the inputs, reads the outputs and then steps runs
 exactly the sampled-data controller ``u_k = out(xc_k, y_k)``, ``xc_{k+1} = step(xc_k, y_k)``.
 
@@ -51,6 +56,7 @@ from . import fmi_c, toolchain
 from .c_templates import render
 from .fmi_xml import Variable, build_description, model_description
 from .generate import ControllerUnit, _c_array, _work_sizes
+from .held_step import first_order_hold
 from .precision import check_precision, check_single_law
 
 __all__ = ["FmuInterface", "export_fmu", "fmi_headers", "PLATFORMS", "fmu_interface"]
@@ -201,14 +207,15 @@ def write_fmu_sources(law: Law, src: Path, model: str, fmi: int, h: float,
         cg_c = unit.write_generated(src)
     for hdr in headers:
         shutil.copy(hdr, src / hdr.name)
-    sizes = {"NXC": law.n_xc, "NY": len(law.y_names), "NZ": len(law.z_names), "NS": 1,
+    sizes = {"NXC": len(unit.xc0), "NY": len(law.y_names), "NZ": len(law.z_names), "NS": 1,
              "NU": len(law.u_names)}
     token = _token(model, str(fmi), precision, cg_c.read_text(),
                    repr([v.__dict__ for v in iface.variables]))
     in_names = ([f"y.{n}" for n in law.y_names] + [f"zcmd.{n}" for n in law.z_names]
                 + ["sched.eta"])
     subs = {"M": model, "KIND": law.kind, "TOKEN": token, **sizes, **iface.vr,
-            "NXC1": max(law.n_xc, 1), "XC0": _c_array(law.xc0),
+            "NXC1": max(len(unit.xc0), 1), "XC0": _c_array(np.array(unit.xc0)),
+            "FOH": int(first_order_hold(law)),
             "NPAR": len(iface.par_index), "NPAR1": max(len(iface.par_index), 1),
             "PAR_INDEX": _c_ints(iface.par_index), "PAR_NAMES": _c_strings(iface.par_names),
             "NCONST": len(iface.consts), "NCONST1": max(len(iface.consts), 1),

@@ -4,9 +4,11 @@ A *unit* is a set of CasADi SX functions sharing one prefix plus the hand-writte
 :mod:`vfa.codegen.c_templates` around them:
 
 * :class:`ControllerUnit` ``vfa_<kind>``: a law's ``<P>_rhs(xc, y, zcmd, sched) -> (xc_dot,
-  u)``, ``<P>_out(xc, y, zcmd, sched) -> u`` and ``<P>_step(xc, y, zcmd, sched, h) ->
-  (xc_next, u)`` (the compiled simulator's step with the inputs held:
-  :mod:`vfa.codegen.held_step`), in double or single precision;
+  u)`` (on the law's state), ``<P>_out(xc, y, zcmd, sched) -> u`` and ``<P>_step(xc, y,
+  zcmd, sched, h) -> (xc_next, u)`` (the compiled simulator's step between communication
+  points, :mod:`vfa.codegen.held_step`; on the unit's state: the law's, plus the
+  first-order hold's memory of ``y`` for a law with tuner groups), in double or single
+  precision;
 * :class:`ClosedLoopUnit` ``vfa_cl_<kind>``: the simulator's closed-loop Functions (built by
   ``vfa.sim.loop.closed_loop``, common subexpressions merged): ``<P>_step(X, r0, rh, r1, n, p,
   h) -> (X_next, k1)``, ``<P>_rhs``, ``<P>_log(X, r, n, p) -> sig`` and ``<P>_env(X, p)``,
@@ -46,7 +48,7 @@ from vfa.controller.runtime import Law
 
 from . import c_templates as T
 from . import toolchain
-from .held_step import held_step_functions
+from .held_step import held_step_functions, unit_state
 from .precision import check_precision, real_type, to_single
 
 #: CodeGenerator options used for every unit (see the module docstring).
@@ -106,9 +108,11 @@ def _c_array(values: np.ndarray) -> str:
 @dataclass(frozen=True)
 class ControllerUnit:
     """A controller to generate: the law's continuous RHS, the control at the step start and
-    one step of the compiled simulator's scheme with the inputs held
+    one step of the compiled simulator's scheme between communication points
     (:func:`~vfa.codegen.held_step.held_step_functions`: held components sampled, ETDRK4
-    on the exponential groups, RK4 otherwise), names, initial state, precision.
+    on the exponential groups with a first-order hold of ``y``, RK4 with the inputs held
+    otherwise), names, the unit's initial state (:func:`~vfa.codegen.held_step.unit_state`),
+    precision.
 
     The one builder of every generated controller: the embedding library (``vfa codegen
     --design``, :func:`~vfa.codegen.build.build_library`), the FMU
@@ -138,7 +142,8 @@ class ControllerUnit:
                             ["xc", "y", "zcmd", "sched"], ["xc_dot", "u"])
         out, step = held_step_functions(prefix, law)
         return ControllerUnit(prefix=prefix, kind=law.kind, rhs=rhs_n, out=out, step=step,
-                              xc0=tuple(float(v) for v in law.xc0), y_names=law.y_names,
+                              xc0=tuple(float(v) for v in unit_state(law)),
+                              y_names=law.y_names,
                               z_names=law.z_names, u_names=law.u_names,
                               tables_hash=law.schedule_hash, precision=precision)
 
@@ -148,10 +153,11 @@ class ControllerUnit:
         return [self.rhs, self.out, self.step]
 
     def sizes(self) -> dict[str, int]:
-        """Vector sizes of the C API."""
-        return {"NXC": self.rhs.size1_in(0), "NY": self.rhs.size1_in(1),
-                "NZ": self.rhs.size1_in(2), "NS": self.rhs.size1_in(3),
-                "NU": self.rhs.size1_out(1)}
+        """Vector sizes of the C API: ``NXC`` the unit's state (``step``, ``out``),
+        ``NXC_LAW`` the law's (``rhs``; its first entries)."""
+        return {"NXC": self.step.size1_in(0), "NXC_LAW": self.rhs.size1_in(0),
+                "NY": self.rhs.size1_in(1), "NZ": self.rhs.size1_in(2),
+                "NS": self.rhs.size1_in(3), "NU": self.rhs.size1_out(1)}
 
     def write_generated(self, src: Path) -> Path:
         """Write ``<P>_cg.c/.h`` (CasADi C of :attr:`functions`, ``casadi_real`` of the

@@ -2,8 +2,8 @@
 
 * :class:`CompiledController` - one controller instance (its own ``xc`` and work struct):
   ``u = ctrl.step(y, z_cmd, sched)`` applies the control at the start of the step and
-  advances the controller state by one RK4 step of length ``h`` (inputs held), for use in
-  other simulators; ``rhs`` gives the continuous-time right-hand side.
+  advances the controller state by one step of length ``h`` (:mod:`vfa.codegen.held_step`),
+  for use in other simulators; ``rhs`` gives the law's continuous-time right-hand side.
 * :class:`CompiledClosedLoop` - the whole closed-loop run in C (``<P>_run``).
 
 Errors reported by the C code (non-finite input, divergence, bad argument) are raised as
@@ -160,14 +160,15 @@ class CompiledController:
         self._step = g("ctrl_step")
         self._step.argtypes = [real_p] * 4 + [real, real_p, C.c_void_p]
         sizes = {key: _rows(g("rhs_sparsity_in"), i)
-                 for i, key in enumerate(("xc", "y", "zcmd", "sched"))}
+                 for i, key in enumerate(("xc_law", "y", "zcmd", "sched"))}
+        sizes["xc"] = _rows(g("step_sparsity_in"), 0)  # the unit's state (held_step)
         sizes["u"] = _rows(g("rhs_sparsity_out"), 1)
         self.sizes = sizes
         self._nwork = (int(g("work_size")()) + 7) // 8 + 1
         self._work = np.zeros(self._nwork, dtype=np.float64)
         self._xc = np.zeros(sizes["xc"], dtype=self._dtype)
         self._u = np.zeros(sizes["u"], dtype=self._dtype)
-        self._xc_dot = np.zeros(sizes["xc"], dtype=self._dtype)
+        self._xc_dot = np.zeros(sizes["xc_law"], dtype=self._dtype)
         self._y = np.zeros(sizes["y"], dtype=self._dtype)
         self._z = np.zeros(sizes["zcmd"], dtype=self._dtype)
         self._s = np.zeros(sizes["sched"], dtype=self._dtype)
@@ -175,10 +176,13 @@ class CompiledController:
 
     @property
     def xc(self) -> np.ndarray:
-        """The controller state (this instance's buffer; may be modified in place).
+        """The unit's state (this instance's buffer; may be modified in place): the law's
+        ``sizes["xc_law"]`` states, then, for a law with tuner groups, the first-order hold's
+        ``y_{k-1}`` and flag (:func:`vfa.codegen.held_step.unit_state`).
 
-        Assigning copies the values into the buffer after checking them (length ``n_xc``,
-        real float64 data, contiguous): the C code only ever sees this instance's memory.
+        Assigning copies the values into the buffer after checking them (length
+        ``sizes["xc"]``, real float64 data, contiguous): the C code only ever sees this
+        instance's memory.
         """
         return self._xc
 
@@ -201,10 +205,10 @@ class CompiledController:
         if self.precision == "double":
             _out_buffer(self._xc, self.sizes["xc"], "xc")
             _out_buffer(self._u, self.sizes["u"], "u")
-            _out_buffer(self._xc_dot, self.sizes["xc"], "xc_dot")
+            _out_buffer(self._xc_dot, self.sizes["xc_law"], "xc_dot")
         else:
             for a, n, what in ((self._xc, self.sizes["xc"], "xc"), (self._u, self.sizes["u"],
-                               "u"), (self._xc_dot, self.sizes["xc"], "xc_dot")):
+                               "u"), (self._xc_dot, self.sizes["xc_law"], "xc_dot")):
                 if a.dtype != np.float32 or a.size != n or not a.flags.c_contiguous:
                     raise ValueError(f"{what} buffer must be {n} contiguous float32 values")
         _out_buffer(self._work, self._nwork, "work")
@@ -224,7 +228,7 @@ class CompiledController:
         self._buffers()
 
     def step(self, y, z_cmd, sched) -> np.ndarray:
-        """Return ``u`` at the current state and advance ``xc`` by one RK4 step.
+        """Return ``u`` at the current state and advance ``xc`` by one step.
 
         The returned array is a read-only view of an internal buffer, overwritten by the
         next call.
@@ -250,9 +254,10 @@ class CompiledController:
         return self._y, self._z, self._s, step
 
     def rhs(self, xc, y, z_cmd, sched) -> tuple[np.ndarray, np.ndarray]:
-        """Continuous right-hand side ``(xc_dot, u)`` at an arbitrary state (copies)."""
+        """Continuous right-hand side ``(xc_dot, u)`` of the law at an arbitrary law state
+        ``xc`` (``sizes["xc_law"]`` entries; copies)."""
         self._load(y, z_cmd, sched)
-        xc_arr = _real_f64(xc, self._xc.size, "xc").astype(self._dtype, copy=False)
+        xc_arr = _real_f64(xc, self._xc_dot.size, "xc").astype(self._dtype, copy=False)
         rc = self._rhs(self._p(xc_arr), self._p(self._y), self._p(self._z), self._p(self._s),
                        self._p(self._xc_dot), self._p(self._u), self._work.ctypes.data)
         _check(rc, f"{self.prefix}_ctrl_rhs")

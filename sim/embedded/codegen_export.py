@@ -3,7 +3,12 @@ and as a flight-processor build (``vfa.codegen.fmu``, ``vfa.codegen.cross``).
 
 The law is the design record's (``--design D.json [--controller KIND]``, step ``--step``,
 default 0.005 s) or the scenario's gain-table law (``--scenario``, default fig6-1b;
-``--controller``, default rd3; ``--tables``; step = the scenario's ``dt``). The VFA signal
+``--controller``, default rd3; ``--tables``; step = the scenario's ``dt``). A law with
+exponential tuner groups (rd3 with normalised tuners) is known to fly as a sampled-data
+controller only up to :data:`vfa.codegen.held_step.H_FLIES` (2 ms): a larger ``--step`` is
+refused, and a larger default step is replaced by it, named in the FMU's description and
+in the printed line (so ``vfa codegen --fmu OUT.fmu``, fig6-1b rd3, exports at 2 ms;
+:func:`vfa.codegen.held_step.sampled_step`). The VFA signal
 units (:data:`SIGNAL_UNITS`) are written into the modelDescription.
 
 Examples
@@ -21,7 +26,7 @@ from pathlib import Path
 
 from vfa.codegen.cross import TARGETS, cross_build
 from vfa.codegen.fmu import export_fmu
-from vfa.codegen.held_step import check_sampled_law
+from vfa.codegen.held_step import H_FLIES, check_sampled_law, sampled_step
 from vfa.codegen.precision import PRECISIONS
 from vfa.controller.design.designs import load_design
 from vfa.controller.runtime import make_controller
@@ -47,11 +52,12 @@ def add_arguments(c: argparse.ArgumentParser) -> None:
                    help="controller arithmetic of --fmu / --target")
     c.add_argument("--step", type=float, default=None,
                    help="controller step = FMU communication step (s); default: the "
-                        "scenario's dt, 0.005 for --design")
+                        "scenario's dt, 0.005 for --design; for rd3 with normalised tuners "
+                        "at most and by default 0.002 (vfa.codegen.held_step)")
     c.add_argument("--allow-unstable-sampled", action="store_true",
-                   help="build --fmu / --target for laws with exponential tuner groups (rd3 "
-                        "with mu > 0), refused by default: unstable as sampled-data "
-                        "controllers (vfa.codegen.held_step)")
+                   help="build --fmu / --target for a law with exponential tuner groups (rd3 "
+                        "with mu > 0) at a --step above the largest step at which it is "
+                        "known to fly as a sampled-data controller (vfa.codegen.held_step)")
 
 
 def wants_export(args: argparse.Namespace) -> bool:
@@ -67,10 +73,11 @@ def _law_and_step(args: argparse.Namespace):
         record = load_design(args.design)
         own = getattr(record, "kind", None) or getattr(record, "name", None)
         kind = args.controller or (own if own in CONTROLLER_KINDS else "baseline")
-        return make_controller(kind, record), args.step or 0.005, None
+        law = make_controller(kind, record)
+        return law, args.step or sampled_step(law, 0.005), None
     sc = load_scenario(args.scenario)
     law = build_controller(sc, args.controller or "rd3", tables=args.tables)
-    return law, args.step or sc.dt, sc
+    return law, args.step or sampled_step(law, sc.dt), sc
 
 
 def run_export(args: argparse.Namespace) -> int:
@@ -82,12 +89,19 @@ def run_export(args: argparse.Namespace) -> int:
         raise ValueError(f"--step must be > 0, got {h}")
     if not args.allow_unstable_sampled:
         check_sampled_law(law, h)
+    dt = sc.dt if sc is not None else 0.005
+    why = (f"; step {h:g} s, not the {'scenario' if sc else 'default'}'s {dt:g} s: the "
+           f"largest step at which it is known to fly sampled is {H_FLIES:g} s "
+           "(vfa.codegen.held_step)") if args.step is None and h != dt else ""
     if args.fmu:
         path = export_fmu(law, args.fmu, fmi=args.fmi, h=h, units=SIGNAL_UNITS,
                           precision=args.precision,
-                          stop_time=sc.t_final if sc is not None else None)
+                          stop_time=sc.t_final if sc is not None else None,
+                          description=f"vfa {law.name} controller ({args.precision} "
+                                      f"precision){why}")
         print(f"codegen fmu: {path} (FMI {args.fmi}.0 co-simulation, {law.name}, step {h} s, "
-              f"{args.precision}; y = {', '.join(law.y_names)}, u = {', '.join(law.u_names)})")
+              f"{args.precision}; y = {', '.join(law.y_names)}, u = {', '.join(law.u_names)})"
+              f"{why}")
     if args.target:
         out = Path(args.out)
         rep = cross_build(law, args.target, out, args.precision)

@@ -1,7 +1,8 @@
 """The flight-processor table of codegen/README.md (target x precision), measured.
 
 One idea: ``python -m vfa.sim.embedded.cross_table [--kind rd1]`` records 1,000 steps of a compiled
-fig6-1b run (commands from 5 s, the window 5-10 s), cross-compiles the law's controller
+fig6-1b run (commands from 5 s, 1,000 steps from 5 s on, at the law's sampled-data step
+:func:`vfa.codegen.held_step.sampled_step`: 5 ms, rd3 2 ms), cross-compiles the law's controller
 unit for every target and precision (:func:`vfa.codegen.cross.cross_build`), runs the
 recorded inputs on the emulated CPU (:func:`vfa.codegen.emulate.run_emulated`; x86-64
 natively) and writes sizes, stack (static bound / measured), instructions per step and the
@@ -27,6 +28,7 @@ from pathlib import Path
 import numpy as np
 from vfa.codegen.cross import cross_build
 from vfa.codegen.emulate import build_harness, run_emulated, run_native
+from vfa.codegen.held_step import sampled_step
 from vfa.sim.embedded.precision_table import README
 from vfa.sim.generated_header import code_label, header, machine, today
 from vfa.sim.loop.controllers import build_controller, build_design
@@ -56,8 +58,9 @@ def measure(kind: str, build_dir: str | None = None, soft_float: bool = True) ->
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         law = build_controller(sc, kind, design=build_design(sc, kind))
-        res = simulate(sc, law, backend="compiled", t_final=11.0, log_dt=sc.dt,
-                       build_dir=build_dir)
+        h = sampled_step(law, sc.dt)
+        sc = sc.replace(dt=h, log_dt=h)
+        res = simulate(sc, law, backend="compiled", t_final=11.0, build_dir=build_dir)
     k0 = round(5.0 / sc.dt)
     U = np.column_stack([res.y, res.z_cmd, res.extra["sched"]])[k0:k0 + N_STEPS]
     nu = len(law.u_names)

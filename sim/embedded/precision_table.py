@@ -8,7 +8,11 @@ between the ``<!-- precision-table -->`` markers of codegen/README.md under a he
 the command, machine, date and code version (:mod:`vfa.sim.generated_header`).
 
 Cases (:data:`CASES`): the thesis' fig6-1b rd3 and fig4-5b rd1 runs over 2990 s (fig4-5b's
-shipped ``t_final`` is 210 s; 2990 s is set here). rd3 in single precision needs
+shipped ``t_final`` is 210 s; 2990 s is set here). The sampled loops step at the law's
+sampled-data step (:func:`vfa.codegen.held_step.sampled_step`: rd3 at 2 ms, the largest step
+at which it is known to fly, with the first-order hold of ``y``; rd1 at the scenario's
+``dt``), the simulator at the scenario's ``dt``; every run is logged on the common grid (the
+least common multiple of the two steps). rd3 in single precision needs
 ``allow_unvalidated`` (its tuner groups are refused by default); that is what is measured.
 
 Examples
@@ -21,12 +25,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 import warnings
 from pathlib import Path
 
 import numpy as np
+from vfa.codegen.held_step import sampled_step
 from vfa.sim.analysis.metrics import compute_metrics
 from vfa.sim.generated_header import code_label, header, machine, today
 from vfa.sim.loop.controllers import build_controller, build_design
@@ -54,25 +60,27 @@ def _summary(res) -> dict:
 def measure(scenario: str, kind: str, t_final: float, build_dir: str | None = None) -> dict:
     """The runs of one case: the simulator's compiled run, the sampled-data loop with the
     double and with the single-precision library; summaries and the largest differences
-    of the surface commands (every step logged)."""
+    of the surface commands (on the common log grid, module docstring)."""
     sc = load_scenario(scenario).replace(t_final=t_final)
-    sc = sc.replace(log_dt=sc.dt)
     plant = build_plant(sc)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         law = build_controller(sc, kind, design=build_design(sc, kind))
-        runs = {"compiled": simulate(sc, law, backend="compiled", plant=plant,
-                                     build_dir=build_dir)}
+        h = sampled_step(law, sc.dt)
+        log = math.lcm(round(sc.dt * 1e6), round(h * 1e6)) / 1e6
+        runs = {"compiled": simulate(sc.replace(log_dt=log), law, backend="compiled",
+                                     plant=plant, build_dir=build_dir)}
         for prec in ("double", "single"):
             c0 = time.process_time()
-            runs[prec] = simulate_sampled(sc, law, precision=prec, plant=plant,
-                                          build_dir=build_dir, allow_unvalidated=True,
-                                          allow_unstable=True)
+            runs[prec] = simulate_sampled(sc.replace(dt=h, log_dt=log), law, precision=prec,
+                                          plant=plant, build_dir=build_dir,
+                                          allow_unvalidated=True)
             runs[prec].extra["cpu_s"] = time.process_time() - c0
     n = min(r.u.shape[0] for r in runs.values())
     du = np.abs(runs["single"].u[:n] - runs["double"].u[:n])
     dc = np.abs(runs["double"].u[:n] - runs["compiled"].u[:n])
     return {"scenario": scenario, "controller": kind, "t_final": t_final, "dt": sc.dt,
+            "h": h, "log_dt": log, "cpu_s": {k: runs[k].extra.get("cpu_s") for k in runs},
             "runs": {k: _summary(r) for k, r in runs.items()},
             "max_du_single_double": du.max(axis=0).tolist(),
             "t_max_du": float(runs["single"].t[int(np.argmax(du.max(axis=1)))]),
@@ -103,7 +111,8 @@ def table(rows: list[dict]) -> str:
            " largest difference of the surface commands (rad) |",
            "|---|---|---|---|---|---|---|"]
     for r in rows:
-        name = f"{r['scenario']} {r['controller']} ({r['t_final']:g} s, dt {r['dt']:g})"
+        name = (f"{r['scenario']} {r['controller']} ({r['t_final']:g} s, simulator dt "
+                f"{r['dt']:g}, sampled h {r.get('h', r['dt']):g})")
         for loop, label in (("compiled", "simulator (compiled)"),
                             ("double", "sampled, library double"),
                             ("single", "sampled, library single")):

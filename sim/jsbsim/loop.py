@@ -9,7 +9,8 @@ At every step ``k`` (``t_k = k dt``, ``dt = 1 / rate_hz``, JSBSim's own integrat
    (the law's one CasADi step Function, ``step`` of
    :class:`vfa.codegen.generate.ControllerUnit` from :mod:`vfa.codegen.held_step`: classical
    RK4, or for a law with held components or exponential groups, rd3's normalised tuners,
-   ``Law.sample`` then ETDRK4): the Python backend evaluates it in CasADi's virtual
+   ``Law.sample`` then ETDRK4 with ``y`` extrapolated from the previous sample, a
+   first-order hold): the Python backend evaluates it in CasADi's virtual
    machine, the compiled backend is the generated C (``vfa.codegen``) of the same Function;
 3. the surface commands ``trim + u_k`` pass the magnitude limit and the true actuators
    (:func:`actuator_step`: order 0, the first-order lag or the second-order actuator (6.45),
@@ -44,6 +45,7 @@ import numpy as np
 from scipy.linalg import expm
 from vfa.codegen.build import build_library
 from vfa.codegen.generate import ControllerUnit
+from vfa.codegen.held_step import unit_state
 from vfa.codegen.wrapper import CompiledController
 from vfa.controller.design.designs import DESIGNS
 from vfa.controller.plants.plant import Plant
@@ -101,14 +103,15 @@ class PythonStepper:
     def __init__(self, law: Law, dt: float):
         self.fun = FastFunction(ControllerUnit.from_law(f"vfa_{law.kind}", law).step)
         xc, self.y, self.z, _, h = self.fun.inputs
-        xc[:] = law.initial_state()
+        xc[:] = unit_state(law)
         h[:] = dt
         self._next, self.u = self.fun.outputs
+        self._n_xc = law.n_xc
 
     @property
     def xc(self) -> np.ndarray:
-        """The controller state."""
-        return self.fun.inputs[0]
+        """The law's controller state (a view of the unit's state, :func:`unit_state`)."""
+        return self.fun.inputs[0][:self._n_xc]
 
     def step(self) -> int:
         """``u`` at the current state (into :attr:`u`); the state advances one step."""
@@ -123,15 +126,16 @@ class CompiledStepper:
     def __init__(self, law: Law, dt: float, build_dir: str | Path):
         lib = build_library(law.kind, law, None, build_dir)
         self.ctrl = CompiledController(lib.shared, lib.controller_prefix, h=dt)
-        self.ctrl.reset(law.initial_state())
+        self.ctrl.reset(unit_state(law))
         self.y, self.z, _, self.step = self.ctrl.bound_step()
         self.u = self.ctrl.u
         self.library = str(lib.shared)
+        self._n_xc = law.n_xc
 
     @property
     def xc(self) -> np.ndarray:
-        """The controller state."""
-        return self.ctrl.xc
+        """The law's controller state (a view of the unit's state, :func:`unit_state`)."""
+        return self.ctrl.xc[:self._n_xc]
 
 
 def scenario_linearization(sc: JSBSimScenario, fdm: FDM) -> Linearization:

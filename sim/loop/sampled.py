@@ -8,7 +8,8 @@ double precision. The plant side is the simulator's compiled closed loop with th
 law* (:func:`hold_law`: state ``u_hold``, zero rate, ``u = u_hold``, sampled at the step
 start), so plant, actuators, envelope check, disturbances and logging are those of
 ``simulate(backend="compiled")``; per step: ``u_k = ctrl_step(y_k, z_cmd(t_k), sched_k)``,
-``u_hold = u_k``, one RK4 step of the plant.
+``u_hold = u_k``, one RK4 step of the plant. The controller's step is
+:mod:`vfa.codegen.held_step`'s (rd3: first-order hold of ``y``).
 
 This is not the simulator's scheme (there the controller state is integrated together with
 the plant, the measurements seen at the RK4 stages); the double-precision sampled loop is
@@ -79,10 +80,12 @@ def simulate_sampled(scenario: Scenario, law: Law, *, precision: str = "double",
                      ) -> SimResult:
     """Run ``scenario`` with ``law``'s generated controller library in ``precision`` as a
     sampled-data controller (module docstring); the result as ``simulate`` records it
-    (``extra["backend"] = "sampled-<precision>"``; ``xc`` is the library's state, read back
-    in double). A law with exponential tuner groups (rd3, ``mu > 0``) is refused
-    (:func:`vfa.codegen.held_step.check_sampled_law`) unless ``allow_unstable`` (to measure
-    its divergence)."""
+    (``extra["backend"] = "sampled-<precision>"``; ``xc`` is the law's part of the
+    library's state, read back in double: for a law with tuner groups the unit also carries
+    the first-order hold's ``y_{k-1}`` and flag, :func:`vfa.codegen.held_step.unit_state`,
+    not logged). A law with exponential tuner groups (rd3, ``mu > 0``) is refused above its
+    step bound (:func:`vfa.codegen.held_step.check_sampled_law`) unless ``allow_unstable``
+    (to measure it)."""
     check_precision(precision)
     check_single_law(law, precision, allow_unvalidated)
     sc = apply_overrides(scenario, t_final, None, None, log_dt)
@@ -97,7 +100,7 @@ def simulate_sampled(scenario: Scenario, law: Law, *, precision: str = "double",
     lib = build_library(name, law, None, build_dir, precision=precision)
     ctrl = CompiledController(lib.shared, lib.controller_prefix, h=sc.dt, precision=precision)
     ri = run_inputs(sc, p, hold)
-    out = _run(cl, loop, ri, ctrl, p.n_x)
+    out = _run(cl, loop, ri, ctrl, p.n_x, law.n_xc)
     lay = Layout.of([(n, (p.n_x + law.n_xc,) if n == "X" else s)
                      for n, s in cl.log_layout.blocks])
     ri_law = dataclasses.replace(ri, x0=np.concatenate([ri.x0[:p.n_x], law.xc0]))
@@ -106,9 +109,9 @@ def simulate_sampled(scenario: Scenario, law: Law, *, precision: str = "double",
 
 
 def _run(cl: Any, loop: CompiledClosedLoop, ri: Any, ctrl: CompiledController,
-         n_x: int) -> RunOutput:
+         n_x: int, n_xc: int) -> RunOutput:
     """The step loop: one call of the controller and one of the plant's C driver per step;
-    the log rows carry ``[plant state, controller state]`` as ``X``."""
+    the log rows carry ``[plant state, the law's n_xc controller states]`` as ``X``."""
     lay = cl.log_layout
     sx, sy, ssc = lay.slice("X"), lay.slice("y"), lay.slice("sched")
     zc = cl.plant.exo_layout.slice("z_cmd")
@@ -122,7 +125,7 @@ def _run(cl: Any, loop: CompiledClosedLoop, ri: Any, ctrl: CompiledController,
             if row is None:  # the measurements at t_0
                 row = loop.run(x, ri.p, r[2 * j:2 * j + 1], noise[j:j + 1], h, 0, 1)["log"][0]
             yb[:], zb[:], sb[:] = row[sy], r[2 * j, zc], row[ssc]
-            xc_k = ctrl.xc.astype(float)  # the state at t_k, for the log row of step k
+            xc_k = ctrl.xc[:n_xc].astype(float)  # the law's state at t_k, for the log row
             rc = step()
             if rc:
                 raise CompiledError(f"{ctrl.prefix}_ctrl_step: {_MESSAGES.get(rc, rc)} at "
@@ -139,7 +142,8 @@ def _run(cl: Any, loop: CompiledClosedLoop, ri: Any, ctrl: CompiledController,
         if why:
             break
     if not why and k % every == 0:  # the last logged row, at t_final
-        rows.append(np.concatenate([row[sx][:n_x], ctrl.xc.astype(float), row[sx.stop:]]))
+        rows.append(np.concatenate([row[sx][:n_x], ctrl.xc[:n_xc].astype(float),
+                                    row[sx.stop:]]))
     return RunOutput(log=np.array(rows), k_end=k, why=why, x_final=np.concatenate(
-        [x[:n_x], ctrl.xc.astype(float)]), cpu_time=time.process_time() - c0,
+        [x[:n_x], ctrl.xc[:n_xc].astype(float)]), cpu_time=time.process_time() - c0,
         wall_time=time.perf_counter() - t0, extra={"controller_prefix": ctrl.prefix})

@@ -100,7 +100,7 @@ GUARDED = textwrap.dedent("""
     lib, cprefix, lprefix = sys.argv[1], sys.argv[2], sys.argv[3]
     c = CompiledController(lib, cprefix, h=1e-6)
     c._xc, c._u, c._xc_dot = (guarded(c.sizes["xc"]), guarded(c.sizes["u"]),
-                              guarded(c.sizes["xc"]))
+                              guarded(c.sizes["xc_law"]))
     c._work = guarded(c._nwork)
     c._y, c._z, c._s = (guarded(c.sizes["y"]), guarded(c.sizes["zcmd"]),
                         guarded(c.sizes["sched"]))
@@ -108,7 +108,7 @@ GUARDED = textwrap.dedent("""
     y, z, s = np.full(c.sizes["y"], 1e-3), np.full(c.sizes["zcmd"], 1e-3), [0.17]
     for _ in range(3):
         c.step(y, z, s)
-    c.rhs(np.array(c.xc), y, z, s)
+    c.rhs(np.array(c.xc[:c.sizes["xc_law"]]), y, z, s)
     loop = CompiledClosedLoop(lib, lprefix)
     n_steps, decim = 7, 2
     cap = loop.log_capacity(n_steps, decim)

@@ -15,6 +15,7 @@ import warnings
 
 import numpy as np
 import pytest
+from vfa.codegen.held_step import unit_state
 from vfa.codegen.wrapper import CompiledController
 
 T_RUN = 7.0  # s: 2 s after the first command step (5 s)
@@ -45,16 +46,17 @@ def test_cg_embedded_rd3_samples_held_tuner_states(rd3_run):
     law, res, ctrl = rd3_run
     held = law.layout.indices(list(law.held_components))
     assert held.size == 2
-    ctrl.reset(law.xc0)
+    ctrl.reset(unit_state(law))
+    n = law.n_xc
     u = []
     for k in range(res.t.size - 1):
-        x_start = ctrl.xc.copy()
+        x_start = ctrl.xc[:n].copy()
         u.append(ctrl.step(res.y[k], res.z_cmd[k], res.extra["sched"][k:k + 1]).copy())
         want = np.array(law.sample(x_start)).ravel()[held]
         np.testing.assert_allclose(ctrl.xc[held], want, rtol=1e-13, atol=0)
     xl = res.xc[-1]
     assert np.all(np.abs(xl[held] - law.xc0[held]) > 0.5)  # the loop tuned them (from 1)
     assert np.all(np.abs(ctrl.xc[held] - xl[held]) <= 0.02 * np.abs(xl[held]))
-    assert np.abs(ctrl.xc - xl).max() <= 0.01 * np.abs(xl).max()
+    assert np.abs(ctrl.xc[:n] - xl).max() <= 0.01 * np.abs(xl).max()
     u, ul = np.array(u), res.u[:-1]
     assert np.abs(u - ul).max() <= 0.01 * np.abs(ul).max()

@@ -422,33 +422,39 @@ def test_cg_controller_unit_equals_law(controllers, libraries, kind):
     """The controller unit of the library: ``rhs`` = ``law.rhs`` and ``step`` = (``u`` of
     ``law.rhs`` at the step start, one RK4 step of ``law.rhs``) at 10 random points, 1e-12
     relative; for a law with held components or exponential groups (rd3) ``step`` is the
-    held step of :mod:`vfa.codegen.held_step` (``Law.sample``, then ETDRK4; its equations
-    against the NumPy oracle: ``test_cg_wrapper.py``), here its CasADi Function."""
-    from vfa.codegen.held_step import held_step_functions
+    step of :mod:`vfa.codegen.held_step` (``Law.sample``, then ETDRK4 with the first-order
+    hold of ``y``; its equations against the NumPy oracle: ``test_cg_wrapper.py``), here its
+    CasADi Function, on unit states with a random ``y_{k-1}`` and the flag set."""
+    from vfa.codegen.held_step import first_order_hold, held_step_functions, unit_state
 
     law, lib = controllers[kind], libraries[kind]
     held = law.sample is not None or bool(law.exponential)
     _, held_step = held_step_functions("ref", law)
     h = 1e-4
     ctrl = CompiledController(lib.shared, lib.controller_prefix, h=h)
-    assert ctrl.sizes == {"xc": law.n_xc, "y": len(law.y_names), "zcmd": len(law.z_names),
-                          "sched": 1, "u": len(law.u_names)}
-    assert np.array_equal(ctrl.xc, law.xc0)
+    ny, foh = len(law.y_names), first_order_hold(law)
+    assert ctrl.sizes == {"xc": law.n_xc + (ny + 1 if foh else 0), "xc_law": law.n_xc,
+                          "y": ny, "zcmd": len(law.z_names), "sched": 1,
+                          "u": len(law.u_names)}
+    assert np.array_equal(ctrl.xc, unit_state(law))
     rng = np.random.default_rng(5)
     worst, bits = 0.0, True
     for _ in range(10):
         xc = law.initial_state() + 0.01 * (1.0 + np.abs(law.xc0)) \
             * rng.standard_normal(law.n_xc)
-        y = 0.02 * rng.standard_normal(len(law.y_names))
+        y = 0.02 * rng.standard_normal(ny)
         z = 0.02 * rng.standard_normal(len(law.z_names))
         s = np.array([np.radians(10.0 + rng.standard_normal())])
+        xu = unit_state(law, xc)
+        if foh:
+            xu[law.n_xc:] = np.r_[0.02 * rng.standard_normal(ny), 1.0]
         xd_c, u_c = ctrl.rhs(xc, y, z, s)
         xd, u = _eval(law.rhs, xc, y, z, s)
-        ctrl.xc = xc
+        ctrl.xc = xu
         u_step = ctrl.step(y, z, s).copy()
         if held:
             xn, u_ref = (np.asarray(v, dtype=float).ravel()
-                         for v in held_step(xc, y, z, s, h))
+                         for v in held_step(xu, y, z, s, h))
         else:
             xn, u_ref = _rk4(law, xc, y, z, s, h), u
         for a, b in ((xd, xd_c), (u, u_c), (u_ref, u_step)):
