@@ -91,8 +91,8 @@ def register(subparsers: Any) -> None:
                         "(rd3), refused by default")
     p.add_argument("--allow-unstable-sampled", action="store_true",
                    help="allow --precision for laws with exponential tuner groups (rd3 with "
-                        "mu > 0), refused by default: unstable as sampled-data controllers "
-                        "(vfa.codegen.held_step)")
+                        "mu > 0) at a dt above the largest step at which they are known to "
+                        "fly as sampled-data controllers (2 ms; vfa.codegen.held_step)")
     p.add_argument("--t-final", type=float, default=None, help="override t_final (s)")
     p.add_argument("--seed", type=int, default=None, help="override the noise seed")
     p.add_argument("--dt", default=None,
