@@ -1,7 +1,8 @@
 """FMI 2.0 / 3.0 co-simulation FMUs of the controllers (``vfa.codegen.fmu``): valid per
 fmpy's validator, fmpy's ``simulate_fmu`` on a recorded closed-loop input signal reproduces
 the compiled controller, instances are independent (two side by side, instantiate / reset /
-free twice), a NaN input is an FMI error with a logged message, and ``vfa codegen --fmu``.
+free twice), a NaN input is an FMI error with a logged message, and ``vfa codegen --fmu``
+(rd3's FMU at its 2 ms step against a sampled rd3 run: ``test_cg_sampled_rule.py``).
 
 The recorded signal is the measurements, commands and scheduling variable of a 60 s
 compiled fig6-1b rd1 run (commands from 5 s on) at every step; the issue's 600 s record
@@ -32,7 +33,6 @@ from fmpy.fmi3 import FMU3Slave  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 from vfa.codegen.build import build_library  # noqa: E402
 from vfa.codegen.fmu import export_fmu  # noqa: E402
-from vfa.codegen.held_step import held_step_functions  # noqa: E402
 from vfa.codegen.wrapper import CompiledController  # noqa: E402
 
 T_RECORD = 60.0
@@ -156,32 +156,6 @@ def test_cg_fmu_600s_record_reproduces_compiled_controller(build_dir, tmp_path):
     assert np.abs(ref).max() > 1e-3
     err = np.abs(got - ref).max() / np.abs(ref).max()
     print(f"600 s record: max |u_fmu - u_lib| / max |u| = {err:.2e}")
-    assert err <= 1e-12, err
-
-
-def test_cg_fmu_rd3_feedthrough_held_step(recorded, controllers, tmp_path):
-    """rd3 (feedthrough, held tuner time scales, exponential tuner groups), FMI 3: the
-    recorded outputs are out(xc_{k+1}, inputs_k) of the held-input step the compiled
-    simulator integrates (``held_step_functions``, evaluated by CasADi's VM), 5-9 s of
-    the record."""
-    law3 = controllers["rd3"]
-    _, h, names, U, _ = recorded
-    U = U[round(5.0 / h): round(9.0 / h) + 1]  # 4 s from the first command step
-    path = export_fmu(law3, tmp_path / "rd3.fmu", fmi=3, h=h)
-    assert validate_fmu(str(path)) == []
-    outs = [f"u.{n}" for n in law3.u_names]
-    res = simulate_fmu(str(path), start_time=0.0, stop_time=(U.shape[0] - 1) * h,
-                       output_interval=h, input=_signal(names, U, h), output=outs)
-    got = np.column_stack([res[o] for o in outs])
-    out, step = held_step_functions("ref", law3)
-    ny, nz = len(law3.y_names), len(law3.z_names)
-    xc, ref, prev = law3.xc0.copy(), [], U[0]
-    for r in U:
-        ref.append(np.array(out(xc, prev[:ny], prev[ny:ny + nz], prev[-1:])).ravel())
-        xc = np.array(step(xc, r[:ny], r[ny:ny + nz], r[-1:], h)[0]).ravel()
-        prev = r
-    ref = np.array(ref)
-    err = np.abs(got - ref).max() / np.abs(ref).max()
     assert err <= 1e-12, err
 
 
