@@ -107,7 +107,7 @@ def run_export(args: argparse.Namespace) -> int:
         rep = cross_build(law, args.target, out, args.precision)
         doc = {"config": {"law": law.name, "target": args.target, "precision": args.precision,
                           "design": args.design, "scenario": sc.name if sc else None,
-                          "tables": args.tables},
+                          "tables": args.tables, "step": h},
                "code_version": code_version("vfa.sim"), "report": rep}
         doc["content_hash"] = content_hash(doc["report"])
         path = write_json_atomic(out / f"{args.target}-{args.precision}" / "report.json", doc)

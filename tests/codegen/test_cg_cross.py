@@ -163,3 +163,34 @@ def test_cg_single_precision_source_is_float(objects):
     assert not re.search(r"(?<![\w.])(" + "|".join(LIBM) + r")\(", code)
     assert re.search(r"(?<![\w.])(sinf|cosf|expf|sqrtf|fmaxf|fminf)\(", code)
     assert not re.search(r"(?<![\w.])\d+\.\d*(?:e[-+]?\d+)?(?![\w.])", code)
+
+
+def test_cg_cli_target_writes_a_report_with_provenance(tmp_path, capsys):
+    """``vfa codegen --design D.json --target x86-64 --out DIR`` (rd1 of the chapter-4
+    plant): exit 0, ``DIR/x86-64-double/report.json`` with config (law, target, precision,
+    step), code version, content hash, and a clean report (no heap, no mutable statics); an
+    unknown target exits 2."""
+    import json
+    from pathlib import Path
+
+    from vfa.model.provenance import content_hash
+    from vfa.sim.cli import main
+
+    plant = Path(__file__).resolve().parents[2] / "controller" / "plant_data" / \
+        "thesis_4_43.json"
+    design = tmp_path / "D.json"
+    assert main(["design", "rd1", "--plant", str(plant), "--out", str(design)]) == 0
+    out = tmp_path / "x"
+    assert main(["codegen", "--design", str(design), "--target", "x86-64", "--out",
+                 str(out)]) == 0
+    doc = json.loads((out / "x86-64-double" / "report.json").read_text())
+    assert doc["config"]["target"] == "x86-64" and doc["config"]["step"] == 0.005
+    assert doc["config"]["law"].startswith("rd1") and doc["code_version"]
+    assert doc["content_hash"] == content_hash(doc["report"])
+    rep = doc["report"]
+    assert rep["clean"] and not rep["heap_calls"] and not rep["mutable_statics"]
+    assert rep["bytes"][".data"] == 0 and rep["bytes"][".bss"] == 0
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exc:
+        main(["codegen", "--design", str(design), "--target", "z80", "--out", str(out)])
+    assert exc.value.code == 2
