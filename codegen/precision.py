@@ -45,16 +45,17 @@ def check_precision(precision: str) -> str:
 
 def check_single_law(law, precision: str, allow_unvalidated: bool = False) -> None:
     """Refuse ``precision="single"`` for a law with exponential tuner groups (rd3's
-    (6.80)-(6.86), time scales ~4e6 gamma): no closed-loop run validates it - flown as a
-    sampled-data controller on the 2990 s fig6-1b run, rd3 diverges 8.4 s after the first
-    command in double and in single alike (codegen/README.md, "Single vs double precision
-    in closed loop"). ``allow_unvalidated=True`` builds it anyway (measurements only)."""
+    (6.80)-(6.86), time scales ~4e6 gamma): measured, float breaks it - flown as a
+    sampled-data controller on the 2990 s fig6-1b run at its 2 ms step (first-order hold of
+    ``y``), the float library diverges at 272 s, 42 s after the first command, where the
+    double library succeeds (codegen/README.md, "Single vs double precision in closed
+    loop"). ``allow_unvalidated=True`` builds it anyway (measurements only)."""
     groups = getattr(law, "exponential", ())
     if precision == "single" and groups and not allow_unvalidated:
-        raise ValueError(f"single precision is not validated for {law.name}: no closed-loop "
-                         f"run validates its exponential tuner groups "
-                         f"({', '.join(g.rate for g in groups)}) in float "
-                         "(codegen/README.md); use double")
+        raise ValueError(f"single precision breaks {law.name}: with its exponential tuner "
+                         f"groups ({', '.join(g.rate for g in groups)}) the float controller "
+                         "diverges on fig6-1b 42 s after the first command where double "
+                         "flies (codegen/README.md); use double")
 
 
 def real_type(precision: str) -> str:

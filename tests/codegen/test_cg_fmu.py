@@ -344,9 +344,9 @@ def test_cg_single_precision_refused_for_rd3(controllers, tmp_path):
     rd1 single exports and validates."""
     from vfa.codegen.cross import cross_build
 
-    with pytest.raises(ValueError, match=r"not validated for rd3.*g_Omega"):
+    with pytest.raises(ValueError, match=r"single precision breaks rd3.*g_Omega"):
         export_fmu(controllers["rd3"], tmp_path / "r.fmu", precision="single")
-    with pytest.raises(ValueError, match="not validated"):
+    with pytest.raises(ValueError, match="single precision breaks"):
         cross_build(controllers["rd3"], "aarch64", tmp_path / "c", "single")
     assert not list(tmp_path.iterdir())
     p = export_fmu(controllers["rd1"], tmp_path / "s.fmu", precision="single")

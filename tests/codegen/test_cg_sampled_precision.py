@@ -72,7 +72,7 @@ def test_cg_sampled_double_flies_like_the_simulator_and_single_like_double(runs)
 
 def test_cg_sampled_single_rd3_refused_unless_allowed(fig6, controllers, build_dir):
     sc, plant = fig6
-    with pytest.raises(ValueError, match=r"not validated for rd3.*g_Omega"):
+    with pytest.raises(ValueError, match=r"single precision breaks rd3.*g_Omega"):
         simulate_sampled(sc, controllers["rd3"], precision="single", plant=plant,
                          t_final=0.1, build_dir=build_dir)
 

@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import re
 
+import pytest
 from vfa.codegen.held_step import H_FLIES
+from vfa.codegen.precision import check_single_law
 from vfa.sim.embedded import cross_table, precision_table
 
 README = precision_table.README.read_text()
@@ -50,7 +52,10 @@ def test_cg_readme_cross_tables_cover_every_target_and_precision():
                 assert re.fullmatch(r"[\d,]+( \(\d+ steps\))?", c[6]), (kind, c)
 
 
-def test_cg_readme_precision_table_has_rd3_at_its_sampled_step():
+def test_cg_readme_precision_table_has_rd3_at_its_sampled_step(controllers):
+    """Every case, rd3's sampled loops at ``H_FLIES``; the sampled double loop gets the
+    simulator's label; where the float library changes the label (rd3: diverged) the law is
+    refused in single precision (``check_single_law``), where it does not (rd1) it is not."""
     cells = _block("<!-- precision-table -->", "<!-- /precision-table -->")
     names = {c[0] for c in cells}
     for scenario, kind, t_final in precision_table.CASES:
@@ -62,4 +67,8 @@ def test_cg_readme_precision_table_has_rd3_at_its_sampled_step():
                              "sampled, library single"}
         assert rows["sampled, library double"][2] == rows["simulator (compiled)"][2] == \
             "success", rows  # the sampled double loop flies like the simulator
-        assert rows["sampled, library single"][2] != "diverged"
+        if rows["sampled, library single"][2] == "success":
+            check_single_law(controllers[kind], "single")
+        else:
+            with pytest.raises(ValueError, match="single precision breaks"):
+                check_single_law(controllers[kind], "single")
