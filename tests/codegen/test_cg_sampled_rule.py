@@ -96,10 +96,12 @@ def test_cg_cli_default_fmu_is_rd3_at_the_bound(default_fmu):
 
 def test_cg_default_fmu_equals_the_sampled_loop(default_fmu, sampled_rd3, controllers):
     """The default FMU driven by the sampled run's inputs (set inputs, read u, doStep, every
-    step) gives the run's ``u`` (the embedding library's) to round-off, 1e-12 of max |u|; and
-    on the first 2 s after the command, the unit's step in CasADi's VM (the first-order hold
-    included) gives the FMU's ``u`` to 1e-12 as well."""
+    step) gives the run's ``u`` (the embedding library's) to round-off, 1e-12 of max |u|; on
+    the first 2 s after the command the unit's step in CasADi's VM (the first-order hold
+    included) gives the FMU's ``u`` to 1e-12 as well; reset restores the hold's initial
+    state (the rerun is bit-identical) and a doStep of two controller steps is an error."""
     from fmpy import extract, read_model_description
+    from fmpy.fmi1 import FMICallException
     from fmpy.fmi2 import FMU2Slave
 
     law = controllers["rd3"]
@@ -118,14 +120,24 @@ def test_cg_default_fmu_equals_the_sampled_loop(default_fmu, sampled_rd3, contro
     ins = [vr[f"y.{k}"] for k in law.y_names] + [vr[f"zcmd.{k}"] for k in law.z_names] + [
         vr["sched.eta"]]
     outs = [vr[f"u.{k}"] for k in law.u_names]
-    got = []
-    for k in range(U.shape[0] - 1):
-        s.setReal(ins, list(U[k]))
-        got.append(s.getReal(outs))
-        s.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
-    s.terminate()
+    def run(n):
+        rows = []
+        for k in range(n):
+            s.setReal(ins, list(U[k]))
+            rows.append(s.getReal(outs))
+            s.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
+        return np.array(rows)
+
+    got = run(U.shape[0] - 1)
+    s.reset()  # back to the initial unit state: the hold's flag 0, the first step holds y
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    np.testing.assert_array_equal(run(round(7.0 / h)), got[: round(7.0 / h)])
+    with pytest.raises(FMICallException):  # two controller steps in one: refused (the hold)
+        s.doStep(currentCommunicationPoint=7.0, communicationStepSize=2 * h)
     s.freeInstance()
-    got, ref = np.array(got), res.u[:-1]
+    ref = res.u[:-1]
     scale = np.abs(ref).max()
     assert scale > 1e-2
     assert np.abs(got - ref).max() <= 1e-12 * scale, np.abs(got - ref).max() / scale
