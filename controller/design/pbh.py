@@ -24,11 +24,20 @@ __all__ = ["PBH_ITERATIVE_MIN_N", "pbh_sigma_min", "pbh_margins", "uncontrollabl
 
 
 def _distinct(eigs: np.ndarray, tol: float) -> list[complex]:
-    out: list[complex] = []
-    for lam in eigs:
-        if all(abs(lam - mu) > tol for mu in out):
-            out.append(complex(lam))
-    return out
+    """The eigenvalues in order, each dropped that lies within ``tol`` of one kept before it
+    (greedy; the distances of all pairs computed at once).
+
+    Examples
+    --------
+    >>> _distinct(np.array([1.0, 1.0 + 1e-12, 2.0]), 1e-9)
+    [(1+0j), (2+0j)]
+    """
+    eigs = np.asarray(eigs, dtype=complex).reshape(-1)
+    near = np.abs(eigs[:, None] - eigs[None, :]) <= tol
+    kept = np.zeros(eigs.size, dtype=bool)
+    for i in range(eigs.size):
+        kept[i] = not near[i, :i][kept[:i]].any()
+    return [complex(lam) for lam in eigs[kept]]
 
 
 #: From this many states on, :func:`pbh_margins` uses :func:`pbh_sigma_min` (below it one

@@ -266,15 +266,62 @@ def _riccati_newton(Ar: np.ndarray, Bg: np.ndarray, Qd: np.ndarray,
     return None
 
 
+class _NoStabilisingSolution(Exception):
+    """``care`` found no stabilising solution (eigenvalues of the Hamiltonian on the
+    imaginary axis, ``LinAlgError``)."""
+
+
+def _care_W_or_raise(Ar: np.ndarray, Bg: np.ndarray, Qd: np.ndarray) -> np.ndarray | None:
+    """:func:`_care_W`, but raising :class:`_NoStabilisingSolution` where ``care`` raises
+    ``LinAlgError``."""
+    try:
+        W = care(Ar, Bg, Qd, -np.eye(Bg.shape[1]))
+    except np.linalg.LinAlgError as exc:
+        raise _NoStabilisingSolution(str(exc)) from None
+    except ValueError:
+        return None
+    W = 0.5 * (W + W.T)
+    return W if _riccati_ok(Ar, Bg, Qd, W) else None
+
+
 def _care_W(Ar: np.ndarray, Bg: np.ndarray, Qd: np.ndarray) -> np.ndarray | None:
     """The stabilising solution of the bounded-real Riccati equation by ``care`` (the
     Hamiltonian Schur method), checked by :func:`_riccati_ok`; ``None`` if it fails."""
     try:
-        W = care(Ar, Bg, Qd, -np.eye(Bg.shape[1]))
-    except (np.linalg.LinAlgError, ValueError):
+        return _care_W_or_raise(Ar, Bg, Qd)
+    except _NoStabilisingSolution:
         return None
-    W = 0.5 * (W + W.T)
-    return W if _riccati_ok(Ar, Bg, Qd, W) else None
+
+
+def _first_solvable(solve_at: Callable[[int], np.ndarray | None], k: int) -> int:
+    """Index from which the scan over ``delta_0 > delta_1 > ... > delta_(k-1)`` must look:
+    every index below it has no stabilising solution. Found by bisection: a stabilising
+    solution at ``delta_j`` exists iff the bounded-real norm of ``(A_r, B_g,
+    [C_r; delta_j^(1/2) I])`` is below 1, which grows with ``delta``, so
+    :class:`_NoStabilisingSolution` at ``j`` holds for every index below ``j`` too; any
+    other outcome (a solution, or ``None``) bounds the search from above. Index 0 is tried
+    first (where the scan starts when the largest ``delta`` is solvable). ``solve_at`` is
+    memoised by the caller, so the scan reuses what the bisection solved.
+
+    Examples
+    --------
+    >>> def solve_at(i):
+    ...     if i < 5:
+    ...         raise _NoStabilisingSolution("imaginary-axis eigenvalues")
+    ...     return None
+    >>> _first_solvable(solve_at, 16)
+    5
+    """
+    lo, hi = 0, k
+    while lo < hi:
+        mid = lo if lo == 0 else (lo + hi) // 2
+        try:
+            solve_at(mid)
+        except _NoStabilisingSolution:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
 
 
 def _newton_W(Ar: np.ndarray, Bg: np.ndarray, Qd: np.ndarray) -> np.ndarray | None:
@@ -297,7 +344,10 @@ def certificate_P(pc: KypPieces, eps: float, QI: Any = None, A: Any = None,
     :math:`\\gamma_0 \\in \\{\\sqrt{\\|G_r\\|_\\infty}, 1\\}` and ``delta`` from ``1e3`` to
     ``1e-12`` times ``||C_r^T C_r||``; among the candidates with ``W > 0`` the one with the
     largest ``score(P)`` (``None`` = rejected; default: all accepted, first wins) is
-    returned (the scan over ``delta`` stops once the score decreases).
+    returned (the scan over ``delta`` stops once the score decreases). The Schur scan
+    starts where :func:`_first_solvable` puts it: the ``delta`` too large to have a
+    stabilising solution are skipped by bisection, not solved one by one (the same
+    candidates, in the same order, as the full scan).
     Returns ``(P, W, method)``; if every candidate is rejected, the last one.
     """
     if QI is not None:
@@ -316,13 +366,30 @@ def certificate_P(pc: KypPieces, eps: float, QI: Any = None, A: Any = None,
     gammas = [math.sqrt(g), 1.0] if 0 < g < 1 else [1.0]
     base = max(np.linalg.norm(Cr.T @ Cr, 2), 1e-12)
     last = None
-    for solve in (_care_W, _newton_W):     # Newton only when no Schur candidate certifies
+    exps = range(-3, 13)                   # delta = base 10^-e
+    for solve in (_care_W_or_raise, _newton_W):  # Newton only when no Schur candidate certifies
         best, best_score = None, -math.inf
         for gam in gammas:
             Bg = Br_ / gam
-            for e in range(-3, 13):
-                Qd = Cr.T @ Cr + base * 10.0 ** (-e) * np.eye(k)
-                Wc = solve(Ar, Bg, Qd)
+            solved: dict[int, Any] = {}
+
+            def solve_at(i: int, Bg=Bg, solve=solve, solved=solved) -> np.ndarray | None:
+                if i not in solved:
+                    Qd = Cr.T @ Cr + base * 10.0 ** (-exps[i]) * np.eye(k)
+                    try:
+                        solved[i] = solve(Ar, Bg, Qd)
+                    except _NoStabilisingSolution as exc:
+                        solved[i] = exc
+                if isinstance(solved[i], _NoStabilisingSolution):
+                    raise solved[i]
+                return solved[i]
+
+            start = _first_solvable(solve_at, len(exps)) if solve is _care_W_or_raise else 0
+            for i in range(start, len(exps)):
+                try:
+                    Wc = solve_at(i)
+                except _NoStabilisingSolution:
+                    continue
                 if Wc is None:
                     continue
                 P = kyp_P(pc.Bbar1, pc.Cbar, pc.N, Wc)

@@ -97,6 +97,8 @@ def to_jsonable(x: Any) -> Any:
     if isinstance(x, (list, tuple)):
         return [to_jsonable(v) for v in x]
     if isinstance(x, np.ndarray):
+        if x.dtype.kind in "biu" or (x.dtype.kind == "f" and np.isfinite(x).all()):
+            return x.tolist()  # already Python bools, ints and finite floats
         return to_jsonable(x.tolist())
     if isinstance(x, (bool, np.bool_)):
         return bool(x)
