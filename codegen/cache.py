@@ -18,6 +18,7 @@ Examples
 from __future__ import annotations
 
 import fcntl
+import functools
 import json
 import os
 import shutil
@@ -37,16 +38,24 @@ SOURCE_PACKAGES: tuple[str, ...] = ("vfa.codegen",)
 
 def source_hash(packages: tuple[str, ...] = SOURCE_PACKAGES) -> str:
     """sha256 over the ``*.py`` sources of ``packages`` and their sub-packages (default
-    :data:`SOURCE_PACKAGES`), sorted by path."""
+    :data:`SOURCE_PACKAGES`), sorted by path: one package's is :func:`_package_hash`, several
+    packages' the hash of theirs."""
+    if len(packages) == 1:
+        return _package_hash(packages[0])
+    return toolchain.content_hash({pkg: _package_hash(pkg) for pkg in packages})
+
+
+@functools.cache
+def _package_hash(pkg: str) -> str:
+    """sha256 over the ``*.py`` sources of package ``pkg``, read once per process (the hash
+    of the code this process runs, which a later edit of the files does not change)."""
     import importlib
 
-    digest = {}
-    for pkg in packages:
-        base = Path(importlib.import_module(pkg).__file__).resolve().parent
-        for f in sorted(base.rglob("*.py")):
-            digest[f"{pkg}/{f.relative_to(base).as_posix()}"] = f.read_text()
+    base = Path(importlib.import_module(pkg).__file__).resolve().parent
+    digest = {f"{pkg}/{f.relative_to(base).as_posix()}": f.read_text()
+              for f in sorted(base.rglob("*.py"))}
     if not digest:
-        raise RuntimeError("codegen cache: no source files found to hash")
+        raise RuntimeError(f"codegen cache: no source files of {pkg} found to hash")
     return toolchain.content_hash(digest)
 
 

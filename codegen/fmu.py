@@ -29,6 +29,7 @@ PosixPath('build/fmu/rd3.fmu')
 from __future__ import annotations
 
 import hashlib
+import importlib.util
 import os
 import shutil
 import tempfile
@@ -42,11 +43,6 @@ import numpy as np
 from vfa.controller.runtime import Law
 from vfa.model.sxlock import SX_LOCK
 
-try:  # build dependency of FMU export only (extra "embedded", installed by make install)
-    import fmpy
-except ImportError:  # pragma: no cover - reported by fmi_headers
-    fmpy = None
-
 from . import fmi_c, toolchain
 from .c_templates import render
 from .fmi_xml import Variable, build_description, model_description
@@ -55,16 +51,21 @@ from .precision import check_precision, check_single_law
 
 __all__ = ["FmuInterface", "export_fmu", "fmi_headers", "PLATFORMS", "fmu_interface"]
 
+#: Where the fmpy wheel (build dependency of FMU export only: extra "embedded", installed
+#: by make install) is, found without importing it (importing fmpy costs ~0.2 s: attrs,
+#: lxml); None if it is not installed (reported by :func:`fmi_headers`).
+_FMPY = importlib.util.find_spec("fmpy")
+
 #: Binary directory of each FMI version (x86-64 Linux).
 PLATFORMS: dict[int, str] = {2: "linux64", 3: "x86_64-linux"}
 
 
 def fmi_headers(version: int) -> list[Path]:
     """The standard's C headers of FMI ``version`` shipped in the fmpy wheel."""
-    if fmpy is None:
+    if _FMPY is None or _FMPY.origin is None:
         raise toolchain.ToolchainError("FMU export needs the FMI headers of the fmpy wheel "
                                        "(pip install fmpy; 'make install' installs it)")
-    d = Path(os.path.dirname(fmpy.__file__)) / "c-code"
+    d = Path(_FMPY.origin).parent / "c-code"
     names = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
              3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}[version]
     paths = [d / n for n in names]

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .dynamics import INPUT_NAMES, STATE_NAMES, VFAModel, X
+from .lazy import lazy_property
 from .modes import Mode, identify_modes
 from .trim import TrimPoint
 
@@ -59,7 +60,9 @@ class Linearization:
     eigenvalues_full : numpy.ndarray (7,)
         Eigenvalues of ``A``.
     modes : tuple of Mode
-        Named modes of ``A6``.
+        Named modes of ``A6`` (computed on first read: the eigenvectors of
+        :func:`~vfa.model.modes.identify_modes` need ``scipy.linalg``, which a simulation
+        that reads only the trim and the A_z output does not import).
     Az_C, Az_D : numpy.ndarray
         The thesis' linear A_z output on the 7 states (1x7) and 5 inputs (1x5).
     Az_C6 : numpy.ndarray
@@ -80,7 +83,6 @@ class Linearization:
     Bd6: np.ndarray = field(repr=False)
     eigenvalues: np.ndarray
     eigenvalues_full: np.ndarray = field(repr=False)
-    modes: tuple[Mode, ...] = field(repr=False)
     Az_C: np.ndarray = field(repr=False)
     Az_D: np.ndarray = field(repr=False)
     Az_C6: np.ndarray = field(repr=False)
@@ -107,6 +109,11 @@ class Linearization:
     def Az(self) -> tuple[np.ndarray, np.ndarray]:
         """The thesis' linear A_z output ``(C_Az (1x7), D_Az (1x5))``."""
         return self.Az_C, self.Az_D
+
+    @lazy_property
+    def modes(self) -> tuple[Mode, ...]:
+        """Named modes of ``A6`` (:func:`~vfa.model.modes.identify_modes`)."""
+        return identify_modes(self.A6, STATE_NAMES6)
 
     def mode(self, name: str) -> Mode:
         """The mode called ``name`` (``short_period``, ``phugoid``, ...)."""
@@ -153,10 +160,9 @@ def linearize(m: VFAModel, tp: TrimPoint) -> Linearization:
     Az_C[0, ia] = V0 * A[ia, ia]
     Az_D = V0 * B[ia:ia + 1, :]
     Az_C6 = Az_C[:, _KEEP6]
-    modes = identify_modes(A6, STATE_NAMES6)
     return Linearization(
         A=_frozen(A), B=_frozen(B), Bd=_frozen(Bd), A6=_frozen(A6), B6=_frozen(B6),
         Bd6=_frozen(Bd6), eigenvalues=_sorted_eigs(A6), eigenvalues_full=_sorted_eigs(A),
-        modes=modes, Az_C=_frozen(Az_C), Az_D=_frozen(Az_D), Az_C6=_frozen(Az_C6),
+        Az_C=_frozen(Az_C), Az_D=_frozen(Az_D), Az_C6=_frozen(Az_C6),
         a_z_nonlinear_C=_frozen(Ca), a_z_nonlinear_D=_frozen(Da), a_z0=a_z0,
         x0=tp.x0, u0=tp.u0)

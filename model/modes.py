@@ -25,7 +25,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as sla
+from vfa.model.lazy_import import lazy_module
+
+sla = lazy_module("scipy.linalg")  # imported on first use (vfa.model.lazy_import)
 
 GROUPS: dict[str, tuple[str, ...]] = {
     "phugoid": ("V", "theta"),

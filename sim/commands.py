@@ -169,9 +169,12 @@ def register(subparsers: Any) -> None:
 
 
 def _law(sc, args, opts):
-    """The law of ``vfa sim``: from ``--design D.json`` (verified), else the scenario's."""
+    """The law of ``vfa sim``: from ``--design D.json`` (verified), else the scenario's (the
+    compiled backend caches a schedule designed from the model in ``--build-dir``)."""
     design = load_design(args.design) if getattr(args, "design", None) else None
-    return build_controller(sc, args.controller, tables=args.tables, design=design, **opts)
+    cache = args.build_dir if getattr(args, "backend", None) == "compiled" else None
+    return build_controller(sc, args.controller, tables=args.tables, design=design,
+                            cache_dir=cache, **opts)
 
 
 def run_sim(args: argparse.Namespace) -> int:
@@ -184,7 +187,10 @@ def run_sim(args: argparse.Namespace) -> int:
         args.out = str(Path("out") / f"{Path(args.scenario).stem}-{args.controller}")
     if is_jsbsim_scenario(args.scenario):        # [plant] kind = "jsbsim" (vfa.sim.jsbsim)
         return run_jsbsim_sim(args)
-    sc = load_scenario(args.scenario)
+    # the compiled backend keeps its caches (validated scenario file, designed schedule) in
+    # --build-dir: a run that finds them imports neither pydantic nor scipy
+    cache = args.build_dir if args.backend == "compiled" else None
+    sc = load_scenario(args.scenario, cache_dir=cache)
     changes = {k: v for k, v in (("t_final", args.t_final), ("seed", args.seed))
                if v is not None}
     if args.dt is not None and args.dt != "auto":

@@ -22,7 +22,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import lapack, rsf2csf, schur, solve_triangular
+from vfa.model.lazy_import import lazy_module
+
+sla = lazy_module("scipy.linalg")  # imported on first use (vfa.model.lazy_import)
 
 __all__ = ["MODAL_MAX_COND", "cascade_blocks", "SchurCascade", "ModalResponse"]
 
@@ -87,7 +89,7 @@ def _solve_shifted(T: np.ndarray, X: np.ndarray, s: np.ndarray) -> None:
         for k, sk in enumerate(s):
             M = -T
             M.flat[:: n + 1] += sk
-            X[:, k, :] = solve_triangular(M, X[:, k, :], check_finite=False)
+            X[:, k, :] = sla.solve_triangular(M, X[:, k, :], check_finite=False)
         return
     X2 = X.reshape(n, nf * m)
     inv = 1.0 / (s[None, :] - np.diag(T)[:, None])
@@ -125,8 +127,8 @@ class SchurCascade:
         blocks = tuple(cascade_blocks(A))
         Ts, Zs = [], []
         for i0, i1 in blocks:
-            T, Z = schur(A[i0:i1, i0:i1], output="real")
-            T, Z = rsf2csf(T, Z, check_finite=False)
+            T, Z = sla.schur(A[i0:i1, i0:i1], output="real")
+            T, Z = sla.rsf2csf(T, Z, check_finite=False)
             Ts.append(T)
             Zs.append(Z)
         return cls(A, blocks, tuple(Ts), tuple(Zs))
@@ -192,13 +194,13 @@ class ModalResponse:
         ``max_cond`` (default :data:`MODAL_MAX_COND`; or singular: a defective ``A``)."""
         max_cond = MODAL_MAX_COND if max_cond is None else max_cond
         lam, V = np.linalg.eig(A)
-        lu, piv, info = lapack.zgetrf(V.astype(complex))
+        lu, piv, info = sla.lapack.zgetrf(V.astype(complex))
         if info != 0:
             return None
-        rcond, _ = lapack.zgecon(lu, np.linalg.norm(V, 1), norm="1")
+        rcond, _ = sla.lapack.zgecon(lu, np.linalg.norm(V, 1), norm="1")
         if not rcond * max_cond > 1.0:
             return None
-        WB, _ = lapack.zgetrs(lu, piv, B.astype(complex))
+        WB, _ = sla.lapack.zgetrs(lu, piv, B.astype(complex))
         return cls(C @ V, lam, WB)
 
     def transfer(self, s: np.ndarray) -> np.ndarray:

@@ -36,7 +36,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import scipy.linalg as sla
 from vfa.controller.design.assumptions import check_rd1_assumptions
 from vfa.controller.design.certificates import SPRCertificate, check_spr
 from vfa.controller.design.lqr import LQRDesign, design_lqr, weight_matrix
@@ -50,6 +49,9 @@ from vfa.controller.design.squaring_up import (
 )
 from vfa.controller.errors import DesignError
 from vfa.controller.plants.plant import Plant, to_jsonable
+from vfa.model.lazy_import import lazy_module
+
+sla = lazy_module("scipy.linalg")  # imported on first use (vfa.model.lazy_import)
 
 __all__ = ["OBLTRDesign", "design_obltr", "obltr_gain", "kyp_certificate_search", "min_trace_P0"]
 

@@ -16,8 +16,10 @@ Examples
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg as sla
 from vfa.controller.design.system_invariants import RANK_RTOL
+from vfa.model.lazy_import import lazy_module
+
+sla = lazy_module("scipy.linalg")  # imported on first use (vfa.model.lazy_import)
 
 __all__ = ["PBH_ITERATIVE_MIN_N", "pbh_sigma_min", "pbh_margins", "uncontrollable_modes",
            "unobservable_modes"]

@@ -43,7 +43,6 @@ import math
 from typing import Any
 
 import numpy as np
-import scipy.linalg as sla
 from vfa.controller.design.filters import rd_filters
 from vfa.controller.design.options import reject_unused
 from vfa.controller.design.rd_eps import eps_bound_terms, spectral_norm
@@ -51,6 +50,9 @@ from vfa.controller.design.rd_general import RD_PARAMS, design_rd
 from vfa.controller.design.rd_record import RdDesign
 from vfa.controller.errors import DesignError
 from vfa.controller.plants.plant import Plant
+from vfa.model.lazy_import import lazy_module
+
+sla = lazy_module("scipy.linalg")  # imported on first use (vfa.model.lazy_import)
 
 __all__ = ["bound_5_16", "design_rd2", "DEFAULTS_RD2"]
 

@@ -49,7 +49,6 @@ import math
 from typing import Any
 
 import numpy as np
-import scipy.linalg as sla
 from vfa.controller.design.filters import high_order_tuner, rd_filters
 from vfa.controller.design.options import reject_unused
 from vfa.controller.design.rd_eps import eps_bound_terms, spectral_norm
@@ -58,6 +57,9 @@ from vfa.controller.design.rd_operators import f_operator
 from vfa.controller.design.rd_record import RdDesign
 from vfa.controller.errors import DesignError
 from vfa.controller.plants.plant import Plant, to_jsonable
+from vfa.model.lazy_import import lazy_module
+
+sla = lazy_module("scipy.linalg")  # imported on first use (vfa.model.lazy_import)
 
 __all__ = ["bound_6_56", "tuner_gains", "tuner_step", "design_rd3", "DEFAULTS_RD3"]
 

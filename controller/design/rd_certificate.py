@@ -38,11 +38,13 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.linalg as sla
 from vfa.controller.design.rd_spr_pair import mixing_weighted
 from vfa.controller.design.riccati import care
 from vfa.controller.design.spr_blocks import kyp_P, lyapunov_PI, null_pair
 from vfa.controller.errors import DesignError
+from vfa.model.lazy_import import lazy_module
+
+sla = lazy_module("scipy.linalg")  # imported on first use (vfa.model.lazy_import)
 
 __all__ = ["KypPieces", "kyp_pieces", "certificate_exists", "min_certifiable_eps",
            "certificate_P"]

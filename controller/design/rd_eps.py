@@ -23,10 +23,12 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
-import scipy.linalg as sla
 from vfa.controller.design.certificates import SPRCertificate
 from vfa.controller.design.rd_certificate import KypPieces, min_certifiable_eps
 from vfa.controller.errors import DesignError
+from vfa.model.lazy_import import lazy_module
+
+sla = lazy_module("scipy.linalg")  # imported on first use (vfa.model.lazy_import)
 
 __all__ = ["EPS_USABLE_MAX", "VERIFY_FACTORS", "spectral_norm", "eps_bound_terms",
            "first_verified_eps", "choose_eps"]

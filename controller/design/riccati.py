@@ -30,7 +30,9 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
-import scipy.linalg as sla
+from vfa.model.lazy_import import lazy_module
+
+sla = lazy_module("scipy.linalg")  # imported on first use (vfa.model.lazy_import)
 
 __all__ = ["care", "SCHUR_MIN_N", "RESIDUAL_RTOL"]
 

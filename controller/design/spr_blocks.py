@@ -25,11 +25,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as sla
 from vfa.controller.design.lqr import weight_matrix
 from vfa.controller.design.squaring_up import sign_normalize
 from vfa.controller.design.system_invariants import numerical_rank
 from vfa.controller.errors import DesignError
+from vfa.model.lazy_import import lazy_module
+
+sla = lazy_module("scipy.linalg")  # imported on first use (vfa.model.lazy_import)
 
 __all__ = [
     "mixing_matrix",

@@ -46,12 +46,14 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
-import scipy.linalg as sla
 from vfa.controller.design.lqr import lqr_gain
 from vfa.controller.design.pbh import uncontrollable_modes
 from vfa.controller.design.system_invariants import numerical_rank, transmission_zeros
 from vfa.controller.errors import AssumptionError, DesignError
 from vfa.controller.plants.plant import to_jsonable
+from vfa.model.lazy_import import lazy_module
+
+sla = lazy_module("scipy.linalg")  # imported on first use (vfa.model.lazy_import)
 
 __all__ = ["SquaringUp", "SquaredInputs", "square_up", "square_up_case1", "square_up_case2",
            "output_coordinates",

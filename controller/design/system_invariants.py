@@ -18,7 +18,9 @@ Examples
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg as sla
+from vfa.model.lazy_import import lazy_module
+
+sla = lazy_module("scipy.linalg")  # imported on first use (vfa.model.lazy_import)
 
 __all__ = ["RANK_RTOL", "STABILITY_TOL", "numerical_rank", "transmission_zeros",
            "input_relative_degree", "markov_rank"]

@@ -41,7 +41,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.linalg import expm
 from vfa.codegen.build import build_library
 from vfa.codegen.generate import ControllerUnit
 from vfa.codegen.wrapper import CompiledController
@@ -49,12 +48,15 @@ from vfa.controller.design.designs import DESIGNS
 from vfa.controller.plants.plant import Plant
 from vfa.controller.runtime import KINDS, Law, make_controller
 from vfa.model.fastcall import FastFunction
+from vfa.model.lazy_import import lazy_module
 from vfa.sim.loop.clairvoyant import CLAIRVOYANT, uncertain_plant
 from vfa.sim.scenarios.reference import CommandSignal
 
 from .fdm import FDM, JSBSimError, open_fdm, restore_trim
 from .linearize import Linearization, linearize
 from .scenario import JSBSimScenario
+
+sla = lazy_module("scipy.linalg")  # imported on first use (vfa.model.lazy_import)
 
 __all__ = ["JSBSimRun", "run_jsbsim", "build_jsbsim_law", "scenario_linearization",
            "actuator_step",
@@ -220,7 +222,7 @@ def actuator_step(sc: JSBSimScenario) -> tuple[float, ...]:
     if sc.actuator_order == 1:
         return (1.0 - math.exp(-sc.dt / sc.actuator_tau),)
     w, z = sc.actuator_omega_n, sc.actuator_zeta
-    phi = expm(np.array([[0.0, 1.0], [-w * w, -2.0 * z * w]]) * sc.dt)
+    phi = sla.expm(np.array([[0.0, 1.0], [-w * w, -2.0 * z * w]]) * sc.dt)
     return tuple(float(v) for v in phi.ravel())
 
 

@@ -55,6 +55,7 @@ from vfa.controller.schedule import load_tables
 from vfa.controller.tables import TABLE_PARAMS, design_point
 from vfa.model import build_model
 from vfa.model.grid import DEFAULT_ETA0_DEG
+from vfa.sim.loop import schedule_cache
 from vfa.sim.loop.clairvoyant import (
     CLAIRVOYANT,
     cached_design,
@@ -153,27 +154,39 @@ def gains_mode(sc: Scenario) -> str:
 _SCHEDULES: dict[tuple, GainSchedule] = {}
 
 
-def schedule_from_model(sc: Scenario, dname: str, model: Any | None = None) -> GainSchedule:
+def schedule_from_model(sc: Scenario, dname: str, model: Any | None = None,
+                        cache_dir: str | Path | None = None) -> GainSchedule:
     """Design ``dname`` at eta0 = :data:`~vfa.model.grid.DEFAULT_ETA0_DEG` (etadot0 = 0) of
     the scenario's model variant, as a schedule in the measured dihedral (rad); built once
-    per process."""
+    per process, and with ``cache_dir`` read from (or written to) the disk cache of
+    :mod:`vfa.sim.loop.schedule_cache` (the same schedule, without designing it)."""
     sensor = design_sensor(sc, dname)
     key = (sc.plant.variant, dname, DEFAULT_ETA0_DEG) + (
         (repr(sorted(sensor.items())),) if sensor else ())
-    if key not in _SCHEDULES:
+    if key in _SCHEDULES:
+        return _SCHEDULES[key]
+    params = sim_design_params(dname)
+    disk_key = None if cache_dir is None else schedule_cache.key(
+        {"variant": sc.plant.variant, "design": dname, "eta0_deg": list(DEFAULT_ETA0_DEG),
+         "etadot0_deg_s": 0.0, "sensor": sensor, "params": params})
+    cached = None if disk_key is None else schedule_cache.load(cache_dir, disk_key)
+    if cached is None:
         m = model if model is not None else build_model(sc.plant.variant)
-        _SCHEDULES[key] = GainSchedule.from_pairs(
-            [(math.radians(e), design_point(_vfa_point(sc, m, e, 0.0), (dname,),
-                                            params=sim_design_params(dname),
-                                            sensor=sensor)[dname])
-             for e in DEFAULT_ETA0_DEG])
-    return _SCHEDULES[key]
+        pairs = [(math.radians(e), design_point(_vfa_point(sc, m, e, 0.0), (dname,),
+                                                params=params, sensor=sensor)[dname])
+                 for e in DEFAULT_ETA0_DEG]
+        cached = GainSchedule.from_pairs(pairs)
+        if disk_key is not None:
+            schedule_cache.store(cache_dir, disk_key, pairs)
+    _SCHEDULES[key] = cached
+    return cached
 
 
 def build_design(sc: Scenario, kind: str, *, tables: str | Path | None = None,
-                 model: Any | None = None) -> Any:
+                 model: Any | None = None, cache_dir: str | Path | None = None) -> Any:
     """The design record (or gain schedule) controller ``kind`` uses on scenario ``sc``
-    (``clairvoyant``: :func:`clairvoyant_design`)."""
+    (``clairvoyant``: :func:`clairvoyant_design`; ``cache_dir``: where a schedule designed
+    from the model is cached, :func:`schedule_from_model`)."""
     if kind == CLAIRVOYANT:
         if tables is not None:
             raise ValueError("--tables: the clairvoyant designs on the run's true plant, not "
@@ -196,7 +209,7 @@ def build_design(sc: Scenario, kind: str, *, tables: str | Path | None = None,
                              f"{sc.name!r} schedules its own {dname} (drop --tables)")
         return schedule_from_tables(tables, dname)
     if gains_mode(sc) == "scheduled":
-        return schedule_from_model(sc, dname, model)
+        return schedule_from_model(sc, dname, model, cache_dir)
     # the same per-point design as `vfa tables` (nominal actuators tau = 1 s / 1 rad/s, 0.7)
     return design_point(_vfa_point(sc, model), (dname,), params=sim_design_params(dname),
                         sensor=design_sensor(sc, dname))[dname]
@@ -281,13 +294,14 @@ def controller_rules(sc: Scenario, kind: str, design: Any, **opts: Any) -> LawRu
 
 
 def build_controller(sc: Scenario, kind: str, *, tables: str | Path | None = None,
-                     model: Any | None = None, design: Any | None = None, **opts: Any) -> Law:
+                     model: Any | None = None, design: Any | None = None,
+                     cache_dir: str | Path | None = None, **opts: Any) -> Law:
     """Law ``kind`` for scenario ``sc`` (``design``: a record or schedule to use instead of
-    the scenario's own design); where the gain is ``"rule"`` (``opts`` or ``[controller]``)
-    the parameters of :func:`controller_rules`, and the law's ``options["rules"]`` records
-    which rule produced each value."""
+    the scenario's own design; ``cache_dir``: :func:`build_design`'s); where the gain is
+    ``"rule"`` (``opts`` or ``[controller]``) the parameters of :func:`controller_rules`, and
+    the law's ``options["rules"]`` records which rule produced each value."""
     if design is None:
-        design = build_design(sc, kind, tables=tables, model=model)
+        design = build_design(sc, kind, tables=tables, model=model, cache_dir=cache_dir)
     rules = controller_rules(sc, kind, design, **opts)
     given = {k: v for k, v in opts.items() if not (k == "gamma" and v == RULE)}
     law = make_controller(kind, design, **law_options(sc, kind, **{**rules.options, **given}))

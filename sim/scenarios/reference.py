@@ -98,4 +98,5 @@ class CommandSignal:
         """Sorted union of all step times (segment boundaries for the metrics)."""
         if not self.times:
             return np.zeros(0)
-        return np.unique(np.concatenate([np.asarray(x) for x in self.times]))
+        # sorted(set()) rather than np.unique: the same values, without importing numpy.ma
+        return np.array(sorted({float(v) for x in self.times for v in np.ravel(x)}))

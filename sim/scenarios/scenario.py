@@ -94,6 +94,7 @@ from vfa.controller.plants.sensors import (
     SENSOR_ORDERS,
     check_sensor_outputs,
 )
+from vfa.sim.scenarios import parse_cache
 from vfa.sim.scenarios.scenario_constants import (
     DEFAULT_DT,
     LINEAR_KINDS,
@@ -394,15 +395,27 @@ def parse_scenario(data: dict[str, Any], source: str = "<dict>",
     >>> sc.commands.channel("az").steps
     ((1.0, 1.0),)
     """
+    return scenario_from_document(validate_document(data, source), source, base_dir)
+
+
+def validate_document(data: dict[str, Any], source: str = "<dict>") -> dict[str, Any]:
+    """The parsed TOML dict checked against the declared schema
+    (:func:`~vfa.sim.scenarios.scenario_schema.validate_scenario_file`, pydantic); a
+    violation raises :class:`ScenarioError` naming ``source``."""
     from vfa.sim.scenarios.declared_schema import (
-        FileSchemaError,  # pydantic: loaded when a file is parsed
+        FileSchemaError,  # pydantic: loaded when a file is validated
     )
     from vfa.sim.scenarios.scenario_schema import validate_scenario_file
 
     try:
-        top = validate_scenario_file(data)
+        return validate_scenario_file(data)
     except FileSchemaError as exc:
         raise ScenarioError(f"scenario {source}: {exc}") from None
+
+
+def scenario_from_document(top: dict[str, Any], source: str = "<dict>",
+                           base_dir: str | Path | None = None) -> Scenario:
+    """The :class:`Scenario` of a validated document (:func:`validate_document`)."""
     plant = _parse_plant(top["plant"], Path(base_dir) if base_dir else Path.cwd())
     commands = dict(top["commands"])
     shaping = commands.pop("shaping_tau", 0.0)
@@ -709,8 +722,10 @@ def scenario_names() -> list[str]:
     return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml"))
 
 
-def load_scenario(name_or_path: str | Path) -> Scenario:
-    """Load a scenario by shipped name (``"fig6-1b"``) or by path to a TOML file.
+def load_scenario(name_or_path: str | Path, cache_dir: str | Path | None = None) -> Scenario:
+    """Load a scenario by shipped name (``"fig6-1b"``) or by path to a TOML file
+    (``cache_dir``: the validated document is read from, or written to, the cache of
+    :mod:`vfa.sim.scenarios.parse_cache` there).
 
     Raises
     ------
@@ -733,7 +748,16 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         raw, source = res.read_bytes(), f"vfa.sim/scenarios/{text_path}.toml"
         base = Path(str(resources.files("vfa.sim") / "scenarios"))
     try:
-        data = tomllib.loads(raw.decode("utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
         raise ScenarioError(f"scenario {source}: invalid TOML: {exc}") from None
-    return parse_scenario(data, source, base)
+
+    def validate() -> dict[str, Any]:
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise ScenarioError(f"scenario {source}: invalid TOML: {exc}") from None
+        return validate_document(data, source)
+
+    top = validate() if cache_dir is None else parse_cache.validated(cache_dir, text, validate)
+    return scenario_from_document(top, source, base)
