@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import fcntl
 import functools
+import hashlib
 import json
 import os
 import shutil
@@ -52,11 +53,16 @@ def _package_hash(pkg: str) -> str:
     import importlib
 
     base = Path(importlib.import_module(pkg).__file__).resolve().parent
-    digest = {f"{pkg}/{f.relative_to(base).as_posix()}": f.read_text()
-              for f in sorted(base.rglob("*.py"))}
-    if not digest:
+    files = sorted(base.rglob("*.py"))
+    if not files:
         raise RuntimeError(f"codegen cache: no source files of {pkg} found to hash")
-    return toolchain.content_hash(digest)
+    h = hashlib.sha256()
+    for f in files:
+        h.update(f"{pkg}/{f.relative_to(base).as_posix()}".encode())
+        h.update(b"\0")
+        h.update(f.read_bytes())
+        h.update(b"\0")
+    return h.hexdigest()
 
 
 def build_key(inputs: dict) -> str:

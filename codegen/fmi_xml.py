@@ -22,7 +22,10 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from xml.sax.saxutils import quoteattr
+
+from vfa.model.lazy_import import lazy_module
+
+_sax = lazy_module("xml.sax.saxutils")  # imported on first use (vfa.model.lazy_import)
 
 __all__ = ["Variable", "UNIT_BASES", "model_description", "build_description",
            "FMI_VERSIONS"]
@@ -105,7 +108,7 @@ def _unit_definitions(variables: Sequence[Variable]) -> list[str]:
         attrs = " ".join(f'{k}="{v}"' for k, v in base.items() if k != "factor")
         if "factor" in base:
             attrs += f' factor="{base["factor"]!r}"'
-        out.append(f"    <Unit name={quoteattr(u)}><BaseUnit {attrs.strip()}/></Unit>")
+        out.append(f"    <Unit name={_sax.quoteattr(u)}><BaseUnit {attrs.strip()}/></Unit>")
     out.append("  </UnitDefinitions>")
     return out
 
@@ -115,12 +118,13 @@ def _num(x: float) -> str:
 
 
 def _head(version: int, model: str, guid: str, description: str, tool: str) -> str:
-    common = (f'modelName={quoteattr(model)} description={quoteattr(description)} '
-              f'generationTool={quoteattr(tool)} variableNamingConvention="structured"')
+    common = (f'modelName={_sax.quoteattr(model)} description={_sax.quoteattr(description)} '
+              f'generationTool={_sax.quoteattr(tool)} variableNamingConvention="structured"')
     if version == 2:
-        return (f'<fmiModelDescription fmiVersion="2.0" {common} guid={quoteattr(guid)} '
+        return (f'<fmiModelDescription fmiVersion="2.0" {common} guid={_sax.quoteattr(guid)} '
                 'numberOfEventIndicators="0">')
-    return f'<fmiModelDescription fmiVersion="3.0" {common} instantiationToken={quoteattr(guid)}>'
+    return (f'<fmiModelDescription fmiVersion="3.0" {common} '
+            f'instantiationToken={_sax.quoteattr(guid)}>')
 
 
 def _variable(version: int, v: Variable) -> str:
@@ -131,9 +135,9 @@ def _variable(version: int, v: Variable) -> str:
     if v.start is not None:
         attrs += f' start="{_num(v.start)}"'
     if v.unit:
-        attrs += f" unit={quoteattr(v.unit)}"
-    common = (f'name={quoteattr(v.name)} valueReference="{v.vr}" '
-              f'description={quoteattr(v.description)} causality="{v.causality}" '
+        attrs += f" unit={_sax.quoteattr(v.unit)}"
+    common = (f'name={_sax.quoteattr(v.name)} valueReference="{v.vr}" '
+              f'description={_sax.quoteattr(v.description)} causality="{v.causality}" '
               f'variability="{v.variability}"{init}')
     if version == 2:
         return f"    <ScalarVariable {common}><Real{attrs}/></ScalarVariable>"
@@ -168,7 +172,7 @@ def model_description(version: int, model: str, variables: Sequence[Variable], g
     lines = ['<?xml version="1.0" encoding="UTF-8"?>',
              _head(version, model, guid, description, tool)]
     if version == 2:
-        lines.append(f'  <CoSimulation modelIdentifier={quoteattr(model)} '
+        lines.append(f'  <CoSimulation modelIdentifier={_sax.quoteattr(model)} '
                      'canHandleVariableCommunicationStepSize="false" '
                      'canBeInstantiatedOnlyOncePerProcess="false" '
                      'canNotUseMemoryManagementFunctions="false" '
@@ -176,11 +180,11 @@ def model_description(version: int, model: str, variables: Sequence[Variable], g
                      'providesDirectionalDerivative="false">')
         if sources:
             lines.append("    <SourceFiles>")
-            lines += [f"      <File name={quoteattr(f)}/>" for f in sources]
+            lines += [f"      <File name={_sax.quoteattr(f)}/>" for f in sources]
             lines.append("    </SourceFiles>")
         lines.append("  </CoSimulation>")
     else:
-        lines.append(f'  <CoSimulation modelIdentifier={quoteattr(model)} '
+        lines.append(f'  <CoSimulation modelIdentifier={_sax.quoteattr(model)} '
                      'canHandleVariableCommunicationStepSize="false" '
                      f'fixedInternalStepSize="{_num(step)}" '
                      'canBeInstantiatedOnlyOncePerProcess="false" '
@@ -236,10 +240,10 @@ def build_description(model: str, sources: Sequence[str], libraries: Sequence[st
     """
     lines = ['<?xml version="1.0" encoding="UTF-8"?>',
              '<fmiBuildDescription fmiVersion="3.0">',
-             f"  <BuildConfiguration modelIdentifier={quoteattr(model)}>",
+             f"  <BuildConfiguration modelIdentifier={_sax.quoteattr(model)}>",
              '    <SourceFileSet language="C99">']
-    lines += [f"      <SourceFile name={quoteattr(f)}/>" for f in sources]
+    lines += [f"      <SourceFile name={_sax.quoteattr(f)}/>" for f in sources]
     lines.append("    </SourceFileSet>")
-    lines += [f"    <Library name={quoteattr(lib)}/>" for lib in libraries]
+    lines += [f"    <Library name={_sax.quoteattr(lib)}/>" for lib in libraries]
     lines += ["  </BuildConfiguration>", "</fmiBuildDescription>"]
     return "\n".join(lines) + "\n"

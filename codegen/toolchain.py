@@ -27,9 +27,12 @@ import platform
 import shutil
 import subprocess
 from collections.abc import Iterable, Sequence
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
+
+from vfa.model.lazy_import import lazy_module
+
+_futures = lazy_module("concurrent.futures")  # imported on first use (vfa.model.lazy_import)
 
 #: Flags every generated translation unit is compiled with (warnings are errors).
 #: ``-fvect-cost-model=dynamic``: gcc 12's ``-O2`` vectorizes only loops that need no
@@ -147,7 +150,7 @@ def compile_objects(sources: Iterable[Path], out_dir: Path,
             for src in sources]
     # largest sources first, at most JOBS compilers at a time
     jobs.sort(key=lambda j: -Path(j[0][-3]).stat().st_size)
-    with ThreadPoolExecutor(max_workers=JOBS) as pool:
+    with _futures.ThreadPoolExecutor(max_workers=JOBS) as pool:
         list(pool.map(lambda j: run(j[0]), jobs))
     return [obj for _, obj in jobs]
 

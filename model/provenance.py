@@ -11,11 +11,16 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import subprocess
+import sys
 import tempfile
 from functools import lru_cache
-from importlib import metadata
 from pathlib import Path
+
+from vfa.model.lazy_import import lazy_module
+
+_metadata = lazy_module("importlib.metadata")  # imported on first use (vfa.model.lazy_import)
 
 
 def canonical_json(obj) -> str:
@@ -32,11 +37,8 @@ def content_hash(obj) -> str:
 def code_version(package: str = "vfa.model") -> dict[str, str]:
     """Package version and, when the source is a git work tree, ``git describe``
     (``package`` names the layer that wrote the file)."""
-    try:
-        version = metadata.version("vfa")
-    except metadata.PackageNotFoundError:  # pragma: no cover - not installed
-        version = "unknown"
-    out = {"package": package, "version": version}
+    version = installed_version("vfa")
+    out = {"package": package, "version": "unknown" if version == "absent" else version}
     try:
         desc = subprocess.run(
             ["git", "describe", "--always", "--dirty", "--tags"],
@@ -46,6 +48,56 @@ def code_version(package: str = "vfa.model") -> dict[str, str]:
             out["git"] = desc.stdout.strip()
     except (OSError, subprocess.SubprocessError):
         pass
+    return out
+
+
+def installed_version(dist: str) -> str:
+    """The version of the installed distribution ``dist`` (``"absent"`` if none): the
+    ``Version:`` header of its ``*.dist-info/METADATA`` on ``sys.path``, found without
+    importing it, and without ``importlib.metadata`` (~25 ms to import; used only for a
+    distribution installed some other way).
+
+    Examples
+    --------
+    >>> installed_version("numpy") == __import__("numpy").__version__
+    True
+    >>> installed_version("no-such-distribution-vfa")
+    'absent'
+    """
+    path = _dist_info_dirs().get(_normalized(dist))
+    if path is not None:
+        try:
+            with open(os.path.join(path, "METADATA"), encoding="utf-8") as fh:
+                for line in fh:
+                    if line.startswith("Version:"):
+                        return line.split(":", 1)[1].strip()
+                    if not line.strip():
+                        break
+        except OSError:
+            pass
+    try:
+        return _metadata.version(dist)
+    except _metadata.PackageNotFoundError:
+        return "absent"
+
+
+def _normalized(name: str) -> str:
+    return re.sub(r"[-_.]+", "_", name).lower()
+
+
+@lru_cache(maxsize=1)
+def _dist_info_dirs() -> dict[str, str]:
+    """Normalized project name -> its ``.dist-info`` directory (first on ``sys.path``)."""
+    out: dict[str, str] = {}
+    for entry in sys.path:
+        try:
+            names = sorted(os.listdir(entry or "."))
+        except OSError:
+            continue
+        for name in names:
+            if name.endswith(".dist-info") and "-" in name:
+                out.setdefault(_normalized(name[:-len(".dist-info")].split("-", 1)[0]),
+                               os.path.join(entry or ".", name))
     return out
 
 

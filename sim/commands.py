@@ -62,7 +62,6 @@ from vfa.sim.loop.simulate import simulate
 from vfa.sim.loop.stepsize import StepSizeError, auto_dt, closed_loop_step_limit, step_size_message
 from vfa.sim.scenarios.scenario import load_scenario
 
-from .jsbsim.output import run_jsbsim_sim
 from .jsbsim.scenario import is_jsbsim_scenario
 
 __all__ = ["register", "run_sim", "run_codegen", "run_demo", "run_sweep_cmd"]
@@ -186,6 +185,8 @@ def run_sim(args: argparse.Namespace) -> int:
     if args.out is None:
         args.out = str(Path("out") / f"{Path(args.scenario).stem}-{args.controller}")
     if is_jsbsim_scenario(args.scenario):        # [plant] kind = "jsbsim" (vfa.sim.jsbsim)
+        from .jsbsim.output import run_jsbsim_sim  # its loop and FDM: only for this plant
+
         return run_jsbsim_sim(args)
     # the compiled backend keeps its caches (validated scenario file, designed schedule) in
     # --build-dir: a run that finds them imports neither pydantic nor scipy

@@ -27,7 +27,6 @@ True
 from __future__ import annotations
 
 import os
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +35,7 @@ from vfa.controller.runtime.schedule import GainSchedule
 from vfa.model.provenance import (
     ProvenanceError,
     content_hash,
+    installed_version,
     read_json,
     verify_content_hash,
     write_json_atomic,
@@ -53,18 +53,11 @@ SUBDIR = "gain-schedules"
 _WHAT = "gain-schedule cache entry"
 
 
-def _version(lib: str) -> str:
-    try:
-        return metadata.version(lib)
-    except metadata.PackageNotFoundError:
-        return "absent"
-
-
 def key(inputs: dict[str, Any]) -> str:
     """Content hash identifying the schedule designed from ``inputs`` (JSON-ready: variant,
     design, grid, sensor, parameters) with this code and these libraries."""
     return content_hash({"inputs": inputs, "code": source_hash(SOURCE_PACKAGES),
-                         "libraries": {lib: _version(lib) for lib in LIBRARIES}})
+                         "libraries": {lib: installed_version(lib) for lib in LIBRARIES}})
 
 
 def _path(cache_dir: str | os.PathLike, k: str) -> Path:

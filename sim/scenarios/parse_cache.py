@@ -24,7 +24,6 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Callable
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +31,7 @@ from vfa.codegen.cache import source_hash
 from vfa.model.provenance import (
     ProvenanceError,
     content_hash,
+    installed_version,
     read_json,
     verify_content_hash,
     write_json_atomic,
@@ -102,12 +102,8 @@ def _same(a: Any, b: Any) -> bool:
 def key(text: str) -> str:
     """Content hash identifying the validated document of the scenario file ``text`` with
     this code and this pydantic."""
-    try:
-        pydantic = metadata.version("pydantic")
-    except metadata.PackageNotFoundError:  # pragma: no cover - a dependency of vfa.sim
-        pydantic = "absent"
     return content_hash({"file": text, "code": source_hash(SOURCE_PACKAGES),
-                         "pydantic": pydantic})
+                         "pydantic": installed_version("pydantic")})
 
 
 def _path(cache_dir: str | os.PathLike, k: str) -> Path:
