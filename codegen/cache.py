@@ -18,7 +18,6 @@ Examples
 from __future__ import annotations
 
 import fcntl
-import functools
 import hashlib
 import json
 import os
@@ -46,10 +45,9 @@ def source_hash(packages: tuple[str, ...] = SOURCE_PACKAGES) -> str:
     return toolchain.content_hash({pkg: _package_hash(pkg) for pkg in packages})
 
 
-@functools.cache
 def _package_hash(pkg: str) -> str:
-    """sha256 over the ``*.py`` sources of package ``pkg``, read once per process (the hash
-    of the code this process runs, which a later edit of the files does not change)."""
+    """sha256 over the ``*.py`` sources of package ``pkg`` (read every time: an edited file
+    changes it at once)."""
     import importlib
 
     base = Path(importlib.import_module(pkg).__file__).resolve().parent

@@ -16,8 +16,14 @@ certificates are identical and the largest relative difference of the margins. A
 bisection (:func:`bisection_search`, the search before the interpolation-guided one) and
 rd1 with the margins' crossovers refined one Brent search at a time on each channel's own
 state-space loop (:func:`brent_siso_margins`): CPU-time ratios, number of H-infinity norms,
-whether the eps agree to the search's ``rtol`` and the margins to 1e-9.
-``VFA_BENCH_LARGE=1`` adds n = 320 (with those baselines) and 640.
+whether the eps agree to the search's ``rtol`` and the margins to 1e-9; and rd3 with the
+certificate's full delta scan (:func:`_full_scan`, every delta solved, the scan before
+:func:`~vfa.controller.design.rd_certificate._first_solvable`): the CPU ratio and whether
+the records are identical (content hash). All times are CPU times. Each design also runs
+at the size of its goal (:data:`GOALS`: rd3 at n = 320 <= 10 s, rd1 at n = 640 <= 60 s;
+:func:`goal_rows`: time, goal, ratio), and the exponents are fitted over the largest three
+sizes, the goal's included. ``VFA_BENCH_LARGE=1`` runs both designs at n = 320 and 640, and
+the same-run baselines at n = 320 too.
 
 Examples
 --------
@@ -48,15 +54,19 @@ from vfa.controller.plants.actuated import actuated_plant
 from vfa.controller.plants.plant import Plant
 from vfa.model import build_model, trim_grid
 from vfa.model.grid import write_trim_grid
+from vfa.model.provenance import content_hash
 
 from .tables import TABLE_DESIGNS  # noqa: F401  (registers rd2/rd3 in DESIGNS)
 
 __all__ = ["run", "scaling", "vfa_like_plant", "fit_exponent", "bisection_search",
-           "brent_siso_margins"]
+           "brent_siso_margins", "goal_rows", "GOALS"]
 
-#: Plant sizes of :func:`scaling` (``VFA_BENCH_LARGE=1``: :data:`LARGE_SIZES` too).
+#: Plant sizes of :func:`scaling`, and the sizes each design adds for its goal
+#: (:data:`GOALS`; ``VFA_BENCH_LARGE=1``: :data:`LARGE_SIZES` for both designs).
 SIZES = (20, 40, 80, 160)
 LARGE_SIZES = (320, 640)
+#: Design-time goals of issue 30 (CPU seconds at ``n`` plant states, ``p = 12``).
+GOALS: dict[str, tuple[int, float]] = {"rd3": (320, 10.0), "rd1": (640, 60.0)}
 #: Sizes at which the dense-solve baseline is measured in the same run.
 BASELINE_SIZES = (20, 40, 80)
 #: Sizes at which the bisection eps search (rd3) and the per-crossover Brent margins (rd1)
@@ -118,9 +128,27 @@ def _margin_values(rec) -> dict[str, float]:
 
 
 def _timed(method: str, P: Plant) -> tuple[float, object]:
-    t0 = time.perf_counter()
+    """CPU time of one design (other jobs on a shared machine do not inflate it)."""
+    t0 = time.process_time()
     rec = DESIGNS[method](P)
-    return time.perf_counter() - t0, rec
+    return time.process_time() - t0, rec
+
+
+def goal_rows(method: str, times: dict[int, float]) -> list[tuple[str, float, str]]:
+    """The goal of :data:`GOALS` for ``method`` against the CPU time measured at its size
+    (``times``: n -> s, this run): the time, the goal and their ratio (<= 1 meets it).
+
+    Examples
+    --------
+    >>> goal_rows("rd3", {80: 0.5, 320: 8.0})[2]
+    ('design rd3 n=320: CPU / goal (<= 1 meets it)', 0.8, 'x')
+    """
+    n, goal = GOALS[method]
+    if n not in times:
+        return []
+    return [(f"design {method} n={n}: CPU", times[n], "s"),
+            (f"design {method} n={n}: goal", goal, "s"),
+            (f"design {method} n={n}: CPU / goal (<= 1 meets it)", times[n] / goal, "x")]
 
 
 def bisection_search(pc, lo: float, hi: float, g_lo: float, g_hi: float,
@@ -228,8 +256,14 @@ def _baseline_rows(method: str, n: int, P: Plant) -> list[tuple[str, float, str]
         t_new, rec_new, k_new = _norm_count("rd3", P)
         t_old, rec_old, k_old = _norm_count("rd3", P, {(_rd, "_threshold_search"):
                                                        bisection_search})
+        t_scan, rec_scan = _cpu_design("rd3", P, {(_rd, "_first_solvable"): _full_scan})
         e0, e1 = rec_old.eps_min_certified, rec_new.eps_min_certified
         return [
+            (f"design rd3 n={n}: full delta scan of the certificate (before) / now, CPU, "
+             "same run", t_scan / t_new, "x"),
+            (f"design rd3 n={n}: record identical to the full-scan design (content hash)",
+             float(content_hash(rec_scan.to_dict()) == content_hash(rec_new.to_dict())),
+             "bool"),
             (f"design rd3 n={n}: bisection eps search (before) / now, CPU, same run",
              t_old / t_new, "x"),
             (f"design rd3 n={n}: H-infinity norms now / bisection", float(k_new),
@@ -254,21 +288,29 @@ def _baseline_rows(method: str, n: int, P: Plant) -> list[tuple[str, float, str]
     ]
 
 
+def _full_scan(solve_at, k: int) -> int:
+    """The certificate's delta scan from the largest delta (every one solved): the baseline
+    of :func:`~vfa.controller.design.rd_certificate._first_solvable`."""
+    return 0
+
+
 def _dense_response(self, omega, refine=True):
     return _loop_gain.freqresp_dense(self, omega)
 
 
 def scaling(sizes=None) -> list[tuple[str, float, str]]:
     """Design-time scaling rows (module docstring)."""
-    if sizes is None:
-        sizes = SIZES + (LARGE_SIZES if os.environ.get("VFA_BENCH_LARGE") else ())
+    large = bool(os.environ.get("VFA_BENCH_LARGE"))
     rows: list[tuple[str, float, str]] = []
     for method, order in (("rd1", 0), ("rd3", 2)):
+        ns = sizes if sizes is not None else tuple(sorted(
+            set(SIZES) | {GOALS[method][0]} | (set(LARGE_SIZES) if large else set())))
         ts = []
-        for n in sizes:
+        for n in ns:
             t, rec = _timed(method, vfa_like_plant(n, order=order))
             ts.append(t)
-            rows.append((f"design {method} n={n} p=12 (certified={rec.spr.certified})", t, "s"))
+            rows.append((f"design {method} n={n} p=12, CPU (certified={rec.spr.certified})",
+                         t, "s"))
             if method == "rd1" and n in BASELINE_SIZES:
                 fast, cond = _loop_gain.LoopGain._response, _schur.MODAL_MAX_COND
                 _loop_gain.LoopGain._response = _dense_response
@@ -290,11 +332,12 @@ def scaling(sizes=None) -> list[tuple[str, float, str]]:
                      float(same), "bool"),
                     (f"design rd1 n={n}: max rel. margin difference vs dense solve", diff, "rel"),
                 ]
-            if n in SEARCH_BASELINE_SIZES:
+            if n in SEARCH_BASELINE_SIZES and (n <= max(SIZES) or large):
                 rows += _baseline_rows(method, n, vfa_like_plant(n, order=order))
-        k = fit_exponent(sizes[-3:], ts[-3:])
-        rows.append((f"design {method}: fitted exponent t ~ n^k over n={list(sizes[-3:])}", k,
+        k = fit_exponent(ns[-3:], ts[-3:])
+        rows.append((f"design {method}: fitted exponent t ~ n^k over n={list(ns[-3:])}", k,
                      ""))
+        rows += goal_rows(method, dict(zip(ns, ts, strict=True)))
     return rows
 
 

@@ -9,13 +9,14 @@ that step (``flops / (4 flop/cycle x clock)``: two FMA pipes, every mul+add pair
 clock is /proc/cpuinfo's, no boost) and the measured time over it; the 600 s fig6-1b rd3
 run in C; for rd3 the lane-batched run (:func:`batched_rows`: the campaigns' lane width,
 8 with AVX-512 else 4, against the single compiled run and the vector-FMA bound, same
-run). Start-up of ``vfa sim fig6-1b --controller rd3 --backend compiled --t-final 1`` (CPU
-time of the child and wall time of the whole command, each the best of 3, bytecode caching
-on) with the interpreter's own start-up and the imports of numpy + casadi (the floor of the
-start-up goal), + scipy.linalg, + slycot and pydantic (all that ``vfa sim`` imports from
-outside), of scipy.optimize (off that path) and of python-control, measured in the same run
-as baselines; the whole 600 s command. :mod:`.peers`: CasADi, scipy and CVODES on the same
-fig6-1b rd3 loop, cost ratio and trajectory error against ours. Speed is reported, never
+run). Start-up of ``vfa sim fig6-1b --controller rd3 --backend compiled --t-final 1`` with
+warm caches (CPU time of the child and wall time of the whole command, best of 5 alternating
+with ``import numpy, casadi``, the floor of the goal :data:`STARTUP_GOAL`; bytecode caching
+on) with the interpreter's own start-up, + scipy.linalg, + slycot and pydantic (what a run
+with cold caches imports from outside), of scipy.optimize (off that path) and of
+python-control, measured in the same run as baselines; the whole 600 s command.
+:mod:`.peers`: CasADi, scipy and CVODES on the same fig6-1b rd3 loop, cost ratio and
+trajectory error against ours. Speed is reported, never
 asserted.
 
 Examples
@@ -50,7 +51,8 @@ from vfa.sim.loop.run_inputs import run_inputs
 from vfa.sim.loop.simulate import simulate
 from vfa.sim.scenarios.scenario import load_scenario
 
-__all__ = ["run", "KINDS", "startup_rows", "batched_rows", "clock_hz", "op_mix"]
+__all__ = ["run", "KINDS", "startup_rows", "batched_rows", "clock_hz", "op_mix",
+           "STARTUP_GOAL"]
 
 KINDS = ("baseline", "rd1", "rd2", "rd3")
 #: Scalar flops per cycle of the bound: 2 FMA pipes x (mul + add) (AMD Zen 3, Intel since
@@ -100,22 +102,31 @@ def _times(cmd: list[str], repeat: int = 3) -> tuple[float, float]:
     return cpu, wall
 
 
+#: Start-up goal of issue 30: ``vfa sim fig6-1b --controller rd3 --backend compiled
+#: --t-final 1`` within this many times ``import numpy, casadi`` (CPU).
+STARTUP_GOAL = 3.0
+
+
 def startup_rows() -> list[tuple[str, float, str]]:
     """Start-up of ``vfa sim`` (module docstring): CPU and wall times and their ratios,
-    same run."""
+    same run. The run is timed with warm caches (one untimed run first): the compiled
+    library, the closed-loop step, the designed gain schedule and the validated scenario
+    file in ``build/codegen``, as on a user's second run; the two commands of the goal's
+    ratio are timed best of 5, alternating."""
     py = sys.executable
     exe = Path(py).with_name("vfa")
     vfa = [str(exe)] if exe.exists() else [py, "-m", "vfa.sim.cli"]
     with tempfile.TemporaryDirectory() as td:
         args = ["sim", "fig6-1b", "--controller", "rd3", "--backend", "compiled", "--out", td]
+        run1 = [*vfa, *args, "--t-final", "1"]
+        _times(run1, repeat=1)                          # warm the caches (not timed)
         t_interp = _times([py, "-c", "pass"])
-        t_bare = _times([py, "-c", "import numpy, casadi"])
+        t_bare, t1 = _alternating([py, "-c", "import numpy, casadi"], run1, repeat=5)
         t_base = _times([py, "-c", "import numpy, scipy.linalg, casadi"])
-        t_need = _times([py, "-c", "import numpy, scipy.linalg, slycot, pydantic, casadi"])
+        t_cold = _times([py, "-c", "import numpy, scipy.linalg, slycot, pydantic, casadi"])
         t_opt = _times([py, "-c", "import numpy, scipy.linalg, scipy.optimize, casadi"])
         t_ctrl = _times([py, "-c", "import control"])
         t_help = _times([*vfa, "--help"])
-        t1 = _times([*vfa, *args, "--t-final", "1"])
         t600 = _times([*vfa, *args, "--t-final", "600"], repeat=1)
     rows = []
     for k, clock in enumerate(("CPU", "wall")):
@@ -124,22 +135,33 @@ def startup_rows() -> list[tuple[str, float, str]]:
             (f"start-up {clock}: import numpy, casadi (floor of the start-up goal)",
              t_bare[k], "s"),
             (f"start-up {clock}: import numpy, scipy.linalg, casadi", t_base[k], "s"),
-            (f"start-up {clock}: + slycot, pydantic: what vfa sim imports from outside",
-             t_need[k], "s"),
+            (f"start-up {clock}: + slycot, pydantic: what vfa sim imports from outside when "
+             "it designs and validates (cold caches)", t_cold[k], "s"),
             (f"start-up {clock}: import numpy, scipy.linalg, scipy.optimize, casadi (not "
              "on the vfa sim path)", t_opt[k], "s"),
             (f"start-up {clock}: import control (python-control; pulls scipy.signal, "
              "matplotlib)", t_ctrl[k], "s"),
             (f"start-up {clock}: vfa --help (every command module imported)", t_help[k], "s"),
-            (f"start-up {clock}: vfa sim fig6-1b rd3 compiled --t-final 1", t1[k], "s"),
-            (f"start-up {clock}: that / its outside imports (same run)", t1[k] / t_need[k],
+            (f"start-up {clock}: vfa sim fig6-1b rd3 compiled --t-final 1 (warm caches)",
+             t1[k], "s"),
+            (f"start-up {clock}: that / import numpy+casadi (same run)", t1[k] / t_bare[k],
              "x"),
-            (f"start-up {clock}: that / import numpy+casadi (same run; goal <= 3x)",
-             t1[k] / t_bare[k], "x"),
+            (f"start-up {clock}: goal for that ratio", STARTUP_GOAL, "x"),
             (f"start-up {clock}: vfa sim fig6-1b rd3 compiled --t-final 600 (whole "
              "command)", t600[k], "s"),
         ]
     return rows
+
+
+def _alternating(a: list[str], b: list[str], repeat: int) -> tuple[tuple[float, float], ...]:
+    """:func:`_times` of ``a`` and ``b``, one run of each in turn (a load that changes during
+    the measurement affects both alike), best of ``repeat`` each."""
+    ta, tb = [], []
+    for _ in range(repeat):
+        ta.append(_times(a, repeat=1))
+        tb.append(_times(b, repeat=1))
+    return (tuple(min(t[k] for t in ta) for k in range(2)),
+            tuple(min(t[k] for t in tb) for k in range(2)))
 
 
 def batched_rows(kind: str, sc, law, cl, plant, bound: float, per_single: float, build_dir,
