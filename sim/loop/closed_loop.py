@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import hashlib
 from collections import OrderedDict
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import casadi as ca
@@ -62,6 +62,10 @@ class ClosedLoop:
     log_layout: Layout
     #: Slots of the input-delay line (:mod:`vfa.sim.loop.input_delay`); 0: no delay line.
     delay_capacity: int = 0
+    #: ``(step, sha256 of its serialized text)`` when the step was read from the disk cache
+    #: (:func:`_cached_step`): :attr:`digests` uses it while ``step`` is that object (not
+    #: after a ``replace`` of the step), instead of serializing 2.5 MB again.
+    step_text_digest: tuple[ca.Function, str] | None = field(default=None, repr=False)
 
     @property
     def param_layout(self) -> Layout:
@@ -80,7 +84,9 @@ class ClosedLoop:
     @sx_locked
     def digests(self) -> dict[str, str]:
         """sha256 of each serialized Function (the compiled library's cache key)."""
-        return {k: hashlib.sha256(getattr(self, k).serialize().encode()).hexdigest()
+        known = self.step_text_digest
+        return {k: known[1] if k == "step" and known is not None and known[0] is self.step
+                else hashlib.sha256(getattr(self, k).serialize().encode()).hexdigest()
                 for k in ("step", "rhs", "log", "env")}
 
     def structure(self) -> dict:
@@ -213,22 +219,30 @@ def _assemble(pm: PlantModel, law: Law, cache_dir: str | Path | None = None) -> 
                                   sig["surf"], sig["sched"], env_expr)], ["X", "r", "n", "p"],
                       ["sig"])
     env = ca.Function("cl_env", [X, p], [env_expr], ["X", "p"], ["env"])
-    return ClosedLoop(plant=pm, law=law, rhs=rhs, step=_cached_step(rhs, law, X_lay, cache_dir),
-                      log=log, env=env, state_layout=X_lay, log_layout=log_lay)
+    step, digest = _cached_step(rhs, law, X_lay, cache_dir)
+    return ClosedLoop(plant=pm, law=law, rhs=rhs, step=step, log=log, env=env,
+                      state_layout=X_lay, log_layout=log_lay,
+                      step_text_digest=None if digest is None else (step, digest))
 
 
 def _cached_step(rhs: ca.Function, law: Law, X_lay: Layout,
-                 cache_dir: str | Path | None) -> ca.Function:
-    """:func:`_step`, through the disk cache when ``cache_dir`` is given."""
+                 cache_dir: str | Path | None) -> tuple[ca.Function, str | None]:
+    """:func:`_step`, through the disk cache when ``cache_dir`` is given; with the sha256 of
+    the serialized text when it was read from the cache (the text the read Function
+    serializes to), else None."""
     if cache_dir is None:
-        return _step(rhs, law, X_lay)
+        return _step(rhs, law, X_lay), None
     key = step_cache.step_key(rhs, law.sample, [g.to_json() for g in law.exponential],
                               {"X": X_lay.to_json(), "xc": law.layout.to_json()})
-    step = step_cache.load(cache_dir, key)
-    if step is None:
-        step = _step(rhs, law, X_lay)
-        step_cache.store(cache_dir, key, step)
-    return step
+    text = step_cache.load_text(cache_dir, key)
+    if text is not None:
+        try:
+            return ca.Function.deserialize(text), hashlib.sha256(text.encode()).hexdigest()
+        except RuntimeError:
+            pass                                # not a Function: rebuilt below
+    step = _step(rhs, law, X_lay)
+    step_cache.store(cache_dir, key, step)
+    return step, None
 
 
 def _step(rhs: ca.Function, law: Law, X_lay: Layout) -> ca.Function:

@@ -42,7 +42,7 @@ from vfa.model.provenance import (
     write_json_atomic,
 )
 
-__all__ = ["step_key", "load", "store", "SOURCE_PACKAGES", "SUBDIR"]
+__all__ = ["step_key", "load", "load_text", "store", "SOURCE_PACKAGES", "SUBDIR"]
 
 #: Packages whose source text determines the step.
 SOURCE_PACKAGES: tuple[str, ...] = ("vfa.sim", "vfa.model")
@@ -68,15 +68,26 @@ def _path(cache_dir: str | os.PathLike, key: str) -> Path:
     return Path(cache_dir) / SUBDIR / f"{key}.json"
 
 
-def load(cache_dir: str | os.PathLike, key: str) -> ca.Function | None:
-    """The cached Function of ``key``, or None (absent, unreadable or not verifying)."""
+def load_text(cache_dir: str | os.PathLike, key: str) -> str | None:
+    """The verified serialized text of ``key``, or None (absent, unreadable or not
+    verifying)."""
     path = _path(cache_dir, key)
     try:
         doc = read_json(path, _WHAT)
         text = doc["function"]
         verify_content_hash(doc.get("meta"), text, path, _WHAT)
-        return ca.Function.deserialize(text)
-    except (ProvenanceError, KeyError, TypeError, AttributeError, RuntimeError):
+    except (ProvenanceError, KeyError, TypeError, AttributeError):
+        return None
+    return text if isinstance(text, str) else None
+
+
+def load(cache_dir: str | os.PathLike, key: str) -> ca.Function | None:
+    """The cached Function of ``key``, or None (absent, unreadable, not verifying or not a
+    serialized Function)."""
+    text = load_text(cache_dir, key)
+    try:
+        return None if text is None else ca.Function.deserialize(text)
+    except RuntimeError:
         return None
 
 

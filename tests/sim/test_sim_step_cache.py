@@ -133,3 +133,18 @@ def test_docstring_example():
 
     result = doctest.testmod(step_cache, optionflags=doctest.ELLIPSIS)
     assert result.failed == 0 and result.attempted > 0
+
+
+def test_a_read_step_keeps_its_texts_digest_until_it_is_replaced(rd3, tmp_path):
+    """A step read from the cache takes its library digest from the stored text (no 2.5 MB
+    serialization at start-up): the digest its serialization has; a closed loop whose step
+    is replaced serializes the new one."""
+    import dataclasses
+
+    _, plant, law = rd3
+    _fresh(plant, law, tmp_path)
+    cl = _fresh(plant, law, tmp_path)
+    assert cl.step_text_digest is not None and cl.step_text_digest[0] is cl.step
+    assert cl.digests["step"] == hashlib.sha256(cl.step.serialize().encode()).hexdigest()
+    other = dataclasses.replace(cl, step=cl.rhs)
+    assert other.digests["step"] == hashlib.sha256(cl.rhs.serialize().encode()).hexdigest()
