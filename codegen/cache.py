@@ -18,6 +18,7 @@ Examples
 from __future__ import annotations
 
 import fcntl
+import hashlib
 import json
 import os
 import shutil
@@ -37,17 +38,29 @@ SOURCE_PACKAGES: tuple[str, ...] = ("vfa.codegen",)
 
 def source_hash(packages: tuple[str, ...] = SOURCE_PACKAGES) -> str:
     """sha256 over the ``*.py`` sources of ``packages`` and their sub-packages (default
-    :data:`SOURCE_PACKAGES`), sorted by path."""
+    :data:`SOURCE_PACKAGES`), sorted by path: one package's is :func:`_package_hash`, several
+    packages' the hash of theirs."""
+    if len(packages) == 1:
+        return _package_hash(packages[0])
+    return toolchain.content_hash({pkg: _package_hash(pkg) for pkg in packages})
+
+
+def _package_hash(pkg: str) -> str:
+    """sha256 over the ``*.py`` sources of package ``pkg`` (read every time: an edited file
+    changes it at once)."""
     import importlib
 
-    digest = {}
-    for pkg in packages:
-        base = Path(importlib.import_module(pkg).__file__).resolve().parent
-        for f in sorted(base.rglob("*.py")):
-            digest[f"{pkg}/{f.relative_to(base).as_posix()}"] = f.read_text()
-    if not digest:
-        raise RuntimeError("codegen cache: no source files found to hash")
-    return toolchain.content_hash(digest)
+    base = Path(importlib.import_module(pkg).__file__).resolve().parent
+    files = sorted(base.rglob("*.py"))
+    if not files:
+        raise RuntimeError(f"codegen cache: no source files of {pkg} found to hash")
+    h = hashlib.sha256()
+    for f in files:
+        h.update(f"{pkg}/{f.relative_to(base).as_posix()}".encode())
+        h.update(b"\0")
+        h.update(f.read_bytes())
+        h.update(b"\0")
+    return h.hexdigest()
 
 
 def build_key(inputs: dict) -> str:
