@@ -257,6 +257,7 @@ def law_options(sc: Scenario, kind: str, **opts: Any) -> dict[str, Any]:
     ``opts``, the law's own ``gamma_<kind>``, the VFA's rd3 defaults."""
     options = {**sc.controller_options, **opts}
     options.pop("gains", None)                      # how the design is built (build_design)
+    options.pop("uncertainty_set", None)            # what the Gamma rule is declared for
     own = {k: options.pop(f"gamma_{k}", None) for k in KINDS}
     if own.get(kind) is not None and "gamma" not in opts:  # an explicit --gamma wins
         # "rule": build_controller replaces it by the rule's value (vfa.sim.loop.law_rules)

@@ -31,6 +31,19 @@ decays to ``e^-3 = 5 %`` within one command segment (``3 T_s`` by the profile ru
 ``T_s ~ 3 / omega_m``). Scaling the regressor by ``c`` scales ``G`` by ``c^2`` and gamma by
 ``1 / c^2``: the adaptation time scale is the same for scaled plants.
 
+The time scale alone ignores how fast the loop the law *starts* with diverges: where the
+initial loop (nominal parameters) is unstable at rate ``lambda_u`` on a plant of the
+uncertainty set the design is declared for, the adaptation must act within ``~1 / lambda_u``
+(:mod:`vfa.sim.loop.divergence_rule`, (3): ``gamma_div = lambda_u / rho``, ``rho`` the rate
+per unit gamma of (2), ``lambda_u`` the fastest unstable rate over the corner plants of the
+declared set and the commanded dihedrals). The rule (v2) is
+
+    gamma = min(max(gamma_(2), gamma_div), gamma_cap),   gamma_cap = 0.8 x 2.785 / (rho dt)   (4)
+
+(the cap keeps the adaptation mode within RK4's real-axis limit at the scenario's step). The
+record names which term decided (``time-scale``, ``divergence``, ``stiffness-cap``) and keeps
+the others. Records are cached by content in :data:`CACHE_DIR` (the probe costs 15-40 s CPU).
+
 sigma (6.92): the scenario's sensor noise decides. Without noise and without a sine
 disturbance, 0 (the thesis' laws); otherwise the thesis' ``sigma = 0.001``
 (:func:`sigma_rule`).
@@ -64,9 +77,12 @@ Examples
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
+import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import casadi as ca
@@ -75,7 +91,14 @@ from vfa.controller.runtime import KINDS
 from vfa.controller.runtime.schedule import as_schedule
 from vfa.model.sxlock import SX_LOCK
 from vfa.sim.analysis.snapshot import NOMINAL_ACTUATORS, nominal_scenario
+from vfa.sim.loop import divergence_rule
 from vfa.sim.loop.closed_loop import closed_loop
+from vfa.sim.loop.divergence_rule import (
+    declared_set,
+    divergence_rate,
+    gamma_for_divergence,
+    stiffness_cap,
+)
 from vfa.sim.loop.plant import build_plant
 from vfa.sim.loop.run_inputs import run_inputs
 from vfa.sim.loop.simulate import run_python_loop
@@ -344,6 +367,68 @@ def _not_requested(sc: Scenario, kind: str, opts: Mapping[str, Any]) -> LawRules
     return LawRules(options={}, record=rec)
 
 
+#: Where the gain records are kept between processes, by content (:func:`_cached`).
+CACHE_DIR = Path("build") / "law_rules"
+
+
+def _source_digest() -> str:
+    """Digest of the rules' own code (a changed rule never reads an old record)."""
+    h = hashlib.sha256()
+    for mod in (__file__, divergence_rule.__file__):
+        h.update(Path(mod).read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _cached(key: tuple, compute: Callable[[], dict[str, Any]]) -> dict[str, Any]:
+    """The record of ``key`` from :data:`CACHE_DIR` (content-addressed: ``key`` - the design
+    scenario, kind, options, declared set, the law's digest - and the rules' code), else
+    ``compute()`` and store it. The probe costs 15-40 s of CPU per law; a record is a few kB."""
+    digest = hashlib.sha256(repr((key, _source_digest())).encode()).hexdigest()[:24]
+    path = CACHE_DIR / f"{digest}.json"
+    if path.is_file():
+        try:
+            return json.loads(path.read_text())
+        except (OSError, ValueError):
+            pass                                    # unreadable: recompute and rewrite
+    rec = compute()
+    try:
+        CACHE_DIR.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(json.dumps(rec, sort_keys=True))
+        os.replace(tmp, path)
+    except OSError:
+        pass                                        # a read-only tree: no cache, same value
+    return rec
+
+
+def _gamma_record(sc: Scenario, nom: Scenario, make_law: Callable[..., Any],
+                  options: Mapping[str, Any], om: float, ta: float,
+                  probe_key: tuple) -> dict[str, Any]:
+    """The gain of (4): ``min(max(time-scale (2), divergence (3)), stiffness cap)``; the
+    probe of (2) is cached apart (``probe_key``: it does not depend on the declared set)."""
+    ar = _cached(("probe",) + probe_key,
+                 lambda: adaptation_rate(nom, lambda g: make_law(g, **options)))
+    rate = ar["rate_per_gamma"]
+    g_ts = gamma_for_rate(rate, ta)
+    dset = declared_set(sc)
+    div = divergence_rate(nominal_scenario(sc).replace(seed=0), make_law(PROBE_GAMMA), dset)
+    g_div = gamma_for_divergence(div["lambda_u_1_s"], rate)
+    cap = stiffness_cap(rate, float(sc.dt))
+    g, rid = (g_ts, "time-scale") if g_ts >= g_div else (g_div, "divergence")
+    if g > cap:
+        g, rid = cap, "stiffness-cap"
+    return {"value": g, "rule": rid,
+            "why": "max(adaptation rate 1 / T_a at the commanded equilibrium (2), "
+                   "SEPARATION x the initial loop's fastest divergence on the declared set "
+                   "(3)), capped by the RK4 step (4)",
+            "gamma_time_scale": g_ts, "gamma_divergence": g_div, "gamma_cap": cap,
+            "omega_m_1_s": om, "separation": SEPARATION, "t_adapt_s": ta,
+            "rate_per_gamma_1_s": rate, "at_t_s": ar["at_t"], "rates": ar["rates"],
+            "declared_set": {k: list(v) for k, v in dset.items()},
+            "lambda_u_1_s": div["lambda_u_1_s"], "divergence_at": div["at"],
+            "divergence_loops": div["loops"]}
+
+
 def law_rules(sc: Scenario, kind: str, design: Any, make_law: Callable[[float], Any],
               opts: Mapping[str, Any] | None = None) -> LawRules:
     """The rules of law ``kind`` with ``design`` on scenario ``sc`` (module docstring).
@@ -362,7 +447,8 @@ def law_rules(sc: Scenario, kind: str, design: Any, make_law: Callable[[float], 
     plain = {k: v for k, v in nom.to_dict().items() if k not in ("name", "description",
                                                                   "thesis")}
     key = (json.dumps(plain, sort_keys=True, default=repr), kind,
-           repr(sorted(opts.items(), key=str)))
+           repr(sorted(opts.items(), key=str)), repr(sorted(declared_set(sc).items())),
+           make_law(PROBE_GAMMA).digest)
     if key in _CACHE:
         return _CACHE[key]
     rec: dict[str, Any] = {}
@@ -381,14 +467,9 @@ def law_rules(sc: Scenario, kind: str, design: Any, make_law: Callable[[float], 
         ref = _reference(design, kind)
         om = reference_decay_rate(ref.A, ref.B, ref.K)
         ta = adaptation_time(om)
-        ar = adaptation_rate(nom, lambda g: make_law(g, **options))
-        g = gamma_for_rate(ar["rate_per_gamma"], ta)
-        options["gamma"] = g
-        rec["gamma"] = {"value": g, "rule": "time-scale",
-                        "why": "adaptation rate 1 / T_a at the commanded equilibrium, (2)",
-                        "omega_m_1_s": om, "separation": SEPARATION, "t_adapt_s": ta,
-                        "rate_per_gamma_1_s": ar["rate_per_gamma"], "at_t_s": ar["at_t"],
-                        "rates": ar["rates"]}
+        rec["gamma"] = _cached(key, lambda: _gamma_record(sc, nom, make_law, options,
+                                                          om, ta, key[:3] + key[4:]))
+        options["gamma"] = rec["gamma"]["value"]
     proj = opts.get("projection", sc.controller_options.get("projection"))
     if proj is None:
         ref = _reference(design, kind)
