@@ -58,8 +58,9 @@ dt: the scenario's step, within the RK4 limit of the law's closed loop
 The rules apply on request: ``[controller] gamma = "rule"`` (or ``gamma_<kind> = "rule"``, or
 the option ``gamma="rule"``); without it a law runs with its scenario's or its own defaults
 and no rule is evaluated (:func:`rules_requested`). The default stays the thesis' gains
-because the measured payoff of these rules is mixed (sim/README.md "Rules"): they remove
-rd2's harm on first-order actuators, but rd3 under them rescues less than at gamma = 10.
+because the measured payoff of these rules is mixed (sim/README.md "Rules"): rule v2 removes
+rd2's harm on first-order actuators, but rd3 under it rescues less than at gamma = 10 (its
+divergence term puts rd3 above the law's own upper limit on part of the boxes).
 A numeric gain overrides the rule; the record then says ``"given"``.
 
 Examples
