@@ -78,6 +78,7 @@ Examples
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 import os
@@ -88,11 +89,13 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
+import vfa.controller
+import vfa.model
+import vfa.sim
 from vfa.controller.runtime import KINDS
 from vfa.controller.runtime.schedule import as_schedule
 from vfa.model.sxlock import SX_LOCK
 from vfa.sim.analysis.snapshot import NOMINAL_ACTUATORS, nominal_scenario
-from vfa.sim.loop import divergence_rule
 from vfa.sim.loop.closed_loop import closed_loop
 from vfa.sim.loop.divergence_rule import (
     declared_set,
@@ -372,11 +375,16 @@ def _not_requested(sc: Scenario, kind: str, opts: Mapping[str, Any]) -> LawRules
 CACHE_DIR = Path("build") / "law_rules"
 
 
+@functools.cache
 def _source_digest() -> str:
-    """Digest of the rules' own code (a changed rule never reads an old record)."""
+    """Digest of the Python sources the probe runs (``vfa.model``, ``vfa.controller``,
+    ``vfa.sim``): a changed rule, model or law never reads an old record."""
     h = hashlib.sha256()
-    for mod in (__file__, divergence_rule.__file__):
-        h.update(Path(mod).read_bytes())
+    for pkg in (vfa.model, vfa.controller, vfa.sim):
+        root = Path(pkg.__file__).parent
+        for f in sorted(root.rglob("*.py")):
+            h.update(str(f.relative_to(root)).encode())
+            h.update(f.read_bytes())
     return h.hexdigest()[:16]
 
 
