@@ -98,6 +98,7 @@ from vfa.model.sxlock import SX_LOCK
 from vfa.sim.analysis.snapshot import NOMINAL_ACTUATORS, nominal_scenario
 from vfa.sim.loop.closed_loop import closed_loop
 from vfa.sim.loop.divergence_rule import (
+    DIVERGENCE_SEPARATION,
     declared_set,
     divergence_rate,
     gamma_for_divergence,
@@ -428,9 +429,10 @@ def _gamma_record(sc: Scenario, nom: Scenario, make_law: Callable[..., Any],
         g, rid = cap, "stiffness-cap"
     return {"value": g, "rule": rid,
             "why": "max(adaptation rate 1 / T_a at the commanded equilibrium (2), "
-                   "SEPARATION x the initial loop's fastest divergence on the declared set "
-                   "(3)), capped by the RK4 step (4)",
+                   "adaptation rate = the initial loop's fastest divergence rate on the "
+                   "declared set (3)), capped by the RK4 step (4)",
             "gamma_time_scale": g_ts, "gamma_divergence": g_div, "gamma_cap": cap,
+            "divergence_separation": DIVERGENCE_SEPARATION,
             "omega_m_1_s": om, "separation": SEPARATION, "t_adapt_s": ta,
             "rate_per_gamma_1_s": rate, "at_t_s": ar["at_t"], "rates": ar["rates"],
             "declared_set": {k: list(v) for k, v in dset.items()},
