@@ -290,6 +290,7 @@ def law_options(sc: Scenario, kind: str, **opts: Any) -> dict[str, Any]:
     ``opts``, the law's own ``gamma_<kind>``, the VFA's rd3 defaults."""
     options = {**sc.controller_options, **opts}
     options.pop("gains", None)                      # how the design is built (build_design)
+    options.pop("uncertainty_set", None)            # what the Gamma rule is declared for
     options = kind_gamma(options, kind, opts)
     if kind == "rd3" and sc.plant.kind == "nonlinear":
         for k, v in RD3_SIM_OPTIONS.items():
