@@ -6,6 +6,8 @@ array's `tolist()` directly."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from vfa.controller.bench import vfa_like_plant
@@ -29,10 +31,36 @@ def _counting(monkeypatch):
     return solves
 
 
+def _recording_bisection(monkeypatch):
+    """Every ``_first_solvable`` call as (indices it solved, boundary it returned)."""
+    calls = []
+    real = rc._first_solvable
+
+    def recorded(solve_at, k):
+        probes = []
+
+        def probing(i):
+            probes.append(i)
+            return solve_at(i)
+
+        b = real(probing, k)
+        calls.append((probes, b, k))
+        return b
+
+    monkeypatch.setattr(rc, "_first_solvable", recorded)
+    return calls
+
+
 @pytest.mark.parametrize("n", [40, 80])
 def test_bisected_delta_scan_gives_the_full_scans_record(n, monkeypatch):
+    """Same record as the full scan; the bisection probes at most 1 + ceil(log2 k) deltas
+    per scan and saves every delta below the boundary it returns, so it solves at most
+    ``k_full - sum(b) + sum(probes)`` (fewer whenever a boundary exceeds the probes).
+    Where the boundary lies depends on how this CPU rounds the Hamiltonian near the
+    imaginary axis, so the count is checked against that bound, not a fixed number."""
     P = vfa_like_plant(n, order=2)
     solves = _counting(monkeypatch)
+    calls = _recording_bisection(monkeypatch)
     now = DESIGNS["rd3"](P)
     k_now = len(solves)
     monkeypatch.setattr(rc, "_first_solvable", lambda solve_at, k: 0)  # the full scan
@@ -41,7 +69,12 @@ def test_bisected_delta_scan_gives_the_full_scans_record(n, monkeypatch):
     assert now.spr.certified and full.spr.certified
     assert content_hash(now.to_dict()) == content_hash(full.to_dict())
     assert np.array_equal(now.P, full.P) and np.array_equal(now.L, full.L)
-    assert k_now < k_full  # the skipped deltas were solved one by one before
+    assert calls
+    for probes, b, k in calls:
+        assert len(probes) <= 1 + math.ceil(math.log2(k)), (probes, b)
+        assert 0 <= b <= k
+    bound = k_full - sum(b for _, b, _ in calls) + sum(len(set(p)) for p, _, _ in calls)
+    assert k_now <= bound, (k_now, k_full, calls)
 
 
 def test_first_solvable_skips_only_what_has_no_solution():
