@@ -54,7 +54,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from vfa.controller.plants.plant import to_jsonable  # noqa: E402
-from vfa.model.provenance import write_json_atomic  # noqa: E402
+from vfa.model.provenance import (  # noqa: E402
+    code_version,
+    content_hash,
+    write_json_atomic,
+)
 from vfa.sim.analysis.metrics import compute_metrics  # noqa: E402
 from vfa.sim.loop.run_inputs import run_inputs  # noqa: E402
 
@@ -313,13 +317,16 @@ def main(argv: list[str] | None = None) -> int:
 
 def write_study(study: dict, out) -> list[Path]:
     """``adaptation.json``, ``adaptation.md`` and the figures (a study run with
-    ``keep_results``) in ``out``."""
+    ``keep_results``) in ``out``. The JSON carries ``meta``: the study's options (its
+    config), the code version and the content hash of the rest of the document."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     files = plot_study(study, out)
-    doc = {k: v for k, v in study.items() if k != "results"}
+    body = {k: v for k, v in study.items() if k != "results"}
+    doc = {"meta": {"config": body["options"], "code_version": code_version("vfa.sim.flex"),
+                    "content_hash": content_hash(body)}, **body}
     files.append(write_json_atomic(out / "adaptation.json", doc))
-    (out / "adaptation.md").write_text(study_table(doc))
+    (out / "adaptation.md").write_text(study_table(body))
     return [*files, out / "adaptation.md"]
 
 

@@ -3,10 +3,12 @@ small N, short runs, two cases."""
 
 from __future__ import annotations
 
+import json
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from vfa.model.provenance import verify_content_hash
 from vfa.sim.flex.adaptation import (
     CASES,
     Case,
@@ -15,6 +17,7 @@ from vfa.sim.flex.adaptation import (
     saturated_fraction,
     study_table,
     true_design,
+    write_study,
 )
 from vfa.sim.flex.workflow import WorkflowConfig, run_workflow
 
@@ -38,16 +41,22 @@ def test_clairvoyant_design_is_the_rule_on_b_lambda(small_workflow):
     assert d.spr.certified
 
 
-def test_reduced_study_parameters_move_with_the_gamma_rule(small_workflow):
+def test_reduced_study_parameters_move_with_the_gamma_rule(small_workflow, tmp_path):
     """Lambda* = 0.3 with drift, 6 s: the adaptive parameters move, and by orders of
     magnitude more at the rule's Gamma = 10 I than at the thesis' 0.01 I (the thesis value
-    leaves them practically frozen over a run)."""
+    leaves them practically frozen over a run); the written study file carries its config,
+    code version and a content hash that verifies."""
     st = adaptation_study(small_workflow, cases=(Case(0.3, True),),
-                          laws=("rd1", "rd1-thesis"), t_final=6.0)
+                          laws=("rd1", "rd1-thesis"), t_final=6.0, keep_results=True)
     runs = {r["law"]: r for r in st["runs"]}
     fast, slow = runs["rd1"]["parameter_movement"], runs["rd1-thesis"]["parameter_movement"]
     assert slow > 0 and fast > 100 * slow
     assert "| 0.3+drift | rd1-thesis |" in study_table(st)
+    write_study(st, tmp_path)
+    doc = json.loads((tmp_path / "adaptation.json").read_text())
+    body = {k: v for k, v in doc.items() if k != "meta"}
+    assert verify_content_hash(doc["meta"], body, "adaptation.json", "study")
+    assert doc["meta"]["config"] == st["options"] and "git" in doc["meta"]["code_version"]
     with pytest.raises(ValueError, match="unknown law"):
         adaptation_study(small_workflow, laws=("lqr",))
 
