@@ -5,12 +5,11 @@ free twice), a NaN input is an FMI error with a logged message, and ``vfa codege
 (rd3's FMU at its 2 ms step against a sampled rd3 run: ``test_cg_sampled_rule.py``).
 
 The recorded signal is the measurements, commands and scheduling variable of a 60 s
-compiled fig6-1b rd1 run (commands from 5 s on) at every step; the issue's 600 s record
-(fig4-5b rd1, 120,001 points) runs with ``VFA_SLOW=1``."""
+compiled fig6-1b rd1 run (commands from 5 s on) at every step, and the issue's 600 s record
+(fig4-5b rd1, 120,001 points, ~20 s)."""
 
 from __future__ import annotations
 
-import os
 import warnings
 import zipfile
 from pathlib import Path
@@ -130,8 +129,6 @@ def _fmu_and_library(path, law, h, names, U, build_dir, outs):
     return res, got, np.array(ref)
 
 
-@pytest.mark.skipif(not os.environ.get("VFA_SLOW"), reason="set VFA_SLOW=1 (600 s record: "
-                    "~1 min; CI runs the 60 s record of the test above)")
 def test_cg_fmu_600s_record_reproduces_compiled_controller(build_dir, tmp_path):
     """The issue's check on a 600 s closed-loop record: fig4-5b rd1 (shipped commands,
     compiled run to 600 s, every step), simulate_fmu of the FMI 2 FMU equals the compiled
