@@ -279,7 +279,7 @@ def test_formal_6_84_extension_does_not_stabilise_the_vfa_rd4_equilibrium():
 
 def test_vfa_rd4_equilibrium_threshold_in_gamma_times_regressor():
     """The mu = 0 tuner's equilibrium instability of vfa-rd4 sets in between
-    gamma |x*|^2 = 80 and 240 (sim/NOTES.md section 15.3): at eta +1 deg, A_z +0.5 ft/s^2
+    gamma |x*|^2 = 80 and 240 (sim/NOTES.md ("where rd4 applies")): at eta +1 deg, A_z +0.5 ft/s^2
     (|x*|^2 = 80.2) gamma = 1 is marginal (the parameter directions' zero eigenvalues) and
     gamma = 3 unstable (measured +0.147 1/s)."""
     from oracles.adapter import timed

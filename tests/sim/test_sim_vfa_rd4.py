@@ -121,7 +121,7 @@ def test_vfa_rd4_initial_loops_per_commanded_dihedral():
 
 
 def test_vfa_rd4_11deg_is_vfa_rd4_inside_the_stable_region():
-    """The variant of sim/NOTES.md section 15.3: vfa-rd4's plant, actuators and rules, the
+    """The variant of sim/NOTES.md ("where rd4 applies"): vfa-rd4's plant, actuators and rules, the
     Psi rows on w_z held at 0 (known_wz_zero) and only the 10-11 deg part of the profile."""
     sc, ref = load_scenario("vfa-rd4-11deg"), load_scenario("vfa-rd4")
     assert sc.plant == ref.plant and sc.actuators == ref.actuators and sc.dt == ref.dt
