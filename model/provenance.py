@@ -166,3 +166,31 @@ def write_json_atomic(path: str | os.PathLike, doc) -> Path:
             os.unlink(tmp)
         raise
     return path
+
+
+def store_entry(path: str | os.PathLike, body: dict) -> Path:
+    """Write the cache entry ``body`` to ``path`` with ``meta.content_hash`` of it, atomically
+    (:func:`write_json_atomic`); :func:`load_entry` reads it back.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> d = tempfile.mkdtemp()
+    >>> load_entry(store_entry(f"{d}/e.json", {"key": "k", "x": [1.0]}), "entry", "k")
+    {'key': 'k', 'x': [1.0]}
+    """
+    return write_json_atomic(path, {"meta": {"content_hash": content_hash(body)}, **body})
+
+
+def load_entry(path: str | os.PathLike, what: str, key: str) -> dict | None:
+    """The body of the cache entry at ``path`` written by :func:`store_entry` whose ``key``
+    is ``key``, or None when it is absent, unreadable, edited (its content hash does not
+    verify) or of another key: a cache never uses an entry it cannot verify."""
+    try:
+        doc = read_json(path, what)
+        body = {k: v for k, v in doc.items() if k != "meta"}
+        verify_content_hash(doc.get("meta"), body, path, what)
+    except (ProvenanceError, AttributeError):
+        return None
+    return body if body.get("key") == key else None
+

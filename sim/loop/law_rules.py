@@ -78,10 +78,7 @@ Examples
 from __future__ import annotations
 
 import dataclasses
-import functools
-import hashlib
 import json
-import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -89,11 +86,10 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
-import vfa.controller
-import vfa.model
-import vfa.sim
+from vfa.codegen.cache import source_hash
 from vfa.controller.runtime import KINDS
 from vfa.controller.runtime.schedule import as_schedule
+from vfa.model.provenance import content_hash, load_entry, store_entry
 from vfa.model.sxlock import SX_LOCK
 from vfa.sim.analysis.snapshot import NOMINAL_ACTUATORS, nominal_scenario
 from vfa.sim.loop.closed_loop import closed_loop
@@ -374,39 +370,25 @@ def _not_requested(sc: Scenario, kind: str, opts: Mapping[str, Any]) -> LawRules
 
 #: Where the gain records are kept between processes, by content (:func:`_cached`).
 CACHE_DIR = Path("build") / "law_rules"
-
-
-@functools.cache
-def _source_digest() -> str:
-    """Digest of the Python sources the probe runs (``vfa.model``, ``vfa.controller``,
-    ``vfa.sim``): a changed rule, model or law never reads an old record."""
-    h = hashlib.sha256()
-    for pkg in (vfa.model, vfa.controller, vfa.sim):
-        root = Path(pkg.__file__).parent
-        for f in sorted(root.rglob("*.py")):
-            h.update(str(f.relative_to(root)).encode())
-            h.update(f.read_bytes())
-    return h.hexdigest()[:16]
+#: Packages whose source text determines a gain record.
+SOURCE_PACKAGES: tuple[str, ...] = ("vfa.model", "vfa.controller", "vfa.sim")
 
 
 def _cached(key: tuple, compute: Callable[[], dict[str, Any]]) -> dict[str, Any]:
     """The record of ``key`` from :data:`CACHE_DIR` (content-addressed: ``key`` - the design
-    scenario, kind, options, declared set, the law's digest - and the rules' code), else
-    ``compute()`` and store it. The probe costs 15-40 s of CPU per law; a record is a few kB."""
-    digest = hashlib.sha256(repr((key, _source_digest())).encode()).hexdigest()[:24]
-    path = CACHE_DIR / f"{digest}.json"
-    if path.is_file():
-        try:
-            return json.loads(path.read_text())
-        except (OSError, ValueError):
-            pass                                    # unreadable: recompute and rewrite
+    scenario, kind, options, declared set, the law's digest - and the source of the packages
+    the probe runs, :data:`SOURCE_PACKAGES`: a changed rule, model or law never reads an old
+    record), else ``compute()`` and store it. An entry that does not verify is recomputed.
+    The probe costs 15-40 s of CPU per law; a record is a few kB."""
+    digest = content_hash({"key": repr(key), "code": source_hash(SOURCE_PACKAGES)})
+    path = CACHE_DIR / f"{digest.removeprefix('sha256:')[:24]}.json"
+    hit = load_entry(path, "law-rules cache entry", digest)
+    if hit is not None:
+        return hit["record"]
     rec = compute()
     try:
-        CACHE_DIR.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(json.dumps(rec, sort_keys=True))
-        os.replace(tmp, path)
-    except OSError:
+        store_entry(path, {"key": digest, "record": rec})
+    except (OSError, ValueError):
         pass                                        # a read-only tree: no cache, same value
     return rec
 

@@ -36,9 +36,8 @@ from vfa.model.provenance import (
     ProvenanceError,
     content_hash,
     installed_version,
-    read_json,
-    verify_content_hash,
-    write_json_atomic,
+    load_entry,
+    store_entry,
 )
 
 __all__ = ["key", "load", "store", "SOURCE_PACKAGES", "LIBRARIES", "SUBDIR"]
@@ -66,20 +65,15 @@ def _path(cache_dir: str | os.PathLike, k: str) -> Path:
 
 def load(cache_dir: str | os.PathLike, k: str) -> GainSchedule | None:
     """The cached schedule of key ``k``, or None (absent, unreadable or not verifying)."""
-    path = _path(cache_dir, k)
+    body = load_entry(_path(cache_dir, k), _WHAT, k)
     try:
-        doc = read_json(path, _WHAT)
-        body = {"key": doc["key"], "points": doc["points"]}
-        verify_content_hash(doc.get("meta"), body, path, _WHAT)
-        if body["key"] != k:
-            return None
-        return GainSchedule.from_pairs([(p["eta"], p["record"]) for p in body["points"]])
+        return None if body is None else GainSchedule.from_pairs(
+            [(p["eta"], p["record"]) for p in body["points"]])
     except (ProvenanceError, KeyError, TypeError, ValueError):
         return None
 
 
 def store(cache_dir: str | os.PathLike, k: str, pairs: list[tuple[float, Any]]) -> Path:
     """Write the schedule of ``(eta_rad, design record)`` pairs under key ``k``."""
-    body = {"key": k, "points": [{"eta": float(e), "record": r.to_dict()} for e, r in pairs]}
-    return write_json_atomic(_path(cache_dir, k),
-                             {"meta": {"content_hash": content_hash(body)}, **body})
+    return store_entry(_path(cache_dir, k), {
+        "key": k, "points": [{"eta": float(e), "record": r.to_dict()} for e, r in pairs]})

@@ -28,14 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from vfa.codegen.cache import source_hash
-from vfa.model.provenance import (
-    ProvenanceError,
-    content_hash,
-    installed_version,
-    read_json,
-    verify_content_hash,
-    write_json_atomic,
-)
+from vfa.model.provenance import content_hash, installed_version, load_entry, store_entry
 
 __all__ = ["validated", "key", "encode", "decode", "SOURCE_PACKAGES", "SUBDIR"]
 
@@ -111,15 +104,12 @@ def _path(cache_dir: str | os.PathLike, k: str) -> Path:
 
 
 def _load(cache_dir: str | os.PathLike, k: str) -> dict[str, Any] | None:
-    path = _path(cache_dir, k)
+    body = load_entry(_path(cache_dir, k), _WHAT, k)
     try:
-        doc = read_json(path, _WHAT)
-        body = {"key": doc["key"], "document": doc["document"]}
-        verify_content_hash(doc.get("meta"), body, path, _WHAT)
-        out = decode(body["document"])
-    except (ProvenanceError, KeyError, TypeError, ValueError, AttributeError):
+        out = None if body is None else decode(body["document"])
+    except (KeyError, TypeError, ValueError, AttributeError):
         return None
-    return out if body["key"] == k and isinstance(out, dict) else None
+    return out if isinstance(out, dict) else None
 
 
 def validated(cache_dir: str | os.PathLike, text: str,
@@ -136,7 +126,5 @@ def validated(cache_dir: str | os.PathLike, text: str,
     except _NotEncodable:
         return top
     if _same(decode(enc), top):
-        body = {"key": k, "document": enc}
-        write_json_atomic(_path(cache_dir, k), {"meta": {"content_hash": content_hash(body)},
-                                                **body})
+        store_entry(_path(cache_dir, k), {"key": k, "document": enc})
     return top
