@@ -22,7 +22,6 @@ fmpy = pytest.importorskip("fmpy")
 from fmpy import extract, read_model_description, simulate_fmu  # noqa: E402
 from fmpy.fmi1 import FMICallException  # noqa: E402
 from fmpy.fmi2 import (  # noqa: E402
-    FMU2Slave,
     fmi2CallbackAllocateMemoryTYPE,
     fmi2CallbackFreeMemoryTYPE,
     fmi2CallbackFunctions,
@@ -30,6 +29,8 @@ from fmpy.fmi2 import (  # noqa: E402
 )
 from fmpy.fmi3 import FMU3Slave  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
+from fmu_driver import run2 as _run2  # noqa: E402
+from fmu_driver import slave2 as _slave2  # noqa: E402
 from vfa.codegen.build import build_library  # noqa: E402
 from vfa.codegen.fmu import export_fmu  # noqa: E402
 from vfa.codegen.wrapper import CompiledController  # noqa: E402
@@ -171,32 +172,6 @@ class _Log:
         self.cb.logger = fmi2CallbackLoggerTYPE(logger)
         self.cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         self.cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-
-
-def _slave2(path, name, log=None):
-    md = read_model_description(str(path))
-    unzip = extract(str(path))
-    s = FMU2Slave(guid=md.guid, unzipDirectory=unzip,
-                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
-    s.instantiate(callbacks=log.cb if log else None)
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    return s, vr
-
-
-def _run2(s, vr, law, U, h, n, start=True):
-    if start:
-        s.setupExperiment(startTime=0.0)
-        s.enterInitializationMode()
-        s.exitInitializationMode()
-    ins = [vr[f"y.{k}"] for k in law.y_names] + [vr[f"zcmd.{k}"] for k in law.z_names] + [
-        vr["sched.eta"]]
-    outs = [vr[f"u.{k}"] for k in law.u_names]
-    rows = []
-    for k in range(n):
-        s.setReal(ins, list(U[k]))
-        rows.append(s.getReal(outs))
-        s.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
-    return np.array(rows)
 
 
 def test_cg_fmu_reentrant_instances(recorded, fmus):

@@ -100,40 +100,19 @@ def test_cg_default_fmu_equals_the_sampled_loop(default_fmu, sampled_rd3, contro
     the first 2 s after the command the unit's step in CasADi's VM (the first-order hold
     included) gives the FMU's ``u`` to 1e-12 as well; reset restores the hold's initial
     state (the rerun is bit-identical) and a doStep of two controller steps is an error."""
-    from fmpy import extract, read_model_description
     from fmpy.fmi1 import FMICallException
-    from fmpy.fmi2 import FMU2Slave
+    from fmu_driver import run2, slave2
 
     law = controllers["rd3"]
     sc, res = sampled_rd3
     _, path = default_fmu
     h = sc.dt
     U = np.column_stack([res.y, res.z_cmd, res.extra["sched"]])
-    md = read_model_description(str(path))
-    s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
-                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName="rd3")
-    s.instantiate()
-    s.setupExperiment(startTime=0.0)
-    s.enterInitializationMode()
-    s.exitInitializationMode()
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    ins = [vr[f"y.{k}"] for k in law.y_names] + [vr[f"zcmd.{k}"] for k in law.z_names] + [
-        vr["sched.eta"]]
-    outs = [vr[f"u.{k}"] for k in law.u_names]
-    def run(n):
-        rows = []
-        for k in range(n):
-            s.setReal(ins, list(U[k]))
-            rows.append(s.getReal(outs))
-            s.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
-        return np.array(rows)
-
-    got = run(U.shape[0] - 1)
+    s, vr = slave2(path, "rd3")
+    got = run2(s, vr, law, U, h, U.shape[0] - 1)
     s.reset()  # back to the initial unit state: the hold's flag 0, the first step holds y
-    s.setupExperiment(startTime=0.0)
-    s.enterInitializationMode()
-    s.exitInitializationMode()
-    np.testing.assert_array_equal(run(round(7.0 / h)), got[: round(7.0 / h)])
+    np.testing.assert_array_equal(run2(s, vr, law, U, h, round(7.0 / h)),
+                                  got[: round(7.0 / h)])
     with pytest.raises(FMICallException):  # two controller steps in one: refused (the hold)
         s.doStep(currentCommunicationPoint=7.0, communicationStepSize=2 * h)
     s.freeInstance()
